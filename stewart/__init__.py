@@ -1,0 +1,1 @@
+"""stewart: learned and exact forward kinematics of a Stewart platform."""

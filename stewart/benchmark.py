@@ -1,0 +1,177 @@
+"""Speed benchmarks, measured side by side in one run: ``python -m stewart.benchmark kinematics``.
+
+Every figure is a median over repeats on this machine; ratios compare methods
+measured in the same run. Pass ``--out reports/kinematics.md`` to write the
+table with its provenance header.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from stewart.config import load_preset
+from stewart.kinematics import Platform, forward_kinematics, inverse_kinematics, leg_rates
+from stewart.provenance import report_header
+
+PAPER_NR_STEP_MS = 8.65  # Table 10: Newton-Raphson, previous pose as initial value
+DT = 0.02  # s, the paper's time step (§3.2)
+
+
+@dataclass(frozen=True)
+class Row:
+    """One benchmark line: what was measured, our figure, a reference beside it, and the goal."""
+
+    measurement: str
+    unit: str
+    value: float
+    reference: str
+    goal: str
+
+
+def sine_motion(platform: Platform, rng: np.random.Generator, n: int, t: np.ndarray) -> tuple[np.ndarray, ...]:
+    """n random sinusoidal pose paths at the paper's largest ranges, path i sampled at times t[i].
+
+    Amplitudes up to 0.1 m and 15°, 0.025 … 0.075 Hz, random phase (§3.2).
+    t is (n, T) s. Returns pose, pose rate and pose acceleration, each (n, T, 6).
+    """
+    amplitude = rng.uniform(0.0, 1.0, (n, 1, 6)) * np.array([0.1, 0.1, 0.1, *np.deg2rad([15.0] * 3)])
+    omega = 2 * np.pi * rng.uniform(0.025, 0.075, (n, 1, 6))
+    angle = omega * t[..., None] + rng.uniform(0.0, 2 * np.pi, (n, 1, 6))
+    return (
+        platform.home_pose + amplitude * np.sin(angle),
+        amplitude * omega * np.cos(angle),
+        -amplitude * omega**2 * np.sin(angle),
+    )
+
+
+def naive_newton_raphson(
+    platform: Platform, lengths: np.ndarray, initial: np.ndarray, tol: float = 1e-6, max_iter: int = 50
+) -> np.ndarray:
+    """The first NR anyone writes: forward-difference Jacobian, np.linalg.solve, one pose (6,)."""
+    q = initial.copy()
+    for _ in range(max_iter):
+        residual = inverse_kinematics(platform, q) - lengths
+        if np.abs(residual).max() <= tol:
+            break
+        h = 1e-7
+        jac = np.stack([(inverse_kinematics(platform, q + h * e) - lengths - residual) / h for e in np.eye(6)], axis=1)
+        q = q - np.linalg.solve(jac, residual)
+    return q
+
+
+def _per_call_us(
+    solve: Callable[[np.ndarray, np.ndarray], np.ndarray], lengths: np.ndarray, start: np.ndarray, repeats: int
+) -> float:
+    """Median µs of one solve while tracking: each step starts from the previous solution."""
+    samples = []
+    for _ in range(repeats):
+        previous = start
+        for target in lengths:
+            t0 = time.perf_counter_ns()
+            previous = solve(target, previous)
+            samples.append(time.perf_counter_ns() - t0)
+    return float(np.median(samples)) / 1e3
+
+
+def _median_seconds(work: Callable[[], object], repeats: int) -> float:
+    work()  # warm-up: compilation, thread start
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        work()
+        times.append(time.perf_counter() - t0)
+    return float(np.median(times))
+
+
+def kinematics_rows(platform: Platform, steps: int, batch: int, repeats: int, seed: int = 0) -> list[Row]:
+    """Time tracking NR at batch 1 (ours vs naive), batched NR, and IK + leg rates."""
+    rng = np.random.default_rng(seed)
+    poses = sine_motion(platform, rng, 1, np.arange(steps + 1)[None] * DT)[0][0]
+    lengths = inverse_kinematics(platform, poses)
+
+    def ours(target: np.ndarray, previous: np.ndarray) -> np.ndarray:
+        return forward_kinematics(platform, target, previous).pose
+
+    def naive(target: np.ndarray, previous: np.ndarray) -> np.ndarray:
+        return naive_newton_raphson(platform, target, previous)
+
+    ours(lengths[1], poses[0])  # compile before timing
+    ours_us = _per_call_us(ours, lengths[1:], poses[0], repeats)
+    naive_us = _per_call_us(naive, lengths[1:], poses[0], max(1, repeats // 3))
+    tracked = forward_kinematics(platform, lengths[1:], poses[:-1])
+
+    when = rng.uniform(DT, 20.0, (batch, 1)) + np.array([-DT, 0.0])
+    q, qd, qdd = sine_motion(platform, rng, batch, when)
+    q_before, q_now, qd_now, qdd_now = (np.ascontiguousarray(x) for x in (q[:, 0], q[:, 1], qd[:, 1], qdd[:, 1]))
+    l_now = inverse_kinematics(platform, q_now)
+    nr_s = _median_seconds(lambda: forward_kinematics(platform, l_now, q_before), repeats)
+    ik_s = _median_seconds(lambda: inverse_kinematics(platform, q_now), repeats)
+    rates_s = _median_seconds(lambda: leg_rates(platform, q_now, qd_now, qdd_now), repeats)
+
+    return [
+        Row(
+            "NR solve while tracking, batch 1, tol 1e-6",
+            "µs/solve",
+            ours_us,
+            f"naive numpy NR (FD Jacobian) {naive_us:.0f} µs: {naive_us / ours_us:.1f}× slower; "
+            f"paper {PAPER_NR_STEP_MS} ms: {PAPER_NR_STEP_MS * 1e3 / ours_us:.0f}× slower",
+            "≤ 20",
+        ),
+        Row(
+            "NR iterations a step while tracking",
+            "mean (max)",
+            float(tracked.iterations.mean()),
+            f"max {tracked.iterations.max()}, all converged: {bool(tracked.converged.all())}",
+            "≤ 3",
+        ),
+        Row(f"batched NR while tracking, batch {batch:,}", "solves/s", batch / nr_s, "", "≥ 1e6"),
+        Row(f"IK + analytic leg rates, batch {batch:,}", "poses/s", batch / rates_s, "", "≥ 5e6"),
+        Row(f"IK only, batch {batch:,}", "poses/s", batch / ik_s, "", ""),
+    ]
+
+
+def markdown_table(rows: Sequence[Row]) -> str:
+    """The rows as a Markdown table, values to 3 significant figures."""
+    lines = ["| measurement | unit | median | beside it | goal |", "|---|---|---|---|---|"]
+    lines += [f"| {r.measurement} | {r.unit} | {r.value:.3g} | {r.reference} | {r.goal} |" for r in rows]
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(prog="python -m stewart.benchmark", description=__doc__)
+    sub = parser.add_subparsers(dest="suite", required=True)
+    kin = sub.add_parser("kinematics", help="NR forward kinematics and IK + leg rates")
+    kin.add_argument("--platform", default="paper", help="preset in conf/platform/ (default: paper)")
+    kin.add_argument("--steps", type=int, default=1000, help="tracking steps timed one at a time")
+    kin.add_argument("--batch", type=int, default=1_000_000, help="samples in each batched call")
+    kin.add_argument("--repeats", type=int, default=7, help="repeats behind each median")
+    kin.add_argument("--out", type=Path, help="also write the table, with provenance, to this Markdown file")
+    args = parser.parse_args(argv)
+
+    platform = Platform.from_config(load_preset("platform", args.platform))
+    rows = kinematics_rows(platform, args.steps, args.batch, args.repeats)
+    table = markdown_table(rows)
+    print(table)
+    if args.out:
+        header = report_header(
+            "Kinematics benchmark",
+            packages=("numpy", "numba"),
+            command=f"`python -m stewart.benchmark kinematics --steps {args.steps} --batch {args.batch} "
+            f"--repeats {args.repeats} --out {args.out}`",
+            platform=f"conf/platform/{args.platform}.yaml",
+        )
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        tmp = args.out.with_suffix(args.out.suffix + ".tmp")
+        tmp.write_text(header + "\n" + table)
+        tmp.replace(args.out)
+        print(f"wrote {args.out}")
+
+
+if __name__ == "__main__":
+    main()
