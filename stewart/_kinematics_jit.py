@@ -74,24 +74,27 @@ def rotation_kernel(angles, out):
             out[n, k // 3, k % 3] = r[k]
 
 
+@_inline
+def pose_legs(q, base, plat, out):
+    """Leg lengths of one pose q (6,) into out (6,) (eq. 2-6, 2-7: L_i = |R P_i + t - B_i|)."""
+    x, y, z = q[0], q[1], q[2]
+    ca, sa, cb, sb, cg, sg = _trig(q)
+    r = _rotation(ca, sa, cb, sb, cg, sg)
+    for i in range(6):
+        p0, p1, p2 = _rotate(r, plat[i, 0], plat[i, 1], plat[i, 2])
+        d0, d1, d2 = p0 + x - base[i, 0], p1 + y - base[i, 1], p2 + z - base[i, 2]
+        out[i] = sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+
+
 @_jit
 def inverse_kinematics_kernel(poses, out, base, plat):
     """poses (N, 6) -> leg lengths out (N, 6)."""
     for n in range(poses.shape[0]):
-        q = poses[n]
-        ca, sa, cb, sb, cg, sg = _trig(q)
-        r = _rotation(ca, sa, cb, sb, cg, sg)
-        for i in range(6):
-            p = _rotate(r, plat[i, 0], plat[i, 1], plat[i, 2])
-            # eq. 2-6, 2-7: L_i = |R P_i + t - B_i|
-            d0 = p[0] + q[0] - base[i, 0]
-            d1 = p[1] + q[1] - base[i, 1]
-            d2 = p[2] + q[2] - base[i, 2]
-            out[n, i] = sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+        pose_legs(poses[n], base, plat, out[n])
 
 
 @_inline
-def _legs_with_rates(q, qd, qdd, base, plat, length, rate, accel):
+def legs_with_rates(q, qd, qdd, base, plat, length, rate, accel):
     """Leg lengths and their analytic first and second time derivatives at one pose.
 
     With p_i = R P_i and d_i = p_i + t - B_i (eq. 2-6): the Euler-rate map gives
@@ -133,7 +136,7 @@ def _legs_with_rates(q, qd, qdd, base, plat, length, rate, accel):
 def leg_rates_kernel(poses, rates, accels, length, rate, accel, base, plat):
     """Poses, pose rates, pose accelerations (N, 6) -> L, L', L'' (N, 6)."""
     for n in range(poses.shape[0]):
-        _legs_with_rates(poses[n], rates[n], accels[n], base, plat, length[n], rate[n], accel[n])
+        legs_with_rates(poses[n], rates[n], accels[n], base, plat, length[n], rate[n], accel[n])
 
 
 @_inline
@@ -273,7 +276,7 @@ def pose_rates_kernel(poses, length_rates, length_accels, rate, accel, ok, base,
             continue
         rate[n, :] = length_rates[n]
         _lu_solve(jac, piv, rate[n])
-        _legs_with_rates(poses[n], rate[n], zeros, base, plat, scratch, scratch, bias)
+        legs_with_rates(poses[n], rate[n], zeros, base, plat, scratch, scratch, bias)
         for i in range(6):
             accel[n, i] = length_accels[n, i] - bias[i]
         _lu_solve(jac, piv, accel[n])

@@ -1,13 +1,15 @@
-"""Speed benchmarks, measured side by side in one run: ``python -m stewart.benchmark kinematics``.
+"""Speed benchmarks: ``python -m stewart.benchmark kinematics`` and ``python -m stewart.benchmark data``.
 
-Every figure is a median over repeats on this machine; ratios compare methods
-measured in the same run. Pass ``--out reports/kinematics.md`` to write the
-table with its provenance header.
+Every figure is a median over repeats on this machine, and ratios compare methods
+measured in the same run. Pass ``--out reports/<suite>.md`` to write the table
+with its provenance header.
 """
 
 from __future__ import annotations
 
 import argparse
+import resource
+import sys
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -15,9 +17,11 @@ from pathlib import Path
 
 import numpy as np
 
-from stewart.config import load_preset
+from stewart.config import compose
+from stewart.data import DataSpec, build_dataset
 from stewart.kinematics import Platform, forward_kinematics, inverse_kinematics, leg_rates
 from stewart.provenance import report_header
+from stewart.trajectories import SineTrajectories
 
 PAPER_NR_STEP_MS = 8.65  # Table 10: Newton-Raphson, previous pose as initial value
 DT = 0.02  # s, the paper's time step (§3.2)
@@ -136,6 +140,27 @@ def kinematics_rows(platform: Platform, steps: int, batch: int, repeats: int, se
     ]
 
 
+def data_rows(overrides: Sequence[str]) -> list[Row]:
+    """Generate a dataset once, uncached, and report its time, throughput and the process's peak memory."""
+    cfg = compose([*overrides, "data.cache_dir=null"])
+    platform = Platform.from_config(cfg.platform)
+    spec = DataSpec.from_config(cfg.data)
+    process = SineTrajectories.from_config(cfg.trajectory)
+    build_dataset(platform, process, DataSpec(n_trajectories=10, n_steps=2, cache_dir=None), 0)  # compile
+    start = time.perf_counter()
+    dataset = build_dataset(platform, process, spec, int(cfg.seed))
+    elapsed = time.perf_counter() - start
+    steps = spec.n_trajectories * spec.n_steps
+    peak_gib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20  # KiB on Linux
+    what = f"{spec.n_trajectories:,} trajectories × {spec.n_steps} steps, storage {spec.storage}"
+    return [
+        Row(f"generate {what}", "s", elapsed, f"{steps:.3g} steps", "≤ 60 for 1e8 steps"),
+        Row("throughput", "steps/s", steps / elapsed, "draw with stroke rejection, samples, channel ranges", ""),
+        Row("stroke-limit acceptance", "fraction", dataset.acceptance_rate, "", "about 0.28"),
+        Row("peak RSS of the process", "GiB", peak_gib, "includes the torch import", "≤ 2"),
+    ]
+
+
 def markdown_table(rows: Sequence[Row]) -> str:
     """The rows as a Markdown table, values to 3 significant figures."""
     lines = ["| measurement | unit | median | beside it | goal |", "|---|---|---|---|---|"]
@@ -147,25 +172,27 @@ def main(argv: Sequence[str] | None = None) -> None:
     parser = argparse.ArgumentParser(prog="python -m stewart.benchmark", description=__doc__)
     sub = parser.add_subparsers(dest="suite", required=True)
     kin = sub.add_parser("kinematics", help="NR forward kinematics and IK + leg rates")
-    kin.add_argument("--platform", default="paper", help="preset in conf/platform/ (default: paper)")
     kin.add_argument("--steps", type=int, default=1000, help="tracking steps timed one at a time")
     kin.add_argument("--batch", type=int, default=1_000_000, help="samples in each batched call")
     kin.add_argument("--repeats", type=int, default=7, help="repeats behind each median")
-    kin.add_argument("--out", type=Path, help="also write the table, with provenance, to this Markdown file")
+    data = sub.add_parser("data", help="dataset generation: time, steps/s, peak memory")
+    for suite in (kin, data):
+        suite.add_argument("--out", type=Path, help="also write the table, with provenance, to this Markdown file")
+        suite.add_argument("overrides", nargs="*", help="Hydra overrides, e.g. platform=paper data=paper_100k")
     args = parser.parse_args(argv)
 
-    platform = Platform.from_config(load_preset("platform", args.platform))
-    rows = kinematics_rows(platform, args.steps, args.batch, args.repeats)
+    if args.suite == "kinematics":
+        platform = Platform.from_config(compose(args.overrides).platform)
+        rows = kinematics_rows(platform, args.steps, args.batch, args.repeats)
+        title, packages = "Kinematics benchmark", ("numpy", "numba")
+    else:
+        rows = data_rows(args.overrides or ["data=paper_100k"])
+        title, packages = "Data generation benchmark", ("numpy", "numba", "torch")
     table = markdown_table(rows)
     print(table)
     if args.out:
-        header = report_header(
-            "Kinematics benchmark",
-            packages=("numpy", "numba"),
-            command=f"`python -m stewart.benchmark kinematics --steps {args.steps} --batch {args.batch} "
-            f"--repeats {args.repeats} --out {args.out}`",
-            platform=f"conf/platform/{args.platform}.yaml",
-        )
+        command = " ".join(["python -m stewart.benchmark", *(argv if argv is not None else sys.argv[1:])])
+        header = report_header(title, packages=packages, command=f"`{command}`")
         args.out.parent.mkdir(parents=True, exist_ok=True)
         tmp = args.out.with_suffix(args.out.suffix + ".tmp")
         tmp.write_text(header + "\n" + table)

@@ -1,19 +1,33 @@
-"""Where the Hydra config tree lives, and loading one group's preset from it."""
+"""Where the Hydra config tree lives, composing it, and building typed configs from its groups."""
 
+from collections.abc import Mapping, Sequence
+from dataclasses import fields
 from pathlib import Path
+from typing import Any, TypeVar
 
+from hydra import compose as hydra_compose
+from hydra import initialize_config_dir
 from omegaconf import DictConfig, OmegaConf
+
+T = TypeVar("T")
 
 CONF_DIR = Path(__file__).resolve().parent.parent / "conf"
 
 
-def load_preset(group: str, name: str) -> DictConfig:
-    """``conf/<group>/<name>.yaml`` as a DictConfig; a missing preset names the ones there are."""
-    path = CONF_DIR / group / f"{name}.yaml"
-    if not path.is_file():
-        available = sorted(p.stem for p in (CONF_DIR / group).glob("*.yaml"))
-        raise FileNotFoundError(f"no preset {name!r} in config group {group!r}; available: {available}")
-    cfg = OmegaConf.load(path)
-    if not isinstance(cfg, DictConfig):
-        raise ValueError(f"{path} must hold a mapping of keys to values")
-    return cfg
+def compose(overrides: Sequence[str] = ()) -> DictConfig:
+    """The composed ``conf/config.yaml`` with Hydra command-line style `overrides` (``data=smoke``, ``seed=3``)."""
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3", job_name="stewart"):
+        return hydra_compose(config_name="config", overrides=list(overrides))
+
+
+def build_from_config(cls: type[T], cfg: Mapping[str, Any] | DictConfig, group: str) -> T:
+    """Build the frozen dataclass `cls` from one config group; unknown keys are an error naming them.
+
+    YAML lists become tuples, so the dataclass stays hashable and comparable.
+    """
+    values = OmegaConf.to_container(cfg, resolve=True) if isinstance(cfg, DictConfig) else dict(cfg)
+    known = {f.name for f in fields(cls)}  # type: ignore[arg-type]
+    unknown = sorted(set(values) - known)
+    if unknown:
+        raise ValueError(f"unknown {group} config key(s) {unknown}; expected a subset of {sorted(known)}")
+    return cls(**{k: tuple(v) if isinstance(v, list | tuple) else v for k, v in values.items()})

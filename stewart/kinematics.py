@@ -11,24 +11,20 @@ large batches across cores.
 
 from __future__ import annotations
 
-import itertools
 import math
-from collections.abc import Callable, Mapping, Sequence
-from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass, field, fields
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
 from functools import cached_property
 from numbers import Real
 from typing import Any
 
 import numpy as np
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig
 
 from stewart import _kinematics_jit as jit
-from stewart.provenance import usable_cores
+from stewart._parallel import run_rows
+from stewart.config import build_from_config
 
-# Rows below which a batch runs on the calling thread: starting threads costs
-# more than it saves.
-_MIN_ROWS_PER_THREAD = 4096
 _MAX_CONDITION_AT_HOME = 1e6
 
 
@@ -104,12 +100,7 @@ class Platform:
     @classmethod
     def from_config(cls, cfg: Mapping[str, Any] | DictConfig) -> Platform:
         """Build from a mapping such as ``conf/platform/paper.yaml``; unknown keys are an error."""
-        values = OmegaConf.to_container(cfg, resolve=True) if isinstance(cfg, DictConfig) else dict(cfg)
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(values) - known)
-        if unknown:
-            raise ValueError(f"unknown platform config key(s) {unknown}; expected a subset of {sorted(known)}")
-        return cls(**{k: tuple(v) if isinstance(v, list | tuple) else v for k, v in values.items()})
+        return build_from_config(cls, cfg, "platform")
 
     @cached_property
     def base_joints(self) -> np.ndarray:
@@ -149,7 +140,7 @@ def _circle_points(radius: float, angles_deg: Sequence[float]) -> np.ndarray:
     return points
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class FKResult:
     """Outcome of :func:`forward_kinematics`, per sample of the batch.
 
@@ -167,7 +158,7 @@ def rotation_matrix(angles: np.ndarray) -> np.ndarray:
     """Roll, pitch, yaw (..., 3) rad -> R = Rz(yaw) Ry(pitch) Rx(roll), (..., 3, 3) (eq. 2-3, 2-4)."""
     flat, lead = _rows("angles", angles, 3)
     out = np.empty((flat.shape[0], 3, 3))
-    _run(jit.rotation_kernel, (flat, out))
+    run_rows(jit.rotation_kernel, (flat, out))
     return out.reshape(*lead, 3, 3)
 
 
@@ -175,7 +166,7 @@ def inverse_kinematics(platform: Platform, pose: np.ndarray) -> np.ndarray:
     """Pose (..., 6) -> leg lengths (..., 6) in m (eq. 2-6, 2-7)."""
     flat, lead = _rows("pose", pose, 6)
     out = np.empty_like(flat)
-    _run(jit.inverse_kinematics_kernel, (flat, out), platform.base_joints, platform.platform_joints)
+    run_rows(jit.inverse_kinematics_kernel, (flat, out), platform.base_joints, platform.platform_joints)
     return out.reshape(*lead, 6)
 
 
@@ -190,7 +181,7 @@ def leg_rates(
     """
     (q, qd, qdd), lead = _broadcast_rows(("pose", pose), ("pose_rate", pose_rate), ("pose_accel", pose_accel))
     outs = tuple(np.empty_like(q) for _ in range(3))
-    _run(jit.leg_rates_kernel, (q, qd, qdd, *outs), platform.base_joints, platform.platform_joints)
+    run_rows(jit.leg_rates_kernel, (q, qd, qdd, *outs), platform.base_joints, platform.platform_joints)
     lengths, rates, accels = (o.reshape(*lead, 6) for o in outs)
     return lengths, rates, accels
 
@@ -199,7 +190,7 @@ def jacobian(platform: Platform, pose: np.ndarray) -> np.ndarray:
     """Analytic ∂L/∂q at pose (..., 6) -> (..., 6, 6); row = leg, column = pose DOF."""
     flat, lead = _rows("pose", pose, 6)
     out = np.empty((flat.shape[0], 6, 6))
-    _run(jit.jacobian_kernel, (flat, out), platform.base_joints, platform.platform_joints)
+    run_rows(jit.jacobian_kernel, (flat, out), platform.base_joints, platform.platform_joints)
     return out.reshape(*lead, 6, 6)
 
 
@@ -227,7 +218,7 @@ def forward_kinematics(
     iterations = np.empty(n, dtype=np.int64)
     converged = np.empty(n, dtype=np.bool_)
     residual = np.empty(n)
-    _run(
+    run_rows(
         jit.forward_kinematics_kernel,
         (target, initial, pose, iterations, converged, residual),
         platform.base_joints,
@@ -252,7 +243,7 @@ def pose_rates(
     )
     pose_rate, pose_accel = np.empty_like(q), np.empty_like(q)
     ok = np.empty(q.shape[0], dtype=np.bool_)
-    _run(
+    run_rows(
         jit.pose_rates_kernel,
         (q, rates, accels, pose_rate, pose_accel, ok),
         platform.base_joints,
@@ -290,21 +281,3 @@ def _broadcast_rows(*named: tuple[str, np.ndarray]) -> tuple[list[np.ndarray], t
         np.ascontiguousarray(np.broadcast_to(flat.reshape(*s, 6), (*lead, 6)).reshape(-1, 6)) for flat, s in checked
     ]
     return rows, lead
-
-
-def _run(kernel: Callable[..., None], rows: tuple[np.ndarray, ...], *constants: Any) -> None:
-    """Call `kernel(*rows, *constants)`, split by rows across threads when the batch is large.
-
-    Each kernel is per-row independent and releases the GIL, so chunks give
-    identical results to one call.
-    """
-    n = rows[0].shape[0]
-    workers = min(usable_cores(), n // _MIN_ROWS_PER_THREAD) if n >= 2 * _MIN_ROWS_PER_THREAD else 1
-    if workers <= 1:
-        kernel(*rows, *constants)
-        return
-    bounds = np.linspace(0, n, workers + 1).astype(int)
-    with ThreadPoolExecutor(max_workers=workers) as pool:
-        futures = [pool.submit(kernel, *(r[lo:hi] for r in rows), *constants) for lo, hi in itertools.pairwise(bounds)]
-        for future in futures:
-            future.result()

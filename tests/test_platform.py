@@ -2,8 +2,9 @@
 
 import numpy as np
 import pytest
+from hydra.errors import MissingConfigException
 
-from stewart.config import load_preset
+from stewart.config import compose
 from stewart.kinematics import Platform, paired_joint_angles
 
 
@@ -43,7 +44,7 @@ def test_paired_layout_gives_the_three_pair_angles():
 
 
 def test_paper_preset_builds_the_default_platform():
-    assert Platform.from_config(load_preset("platform", "paper")) == Platform()
+    assert Platform.from_config(compose(["platform=paper"]).platform) == Platform()
 
 
 def test_from_config_rejects_unknown_keys():
@@ -52,8 +53,8 @@ def test_from_config_rejects_unknown_keys():
 
 
 def test_missing_preset_names_the_available_ones():
-    with pytest.raises(FileNotFoundError, match="paper"):
-        load_preset("platform", "nonexistent")
+    with pytest.raises(MissingConfigException, match="paper"):
+        compose(["platform=nonexistent"])
 
 
 @pytest.mark.parametrize(

@@ -1,0 +1,433 @@
+"""Datasets of leg sequences (input) and pose sequences (target), PAPER.md §3.2.
+
+A dataset is N trajectories of `n_steps` steps. Its inputs are 18 channels of
+leg lengths, rates and accelerations, its targets the 18 channels of pose, pose
+rate and pose acceleration. It is split by trajectory, normalised per channel
+to [-1, 1] on the training split (eq. 3-7), and cached on disk. With
+``storage: stream`` only the trajectory parameters are kept and samples are
+generated batch by batch, so 1e8 steps never sit in memory.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import logging
+import time
+from collections.abc import Callable, Iterator, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import lightning as L
+import numpy as np
+import torch
+from omegaconf import DictConfig
+from torch.utils.data import BatchSampler, DataLoader, RandomSampler, SequentialSampler
+
+from stewart import _data_jit as jit
+from stewart._parallel import run_rows
+from stewart.config import build_from_config
+from stewart.datastore import Chunked, CorruptFileError, read_npz, write_npz
+from stewart.kinematics import Platform
+from stewart.trajectories import GENERATOR_VERSION, SineParameters, SineTrajectories, draw, time_grid
+
+log = logging.getLogger(__name__)
+
+INPUT_NAMES: tuple[str, ...] = tuple(f"{p}L{i}" for p in ("", "d", "dd") for i in range(1, 7))
+INPUT_UNITS: tuple[str, ...] = ("m",) * 6 + ("m/s",) * 6 + ("m/s²",) * 6
+TARGET_NAMES: tuple[str, ...] = (
+    *("x", "y", "z", "roll", "pitch", "yaw"),
+    *("vx", "vy", "vz", "roll_rate", "pitch_rate", "yaw_rate"),
+    *("ax", "ay", "az", "roll_acc", "pitch_acc", "yaw_acc"),
+)
+TARGET_UNITS: tuple[str, ...] = (
+    ("m",) * 3 + ("rad",) * 3 + ("m/s",) * 3 + ("rad/s",) * 3 + ("m/s²",) * 3 + ("rad/s²",) * 3
+)
+SPLITS = ("train", "val", "test")
+STORAGES = ("memory", "stream")
+# Bump when the layout of samples or of the cache file changes (with GENERATOR_VERSION, part of the cache key).
+FORMAT_VERSION = 1
+# spawn_key namespace of the split permutation (trajectories use 0).
+_SPLIT_STREAM = 1
+
+
+@dataclass(frozen=True)
+class DataSpec:
+    """How much data, how it is sampled, split and served (the `data` config group)."""
+
+    n_trajectories: int = 100  # PAPER.md §3.2: the paper-budget reading
+    n_steps: int = 1000  # §3.2: 1000 steps a trajectory
+    dt: float = 0.02  # §3.2: 0.02 s
+    split: tuple[float, float, float] = (0.7, 0.15, 0.15)  # §3.2: train / val / test, by trajectory
+    batch_size: int = 32  # Table 2
+    storage: str = "memory"  # memory: materialise the samples; stream: generate them batch by batch
+    chunk_trajectories: int = 64  # trajectories generated per chunk
+    num_workers: int = 0  # DataLoader worker processes
+    cache_dir: str | None = ".cache/data"  # None: no cache
+    export_dir: str | None = None  # write train/val/test .npz here
+
+    def __post_init__(self) -> None:
+        for key, low in (("n_trajectories", 3), ("n_steps", 2), ("batch_size", 1), ("chunk_trajectories", 1)):
+            value = getattr(self, key)
+            if isinstance(value, bool) or not isinstance(value, int) or value < low:
+                raise ValueError(f"data.{key} must be an integer ≥ {low}, got {value!r}")
+        if isinstance(self.num_workers, bool) or not isinstance(self.num_workers, int) or self.num_workers < 0:
+            raise ValueError(f"data.num_workers must be an integer ≥ 0, got {self.num_workers!r}")
+        if not (isinstance(self.dt, int | float) and not isinstance(self.dt, bool) and np.isfinite(self.dt)):
+            raise ValueError(f"data.dt must be a finite number of seconds, got {self.dt!r}")
+        if self.dt <= 0:
+            raise ValueError(f"data.dt must be positive, got {self.dt}")
+        if self.storage not in STORAGES:
+            raise ValueError(f"data.storage must be one of {STORAGES}, got {self.storage!r}")
+        fractions = np.asarray(self.split, dtype=float)
+        if fractions.shape != (3,) or not np.isfinite(fractions).all() or (fractions < 0).any():
+            raise ValueError(f"data.split must be 3 non-negative fractions (train, val, test), got {self.split!r}")
+        if abs(fractions.sum() - 1.0) > 1e-9:
+            raise ValueError(f"data.split must sum to 1, got {self.split} (sum {fractions.sum()})")
+        sizes = split_sizes(self.n_trajectories, self.split)
+        if min(sizes) < 1:
+            raise ValueError(
+                f"data.split {self.split} of data.n_trajectories={self.n_trajectories} leaves a split empty: {sizes}"
+            )
+
+    @classmethod
+    def from_config(cls, cfg: Mapping[str, Any] | DictConfig) -> DataSpec:
+        """Build from the `data` config group; unknown keys are an error."""
+        return build_from_config(cls, cfg, "data")
+
+    @property
+    def t(self) -> np.ndarray:
+        """Sample times (n_steps,) in s."""
+        return time_grid(self.n_steps, self.dt)
+
+
+def split_sizes(n: int, fractions: tuple[float, float, float]) -> tuple[int, int, int]:
+    """Trajectories per split: train and val rounded, test takes the rest."""
+    n_train, n_val = round(n * fractions[0]), round(n * fractions[1])
+    return n_train, n_val, n - n_train - n_val
+
+
+def split_indices(n: int, fractions: tuple[float, float, float], seed: int) -> dict[str, np.ndarray]:
+    """Disjoint, sorted trajectory indices per split, from a seeded permutation of range(n)."""
+    order = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(_SPLIT_STREAM,))).permutation(n)
+    n_train, n_val, _ = split_sizes(n, fractions)
+    parts = np.split(order, [n_train, n_train + n_val])
+    return {name: np.sort(part) for name, part in zip(SPLITS, parts, strict=True)}
+
+
+def samples(platform: Platform, params: SineParameters, n_steps: int, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Inputs [L, L', L''] and targets [q, q', q''] of each trajectory at steps k dt, float64 (n, n_steps, 18) each.
+
+    ``kinematics.leg_rates`` on ``trajectories.motion``, to rounding, computed in one pass.
+    """
+    n = len(params)
+    inputs, targets = np.empty((n, n_steps, 18)), np.empty((n, n_steps, 18))
+    run_rows(
+        jit.sample_kernel,
+        (params.amplitude, params.omega, params.phase, inputs, targets),
+        platform.home_pose,
+        float(dt),
+        platform.base_joints,
+        platform.platform_joints,
+        min_rows=8,
+    )
+    return inputs, targets
+
+
+@dataclass(frozen=True, eq=False)
+class Normaliser:
+    """Per-channel min-max map of [minimum, maximum] onto [-1, 1] (eq. 3-7, MATLAB mapminmax).
+
+    A channel that is constant in the fitting data maps to 0 and back to its value.
+    """
+
+    minimum: np.ndarray  # (C,)
+    maximum: np.ndarray  # (C,)
+
+    @property
+    def _span(self) -> np.ndarray:
+        return self.maximum - self.minimum
+
+    def transform(self, x: np.ndarray) -> np.ndarray:
+        """Physical (..., C) -> normalised (..., C)."""
+        span = self._span
+        gain = np.divide(2.0, span, out=np.zeros_like(span), where=span > 0)
+        return (x - self.minimum) * gain - (span > 0)
+
+    def inverse(self, y: np.ndarray) -> np.ndarray:
+        """Normalised (..., C) -> physical (..., C)."""
+        span = self._span
+        return (y + (span > 0)) * (span / 2.0) + self.minimum
+
+    def to_dict(self) -> dict[str, list[float]]:
+        """Plain lists, for checkpoints and JSON."""
+        return {"minimum": self.minimum.tolist(), "maximum": self.maximum.tolist()}
+
+    @classmethod
+    def from_dict(cls, state: Mapping[str, Any]) -> Normaliser:
+        """Inverse of :meth:`to_dict`."""
+        return cls(np.asarray(state["minimum"], dtype=np.float64), np.asarray(state["maximum"], dtype=np.float64))
+
+
+@dataclass(frozen=True, eq=False)
+class Dataset:
+    """N trajectories, their split, their per-split channel ranges and, when materialised, their samples."""
+
+    platform: Platform
+    spec: DataSpec
+    parameters: SineParameters  # trajectory i at row i
+    candidates: np.ndarray  # (N,) candidates drawn for each trajectory
+    splits: dict[str, np.ndarray]  # trajectory indices
+    ranges: dict[str, np.ndarray]  # per split, (2, 36): min and max of [inputs, targets]
+    inputs: np.ndarray | None = None  # (N, T, 18) float64 when materialised
+    targets: np.ndarray | None = None
+
+    @property
+    def acceptance_rate(self) -> float:
+        """Accepted trajectories / candidates drawn (stroke-limit rejection)."""
+        return len(self.parameters) / float(self.candidates.sum())
+
+    @property
+    def input_normaliser(self) -> Normaliser:
+        """Fitted on the training split's inputs."""
+        return Normaliser(self.ranges["train"][0, :18], self.ranges["train"][1, :18])
+
+    @property
+    def target_normaliser(self) -> Normaliser:
+        """Fitted on the training split's targets."""
+        return Normaliser(self.ranges["train"][0, 18:], self.ranges["train"][1, 18:])
+
+    def fetch(self, indices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Physical float64 inputs and targets (n, T, 18) of trajectories `indices`."""
+        if self.inputs is not None and self.targets is not None:
+            return self.inputs[indices], self.targets[indices]
+        return samples(self.platform, self.parameters.take(indices), self.spec.n_steps, self.spec.dt)
+
+    def chunks(self, indices: np.ndarray) -> Iterator[tuple[np.ndarray, np.ndarray]]:
+        """:meth:`fetch` in chunks of ``spec.chunk_trajectories``, in the order of `indices`."""
+        for start in range(0, len(indices), self.spec.chunk_trajectories):
+            yield self.fetch(indices[start : start + self.spec.chunk_trajectories])
+
+
+def cache_key(platform: Platform, process: SineTrajectories, spec: DataSpec, seed: int) -> dict[str, Any]:
+    """Everything that determines a dataset's content, as plain JSON-able values."""
+    content = {k: getattr(spec, k) for k in ("n_trajectories", "n_steps", "dt", "split", "storage")}
+    return {
+        "platform": dataclasses.asdict(platform),
+        "trajectory": dataclasses.asdict(process),
+        "data": content,
+        "seed": seed,
+        "generator_version": GENERATOR_VERSION,
+        "format_version": FORMAT_VERSION,
+    }
+
+
+def cache_path(cache_dir: str | Path, key: Mapping[str, Any]) -> Path:
+    """Where the dataset of `key` is cached: a hash of the key."""
+    digest = hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()[:20]
+    return Path(cache_dir) / f"dataset-{digest}.npz"
+
+
+def build_dataset(
+    platform: Platform,
+    process: SineTrajectories,
+    spec: DataSpec,
+    seed: int,
+    progress: Callable[[int], None] | None = None,
+) -> Dataset:
+    """The dataset of these configs and seed: from the cache when it is there and intact, else generated.
+
+    `progress`, if given, is called with the number of trajectories finished after each chunk.
+    A corrupt or mismatched cache file is reported, then regenerated.
+    """
+    key = cache_key(platform, process, spec, seed)
+    path = cache_path(spec.cache_dir, key) if spec.cache_dir is not None else None
+    if path is not None and path.exists():
+        try:
+            return _load(path, key, platform, spec)
+        except CorruptFileError as error:
+            log.warning("data cache %s is unusable (%s); regenerating it", path, error)
+    dataset = _generate(platform, process, spec, seed, progress)
+    if path is not None:
+        _save(path, key, dataset)
+    return dataset
+
+
+def _generate(
+    platform: Platform,
+    process: SineTrajectories,
+    spec: DataSpec,
+    seed: int,
+    progress: Callable[[int], None] | None,
+) -> Dataset:
+    n = spec.n_trajectories
+    splits = split_indices(n, spec.split, seed)
+    split_of = np.empty(n, dtype=np.int64)
+    for k, name in enumerate(SPLITS):
+        split_of[splits[name]] = k
+    stacked = np.empty((n, 3, process.components, 6))
+    candidates = np.empty(n, dtype=np.int64)
+    low = np.full((len(SPLITS), 36), np.inf)
+    high = np.full((len(SPLITS), 36), -np.inf)
+    keep = spec.storage == "memory"
+    inputs, targets = (np.empty((n, spec.n_steps, 18)), np.empty((n, spec.n_steps, 18))) if keep else (None, None)
+    for start in range(0, n, spec.chunk_trajectories):
+        rows = np.arange(start, min(start + spec.chunk_trajectories, n))
+        drawn = draw(platform, process, spec.n_steps, spec.dt, seed, rows)
+        stacked[rows] = drawn.parameters.stacked()
+        candidates[rows] = drawn.candidates
+        chunk_inputs, chunk_targets = samples(platform, drawn.parameters, spec.n_steps, spec.dt)
+        (in_low, in_high), (out_low, out_high) = _trajectory_ranges(chunk_inputs), _trajectory_ranges(chunk_targets)
+        chunk_low, chunk_high = np.hstack([in_low, out_low]), np.hstack([in_high, out_high])
+        for k in range(len(SPLITS)):
+            mine = split_of[rows] == k
+            if mine.any():
+                low[k] = np.minimum(low[k], chunk_low[mine].min(axis=0))
+                high[k] = np.maximum(high[k], chunk_high[mine].max(axis=0))
+        if inputs is not None and targets is not None:
+            inputs[rows], targets[rows] = chunk_inputs, chunk_targets
+        if progress is not None:
+            progress(len(rows))
+    ranges = {name: np.stack([low[k], high[k]]) for k, name in enumerate(SPLITS)}
+    return Dataset(platform, spec, SineParameters.from_stacked(stacked), candidates, splits, ranges, inputs, targets)
+
+
+def _trajectory_ranges(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per-trajectory min and max of each channel: values (n, T, C) -> (n, C), (n, C)."""
+    low, high = np.empty(values.shape[::2]), np.empty(values.shape[::2])
+    run_rows(jit.channel_range_kernel, (values, low, high), min_rows=8)
+    return low, high
+
+
+def _save(path: Path, key: Mapping[str, Any], dataset: Dataset) -> None:
+    arrays: dict[str, np.ndarray] = {
+        "parameters": dataset.parameters.stacked(),
+        "candidates": dataset.candidates,
+        **{f"split_{name}": idx for name, idx in dataset.splits.items()},
+        **{f"range_{name}": r for name, r in dataset.ranges.items()},
+    }
+    if dataset.inputs is not None and dataset.targets is not None:
+        arrays |= {"inputs": dataset.inputs, "targets": dataset.targets}
+    write_npz(path, arrays, meta={"key": key, "created": time.strftime("%Y-%m-%dT%H:%M:%S%z")})
+
+
+def _load(path: Path, key: Mapping[str, Any], platform: Platform, spec: DataSpec) -> Dataset:
+    arrays, meta = read_npz(path)
+    if meta.get("key") != json.loads(json.dumps(key)):
+        raise CorruptFileError(f"its key does not match the requested configuration: {meta.get('key')}")
+    try:
+        dataset = Dataset(
+            platform,
+            spec,
+            SineParameters.from_stacked(arrays["parameters"]),
+            arrays["candidates"],
+            {name: arrays[f"split_{name}"] for name in SPLITS},
+            {name: arrays[f"range_{name}"] for name in SPLITS},
+            arrays.get("inputs"),
+            arrays.get("targets"),
+        )
+    except KeyError as error:
+        raise CorruptFileError(f"missing array {error}") from error
+    expected = (spec.n_trajectories, spec.n_steps, 18)
+    if len(dataset.parameters) != spec.n_trajectories or (
+        spec.storage == "memory" and (dataset.inputs is None or dataset.inputs.shape != expected)
+    ):
+        raise CorruptFileError("its arrays do not have the configured sizes")
+    log.info("loaded dataset from cache %s", path)
+    return dataset
+
+
+def export(dataset: Dataset, directory: str | Path) -> list[Path]:
+    """Write DIR/{train,val,test}.npz: float64 `inputs` and `targets` (N, T, 18), `t` (T,), channel names
+    and `trajectory_index` (N,). Written chunk by chunk, so an export may exceed memory."""
+    written = []
+    t = dataset.spec.t
+    for name in SPLITS:
+        indices = dataset.splits[name]
+        shape = (len(indices), len(t), 18)
+        # zip members are written one after the other, so each array makes its own pass
+        inputs = (chunk for chunk, _ in dataset.chunks(indices))
+        targets = (chunk for _, chunk in dataset.chunks(indices))
+        path = Path(directory) / f"{name}.npz"
+        write_npz(
+            path,
+            {
+                "inputs": Chunked(shape, np.dtype(np.float64), inputs),
+                "targets": Chunked(shape, np.dtype(np.float64), targets),
+                "t": t,
+                "input_names": np.array(INPUT_NAMES),
+                "target_names": np.array(TARGET_NAMES),
+                "trajectory_index": indices,
+            },
+        )
+        written.append(path)
+    return written
+
+
+class SplitBatches(torch.utils.data.Dataset):
+    """One split served as normalised float32 batches: item [positions] -> (inputs, targets), each (B, T, 18).
+
+    Indexed by a list of positions within the split (a BatchSampler drives it), so a
+    streamed dataset generates a whole batch in one call.
+    """
+
+    def __init__(self, dataset: Dataset, split: str) -> None:
+        self.dataset = dataset
+        self.indices = dataset.splits[split]
+        self.input_normaliser = dataset.input_normaliser
+        self.target_normaliser = dataset.target_normaliser
+
+    def __len__(self) -> int:
+        return len(self.indices)
+
+    def __getitem__(self, positions: list[int]) -> tuple[torch.Tensor, torch.Tensor]:
+        inputs, targets = self.dataset.fetch(self.indices[np.asarray(positions)])
+        return (
+            torch.from_numpy(self.input_normaliser.transform(inputs).astype(np.float32)),
+            torch.from_numpy(self.target_normaliser.transform(targets).astype(np.float32)),
+        )
+
+
+class TrajectoryDataModule(L.LightningDataModule):
+    """Train/val/test loaders of whole trajectories (B, T, 18), float32 and normalised.
+
+    Training batches shuffle trajectories every epoch from a generator seeded
+    with `seed`; time order inside a trajectory is never touched.
+    """
+
+    def __init__(self, platform: Platform, process: SineTrajectories, spec: DataSpec, seed: int) -> None:
+        super().__init__()
+        self.platform, self.process, self.spec, self.seed = platform, process, spec, seed
+        self.dataset: Dataset | None = None
+
+    def setup(self, stage: str | None = None) -> None:
+        if self.dataset is None:
+            self.dataset = build_dataset(self.platform, self.process, self.spec, self.seed)
+
+    def _loader(self, split: str, shuffle: bool) -> DataLoader:
+        self.setup()
+        assert self.dataset is not None
+        batches = SplitBatches(self.dataset, split)
+        order = (
+            RandomSampler(batches, generator=torch.Generator().manual_seed(self.seed))
+            if shuffle
+            else SequentialSampler(batches)
+        )
+        return DataLoader(
+            batches,
+            sampler=BatchSampler(order, self.spec.batch_size, drop_last=False),
+            batch_size=None,
+            num_workers=self.spec.num_workers,
+            persistent_workers=self.spec.num_workers > 0,
+        )
+
+    def train_dataloader(self) -> DataLoader:
+        return self._loader("train", shuffle=True)
+
+    def val_dataloader(self) -> DataLoader:
+        return self._loader("val", shuffle=False)
+
+    def test_dataloader(self) -> DataLoader:
+        return self._loader("test", shuffle=False)

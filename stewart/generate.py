@@ -1,0 +1,53 @@
+"""``stewart-data``: generate (or load from the cache) the dataset of a composed config, and report on it.
+
+stewart-data data=paper data.n_trajectories=20 seed=3
+stewart-data data=smoke data.export_dir=exported/
+"""
+
+from __future__ import annotations
+
+import time
+
+import hydra
+import numpy as np
+import pandas as pd
+from omegaconf import DictConfig
+from tqdm import tqdm
+
+from stewart.config import CONF_DIR
+from stewart.data import INPUT_NAMES, INPUT_UNITS, SPLITS, TARGET_NAMES, TARGET_UNITS, DataSpec, build_dataset, export
+from stewart.kinematics import Platform
+from stewart.trajectories import SineTrajectories
+
+
+def channel_table(low: np.ndarray, high: np.ndarray) -> pd.DataFrame:
+    """Min and max of the 36 channels (inputs then targets) as a table."""
+    return pd.DataFrame(
+        {"unit": INPUT_UNITS + TARGET_UNITS, "min": low, "max": high}, index=list(INPUT_NAMES + TARGET_NAMES)
+    )
+
+
+@hydra.main(config_path=str(CONF_DIR), config_name="config", version_base="1.3")
+def main(cfg: DictConfig) -> None:
+    platform = Platform.from_config(cfg.platform)
+    process = SineTrajectories.from_config(cfg.trajectory)
+    spec = DataSpec.from_config(cfg.data)
+    start = time.perf_counter()
+    with tqdm(total=spec.n_trajectories, unit="traj", desc="trajectories") as bar:
+        dataset = build_dataset(platform, process, spec, int(cfg.seed), progress=bar.update)
+    elapsed = time.perf_counter() - start
+    steps = spec.n_trajectories * spec.n_steps
+    counts = ", ".join(f"{name} {len(dataset.splits[name])}" for name in SPLITS)
+    print(f"trajectories: {spec.n_trajectories} × {spec.n_steps} steps ({counts}); storage: {spec.storage}")
+    print(f"stroke-limit acceptance: {dataset.acceptance_rate:.1%} ({int(dataset.candidates.sum())} candidates)")
+    low = np.min([r[0] for r in dataset.ranges.values()], axis=0)
+    high = np.max([r[1] for r in dataset.ranges.values()], axis=0)
+    print(channel_table(low, high).to_string(float_format=lambda v: f"{v: .5g}"))
+    print(f"time: {elapsed:.2f} s, {steps / elapsed:,.0f} steps/s (a cache hit skips generation)")
+    if spec.export_dir is not None:
+        for path in export(dataset, spec.export_dir):
+            print(f"wrote {path}")
+
+
+if __name__ == "__main__":
+    main()
