@@ -1,7 +1,7 @@
 """Speed benchmarks: ``python -m stewart.benchmark kinematics`` and ``python -m stewart.benchmark data``.
 
-Every figure is a median over repeats on this machine, and ratios compare methods
-measured in the same run. Pass ``--out reports/<suite>.md`` to write the table
+Kinematics figures are medians over repeats on this machine, and ratios compare
+methods measured in the same run; the data figures come from one full run. Pass ``--out reports/<suite>.md`` to write the table
 with its provenance header.
 """
 
@@ -163,7 +163,7 @@ def data_rows(overrides: Sequence[str]) -> list[Row]:
 
 def markdown_table(rows: Sequence[Row]) -> str:
     """The rows as a Markdown table, values to 3 significant figures."""
-    lines = ["| measurement | unit | median | beside it | goal |", "|---|---|---|---|---|"]
+    lines = ["| measurement | unit | figure | beside it | goal |", "|---|---|---|---|---|"]
     lines += [f"| {r.measurement} | {r.unit} | {r.value:.3g} | {r.reference} | {r.goal} |" for r in rows]
     return "\n".join(lines) + "\n"
 
