@@ -25,10 +25,14 @@ class GitState:
 
 
 def git_state(repo: Path = _REPO) -> GitState:
-    """Commit hash and dirty flag of `repo`; commit 'unknown' outside a git checkout."""
+    """Commit hash of `repo` and whether tracked files outside reports/ differ from it.
+
+    Commit 'unknown' outside a git checkout.
+    """
     try:
         commit = _git(repo, "rev-parse", "HEAD")
-        dirty = bool(_git(repo, "status", "--porcelain", "--untracked-files=no"))
+        # generated reports do not change what the code computes
+        dirty = bool(_git(repo, "status", "--porcelain", "--untracked-files=no", "--", ".", ":!reports"))
     except (OSError, subprocess.CalledProcessError):
         return GitState("unknown", False)
     return GitState(commit, dirty)
