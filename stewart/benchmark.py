@@ -1,8 +1,8 @@
-"""Speed benchmarks: ``python -m stewart.benchmark kinematics`` and ``python -m stewart.benchmark data``.
+"""Speed benchmarks: ``python -m stewart.benchmark kinematics`` and ``… data``.
 
 Kinematics figures are medians over repeats on this machine, and ratios compare
-methods measured in the same run; the data figures come from one full run. Pass ``--out reports/<suite>.md`` to write the table
-with its provenance header.
+methods measured in the same run; the data figures come from one full run.
+Pass ``--out reports/<suite>.md`` to write the table with its provenance header.
 """
 
 from __future__ import annotations
