@@ -19,7 +19,8 @@ $(VENV)/.installed: pyproject.toml Makefile
 	touch $@
 
 run: setup
-	$(BIN)/python -m stewart.benchmark kinematics
+	$(BIN)/stewart-train
+	@echo "Browse the runs: $(BIN)/mlflow ui --backend-store-uri sqlite:///$(CURDIR)/mlflow.db"
 
 test: setup lint
 	$(BIN)/python -m pytest
@@ -30,6 +31,7 @@ lint: setup
 
 bench: setup
 	$(BIN)/python -m stewart.benchmark kinematics --out reports/kinematics.md
+	$(BIN)/python -m stewart.benchmark data --out reports/data.md
 
 clean:
 	rm -rf $(VENV) .pytest_cache .ruff_cache

@@ -20,10 +20,11 @@ import numpy as np
 from stewart.config import compose
 from stewart.data import DataSpec, build_dataset
 from stewart.kinematics import Platform, forward_kinematics, inverse_kinematics, leg_rates
+from stewart.paper import TABLE_10_MS
 from stewart.provenance import report_header
 from stewart.trajectories import SineTrajectories
 
-PAPER_NR_STEP_MS = 8.65  # Table 10: Newton-Raphson, previous pose as initial value
+PAPER_NR_STEP_MS = TABLE_10_MS["newton_raphson"]  # previous pose as initial value
 DT = 0.02  # s, the paper's time step (§3.2)
 
 

@@ -11,7 +11,8 @@ from omegaconf import DictConfig, OmegaConf
 
 T = TypeVar("T")
 
-CONF_DIR = Path(__file__).resolve().parent.parent / "conf"
+PROJECT_ROOT = Path(__file__).resolve().parent.parent
+CONF_DIR = PROJECT_ROOT / "conf"
 
 
 def compose(overrides: Sequence[str] = ()) -> DictConfig:

@@ -1,0 +1,14 @@
+# stewart-evaluate run=<MLflow run id or checkpoint path> [dataset=<export .npz>] [out=DIR]
+defaults:
+  - eval: paper
+  - logger: mlflow
+  - _self_
+
+run: ???        # required
+dataset: null   # null: the test split of the run's own data
+out: null       # a folder for tables_7_9.csv and accuracy.csv
+
+hydra:
+  run:
+    dir: .
+  output_subdir: null

@@ -1,0 +1,3 @@
+# @package _global_
+# The paper's experiment: every group at its paper default.
+preset: paper

@@ -1,0 +1,200 @@
+"""The networks and their training module (PAPER.md §3.3): a stacked LSTM, eq. 3-8's weighted loss, Adam, StepLR."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import lightning as L
+import numpy as np
+import torch
+from omegaconf import DictConfig
+from torch import nn
+
+from stewart.config import build_from_config
+from stewart.data import Normaliser
+from stewart.kinematics import Platform
+from stewart.metrics import GROUPS
+
+MODELS = ("lstm",)
+
+
+@dataclass(frozen=True)
+class ModelSpec:
+    """The network (`model` config group)."""
+
+    name: str = "lstm"
+    num_layers: int = 3  # Table 2
+    hidden_size: int = 32  # Table 2
+    dropout: float = 0.0  # between LSTM layers; the paper uses none
+
+    def __post_init__(self) -> None:
+        if self.name not in MODELS:
+            raise ValueError(f"model.name must be one of {MODELS}, got {self.name!r}")
+        for key in ("num_layers", "hidden_size"):
+            value = getattr(self, key)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise ValueError(f"model.{key} must be an integer ≥ 1, got {value!r}")
+        if not (isinstance(self.dropout, int | float) and 0.0 <= self.dropout < 1.0):
+            raise ValueError(f"model.dropout must be in [0, 1), got {self.dropout!r}")
+
+    @classmethod
+    def from_config(cls, cfg: Mapping[str, Any] | DictConfig) -> ModelSpec:
+        return build_from_config(cls, cfg, "model")
+
+
+@dataclass(frozen=True)
+class LossWeights:
+    """ω_p, ω_v, ω_a of eq. 3-8 (`loss` config group); the default is Table 4's scheme B."""
+
+    name: str = "B"
+    pose: float = 1.0
+    velocity: float = 0.3
+    acceleration: float = 0.05
+
+    def __post_init__(self) -> None:
+        for key in ("pose", "velocity", "acceleration"):
+            value = getattr(self, key)
+            if isinstance(value, bool) or not isinstance(value, int | float) or not np.isfinite(value) or value < 0:
+                raise ValueError(f"loss.{key} must be a finite weight ≥ 0, got {value!r}")
+
+    @classmethod
+    def from_config(cls, cfg: Mapping[str, Any] | DictConfig) -> LossWeights:
+        return build_from_config(cls, cfg, "loss")
+
+
+@dataclass(frozen=True)
+class OptimSpec:
+    """Adam and its step schedule (`optim` config group)."""
+
+    lr: float = 0.005  # Table 2: initial learning rate
+    lr_decay: float = 0.2  # Table 2: factor …
+    lr_decay_every: int = 100  # … every 100 epochs
+    weight_decay: float = 0.0
+
+    def __post_init__(self) -> None:
+        for key, low_ok in (("lr", False), ("lr_decay", False), ("weight_decay", True)):
+            value = getattr(self, key)
+            if isinstance(value, bool) or not isinstance(value, int | float) or not np.isfinite(value):
+                raise ValueError(f"optim.{key} must be a finite number, got {value!r}")
+            if value < 0 or (value == 0 and not low_ok):
+                raise ValueError(f"optim.{key} must be positive, got {value!r}")
+        if isinstance(self.lr_decay_every, bool) or not isinstance(self.lr_decay_every, int) or self.lr_decay_every < 1:
+            raise ValueError(f"optim.lr_decay_every must be an integer ≥ 1 (epochs), got {self.lr_decay_every!r}")
+
+    @classmethod
+    def from_config(cls, cfg: Mapping[str, Any] | DictConfig) -> OptimSpec:
+        return build_from_config(cls, cfg, "optim")
+
+
+class LSTMRegressor(nn.Module):
+    """Stacked LSTM over (B, T, 18) inputs and a linear head to 18 outputs at every step."""
+
+    def __init__(self, spec: ModelSpec, n_inputs: int = 18, n_outputs: int = 18) -> None:
+        super().__init__()
+        dropout = spec.dropout if spec.num_layers > 1 else 0.0
+        self.lstm = nn.LSTM(n_inputs, spec.hidden_size, spec.num_layers, batch_first=True, dropout=dropout)
+        self.head = nn.Linear(spec.hidden_size, n_outputs)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """(B, T, 18) normalised inputs -> (B, T, 18) normalised targets."""
+        hidden, _ = self.lstm(x)
+        return self.head(hidden)
+
+
+def build_network(spec: ModelSpec) -> nn.Module:
+    """The network `spec` names."""
+    return LSTMRegressor(spec)
+
+
+def weighted_loss(prediction: torch.Tensor, target: torch.Tensor, weights: LossWeights) -> dict[str, torch.Tensor]:
+    """Eq. 3-8: ω_p MSE_p + ω_v MSE_v + ω_a MSE_a, in normalised space; returns the total and each group's MSE."""
+    parts = {group: torch.mean((prediction[..., cols] - target[..., cols]) ** 2) for group, cols in GROUPS.items()}
+    parts["total"] = (
+        weights.pose * parts["pose"]
+        + weights.velocity * parts["velocity"]
+        + weights.acceleration * parts["acceleration"]
+    )
+    return parts
+
+
+class ForwardKinematicsModel(L.LightningModule):
+    """Trains a network on normalised sequences; its checkpoint alone predicts in physical units.
+
+    The checkpoint's hyperparameters carry the model spec, the loss weights, the
+    optimiser, both normalisers and the platform.
+    """
+
+    def __init__(
+        self,
+        model: dict[str, Any],
+        loss: dict[str, Any],
+        optim: dict[str, Any],
+        input_normaliser: dict[str, list[float]],
+        target_normaliser: dict[str, list[float]],
+        platform: dict[str, Any],
+    ) -> None:
+        super().__init__()
+        self.save_hyperparameters(logger=False)
+        self.spec = ModelSpec(**model)
+        self.weights = LossWeights(**loss)
+        self.optim = OptimSpec(**optim)
+        self.network = build_network(self.spec)
+        self.input_normaliser = Normaliser.from_dict(input_normaliser)
+        self.target_normaliser = Normaliser.from_dict(target_normaliser)
+        self.platform = Platform(**{k: tuple(v) if isinstance(v, list) else v for k, v in platform.items()})
+        self._epoch_start = 0.0
+        self._epoch_lr = self.optim.lr
+
+    @classmethod
+    def create(
+        cls,
+        spec: ModelSpec,
+        weights: LossWeights,
+        optim: OptimSpec,
+        inputs: Normaliser,
+        targets: Normaliser,
+        platform: Platform,
+    ) -> ForwardKinematicsModel:
+        """Build from typed configs and the fitted normalisers."""
+        return cls(asdict(spec), asdict(weights), asdict(optim), inputs.to_dict(), targets.to_dict(), asdict(platform))
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.network(x)
+
+    def _step(self, batch: tuple[torch.Tensor, torch.Tensor], stage: str) -> torch.Tensor:
+        inputs, targets = batch
+        parts = weighted_loss(self(inputs), targets, self.weights)
+        for name, value in parts.items():
+            key = f"{stage}/loss" if name == "total" else f"{stage}/loss_{name}"
+            self.log(key, value, on_epoch=True, on_step=False, batch_size=len(inputs), prog_bar=name == "total")
+        return parts["total"]
+
+    def training_step(self, batch: tuple[torch.Tensor, torch.Tensor], batch_idx: int) -> torch.Tensor:
+        return self._step(batch, "train")
+
+    def validation_step(self, batch: tuple[torch.Tensor, torch.Tensor], batch_idx: int) -> None:
+        self._step(batch, "val")
+
+    def on_train_epoch_start(self) -> None:
+        self._epoch_start = time.perf_counter()
+        self._epoch_lr = self.trainer.optimizers[0].param_groups[0]["lr"]  # the rate this epoch trains at
+
+    def on_train_epoch_end(self) -> None:
+        self.log("epoch_time_s", time.perf_counter() - self._epoch_start, on_epoch=True)
+        self.log("lr", self._epoch_lr, on_epoch=True)
+
+    def configure_optimizers(self) -> dict[str, Any]:
+        adam = torch.optim.Adam(self.parameters(), lr=self.optim.lr, weight_decay=self.optim.weight_decay)
+        schedule = torch.optim.lr_scheduler.StepLR(adam, step_size=self.optim.lr_decay_every, gamma=self.optim.lr_decay)
+        return {"optimizer": adam, "lr_scheduler": {"scheduler": schedule, "interval": "epoch"}}
+
+    @torch.no_grad()
+    def predict_physical(self, inputs: np.ndarray) -> np.ndarray:
+        """Physical inputs (N, T, 18) -> physical predictions (N, T, 18), float64."""
+        self.eval()
+        x = torch.from_numpy(self.input_normaliser.transform(np.asarray(inputs, dtype=np.float64)).astype(np.float32))
+        y = self(x.to(self.device)).cpu().numpy().astype(np.float64)
+        return self.target_normaliser.inverse(y)

@@ -1,0 +1,258 @@
+"""Training end to end on the smoke experiment: what MLflow holds, the schedule, clipping, failure, resume, multirun."""
+
+import math
+import signal
+import subprocess
+import sys
+
+import mlflow
+import pytest
+import torch
+from hydra.errors import ConfigCompositionException
+from lightning.pytorch.callbacks import Callback
+
+from stewart.config import compose
+from stewart.evaluate import load_export, load_model
+from stewart.model import LossWeights, weighted_loss
+from stewart.settings import Settings
+from stewart.tracking import LoggerSpec
+from stewart.train import train
+
+
+@pytest.fixture
+def store(tmp_path):
+    """Overrides that send runs, artifacts and data caches to a temporary place."""
+    return [
+        f"logger.tracking_uri=sqlite:///{tmp_path / 'mlflow.db'}",
+        f"logger.artifact_location={tmp_path / 'artifacts'}",
+        f"data.cache_dir={tmp_path / 'cache'}",
+    ]
+
+
+def smoke(store, *extra):
+    return compose(["experiment=smoke", *store, *extra])
+
+
+def runs(cfg):
+    mlflow.set_tracking_uri(LoggerSpec.from_config(cfg.logger).uri)
+    return mlflow.search_runs(experiment_names=["stewart"], order_by=["start_time ASC"])
+
+
+class Record(Callback):
+    """Gradient norms after clipping, and optionally an interruption at the start of an epoch."""
+
+    def __init__(self, stop_at_epoch=None, error=KeyboardInterrupt):
+        self.norms, self.stop_at_epoch, self.error = [], stop_at_epoch, error
+
+    def on_before_zero_grad(self, trainer, pl_module, optimizer):
+        grads = [p.grad.norm() for p in pl_module.parameters() if p.grad is not None]
+        if grads:
+            self.norms.append(float(torch.linalg.vector_norm(torch.stack(grads))))
+
+    def on_train_epoch_start(self, trainer, pl_module):
+        if trainer.current_epoch == self.stop_at_epoch:
+            raise self.error("stopped by the test")
+
+
+def test_a_smoke_run_logs_everything_to_mlflow(store):
+    cfg = smoke(store)
+    metrics = train(cfg)
+    run = runs(cfg).iloc[-1]
+    client = mlflow.MlflowClient()
+    info = client.get_run(run.run_id)
+    assert info.info.status == "FINISHED"
+    params = info.data.params
+    assert params["model.hidden_size"] == "8"
+    assert params["data.n_trajectories"] == "12"
+    assert params["loss.velocity"] == "0.3"
+    assert params["optim.lr"] == "0.005"
+    assert {"git_commit", "git_dirty", "experiment_preset", "host", "torch_version"} <= info.data.tags.keys()
+    assert info.data.tags["experiment_preset"] == "smoke"
+    for key in ("train/loss", "train/loss_pose", "val/loss", "val/loss_acceleration", "lr", "epoch_time_s"):
+        assert client.get_metric_history(run.run_id, key), key
+    for key in ("test/rmse/x", "test/rmse/roll", "test/max_error/vz", "test/phase_delay_s/yaw", "test/mse/pose"):
+        assert info.data.metrics[key] == pytest.approx(metrics[key])
+    assert metrics["test/rmse_after_warmup/ax"] > 0
+    artifacts = {a.path for a in client.list_artifacts(run.run_id)}
+    artifacts |= {a.path for a in client.list_artifacts(run.run_id, "checkpoints")}
+    assert {
+        "config.yaml",
+        "metrics.json",
+        "accuracy.csv",
+        "loss_curve.png",
+        "pose.png",
+        "velocity_acceleration.png",
+        "checkpoints/best.ckpt",
+        "checkpoints/last.ckpt",
+    } <= artifacts
+
+
+def test_the_best_checkpoint_alone_predicts_in_physical_units(store):
+    cfg = smoke(store)
+    metrics = train(cfg)
+    run_id = runs(cfg).iloc[-1].run_id
+    model = load_model(run_id, LoggerSpec.from_config(cfg.logger))
+    assert model.platform.base_radius == 1.5
+    settings = Settings.from_config(cfg)
+    from stewart.data import build_dataset
+    from stewart.evaluate import evaluate_split
+
+    dataset = build_dataset(settings.platform, settings.trajectory, settings.data, settings.seed)
+    again = evaluate_split(model, dataset, "test", settings.eval).metrics
+    assert again["test/rmse/x"] == pytest.approx(metrics["test/rmse/x"], rel=1e-6)
+
+
+def test_learning_rate_drops_by_the_factor_at_the_configured_epoch(store):
+    cfg = smoke(store, "optim.lr_decay_every=2", "optim.lr_decay=0.2")
+    train(cfg)
+    history = mlflow.MlflowClient().get_metric_history(runs(cfg).iloc[-1].run_id, "lr")
+    by_epoch = [m.value for m in sorted(history, key=lambda m: m.step)]
+    assert by_epoch == pytest.approx([0.005, 0.005, 0.001, 0.001])
+
+
+def test_gradients_are_clipped_to_the_configured_norm(store):
+    record = Record()
+    train(smoke(store, "trainer.gradient_clip_norm=0.001"), callbacks=[record])
+    assert record.norms
+    assert max(record.norms) <= 0.001 * (1 + 1e-4)
+
+
+def test_loss_weights_combine_group_mses_as_eq_3_8():
+    target = torch.zeros(2, 5, 18)
+    prediction = torch.cat([torch.full((2, 5, 6), 1.0), torch.full((2, 5, 6), 2.0), torch.full((2, 5, 6), 3.0)], -1)
+    parts = weighted_loss(prediction, target, LossWeights(pose=1.0, velocity=0.3, acceleration=0.05))
+    assert float(parts["pose"]) == 1.0
+    assert float(parts["velocity"]) == 4.0
+    assert float(parts["acceleration"]) == 9.0
+    assert float(parts["total"]) == pytest.approx(1.0 + 0.3 * 4 + 0.05 * 9)
+
+
+def test_same_config_and_seed_give_the_same_metrics(store):
+    first, second = train(smoke(store)), train(smoke(store))
+    assert first["test/rmse/x"] == second["test/rmse/x"]
+    assert first["test/mse/acceleration"] == second["test/mse/acceleration"]
+
+
+def test_a_failing_run_ends_failed(store):
+    cfg = smoke(store)
+    with pytest.raises(RuntimeError, match="stopped by the test"):
+        train(cfg, callbacks=[Record(stop_at_epoch=1, error=RuntimeError)])
+    assert runs(cfg).iloc[-1].status == "FAILED"
+
+
+def test_an_interrupted_run_ends_killed_and_resumes_in_the_same_run(store):
+    cfg = smoke(store)
+    try:
+        with pytest.raises(SystemExit):  # Lightning turns Ctrl-C into exit(1)
+            train(cfg, callbacks=[Record(stop_at_epoch=2)])
+    finally:
+        signal.signal(signal.SIGINT, signal.default_int_handler)  # Lightning ignores SIGINT after one
+    killed = runs(cfg).iloc[-1]
+    assert killed.status == "KILLED"
+    client = mlflow.MlflowClient()
+    steps_before = max(m.step for m in client.get_metric_history(killed.run_id, "train/loss"))
+    metrics = train(compose([*store, f"resume={killed.run_id}"]))
+    after = runs(cfg)
+    assert len(after) == 1
+    assert after.iloc[-1].status == "FINISHED"
+    epochs = [m.value for m in client.get_metric_history(killed.run_id, "epoch")]
+    assert max(epochs) == 3  # the smoke experiment's 4 epochs, finished
+    assert max(m.step for m in client.get_metric_history(killed.run_id, "train/loss")) > steps_before
+    assert math.isfinite(metrics["test/rmse/x"])
+
+
+def test_resuming_a_missing_run_names_it(store):
+    with pytest.raises(LookupError, match="no MLflow run 'nope'"):
+        train(compose([*store, "resume=nope"]))
+
+
+def test_a_mistyped_value_is_a_clear_error(store):
+    with pytest.raises(ValueError, match=r"model\.hidden_size"):
+        Settings.from_config(smoke(store, "model.hidden_size=abc"))
+
+
+def test_an_unknown_key_is_rejected_by_hydra(store):
+    with pytest.raises(ConfigCompositionException, match="hiden_size"):
+        smoke(store, "model.hiden_size=4")
+
+
+def test_multirun_launches_one_mlflow_run_a_job(store, tmp_path):
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "stewart.train",
+            "--multirun",
+            "experiment=smoke",
+            "model.hidden_size=4,6",
+            *store,
+            f"hydra.sweep.dir={tmp_path / 'multirun'}",
+        ],
+        check=True,
+        capture_output=True,
+    )
+    found = runs(smoke(store))
+    assert sorted(found["params.model.hidden_size"]) == ["4", "6"]
+    assert set(found.status) == {"FINISHED"}
+
+
+def test_evaluate_cli_prints_tables_7_to_9_for_a_run_and_an_export(store, tmp_path):
+    cfg = smoke(store, f"data.export_dir={tmp_path / 'export'}")
+    train(cfg)
+    run_id = runs(cfg).iloc[-1].run_id
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "stewart.generate",
+            "experiment=smoke",
+            *store,
+            f"data.export_dir={tmp_path / 'export'}",
+        ],
+        check=True,
+        capture_output=True,
+    )
+    logger = [a for a in store if a.startswith("logger.")]
+    out = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "stewart.evaluate",
+            f"run={run_id}",
+            f"dataset={tmp_path / 'export' / 'test.npz'}",
+            f"out={tmp_path / 'tables'}",
+            *logger,
+        ],
+        check=True,
+        capture_output=True,
+        text=True,
+    ).stdout
+    assert "paper_rmse" in out
+    assert "yaw" in out
+    assert (tmp_path / "tables" / "tables_7_9.csv").is_file()
+    inputs, _, dt = load_export(tmp_path / "export" / "test.npz")
+    assert inputs.shape[2] == 18
+    assert dt == pytest.approx(0.02)
+
+
+def test_evaluate_names_what_is_missing(store, tmp_path):
+    logger = LoggerSpec(tracking_uri=f"sqlite:///{tmp_path / 'mlflow.db'}")
+    with pytest.raises(LookupError, match="no MLflow run 'abc123'"):
+        load_model("abc123", logger)
+    with pytest.raises(FileNotFoundError, match="no checkpoint file"):
+        load_model(str(tmp_path / "missing.ckpt"), logger)
+    with pytest.raises(FileNotFoundError, match="no dataset file"):
+        load_export(tmp_path / "missing.npz")
+    bad = tmp_path / "bad.npz"
+    import numpy as np
+
+    np.savez(
+        bad,
+        inputs=np.zeros((1, 3, 18)),
+        targets=np.zeros((1, 3, 18)),
+        t=np.arange(3) * 0.02,
+        input_names=np.array(["a"] * 18),
+        target_names=np.array(["b"] * 18),
+    )
+    with pytest.raises(ValueError, match="expected"):
+        load_export(bad)
