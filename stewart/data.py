@@ -18,17 +18,16 @@ import time
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import lightning as L
 import numpy as np
 import torch
-from omegaconf import DictConfig
 from torch.utils.data import BatchSampler, DataLoader, RandomSampler, SequentialSampler
 
 from stewart import _data_jit as jit
 from stewart._parallel import run_rows
-from stewart.config import build_from_config
+from stewart.config import GroupConfig, check_integer, check_number
 from stewart.datastore import Chunked, CorruptFileError, read_npz, write_npz
 from stewart.kinematics import Platform
 from stewart.trajectories import GENERATOR_VERSION, SineParameters, SineTrajectories, draw, time_grid
@@ -54,8 +53,10 @@ _SPLIT_STREAM = 1
 
 
 @dataclass(frozen=True)
-class DataSpec:
+class DataSpec(GroupConfig):
     """How much data, how it is sampled, split and served (the `data` config group)."""
+
+    group: ClassVar[str] = "data"
 
     n_trajectories: int = 100  # PAPER.md §3.2: the paper-budget reading
     n_steps: int = 1000  # §3.2: 1000 steps a trajectory
@@ -70,15 +71,9 @@ class DataSpec:
 
     def __post_init__(self) -> None:
         for key, low in (("n_trajectories", 3), ("n_steps", 2), ("batch_size", 1), ("chunk_trajectories", 1)):
-            value = getattr(self, key)
-            if isinstance(value, bool) or not isinstance(value, int) or value < low:
-                raise ValueError(f"data.{key} must be an integer ≥ {low}, got {value!r}")
-        if isinstance(self.num_workers, bool) or not isinstance(self.num_workers, int) or self.num_workers < 0:
-            raise ValueError(f"data.num_workers must be an integer ≥ 0, got {self.num_workers!r}")
-        if not (isinstance(self.dt, int | float) and not isinstance(self.dt, bool) and np.isfinite(self.dt)):
-            raise ValueError(f"data.dt must be a finite number of seconds, got {self.dt!r}")
-        if self.dt <= 0:
-            raise ValueError(f"data.dt must be positive, got {self.dt}")
+            check_integer(f"data.{key}", getattr(self, key), low)
+        check_integer("data.num_workers", self.num_workers, 0)
+        check_number("data.dt", self.dt, 0.0, strict=True)
         if self.storage not in STORAGES:
             raise ValueError(f"data.storage must be one of {STORAGES}, got {self.storage!r}")
         fractions = np.asarray(self.split, dtype=float)
@@ -91,11 +86,6 @@ class DataSpec:
             raise ValueError(
                 f"data.split {self.split} of data.n_trajectories={self.n_trajectories} leaves a split empty: {sizes}"
             )
-
-    @classmethod
-    def from_config(cls, cfg: Mapping[str, Any] | DictConfig) -> DataSpec:
-        """Build from the `data` config group; unknown keys are an error."""
-        return build_from_config(cls, cfg, "data")
 
     @property
     def t(self) -> np.ndarray:

@@ -11,19 +11,16 @@ large batches across cores.
 
 from __future__ import annotations
 
-import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
-from numbers import Real
-from typing import Any
+from typing import ClassVar
 
 import numpy as np
-from omegaconf import DictConfig
 
 from stewart import _kinematics_jit as jit
 from stewart._parallel import run_rows
-from stewart.config import build_from_config
+from stewart.config import GroupConfig, check_number, is_number
 
 _MAX_CONDITION_AT_HOME = 1e6
 
@@ -50,7 +47,7 @@ _PAPER_BASE_ANGLES, _PAPER_PLATFORM_ANGLES = paired_joint_angles(30.0)  # Table 
 
 
 @dataclass(frozen=True)
-class Platform:
+class Platform(GroupConfig):
     """Geometry of a 6-6 Stewart platform; the defaults are the paper's Table 1.
 
     Lengths in metres, angles in degrees. Joint i of the base is
@@ -58,6 +55,8 @@ class Platform:
     platform is P_i = [R_p cos θ_pi, R_p sin θ_pi, 0] in {P} (eq. 2-2). Leg i
     joins B_i and P_i. `nominal_leg` ± `stroke` bounds the actuator length.
     """
+
+    group: ClassVar[str] = "platform"
 
     base_radius: float = 1.5  # Table 1: R_b
     platform_radius: float = 1.0  # Table 1: R_p
@@ -68,39 +67,29 @@ class Platform:
     platform_angles_deg: tuple[float, ...] = field(default=_PAPER_PLATFORM_ANGLES)
 
     def __post_init__(self) -> None:
-        for name in ("base_radius", "platform_radius", "height", "nominal_leg", "stroke"):
-            if not _is_finite_real(getattr(self, name)):
-                raise ValueError(f"Platform.{name} must be a finite number, got {getattr(self, name)!r}")
         for name in ("base_radius", "platform_radius", "height", "nominal_leg"):
-            if getattr(self, name) <= 0:
-                raise ValueError(f"Platform.{name} must be positive, got {getattr(self, name)}")
-        if self.stroke < 0:
-            raise ValueError(f"Platform.stroke must be non-negative, got {self.stroke}")
+            check_number(f"platform.{name}", getattr(self, name), 0.0, strict=True)
+        check_number("platform.stroke", self.stroke, 0.0)
         if self.stroke >= self.nominal_leg:
-            raise ValueError(f"Platform.stroke ({self.stroke}) must be below nominal_leg ({self.nominal_leg})")
+            raise ValueError(f"platform.stroke ({self.stroke}) must be below nominal_leg ({self.nominal_leg})")
         for name in ("base_angles_deg", "platform_angles_deg"):
             angles = getattr(self, name)
-            if not isinstance(angles, Sequence) or len(angles) != 6 or not all(map(_is_finite_real, angles)):
-                raise ValueError(f"Platform.{name} must be 6 finite angles in degrees, got {angles!r}")
+            if not isinstance(angles, Sequence) or len(angles) != 6 or not all(map(is_number, angles)):
+                raise ValueError(f"platform.{name} must be 6 finite angles in degrees, got {angles!r}")
             object.__setattr__(self, name, tuple(float(a) for a in angles))
         condition = np.linalg.cond(jacobian(self, self.home_pose))
         if not condition <= _MAX_CONDITION_AT_HOME:
             raise ValueError(
-                f"Platform joint layout (base_angles_deg, platform_angles_deg) is singular: the Jacobian "
+                f"platform joint layout (base_angles_deg, platform_angles_deg) is singular: the Jacobian "
                 f"condition number at home is {condition:.3g} > {_MAX_CONDITION_AT_HOME:.0e}"
             )
         home_legs = inverse_kinematics(self, self.home_pose)
         if self.check_stroke(home_legs).any():
             low, high = self.leg_limits
             raise ValueError(
-                f"Platform.height ({self.height}) puts the home legs at {home_legs.min():.4f}.."
+                f"platform.height ({self.height}) puts the home legs at {home_legs.min():.4f}.."
                 f"{home_legs.max():.4f} m, outside the stroke [{low}, {high}] of nominal_leg ± stroke"
             )
-
-    @classmethod
-    def from_config(cls, cfg: Mapping[str, Any] | DictConfig) -> Platform:
-        """Build from a mapping such as ``conf/platform/paper.yaml``; unknown keys are an error."""
-        return build_from_config(cls, cfg, "platform")
 
     @cached_property
     def base_joints(self) -> np.ndarray:
@@ -127,10 +116,6 @@ class Platform:
         flat, lead = _rows("lengths", lengths, 6)
         low, high = self.leg_limits
         return ((flat < low) | (flat > high)).reshape(*lead, 6)
-
-
-def _is_finite_real(value: object) -> bool:
-    return isinstance(value, Real) and not isinstance(value, bool) and math.isfinite(value)
 
 
 def _circle_points(radius: float, angles_deg: Sequence[float]) -> np.ndarray:
@@ -208,7 +193,7 @@ def forward_kinematics(
     (Table 10: tolerance 1e-6, at most 50 iterations). Unreachable lengths or a
     singular Jacobian give converged=False for that sample only.
     """
-    if not (_is_finite_real(tol) and tol > 0):
+    if not (is_number(tol) and tol > 0):
         raise ValueError(f"tol must be a positive finite number, got {tol!r}")
     if isinstance(max_iter, bool) or not isinstance(max_iter, int | np.integer) or max_iter < 0:
         raise ValueError(f"max_iter must be a non-negative integer, got {max_iter!r}")

@@ -8,15 +8,13 @@ and angles in degrees, as the paper's do.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import ClassVar
 
 import numpy as np
 import pandas as pd
-from omegaconf import DictConfig
 
-from stewart.config import build_from_config
+from stewart.config import GroupConfig, check_integer, check_number
 from stewart.data import TARGET_NAMES, TARGET_UNITS
 
 GROUPS = {"pose": slice(0, 6), "velocity": slice(6, 12), "acceleration": slice(12, 18)}
@@ -39,8 +37,10 @@ _QUANTITY = {
 
 
 @dataclass(frozen=True)
-class EvalSpec:
+class EvalSpec(GroupConfig):
     """The test protocol (`eval` config group)."""
+
+    group: ClassVar[str] = "eval"
 
     warmup_pose_s: float = 0.25  # §4.1: the pose Max Error leaves out the first 0.25 s
     warmup_rates_s: float = 0.5  # §4.1: velocity and acceleration leave out 0.5 s
@@ -49,15 +49,8 @@ class EvalSpec:
 
     def __post_init__(self) -> None:
         for key in ("warmup_pose_s", "warmup_rates_s", "max_lag_s"):
-            value = getattr(self, key)
-            if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value) or value < 0:
-                raise ValueError(f"eval.{key} must be a non-negative number of seconds, got {value!r}")
-        if isinstance(self.figure_trajectory, bool) or not isinstance(self.figure_trajectory, int):
-            raise ValueError(f"eval.figure_trajectory must be an integer, got {self.figure_trajectory!r}")
-
-    @classmethod
-    def from_config(cls, cfg: Mapping[str, Any] | DictConfig) -> EvalSpec:
-        return build_from_config(cls, cfg, "eval")
+            check_number(f"eval.{key}", getattr(self, key), 0.0)
+        check_integer("eval.figure_trajectory", self.figure_trajectory, 0)
 
     def first_step(self, channel: int, dt: float) -> int:
         """Index of the first step after the warm-up of target channel `channel`."""

@@ -3,17 +3,15 @@
 from __future__ import annotations
 
 import time
-from collections.abc import Mapping
 from dataclasses import asdict, dataclass
-from typing import Any
+from typing import Any, ClassVar
 
 import lightning as L
 import numpy as np
 import torch
-from omegaconf import DictConfig
 from torch import nn
 
-from stewart.config import build_from_config
+from stewart.config import GroupConfig, check_integer, check_number
 from stewart.data import Normaliser
 from stewart.kinematics import Platform
 from stewart.metrics import GROUPS
@@ -22,8 +20,10 @@ MODELS = ("lstm",)
 
 
 @dataclass(frozen=True)
-class ModelSpec:
+class ModelSpec(GroupConfig):
     """The network (`model` config group)."""
+
+    group: ClassVar[str] = "model"
 
     name: str = "lstm"
     num_layers: int = 3  # Table 2
@@ -34,20 +34,17 @@ class ModelSpec:
         if self.name not in MODELS:
             raise ValueError(f"model.name must be one of {MODELS}, got {self.name!r}")
         for key in ("num_layers", "hidden_size"):
-            value = getattr(self, key)
-            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-                raise ValueError(f"model.{key} must be an integer ≥ 1, got {value!r}")
-        if not (isinstance(self.dropout, int | float) and 0.0 <= self.dropout < 1.0):
-            raise ValueError(f"model.dropout must be in [0, 1), got {self.dropout!r}")
-
-    @classmethod
-    def from_config(cls, cfg: Mapping[str, Any] | DictConfig) -> ModelSpec:
-        return build_from_config(cls, cfg, "model")
+            check_integer(f"model.{key}", getattr(self, key), 1)
+        check_number("model.dropout", self.dropout, 0.0)
+        if self.dropout >= 1.0:
+            raise ValueError(f"model.dropout must be below 1, got {self.dropout!r}")
 
 
 @dataclass(frozen=True)
-class LossWeights:
+class LossWeights(GroupConfig):
     """ω_p, ω_v, ω_a of eq. 3-8 (`loss` config group); the default is Table 4's scheme B."""
+
+    group: ClassVar[str] = "loss"
 
     name: str = "B"
     pose: float = 1.0
@@ -56,18 +53,14 @@ class LossWeights:
 
     def __post_init__(self) -> None:
         for key in ("pose", "velocity", "acceleration"):
-            value = getattr(self, key)
-            if isinstance(value, bool) or not isinstance(value, int | float) or not np.isfinite(value) or value < 0:
-                raise ValueError(f"loss.{key} must be a finite weight ≥ 0, got {value!r}")
-
-    @classmethod
-    def from_config(cls, cfg: Mapping[str, Any] | DictConfig) -> LossWeights:
-        return build_from_config(cls, cfg, "loss")
+            check_number(f"loss.{key}", getattr(self, key), 0.0)
 
 
 @dataclass(frozen=True)
-class OptimSpec:
+class OptimSpec(GroupConfig):
     """Adam and its step schedule (`optim` config group)."""
+
+    group: ClassVar[str] = "optim"
 
     lr: float = 0.005  # Table 2: initial learning rate
     lr_decay: float = 0.2  # Table 2: factor …
@@ -75,18 +68,10 @@ class OptimSpec:
     weight_decay: float = 0.0
 
     def __post_init__(self) -> None:
-        for key, low_ok in (("lr", False), ("lr_decay", False), ("weight_decay", True)):
-            value = getattr(self, key)
-            if isinstance(value, bool) or not isinstance(value, int | float) or not np.isfinite(value):
-                raise ValueError(f"optim.{key} must be a finite number, got {value!r}")
-            if value < 0 or (value == 0 and not low_ok):
-                raise ValueError(f"optim.{key} must be positive, got {value!r}")
-        if isinstance(self.lr_decay_every, bool) or not isinstance(self.lr_decay_every, int) or self.lr_decay_every < 1:
-            raise ValueError(f"optim.lr_decay_every must be an integer ≥ 1 (epochs), got {self.lr_decay_every!r}")
-
-    @classmethod
-    def from_config(cls, cfg: Mapping[str, Any] | DictConfig) -> OptimSpec:
-        return build_from_config(cls, cfg, "optim")
+        check_number("optim.lr", self.lr, 0.0, strict=True)
+        check_number("optim.lr_decay", self.lr_decay, 0.0, strict=True)
+        check_number("optim.weight_decay", self.weight_decay, 0.0)
+        check_integer("optim.lr_decay_every", self.lr_decay_every, 1)
 
 
 class LSTMRegressor(nn.Module):

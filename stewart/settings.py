@@ -2,14 +2,12 @@
 
 from __future__ import annotations
 
-import math
-from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import ClassVar
 
 from omegaconf import DictConfig
 
-from stewart.config import build_from_config
+from stewart.config import GroupConfig, check_integer, check_number
 from stewart.data import DataSpec
 from stewart.kinematics import Platform
 from stewart.metrics import EvalSpec
@@ -19,8 +17,10 @@ from stewart.trajectories import SineTrajectories
 
 
 @dataclass(frozen=True)
-class TrainerSpec:
+class TrainerSpec(GroupConfig):
     """How Lightning trains (`trainer` config group)."""
+
+    group: ClassVar[str] = "trainer"
 
     max_epochs: int = 150  # Table 2
     gradient_clip_norm: float = 1.0  # Table 2: gradient threshold, L2 norm
@@ -32,16 +32,10 @@ class TrainerSpec:
 
     def __post_init__(self) -> None:
         for key in ("max_epochs", "val_every_n_steps", "patience"):
-            value = getattr(self, key)
-            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-                raise ValueError(f"trainer.{key} must be an integer ≥ 1, got {value!r}")
-        clip = self.gradient_clip_norm
-        if isinstance(clip, bool) or not isinstance(clip, int | float) or not math.isfinite(clip) or clip <= 0:
-            raise ValueError(f"trainer.gradient_clip_norm must be a positive number, got {clip!r}")
-
-    @classmethod
-    def from_config(cls, cfg: Mapping[str, Any] | DictConfig) -> TrainerSpec:
-        return build_from_config(cls, cfg, "trainer")
+            check_integer(f"trainer.{key}", getattr(self, key), 1)
+        check_number("trainer.gradient_clip_norm", self.gradient_clip_norm, 0.0, strict=True)
+        if self.threads is not None:
+            check_integer("trainer.threads", self.threads, 1)
 
 
 @dataclass(frozen=True)
@@ -63,8 +57,7 @@ class Settings:
     @classmethod
     def from_config(cls, cfg: DictConfig) -> Settings:
         seed = cfg.seed
-        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-            raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
+        check_integer("seed", seed, 0)
         return cls(
             Platform.from_config(cfg.platform),
             SineTrajectories.from_config(cfg.trajectory),

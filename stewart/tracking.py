@@ -13,7 +13,7 @@ from collections.abc import Iterator, Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import mlflow
 import torch
@@ -21,21 +21,19 @@ from mlflow.entities import Run
 from mlflow.exceptions import MlflowException
 from omegaconf import DictConfig, OmegaConf
 
-from stewart.config import PROJECT_ROOT, build_from_config
+from stewart.config import PROJECT_ROOT, GroupConfig
 from stewart.provenance import git_state
 
 
 @dataclass(frozen=True)
-class LoggerSpec:
+class LoggerSpec(GroupConfig):
     """Where runs go (`logger` config group)."""
+
+    group: ClassVar[str] = "logger"
 
     tracking_uri: str | None = None  # None: $MLFLOW_TRACKING_URI, else sqlite:///<project>/mlflow.db
     artifact_location: str | None = None  # for a new experiment; None: <project>/mlartifacts
     experiment_name: str = "stewart"
-
-    @classmethod
-    def from_config(cls, cfg: Mapping[str, Any] | DictConfig) -> LoggerSpec:
-        return build_from_config(cls, cfg, "logger")
 
     @property
     def uri(self) -> str:

@@ -9,17 +9,14 @@ batch or chunk it is generated in.
 
 from __future__ import annotations
 
-import math
-from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import ClassVar
 
 import numpy as np
-from omegaconf import DictConfig
 
 from stewart import _trajectories_jit as jit
 from stewart._parallel import run_rows
-from stewart.config import build_from_config
+from stewart.config import GroupConfig, check_integer, is_number
 from stewart.kinematics import Platform
 
 # Bump when the sampling scheme changes: it is part of every dataset cache key.
@@ -32,8 +29,10 @@ _CANDIDATES_PER_ROUND = 16
 
 
 @dataclass(frozen=True)
-class SineTrajectories:
+class SineTrajectories(GroupConfig):
     """The random process of trajectories (conf/trajectory/sine.yaml); ranges are [min, max], uniform."""
+
+    group: ClassVar[str] = "trajectory"
 
     components: int = 1  # K sinusoids summed per DOF
     position_amplitude: tuple[float, float] = (0.0, 0.1)  # m, §3.2
@@ -44,16 +43,10 @@ class SineTrajectories:
 
     def __post_init__(self) -> None:
         for key in ("components", "max_draws"):
-            value = getattr(self, key)
-            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-                raise ValueError(f"trajectory.{key} must be an integer ≥ 1, got {value!r}")
+            check_integer(f"trajectory.{key}", getattr(self, key), 1)
         for key in ("position_amplitude", "attitude_amplitude_deg", "frequency_hz", "phase_deg"):
             value = getattr(self, key)
-            if not (
-                isinstance(value, tuple)
-                and len(value) == 2
-                and all(isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v) for v in value)
-            ):
+            if not (isinstance(value, tuple) and len(value) == 2 and all(map(is_number, value))):
                 raise ValueError(f"trajectory.{key} must be [min, max], two finite numbers, got {value!r}")
             if value[0] > value[1]:
                 raise ValueError(f"trajectory.{key}: min {value[0]} > max {value[1]}")
@@ -62,11 +55,6 @@ class SineTrajectories:
                 raise ValueError(f"trajectory.{key} must not be negative, got {getattr(self, key)}")
         if self.frequency_hz[0] <= 0:
             raise ValueError(f"trajectory.frequency_hz must be positive, got {self.frequency_hz}")
-
-    @classmethod
-    def from_config(cls, cfg: Mapping[str, Any] | DictConfig) -> SineTrajectories:
-        """Build from the `trajectory` config group; unknown keys are an error."""
-        return build_from_config(cls, cfg, "trajectory")
 
     def scale(self, unit: np.ndarray) -> SineParameters:
         """Map uniform [0, 1) draws (..., 3, K, 6) of (amplitude, frequency, phase) onto this process."""
