@@ -11,7 +11,7 @@ from __future__ import annotations
 import json
 import math
 import tempfile
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import hydra
@@ -34,12 +34,17 @@ from stewart.tracking import LoggerSpec, flatten, run_tags, stored_config, track
 RUNS_DIR = PROJECT_ROOT / ".cache" / "runs"  # local checkpoints, by MLflow run id, for resuming
 
 
-def train(cfg: DictConfig, callbacks: Sequence[Callback] = ()) -> dict[str, float]:
+def train(
+    cfg: DictConfig, callbacks: Sequence[Callback] = (), tags: Mapping[str, str] | None = None
+) -> dict[str, float]:
     """Train, evaluate the best checkpoint on the test split, log everything to MLflow; return the test metrics.
 
     With ``cfg.resume`` set to a run id, the config stored with that run is used
     and training continues from its last checkpoint, in the same run. Extra
-    Lightning `callbacks` (a pruner, say) join the trainer's own.
+    Lightning `callbacks` (a pruner, say) join the trainer's own, and extra
+    `tags` (a parent run, say) join the run's. The returned dict also holds
+    ``val/best_loss``, the monitored validation loss of the best checkpoint, and
+    ``val/mse/<group>``, its physical validation MSE (comparable across loss weights).
     """
     run_id = cfg.get("resume")
     if run_id:
@@ -63,7 +68,8 @@ def train(cfg: DictConfig, callbacks: Sequence[Callback] = ()) -> dict[str, floa
     resolved = OmegaConf.to_container(cfg, resolve=True)
     assert isinstance(resolved, dict)
     params = None if run_id else flatten({k: v for k, v in resolved.items() if k != "resume"})
-    with tracked_run(settings.logger, params=params, tags=run_tags(settings.preset), run_id=run_id) as run:
+    all_tags = run_tags(settings.preset) | dict(tags or {})
+    with tracked_run(settings.logger, params=params, tags=all_tags, run_id=run_id) as run:
         run_dir = RUNS_DIR / run.info.run_id
         last = run_dir / "last.ckpt"
         if run_id and not last.exists():
@@ -96,9 +102,13 @@ def train(cfg: DictConfig, callbacks: Sequence[Callback] = ()) -> dict[str, floa
         mlflow.log_artifact(best_path, "checkpoints")
         best = ForwardKinematicsModel.load_from_checkpoint(best_path, map_location="cpu")
         evaluation = evaluate_split(best, dataset, "test", settings.eval)
+        validation = evaluate_split(best, dataset, "val", settings.eval)
         epoch_times = [m.value for m in mlflow.MlflowClient().get_metric_history(run.info.run_id, "epoch_time_s")]
+        best_score = checkpoints.best_model_score
         metrics = {
             **evaluation.metrics,
+            "val/best_loss": float(best_score) if best_score is not None else math.nan,
+            **{f"val/mse/{group}": value for group, value in validation.mse.items()},
             "test/epochs": float(trainer.current_epoch),
             "test/median_epoch_time_s": float(sorted(epoch_times)[len(epoch_times) // 2]) if epoch_times else math.nan,
         }

@@ -1,0 +1,314 @@
+"""``stewart-sweep``: Optuna studies over Hydra overrides, each trial one ``train(cfg)`` and one MLflow child run.
+
+    stewart-sweep sweeps/ablation_arch.yaml [--storage URL] [--workers N] [Hydra overrides …]
+
+A grid study puts every grid point (× seed) that has not completed into the
+study's queue, and workers claim queued trials one at a time through the
+storage, so each point runs exactly once however many workers or hosts share
+it. Rerunning the command resumes: completed points are skipped, failed and
+interrupted ones run again. A TPE study runs until it has `n_trials` complete.
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import json
+import logging
+import multiprocessing
+import sys
+import threading
+import warnings
+from collections.abc import Iterator, Mapping, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import mlflow
+import optuna
+import pandas as pd
+import yaml
+from optuna.trial import TrialState
+from optuna_integration import PyTorchLightningPruningCallback
+
+from stewart.config import PROJECT_ROOT, compose
+from stewart.provenance import usable_cores
+from stewart.tracking import LoggerSpec, run_tags
+from stewart.train import train
+
+log = logging.getLogger(__name__)
+# Heartbeats and stale-trial recovery are marked experimental in Optuna; the sweep relies on them knowingly.
+warnings.filterwarnings("ignore", category=optuna.exceptions.ExperimentalWarning)
+
+SAMPLERS = ("grid", "tpe")
+DEFAULT_STORAGE = f"sqlite:///{PROJECT_ROOT / 'optuna.db'}"
+_PARENT_ATTR = "mlflow_parent_run_id"
+_RUN_ATTR = "mlflow_run_id"
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    """One sweep file of sweeps/: what to vary, what to optimise, on top of which overrides."""
+
+    study: str
+    sampler: str
+    metric: str
+    direction: str = "minimize"
+    space: dict[str, Any] = field(default_factory=dict)  # override key -> list (grid) or {low, high, log|int}
+    overrides: tuple[str, ...] = ()
+    seeds: tuple[int, ...] = (0,)
+    n_trials: int | None = None  # TPE only
+    pruning: bool = False  # TPE only: median pruner on the metric monitored by Lightning
+    prune_monitor: str = "val/loss_pose"  # normalised pose MSE: comparable across loss weights
+
+    def __post_init__(self) -> None:
+        if self.sampler not in SAMPLERS:
+            raise ValueError(f"sweep sampler must be one of {SAMPLERS}, got {self.sampler!r}")
+        if self.direction not in ("minimize", "maximize"):
+            raise ValueError(f"sweep direction must be minimize or maximize, got {self.direction!r}")
+        if not self.space:
+            raise ValueError("sweep space is empty: name at least one override to vary")
+        if self.sampler == "grid":
+            for key, values in self.space.items():
+                if not isinstance(values, list | tuple) or not values:
+                    raise ValueError(f"grid sweep space {key!r} must be a non-empty list of values, got {values!r}")
+        elif not isinstance(self.n_trials, int) or self.n_trials < 1:
+            raise ValueError(f"a tpe sweep needs n_trials ≥ 1, got {self.n_trials!r}")
+
+    @classmethod
+    def load(cls, path: str | Path) -> SweepSpec:
+        """Read a sweep YAML file; an unknown key or a missing one is an error naming it."""
+        path = Path(path)
+        if not path.is_file():
+            raise FileNotFoundError(f"no sweep file {path}")
+        raw = yaml.safe_load(path.read_text())
+        if not isinstance(raw, dict):
+            raise ValueError(f"{path} must hold a mapping")
+        known = set(cls.__dataclass_fields__)
+        if unknown := sorted(set(raw) - known):
+            raise ValueError(f"{path}: unknown sweep key(s) {unknown}; expected a subset of {sorted(known)}")
+        try:
+            return cls(**{k: tuple(v) if k in ("overrides", "seeds") else v for k, v in raw.items()})
+        except TypeError as error:
+            raise ValueError(f"{path}: {error}") from None
+
+    def grid(self) -> list[dict[str, Any]]:
+        """Every grid point, seed included, in a fixed order."""
+        keys = list(self.space)
+        points = itertools.product(*(self.space[k] for k in keys), self.seeds)
+        return [dict(zip([*keys, "seed"], values, strict=True)) for values in points]
+
+
+def overrides_of(spec: SweepSpec, params: Mapping[str, Any], extra: Sequence[str]) -> list[str]:
+    """Hydra overrides of one trial: the sweep's base, the command line's, then the trial's own values."""
+    return [*spec.overrides, *extra, *(f"{key}={value}" for key, value in params.items())]
+
+
+def _suggest(trial: optuna.Trial, spec: SweepSpec) -> dict[str, Any]:
+    if spec.sampler == "grid":
+        params = {key: trial.suggest_categorical(key, list(values)) for key, values in spec.space.items()}
+        return params | {"seed": trial.suggest_categorical("seed", list(spec.seeds))}
+    params: dict[str, Any] = {}
+    for key, dist in spec.space.items():
+        if isinstance(dist, list):
+            params[key] = trial.suggest_categorical(key, dist)
+        elif dist.get("int"):
+            params[key] = trial.suggest_int(key, dist["low"], dist["high"], log=dist.get("log", False))
+        else:
+            params[key] = trial.suggest_float(key, dist["low"], dist["high"], log=dist.get("log", False))
+    return params | {"seed": trial.suggest_categorical("seed", list(spec.seeds))}
+
+
+def objective(trial: optuna.Trial, spec: SweepSpec, extra: Sequence[str], parent_run_id: str) -> float:
+    """Compose the trial's config, train it as a child run of the study's parent run, return the metric."""
+    params = _suggest(trial, spec)
+    cfg = compose(overrides_of(spec, params, extra))
+    callbacks = [PyTorchLightningPruningCallback(trial, monitor=spec.prune_monitor)] if spec.pruning else []
+    tags = {"mlflow.parentRunId": parent_run_id, "study": spec.study, "trial": str(trial.number)}
+    try:
+        metrics = train(cfg, callbacks=callbacks, tags=tags)
+    finally:
+        last = mlflow.last_active_run()
+        if last is not None and last.data.tags.get("study") == spec.study:
+            trial.set_user_attr(_RUN_ATTR, last.info.run_id)
+    if spec.metric not in metrics:
+        raise KeyError(f"metric {spec.metric!r} is not among the run's metrics: {sorted(metrics)}")
+    return metrics[spec.metric]
+
+
+def prepare(spec: SweepSpec, storage: str, extra: Sequence[str]) -> optuna.Study:
+    """Create or load the study once (before any worker starts), its MLflow parent run, and its queue."""
+    pruner = optuna.pruners.MedianPruner(n_warmup_steps=2) if spec.pruning else optuna.pruners.NopPruner()
+    study = optuna.create_study(
+        study_name=spec.study,
+        storage=open_storage(storage),
+        sampler=_sampler(spec),
+        pruner=pruner,
+        direction=spec.direction,
+        load_if_exists=True,
+    )
+    if _PARENT_ATTR not in study.user_attrs:
+        logger = LoggerSpec.from_config(compose(list(extra)).logger)
+        client = mlflow.MlflowClient(logger.uri)
+        parent = client.create_run(
+            logger.experiment_id(), run_name=spec.study, tags={"study": spec.study, **run_tags("sweep")}
+        )
+        client.log_text(parent.info.run_id, json.dumps(spec.__dict__, default=list, indent=2), "sweep.json")
+        study.set_user_attr(_PARENT_ATTR, parent.info.run_id)
+    if spec.sampler == "grid":
+        _queue_pending_points(study, spec)
+    return study
+
+
+def _queue_pending_points(study: optuna.Study, spec: SweepSpec) -> None:
+    """Fail trials whose worker died (stale heartbeat), then queue each grid point that no trial has
+    completed, is running or is waiting for."""
+    optuna.storages.fail_stale_trials(study)
+    keep = (TrialState.COMPLETE, TrialState.PRUNED, TrialState.WAITING, TrialState.RUNNING)
+    taken = {_key(t.params or t.system_attrs.get("fixed_params", {})) for t in study.get_trials(states=keep)}
+    for point in spec.grid():
+        if _key(point) not in taken:
+            study.enqueue_trial(point)
+
+
+def _key(params: Mapping[str, Any]) -> str:
+    return json.dumps(dict(params), sort_keys=True, default=str)
+
+
+def work(spec: SweepSpec, storage: str, extra: Sequence[str], threads: int | None = None) -> None:
+    """One worker: claim queued trials (grid) or ask new ones (TPE) until the study is done."""
+    rdb = open_storage(storage)
+    study = optuna.load_study(study_name=spec.study, storage=rdb, sampler=_sampler(spec))
+    parent = str(study.user_attrs[_PARENT_ATTR])
+    extra = [*extra, f"trainer.threads={threads}"] if threads else list(extra)
+    if spec.sampler == "tpe":
+        finished = (TrialState.COMPLETE, TrialState.PRUNED)
+        remaining = spec.n_trials - len(study.get_trials(deepcopy=False, states=finished))
+        if remaining > 0:  # at most that many attempts, so repeated failures cannot loop forever
+            study.optimize(
+                lambda t: objective(t, spec, extra, parent),
+                n_trials=remaining,
+                callbacks=[optuna.study.MaxTrialsCallback(spec.n_trials, states=finished), _report],
+                catch=(Exception,),
+            )
+        return
+    while (trial := _claim(study, rdb)) is not None:
+        with _heartbeat(rdb, trial._trial_id):
+            try:
+                value = objective(trial, spec, extra, parent)
+            except optuna.TrialPruned:
+                frozen = study.tell(trial, state=TrialState.PRUNED)
+            except Exception as error:
+                log.error("trial %d failed: %s: %s", trial.number, type(error).__name__, error)
+                frozen = study.tell(trial, state=TrialState.FAIL)
+            except BaseException:  # Ctrl-C: the point runs again on resume
+                study.tell(trial, state=TrialState.FAIL)
+                raise
+            else:
+                frozen = study.tell(trial, value)
+        _report(study, frozen)
+
+
+def _claim(study: optuna.Study, storage: optuna.storages.RDBStorage) -> optuna.Trial | None:
+    """Take one queued trial; the storage lets only one worker move it from WAITING to RUNNING."""
+    for waiting in study.get_trials(deepcopy=False, states=(TrialState.WAITING,)):
+        # FrozenTrial keeps the storage's id private; study.ask() would create a trial when it loses a race
+        if storage.set_trial_state_values(waiting._trial_id, TrialState.RUNNING):
+            return optuna.Trial(study, waiting._trial_id)
+    return None
+
+
+@contextmanager
+def _heartbeat(storage: optuna.storages.RDBStorage, trial_id: int) -> Iterator[None]:
+    """Record the trial's heartbeat while it runs, so a host that dies leaves a trial others can reclaim."""
+    stop = threading.Event()
+
+    def beat() -> None:
+        while not stop.wait(storage.get_heartbeat_interval() or 60):
+            storage.record_heartbeat(trial_id)
+
+    storage.record_heartbeat(trial_id)
+    thread = threading.Thread(target=beat, daemon=True)
+    thread.start()
+    try:
+        yield
+    finally:
+        stop.set()
+        thread.join()
+
+
+def _report(study: optuna.Study, trial: optuna.trial.FrozenTrial) -> None:
+    value = "" if trial.value is None else f" {trial.value:.6g}"
+    print(f"[{study.study_name}] trial {trial.number} {trial.state.name}{value} {trial.params}", flush=True)
+
+
+def _sampler(spec: SweepSpec) -> optuna.samplers.BaseSampler:
+    # grid trials come from the queue with fixed params; the sampler only matters for TPE
+    return optuna.samplers.TPESampler(seed=0) if spec.sampler == "tpe" else optuna.samplers.RandomSampler(seed=0)
+
+
+def open_storage(url: str) -> optuna.storages.RDBStorage:
+    """An Optuna RDB storage (sqlite, PostgreSQL, …) with heartbeats, so dead workers' trials are reclaimed."""
+    return optuna.storages.RDBStorage(url, heartbeat_interval=60, grace_period=180)
+
+
+def summary(study: optuna.Study) -> pd.DataFrame:
+    """One row a trial: number, state, value, params, MLflow run id."""
+    rows = [
+        {
+            "trial": t.number,
+            "state": t.state.name,
+            "value": t.value,
+            **t.params,
+            "mlflow_run": t.user_attrs.get(_RUN_ATTR),
+        }
+        for t in study.get_trials(deepcopy=False)
+    ]
+    return pd.DataFrame(rows).set_index("trial") if rows else pd.DataFrame()
+
+
+def run_sweep(
+    spec: SweepSpec, storage: str = DEFAULT_STORAGE, workers: int = 1, extra: Sequence[str] = ()
+) -> optuna.Study:
+    """Prepare the study, run `workers` processes on it, close its parent run; return the study."""
+    study = prepare(spec, storage, extra)
+    if workers == 1:
+        work(spec, storage, extra)
+    else:
+        threads = max(1, usable_cores() // workers)
+        context = multiprocessing.get_context("spawn")
+        processes = [context.Process(target=work, args=(spec, storage, list(extra), threads)) for _ in range(workers)]
+        for process in processes:
+            process.start()
+        for process in processes:
+            process.join()
+    study = optuna.load_study(study_name=spec.study, storage=open_storage(storage))
+    states = {t.state for t in study.get_trials(deepcopy=False)}
+    logger = LoggerSpec.from_config(compose(list(extra)).logger)
+    status = "FINISHED" if states <= {TrialState.COMPLETE, TrialState.PRUNED} else "FAILED"
+    mlflow.MlflowClient(logger.uri).set_terminated(str(study.user_attrs[_PARENT_ATTR]), status)
+    return study
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(
+        prog="stewart-sweep", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("sweep", type=Path, help="a sweep file, e.g. sweeps/ablation_arch.yaml")
+    parser.add_argument("--storage", default=DEFAULT_STORAGE, help=f"Optuna storage URL (default {DEFAULT_STORAGE})")
+    parser.add_argument("--workers", type=int, default=1, help="worker processes on this host")
+    parser.add_argument("overrides", nargs="*", help="Hydra overrides for every trial, e.g. trainer.max_epochs=50")
+    args = parser.parse_args(argv)
+    if args.workers < 1:
+        parser.error("--workers must be at least 1")
+    spec = SweepSpec.load(args.sweep)
+    study = run_sweep(spec, args.storage, args.workers, args.overrides)
+    print(summary(study).to_string())
+    print(f"optuna-dashboard {args.storage}  # browse the study; MLflow parent run {study.user_attrs[_PARENT_ATTR]}")
+    if any(t.state == TrialState.FAIL for t in study.get_trials(deepcopy=False)):
+        sys.exit(1)
+
+
+if __name__ == "__main__":
+    main()

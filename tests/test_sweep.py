@@ -1,0 +1,132 @@
+"""Sweeps: sweep files, exactly-once grid points with several workers, resume, failures, MLflow nesting, TPE."""
+
+from pathlib import Path
+
+import mlflow
+import optuna
+import pytest
+import yaml
+from optuna.trial import TrialState
+
+from stewart.sweep import SweepSpec, open_storage, run_sweep
+
+SWEEPS = Path(__file__).resolve().parent.parent / "sweeps"
+
+
+@pytest.fixture
+def store(tmp_path):
+    return [
+        "experiment=smoke",
+        f"logger.tracking_uri=sqlite:///{tmp_path / 'mlflow.db'}",
+        f"logger.artifact_location={tmp_path / 'artifacts'}",
+        f"data.cache_dir={tmp_path / 'cache'}",
+    ]
+
+
+def tiny_grid(tmp_path, **changes):
+    raw = {
+        "study": "tiny",
+        "sampler": "grid",
+        "metric": "val/best_loss",
+        "space": {"model.hidden_size": [4, 6]},
+        "seeds": [0],
+    } | changes
+    path = tmp_path / "tiny.yaml"
+    path.write_text(yaml.safe_dump(raw))
+    return SweepSpec.load(path)
+
+
+def trials(storage, name="tiny"):
+    return optuna.load_study(study_name=name, storage=open_storage(storage)).get_trials()
+
+
+def test_committed_sweep_files_load_with_the_papers_grids():
+    arch = SweepSpec.load(SWEEPS / "ablation_arch.yaml")
+    assert len(arch.grid()) == 4 * 2 * 3
+    loss = SweepSpec.load(SWEEPS / "ablation_loss.yaml")
+    assert {p["loss"] for p in loss.grid()} == {"A", "B", "C", "D"}
+    assert len(loss.grid()) == 12
+    search = SweepSpec.load(SWEEPS / "search.yaml")
+    assert search.sampler == "tpe"
+    assert search.pruning
+
+
+@pytest.mark.parametrize(
+    ("changes", "message"),
+    [
+        ({"sampler": "random"}, "sampler"),
+        ({"space": {}}, "space is empty"),
+        ({"space": {"model.hidden_size": 4}}, "non-empty list"),
+        ({"colour": "red"}, "unknown sweep key"),
+        ({"sampler": "tpe"}, "n_trials"),
+    ],
+)
+def test_bad_sweep_files_are_rejected(tmp_path, changes, message):
+    with pytest.raises(ValueError, match=message):
+        tiny_grid(tmp_path, **changes)
+
+
+def test_two_workers_run_every_grid_point_exactly_once_as_mlflow_children(tmp_path, store):
+    storage = f"sqlite:///{tmp_path / 'optuna.db'}"
+    spec = tiny_grid(tmp_path, space={"model.hidden_size": [4, 5, 6]})
+    study = run_sweep(spec, storage, workers=2, extra=store)
+    done = [t for t in trials(storage) if t.state == TrialState.COMPLETE]
+    assert sorted(t.params["model.hidden_size"] for t in done) == [4, 5, 6]
+    assert len(trials(storage)) == 3
+    mlflow.set_tracking_uri(f"sqlite:///{tmp_path / 'mlflow.db'}")
+    parent = study.user_attrs["mlflow_parent_run_id"]
+    children = mlflow.search_runs(experiment_names=["stewart"], filter_string=f"tags.mlflow.parentRunId = '{parent}'")
+    assert sorted(children["tags.trial"].astype(int)) == [t.number for t in done]
+    assert set(children["tags.study"]) == {"tiny"}
+    assert {t.user_attrs["mlflow_run_id"] for t in done} == set(children.run_id)
+    assert mlflow.get_run(parent).info.status == "FINISHED"
+
+
+def test_rerunning_resumes_and_failed_points_run_again(tmp_path, store):
+    storage = f"sqlite:///{tmp_path / 'optuna.db'}"
+    spec = tiny_grid(tmp_path, space={"model.hidden_size": [4, 0]})  # 0 is invalid: that trial fails
+    run_sweep(spec, storage, extra=store)
+    first = trials(storage)
+    assert sorted(t.state.name for t in first) == ["COMPLETE", "FAIL"]
+    run_sweep(spec, storage, extra=store)
+    second = trials(storage)
+    assert len(second) == 3  # only the failed point ran again
+    assert [t.params["model.hidden_size"] for t in second if t.state == TrialState.COMPLETE] == [4]
+    mlflow.set_tracking_uri(f"sqlite:///{tmp_path / 'mlflow.db'}")
+    runs = mlflow.search_runs(
+        experiment_names=["stewart"], filter_string="tags.study = 'tiny' and tags.experiment_preset = 'smoke'"
+    )
+    assert len(runs) == 1  # the invalid config never started a child run
+
+
+def test_a_trial_that_raises_in_training_is_failed_in_optuna_and_mlflow(tmp_path, store):
+    storage = f"sqlite:///{tmp_path / 'optuna.db'}"
+    spec = tiny_grid(tmp_path, space={"trainer.max_epochs": [2]}, metric="no/such/metric")
+    run_sweep(spec, storage, extra=store)
+    (trial,) = trials(storage)
+    assert trial.state == TrialState.FAIL
+    mlflow.set_tracking_uri(f"sqlite:///{tmp_path / 'mlflow.db'}")
+    assert mlflow.get_run(trial.user_attrs["mlflow_run_id"]).info.status == "FINISHED"  # training itself worked
+
+
+def test_tpe_with_pruning_runs_the_configured_number_of_trials(tmp_path, store):
+    storage = f"sqlite:///{tmp_path / 'optuna.db'}"
+    path = tmp_path / "tpe.yaml"
+    path.write_text(
+        yaml.safe_dump(
+            {
+                "study": "tpe",
+                "sampler": "tpe",
+                "metric": "val/mse/pose",
+                "n_trials": 2,
+                "pruning": True,
+                "space": {
+                    "model.hidden_size": {"low": 4, "high": 8, "int": True},
+                    "optim.lr": {"low": 1e-3, "high": 1e-2, "log": True},
+                },
+            }
+        )
+    )
+    run_sweep(SweepSpec.load(path), storage, extra=store)
+    finished = [t for t in trials(storage, "tpe") if t.state in (TrialState.COMPLETE, TrialState.PRUNED)]
+    assert len(finished) == 2
