@@ -1,5 +1,6 @@
 """Sweeps: sweep files, exactly-once grid points with several workers, resume, failures, MLflow nesting, TPE."""
 
+import os
 from pathlib import Path
 
 import mlflow
@@ -130,3 +131,18 @@ def test_tpe_with_pruning_runs_the_configured_number_of_trials(tmp_path, store):
     run_sweep(SweepSpec.load(path), storage, extra=store)
     finished = [t for t in trials(storage, "tpe") if t.state in (TrialState.COMPLETE, TrialState.PRUNED)]
     assert len(finished) == 2
+
+
+@pytest.mark.skipif(
+    not os.environ.get("STEWART_TEST_POSTGRES_URL"), reason="set STEWART_TEST_POSTGRES_URL (.ci/postgres)"
+)
+def test_two_workers_share_one_study_on_postgresql_and_run_each_point_once(tmp_path, store):
+    url = os.environ["STEWART_TEST_POSTGRES_URL"]
+    spec = tiny_grid(tmp_path, study=f"pg_{os.getpid()}_{tmp_path.name}", space={"model.hidden_size": [4, 5, 6, 7]})
+    try:
+        run_sweep(spec, url, workers=2, extra=store)
+        found = trials(url, spec.study)
+        assert sorted(t.params["model.hidden_size"] for t in found) == [4, 5, 6, 7]
+        assert all(t.state == TrialState.COMPLETE for t in found)
+    finally:
+        optuna.delete_study(study_name=spec.study, storage=url)
