@@ -140,7 +140,7 @@ def reference_run(arch: pd.DataFrame, run_id: str | None) -> pd.Series | None:
 
 
 def plot_validation_curves(runs: pd.DataFrame, path: Path) -> None:
-    """Validation loss against iteration for every cell of the architecture grid, one line a seed."""
+    """Validation loss against epoch for every cell of the architecture grid, one line a seed."""
     client = mlflow.MlflowClient()
     fig, ax = plt.subplots(figsize=(8, 5))
     cells = sorted(
@@ -151,15 +151,16 @@ def plot_validation_curves(runs: pd.DataFrame, path: Path) -> None:
     for colour, ((layers, units), index) in zip(colours, cells, strict=True):
         for k, run_id in enumerate(sorted(runs.loc[index, "run_id"])):
             history = sorted(client.get_metric_history(run_id, "val/loss"), key=lambda m: m.step)
+            epoch_at = {m.step: m.value for m in client.get_metric_history(run_id, "epoch")}
             ax.plot(
-                [m.step for m in history],
+                [epoch_at.get(m.step, math.nan) for m in history],
                 [m.value for m in history],
                 color=colour,
                 alpha=0.8,
                 label=f"{layers} × {units}" if k == 0 else None,
             )
     ax.set(
-        xlabel="iteration",
+        xlabel="epoch",
         ylabel="validation loss (eq. 3-8, normalised)",
         yscale="log",
         title="Validation loss by architecture",

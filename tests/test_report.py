@@ -43,6 +43,7 @@ def store(tmp_path):
                     }
                     for step in range(3):
                         client.log_metric(rid, "val/loss", 1e-2 / (step + 1), step=20 * step)
+                        client.log_metric(rid, "epoch", 6 * step, step=20 * step)
                     for key, value in metrics.items():
                         client.log_metric(rid, key, value)
                     for name in ("loss_curve.png", "pose.png", "velocity_acceleration.png"):

@@ -7,8 +7,10 @@ import mlflow
 import optuna
 import pytest
 import yaml
+from lightning.pytorch.callbacks import Callback
 from optuna.trial import TrialState
 
+from stewart import sweep as sweep_module
 from stewart.sweep import SweepSpec, open_storage, run_sweep
 
 SWEEPS = Path(__file__).resolve().parent.parent / "sweeps"
@@ -108,6 +110,23 @@ def test_a_trial_that_raises_in_training_is_failed_in_optuna_and_mlflow(tmp_path
     assert trial.state == TrialState.FAIL
     mlflow.set_tracking_uri(f"sqlite:///{tmp_path / 'mlflow.db'}")
     assert mlflow.get_run(trial.user_attrs["mlflow_run_id"]).info.status == "FINISHED"  # training itself worked
+
+
+def test_a_trial_whose_training_raises_is_failed_in_optuna_and_mlflow(tmp_path, store, monkeypatch):
+    class Explode(Callback):
+        def on_train_epoch_start(self, trainer, pl_module):
+            raise RuntimeError("boom")
+
+    real_train = sweep_module.train
+    monkeypatch.setattr(
+        sweep_module, "train", lambda cfg, callbacks, tags: real_train(cfg, [*callbacks, Explode()], tags)
+    )
+    storage = f"sqlite:///{tmp_path / 'optuna.db'}"
+    run_sweep(tiny_grid(tmp_path, space={"model.hidden_size": [4, 5]}), storage, extra=store)
+    found = trials(storage)
+    assert [t.state for t in found] == [TrialState.FAIL, TrialState.FAIL]  # the sweep went on after the first
+    mlflow.set_tracking_uri(f"sqlite:///{tmp_path / 'mlflow.db'}")
+    assert {mlflow.get_run(t.user_attrs["mlflow_run_id"]).info.status for t in found} == {"FAILED"}
 
 
 def test_tpe_with_pruning_runs_the_configured_number_of_trials(tmp_path, store):
