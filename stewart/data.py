@@ -151,6 +151,17 @@ class Normaliser:
         span = self._span
         return (y + (span > 0)) * (span / 2.0) + self.minimum
 
+    def affine(self) -> tuple[np.ndarray, np.ndarray]:
+        """(scale, shift) with transform(x) = x * scale + shift, for compiled code."""
+        span = self._span
+        scale = np.divide(2.0, span, out=np.zeros_like(span), where=span > 0)
+        return scale, -self.minimum * scale - (span > 0)
+
+    def inverse_affine(self) -> tuple[np.ndarray, np.ndarray]:
+        """(scale, shift) with inverse(y) = y * scale + shift."""
+        span = self._span
+        return span / 2.0, (span > 0) * (span / 2.0) + self.minimum
+
     def to_dict(self) -> dict[str, list[float]]:
         """Plain lists, for checkpoints and JSON."""
         return {"minimum": self.minimum.tolist(), "maximum": self.maximum.tolist()}

@@ -16,7 +16,7 @@ from stewart.data import Normaliser
 from stewart.kinematics import Platform
 from stewart.metrics import GROUPS
 
-MODELS = ("lstm",)
+MODELS = ("lstm", "mlp")
 
 
 @dataclass(frozen=True)
@@ -25,10 +25,10 @@ class ModelSpec(GroupConfig):
 
     group: ClassVar[str] = "model"
 
-    name: str = "lstm"
-    num_layers: int = 3  # Table 2
+    name: str = "lstm"  # lstm: the paper's; mlp: a static per-step baseline (refs. 23-25)
+    num_layers: int = 3  # Table 2 (for mlp: hidden layers)
     hidden_size: int = 32  # Table 2
-    dropout: float = 0.0  # between LSTM layers; the paper uses none
+    dropout: float = 0.0  # between layers; the paper uses none
 
     def __post_init__(self) -> None:
         if self.name not in MODELS:
@@ -89,9 +89,27 @@ class LSTMRegressor(nn.Module):
         return self.head(hidden)
 
 
+class MLPRegressor(nn.Module):
+    """A static map applied at every step on its own: (B, T, 18) -> (B, T, 18), no memory of the past."""
+
+    def __init__(self, spec: ModelSpec, n_inputs: int = 18, n_outputs: int = 18) -> None:
+        super().__init__()
+        layers: list[nn.Module] = []
+        width = n_inputs
+        for _ in range(spec.num_layers):
+            layers += [nn.Linear(width, spec.hidden_size), nn.Tanh()]
+            if spec.dropout:
+                layers.append(nn.Dropout(spec.dropout))
+            width = spec.hidden_size
+        self.body = nn.Sequential(*layers, nn.Linear(width, n_outputs))
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.body(x)
+
+
 def build_network(spec: ModelSpec) -> nn.Module:
     """The network `spec` names."""
-    return LSTMRegressor(spec)
+    return MLPRegressor(spec) if spec.name == "mlp" else LSTMRegressor(spec)
 
 
 def weighted_loss(prediction: torch.Tensor, target: torch.Tensor, weights: LossWeights) -> dict[str, torch.Tensor]:

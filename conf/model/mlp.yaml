@@ -1,0 +1,6 @@
+# A static per-step baseline (the paper's refs. 23–25 made concrete): the same 18 inputs and 18 outputs
+# at each step, no memory. 18→128→128→18 has 21k parameters, about the 3 × 32 LSTM's 24k.
+name: mlp
+num_layers: 2      # hidden layers
+hidden_size: 128
+dropout: 0.0

@@ -1,0 +1,255 @@
+"""Forward-kinematics solvers behind one small interface: learned, Newton-Raphson, and the hybrid of both.
+
+Each takes leg lengths, rates and accelerations (m, m/s, m/s²) and returns pose,
+pose rate and pose acceleration in the target channels of :mod:`stewart.data`.
+``predict`` works on whole sequences (N, T, 6); ``stream()`` returns a stepper
+whose ``step(L, dL, ddL)`` solves ONE time step, (6,) each, carrying its state.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from stewart import _fk_jit as jit
+from stewart.evaluate import load_model
+from stewart.kinematics import Platform, forward_kinematics, inverse_kinematics, pose_rates
+from stewart.model import ForwardKinematicsModel, LSTMRegressor, MLPRegressor
+from stewart.tracking import LoggerSpec
+
+Triple = tuple[np.ndarray, np.ndarray, np.ndarray]
+
+
+def _inputs(lengths: np.ndarray, rates: np.ndarray, accels: np.ndarray) -> np.ndarray:
+    """Concatenate (…, 6) leg arrays into the 18 input channels, rejecting NaN, inf and wrong shapes."""
+    parts = [np.asarray(a, dtype=np.float64) for a in (lengths, rates, accels)]
+    for name, part in zip(("lengths", "length_rates", "length_accels"), parts, strict=True):
+        if part.ndim == 0 or part.shape[-1] != 6:
+            raise ValueError(f"{name} must have shape (..., 6), got {part.shape}")
+        if not np.isfinite(part).all():
+            raise ValueError(f"{name} contains NaN or inf")
+    if not parts[0].shape == parts[1].shape == parts[2].shape:
+        raise ValueError(f"leg arrays differ in shape: {[p.shape for p in parts]}")
+    return np.concatenate(parts, axis=-1)
+
+
+def _split(y: np.ndarray) -> Triple:
+    return y[..., :6], y[..., 6:12], y[..., 12:18]
+
+
+class LearnedFK:
+    """A trained network (LSTM or MLP) as a forward-kinematics solver; no initial value needed."""
+
+    def __init__(self, model: ForwardKinematicsModel) -> None:
+        self.model = model.eval()
+        self.platform: Platform = model.platform
+
+    @classmethod
+    def load(cls, reference: str, logger: LoggerSpec | None = None) -> LearnedFK:
+        """From an MLflow run id (its best checkpoint) or a checkpoint path."""
+        return cls(load_model(reference, logger or LoggerSpec()))
+
+    def predict(self, lengths: np.ndarray, length_rates: np.ndarray, length_accels: np.ndarray) -> Triple:
+        """Whole sequences (N, T, 6) each, from a zero state -> pose, rate, acceleration (N, T, 6) each."""
+        return _split(self.model.predict_physical(_inputs(lengths, length_rates, length_accels)))
+
+    def stream(self, fast: bool = True) -> FastStepper | TorchStepper:
+        """A stepper from a zero state: compiled over the trained weights (`fast`), or eager torch."""
+        return FastStepper(self.model) if fast else TorchStepper(self.model)
+
+
+class TorchStepper:
+    """One step at a time through the torch modules themselves: the eager baseline."""
+
+    def __init__(self, model: ForwardKinematicsModel) -> None:
+        self.model = model
+        self.network = model.network
+        self.state: tuple[torch.Tensor, torch.Tensor] | None = None
+        self.in_scale, self.in_shift = (torch.from_numpy(a).float() for a in model.input_normaliser.affine())
+        self.out_scale, self.out_shift = (torch.from_numpy(a).float() for a in model.target_normaliser.inverse_affine())
+
+    @torch.no_grad()
+    def step(self, lengths: np.ndarray, length_rates: np.ndarray, length_accels: np.ndarray) -> Triple:
+        x = torch.from_numpy(_inputs(lengths, length_rates, length_accels)).float() * self.in_scale + self.in_shift
+        x = x.reshape(1, 1, 18)
+        if isinstance(self.network, LSTMRegressor):
+            hidden, self.state = self.network.lstm(x, self.state)
+            y = self.network.head(hidden)
+        else:
+            y = self.network(x)
+        return _split((y.reshape(18) * self.out_scale + self.out_shift).double().numpy())
+
+
+class FastStepper:
+    """One step at a time in one compiled call over the trained weights (float64), with the LSTM state."""
+
+    def __init__(self, model: ForwardKinematicsModel) -> None:
+        network = model.network
+        self.in_scale, self.in_shift = model.input_normaliser.affine()
+        self.out_scale, self.out_shift = model.target_normaliser.inverse_affine()
+        self.y = np.empty(18)
+        if isinstance(network, LSTMRegressor):
+            self._lstm = True
+            lstm = network.lstm
+            n, hidden = lstm.num_layers, lstm.hidden_size
+            widths = [lstm.input_size] + [hidden] * (n - 1)
+            self.w_ih = np.zeros((n, 4 * hidden, max(widths)))
+            self.w_hh = np.empty((n, 4 * hidden, hidden))
+            self.bias = np.empty((n, 4 * hidden))
+            for layer in range(n):
+                self.w_ih[layer, :, : widths[layer]] = _numpy(getattr(lstm, f"weight_ih_l{layer}"))
+                self.w_hh[layer] = _numpy(getattr(lstm, f"weight_hh_l{layer}"))
+                self.bias[layer] = _numpy(getattr(lstm, f"bias_ih_l{layer}")) + _numpy(
+                    getattr(lstm, f"bias_hh_l{layer}")
+                )
+            self.widths = np.array(widths, dtype=np.int64)
+            self.head_w, self.head_b = _numpy(network.head.weight), _numpy(network.head.bias)
+            self.h, self.c = np.zeros((n, hidden)), np.zeros((n, hidden))
+            self.gates = np.empty(4 * hidden)
+        elif isinstance(network, MLPRegressor):
+            self._lstm = False
+            linears = [m for m in network.body if isinstance(m, torch.nn.Linear)]
+            hidden_layers, head = linears[:-1], linears[-1]
+            widths = [m.in_features for m in hidden_layers]
+            hidden = hidden_layers[0].out_features
+            self.weights = np.zeros((len(hidden_layers), hidden, max(widths)))
+            self.biases = np.empty((len(hidden_layers), hidden))
+            for k, layer in enumerate(hidden_layers):
+                self.weights[k, :, : widths[k]] = _numpy(layer.weight)
+                self.biases[k] = _numpy(layer.bias)
+            self.widths = np.array(widths, dtype=np.int64)
+            self.head_w, self.head_b = _numpy(head.weight), _numpy(head.bias)
+            self.a, self.b = np.empty(max(hidden, 18)), np.empty(hidden)
+        else:
+            raise TypeError(f"no fast path for {type(network).__name__}")
+
+    def reset(self) -> None:
+        """Back to the zero state of a new sequence."""
+        if self._lstm:
+            self.h[:] = 0.0
+            self.c[:] = 0.0
+
+    def step(self, lengths: np.ndarray, length_rates: np.ndarray, length_accels: np.ndarray) -> Triple:
+        x = _inputs(lengths, length_rates, length_accels)
+        if x.shape != (18,):
+            raise ValueError(f"a step takes three (6,) arrays, got inputs of shape {x.shape}")
+        if self._lstm:
+            jit.lstm_step(
+                x, self.in_scale, self.in_shift, self.w_ih, self.w_hh, self.bias, self.widths,
+                self.head_w, self.head_b, self.out_scale, self.out_shift, self.h, self.c, self.gates, self.y,
+            )  # fmt: skip
+        else:
+            jit.mlp_step(
+                x, self.in_scale, self.in_shift, self.weights, self.biases, self.widths,
+                self.head_w, self.head_b, self.out_scale, self.out_shift, self.a, self.b, self.y,
+            )  # fmt: skip
+        return _split(self.y.copy())
+
+
+def _numpy(parameter: torch.Tensor) -> np.ndarray:
+    return parameter.detach().cpu().double().numpy()
+
+
+@dataclass
+class NewtonFK:
+    """Newton-Raphson tracking (Table 10's set-up): each step starts from the previous pose; exact rates.
+
+    `initial_pose` (6,) is needed, as for any NR; home if not given.
+    """
+
+    platform: Platform
+    initial_pose: np.ndarray | None = None
+    tol: float = 1e-6  # Table 10
+    max_iter: int = 50  # Table 10
+
+    def stream(self) -> NewtonStepper:
+        start = self.platform.home_pose if self.initial_pose is None else np.asarray(self.initial_pose, dtype=float)
+        return NewtonStepper(self.platform, start.copy(), self.tol, self.max_iter)
+
+
+@dataclass
+class NewtonStepper:
+    """State: the last pose. ``converged`` and ``iterations`` describe the last step."""
+
+    platform: Platform
+    pose: np.ndarray
+    tol: float
+    max_iter: int
+    converged: bool = True
+    iterations: int = 0
+
+    def step(self, lengths: np.ndarray, length_rates: np.ndarray, length_accels: np.ndarray) -> Triple:
+        result = forward_kinematics(self.platform, lengths, self.pose, self.tol, self.max_iter)
+        self.converged, self.iterations = bool(result.converged), int(result.iterations)
+        self.pose = result.pose
+        if not self.converged:
+            raise ValueError(f"Newton-Raphson did not converge (residual {float(result.residual):.3g} m)")
+        rate, accel = pose_rates(self.platform, self.pose, length_rates, length_accels)
+        return self.pose.copy(), rate, accel
+
+
+@dataclass
+class HybridFK:
+    """The learned estimate seeds a few Newton-Raphson iterations, then exact rates: no initial value, exact.
+
+    If NR does not converge within `max_iter`, the step falls back to the learned
+    estimate and ``fallback`` says so.
+    """
+
+    learned: LearnedFK
+    tol: float = 1e-9
+    max_iter: int = 3
+
+    def stream(self) -> HybridStepper:
+        return HybridStepper(self.learned.platform, self.learned.stream(fast=True), self.tol, self.max_iter)
+
+
+@dataclass
+class HybridStepper:
+    """State: the learned stepper's. ``fallback`` and ``iterations`` describe the last step."""
+
+    platform: Platform
+    learned: FastStepper
+    tol: float
+    max_iter: int
+    fallback: bool = False
+    iterations: int = 0
+
+    def step(self, lengths: np.ndarray, length_rates: np.ndarray, length_accels: np.ndarray) -> Triple:
+        estimate = self.learned.step(lengths, length_rates, length_accels)
+        result = forward_kinematics(self.platform, lengths, estimate[0], self.tol, self.max_iter)
+        self.iterations = int(result.iterations)
+        self.fallback = not bool(result.converged)
+        if self.fallback:
+            return estimate
+        rate, accel = pose_rates(self.platform, result.pose, length_rates, length_accels)
+        return result.pose, rate, accel
+
+
+@dataclass(frozen=True)
+class ColdStart:
+    """Newton-Raphson started from home on each sample: how often, how fast, and how often wrongly it converges."""
+
+    samples: int
+    converged_rate: float
+    mean_iterations: float  # over converged samples
+    wrong_solution_rate: float  # converged, but to a pose other than the true one (error > `wrong_above`)
+
+
+def cold_start(
+    platform: Platform, poses: np.ndarray, tol: float = 1e-6, max_iter: int = 50, wrong_above: float = 1e-4
+) -> ColdStart:
+    """Cold-start statistics of NR from the home pose on true poses (n, 6): it needs no tracking history."""
+    result = forward_kinematics(platform, inverse_kinematics(platform, poses), platform.home_pose, tol, max_iter)
+    converged = result.converged
+    wrong = converged & (np.abs(result.pose - poses).max(axis=-1) > wrong_above)
+    n = len(poses)
+    return ColdStart(
+        samples=n,
+        converged_rate=float(converged.mean()),
+        mean_iterations=float(result.iterations[converged].mean()) if converged.any() else math.nan,
+        wrong_solution_rate=float(wrong.mean()),
+    )

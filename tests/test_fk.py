@@ -1,0 +1,120 @@
+"""FK solvers: the stepper equals the sequence prediction, the fast path equals torch, NR tracks exactly,
+the hybrid is exact from a learned estimate, cold-start statistics are right, and the MLP trains."""
+
+import mlflow
+import numpy as np
+import pytest
+
+from stewart.config import compose
+from stewart.data import build_dataset
+from stewart.fk import HybridFK, LearnedFK, NewtonFK, cold_start
+from stewart.kinematics import Platform, leg_rates
+from stewart.model import ForwardKinematicsModel
+from stewart.settings import Settings
+from stewart.tracking import LoggerSpec
+from stewart.train import train
+
+
+@pytest.fixture(scope="module")
+def smoke_dataset(tmp_path_factory):
+    cfg = compose(["experiment=smoke", f"data.cache_dir={tmp_path_factory.mktemp('cache')}"])
+    settings = Settings.from_config(cfg)
+    return settings, build_dataset(settings.platform, settings.trajectory, settings.data, settings.seed)
+
+
+def untrained(smoke_dataset, **model):
+    settings, dataset = smoke_dataset
+    spec = settings.model.__class__(**{**settings.model.__dict__, **model})
+    return ForwardKinematicsModel.create(
+        spec, settings.loss, settings.optim, dataset.input_normaliser, dataset.target_normaliser, settings.platform
+    )
+
+
+def test_input_channels_are_checked():
+    stepper = NewtonFK(Platform()).stream()
+    with pytest.raises(ValueError, match="NaN or inf"):
+        stepper.step(np.full(6, np.nan), np.zeros(6), np.zeros(6))
+    with pytest.raises(ValueError, match=r"\(\.\.\., 6\)"):
+        NewtonFK(Platform()).stream().step(np.zeros(5), np.zeros(6), np.zeros(6))
+
+
+@pytest.mark.parametrize(
+    "model", [{"name": "lstm", "num_layers": 3, "hidden_size": 8}, {"name": "mlp", "num_layers": 2, "hidden_size": 16}]
+)
+def test_streaming_steps_equal_the_sequence_prediction_and_torch(smoke_dataset, model):
+    _, dataset = smoke_dataset
+    learned = LearnedFK(untrained(smoke_dataset, **model))
+    inputs, _ = dataset.fetch(dataset.splits["test"][:1])
+    legs = (inputs[0, :, :6], inputs[0, :, 6:12], inputs[0, :, 12:])
+    whole = np.concatenate(learned.predict(*(x[None] for x in legs)), axis=-1)[0]
+    for fast in (True, False):
+        stepper = learned.stream(fast=fast)
+        steps = np.stack([np.concatenate(stepper.step(*(x[k] for x in legs))) for k in range(len(inputs[0]))])
+        np.testing.assert_allclose(steps, whole, rtol=0, atol=1e-5 * np.abs(whole).max())
+
+
+def test_newton_tracking_recovers_ground_truth(platform):
+    t = np.arange(300)[:, None] * 0.02
+    amplitude = np.array([0.1, 0.1, 0.1, *np.deg2rad([15.0] * 3)])
+    w = 2 * np.pi * 0.07
+    truth = platform.home_pose + amplitude * np.sin(w * t + np.arange(6))
+    rate, accel = amplitude * w * np.cos(w * t + np.arange(6)), -amplitude * w**2 * np.sin(w * t + np.arange(6))
+    legs = leg_rates(platform, truth, rate, accel)
+    stepper = NewtonFK(platform, initial_pose=truth[0], tol=1e-12).stream()
+    out = [stepper.step(*(x[k] for x in legs)) for k in range(len(truth))]
+    for got, want in zip((np.stack([o[i] for o in out]) for i in range(3)), (truth, rate, accel), strict=True):
+        assert np.abs(got - want).max() <= 1e-9
+
+
+def test_newton_says_when_it_cannot_converge(platform):
+    stepper = NewtonFK(platform).stream()
+    with pytest.raises(ValueError, match="did not converge"):
+        stepper.step(np.full(6, 0.01), np.zeros(6), np.zeros(6))
+    assert not stepper.converged
+
+
+def test_the_hybrid_is_exact_from_the_learned_estimate(tmp_path, smoke_dataset):
+    store = [f"logger.tracking_uri=sqlite:///{tmp_path / 'mlflow.db'}", f"logger.artifact_location={tmp_path / 'a'}"]
+    cfg = compose(["experiment=smoke", *store, f"data.cache_dir={tmp_path / 'cache'}"])
+    train(cfg)
+    run_id = mlflow.last_active_run().info.run_id
+    learned = LearnedFK.load(run_id, LoggerSpec.from_config(cfg.logger))
+    _, dataset = smoke_dataset
+    inputs, targets = dataset.fetch(dataset.splits["test"][:1])
+    hybrid = HybridFK(learned, tol=1e-10, max_iter=3).stream()
+    steps, fallback = [], []
+    for k in range(inputs.shape[1]):
+        steps.append(hybrid.step(inputs[0, k, :6], inputs[0, k, 6:12], inputs[0, k, 12:]))
+        fallback.append(hybrid.fallback)
+    exact = ~np.array(fallback)
+    assert exact.mean() >= 0.8  # a barely trained network: only its start-up transient is too far off
+    pose = np.stack([s[0] for s in steps])
+    assert np.abs(pose[exact] - targets[0, exact, :6]).max() <= 1e-8
+    learned_pose = learned.predict(inputs[..., :6], inputs[..., 6:12], inputs[..., 12:])[0][0]
+    assert np.abs(learned_pose - targets[0, :, :6]).max() > 1e-4  # the network alone is far from exact
+
+
+def test_the_hybrid_falls_back_and_flags_it_when_nr_fails(smoke_dataset):
+    learned = LearnedFK(untrained(smoke_dataset))
+    stepper = HybridFK(learned, max_iter=1, tol=1e-14).stream()
+    pose, _, _ = stepper.step(np.full(6, 2.2), np.zeros(6), np.zeros(6))
+    assert stepper.fallback
+    assert pose.shape == (6,)
+
+
+def test_cold_start_statistics_on_a_case_with_a_known_answer():
+    platform = Platform()
+    home = platform.home_pose
+    near = home + np.array([0.01, 0, 0, 0, 0, 0])
+    # far below the base: NR from home converges to the mirror image above it, a wrong solution
+    mirror = home * np.array([1, 1, -1, 1, 1, 1])
+    stats = cold_start(platform, np.stack([near, near, mirror, home]), tol=1e-10)
+    assert stats.samples == 4
+    assert stats.converged_rate == 1.0
+    assert stats.wrong_solution_rate == pytest.approx(0.25)
+
+
+def test_the_mlp_baseline_trains_on_the_smoke_experiment(tmp_path):
+    store = [f"logger.tracking_uri=sqlite:///{tmp_path / 'mlflow.db'}", f"logger.artifact_location={tmp_path / 'a'}"]
+    metrics = train(compose(["experiment=smoke", "model=mlp", *store, f"data.cache_dir={tmp_path / 'cache'}"]))
+    assert np.isfinite(metrics["test/rmse/x"])
