@@ -14,18 +14,30 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Protocol
 
+import mlflow
 import numpy as np
+import pandas as pd
+import torch
 
 from stewart.config import compose
 from stewart.data import DataSpec, build_dataset
-from stewart.kinematics import Platform, forward_kinematics, inverse_kinematics, leg_rates
+from stewart.fk import HybridFK, LearnedFK, NewtonFK, cold_start
+from stewart.kinematics import Platform, forward_kinematics, inverse_kinematics, leg_rates, pose_rates
 from stewart.paper import TABLE_10_MS
 from stewart.provenance import report_header
+from stewart.report import markdown
+from stewart.settings import Settings
+from stewart.tracking import LoggerSpec, stored_config
 from stewart.trajectories import SineTrajectories
 
 PAPER_NR_STEP_MS = TABLE_10_MS["newton_raphson"]  # previous pose as initial value
 DT = 0.02  # s, the paper's time step (§3.2)
+
+
+class Stepper(Protocol):
+    def step(self, lengths: np.ndarray, length_rates: np.ndarray, length_accels: np.ndarray) -> tuple: ...
 
 
 @dataclass(frozen=True)
@@ -162,6 +174,121 @@ def data_rows(overrides: Sequence[str]) -> list[Row]:
     ]
 
 
+def _latency_us(stepper: Stepper, inputs: np.ndarray) -> tuple[float, float]:
+    """Median and p99 µs of one step over a trajectory (T, 18), the stepper's state carried along."""
+    times = np.empty(len(inputs))
+    for k, x in enumerate(inputs):
+        legs = (x[:6], x[6:12], x[12:])
+        t0 = time.perf_counter_ns()
+        stepper.step(*legs)
+        times[k] = time.perf_counter_ns() - t0
+    return float(np.median(times)) / 1e3, float(np.percentile(times, 99)) / 1e3
+
+
+def _pose_errors(truth: np.ndarray, pose: np.ndarray) -> tuple[float, float, float, float]:
+    """Position RMSE and Max Error (m), attitude RMSE and Max Error (deg), over (…, 6) poses."""
+    error = pose - truth
+    position, attitude = error[..., :3], np.rad2deg(error[..., 3:6])
+    return (
+        float(np.sqrt(np.mean(position**2))),
+        float(np.abs(position).max()),
+        float(np.sqrt(np.mean(attitude**2))),
+        float(np.abs(attitude).max()),
+    )
+
+
+def latest_run(logger: LoggerSpec, filter_string: str) -> str:
+    """The newest finished run matching `filter_string`; a clear error if there is none."""
+    mlflow.set_tracking_uri(logger.uri)
+    found = mlflow.search_runs(
+        search_all_experiments=True,
+        filter_string=f"{filter_string} and attributes.status = 'FINISHED'",
+        order_by=["attributes.start_time DESC"],
+        max_results=1,
+    )
+    if found.empty:
+        raise LookupError(f"no finished run with {filter_string} in {logger.uri}: train one with stewart-train")
+    return str(found.run_id.iloc[0])
+
+
+def realtime_table(lstm_run: str, mlp_run: str, logger: LoggerSpec) -> pd.DataFrame:
+    """Table 10, extended: latency, throughput, test pose accuracy and cold start of each FK method."""
+    lstm, mlp = LearnedFK.load(lstm_run, logger), LearnedFK.load(mlp_run, logger)
+    settings = Settings.from_config(stored_config(logger, lstm_run))
+    platform = settings.platform
+    dataset = build_dataset(platform, settings.trajectory, settings.data, settings.seed)
+    inputs, targets = dataset.fetch(dataset.splits["test"])
+    legs = (inputs[..., :6], inputs[..., 6:12], inputs[..., 12:])
+    truth = targets[..., :6]
+    n_steps = inputs.shape[0] * inputs.shape[1]
+    first = inputs[0]
+    newton = NewtonFK(platform, initial_pose=truth[0, 0])
+    warm = settings.eval.first_step(0, settings.data.dt)  # accuracy after the pose warm-up, as Table 7
+
+    def batched_newton() -> np.ndarray:
+        # tracking in a batch: each step from the true previous pose (the first from its own truth)
+        start = np.concatenate([truth[:, :1], truth[:, :-1]], axis=1)
+        fk = forward_kinematics(platform, legs[0], start)
+        pose_rates(platform, fk.pose, legs[1], legs[2])
+        return fk.pose
+
+    def batched_hybrid() -> np.ndarray:
+        estimate = lstm.predict(*legs)[0]
+        fk = forward_kinematics(platform, legs[0], estimate, tol=1e-9, max_iter=3)
+        pose = np.where(fk.converged[..., None], fk.pose, estimate)
+        pose_rates(platform, pose, legs[1], legs[2])
+        return pose
+
+    cold = cold_start(platform, truth.reshape(-1, 6))
+    estimate = lstm.predict(*legs)[0]
+    seeded = forward_kinematics(platform, legs[0], estimate, tol=1e-9, max_iter=3)
+    fallback = 1.0 - float(seeded.converged.mean())
+    wrong = float(np.mean(seeded.converged & (np.abs(seeded.pose - truth).max(axis=-1) > 1e-4)))
+    transient = "none needed; a start-up transient"
+    methods = [
+        (
+            "Newton-Raphson (previous pose)",
+            newton.stream(),
+            batched_newton,
+            "yes",
+            f"from home: {cold.converged_rate:.1%} converge in {cold.mean_iterations:.1f} iterations, "
+            f"{cold.wrong_solution_rate:.1%} to a wrong solution",
+        ),
+        ("LSTM, eager torch", lstm.stream(fast=False), lambda: lstm.predict(*legs)[0], "no", transient),
+        ("LSTM, compiled step", lstm.stream(fast=True), lambda: lstm.predict(*legs)[0], "no", transient),
+        ("MLP (static), compiled step", mlp.stream(fast=True), lambda: mlp.predict(*legs)[0], "no", "none needed"),
+        (
+            "hybrid: LSTM + ≤ 3 NR",
+            HybridFK(lstm).stream(),
+            batched_hybrid,
+            "no",
+            f"none needed; {fallback:.1%} of steps fall back to the LSTM, {wrong:.1%} converge to a wrong solution",
+        ),
+    ]
+    rows = []
+    for name, stepper, batched, needs_initial, cold_text in methods:
+        median, p99 = _latency_us(stepper, first)
+        seconds = _median_seconds(batched, 3)
+        pose = batched()
+        pos_rmse, pos_max, att_rmse, att_max = _pose_errors(truth[:, warm:], pose[:, warm:])
+        rows.append(
+            {
+                "method": name,
+                "median step (µs)": f"{median:.1f}",
+                "p99 step (µs)": f"{p99:.1f}",
+                "batched (steps/s)": f"{n_steps / seconds:.3g}",
+                "position RMSE / Max after warm-up (mm)": f"{pos_rmse * 1e3:.3g} / {pos_max * 1e3:.3g}",
+                "attitude RMSE / Max after warm-up (deg)": f"{att_rmse:.3g} / {att_max:.3g}",
+                "initial value": needs_initial,
+                "cold start": cold_text,
+            }
+        )
+    gpu = "not measured: no CUDA device" if not torch.cuda.is_available() else torch.cuda.get_device_name(0)
+    table = pd.DataFrame(rows)
+    table.attrs["gpu"] = gpu
+    return table
+
+
 def markdown_table(rows: Sequence[Row]) -> str:
     """The rows as a Markdown table, values to 3 significant figures."""
     lines = ["| measurement | unit | figure | beside it | goal |", "|---|---|---|---|---|"]
@@ -177,23 +304,37 @@ def main(argv: Sequence[str] | None = None) -> None:
     kin.add_argument("--batch", type=int, default=1_000_000, help="samples in each batched call")
     kin.add_argument("--repeats", type=int, default=7, help="repeats behind each median")
     data = sub.add_parser("data", help="dataset generation: time, steps/s, peak memory")
-    for suite in (kin, data):
+    rt = sub.add_parser("realtime", help="Table 10: FK methods' step latency, throughput, accuracy, cold start")
+    rt.add_argument("--lstm", help="MLflow run id of the LSTM (default: the latest experiment=paper run)")
+    rt.add_argument("--mlp", help="MLflow run id of the MLP (default: the latest model=mlp run)")
+    for suite in (kin, data, rt):
         suite.add_argument("--out", type=Path, help="also write the table, with provenance, to this Markdown file")
         suite.add_argument("overrides", nargs="*", help="Hydra overrides, e.g. platform=paper data=paper_100k")
     args = parser.parse_args(argv)
 
+    extra: dict[str, str] = {}
     if args.suite == "kinematics":
         platform = Platform.from_config(compose(args.overrides).platform)
-        rows = kinematics_rows(platform, args.steps, args.batch, args.repeats)
+        table = markdown_table(kinematics_rows(platform, args.steps, args.batch, args.repeats))
         title, packages = "Kinematics benchmark", ("numpy", "numba")
-    else:
-        rows = data_rows(args.overrides or ["data=paper_100k"])
+    elif args.suite == "data":
+        table = markdown_table(data_rows(args.overrides or ["data=paper_100k"]))
         title, packages = "Data generation benchmark", ("numpy", "numba", "torch")
-    table = markdown_table(rows)
+    else:
+        logger = LoggerSpec.from_config(compose(args.overrides).logger)
+        lstm = args.lstm or latest_run(logger, "tags.experiment_preset = 'paper' and params.model.name = 'lstm'")
+        mlp = args.mlp or latest_run(logger, "params.model.name = 'mlp'")
+        frame = realtime_table(lstm, mlp, logger)
+        if args.out:
+            frame.to_csv(args.out.with_suffix(".csv"), index=False)
+        paper = ", ".join(f"{k} {v} ms" for k, v in TABLE_10_MS.items())
+        table = markdown(frame) + f"\nGPU: {frame.attrs['gpu']}. The paper's Table 10 (mean of 100 steps): {paper}.\n"
+        title, packages = "Real-time FK benchmark (Table 10, extended)", ("numpy", "numba", "torch")
+        extra = {"MLflow_run_ids": f"LSTM {lstm}, MLP {mlp}"}
     print(table)
     if args.out:
         command = " ".join(["python -m stewart.benchmark", *(argv if argv is not None else sys.argv[1:])])
-        header = report_header(title, packages=packages, command=f"`{command}`")
+        header = report_header(title, packages=packages, command=f"`{command}`", **extra)
         args.out.parent.mkdir(parents=True, exist_ok=True)
         tmp = args.out.with_suffix(args.out.suffix + ".tmp")
         tmp.write_text(header + "\n" + table)

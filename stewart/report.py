@@ -193,7 +193,8 @@ def plot_mse_vs_layers(runs: pd.DataFrame, path: Path) -> None:
     plt.close(fig)
 
 
-def _markdown(frame: pd.DataFrame) -> str:
+def markdown(frame: pd.DataFrame) -> str:
+    """A DataFrame as a Markdown table, cells as they print."""
     header = "| " + " | ".join(map(str, frame.columns)) + " |"
     rule = "|" + "---|" * len(frame.columns)
     body = ["| " + " | ".join(map(str, row)) + " |" for row in frame.itertuples(index=False)]
@@ -217,7 +218,7 @@ def build_report(studies: Sequence[str], out: Path, reference: str | None = None
                 " most likely its pose MSE, PAPER.md §3.4); test MSEs are physical (m², (m/s)², (m/s²)²) over the"
                 " 18 channels' groups; s/epoch is the median epoch on this CPU, validation included, against the"
                 " paper's RTX 3060.\n\n"
-                + _markdown(t3)
+                + markdown(t3)
                 + "\n![validation loss](validation_loss_by_cell.png)\n\n![MSE vs layers](mse_vs_layers.png)\n"
             )
         loss = runs.get("ablation_loss", pd.DataFrame())
@@ -225,7 +226,7 @@ def build_report(studies: Sequence[str], out: Path, reference: str | None = None
             t4 = table_4(loss)
             t4.to_csv(staging / "table4.csv", index=False)
             sections.append(
-                "## Table 4: loss weights\n\nPhysical test MSE per group, mean ± sd over seeds.\n\n" + _markdown(t4)
+                "## Table 4: loss weights\n\nPhysical test MSE per group, mean ± sd over seeds.\n\n" + markdown(t4)
             )
         ref = reference_run(arch, reference)
         if ref is not None:
@@ -242,7 +243,7 @@ def build_report(studies: Sequence[str], out: Path, reference: str | None = None
             sections.append(
                 f"## Tables 7–9: reference run {ref.run_id}\n\n3 × 32, weights B, seed 0. RMSE over all steps;"
                 " Max Error and phase delay after the warm-up (0.25 s pose, 0.5 s rates);"
-                " positions in m, angles in degrees.\n\n" + _markdown(t79) + "\n" + "\n\n".join(figures) + "\n"
+                " positions in m, angles in degrees.\n\n" + markdown(t79) + "\n" + "\n\n".join(figures) + "\n"
             )
             run_ids.append(str(ref.run_id))
         for frame in runs.values():

@@ -5,6 +5,7 @@ import mlflow
 import numpy as np
 import pytest
 
+from stewart.benchmark import latest_run, realtime_table
 from stewart.config import compose
 from stewart.data import build_dataset
 from stewart.fk import HybridFK, LearnedFK, NewtonFK, cold_start
@@ -118,3 +119,19 @@ def test_the_mlp_baseline_trains_on_the_smoke_experiment(tmp_path):
     store = [f"logger.tracking_uri=sqlite:///{tmp_path / 'mlflow.db'}", f"logger.artifact_location={tmp_path / 'a'}"]
     metrics = train(compose(["experiment=smoke", "model=mlp", *store, f"data.cache_dir={tmp_path / 'cache'}"]))
     assert np.isfinite(metrics["test/rmse/x"])
+
+
+def test_the_realtime_benchmark_measures_every_method(tmp_path):
+    store = [f"logger.tracking_uri=sqlite:///{tmp_path / 'mlflow.db'}", f"logger.artifact_location={tmp_path / 'a'}"]
+    for model in ("lstm", "mlp"):
+        train(compose(["experiment=smoke", f"model={model}", *store, f"data.cache_dir={tmp_path / 'cache'}"]))
+    logger = LoggerSpec(tracking_uri=f"sqlite:///{tmp_path / 'mlflow.db'}")
+    with pytest.raises(LookupError, match="no finished run"):
+        latest_run(logger, "params.model.name = 'gru'")
+    table = realtime_table(
+        latest_run(logger, "params.model.name = 'lstm'"), latest_run(logger, "params.model.name = 'mlp'"), logger
+    )
+    assert len(table) == 5
+    assert table.loc[0, "initial value"] == "yes"
+    assert (table["initial value"][1:] == "no").all()
+    assert all(float(v) > 0 for v in table["median step (µs)"])
