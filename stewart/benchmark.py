@@ -30,10 +30,11 @@ from stewart.provenance import report_header
 from stewart.report import markdown
 from stewart.settings import Settings
 from stewart.tracking import LoggerSpec, stored_config
-from stewart.trajectories import SineTrajectories
+from stewart.trajectories import SineTrajectories, draw, motion, time_grid
 
 PAPER_NR_STEP_MS = TABLE_10_MS["newton_raphson"]  # previous pose as initial value
 DT = 0.02  # s, the paper's time step (§3.2)
+TRAJECTORY_STEPS = 1000  # §3.2
 
 
 class Stepper(Protocol):
@@ -49,22 +50,6 @@ class Row:
     value: float
     reference: str
     goal: str
-
-
-def sine_motion(platform: Platform, rng: np.random.Generator, n: int, t: np.ndarray) -> tuple[np.ndarray, ...]:
-    """n random sinusoidal pose paths at the paper's largest ranges, path i sampled at times t[i].
-
-    Amplitudes up to 0.1 m and 15°, 0.025 … 0.075 Hz, random phase (§3.2).
-    t is (n, T) s. Returns pose, pose rate and pose acceleration, each (n, T, 6).
-    """
-    amplitude = rng.uniform(0.0, 1.0, (n, 1, 6)) * np.array([0.1, 0.1, 0.1, *np.deg2rad([15.0] * 3)])
-    omega = 2 * np.pi * rng.uniform(0.025, 0.075, (n, 1, 6))
-    angle = omega * t[..., None] + rng.uniform(0.0, 2 * np.pi, (n, 1, 6))
-    return (
-        platform.home_pose + amplitude * np.sin(angle),
-        amplitude * omega * np.cos(angle),
-        -amplitude * omega**2 * np.sin(angle),
-    )
 
 
 def naive_newton_raphson(
@@ -107,9 +92,13 @@ def _median_seconds(work: Callable[[], object], repeats: int) -> float:
 
 
 def kinematics_rows(platform: Platform, steps: int, batch: int, repeats: int, seed: int = 0) -> list[Row]:
-    """Time tracking NR at batch 1 (ours vs naive), batched NR, and IK + leg rates."""
-    rng = np.random.default_rng(seed)
-    poses = sine_motion(platform, rng, 1, np.arange(steps + 1)[None] * DT)[0][0]
+    """Time tracking NR at batch 1 (ours vs naive), batched NR, and IK + leg rates, on the paper's trajectories.
+
+    The batch is `batch` steps of whole 1000-step trajectories, each solved from the previous step's pose.
+    """
+    process = SineTrajectories()
+    single = draw(platform, process, steps + 1, DT, seed, np.array([0])).parameters
+    poses = motion(platform, single, time_grid(steps + 1, DT))[0][0]
     lengths = inverse_kinematics(platform, poses)
 
     def ours(target: np.ndarray, previous: np.ndarray) -> np.ndarray:
@@ -123,9 +112,13 @@ def kinematics_rows(platform: Platform, steps: int, batch: int, repeats: int, se
     naive_us = _per_call_us(naive, lengths[1:], poses[0], max(1, repeats // 3))
     tracked = forward_kinematics(platform, lengths[1:], poses[:-1])
 
-    when = rng.uniform(DT, 20.0, (batch, 1)) + np.array([-DT, 0.0])
-    q, qd, qdd = sine_motion(platform, rng, batch, when)
-    q_before, q_now, qd_now, qdd_now = (np.ascontiguousarray(x) for x in (q[:, 0], q[:, 1], qd[:, 1], qdd[:, 1]))
+    n_paths = max(1, batch // (TRAJECTORY_STEPS - 1))
+    params = draw(platform, process, TRAJECTORY_STEPS, DT, seed, np.arange(1, n_paths + 1)).parameters
+    q, qd, qdd = motion(platform, params, time_grid(TRAJECTORY_STEPS, DT))
+    q_before, q_now, qd_now, qdd_now = (
+        np.ascontiguousarray(x[:, :-1] if x is q else x[:, 1:]).reshape(-1, 6)[:batch] for x in (q, q, qd, qdd)
+    )
+    batch = len(q_now)
     l_now = inverse_kinematics(platform, q_now)
     nr_s = _median_seconds(lambda: forward_kinematics(platform, l_now, q_before), repeats)
     ik_s = _median_seconds(lambda: inverse_kinematics(platform, q_now), repeats)
