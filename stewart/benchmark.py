@@ -115,9 +115,12 @@ def kinematics_rows(platform: Platform, steps: int, batch: int, repeats: int, se
     n_paths = max(1, batch // (TRAJECTORY_STEPS - 1))
     params = draw(platform, process, TRAJECTORY_STEPS, DT, seed, np.arange(1, n_paths + 1)).parameters
     q, qd, qdd = motion(platform, params, time_grid(TRAJECTORY_STEPS, DT))
-    q_before, q_now, qd_now, qdd_now = (
-        np.ascontiguousarray(x[:, :-1] if x is q else x[:, 1:]).reshape(-1, 6)[:batch] for x in (q, q, qd, qdd)
-    )
+
+    def steps_of(x: np.ndarray) -> np.ndarray:
+        return np.ascontiguousarray(x.reshape(-1, 6)[:batch])
+
+    q_before = steps_of(q[:, :-1])  # each solve starts from the step before
+    q_now, qd_now, qdd_now = steps_of(q[:, 1:]), steps_of(qd[:, 1:]), steps_of(qdd[:, 1:])
     batch = len(q_now)
     l_now = inverse_kinematics(platform, q_now)
     nr_s = _median_seconds(lambda: forward_kinematics(platform, l_now, q_before), repeats)
