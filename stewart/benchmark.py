@@ -287,9 +287,11 @@ def realtime_table(lstm_run: str, mlp_run: str, logger: LoggerSpec) -> pd.DataFr
 
 def markdown_table(rows: Sequence[Row]) -> str:
     """The rows as a Markdown table, values to 3 significant figures."""
-    lines = ["| measurement | unit | figure | beside it | goal |", "|---|---|---|---|---|"]
-    lines += [f"| {r.measurement} | {r.unit} | {r.value:.3g} | {r.reference} | {r.goal} |" for r in rows]
-    return "\n".join(lines) + "\n"
+    frame = pd.DataFrame(
+        [(r.measurement, r.unit, f"{r.value:.3g}", r.reference, r.goal) for r in rows],
+        columns=["measurement", "unit", "figure", "beside it", "goal"],
+    )
+    return markdown(frame)
 
 
 def main(argv: Sequence[str] | None = None) -> None:
