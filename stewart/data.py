@@ -17,6 +17,7 @@ import logging
 import time
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 from typing import Any, ClassVar
 
@@ -401,15 +402,16 @@ class TrajectoryDataModule(L.LightningDataModule):
     def __init__(self, platform: Platform, process: SineTrajectories, spec: DataSpec, seed: int) -> None:
         super().__init__()
         self.platform, self.process, self.spec, self.seed = platform, process, spec, seed
-        self.dataset: Dataset | None = None
+
+    @cached_property
+    def dataset(self) -> Dataset:
+        """The dataset, built (or loaded from the cache) on first use."""
+        return build_dataset(self.platform, self.process, self.spec, self.seed)
 
     def setup(self, stage: str | None = None) -> None:
-        if self.dataset is None:
-            self.dataset = build_dataset(self.platform, self.process, self.spec, self.seed)
+        self.dataset  # noqa: B018 - build it here, before Lightning asks for loaders
 
     def _loader(self, split: str, shuffle: bool) -> DataLoader:
-        self.setup()
-        assert self.dataset is not None
         batches = SplitBatches(self.dataset, split)
         order = (
             RandomSampler(batches, generator=torch.Generator().manual_seed(self.seed))

@@ -54,9 +54,7 @@ def train(
         torch.set_num_threads(settings.trainer.threads)
     L.seed_everything(settings.seed, workers=True, verbose=False)
     datamodule = TrajectoryDataModule(settings.platform, settings.trajectory, settings.data, settings.seed)
-    datamodule.setup()
     dataset = datamodule.dataset
-    assert dataset is not None
     model = ForwardKinematicsModel.create(
         settings.model,
         settings.loss,

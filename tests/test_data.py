@@ -141,7 +141,6 @@ def test_trajectory_i_does_not_depend_on_the_dataset_size(platform):
 
 def test_loaders_yield_float32_normalised_whole_trajectories(platform, spec):
     module = TrajectoryDataModule(platform, SineTrajectories(), spec, seed=0)
-    module.setup()
     dataset = module.dataset
     batches = list(module.train_dataloader())
     assert [b[0].shape for b in batches] == [(4, 50, 18), (4, 50, 18)]
