@@ -8,7 +8,8 @@ from math import exp, tanh
 
 import numba as nb
 
-_jit = nb.njit(cache=True, nogil=True)
+# Reassociation lets LLVM vectorise the dot products; the result still matches torch (float32) to 1e-5.
+_jit = nb.njit(cache=True, nogil=True, fastmath={"reassoc", "contract"})
 
 
 @_jit
