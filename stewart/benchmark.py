@@ -170,14 +170,17 @@ def data_rows(overrides: Sequence[str]) -> list[Row]:
     ]
 
 
-def _latency_us(stepper: Stepper, inputs: np.ndarray) -> tuple[float, float]:
-    """Median and p99 µs of one step over a trajectory (T, 18), the stepper's state carried along."""
-    times = np.empty(len(inputs))
-    for k, x in enumerate(inputs):
-        legs = (x[:6], x[6:12], x[12:])
-        t0 = time.perf_counter_ns()
-        stepper.step(*legs)
-        times[k] = time.perf_counter_ns() - t0
+def _latency_us(stepper: Stepper, inputs: np.ndarray, repeats: int = 5) -> tuple[float, float]:
+    """Median and p99 µs of one step over a trajectory (T, 18), run `repeats` times, state carried along."""
+    x = inputs[0]
+    stepper.step(x[:6], x[6:12], x[12:])  # compile before timing
+    times = []
+    for _ in range(repeats):
+        for x in inputs:
+            legs = (x[:6], x[6:12], x[12:])
+            t0 = time.perf_counter_ns()
+            stepper.step(*legs)
+            times.append(time.perf_counter_ns() - t0)
     return float(np.median(times)) / 1e3, float(np.percentile(times, 99)) / 1e3
 
 
