@@ -264,6 +264,10 @@ def realtime_table(lstm_run: str, mlp_run: str, logger: LoggerSpec) -> pd.DataFr
             f"none needed; {fallback:.1%} of steps fall back to the LSTM, {wrong:.1%} converge to a wrong solution",
         ),
     ]
+    if torch.cuda.is_available():
+        on_gpu = LearnedFK(LearnedFK.load(lstm_run, logger).model.to("cuda"))
+        gpu_name = f"LSTM, eager torch on {torch.cuda.get_device_name(0)}"
+        methods.append((gpu_name, on_gpu.stream(fast=False), lambda: on_gpu.predict(*legs)[0], "no", transient))
     rows = []
     for name, stepper, batched, needs_initial, cold_text in methods:
         median, p99 = _latency_us(stepper, first)
@@ -282,7 +286,11 @@ def realtime_table(lstm_run: str, mlp_run: str, logger: LoggerSpec) -> pd.DataFr
                 "cold start": cold_text,
             }
         )
-    gpu = "not measured: no CUDA device" if not torch.cuda.is_available() else torch.cuda.get_device_name(0)
+    gpu = (
+        "not measured: no CUDA device"
+        if not torch.cuda.is_available()
+        else f"measured on {torch.cuda.get_device_name(0)}"
+    )
     table = pd.DataFrame(rows)
     table.attrs["gpu"] = gpu
     return table

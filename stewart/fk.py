@@ -62,25 +62,28 @@ class LearnedFK:
 
 
 class TorchStepper:
-    """One step at a time through the torch modules themselves: the eager baseline."""
+    """One step at a time through the torch modules themselves, on the model's device: the eager baseline."""
 
     def __init__(self, model: ForwardKinematicsModel) -> None:
         self.model = model
         self.network = model.network
         self.state: tuple[torch.Tensor, torch.Tensor] | None = None
-        self.in_scale, self.in_shift = (torch.from_numpy(a).float() for a in model.input_normaliser.affine())
-        self.out_scale, self.out_shift = (torch.from_numpy(a).float() for a in model.target_normaliser.inverse_affine())
+        device = model.device
+        self.in_scale, self.in_shift = (torch.from_numpy(a).float().to(device) for a in model.input_normaliser.affine())
+        self.out_scale, self.out_shift = (
+            torch.from_numpy(a).float().to(device) for a in model.target_normaliser.inverse_affine()
+        )
 
     @torch.no_grad()
     def step(self, lengths: np.ndarray, length_rates: np.ndarray, length_accels: np.ndarray) -> Triple:
-        x = torch.from_numpy(_inputs(lengths, length_rates, length_accels)).float() * self.in_scale + self.in_shift
-        x = x.reshape(1, 1, 18)
+        x = torch.from_numpy(_inputs(lengths, length_rates, length_accels)).float().to(self.in_scale.device)
+        x = (x * self.in_scale + self.in_shift).reshape(1, 1, 18)
         if isinstance(self.network, LSTMRegressor):
             hidden, self.state = self.network.lstm(x, self.state)
             y = self.network.head(hidden)
         else:
             y = self.network(x)
-        return _split((y.reshape(18) * self.out_scale + self.out_shift).double().numpy())
+        return _split((y.reshape(18) * self.out_scale + self.out_shift).double().cpu().numpy())
 
 
 class FastStepper:
