@@ -66,6 +66,17 @@ def machine_description() -> str:
     return f"{cpu_name()}, {usable_cores()} cores{memory}, {platform.system()} {platform.release()}"
 
 
+def gpu_description() -> str:
+    """The CUDA devices torch sees, or 'none'."""
+    try:
+        import torch  # optional here: kinematics uses this module without needing torch
+    except ImportError:
+        return "none (torch not installed)"
+    if not torch.cuda.is_available():
+        return "none"
+    return ", ".join(torch.cuda.get_device_name(k) for k in range(torch.cuda.device_count()))
+
+
 def versions(*packages: str) -> str:
     """'python 3.11.7, numpy 2.4.6, …' for the named installed packages."""
     found = [f"python {platform.python_version()}"]
@@ -84,6 +95,7 @@ def report_header(title: str, packages: tuple[str, ...] = (), **extra: str) -> s
         "",
         f"- date: {dt.datetime.now(dt.UTC).strftime('%Y-%m-%d %H:%M UTC')}",
         f"- machine: {machine_description()}",
+        f"- GPU: {gpu_description()}",
         f"- git commit: {git_state()}",
         f"- software: {versions(*packages)}",
     ]

@@ -6,7 +6,15 @@ from stewart.provenance import git_state, report_header
 def test_report_header_names_date_machine_commit_and_extras():
     header = report_header("Title", packages=("numpy",), command="`x`")
     assert header.startswith("# Title\n")
-    for field in ("- date: ", "- machine: ", "- git commit: ", "- software: python ", "numpy ", "- command: `x`"):
+    for field in (
+        "- date: ",
+        "- machine: ",
+        "- GPU: ",
+        "- git commit: ",
+        "- software: python ",
+        "numpy ",
+        "- command: `x`",
+    ):
         assert field in header
 
 
