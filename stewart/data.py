@@ -141,11 +141,15 @@ class Normaliser:
     def _span(self) -> np.ndarray:
         return self.maximum - self.minimum
 
+    @property
+    def _gain(self) -> np.ndarray:
+        """2 / span, and 0 for a constant channel."""
+        span = self._span
+        return np.divide(2.0, span, out=np.zeros_like(span), where=span > 0)
+
     def transform(self, x: np.ndarray) -> np.ndarray:
         """Physical (..., C) -> normalised (..., C)."""
-        span = self._span
-        gain = np.divide(2.0, span, out=np.zeros_like(span), where=span > 0)
-        return (x - self.minimum) * gain - (span > 0)
+        return (x - self.minimum) * self._gain - (self._span > 0)
 
     def inverse(self, y: np.ndarray) -> np.ndarray:
         """Normalised (..., C) -> physical (..., C)."""
@@ -154,9 +158,8 @@ class Normaliser:
 
     def affine(self) -> tuple[np.ndarray, np.ndarray]:
         """(scale, shift) with transform(x) = x * scale + shift, for compiled code."""
-        span = self._span
-        scale = np.divide(2.0, span, out=np.zeros_like(span), where=span > 0)
-        return scale, -self.minimum * scale - (span > 0)
+        scale = self._gain
+        return scale, -self.minimum * scale - (self._span > 0)
 
     def inverse_affine(self) -> tuple[np.ndarray, np.ndarray]:
         """(scale, shift) with inverse(y) = y * scale + shift."""

@@ -16,7 +16,7 @@ import torch
 
 from stewart import _fk_jit as jit
 from stewart.evaluate import load_model
-from stewart.kinematics import Platform, forward_kinematics, inverse_kinematics, pose_rates
+from stewart.kinematics import Platform, as_rows, forward_kinematics, inverse_kinematics, pose_rates
 from stewart.model import ForwardKinematicsModel, LSTMRegressor, MLPRegressor
 from stewart.tracking import LoggerSpec
 
@@ -24,16 +24,9 @@ Triple = tuple[np.ndarray, np.ndarray, np.ndarray]
 
 
 def _inputs(lengths: np.ndarray, rates: np.ndarray, accels: np.ndarray) -> np.ndarray:
-    """Concatenate (…, 6) leg arrays into the 18 input channels, rejecting NaN, inf and wrong shapes."""
-    parts = [np.asarray(a, dtype=np.float64) for a in (lengths, rates, accels)]
-    for name, part in zip(("lengths", "length_rates", "length_accels"), parts, strict=True):
-        if part.ndim == 0 or part.shape[-1] != 6:
-            raise ValueError(f"{name} must have shape (..., 6), got {part.shape}")
-        if not np.isfinite(part).all():
-            raise ValueError(f"{name} contains NaN or inf")
-    if not parts[0].shape == parts[1].shape == parts[2].shape:
-        raise ValueError(f"leg arrays differ in shape: {[p.shape for p in parts]}")
-    return np.concatenate(parts, axis=-1)
+    """The 18 input channels (…, 18) from three (…, 6) leg arrays, validated as the kinematics functions do."""
+    rows, lead = as_rows(("lengths", lengths), ("length_rates", rates), ("length_accels", accels))
+    return np.concatenate(rows, axis=-1).reshape(*lead, 18)
 
 
 def _split(y: np.ndarray) -> Triple:

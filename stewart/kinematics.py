@@ -164,7 +164,7 @@ def leg_rates(
     second and per second². Returns (lengths m, length_rates m/s,
     length_accels m/s²), each (..., 6). No finite differences.
     """
-    (q, qd, qdd), lead = _broadcast_rows(("pose", pose), ("pose_rate", pose_rate), ("pose_accel", pose_accel))
+    (q, qd, qdd), lead = as_rows(("pose", pose), ("pose_rate", pose_rate), ("pose_accel", pose_accel))
     outs = tuple(np.empty_like(q) for _ in range(3))
     run_rows(jit.leg_rates_kernel, (q, qd, qdd, *outs), platform.base_joints, platform.platform_joints)
     lengths, rates, accels = (o.reshape(*lead, 6) for o in outs)
@@ -197,7 +197,7 @@ def forward_kinematics(
         raise ValueError(f"tol must be a positive finite number, got {tol!r}")
     if isinstance(max_iter, bool) or not isinstance(max_iter, int | np.integer) or max_iter < 0:
         raise ValueError(f"max_iter must be a non-negative integer, got {max_iter!r}")
-    (target, initial), lead = _broadcast_rows(("lengths", lengths), ("initial_pose", initial_pose))
+    (target, initial), lead = as_rows(("lengths", lengths), ("initial_pose", initial_pose))
     n = target.shape[0]
     pose = np.empty_like(target)
     iterations = np.empty(n, dtype=np.int64)
@@ -223,9 +223,7 @@ def pose_rates(
     broadcast together, in m, m/s, m/s²; returns (pose_rate, pose_accel), each
     (..., 6). Raises ValueError where J is singular.
     """
-    (q, rates, accels), lead = _broadcast_rows(
-        ("pose", pose), ("length_rates", length_rates), ("length_accels", length_accels)
-    )
+    (q, rates, accels), lead = as_rows(("pose", pose), ("length_rates", length_rates), ("length_accels", length_accels))
     pose_rate, pose_accel = np.empty_like(q), np.empty_like(q)
     ok = np.empty(q.shape[0], dtype=np.bool_)
     run_rows(
@@ -251,8 +249,11 @@ def _rows(name: str, x: np.ndarray, width: int) -> tuple[np.ndarray, tuple[int, 
     return flat, arr.shape[:-1]
 
 
-def _broadcast_rows(*named: tuple[str, np.ndarray]) -> tuple[list[np.ndarray], tuple[int, ...]]:
-    """Validate several (..., 6) inputs and broadcast their leading shapes together."""
+def as_rows(*named: tuple[str, np.ndarray]) -> tuple[list[np.ndarray], tuple[int, ...]]:
+    """Validate several named (..., 6) inputs (finite, right shape) and broadcast their leading shapes.
+
+    Returns each as C-contiguous float64 rows (n, 6) and the common leading shape.
+    """
     checked = [_rows(name, x, 6) for name, x in named]
     leads = [lead for _, lead in checked]
     if all(s == leads[0] for s in leads):

@@ -17,6 +17,7 @@ from pathlib import Path
 import hydra
 import lightning as L
 import mlflow
+import numpy as np
 import torch
 from lightning.pytorch.callbacks import Callback, EarlyStopping, ModelCheckpoint
 from lightning.pytorch.loggers import MLFlowLogger
@@ -108,7 +109,7 @@ def train(
             "val/best_loss": float(best_score) if best_score is not None else math.nan,
             **{f"val/mse/{group}": value for group, value in validation.mse.items()},
             "test/epochs": float(trainer.current_epoch),
-            "test/median_epoch_time_s": float(sorted(epoch_times)[len(epoch_times) // 2]) if epoch_times else math.nan,
+            "test/median_epoch_time_s": float(np.median(epoch_times)) if epoch_times else math.nan,
         }
         mlflow.log_metrics({k: v for k, v in metrics.items() if math.isfinite(v)})
         with tempfile.TemporaryDirectory() as tmp:
