@@ -28,6 +28,7 @@ from typing import Any
 import mlflow
 import optuna
 import pandas as pd
+import sqlalchemy
 import yaml
 from optuna.trial import TrialState
 from optuna_integration import PyTorchLightningPruningCallback
@@ -250,7 +251,31 @@ def _sampler(spec: SweepSpec) -> optuna.samplers.BaseSampler:
 
 def open_storage(url: str) -> optuna.storages.RDBStorage:
     """An Optuna RDB storage (sqlite, PostgreSQL, …) with heartbeats, so dead workers' trials are reclaimed."""
-    return optuna.storages.RDBStorage(url, heartbeat_interval=60, grace_period=180)
+    storage = optuna.storages.RDBStorage(url, heartbeat_interval=60, grace_period=180)
+    if storage.engine.name == "sqlite":
+        _serialise_sqlite(storage.engine)
+    return storage
+
+
+def _serialise_sqlite(engine: sqlalchemy.engine.Engine) -> None:
+    """Make every sqlite transaction take the write lock when it begins.
+
+    pysqlite opens a transaction only at the first write and sqlite ignores SELECT … FOR UPDATE, so
+    two workers could both read a trial as WAITING and both claim it. BEGIN IMMEDIATE (SQLAlchemy's
+    pysqlite recipe) makes the read and the write one atomic step; the busy timeout lets the other
+    worker wait its turn instead of failing.
+    """
+
+    @sqlalchemy.event.listens_for(engine, "connect")
+    def _autocommit_driver(dbapi_connection: Any, _record: Any) -> None:
+        dbapi_connection.isolation_level = None  # SQLAlchemy, not the driver, emits BEGIN
+        dbapi_connection.execute("PRAGMA busy_timeout = 60000")
+
+    @sqlalchemy.event.listens_for(engine, "begin")
+    def _begin_immediate(connection: sqlalchemy.engine.Connection) -> None:
+        connection.exec_driver_sql("BEGIN IMMEDIATE")
+
+    engine.dispose()  # pooled connections were opened before the hooks
 
 
 def summary(study: optuna.Study) -> pd.DataFrame:

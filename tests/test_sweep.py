@@ -1,5 +1,6 @@
 """Sweeps: sweep files, exactly-once grid points with several workers, resume, failures, MLflow nesting, TPE."""
 
+import multiprocessing
 import os
 from pathlib import Path
 
@@ -41,6 +42,32 @@ def tiny_grid(tmp_path, **changes):
 
 def trials(storage, name="tiny"):
     return optuna.load_study(study_name=name, storage=open_storage(storage)).get_trials()
+
+
+def claim_all(url, name, claimed):
+    storage = open_storage(url)
+    study = optuna.load_study(study_name=name, storage=storage)
+    numbers = []
+    while (trial := sweep_module._claim(study, storage)) is not None:
+        numbers.append(trial.number)
+    claimed.put(numbers)
+
+
+def test_racing_workers_never_claim_one_queued_trial_twice(tmp_path):
+    # Before sqlite transactions began IMMEDIATE, two workers took ~5 % of 200 queued trials twice.
+    url = f"sqlite:///{tmp_path / 'optuna.db'}"
+    study = optuna.create_study(study_name="race", storage=open_storage(url))
+    for x in range(200):
+        study.enqueue_trial({"x": x})
+    context = multiprocessing.get_context("spawn")
+    claimed = context.Queue()
+    workers = [context.Process(target=claim_all, args=(url, "race", claimed)) for _ in range(2)]
+    for worker in workers:
+        worker.start()
+    numbers = [n for _ in workers for n in claimed.get(timeout=120)]
+    for worker in workers:
+        worker.join()
+    assert sorted(numbers) == list(range(200))
 
 
 def test_committed_sweep_files_load_with_the_papers_grids():
