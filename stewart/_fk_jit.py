@@ -18,13 +18,18 @@ def _sigmoid(x):
 
 
 @_jit
-def lstm_step(x, in_scale, in_shift, w_ih, w_hh, bias, widths, head_w, head_b, out_scale, out_shift, h, c, gates, y):
+def lstm_step(
+    x, in_scale, in_shift, w_ih, w_hh, bias, widths, head_w, head_b, skip_w, skip_b, out_scale, out_shift,
+    h, c, gates, xn, y,
+):  # fmt: skip
     """One step of a stacked LSTM (torch gate order i, f, g, o) and its linear head, in physical units.
 
     x (18,) physical input; w_ih (L, 4H, W), w_hh (L, 4H, H), bias (L, 4H) = b_ih + b_hh, widths (L,)
-    the input width of each layer; head (18, H), (18,); h, c (L, H) state, updated in place;
-    gates (4H,) scratch; y (18,) physical output.
+    the input width of each layer; head (18, H), (18,); skip (18, 18), (18,) the linear input-to-output
+    path (zeros without one); h, c (L, H) state, updated in place; gates (4H,), xn (18,) scratch;
+    y (18,) physical output.
     """
+    _normalise(x, in_scale, in_shift, xn)
     n_layers, hidden = h.shape
     for layer in range(n_layers):
         width = widths[layer]
@@ -32,7 +37,7 @@ def lstm_step(x, in_scale, in_shift, w_ih, w_hh, bias, widths, head_w, head_b, o
             total = bias[layer, g]
             if layer == 0:
                 for k in range(width):
-                    total += w_ih[0, g, k] * (x[k] * in_scale[k] + in_shift[k])
+                    total += w_ih[0, g, k] * xn[k]
             else:
                 for k in range(width):
                     total += w_ih[layer, g, k] * h[layer - 1, k]
@@ -46,32 +51,47 @@ def lstm_step(x, in_scale, in_shift, w_ih, w_hh, bias, widths, head_w, head_b, o
             o = _sigmoid(gates[3 * hidden + k])
             c[layer, k] = f * c[layer, k] + i * cell
             h[layer, k] = o * tanh(c[layer, k])
-    for j in range(y.shape[0]):
-        total = head_b[j]
-        for k in range(hidden):
-            total += head_w[j, k] * h[n_layers - 1, k]
-        y[j] = total * out_scale[j] + out_shift[j]
+    _head(h[n_layers - 1], xn, head_w, head_b, skip_w, skip_b, out_scale, out_shift, y)
 
 
 @_jit
-def mlp_step(x, in_scale, in_shift, weights, biases, widths, head_w, head_b, out_scale, out_shift, a, b, y):
-    """One step of a tanh MLP and its linear head, in physical units.
+def mlp_step(
+    x, in_scale, in_shift, weights, biases, widths, silu, head_w, head_b, skip_w, skip_b, out_scale, out_shift,
+    a, b, xn, y,
+):  # fmt: skip
+    """One step of a tanh (or, with `silu`, SiLU) MLP and its linear head, in physical units.
 
-    weights (L, H, W), biases (L, H), widths (L,) input width of each layer; a, b (H,) scratch.
+    weights (L, H, W), biases (L, H), widths (L,) input width of each layer; skip as in
+    :func:`lstm_step`; a (max(H, 18),), b (H,), xn (18,) scratch.
     """
+    _normalise(x, in_scale, in_shift, xn)
     n_layers, hidden = biases.shape
     for k in range(widths[0]):
-        a[k] = x[k] * in_scale[k] + in_shift[k]
+        a[k] = xn[k]
     for layer in range(n_layers):
         for g in range(hidden):
             total = biases[layer, g]
             for k in range(widths[layer]):
                 total += weights[layer, g, k] * a[k]
-            b[g] = tanh(total)
+            b[g] = total * _sigmoid(total) if silu else tanh(total)
         for g in range(hidden):
             a[g] = b[g]
+    _head(a[:hidden], xn, head_w, head_b, skip_w, skip_b, out_scale, out_shift, y)
+
+
+@nb.njit(inline="always", fastmath={"reassoc", "contract"})
+def _normalise(x, in_scale, in_shift, xn):
+    for k in range(xn.shape[0]):
+        xn[k] = x[k] * in_scale[k] + in_shift[k]
+
+
+@nb.njit(inline="always", fastmath={"reassoc", "contract"})
+def _head(features, xn, head_w, head_b, skip_w, skip_b, out_scale, out_shift, y):
+    """y = (head_w features + head_b + skip_w xn + skip_b), back to physical units."""
     for j in range(y.shape[0]):
-        total = head_b[j]
-        for k in range(hidden):
-            total += head_w[j, k] * a[k]
+        total = head_b[j] + skip_b[j]
+        for k in range(features.shape[0]):
+            total += head_w[j, k] * features[k]
+        for k in range(xn.shape[0]):
+            total += skip_w[j, k] * xn[k]
         y[j] = total * out_scale[j] + out_shift[j]

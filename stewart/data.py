@@ -63,7 +63,8 @@ class DataSpec(GroupConfig):
     n_steps: int = 1000  # §3.2: 1000 steps a trajectory
     dt: float = 0.02  # §3.2: 0.02 s
     split: tuple[float, float, float] = (0.7, 0.15, 0.15)  # §3.2: train / val / test, by trajectory
-    batch_size: int = 32  # Table 2
+    batch_size: int = 32  # Table 2: trajectories a batch (windows a batch when `window` is set)
+    window: int | None = None  # train on random windows of this many steps (1: single steps); None: whole trajectories
     storage: str = "memory"  # memory: materialise the samples; stream: generate them batch by batch
     chunk_trajectories: int = 64  # trajectories generated per chunk
     num_workers: int = 0  # DataLoader worker processes
@@ -74,6 +75,12 @@ class DataSpec(GroupConfig):
         for key, low in (("n_trajectories", 3), ("n_steps", 2), ("batch_size", 1), ("chunk_trajectories", 1)):
             check_integer(f"data.{key}", getattr(self, key), low)
         check_integer("data.num_workers", self.num_workers, 0)
+        if self.window is not None:
+            check_integer("data.window", self.window, 1)
+            if self.window > self.n_steps:
+                raise ValueError(f"data.window={self.window} is longer than data.n_steps={self.n_steps}")
+            if self.storage != "memory":
+                raise ValueError("data.window needs data.storage=memory: windows are cut from materialised samples")
         check_number("data.dt", self.dt, 0.0, strict=True)
         if self.storage not in STORAGES:
             raise ValueError(f"data.storage must be one of {STORAGES}, got {self.storage!r}")
@@ -395,11 +402,39 @@ class SplitBatches(torch.utils.data.Dataset):
         )
 
 
-class TrajectoryDataModule(L.LightningDataModule):
-    """Train/val/test loaders of whole trajectories (B, T, 18), float32 and normalised.
+class SplitWindows(torch.utils.data.Dataset):
+    """The training split cut into consecutive windows of `window` steps: item [positions] -> (B, window, 18) each.
 
-    Training batches shuffle trajectories every epoch from a generator seeded
-    with `seed`; time order inside a trajectory is never touched.
+    Position w is window w mod (T // window) of trajectory w // (T // window), so
+    one epoch of a random order visits every step once (but a last partial window).
+    The split is normalised to float32 once, up front.
+    """
+
+    def __init__(self, dataset: Dataset, split: str, window: int) -> None:
+        inputs, targets = dataset.fetch(dataset.splits[split])
+        self.inputs = torch.from_numpy(dataset.input_normaliser.transform(inputs).astype(np.float32))
+        self.targets = torch.from_numpy(dataset.target_normaliser.transform(targets).astype(np.float32))
+        self.window = window
+        self.per_trajectory = inputs.shape[1] // window
+
+    def __len__(self) -> int:
+        return len(self.inputs) * self.per_trajectory
+
+    def __getitem__(self, positions: list[int]) -> tuple[torch.Tensor, torch.Tensor]:
+        position = torch.as_tensor(positions)
+        trajectory, slot = position // self.per_trajectory, position % self.per_trajectory
+        steps = (slot * self.window)[:, None] + torch.arange(self.window)
+        return self.inputs[trajectory[:, None], steps], self.targets[trajectory[:, None], steps]
+
+
+class TrajectoryDataModule(L.LightningDataModule):
+    """Train/val/test loaders of normalised float32 (B, T, 18) batches.
+
+    Training batches shuffle trajectories (or, with ``data.window``, windows)
+    every epoch from a generator seeded with `seed`; time order inside a
+    trajectory or a window is never touched. Validation and test batches are
+    always whole trajectories, in order; with windows, each holds about as many
+    steps as a training batch.
     """
 
     def __init__(self, platform: Platform, process: SineTrajectories, spec: DataSpec, seed: int) -> None:
@@ -415,15 +450,19 @@ class TrajectoryDataModule(L.LightningDataModule):
         self.dataset  # noqa: B018 - build it here, before Lightning asks for loaders
 
     def _loader(self, split: str, shuffle: bool) -> DataLoader:
-        batches = SplitBatches(self.dataset, split)
+        window = self.spec.window
+        batches = SplitWindows(self.dataset, split, window) if shuffle and window else SplitBatches(self.dataset, split)
         order = (
             RandomSampler(batches, generator=torch.Generator().manual_seed(self.seed))
             if shuffle
             else SequentialSampler(batches)
         )
+        size = self.spec.batch_size
+        if window and not shuffle:
+            size = max(1, size * window // self.spec.n_steps)
         return DataLoader(
             batches,
-            sampler=BatchSampler(order, self.spec.batch_size, drop_last=False),
+            sampler=BatchSampler(order, size, drop_last=False),
             batch_size=None,
             num_workers=self.spec.num_workers,
             persistent_workers=self.spec.num_workers > 0,

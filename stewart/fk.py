@@ -17,7 +17,7 @@ import torch
 from stewart import _fk_jit as jit
 from stewart.evaluate import load_model
 from stewart.kinematics import Platform, as_rows, forward_kinematics, inverse_kinematics, pose_rates
-from stewart.model import ForwardKinematicsModel, LSTMRegressor, MLPRegressor
+from stewart.model import ForwardKinematicsModel, LSTMRegressor, MLPRegressor, WithSkip
 from stewart.tracking import LoggerSpec
 
 Triple = tuple[np.ndarray, np.ndarray, np.ndarray]
@@ -59,7 +59,7 @@ class TorchStepper:
 
     def __init__(self, model: ForwardKinematicsModel) -> None:
         self.model = model
-        self.network = model.network
+        self.network, self.skip = _unwrap(model.network)
         self.state: tuple[torch.Tensor, torch.Tensor] | None = None
         device = model.device
         self.in_scale, self.in_shift = (torch.from_numpy(a).float().to(device) for a in model.input_normaliser.affine())
@@ -76,6 +76,8 @@ class TorchStepper:
             y = self.network.head(hidden)
         else:
             y = self.network(x)
+        if self.skip is not None:
+            y = y + self.skip(x)
         return _split((y.reshape(18) * self.out_scale + self.out_shift).double().cpu().numpy())
 
 
@@ -83,10 +85,12 @@ class FastStepper:
     """One step at a time in one compiled call over the trained weights (float64), with the LSTM state."""
 
     def __init__(self, model: ForwardKinematicsModel) -> None:
-        network = model.network
+        network, skip = _unwrap(model.network)
         self.in_scale, self.in_shift = model.input_normaliser.affine()
         self.out_scale, self.out_shift = model.target_normaliser.inverse_affine()
-        self.y = np.empty(18)
+        self.y, self.xn = np.empty(18), np.empty(18)
+        self.skip_w = np.zeros((18, 18)) if skip is None else _numpy(skip.weight)
+        self.skip_b = np.zeros(18) if skip is None else _numpy(skip.bias)
         if isinstance(network, LSTMRegressor):
             self._lstm = True
             lstm = network.lstm
@@ -117,6 +121,7 @@ class FastStepper:
                 self.weights[k, :, : widths[k]] = _numpy(layer.weight)
                 self.biases[k] = _numpy(layer.bias)
             self.widths = np.array(widths, dtype=np.int64)
+            self.silu = network.activation == "silu"
             self.head_w, self.head_b = _numpy(head.weight), _numpy(head.bias)
             self.a, self.b = np.empty(max(hidden, 18)), np.empty(hidden)
         else:
@@ -135,14 +140,21 @@ class FastStepper:
         if self._lstm:
             jit.lstm_step(
                 x, self.in_scale, self.in_shift, self.w_ih, self.w_hh, self.bias, self.widths,
-                self.head_w, self.head_b, self.out_scale, self.out_shift, self.h, self.c, self.gates, self.y,
+                self.head_w, self.head_b, self.skip_w, self.skip_b, self.out_scale, self.out_shift,
+                self.h, self.c, self.gates, self.xn, self.y,
             )  # fmt: skip
         else:
             jit.mlp_step(
-                x, self.in_scale, self.in_shift, self.weights, self.biases, self.widths,
-                self.head_w, self.head_b, self.out_scale, self.out_shift, self.a, self.b, self.y,
+                x, self.in_scale, self.in_shift, self.weights, self.biases, self.widths, self.silu,
+                self.head_w, self.head_b, self.skip_w, self.skip_b, self.out_scale, self.out_shift,
+                self.a, self.b, self.xn, self.y,
             )  # fmt: skip
         return _split(self.y.copy())
+
+
+def _unwrap(network: torch.nn.Module) -> tuple[torch.nn.Module, torch.nn.Linear | None]:
+    """The core network and its linear input-to-output path, if it has one."""
+    return (network.network, network.linear) if isinstance(network, WithSkip) else (network, None)
 
 
 def _numpy(parameter: torch.Tensor) -> np.ndarray:

@@ -17,6 +17,8 @@ from stewart.kinematics import Platform
 from stewart.metrics import GROUPS
 
 MODELS = ("lstm", "mlp")
+SCHEDULES = ("step", "cosine")
+ACTIVATIONS = {"tanh": nn.Tanh, "silu": nn.SiLU}
 
 
 @dataclass(frozen=True)
@@ -29,10 +31,16 @@ class ModelSpec(GroupConfig):
     num_layers: int = 3  # Table 2 (for mlp: hidden layers)
     hidden_size: int = 32  # Table 2
     dropout: float = 0.0  # between layers; the paper uses none
+    activation: str = "tanh"  # mlp only: tanh or silu
+    skip: bool = False  # add a linear map of the inputs to the outputs (FK is close to linear near home)
 
     def __post_init__(self) -> None:
         if self.name not in MODELS:
             raise ValueError(f"model.name must be one of {MODELS}, got {self.name!r}")
+        if self.activation not in ACTIVATIONS:
+            raise ValueError(f"model.activation must be one of {tuple(ACTIVATIONS)}, got {self.activation!r}")
+        if not isinstance(self.skip, bool):
+            raise ValueError(f"model.skip must be true or false, got {self.skip!r}")
         for key in ("num_layers", "hidden_size"):
             check_integer(f"model.{key}", getattr(self, key), 1)
         check_number("model.dropout", self.dropout, 0.0)
@@ -63,12 +71,15 @@ class OptimSpec(GroupConfig):
     group: ClassVar[str] = "optim"
 
     lr: float = 0.005  # Table 2: initial learning rate
+    schedule: str = "step"  # step: Table 2's; cosine: from lr to 0 over all training steps
     lr_decay: float = 0.2  # Table 2: factor …
     lr_decay_every: int = 100  # … every 100 epochs
     weight_decay: float = 0.0
 
     def __post_init__(self) -> None:
         check_number("optim.lr", self.lr, 0.0, strict=True)
+        if self.schedule not in SCHEDULES:
+            raise ValueError(f"optim.schedule must be one of {SCHEDULES}, got {self.schedule!r}")
         check_number("optim.lr_decay", self.lr_decay, 0.0, strict=True)
         check_number("optim.weight_decay", self.weight_decay, 0.0)
         check_integer("optim.lr_decay_every", self.lr_decay_every, 1)
@@ -94,10 +105,11 @@ class MLPRegressor(nn.Module):
 
     def __init__(self, spec: ModelSpec, n_inputs: int = 18, n_outputs: int = 18) -> None:
         super().__init__()
+        self.activation = spec.activation
         layers: list[nn.Module] = []
         width = n_inputs
         for _ in range(spec.num_layers):
-            layers += [nn.Linear(width, spec.hidden_size), nn.Tanh()]
+            layers += [nn.Linear(width, spec.hidden_size), ACTIVATIONS[spec.activation]()]
             if spec.dropout:
                 layers.append(nn.Dropout(spec.dropout))
             width = spec.hidden_size
@@ -107,9 +119,22 @@ class MLPRegressor(nn.Module):
         return self.body(x)
 
 
+class WithSkip(nn.Module):
+    """`network(x) + A x + b`: the network learns only what a linear map of the inputs leaves over."""
+
+    def __init__(self, network: nn.Module, n_inputs: int = 18, n_outputs: int = 18) -> None:
+        super().__init__()
+        self.network = network
+        self.linear = nn.Linear(n_inputs, n_outputs)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.network(x) + self.linear(x)
+
+
 def build_network(spec: ModelSpec) -> nn.Module:
     """The network `spec` names."""
-    return MLPRegressor(spec) if spec.name == "mlp" else LSTMRegressor(spec)
+    network = MLPRegressor(spec) if spec.name == "mlp" else LSTMRegressor(spec)
+    return WithSkip(network) if spec.skip else network
 
 
 def weighted_loss(prediction: torch.Tensor, target: torch.Tensor, weights: LossWeights) -> dict[str, torch.Tensor]:
@@ -191,8 +216,12 @@ class ForwardKinematicsModel(L.LightningModule):
 
     def configure_optimizers(self) -> dict[str, Any]:
         adam = torch.optim.Adam(self.parameters(), lr=self.optim.lr, weight_decay=self.optim.weight_decay)
-        schedule = torch.optim.lr_scheduler.StepLR(adam, step_size=self.optim.lr_decay_every, gamma=self.optim.lr_decay)
-        return {"optimizer": adam, "lr_scheduler": {"scheduler": schedule, "interval": "epoch"}}
+        if self.optim.schedule == "cosine":
+            steps = max(1, int(self.trainer.estimated_stepping_batches))
+            cosine = torch.optim.lr_scheduler.CosineAnnealingLR(adam, T_max=steps)
+            return {"optimizer": adam, "lr_scheduler": {"scheduler": cosine, "interval": "step"}}
+        step = torch.optim.lr_scheduler.StepLR(adam, step_size=self.optim.lr_decay_every, gamma=self.optim.lr_decay)
+        return {"optimizer": adam, "lr_scheduler": {"scheduler": step, "interval": "epoch"}}
 
     @torch.no_grad()
     def predict_physical(self, inputs: np.ndarray) -> np.ndarray:

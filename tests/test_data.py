@@ -154,6 +154,35 @@ def test_loaders_yield_float32_normalised_whole_trajectories(platform, spec):
     assert [len(b[0]) for b in module.val_dataloader()] == [2]
 
 
+def test_windowed_training_visits_every_step_once_an_epoch_and_evaluates_whole_trajectories(platform, spec):
+    windowed = replace(spec, window=10, batch_size=7)
+    module = TrajectoryDataModule(platform, SineTrajectories(), windowed, seed=0)
+    dataset = module.dataset
+    batches = list(module.train_dataloader())
+    assert {b[0].shape[1:] for b in batches} == {(10, 18)}
+    assert sum(len(b[0]) for b in batches) == 8 * 50 // 10
+    inputs, targets = dataset.fetch(dataset.splits["train"])
+    x = dataset.input_normaliser.transform(inputs).astype(np.float32).reshape(8 * 5, 10, 18)
+    y = dataset.target_normaliser.transform(targets).astype(np.float32).reshape(8 * 5, 10, 18)
+    seen = torch.cat([b[0] for b in batches]).numpy()
+    order = [int(np.flatnonzero((x == window).all(axis=(1, 2)))[0]) for window in seen]
+    assert sorted(order) == list(range(40))  # each window once, its steps in time order
+    assert np.array_equal(torch.cat([b[1] for b in batches]).numpy(), y[order])  # with its own targets
+    # validation: whole trajectories, about as many steps a batch as training (7 × 10 steps -> 1 trajectory)
+    assert [b[0].shape for b in module.val_dataloader()] == [(1, 50, 18), (1, 50, 18)]
+
+
+def test_single_step_windows_mix_steps_of_all_trajectories_in_a_batch(platform, spec):
+    module = TrajectoryDataModule(platform, SineTrajectories(), replace(spec, window=1, batch_size=400), seed=0)
+    dataset = module.dataset
+    ((x, _),) = list(module.train_dataloader())
+    assert x.shape == (400, 1, 18)
+    inputs, _ = dataset.fetch(dataset.splits["train"])
+    expected = dataset.input_normaliser.transform(inputs).astype(np.float32)
+    trajectory_of = [int(np.argwhere((expected == row).all(axis=-1))[0, 0]) for row in x[:20, 0].numpy()]
+    assert len(set(trajectory_of)) > 3
+
+
 def test_training_order_is_shuffled_each_epoch_and_seeded(platform, spec):
     def epoch_orders(seed):
         module = TrajectoryDataModule(platform, SineTrajectories(), replace(spec, batch_size=8), seed=seed)
@@ -255,11 +284,18 @@ def test_export_writes_the_three_splits(platform, tmp_path, storage):
         ("batch_size", 0),
         ("chunk_trajectories", 0),
         ("num_workers", -1),
+        ("window", 0),
+        ("window", 51),
     ],
 )
 def test_bad_data_config_values_name_the_key(key, value):
     with pytest.raises(ValueError, match=f"data.{key}"):
         replace(SMOKE, **{key: value})
+
+
+def test_windows_need_materialised_samples():
+    with pytest.raises(ValueError, match=r"data\.window needs data\.storage=memory"):
+        replace(SMOKE, window=5, storage="stream")
 
 
 def test_unknown_data_key_is_rejected():

@@ -40,7 +40,13 @@ def test_input_channels_are_checked():
 
 
 @pytest.mark.parametrize(
-    "model", [{"name": "lstm", "num_layers": 3, "hidden_size": 8}, {"name": "mlp", "num_layers": 2, "hidden_size": 16}]
+    "model",
+    [
+        {"name": "lstm", "num_layers": 3, "hidden_size": 8},
+        {"name": "lstm", "num_layers": 2, "hidden_size": 8, "skip": True},
+        {"name": "mlp", "num_layers": 2, "hidden_size": 16},
+        {"name": "mlp", "num_layers": 3, "hidden_size": 16, "activation": "silu", "skip": True},
+    ],
 )
 def test_streaming_steps_equal_the_sequence_prediction_and_torch(smoke_dataset, model):
     _, dataset = smoke_dataset

@@ -110,6 +110,23 @@ def test_learning_rate_drops_by_the_factor_at_the_configured_epoch(store):
     assert by_epoch == pytest.approx([0.005, 0.005, 0.001, 0.001])
 
 
+def test_cosine_schedule_anneals_from_lr_towards_zero_over_the_run(store):
+    cfg = smoke(store, "optim.schedule=cosine", "optim.lr=0.01", "trainer.max_epochs=4")
+    train(cfg)
+    history = mlflow.MlflowClient().get_metric_history(runs(cfg).iloc[-1].run_id, "lr")
+    by_epoch = [m.value for m in sorted(history, key=lambda m: m.step)]
+    assert by_epoch == pytest.approx([0.01 * (1 + math.cos(math.pi * k / 4)) / 2 for k in range(4)])
+
+
+def test_the_best_preset_trains_an_mlp_on_single_steps_end_to_end(store):
+    settings = Settings.from_config(compose(["experiment=best", *store]))
+    assert (settings.model.name, settings.data.window, settings.optim.schedule) == ("mlp", 1, "cosine")
+    tiny = ["data.n_trajectories=12", "data.n_steps=50", "data.batch_size=64", "model.hidden_size=8"]
+    metrics = train(compose(["experiment=best", *store, *tiny, "trainer.max_epochs=2", "trainer.progress_bar=false"]))
+    assert math.isfinite(metrics["test/rmse/position"])
+    assert runs(compose(store)).iloc[-1]["tags.experiment_preset"] == "best"
+
+
 def test_gradients_are_clipped_to_the_configured_norm(store):
     record = Record()
     train(smoke(store, "trainer.gradient_clip_norm=0.001"), callbacks=[record])
@@ -166,9 +183,18 @@ def test_resuming_a_missing_run_names_it(store):
         train(compose([*store, "resume=nope"]))
 
 
-def test_a_mistyped_value_is_a_clear_error(store):
-    with pytest.raises(ValueError, match=r"model\.hidden_size"):
-        Settings.from_config(smoke(store, "model.hidden_size=abc"))
+@pytest.mark.parametrize(
+    ("overrides", "key"),
+    [
+        (["model.hidden_size=abc"], "model.hidden_size"),
+        (["optim.schedule=linear"], "optim.schedule"),
+        (["model.skip=maybe"], "model.skip"),
+        (["model=mlp", "model.activation=relu"], "model.activation"),
+    ],
+)
+def test_a_mistyped_value_is_a_clear_error(store, overrides, key):
+    with pytest.raises(ValueError, match=key.replace(".", r"\.")):
+        Settings.from_config(smoke(store, *overrides))
 
 
 def test_an_unknown_key_is_rejected_by_hydra(store):

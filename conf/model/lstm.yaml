@@ -3,3 +3,4 @@ name: lstm
 num_layers: 3
 hidden_size: 32
 dropout: 0.0   # between LSTM layers; the paper uses none
+skip: false    # true: add a linear map of the inputs to the head's outputs

@@ -4,3 +4,5 @@ name: mlp
 num_layers: 2      # hidden layers
 hidden_size: 128
 dropout: 0.0
+activation: tanh   # tanh or silu
+skip: false        # true: add a linear map of the inputs to the outputs
