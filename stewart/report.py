@@ -1,10 +1,14 @@
 """``stewart-report``: the paper's Tables 3, 4 and 7-9 and figures, rebuilt from MLflow runs, beside the paper's.
 
     stewart-report [--study ablation_arch --study ablation_loss] [--out reports/] [--reference RUN_ID]
+    stewart-report --best [RUN_ID] [--out reports/]
 
 Reads the child runs of each study with ``mlflow.search_runs`` and writes
-``ablations.md``, one CSV a table and the PNG figures. The same runs give the
-same bytes, apart from the date in the header.
+``ablations.md``, one CSV a table and the PNG figures. With ``--best`` it
+writes ``best.md`` instead: the ``experiment=best`` run against issue #4's goal
+(every RMSE row of Tables 7-9 at least 3x better than the paper's), and the
+``best_ablation`` study beside it. The same runs give the same bytes, apart
+from the date in the header.
 """
 
 from __future__ import annotations
@@ -36,6 +40,9 @@ MSE_COLUMNS = {
     "velocity": "metrics.test/mse/velocity",
     "acceleration": "metrics.test/mse/acceleration",
 }
+FIGURES = ("loss_curve.png", "pose.png", "velocity_acceleration.png")
+BEST_STUDY = "best_ablation"
+GOAL_FACTOR = 3.0  # issue #4: every RMSE row at least 3x better than the paper's
 # PNG metadata without the matplotlib version: the same runs give the same bytes
 _PNG = {"metadata": {"Software": None}}
 
@@ -121,13 +128,18 @@ def _number(value: float) -> str:
     return "—" if math.isnan(value) else f"{value:.3g}"
 
 
+def find_run(run_id: str) -> pd.Series:
+    """One run by id, as a row of ``mlflow.search_runs``; LookupError naming it if the store has none."""
+    found = mlflow.search_runs(search_all_experiments=True, filter_string=f"attributes.run_id = '{run_id}'")
+    if found.empty:
+        raise LookupError(f"no MLflow run {run_id!r} in {mlflow.get_tracking_uri()}")
+    return found.iloc[0]
+
+
 def reference_run(arch: pd.DataFrame, run_id: str | None) -> pd.Series | None:
     """The run named, else the 3 × 32, weights B, seed 0 run of the architecture study."""
     if run_id is not None:
-        found = mlflow.search_runs(search_all_experiments=True, filter_string=f"attributes.run_id = '{run_id}'")
-        if found.empty:
-            raise LookupError(f"no MLflow run {run_id!r} in {mlflow.get_tracking_uri()}")
-        return found.iloc[0]
+        return find_run(run_id)
     if arch.empty:
         return None
     match = arch[
@@ -193,6 +205,17 @@ def plot_mse_vs_layers(runs: pd.DataFrame, path: Path) -> None:
     plt.close(fig)
 
 
+def copy_figures(run_id: str, folder: Path, prefix: str) -> list[str]:
+    """Copy the run's three figures into `folder` as <prefix>_<name>; their Markdown image lines."""
+    lines = []
+    with tempfile.TemporaryDirectory() as download:
+        for name in FIGURES:
+            local = mlflow.artifacts.download_artifacts(run_id=run_id, artifact_path=name, dst_path=download)
+            shutil.copyfile(local, folder / f"{prefix}_{name}")
+            lines.append(f"![{name}]({prefix}_{name})")
+    return lines
+
+
 def markdown(frame: pd.DataFrame) -> str:
     """A DataFrame as a Markdown table, cells as they print."""
     header = "| " + " | ".join(map(str, frame.columns)) + " |"
@@ -232,14 +255,7 @@ def build_report(studies: Sequence[str], out: Path, reference: str | None = None
         if ref is not None:
             t79 = tables_7_9(ref)
             t79.to_csv(staging / "tables_7_9.csv", index=False)
-            figures = []
-            for name in ("loss_curve.png", "pose.png", "velocity_acceleration.png"):
-                local = mlflow.artifacts.download_artifacts(
-                    run_id=ref.run_id, artifact_path=name, dst_path=str(staging / "dl")
-                )
-                shutil.copyfile(local, staging / f"reference_{name}")
-                figures.append(f"![{name}](reference_{name})")
-            shutil.rmtree(staging / "dl")
+            figures = copy_figures(str(ref.run_id), staging, "reference")
             sections.append(
                 f"## Tables 7–9: reference run {ref.run_id}\n\n3 × 32, weights B, seed 0. RMSE over all steps;"
                 " Max Error and phase delay after the warm-up (0.25 s pose, 0.5 s rates);"
@@ -266,6 +282,102 @@ def build_report(studies: Sequence[str], out: Path, reference: str | None = None
     return out / "ablations.md"
 
 
+def latest_best_run() -> pd.Series:
+    """The latest finished ``experiment=best`` run that no sweep started; LookupError if there is none."""
+    runs = mlflow.search_runs(
+        search_all_experiments=True,
+        filter_string="tags.experiment_preset = 'best' and attributes.status = 'FINISHED'",
+        order_by=["attributes.start_time DESC"],
+    )
+    if "tags.study" in runs:
+        runs = runs[runs["tags.study"].isna()]
+    if runs.empty:
+        raise LookupError(
+            f"no finished experiment=best run in {mlflow.get_tracking_uri()}: run `stewart-train experiment=best`"
+        )
+    return runs.iloc[0]
+
+
+def goal_table(run: pd.Series) -> pd.DataFrame:
+    """Each RMSE row of Tables 7-9 against the paper's: the ratio, the goal (paper / 3) and whether it is met."""
+    rows = []
+    for name, (paper_rmse, _) in TABLE_7_9.items():
+        rmse = float(run[f"metrics.test/rmse/{name}"])
+        rows.append(
+            {
+                "channel": name,
+                "RMSE": f"{rmse:.3g}",
+                "RMSE after warm-up": f"{float(run[f'metrics.test/rmse_after_warmup/{name}']):.3g}",
+                "paper RMSE": f"{paper_rmse:g}",
+                "goal (≤)": f"{paper_rmse / GOAL_FACTOR:.3g}",
+                "paper / ours": f"{paper_rmse / rmse:.1f}",
+                "met": "yes" if paper_rmse / rmse >= GOAL_FACTOR else "NO",
+            }
+        )
+    return pd.DataFrame(rows)
+
+
+def ratio_table(runs: pd.DataFrame) -> pd.DataFrame:
+    """One row a run: its network choices, epochs, wall time, and paper RMSE / ours for every row of Tables 7-9."""
+    rows = []
+    for _, run in runs.iterrows():
+        ratios = {name: paper / float(run[f"metrics.test/rmse/{name}"]) for name, (paper, _) in TABLE_7_9.items()}
+        rows.append(
+            {
+                "run": str(run.run_id)[:8],
+                "activation": run["params.model.activation"],
+                "skip": run["params.model.skip"],
+                "epochs": int(float(run["metrics.test/epochs"])),
+                "minutes": f"{(run.end_time - run.start_time).total_seconds() / 60:.1f}",
+                **{name: f"{ratio:.1f}" for name, ratio in ratios.items()},
+                "worst": f"{min(ratios.values()):.1f}",
+            }
+        )
+    return pd.DataFrame(rows)
+
+
+def build_best_report(out: Path, run_id: str | None = None) -> Path:
+    """Write best.md (with its CSVs and the run's figures) into `out`; returns the Markdown path."""
+    run = find_run(run_id) if run_id is not None else latest_best_run()
+    ablation = study_runs(BEST_STUDY)
+    with tempfile.TemporaryDirectory() as tmp:
+        staging = Path(tmp)
+        goals = goal_table(run)
+        goals.to_csv(staging / "best_goal.csv", index=False)
+        met = (goals["met"] == "yes").sum()
+        sections = [
+            f"## experiment=best, run {run.run_id}\n\nTrained at commit {run.get('tags.git_commit', '?')}."
+            f" {met} of {len(goals)} RMSE rows are at least"
+            f" {GOAL_FACTOR:g}x better than the paper's. RMSE over all test steps (the column compared), and after"
+            " the warm-up; positions in m, angles in degrees, rates in m/s and m/s².\n\n"
+            + markdown(goals)
+            + "\n"
+            + markdown(ratio_table(run.to_frame().T))
+            + "\n"
+            + "\n\n".join(copy_figures(str(run.run_id), staging, "best"))
+            + "\n"
+        ]
+        if not ablation.empty:
+            table = ratio_table(ablation)
+            table.to_csv(staging / "best_ablation.csv", index=False)
+            sections.append(
+                f"## {BEST_STUDY}: activation × linear skip\n\nThe preset's data, batches and schedule at the"
+                " epochs shown (`stewart-sweep sweeps/best_ablation.yaml`); each cell is paper RMSE / ours, and"
+                f" the goal is ≥ {GOAL_FACTOR:g} in every column.\n\n" + markdown(table)
+            )
+        header = report_header(
+            "experiment=best against Tables 7-9, from MLflow",
+            packages=("torch", "lightning", "mlflow", "optuna"),
+            tracking_uri=mlflow.get_tracking_uri(),
+            MLflow_run_ids=", ".join([str(run.run_id), *sorted(ablation.get("run_id", []))]),
+        )
+        (staging / "best.md").write_text(header + "\n" + "\n".join(sections))
+        out.mkdir(parents=True, exist_ok=True)
+        for item in staging.iterdir():
+            shutil.copyfile(item, out / item.name)
+    return out / "best.md"
+
+
 def main(argv: Sequence[str] | None = None) -> None:
     parser = argparse.ArgumentParser(
         prog="stewart-report", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -275,10 +387,20 @@ def main(argv: Sequence[str] | None = None) -> None:
     parser.add_argument(
         "--reference", help="MLflow run id for Tables 7-9 (default: 3 × 32, B, seed 0 of ablation_arch)"
     )
+    parser.add_argument(
+        "--best",
+        nargs="?",
+        const="latest",
+        metavar="RUN_ID",
+        help="write best.md instead, for this experiment=best run (default: the latest one)",
+    )
     parser.add_argument("--tracking-uri", help="MLflow store (default: the logger config's)")
     args = parser.parse_args(argv)
     mlflow.set_tracking_uri(args.tracking_uri or LoggerSpec().uri)
-    path = build_report(args.study or list(STUDIES), args.out, args.reference)
+    if args.best:
+        path = build_best_report(args.out, None if args.best == "latest" else args.best)
+    else:
+        path = build_report(args.study or list(STUDIES), args.out, args.reference)
     print(f"wrote {path}")
 
 
