@@ -59,6 +59,17 @@ def study_runs(study: str) -> pd.DataFrame:
     return runs[runs["tags.experiment_preset"] != "sweep"].reset_index(drop=True)  # not the parent run
 
 
+def require(runs: pd.DataFrame, columns: Sequence[str], table: str) -> None:
+    """ValueError naming the runs and the params or metrics they lack for `table` (an older layout, say)."""
+    for column in columns:
+        lacking = runs["run_id"][runs[column].isna()] if column in runs else runs["run_id"]
+        if len(lacking):
+            raise ValueError(
+                f"{table} needs {column.split('.', 1)[-1]!r}, which run(s) {', '.join(map(str, lacking))} lack:"
+                " logged by an older version of stewart? Rerun them, or leave them out with --study/--reference."
+            )
+
+
 def mean_sd(values: pd.Series) -> str:
     """'mean ± sd' over seeds (sample sd), or the value alone for one seed."""
     values = values.dropna().astype(float)
@@ -71,8 +82,11 @@ def mean_sd(values: pd.Series) -> str:
 
 def table_3(runs: pd.DataFrame) -> pd.DataFrame:
     """Layers × units: best validation loss, physical test MSEs and s/epoch over seeds, beside Table 3."""
-    rows = []
     keys = ["params.model.num_layers", "params.model.hidden_size"]
+    require(
+        runs, [*keys, "metrics.val/best_loss", *MSE_COLUMNS.values(), "metrics.test/median_epoch_time_s"], "Table 3"
+    )
+    rows = []
     for (layers, units), cell in runs.groupby(keys, sort=False):
         paper_val, paper_time = TABLE_3.get((int(layers), int(units)), (math.nan, math.nan))
         rows.append(
@@ -92,6 +106,7 @@ def table_3(runs: pd.DataFrame) -> pd.DataFrame:
 
 def table_4(runs: pd.DataFrame) -> pd.DataFrame:
     """Loss-weight schemes: physical test MSE per group over seeds, beside Table 4."""
+    require(runs, ["params.loss.name", *MSE_COLUMNS.values()], "Table 4")
     rows = []
     for scheme, cell in runs.groupby("params.loss.name", sort=False):
         weights, *paper = TABLE_4.get(str(scheme), ((math.nan,) * 3, math.nan, math.nan, math.nan))
@@ -105,6 +120,7 @@ def table_4(runs: pd.DataFrame) -> pd.DataFrame:
 
 def tables_7_9(run: pd.Series) -> pd.DataFrame:
     """The reference run's RMSE, Max Error after the warm-up, phase delay and grade, beside Tables 7-9."""
+    require(run.to_frame().T, [f"metrics.test/{m}/{c}" for m in ("rmse", "max_error") for c in TABLE_7_9], "Tables 7-9")
     rows = []
     for name, (paper_rmse, paper_max) in TABLE_7_9.items():
         rmse = float(run[f"metrics.test/rmse/{name}"])
@@ -300,6 +316,8 @@ def latest_best_run() -> pd.Series:
 
 def goal_table(run: pd.Series) -> pd.DataFrame:
     """Each RMSE row of Tables 7-9 against the paper's: the ratio, the goal (paper / 3) and whether it is met."""
+    needed = [f"metrics.test/{m}/{c}" for m in ("rmse", "rmse_after_warmup") for c in TABLE_7_9]
+    require(run.to_frame().T, needed, "the goal table")
     rows = []
     for name, (paper_rmse, _) in TABLE_7_9.items():
         rmse = float(run[f"metrics.test/rmse/{name}"])
@@ -319,6 +337,8 @@ def goal_table(run: pd.Series) -> pd.DataFrame:
 
 def ratio_table(runs: pd.DataFrame) -> pd.DataFrame:
     """One row a run: its network choices, epochs, wall time, and paper RMSE / ours for every row of Tables 7-9."""
+    needed = ["params.model.activation", "params.model.skip", "params.seed", "metrics.test/epochs"]
+    require(runs, [*needed, *(f"metrics.test/rmse/{c}" for c in TABLE_7_9)], "the ratio table")
     rows = []
     for _, run in runs.iterrows():
         ratios = {name: paper / float(run[f"metrics.test/rmse/{name}"]) for name, (paper, _) in TABLE_7_9.items()}
@@ -327,6 +347,7 @@ def ratio_table(runs: pd.DataFrame) -> pd.DataFrame:
                 "run": str(run.run_id)[:8],
                 "activation": run["params.model.activation"],
                 "skip": run["params.model.skip"],
+                "seed": run["params.seed"],
                 "epochs": int(float(run["metrics.test/epochs"])),
                 "minutes": f"{(run.end_time - run.start_time).total_seconds() / 60:.1f}",
                 **{name: f"{ratio:.1f}" for name, ratio in ratios.items()},
@@ -397,10 +418,13 @@ def main(argv: Sequence[str] | None = None) -> None:
     parser.add_argument("--tracking-uri", help="MLflow store (default: the logger config's)")
     args = parser.parse_args(argv)
     mlflow.set_tracking_uri(args.tracking_uri or LoggerSpec().uri)
-    if args.best:
-        path = build_best_report(args.out, None if args.best == "latest" else args.best)
-    else:
-        path = build_report(args.study or list(STUDIES), args.out, args.reference)
+    try:
+        if args.best:
+            path = build_best_report(args.out, None if args.best == "latest" else args.best)
+        else:
+            path = build_report(args.study or list(STUDIES), args.out, args.reference)
+    except (LookupError, ValueError) as error:
+        parser.exit(2, f"stewart-report: {error}\n")
     print(f"wrote {path}")
 
 

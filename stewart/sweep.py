@@ -30,6 +30,7 @@ import optuna
 import pandas as pd
 import sqlalchemy
 import yaml
+from optuna.distributions import BaseDistribution, CategoricalDistribution, FloatDistribution, IntDistribution
 from optuna.trial import TrialState
 from optuna_integration import PyTorchLightningPruningCallback
 
@@ -106,19 +107,46 @@ def overrides_of(spec: SweepSpec, params: Mapping[str, Any], extra: Sequence[str
     return [*spec.overrides, *extra, *(f"{key}={value}" for key, value in params.items())]
 
 
-def _suggest(trial: optuna.Trial, spec: SweepSpec) -> dict[str, Any]:
-    if spec.sampler == "grid":
-        params = {key: trial.suggest_categorical(key, list(values)) for key, values in spec.space.items()}
-        return params | {"seed": trial.suggest_categorical("seed", list(spec.seeds))}
-    params: dict[str, Any] = {}
+def distributions(spec: SweepSpec) -> dict[str, BaseDistribution]:
+    """The Optuna distribution of every parameter the sweep varies, the seed included."""
+    space: dict[str, BaseDistribution] = {}
     for key, dist in spec.space.items():
-        if isinstance(dist, list):
-            params[key] = trial.suggest_categorical(key, dist)
+        if isinstance(dist, list | tuple):
+            space[key] = CategoricalDistribution(list(dist))
         elif dist.get("int"):
-            params[key] = trial.suggest_int(key, dist["low"], dist["high"], log=dist.get("log", False))
+            space[key] = IntDistribution(dist["low"], dist["high"], log=dist.get("log", False))
         else:
-            params[key] = trial.suggest_float(key, dist["low"], dist["high"], log=dist.get("log", False))
-    return params | {"seed": trial.suggest_categorical("seed", list(spec.seeds))}
+            space[key] = FloatDistribution(dist["low"], dist["high"], log=dist.get("log", False))
+    return space | {"seed": CategoricalDistribution(list(spec.seeds))}
+
+
+def _suggest(trial: optuna.Trial, spec: SweepSpec) -> dict[str, Any]:
+    params: dict[str, Any] = {}
+    for key, dist in distributions(spec).items():
+        if isinstance(dist, CategoricalDistribution):
+            params[key] = trial.suggest_categorical(key, dist.choices)
+        elif isinstance(dist, IntDistribution):
+            params[key] = trial.suggest_int(key, dist.low, dist.high, log=dist.log)
+        else:
+            params[key] = trial.suggest_float(key, dist.low, dist.high, log=dist.log)
+    return params
+
+
+def check_space(study: optuna.Study, spec: SweepSpec) -> None:
+    """ValueError if the study's trials drew a parameter from another space than the sweep file's now.
+
+    Optuna fixes each parameter's distribution with the first trial, so a study
+    cannot take, say, an extra seed: every new trial would fail.
+    """
+    expected = distributions(spec)
+    for trial in study.get_trials(deepcopy=False):
+        for key, dist in trial.distributions.items():
+            if key in expected and dist != expected[key]:
+                raise ValueError(
+                    f"study {spec.study!r} drew {key!r} from {dist}, but the sweep file now says {expected[key]}:"
+                    " a study's space is fixed by its first trial. Give the sweep a new study name, or delete the"
+                    f" study (optuna delete-study --study-name {spec.study} --storage URL) to start it afresh."
+                )
 
 
 def objective(trial: optuna.Trial, spec: SweepSpec, extra: Sequence[str], parent_run_id: str) -> float:
@@ -149,6 +177,7 @@ def prepare(spec: SweepSpec, storage: str, extra: Sequence[str]) -> optuna.Study
         direction=spec.direction,
         load_if_exists=True,
     )
+    check_space(study, spec)
     if _PARENT_ATTR not in study.user_attrs:
         logger = LoggerSpec.from_config(compose(list(extra)).logger)
         client = mlflow.MlflowClient(logger.uri)
@@ -327,8 +356,11 @@ def main(argv: Sequence[str] | None = None) -> None:
     args = parser.parse_args(argv)
     if args.workers < 1:
         parser.error("--workers must be at least 1")
-    spec = SweepSpec.load(args.sweep)
-    study = run_sweep(spec, args.storage, args.workers, args.overrides)
+    try:
+        spec = SweepSpec.load(args.sweep)
+        study = run_sweep(spec, args.storage, args.workers, args.overrides)
+    except (FileNotFoundError, ValueError) as error:
+        parser.exit(2, f"stewart-sweep: {error}\n")
     print(summary(study).to_string())
     print(f"optuna-dashboard {args.storage}  # browse the study; MLflow parent run {study.user_attrs[_PARENT_ATTR]}")
     if any(t.state == TrialState.FAIL for t in study.get_trials(deepcopy=False)):

@@ -7,6 +7,7 @@ import pytest
 from stewart.data import TARGET_NAMES
 from stewart.paper import TABLE_7_9
 from stewart.report import build_best_report, build_report, mean_sd, table_3
+from stewart.report import main as report_main
 from stewart.report import study_runs as find_runs
 
 
@@ -117,7 +118,7 @@ def log_best_run(client, experiment, figure, roll_rmse, study=None, activation="
     """An experiment=best run whose RMSE rows are all 4x better than the paper's, but roll as given."""
     tags = {"experiment_preset": "best"} | ({"study": study} if study else {})
     rid = client.create_run(experiment, tags=tags).info.run_id
-    for key, value in {"model.activation": activation, "model.skip": True}.items():
+    for key, value in {"model.activation": activation, "model.skip": True, "seed": 0}.items():
         client.log_param(rid, key, value)
     for name, (paper, _) in TABLE_7_9.items():
         client.log_metric(rid, f"test/rmse/{name}", roll_rmse if name == "roll" else paper / 4)
@@ -151,3 +152,21 @@ def test_best_report_without_a_best_run_says_how_to_make_one(tmp_path):
     mlflow.set_tracking_uri(f"sqlite:///{tmp_path / 'empty.db'}")
     with pytest.raises(LookupError, match="stewart-train experiment=best"):
         build_best_report(tmp_path / "out")
+
+
+def test_runs_of_an_older_metric_layout_are_named_not_a_traceback(tmp_path, capsys):
+    uri = f"sqlite:///{tmp_path / 'old.db'}"
+    mlflow.set_tracking_uri(uri)
+    client = mlflow.MlflowClient()
+    experiment = client.create_experiment("stewart", artifact_location=(tmp_path / "art").as_uri())
+    old = client.create_run(experiment, tags={"study": "ablation_loss", "experiment_preset": "paper"}).info.run_id
+    client.log_param(old, "loss.name", "B")
+    client.log_metric(old, "test/mse_pose", 1e-5)  # the metric's name before test/mse/<group>
+    client.set_terminated(old)
+    with pytest.raises(ValueError, match=f"Table 4 needs 'test/mse/pose', which run\\(s\\) {old} lack"):
+        build_report(["ablation_loss"], tmp_path / "out")
+    with pytest.raises(SystemExit) as exit_info:
+        report_main(["--study", "ablation_loss", "--out", str(tmp_path / "out"), "--tracking-uri", uri])
+    assert exit_info.value.code == 2
+    assert "older version of stewart" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()  # nothing half-written

@@ -9,6 +9,7 @@ import optuna
 import pytest
 import yaml
 from lightning.pytorch.callbacks import Callback
+from optuna.distributions import CategoricalDistribution
 from optuna.trial import TrialState
 
 from stewart import sweep as sweep_module
@@ -127,6 +128,21 @@ def test_rerunning_resumes_and_failed_points_run_again(tmp_path, store):
         experiment_names=["stewart"], filter_string="tags.study = 'tiny' and tags.experiment_preset = 'smoke'"
     )
     assert len(runs) == 1  # the invalid config never started a child run
+
+
+def test_a_study_whose_space_changed_is_refused_before_any_trial(tmp_path, store, capsys):
+    storage = f"sqlite:///{tmp_path / 'optuna.db'}"
+    study = optuna.create_study(study_name="tiny", storage=open_storage(storage))
+    drawn = {"model.hidden_size": CategoricalDistribution([4, 6]), "seed": CategoricalDistribution([0])}
+    study.add_trial(optuna.trial.create_trial(params={"model.hidden_size": 4, "seed": 0}, distributions=drawn, value=1))
+    spec = tiny_grid(tmp_path, seeds=[0, 1])  # one seed more than the study was made with
+    with pytest.raises(ValueError, match=r"'seed' from .* a study's space is fixed by its first trial"):
+        run_sweep(spec, storage, extra=store)
+    assert len(trials(storage)) == 1
+    with pytest.raises(SystemExit) as exit_info:
+        sweep_module.main(["--storage", storage, str(tmp_path / "tiny.yaml"), *store])
+    assert exit_info.value.code == 2
+    assert "Give the sweep a new study name" in capsys.readouterr().err
 
 
 def test_a_trial_that_raises_in_training_is_failed_in_optuna_and_mlflow(tmp_path, store):
