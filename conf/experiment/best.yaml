@@ -3,7 +3,7 @@
 # same test protocol (held-out trajectories of the same process; same metrics and warm-up windows).
 # Why each change, README "Accuracy beyond the paper":
 # - FK and the pose rates are static maps of (L, L', L''), so a static network is enough, and without
-#   memory there is no start-up transient: the MLP, with SiLU (tanh saturates: 20x the pose MSE in
+#   memory there is no start-up transient: the MLP, with SiLU (tanh saturates: 25x the pose MSE in
 #   sweeps/best_ablation.yaml; a linear skip helps tanh but not SiLU, so it stays off);
 # - it trains on single steps drawn across trajectories (data.window=1), in batches of 4096;
 # - 30x the paper's trajectories: its 70 training trajectories cover the 6-DOF workspace thinly;
