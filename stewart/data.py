@@ -64,7 +64,7 @@ class DataSpec(GroupConfig):
     dt: float = 0.02  # §3.2: 0.02 s
     split: tuple[float, float, float] = (0.7, 0.15, 0.15)  # §3.2: train / val / test, by trajectory
     batch_size: int = 32  # Table 2: trajectories a batch (windows a batch when `window` is set)
-    window: int | None = None  # train on random windows of this many steps (1: single steps); None: whole trajectories
+    window: int | None = None  # train on shuffled consecutive windows of this many steps (1: single steps); None: whole
     storage: str = "memory"  # memory: materialise the samples; stream: generate them batch by batch
     chunk_trajectories: int = 64  # trajectories generated per chunk
     num_workers: int = 0  # DataLoader worker processes
