@@ -2,6 +2,7 @@
 defaults:
   - eval: paper
   - logger: mlflow
+  - override hydra/job_logging: stdout  # logs to the terminal only: no evaluate.log in the working folder
   - _self_
 
 run: ???        # required

@@ -9,7 +9,9 @@ from math import exp, tanh
 import numba as nb
 
 # Reassociation lets LLVM vectorise the dot products; the result still matches torch (float32) to 1e-5.
-_jit = nb.njit(cache=True, nogil=True, fastmath={"reassoc", "contract"})
+_FASTMATH = {"reassoc", "contract"}
+_jit = nb.njit(cache=True, nogil=True, fastmath=_FASTMATH)
+_inline = nb.njit(inline="always", fastmath=_FASTMATH)  # helpers compiled into the kernels that call them
 
 
 @_jit
@@ -79,13 +81,13 @@ def mlp_step(
     _head(a[:hidden], xn, head_w, head_b, skip_w, skip_b, out_scale, out_shift, y)
 
 
-@nb.njit(inline="always", fastmath={"reassoc", "contract"})
+@_inline
 def _normalise(x, in_scale, in_shift, xn):
     for k in range(xn.shape[0]):
         xn[k] = x[k] * in_scale[k] + in_shift[k]
 
 
-@nb.njit(inline="always", fastmath={"reassoc", "contract"})
+@_inline
 def _head(features, xn, head_w, head_b, skip_w, skip_b, out_scale, out_shift, y):
     """y = (head_w features + head_b + skip_w xn + skip_b), back to physical units."""
     for j in range(y.shape[0]):
