@@ -1,15 +1,13 @@
 """Compiled kernels behind :mod:`stewart.data`: whole samples in one pass, and channel ranges."""
 
-import numba as nb
 import numpy as np
 
 from stewart._kinematics_jit import legs_with_rates
+from stewart._numba import kernel
 from stewart._trajectories_jit import dof_state
 
-_jit = nb.njit(cache=True, nogil=True)
 
-
-@_jit
+@kernel
 def sample_kernel(amplitude, omega, phase, inputs, targets, home, dt, base, plat):
     """(n, K, 6) parameters -> inputs [L, L', L''] and targets [q, q', q''] at steps k dt, each (n, T, 18).
 
@@ -28,7 +26,7 @@ def sample_kernel(amplitude, omega, phase, inputs, targets, home, dt, base, plat
                 inputs[n, step, j], inputs[n, step, 6 + j], inputs[n, step, 12 + j] = length[j], rate[j], accel[j]
 
 
-@_jit
+@kernel
 def channel_range_kernel(values, low, high):
     """values (n, T, C) -> per-row minimum low (n, C) and maximum high (n, C), in one pass."""
     for n in range(values.shape[0]):

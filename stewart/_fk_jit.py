@@ -6,20 +6,15 @@ arithmetic, is what a streaming step pays; one compiled call removes it.
 
 from math import exp, tanh
 
-import numba as nb
-
-# Reassociation lets LLVM vectorise the dot products; the result still matches torch (float32) to 1e-5.
-_FASTMATH = {"reassoc", "contract"}
-_jit = nb.njit(cache=True, nogil=True, fastmath=_FASTMATH)
-_inline = nb.njit(inline="always", fastmath=_FASTMATH)  # helpers compiled into the kernels that call them
+from stewart._numba import fast_inline, fast_kernel
 
 
-@_jit
+@fast_kernel
 def _sigmoid(x):
     return 1.0 / (1.0 + exp(-x))
 
 
-@_jit
+@fast_kernel
 def lstm_step(
     x, in_scale, in_shift, w_ih, w_hh, bias, widths, head_w, head_b, skip_w, skip_b, out_scale, out_shift,
     h, c, gates, xn, y,
@@ -56,7 +51,7 @@ def lstm_step(
     _head(h[n_layers - 1], xn, head_w, head_b, skip_w, skip_b, out_scale, out_shift, y)
 
 
-@_jit
+@fast_kernel
 def mlp_step(
     x, in_scale, in_shift, weights, biases, widths, silu, head_w, head_b, skip_w, skip_b, out_scale, out_shift,
     a, b, xn, y,
@@ -81,13 +76,13 @@ def mlp_step(
     _head(a[:hidden], xn, head_w, head_b, skip_w, skip_b, out_scale, out_shift, y)
 
 
-@_inline
+@fast_inline
 def _normalise(x, in_scale, in_shift, xn):
     for k in range(xn.shape[0]):
         xn[k] = x[k] * in_scale[k] + in_shift[k]
 
 
-@_inline
+@fast_inline
 def _head(features, xn, head_w, head_b, skip_w, skip_b, out_scale, out_shift, y):
     """y = (head_w features + head_b + skip_w xn + skip_b), back to physical units."""
     for j in range(y.shape[0]):

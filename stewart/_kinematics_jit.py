@@ -11,20 +11,16 @@ Conventions: pose q = [x, y, z, roll, pitch, yaw] (m, rad), R = Rz(yaw) Ry(pitch
 
 from math import cos, sin, sqrt
 
-import numba as nb
 import numpy as np
 
-_jit = nb.njit(cache=True, nogil=True)
-# Helpers are inlined at numba IR level: called as separate compiled functions they
-# are not inlined by LLVM, and the kernels run about twice as slow.
-_inline = nb.njit(cache=True, nogil=True, inline="always")
+from stewart._numba import inline, kernel
 
 # A pivot below this fraction of the largest |J| entry means J is singular to
 # working precision: an architecturally singular layout gives ~1e-16.
 _SINGULAR_PIVOT = 1e-13
 
 
-@_jit
+@kernel
 def all_finite(values):
     """True if no entry of the 1-D array is NaN or inf, in one pass without temporaries."""
     for x in values:  # noqa: SIM110 - numba compiles this loop, not all() over a generator
@@ -33,13 +29,13 @@ def all_finite(values):
     return True
 
 
-@_inline
+@inline
 def _trig(q):
     """(cos, sin) of roll, pitch and yaw of pose q, flattened to a 6-tuple."""
     return cos(q[3]), sin(q[3]), cos(q[4]), sin(q[4]), cos(q[5]), sin(q[5])
 
 
-@_inline
+@inline
 def _rotation(ca, sa, cb, sb, cg, sg):
     """R = Rz(yaw) Ry(pitch) Rx(roll) as a row-major 9-tuple, from _trig (eq. 2-3, 2-4)."""
     return (
@@ -49,7 +45,7 @@ def _rotation(ca, sa, cb, sb, cg, sg):
     )  # fmt: skip
 
 
-@_inline
+@inline
 def _rotate(r, v0, v1, v2):
     """R v for a 9-tuple R."""
     return (
@@ -59,12 +55,12 @@ def _rotate(r, v0, v1, v2):
     )
 
 
-@_inline
+@inline
 def _cross(a0, a1, a2, b0, b1, b2):
     return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
 
 
-@_jit
+@kernel
 def rotation_kernel(angles, out):
     """angles (N, 3) roll/pitch/yaw -> out (N, 3, 3)."""
     for n in range(angles.shape[0]):
@@ -74,7 +70,7 @@ def rotation_kernel(angles, out):
             out[n, k // 3, k % 3] = r[k]
 
 
-@_inline
+@inline
 def pose_legs(q, base, plat, out):
     """Leg lengths of one pose q (6,) into out (6,) (eq. 2-6, 2-7: L_i = |R P_i + t - B_i|)."""
     x, y, z = q[0], q[1], q[2]
@@ -86,14 +82,14 @@ def pose_legs(q, base, plat, out):
         out[i] = sqrt(d0 * d0 + d1 * d1 + d2 * d2)
 
 
-@_jit
+@kernel
 def inverse_kinematics_kernel(poses, out, base, plat):
     """poses (N, 6) -> leg lengths out (N, 6)."""
     for n in range(poses.shape[0]):
         pose_legs(poses[n], base, plat, out[n])
 
 
-@_inline
+@inline
 def legs_with_rates(q, qd, qdd, base, plat, length, rate, accel):
     """Leg lengths and their analytic first and second time derivatives at one pose.
 
@@ -132,14 +128,14 @@ def legs_with_rates(q, qd, qdd, base, plat, length, rate, accel):
         accel[i] = (v0 * v0 + v1 * v1 + v2 * v2 + d0 * a0 + d1 * a1 + d2 * a2 - rate_i * rate_i) / length_i
 
 
-@_jit
+@kernel
 def leg_rates_kernel(poses, rates, accels, length, rate, accel, base, plat):
     """Poses, pose rates, pose accelerations (N, 6) -> L, L', L'' (N, 6)."""
     for n in range(poses.shape[0]):
         legs_with_rates(poses[n], rates[n], accels[n], base, plat, length[n], rate[n], accel[n])
 
 
-@_inline
+@inline
 def _residual_and_jacobian(q, target, base, plat, resid, jac):
     """resid = L(q) - target and jac = dL/dq at q; returns max |resid|.
 
@@ -170,7 +166,7 @@ def _residual_and_jacobian(q, target, base, plat, resid, jac):
     return worst
 
 
-@_jit
+@kernel
 def jacobian_kernel(poses, jac, base, plat):
     """poses (N, 6) -> dL/dq (N, 6, 6)."""
     resid = np.empty(6)
@@ -179,7 +175,7 @@ def jacobian_kernel(poses, jac, base, plat):
         _residual_and_jacobian(poses[n], zeros, base, plat, resid, jac[n])
 
 
-@_inline
+@inline
 def _lu_factor(a, piv):
     """In-place LU with partial pivoting of a 6x6 matrix; False if singular."""
     scale = 0.0
@@ -206,7 +202,7 @@ def _lu_factor(a, piv):
     return True
 
 
-@_inline
+@inline
 def _lu_solve(lu, piv, b):
     """Solve in place for b, with the factors from :func:`_lu_factor`."""
     for k in range(6):
@@ -220,7 +216,7 @@ def _lu_solve(lu, piv, b):
         b[i] /= lu[i, i]
 
 
-@_jit
+@kernel
 def forward_kinematics_kernel(lengths, initial, pose, iterations, converged, residual, base, plat, tol, max_iter):
     """Batched Newton-Raphson: L(q) = lengths, from `initial`, analytic Jacobian.
 
@@ -255,7 +251,7 @@ def forward_kinematics_kernel(lengths, initial, pose, iterations, converged, res
         residual[n] = worst
 
 
-@_jit
+@kernel
 def pose_rates_kernel(poses, length_rates, length_accels, rate, accel, ok, base, plat):
     """Exact pose rates: J q' = L' and J q'' = L'' - J' q' (N, 6 each).
 

@@ -6,20 +6,17 @@ Parameters come as arrays (..., K, 6) of amplitude (m or rad), angular frequency
 
 from math import cos, sin
 
-import numba as nb
 import numpy as np
 
 from stewart._kinematics_jit import pose_legs
-
-_jit = nb.njit(cache=True, nogil=True)
-_inline = nb.njit(cache=True, nogil=True, inline="always")
+from stewart._numba import inline, kernel
 
 # The stroke check first looks at every COARSE_STRIDE-th step: trajectories are
 # slow next to Δt, so most violations show there and the full check is skipped.
 COARSE_STRIDE = 16
 
 
-@_inline
+@inline
 def dof_state(amplitude, omega, phase, home_j, time):
     """Value, rate and acceleration of one DOF, (K,) parameters, at `time`."""
     q, qd, qdd = home_j, 0.0, 0.0
@@ -33,7 +30,7 @@ def dof_state(amplitude, omega, phase, home_j, time):
     return q, qd, qdd
 
 
-@_jit
+@kernel
 def sine_motion_kernel(amplitude, omega, phase, pose, rate, accel, home, t):
     """(n, K, 6) parameters at times t (T,) -> pose, rate, accel (n, T, 6), all analytic."""
     for n in range(amplitude.shape[0]):
@@ -44,7 +41,7 @@ def sine_motion_kernel(amplitude, omega, phase, pose, rate, accel, home, t):
                 )
 
 
-@_inline
+@inline
 def _inside_stroke(amplitude, omega, phase, home, dt, n_steps, stride, base, plat, low, high, q, legs):
     """True if the legs of one candidate, (K, 6) parameters, stay in [low, high] at steps 0, stride, …"""
     for k in range(0, n_steps, stride):
@@ -59,7 +56,7 @@ def _inside_stroke(amplitude, omega, phase, home, dt, n_steps, stride, base, pla
     return True
 
 
-@_jit
+@kernel
 def first_within_stroke_kernel(amplitude, omega, phase, accepted, home, dt, n_steps, base, plat, low, high):
     """Candidates (n, C, K, 6) -> accepted (n,): the first candidate whose legs stay in [low, high]
     at every step k dt, k < n_steps, or -1."""
