@@ -1,5 +1,7 @@
-# The composed configuration. Its defaults ARE the paper's set-up (PAPER.md §3.3).
+# The composed configuration, typed by stewart.settings.RunSpec. Its defaults ARE the paper's set-up
+# (docs/spec.md, "Training").
 defaults:
+  - run_schema
   - platform: paper
   - trajectory: sine
   - data: paper
@@ -13,5 +15,5 @@ defaults:
   - experiment: paper  # last, so a preset can override anything above
 
 seed: 0         # seeds the trajectories, the split, the shuffling and the weights
-preset: paper   # set by the experiment preset; logged as a tag
+preset: ???     # set by the experiment preset; logged as a tag
 resume: null    # an MLflow run id: continue that run from its last checkpoint

@@ -1,5 +1,7 @@
 # stewart-evaluate run=<MLflow run id or checkpoint path> [dataset=<export .npz>] [out=DIR]
+# Typed by stewart.settings.EvaluateSpec.
 defaults:
+  - evaluate_schema
   - eval: paper
   - logger: mlflow
   - override hydra/job_logging: stdout  # logs to the terminal only: no evaluate.log in the working folder

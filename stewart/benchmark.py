@@ -12,7 +12,7 @@ import resource
 import sys
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Protocol
 
@@ -21,20 +21,28 @@ import numpy as np
 import pandas as pd
 import torch
 
-from stewart.config import compose
-from stewart.data import DataSpec, build_dataset
+from stewart import channels
+from stewart.channels import ATTITUDE, POSITION
+from stewart.data import build_dataset
 from stewart.fk import HybridFK, LearnedFK, NewtonFK, cold_start
-from stewart.kinematics import Platform, forward_kinematics, inverse_kinematics, leg_rates, pose_rates
+from stewart.kinematics import (
+    NR_MAX_ITER,
+    NR_TOL,
+    FKResult,
+    PlatformSpec,
+    forward_kinematics,
+    inverse_kinematics,
+    leg_rates,
+    pose_rates,
+)
 from stewart.paper import TABLE_10_MS
 from stewart.provenance import report_header
 from stewart.report import markdown
-from stewart.settings import Settings
+from stewart.settings import RunSpec, compose
 from stewart.tracking import LoggerSpec, stored_config
-from stewart.trajectories import SineTrajectories, draw, motion, time_grid
+from stewart.trajectories import draw, motion, time_grid
 
 PAPER_NR_STEP_MS = TABLE_10_MS["newton_raphson"]  # previous pose as initial value
-DT = 0.02  # s, the paper's time step (§3.2)
-TRAJECTORY_STEPS = 1000  # §3.2
 
 
 class Stepper(Protocol):
@@ -53,7 +61,7 @@ class Row:
 
 
 def naive_newton_raphson(
-    platform: Platform, lengths: np.ndarray, initial: np.ndarray, tol: float = 1e-6, max_iter: int = 50
+    platform: PlatformSpec, lengths: np.ndarray, initial: np.ndarray, tol: float = NR_TOL, max_iter: int = NR_MAX_ITER
 ) -> np.ndarray:
     """The first NR anyone writes: forward-difference Jacobian, np.linalg.solve, one pose (6,)."""
     q = initial.copy()
@@ -91,14 +99,23 @@ def _median_seconds(work: Callable[[], object], repeats: int) -> float:
     return float(np.median(times))
 
 
-def kinematics_rows(platform: Platform, steps: int, batch: int, repeats: int, seed: int = 0) -> list[Row]:
-    """Time tracking NR at batch 1 (ours vs naive), batched NR, and IK + leg rates, on the paper's trajectories.
+def benchmark_motion(run: RunSpec, first: int, n_paths: int, n_steps: int) -> tuple[np.ndarray, ...]:
+    """Pose, rate and acceleration (n_paths, n_steps, 6) of trajectories first … first + n_paths - 1.
 
-    The batch is `batch` steps of whole 1000-step trajectories, each solved from the previous step's pose.
+    Drawn from the run's trajectory process at its Δt (``data.dt``) and seed, as its dataset's are.
     """
-    process = SineTrajectories()
-    single = draw(platform, process, steps + 1, DT, seed, np.array([0])).parameters
-    poses = motion(platform, single, time_grid(steps + 1, DT))[0][0]
+    indices = np.arange(first, first + n_paths)
+    params = draw(run.platform, run.trajectory, n_steps, run.data.dt, run.seed, indices).parameters
+    return motion(run.platform, params, time_grid(n_steps, run.data.dt))
+
+
+def kinematics_rows(run: RunSpec, steps: int, batch: int, repeats: int) -> list[Row]:
+    """Time tracking NR at batch 1 (ours vs naive), batched NR, and IK + leg rates, on the run's trajectories.
+
+    The batch is `batch` steps of whole ``data.n_steps``-step trajectories, each solved from the previous step's pose.
+    """
+    platform = run.platform
+    poses = benchmark_motion(run, 0, 1, steps + 1)[0][0]
     lengths = inverse_kinematics(platform, poses)
 
     def ours(target: np.ndarray, previous: np.ndarray) -> np.ndarray:
@@ -112,9 +129,8 @@ def kinematics_rows(platform: Platform, steps: int, batch: int, repeats: int, se
     naive_us = _per_call_us(naive, lengths[1:], poses[0], max(1, repeats // 3))
     tracked = forward_kinematics(platform, lengths[1:], poses[:-1])
 
-    n_paths = max(1, batch // (TRAJECTORY_STEPS - 1))
-    params = draw(platform, process, TRAJECTORY_STEPS, DT, seed, np.arange(1, n_paths + 1)).parameters
-    q, qd, qdd = motion(platform, params, time_grid(TRAJECTORY_STEPS, DT))
+    n_paths = max(1, batch // (run.data.n_steps - 1))
+    q, qd, qdd = benchmark_motion(run, 1, n_paths, run.data.n_steps)
 
     def steps_of(x: np.ndarray) -> np.ndarray:
         return np.ascontiguousarray(x.reshape(-1, 6)[:batch])
@@ -129,7 +145,7 @@ def kinematics_rows(platform: Platform, steps: int, batch: int, repeats: int, se
 
     return [
         Row(
-            "NR solve while tracking, batch 1, tol 1e-6",
+            f"NR solve while tracking, batch 1, tol {NR_TOL:g}",
             "µs/solve",
             ours_us,
             f"naive numpy NR (FD Jacobian) {naive_us:.0f} µs: {naive_us / ours_us:.1f}× slower; "
@@ -151,13 +167,11 @@ def kinematics_rows(platform: Platform, steps: int, batch: int, repeats: int, se
 
 def data_rows(overrides: Sequence[str]) -> list[Row]:
     """Generate a dataset once, uncached, and report its time, throughput and the process's peak memory."""
-    cfg = compose([*overrides, "data.cache_dir=null"])
-    platform = Platform.from_config(cfg.platform)
-    spec = DataSpec.from_config(cfg.data)
-    process = SineTrajectories.from_config(cfg.trajectory)
-    build_dataset(platform, process, DataSpec(n_trajectories=10, n_steps=2, cache_dir=None), 0)  # compile
+    run = RunSpec.from_config(compose([*overrides, "data.cache_dir=null"]))
+    platform, process, spec = run.platform, run.trajectory, run.data
+    build_dataset(platform, process, replace(spec, n_trajectories=10, window=None), run.seed)  # compile
     start = time.perf_counter()
-    dataset = build_dataset(platform, process, spec, int(cfg.seed))
+    dataset = build_dataset(platform, process, spec, run.seed)
     elapsed = time.perf_counter() - start
     steps = spec.n_trajectories * spec.n_steps
     peak_gib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20  # KiB on Linux
@@ -172,12 +186,11 @@ def data_rows(overrides: Sequence[str]) -> list[Row]:
 
 def _latency_us(stepper: Stepper, inputs: np.ndarray, repeats: int = 5) -> tuple[float, float]:
     """Median and p99 µs of one step over a trajectory (T, 18), run `repeats` times, state carried along."""
-    x = inputs[0]
-    stepper.step(x[:6], x[6:12], x[12:])  # compile before timing
+    stepper.step(*channels.split(inputs[0]))  # compile before timing
     times = []
     for _ in range(repeats):
         for x in inputs:
-            legs = (x[:6], x[6:12], x[12:])
+            legs = channels.split(x)
             t0 = time.perf_counter_ns()
             stepper.step(*legs)
             times.append(time.perf_counter_ns() - t0)
@@ -187,7 +200,7 @@ def _latency_us(stepper: Stepper, inputs: np.ndarray, repeats: int = 5) -> tuple
 def _pose_errors(truth: np.ndarray, pose: np.ndarray) -> tuple[float, float, float, float]:
     """Position RMSE and Max Error (m), attitude RMSE and Max Error (deg), over (…, 6) poses."""
     error = pose - truth
-    position, attitude = error[..., :3], np.rad2deg(error[..., 3:6])
+    position, attitude = error[..., POSITION], np.rad2deg(error[..., ATTITUDE])
     return (
         float(np.sqrt(np.mean(position**2))),
         float(np.abs(position).max()),
@@ -210,89 +223,130 @@ def latest_run(logger: LoggerSpec, filter_string: str) -> str:
     return str(found.run_id.iloc[0])
 
 
-def realtime_table(lstm_run: str, mlp_run: str, logger: LoggerSpec) -> pd.DataFrame:
-    """Table 10, extended: latency, throughput, test pose accuracy and cold start of each FK method."""
-    lstm, mlp = LearnedFK.load(lstm_run, logger), LearnedFK.load(mlp_run, logger)
-    settings = Settings.from_config(stored_config(logger, lstm_run))
-    platform = settings.platform
-    dataset = build_dataset(platform, settings.trajectory, settings.data, settings.seed)
-    inputs, targets = dataset.fetch(dataset.splits["test"])
-    legs = (inputs[..., :6], inputs[..., 6:12], inputs[..., 12:])
-    truth = targets[..., :6]
-    n_steps = inputs.shape[0] * inputs.shape[1]
-    first = inputs[0]
-    newton = NewtonFK(platform, initial_pose=truth[0, 0])
-    warm = settings.eval.first_step(0, settings.data.dt)  # accuracy after the pose warm-up, as Table 7
+@dataclass(frozen=True, eq=False)
+class TestSplit:
+    """The test split an FK method is measured on: leg inputs (N, T, 6) ×3 and true poses (N, T, 6)."""
 
-    def batched_newton() -> np.ndarray:
-        # tracking in a batch: each step from the true previous pose (the first from its own truth)
-        start = np.concatenate([truth[:, :1], truth[:, :-1]], axis=1)
-        fk = forward_kinematics(platform, legs[0], start)
-        pose_rates(platform, fk.pose, legs[1], legs[2])
+    platform: PlatformSpec
+    legs: tuple[np.ndarray, np.ndarray, np.ndarray]
+    truth: np.ndarray
+    first_trajectory: np.ndarray  # (T, 18) inputs, streamed one step at a time for latency
+    warm: int  # first step after the pose warm-up, as Table 7
+
+    @classmethod
+    def of_run(cls, run_id: str, logger: LoggerSpec) -> TestSplit:
+        """The test split of run `run_id`'s own data and protocol."""
+        run = RunSpec.from_config(stored_config(logger, run_id))
+        dataset = build_dataset(run.platform, run.trajectory, run.data, run.seed)
+        inputs, targets = dataset.fetch(dataset.splits["test"])
+        warm = run.eval.first_step(channels.POSE.start, run.data.dt)
+        return cls(run.platform, channels.split(inputs), channels.split(targets)[0], inputs[0], warm)
+
+    @property
+    def steps(self) -> int:
+        return self.truth.shape[0] * self.truth.shape[1]
+
+
+@dataclass(frozen=True, eq=False)
+class Method:
+    """One FK method of the table: a streaming stepper, a batched solve of the whole split, and what it needs."""
+
+    name: str
+    stepper: Stepper
+    batched: Callable[[], np.ndarray]  # -> poses (N, T, 6)
+    initial_value: str
+    cold_start: str
+
+
+_TRANSIENT = "none needed; a start-up transient"
+
+
+def newton_method(test: TestSplit) -> Method:
+    """NR from the previous pose (Table 10's set-up), exact rates; batched from each step's true previous pose."""
+    platform, truth = test.platform, test.truth
+
+    def batched() -> np.ndarray:
+        start = np.concatenate([truth[:, :1], truth[:, :-1]], axis=1)  # the first step from its own truth
+        fk = forward_kinematics(platform, test.legs[0], start)
+        pose_rates(platform, fk.pose, test.legs[1], test.legs[2])
         return fk.pose
 
-    def batched_hybrid() -> np.ndarray:
-        estimate = lstm.predict(*legs)[0]
-        fk = forward_kinematics(platform, legs[0], estimate, tol=1e-9, max_iter=3)
+    cold = cold_start(platform, truth.reshape(-1, 6))
+    text = (
+        f"from home: {cold.converged_rate:.1%} converge in {cold.mean_iterations:.1f} iterations, "
+        f"{cold.wrong_solution_rate:.1%} to a wrong solution"
+    )
+    return Method(
+        "Newton-Raphson (previous pose)", NewtonFK(platform, initial_pose=truth[0, 0]).stream(), batched, "yes", text
+    )
+
+
+def learned_method(name: str, learned: LearnedFK, test: TestSplit, fast: bool, cold_start: str) -> Method:
+    """A trained network, stepped compiled (`fast`) or in eager torch; batched as whole sequences."""
+    return Method(name, learned.stream(fast=fast), lambda: learned.predict(*test.legs)[0], "no", cold_start)
+
+
+def hybrid_method(lstm: LearnedFK, test: TestSplit) -> Method:
+    """The LSTM's estimate refined by a few NR iterations, falling back to the estimate where NR fails."""
+    platform, hybrid = test.platform, HybridFK(lstm)
+
+    def refine(estimate: np.ndarray) -> FKResult:
+        return forward_kinematics(platform, test.legs[0], estimate, tol=hybrid.tol, max_iter=hybrid.max_iter)
+
+    def batched() -> np.ndarray:
+        estimate = lstm.predict(*test.legs)[0]
+        fk = refine(estimate)
         pose = np.where(fk.converged[..., None], fk.pose, estimate)
-        pose_rates(platform, pose, legs[1], legs[2])
+        pose_rates(platform, pose, test.legs[1], test.legs[2])
         return pose
 
-    cold = cold_start(platform, truth.reshape(-1, 6))
-    estimate = lstm.predict(*legs)[0]
-    seeded = forward_kinematics(platform, legs[0], estimate, tol=1e-9, max_iter=3)
+    seeded = refine(lstm.predict(*test.legs)[0])
     fallback = 1.0 - float(seeded.converged.mean())
-    wrong = float(np.mean(seeded.converged & (np.abs(seeded.pose - truth).max(axis=-1) > 1e-4)))
-    transient = "none needed; a start-up transient"
+    wrong = float(np.mean(seeded.converged & (np.abs(seeded.pose - test.truth).max(axis=-1) > 1e-4)))
+    text = f"none needed; {fallback:.1%} of steps fall back to the LSTM, {wrong:.1%} converge to a wrong solution"
+    return Method(f"hybrid: LSTM + ≤ {hybrid.max_iter} NR", hybrid.stream(), batched, "no", text)
+
+
+def measure(method: Method, test: TestSplit) -> dict[str, str]:
+    """One row of the table: step latency, batched throughput and pose accuracy after the warm-up."""
+    median, p99 = _latency_us(method.stepper, test.first_trajectory)
+    seconds = _median_seconds(method.batched, 3)
+    pose = method.batched()
+    pos_rmse, pos_max, att_rmse, att_max = _pose_errors(test.truth[:, test.warm :], pose[:, test.warm :])
+    return {
+        "method": method.name,
+        "median step (µs)": f"{median:.1f}",
+        "p99 step (µs)": f"{p99:.1f}",
+        "batched (steps/s)": f"{test.steps / seconds:.3g}",
+        "position RMSE / Max after warm-up (mm)": f"{pos_rmse * 1e3:.3g} / {pos_max * 1e3:.3g}",
+        "attitude RMSE / Max after warm-up (deg)": f"{att_rmse:.3g} / {att_max:.3g}",
+        "initial value": method.initial_value,
+        "cold start": method.cold_start,
+    }
+
+
+def realtime_table(lstm_run: str, mlp_run: str, logger: LoggerSpec) -> pd.DataFrame:
+    """Table 10, extended: latency, throughput, test pose accuracy and cold start of each FK method.
+
+    Measured on the LSTM run's test split; with CUDA, the eager LSTM on the GPU too.
+    """
+    lstm, mlp = LearnedFK.load(lstm_run, logger), LearnedFK.load(mlp_run, logger)
+    test = TestSplit.of_run(lstm_run, logger)
     methods = [
-        (
-            "Newton-Raphson (previous pose)",
-            newton.stream(),
-            batched_newton,
-            "yes",
-            f"from home: {cold.converged_rate:.1%} converge in {cold.mean_iterations:.1f} iterations, "
-            f"{cold.wrong_solution_rate:.1%} to a wrong solution",
-        ),
-        ("LSTM, eager torch", lstm.stream(fast=False), lambda: lstm.predict(*legs)[0], "no", transient),
-        ("LSTM, compiled step", lstm.stream(fast=True), lambda: lstm.predict(*legs)[0], "no", transient),
-        ("MLP (static), compiled step", mlp.stream(fast=True), lambda: mlp.predict(*legs)[0], "no", "none needed"),
-        (
-            "hybrid: LSTM + ≤ 3 NR",
-            HybridFK(lstm).stream(),
-            batched_hybrid,
-            "no",
-            f"none needed; {fallback:.1%} of steps fall back to the LSTM, {wrong:.1%} converge to a wrong solution",
-        ),
+        newton_method(test),
+        learned_method("LSTM, eager torch", lstm, test, fast=False, cold_start=_TRANSIENT),
+        learned_method("LSTM, compiled step", lstm, test, fast=True, cold_start=_TRANSIENT),
+        learned_method("MLP (static), compiled step", mlp, test, fast=True, cold_start="none needed"),
+        hybrid_method(lstm, test),
     ]
     if torch.cuda.is_available():
         on_gpu = LearnedFK(LearnedFK.load(lstm_run, logger).model.to("cuda"))
-        gpu_name = f"LSTM, eager torch on {torch.cuda.get_device_name(0)}"
-        methods.append((gpu_name, on_gpu.stream(fast=False), lambda: on_gpu.predict(*legs)[0], "no", transient))
-    rows = []
-    for name, stepper, batched, needs_initial, cold_text in methods:
-        median, p99 = _latency_us(stepper, first)
-        seconds = _median_seconds(batched, 3)
-        pose = batched()
-        pos_rmse, pos_max, att_rmse, att_max = _pose_errors(truth[:, warm:], pose[:, warm:])
-        rows.append(
-            {
-                "method": name,
-                "median step (µs)": f"{median:.1f}",
-                "p99 step (µs)": f"{p99:.1f}",
-                "batched (steps/s)": f"{n_steps / seconds:.3g}",
-                "position RMSE / Max after warm-up (mm)": f"{pos_rmse * 1e3:.3g} / {pos_max * 1e3:.3g}",
-                "attitude RMSE / Max after warm-up (deg)": f"{att_rmse:.3g} / {att_max:.3g}",
-                "initial value": needs_initial,
-                "cold start": cold_text,
-            }
-        )
-    gpu = (
-        "not measured: no CUDA device"
-        if not torch.cuda.is_available()
-        else f"measured on {torch.cuda.get_device_name(0)}"
+        name = f"LSTM, eager torch on {torch.cuda.get_device_name(0)}"
+        methods.append(learned_method(name, on_gpu, test, fast=False, cold_start=_TRANSIENT))
+    table = pd.DataFrame([measure(method, test) for method in methods])
+    table.attrs["gpu"] = (
+        f"measured on {torch.cuda.get_device_name(0)}" if torch.cuda.is_available() else "not measured: no CUDA device"
     )
-    table = pd.DataFrame(rows)
-    table.attrs["gpu"] = gpu
     return table
 
 
@@ -323,8 +377,8 @@ def main(argv: Sequence[str] | None = None) -> None:
 
     extra: dict[str, str] = {}
     if args.suite == "kinematics":
-        platform = Platform.from_config(compose(args.overrides).platform)
-        table = markdown_table(kinematics_rows(platform, args.steps, args.batch, args.repeats))
+        run = RunSpec.from_config(compose(args.overrides))
+        table = markdown_table(kinematics_rows(run, args.steps, args.batch, args.repeats))
         title, packages = "Kinematics benchmark", ("numpy", "numba")
     elif args.suite == "data":
         table = markdown_table(data_rows(args.overrides or ["data=paper_100k"]))

@@ -1,26 +1,28 @@
-"""Where the Hydra config tree lives, composing it, and building typed configs from its groups."""
+"""Where the Hydra config tree lives, and typed, validated specs built from it.
 
+A config group's values live only in its YAML files under ``conf/``. Its
+dataclass (a :class:`Spec`) carries the types and the validation and no default
+of its own: every field is required, so a value can come from ``conf/`` alone.
+The composed config is typed against these dataclasses (:mod:`stewart.settings`
+registers them with Hydra), and :func:`load_spec` turns any mapping into one.
+"""
+
+from __future__ import annotations
+
+import dataclasses
 import math
-from collections.abc import Mapping, Sequence
-from dataclasses import fields
+from collections.abc import Mapping
 from numbers import Real
 from pathlib import Path
 from typing import Any, ClassVar, Self, TypeVar
 
-from hydra import compose as hydra_compose
-from hydra import initialize_config_dir
 from omegaconf import DictConfig, OmegaConf
-
-T = TypeVar("T")
+from omegaconf.errors import ConfigKeyError, MissingMandatoryValue, ValidationError
 
 PROJECT_ROOT = Path(__file__).resolve().parent.parent
 CONF_DIR = PROJECT_ROOT / "conf"
 
-
-def compose(overrides: Sequence[str] = ()) -> DictConfig:
-    """The composed ``conf/config.yaml`` with Hydra command-line style `overrides` (``data=smoke``, ``seed=3``)."""
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3", job_name="stewart"):
-        return hydra_compose(config_name="config", overrides=list(overrides))
+S = TypeVar("S", bound="Spec")
 
 
 def is_number(value: object) -> bool:
@@ -41,25 +43,68 @@ def check_number(name: str, value: object, minimum: float | None = None, *, stri
         raise ValueError(f"{name} must be a finite number{bound}, got {value!r}")
 
 
-class GroupConfig:
-    """Mixin for a frozen dataclass that one config group (`group`) builds."""
+def check_choice(name: str, value: object, choices: tuple[str, ...]) -> None:
+    """Raise ValueError naming `name` unless `value` is one of `choices`."""
+    if value not in choices:
+        raise ValueError(f"{name} must be one of {choices}, got {value!r}")
+
+
+class Spec:
+    """Base of the dataclasses that configs build: one a config group (`group`), or a root config.
+
+    Sequences are stored as tuples, then :meth:`check` validates, naming the
+    offending key, and the spec is sealed: assigning a field afterwards raises
+    FrozenInstanceError (``dataclasses.replace`` makes a changed copy). The
+    dataclasses are not ``frozen=True`` because OmegaConf makes a frozen
+    dataclass a read-only schema, into which Hydra cannot merge the YAML values.
+    """
 
     group: ClassVar[str]
 
+    def __post_init__(self) -> None:
+        for item in dataclasses.fields(self):  # type: ignore[arg-type]
+            value = getattr(self, item.name)
+            if isinstance(value, list):
+                setattr(self, item.name, tuple(value))
+        self.check()
+        object.__setattr__(self, "_sealed", True)
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        if getattr(self, "_sealed", False):
+            raise dataclasses.FrozenInstanceError(f"cannot assign to field {name!r} of a {type(self).__name__}")
+        super().__setattr__(name, value)
+
+    def check(self) -> None:
+        """Raise ValueError naming the key of the first bad value."""
+
     @classmethod
     def from_config(cls, cfg: Mapping[str, Any] | DictConfig) -> Self:
-        """Build from the config group; unknown keys and bad values are errors naming the key."""
-        return build_from_config(cls, cfg, cls.group)
+        """Build from a config group (typed or plain); unknown keys and bad values are errors naming the key."""
+        return load_spec(cls, cfg)
 
 
-def build_from_config(cls: type[T], cfg: Mapping[str, Any] | DictConfig, group: str) -> T:
-    """Build the frozen dataclass `cls` from one config group; unknown keys are an error naming them.
+def load_spec(cls: type[S], cfg: Mapping[str, Any] | DictConfig, what: str | None = None) -> S:
+    """The spec `cls` of the mapping `cfg`, typed against `cls` on the way.
 
-    YAML lists become tuples, so the dataclass stays hashable and comparable.
+    Raises ValueError naming the key for an unknown key, a missing one, or a
+    value of the wrong type or out of range; `what` names the mapping in the
+    unknown-key message (default: "<group> config").
     """
-    values = OmegaConf.to_container(cfg, resolve=True) if isinstance(cfg, DictConfig) else dict(cfg)
-    known = {f.name for f in fields(cls)}  # type: ignore[arg-type]
-    unknown = sorted(set(values) - known)
-    if unknown:
-        raise ValueError(f"unknown {group} config key(s) {unknown}; expected a subset of {sorted(known)}")
-    return cls(**{k: tuple(v) if isinstance(v, list | tuple) else v for k, v in values.items()})
+    group = getattr(cls, "group", "")
+    try:
+        typed = OmegaConf.merge(OmegaConf.structured(cls), cfg)
+        return OmegaConf.to_object(typed)  # type: ignore[return-value]
+    except ConfigKeyError as error:
+        known = sorted(f.name for f in dataclasses.fields(cls))  # type: ignore[arg-type]
+        where = what or (f"{group} config" if group else "config")
+        raise ValueError(f"unknown {where} key(s) [{_key('', error)!r}]; expected a subset of {known}") from None
+    except MissingMandatoryValue as error:
+        raise ValueError(f"{_key(group, error)} is missing: give it a value") from None
+    except ValidationError as error:
+        raise ValueError(f"{_key(group, error)}: {error.msg.splitlines()[0]}") from None
+
+
+def _key(group: str, error: ConfigKeyError | MissingMandatoryValue | ValidationError) -> str:
+    """The dotted config key an OmegaConf error is about."""
+    key = str(error.full_key or error.key or "")
+    return f"{group}.{key}" if group and key else group or key

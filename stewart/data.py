@@ -1,8 +1,8 @@
-"""Datasets of leg sequences (input) and pose sequences (target), PAPER.md §3.2.
+"""Datasets of leg sequences (input) and pose sequences (target) (docs/spec.md, "Training data").
 
-A dataset is N trajectories of `n_steps` steps. Its inputs are 18 channels of
+A dataset is N trajectories of `n_steps` steps. Its inputs are the 18 channels of
 leg lengths, rates and accelerations, its targets the 18 channels of pose, pose
-rate and pose acceleration. It is split by trajectory, normalised per channel
+rate and pose acceleration (:mod:`stewart.channels`). It is split by trajectory, normalised per channel
 to [-1, 1] on the training split (eq. 3-7), and cached on disk. With
 ``storage: stream`` only the trajectory parameters are kept and samples are
 generated batch by batch, so 1e8 steps never sit in memory.
@@ -28,23 +28,14 @@ from torch.utils.data import BatchSampler, DataLoader, RandomSampler, Sequential
 
 from stewart import _data_jit as jit
 from stewart._parallel import run_rows
-from stewart.config import GroupConfig, check_integer, check_number
+from stewart.channels import INPUT_NAMES, N_CHANNELS, TARGET_NAMES
+from stewart.config import Spec, check_choice, check_integer, check_number
 from stewart.datastore import Chunked, CorruptFileError, read_npz, write_npz
-from stewart.kinematics import Platform
-from stewart.trajectories import GENERATOR_VERSION, SineParameters, SineTrajectories, draw, time_grid
+from stewart.kinematics import PlatformSpec
+from stewart.trajectories import GENERATOR_VERSION, SineParameters, TrajectorySpec, draw, time_grid
 
 log = logging.getLogger(__name__)
 
-INPUT_NAMES: tuple[str, ...] = tuple(f"{p}L{i}" for p in ("", "d", "dd") for i in range(1, 7))
-INPUT_UNITS: tuple[str, ...] = ("m",) * 6 + ("m/s",) * 6 + ("m/s²",) * 6
-TARGET_NAMES: tuple[str, ...] = (
-    *("x", "y", "z", "roll", "pitch", "yaw"),
-    *("vx", "vy", "vz", "roll_rate", "pitch_rate", "yaw_rate"),
-    *("ax", "ay", "az", "roll_acc", "pitch_acc", "yaw_acc"),
-)
-TARGET_UNITS: tuple[str, ...] = (
-    ("m",) * 3 + ("rad",) * 3 + ("m/s",) * 3 + ("rad/s",) * 3 + ("m/s²",) * 3 + ("rad/s²",) * 3
-)
 SPLITS = ("train", "val", "test")
 STORAGES = ("memory", "stream")
 # Bump when the layout of samples or of the cache file changes (with GENERATOR_VERSION, part of the cache key).
@@ -53,25 +44,29 @@ FORMAT_VERSION = 1
 _SPLIT_STREAM = 1
 
 
-@dataclass(frozen=True)
-class DataSpec(GroupConfig):
-    """How much data, how it is sampled, split and served (the `data` config group)."""
+@dataclass
+class DataSpec(Spec):
+    """How much data, how it is sampled, split and served (`data` config group, conf/data/).
+
+    dt in s; `split` the train/val/test fractions by trajectory; `window` None
+    for whole trajectories; `cache_dir` and `export_dir` None for none.
+    """
 
     group: ClassVar[str] = "data"
 
-    n_trajectories: int = 100  # PAPER.md §3.2: the paper-budget reading
-    n_steps: int = 1000  # §3.2: 1000 steps a trajectory
-    dt: float = 0.02  # §3.2: 0.02 s
-    split: tuple[float, float, float] = (0.7, 0.15, 0.15)  # §3.2: train / val / test, by trajectory
-    batch_size: int = 32  # Table 2: trajectories a batch (windows a batch when `window` is set)
-    window: int | None = None  # train on shuffled consecutive windows of this many steps (1: single steps); None: whole
-    storage: str = "memory"  # memory: materialise the samples; stream: generate them batch by batch
-    chunk_trajectories: int = 64  # trajectories generated per chunk
-    num_workers: int = 0  # DataLoader worker processes
-    cache_dir: str | None = ".cache/data"  # None: no cache
-    export_dir: str | None = None  # write train/val/test .npz here
+    n_trajectories: int
+    n_steps: int
+    dt: float
+    split: tuple[float, float, float]
+    batch_size: int
+    window: int | None
+    storage: str
+    chunk_trajectories: int
+    num_workers: int
+    cache_dir: str | None
+    export_dir: str | None
 
-    def __post_init__(self) -> None:
+    def check(self) -> None:
         for key, low in (("n_trajectories", 3), ("n_steps", 2), ("batch_size", 1), ("chunk_trajectories", 1)):
             check_integer(f"data.{key}", getattr(self, key), low)
         check_integer("data.num_workers", self.num_workers, 0)
@@ -82,8 +77,7 @@ class DataSpec(GroupConfig):
             if self.storage != "memory":
                 raise ValueError("data.window needs data.storage=memory: windows are cut from materialised samples")
         check_number("data.dt", self.dt, 0.0, strict=True)
-        if self.storage not in STORAGES:
-            raise ValueError(f"data.storage must be one of {STORAGES}, got {self.storage!r}")
+        check_choice("data.storage", self.storage, STORAGES)
         fractions = np.asarray(self.split, dtype=float)
         if fractions.shape != (3,) or not np.isfinite(fractions).all() or (fractions < 0).any():
             raise ValueError(f"data.split must be 3 non-negative fractions (train, val, test), got {self.split!r}")
@@ -115,13 +109,13 @@ def split_indices(n: int, fractions: tuple[float, float, float], seed: int) -> d
     return {name: np.sort(part) for name, part in zip(SPLITS, parts, strict=True)}
 
 
-def samples(platform: Platform, params: SineParameters, n_steps: int, dt: float) -> tuple[np.ndarray, np.ndarray]:
+def samples(platform: PlatformSpec, params: SineParameters, n_steps: int, dt: float) -> tuple[np.ndarray, np.ndarray]:
     """Inputs [L, L', L''] and targets [q, q', q''] of each trajectory at steps k dt, float64 (n, n_steps, 18) each.
 
     ``kinematics.leg_rates`` on ``trajectories.motion``, to rounding, computed in one pass.
     """
     n = len(params)
-    inputs, targets = np.empty((n, n_steps, 18)), np.empty((n, n_steps, 18))
+    inputs, targets = np.empty((n, n_steps, N_CHANNELS)), np.empty((n, n_steps, N_CHANNELS))
     run_rows(
         jit.sample_kernel,
         (params.amplitude, params.omega, params.phase, inputs, targets),
@@ -187,7 +181,7 @@ class Normaliser:
 class Dataset:
     """N trajectories, their split, their per-split channel ranges and, when materialised, their samples."""
 
-    platform: Platform
+    platform: PlatformSpec
     spec: DataSpec
     parameters: SineParameters  # trajectory i at row i
     candidates: np.ndarray  # (N,) candidates drawn for each trajectory
@@ -204,12 +198,12 @@ class Dataset:
     @property
     def input_normaliser(self) -> Normaliser:
         """Fitted on the training split's inputs."""
-        return Normaliser(self.ranges["train"][0, :18], self.ranges["train"][1, :18])
+        return Normaliser(self.ranges["train"][0, :N_CHANNELS], self.ranges["train"][1, :N_CHANNELS])
 
     @property
     def target_normaliser(self) -> Normaliser:
         """Fitted on the training split's targets."""
-        return Normaliser(self.ranges["train"][0, 18:], self.ranges["train"][1, 18:])
+        return Normaliser(self.ranges["train"][0, N_CHANNELS:], self.ranges["train"][1, N_CHANNELS:])
 
     def fetch(self, indices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Physical float64 inputs and targets (n, T, 18) of trajectories `indices`."""
@@ -223,7 +217,7 @@ class Dataset:
             yield self.fetch(indices[start : start + self.spec.chunk_trajectories])
 
 
-def cache_key(platform: Platform, process: SineTrajectories, spec: DataSpec, seed: int) -> dict[str, Any]:
+def cache_key(platform: PlatformSpec, process: TrajectorySpec, spec: DataSpec, seed: int) -> dict[str, Any]:
     """Everything that determines a dataset's content, as plain JSON-able values."""
     content = {k: getattr(spec, k) for k in ("n_trajectories", "n_steps", "dt", "split", "storage")}
     return {
@@ -243,8 +237,8 @@ def cache_path(cache_dir: str | Path, key: Mapping[str, Any]) -> Path:
 
 
 def build_dataset(
-    platform: Platform,
-    process: SineTrajectories,
+    platform: PlatformSpec,
+    process: TrajectorySpec,
     spec: DataSpec,
     seed: int,
     progress: Callable[[int], None] | None = None,
@@ -268,8 +262,8 @@ def build_dataset(
 
 
 def _generate(
-    platform: Platform,
-    process: SineTrajectories,
+    platform: PlatformSpec,
+    process: TrajectorySpec,
     spec: DataSpec,
     seed: int,
     progress: Callable[[int], None] | None,
@@ -281,10 +275,11 @@ def _generate(
         split_of[splits[name]] = k
     stacked = np.empty((n, 3, process.components, 6))
     candidates = np.empty(n, dtype=np.int64)
-    low = np.full((len(SPLITS), 36), np.inf)
-    high = np.full((len(SPLITS), 36), -np.inf)
+    low = np.full((len(SPLITS), 2 * N_CHANNELS), np.inf)
+    high = np.full((len(SPLITS), 2 * N_CHANNELS), -np.inf)
     keep = spec.storage == "memory"
-    inputs, targets = (np.empty((n, spec.n_steps, 18)), np.empty((n, spec.n_steps, 18))) if keep else (None, None)
+    shape = (n, spec.n_steps, N_CHANNELS)
+    inputs, targets = (np.empty(shape), np.empty(shape)) if keep else (None, None)
     for start in range(0, n, spec.chunk_trajectories):
         rows = np.arange(start, min(start + spec.chunk_trajectories, n))
         drawn = draw(platform, process, spec.n_steps, spec.dt, seed, rows)
@@ -325,7 +320,7 @@ def _save(path: Path, key: Mapping[str, Any], dataset: Dataset) -> None:
     write_npz(path, arrays, meta={"key": key, "created": time.strftime("%Y-%m-%dT%H:%M:%S%z")})
 
 
-def _load(path: Path, key: Mapping[str, Any], platform: Platform, spec: DataSpec) -> Dataset:
+def _load(path: Path, key: Mapping[str, Any], platform: PlatformSpec, spec: DataSpec) -> Dataset:
     arrays, meta = read_npz(path)
     if meta.get("key") != json.loads(json.dumps(key)):
         raise CorruptFileError(f"its key does not match the requested configuration: {meta.get('key')}")
@@ -342,7 +337,7 @@ def _load(path: Path, key: Mapping[str, Any], platform: Platform, spec: DataSpec
         )
     except KeyError as error:
         raise CorruptFileError(f"missing array {error}") from error
-    expected = (spec.n_trajectories, spec.n_steps, 18)
+    expected = (spec.n_trajectories, spec.n_steps, N_CHANNELS)
     if len(dataset.parameters) != spec.n_trajectories or (
         spec.storage == "memory" and (dataset.inputs is None or dataset.inputs.shape != expected)
     ):
@@ -358,7 +353,7 @@ def export(dataset: Dataset, directory: str | Path) -> list[Path]:
     t = dataset.spec.t
     for name in SPLITS:
         indices = dataset.splits[name]
-        shape = (len(indices), len(t), 18)
+        shape = (len(indices), len(t), N_CHANNELS)
         # zip members are written one after the other, so each array makes its own pass
         inputs = (chunk for chunk, _ in dataset.chunks(indices))
         targets = (chunk for _, chunk in dataset.chunks(indices))
@@ -437,7 +432,7 @@ class TrajectoryDataModule(L.LightningDataModule):
     steps as a training batch.
     """
 
-    def __init__(self, platform: Platform, process: SineTrajectories, spec: DataSpec, seed: int) -> None:
+    def __init__(self, platform: PlatformSpec, process: TrajectorySpec, spec: DataSpec, seed: int) -> None:
         super().__init__()
         self.platform, self.process, self.spec, self.seed = platform, process, spec, seed
 

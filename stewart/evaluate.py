@@ -14,12 +14,13 @@ import numpy as np
 import pandas as pd
 from omegaconf import DictConfig
 
+from stewart.channels import INPUT_NAMES, TARGET_NAMES
 from stewart.config import CONF_DIR
-from stewart.data import INPUT_NAMES, TARGET_NAMES, Dataset, build_dataset
+from stewart.data import Dataset, build_dataset
 from stewart.metrics import EvalSpec, accuracy_table, flat_metrics, group_mse
 from stewart.model import ForwardKinematicsModel
 from stewart.paper import TABLE_7_9
-from stewart.settings import Settings
+from stewart.settings import EvaluateSpec, RunSpec
 from stewart.tracking import LoggerSpec, get_run, stored_config
 
 
@@ -32,6 +33,7 @@ class Evaluation:
     table: pd.DataFrame  # per channel, table units
     mse: dict[str, float]  # per group, SI
     figure_trajectory: int
+    model_kind: str  # the network that predicted: "LSTM" or "MLP"
 
     @property
     def metrics(self) -> dict[str, float]:
@@ -46,7 +48,7 @@ def evaluate_arrays(
     prediction = model.predict_physical(inputs)
     table = accuracy_table(targets, prediction, dt, spec)
     figure = min(max(spec.figure_trajectory, 0), len(targets) - 1)
-    return Evaluation(targets, prediction, table, group_mse(targets, prediction), figure)
+    return Evaluation(targets, prediction, table, group_mse(targets, prediction), figure, model.spec.name.upper())
 
 
 def evaluate_split(model: ForwardKinematicsModel, dataset: Dataset, split: str, spec: EvalSpec) -> Evaluation:
@@ -108,20 +110,19 @@ def load_export(path: str | Path) -> tuple[np.ndarray, np.ndarray, float]:
 @hydra.main(config_path=str(CONF_DIR), config_name="evaluate", version_base="1.3")
 def main(cfg: DictConfig) -> None:
     """Print (and with out=DIR write as CSV) Tables 7-9 of a run or checkpoint."""
-    spec = EvalSpec.from_config(cfg.eval)
-    logger = LoggerSpec.from_config(cfg.logger)
-    model = load_model(str(cfg.run), logger)
-    if cfg.dataset is None:  # the test split of the run's own data
-        stored = Settings.from_config(stored_config(logger, str(cfg.run)))
+    spec = EvaluateSpec.from_config(cfg)
+    model = load_model(spec.run, spec.logger)
+    if spec.dataset is None:  # the test split of the run's own data
+        stored = RunSpec.from_config(stored_config(spec.logger, spec.run))
         dataset = build_dataset(stored.platform, stored.trajectory, stored.data, stored.seed)
-        evaluation = evaluate_split(model, dataset, "test", spec)
+        evaluation = evaluate_split(model, dataset, "test", spec.eval)
     else:
-        inputs, targets, dt = load_export(cfg.dataset)
-        evaluation = evaluate_arrays(model, inputs, targets, dt, spec)
+        inputs, targets, dt = load_export(spec.dataset)
+        evaluation = evaluate_arrays(model, inputs, targets, dt, spec.eval)
     comparison = comparison_table(evaluation.table)
     print(comparison.to_string())
-    if cfg.out is not None:
-        out = Path(cfg.out)
+    if spec.out is not None:
+        out = Path(spec.out)
         out.mkdir(parents=True, exist_ok=True)
         comparison.to_csv(out / "tables_7_9.csv")
         evaluation.table.to_csv(out / "accuracy.csv")

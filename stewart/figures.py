@@ -13,7 +13,7 @@ import matplotlib.pyplot as plt
 import mlflow
 import numpy as np
 
-from stewart.data import TARGET_NAMES
+from stewart.channels import ACCELERATION, POSE, RATE, TARGET_NAMES
 from stewart.metrics import TABLE_UNITS, to_table_units
 
 if TYPE_CHECKING:
@@ -37,9 +37,12 @@ def loss_curve(run_id: str, path: Path) -> None:
 
 
 def prediction_panels(
-    truth: np.ndarray, prediction: np.ndarray, dt: float, channels: range, title: str, path: Path
+    truth: np.ndarray, prediction: np.ndarray, dt: float, channels: range, title: str, label: str, path: Path
 ) -> None:
-    """True vs predicted time series of one trajectory (T, 18) SI, one panel a channel, in table units."""
+    """True vs predicted time series of one trajectory (T, 18) SI, one panel a channel, in table units.
+
+    `label` names the predictor in the legend (the model kind, say).
+    """
     t = np.arange(len(truth)) * dt
     y, y_hat = to_table_units(truth), to_table_units(prediction)
     columns = 3
@@ -47,7 +50,7 @@ def prediction_panels(
     fig, axes = plt.subplots(rows, columns, figsize=(12, 2.6 * rows), sharex=True, squeeze=False)
     for ax, c in zip(axes.flat, channels, strict=False):
         ax.plot(t, y[:, c], label="true", linewidth=1.5)
-        ax.plot(t, y_hat[:, c], label="LSTM", linewidth=1.0, linestyle="--")
+        ax.plot(t, y_hat[:, c], label=label, linewidth=1.0, linestyle="--")
         ax.set_title(f"{TARGET_NAMES[c]} ({TABLE_UNITS[c]})", fontsize=10)
         ax.grid(True, alpha=0.3)
     for ax in axes[-1]:
@@ -64,9 +67,11 @@ def save_figures(folder: Path, run_id: str, evaluation: Evaluation, dt: float) -
     k = evaluation.figure_trajectory
     truth, prediction = evaluation.truth[k], evaluation.prediction[k]
     paths = [folder / "loss_curve.png", folder / "pose.png", folder / "velocity_acceleration.png"]
+    label = evaluation.model_kind
     loss_curve(run_id, paths[0])
-    prediction_panels(truth, prediction, dt, range(0, 6), f"Pose, test trajectory {k} (Fig. 6)", paths[1])
-    prediction_panels(
-        truth, prediction, dt, range(6, 18), f"Velocity and acceleration, test trajectory {k} (Fig. 7)", paths[2]
-    )
+    pose = range(POSE.start, POSE.stop)
+    rates = range(RATE.start, ACCELERATION.stop)
+    prediction_panels(truth, prediction, dt, pose, f"Pose, test trajectory {k} (Fig. 6)", label, paths[1])
+    title = f"Velocity and acceleration, test trajectory {k} (Fig. 7)"
+    prediction_panels(truth, prediction, dt, rates, title, label, paths[2])
     return paths

@@ -1,7 +1,7 @@
 """Forward-kinematics solvers behind one small interface: learned, Newton-Raphson, and the hybrid of both.
 
 Each takes leg lengths, rates and accelerations (m, m/s, m/s²) and returns pose,
-pose rate and pose acceleration in the target channels of :mod:`stewart.data`.
+pose rate and pose acceleration, the three target groups of :mod:`stewart.channels`.
 ``predict`` works on whole sequences (N, T, 6); ``stream()`` returns a stepper
 whose ``step(L, dL, ddL)`` solves ONE time step, (6,) each, carrying its state.
 """
@@ -15,9 +15,19 @@ import numpy as np
 import torch
 
 from stewart import _fk_jit as jit
+from stewart import channels
 from stewart.evaluate import load_model
-from stewart.kinematics import Platform, as_rows, forward_kinematics, inverse_kinematics, pose_rates
+from stewart.kinematics import (
+    NR_MAX_ITER,
+    NR_TOL,
+    PlatformSpec,
+    as_rows,
+    forward_kinematics,
+    inverse_kinematics,
+    pose_rates,
+)
 from stewart.model import ForwardKinematicsModel, LSTMRegressor, MLPRegressor, WithSkip
+from stewart.settings import compose
 from stewart.tracking import LoggerSpec
 
 Triple = tuple[np.ndarray, np.ndarray, np.ndarray]
@@ -26,11 +36,7 @@ Triple = tuple[np.ndarray, np.ndarray, np.ndarray]
 def _inputs(lengths: np.ndarray, rates: np.ndarray, accels: np.ndarray) -> np.ndarray:
     """The 18 input channels (…, 18) from three (…, 6) leg arrays, validated as the kinematics functions do."""
     rows, lead = as_rows(("lengths", lengths), ("length_rates", rates), ("length_accels", accels))
-    return np.concatenate(rows, axis=-1).reshape(*lead, 18)
-
-
-def _split(y: np.ndarray) -> Triple:
-    return y[..., :6], y[..., 6:12], y[..., 12:18]
+    return channels.join(*rows).reshape(*lead, channels.N_CHANNELS)
 
 
 class LearnedFK:
@@ -38,16 +44,19 @@ class LearnedFK:
 
     def __init__(self, model: ForwardKinematicsModel) -> None:
         self.model = model.eval()
-        self.platform: Platform = model.platform
+        self.platform: PlatformSpec = model.platform
 
     @classmethod
     def load(cls, reference: str, logger: LoggerSpec | None = None) -> LearnedFK:
-        """From an MLflow run id (its best checkpoint) or a checkpoint path."""
-        return cls(load_model(reference, logger or LoggerSpec()))
+        """From an MLflow run id (its best checkpoint) or a checkpoint path.
+
+        A run id is looked up in `logger`'s store; None: the composed config's (conf/logger/).
+        """
+        return cls(load_model(reference, logger or LoggerSpec.from_config(compose().logger)))
 
     def predict(self, lengths: np.ndarray, length_rates: np.ndarray, length_accels: np.ndarray) -> Triple:
         """Whole sequences (N, T, 6) each, from a zero state -> pose, rate, acceleration (N, T, 6) each."""
-        return _split(self.model.predict_physical(_inputs(lengths, length_rates, length_accels)))
+        return channels.split(self.model.predict_physical(_inputs(lengths, length_rates, length_accels)))
 
     def stream(self, fast: bool = True) -> FastStepper | TorchStepper:
         """A stepper from a zero state: compiled over the trained weights (`fast`), or eager torch."""
@@ -70,7 +79,7 @@ class TorchStepper:
     @torch.no_grad()
     def step(self, lengths: np.ndarray, length_rates: np.ndarray, length_accels: np.ndarray) -> Triple:
         x = torch.from_numpy(_inputs(lengths, length_rates, length_accels)).float().to(self.in_scale.device)
-        x = (x * self.in_scale + self.in_shift).reshape(1, 1, 18)
+        x = (x * self.in_scale + self.in_shift).reshape(1, 1, channels.N_CHANNELS)
         if isinstance(self.network, LSTMRegressor):
             hidden, self.state = self.network.lstm(x, self.state)
             y = self.network.head(hidden)
@@ -78,7 +87,8 @@ class TorchStepper:
             y = self.network(x)
         if self.skip is not None:
             y = y + self.skip(x)
-        return _split((y.reshape(18) * self.out_scale + self.out_shift).double().cpu().numpy())
+        y = y.reshape(channels.N_CHANNELS) * self.out_scale + self.out_shift
+        return channels.split(y.double().cpu().numpy())
 
 
 class FastStepper:
@@ -88,9 +98,10 @@ class FastStepper:
         network, skip = _unwrap(model.network)
         self.in_scale, self.in_shift = model.input_normaliser.affine()
         self.out_scale, self.out_shift = model.target_normaliser.inverse_affine()
-        self.y, self.xn = np.empty(18), np.empty(18)
-        self.skip_w = np.zeros((18, 18)) if skip is None else _numpy(skip.weight)
-        self.skip_b = np.zeros(18) if skip is None else _numpy(skip.bias)
+        width = channels.N_CHANNELS
+        self.y, self.xn = np.empty(width), np.empty(width)
+        self.skip_w = np.zeros((width, width)) if skip is None else _numpy(skip.weight)
+        self.skip_b = np.zeros(width) if skip is None else _numpy(skip.bias)
         if isinstance(network, LSTMRegressor):
             self._lstm = True
             lstm = network.lstm
@@ -123,7 +134,7 @@ class FastStepper:
             self.widths = np.array(widths, dtype=np.int64)
             self.silu = network.activation == "silu"
             self.head_w, self.head_b = _numpy(head.weight), _numpy(head.bias)
-            self.a, self.b = np.empty(max(hidden, 18)), np.empty(hidden)
+            self.a, self.b = np.empty(max(hidden, width)), np.empty(hidden)
         else:
             raise TypeError(f"no fast path for {type(network).__name__}")
 
@@ -135,7 +146,7 @@ class FastStepper:
 
     def step(self, lengths: np.ndarray, length_rates: np.ndarray, length_accels: np.ndarray) -> Triple:
         x = _inputs(lengths, length_rates, length_accels)
-        if x.shape != (18,):
+        if x.shape != (channels.N_CHANNELS,):
             raise ValueError(f"a step takes three (6,) arrays, got inputs of shape {x.shape}")
         if self._lstm:
             jit.lstm_step(
@@ -149,7 +160,7 @@ class FastStepper:
                 self.head_w, self.head_b, self.skip_w, self.skip_b, self.out_scale, self.out_shift,
                 self.a, self.b, self.xn, self.y,
             )  # fmt: skip
-        return _split(self.y.copy())
+        return channels.split(self.y.copy())
 
 
 def _unwrap(network: torch.nn.Module) -> tuple[torch.nn.Module, torch.nn.Linear | None]:
@@ -168,10 +179,10 @@ class NewtonFK:
     `initial_pose` (6,) is needed, as for any NR; home if not given.
     """
 
-    platform: Platform
+    platform: PlatformSpec
     initial_pose: np.ndarray | None = None
-    tol: float = 1e-6  # Table 10
-    max_iter: int = 50  # Table 10
+    tol: float = NR_TOL
+    max_iter: int = NR_MAX_ITER
 
     def stream(self) -> NewtonStepper:
         start = self.platform.home_pose if self.initial_pose is None else np.asarray(self.initial_pose, dtype=float)
@@ -182,7 +193,7 @@ class NewtonFK:
 class NewtonStepper:
     """State: the last pose. ``converged`` and ``iterations`` describe the last step."""
 
-    platform: Platform
+    platform: PlatformSpec
     pose: np.ndarray
     tol: float
     max_iter: int
@@ -219,7 +230,7 @@ class HybridFK:
 class HybridStepper:
     """State: the learned stepper's. ``fallback`` and ``iterations`` describe the last step."""
 
-    platform: Platform
+    platform: PlatformSpec
     learned: FastStepper
     tol: float
     max_iter: int
@@ -248,7 +259,11 @@ class ColdStart:
 
 
 def cold_start(
-    platform: Platform, poses: np.ndarray, tol: float = 1e-6, max_iter: int = 50, wrong_above: float = 1e-4
+    platform: PlatformSpec,
+    poses: np.ndarray,
+    tol: float = NR_TOL,
+    max_iter: int = NR_MAX_ITER,
+    wrong_above: float = 1e-4,
 ) -> ColdStart:
     """Cold-start statistics of NR from the home pose on true poses (n, 6): it needs no tracking history."""
     result = forward_kinematics(platform, inverse_kinematics(platform, poses), platform.home_pose, tol, max_iter)

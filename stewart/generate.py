@@ -14,10 +14,10 @@ import pandas as pd
 from omegaconf import DictConfig
 from tqdm import tqdm
 
+from stewart.channels import INPUT_NAMES, INPUT_UNITS, TARGET_NAMES, TARGET_UNITS
 from stewart.config import CONF_DIR
-from stewart.data import INPUT_NAMES, INPUT_UNITS, SPLITS, TARGET_NAMES, TARGET_UNITS, DataSpec, build_dataset, export
-from stewart.kinematics import Platform
-from stewart.trajectories import SineTrajectories
+from stewart.data import SPLITS, build_dataset, export
+from stewart.settings import RunSpec
 
 
 def channel_table(low: np.ndarray, high: np.ndarray) -> pd.DataFrame:
@@ -29,12 +29,11 @@ def channel_table(low: np.ndarray, high: np.ndarray) -> pd.DataFrame:
 
 @hydra.main(config_path=str(CONF_DIR), config_name="config", version_base="1.3")
 def main(cfg: DictConfig) -> None:
-    platform = Platform.from_config(cfg.platform)
-    process = SineTrajectories.from_config(cfg.trajectory)
-    spec = DataSpec.from_config(cfg.data)
+    run = RunSpec.from_config(cfg)
+    spec = run.data
     start = time.perf_counter()
     with tqdm(total=spec.n_trajectories, unit="traj", desc="trajectories") as bar:
-        dataset = build_dataset(platform, process, spec, int(cfg.seed), progress=bar.update)
+        dataset = build_dataset(run.platform, run.trajectory, spec, run.seed, progress=bar.update)
     elapsed = time.perf_counter() - start
     steps = spec.n_trajectories * spec.n_steps
     counts = ", ".join(f"{name} {len(dataset.splits[name])}" for name in SPLITS)

@@ -1,4 +1,4 @@
-"""Exact kinematics of a 6-6 Stewart platform (PAPER.md §2).
+"""Exact kinematics of a 6-6 Stewart platform (docs/spec.md, "Platform and kinematics").
 
 Pose q = [x, y, z, roll, pitch, yaw] in metres and radians, with
 R = Rz(yaw) Ry(pitch) Rx(roll) (eq. 2-3, 2-4). "Pose rates" are time derivatives
@@ -12,7 +12,7 @@ large batches across cores.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from functools import cached_property
 from typing import ClassVar
 
@@ -20,9 +20,12 @@ import numpy as np
 
 from stewart import _kinematics_jit as jit
 from stewart._parallel import run_rows
-from stewart.config import GroupConfig, check_number, is_number
+from stewart.config import Spec, check_number, is_number
 
 _MAX_CONDITION_AT_HOME = 1e6
+# Newton-Raphson's stopping rule in Table 10: max |L(q) - L| <= 1e-6 m, at most 50 iterations.
+NR_TOL = 1e-6
+NR_MAX_ITER = 50
 
 
 def paired_joint_angles(offset_deg: float) -> tuple[tuple[float, ...], tuple[float, ...]]:
@@ -31,7 +34,7 @@ def paired_joint_angles(offset_deg: float) -> tuple[tuple[float, ...], tuple[flo
     Platform joints sit in three pairs centred at 60° + 120°k, base joints in
     three pairs centred at 120°k, and each leg joins a base joint to the nearest
     platform joint of the neighbouring pair, ``offset_deg`` away in azimuth
-    (PAPER.md §2 note). An offset of 0 gives two aligned hexagons, which is
+    (docs/spec.md, "Platform and kinematics"). An offset of 0 gives two aligned hexagons, which is
     singular. Returns (base_angles_deg, platform_angles_deg), one entry a leg.
     """
     base, plat = [], []
@@ -43,12 +46,9 @@ def paired_joint_angles(offset_deg: float) -> tuple[tuple[float, ...], tuple[flo
     return tuple(base), tuple(plat)
 
 
-_PAPER_BASE_ANGLES, _PAPER_PLATFORM_ANGLES = paired_joint_angles(30.0)  # Table 1: α = 30°
-
-
-@dataclass(frozen=True)
-class Platform(GroupConfig):
-    """Geometry of a 6-6 Stewart platform; the defaults are the paper's Table 1.
+@dataclass
+class PlatformSpec(Spec):
+    """Geometry of a 6-6 Stewart platform (`platform` config group; conf/platform/paper.yaml is Table 1).
 
     Lengths in metres, angles in degrees. Joint i of the base is
     B_i = [R_b cos θ_bi, R_b sin θ_bi, 0] in {B} (eq. 2-1) and joint i of the
@@ -58,15 +58,15 @@ class Platform(GroupConfig):
 
     group: ClassVar[str] = "platform"
 
-    base_radius: float = 1.5  # Table 1: R_b
-    platform_radius: float = 1.0  # Table 1: R_p
-    height: float = 2.0  # Table 1: h, the home height of {P} above {B}
-    nominal_leg: float = 2.1  # Table 1: L0, mid-stroke
-    stroke: float = 0.25  # Table 1: ± stroke
-    base_angles_deg: tuple[float, ...] = field(default=_PAPER_BASE_ANGLES)
-    platform_angles_deg: tuple[float, ...] = field(default=_PAPER_PLATFORM_ANGLES)
+    base_radius: float
+    platform_radius: float
+    height: float
+    nominal_leg: float
+    stroke: float
+    base_angles_deg: tuple[float, ...]
+    platform_angles_deg: tuple[float, ...]
 
-    def __post_init__(self) -> None:
+    def check(self) -> None:
         for name in ("base_radius", "platform_radius", "height", "nominal_leg"):
             check_number(f"platform.{name}", getattr(self, name), 0.0, strict=True)
         check_number("platform.stroke", self.stroke, 0.0)
@@ -76,7 +76,7 @@ class Platform(GroupConfig):
             angles = getattr(self, name)
             if not isinstance(angles, Sequence) or len(angles) != 6 or not all(map(is_number, angles)):
                 raise ValueError(f"platform.{name} must be 6 finite angles in degrees, got {angles!r}")
-            object.__setattr__(self, name, tuple(float(a) for a in angles))
+            setattr(self, name, tuple(float(a) for a in angles))
         condition = np.linalg.cond(jacobian(self, self.home_pose))
         if not condition <= _MAX_CONDITION_AT_HOME:
             raise ValueError(
@@ -147,7 +147,7 @@ def rotation_matrix(angles: np.ndarray) -> np.ndarray:
     return out.reshape(*lead, 3, 3)
 
 
-def inverse_kinematics(platform: Platform, pose: np.ndarray) -> np.ndarray:
+def inverse_kinematics(platform: PlatformSpec, pose: np.ndarray) -> np.ndarray:
     """Pose (..., 6) -> leg lengths (..., 6) in m (eq. 2-6, 2-7)."""
     flat, lead = _rows("pose", pose, 6)
     out = np.empty_like(flat)
@@ -156,7 +156,7 @@ def inverse_kinematics(platform: Platform, pose: np.ndarray) -> np.ndarray:
 
 
 def leg_rates(
-    platform: Platform, pose: np.ndarray, pose_rate: np.ndarray, pose_accel: np.ndarray
+    platform: PlatformSpec, pose: np.ndarray, pose_rate: np.ndarray, pose_accel: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Leg lengths and their analytic first and second time derivatives.
 
@@ -171,7 +171,7 @@ def leg_rates(
     return lengths, rates, accels
 
 
-def jacobian(platform: Platform, pose: np.ndarray) -> np.ndarray:
+def jacobian(platform: PlatformSpec, pose: np.ndarray) -> np.ndarray:
     """Analytic ∂L/∂q at pose (..., 6) -> (..., 6, 6); row = leg, column = pose DOF."""
     flat, lead = _rows("pose", pose, 6)
     out = np.empty((flat.shape[0], 6, 6))
@@ -180,11 +180,11 @@ def jacobian(platform: Platform, pose: np.ndarray) -> np.ndarray:
 
 
 def forward_kinematics(
-    platform: Platform,
+    platform: PlatformSpec,
     lengths: np.ndarray,
     initial_pose: np.ndarray,
-    tol: float = 1e-6,
-    max_iter: int = 50,
+    tol: float = NR_TOL,
+    max_iter: int = NR_MAX_ITER,
 ) -> FKResult:
     """Newton-Raphson forward kinematics with the analytic Jacobian, batched.
 
@@ -215,7 +215,7 @@ def forward_kinematics(
 
 
 def pose_rates(
-    platform: Platform, pose: np.ndarray, length_rates: np.ndarray, length_accels: np.ndarray
+    platform: PlatformSpec, pose: np.ndarray, length_rates: np.ndarray, length_accels: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
     """Exact pose rate and acceleration from leg rates at a known pose.
 

@@ -1,7 +1,7 @@
-"""Accuracy metrics of PAPER.md §4.1: MSE, RMSE, Max Error, phase delay and the grades of Tables 5 and 6.
+"""Accuracy metrics (docs/spec.md, "Metrics"): MSE, RMSE, Max Error, phase delay and the grades of Tables 5 and 6.
 
-Pure numpy. Sequences are (N, T, 18) arrays of targets in SI units, in the
-channel order of :data:`stewart.data.TARGET_NAMES`. Tables report positions in m
+Numpy and pandas, no torch. Sequences are (N, T, 18) arrays of targets in SI
+units, in the channel order of :mod:`stewart.channels`. Tables report positions in m
 and angles in degrees, as the paper's do.
 """
 
@@ -14,11 +14,9 @@ from typing import ClassVar
 import numpy as np
 import pandas as pd
 
-from stewart.config import GroupConfig, check_integer, check_number
-from stewart.data import TARGET_NAMES, TARGET_UNITS
+from stewart.channels import ANGULAR_TARGETS, POSE, POSITION, TARGET_GROUPS, TARGET_NAMES, TARGET_UNITS
+from stewart.config import Spec, check_integer, check_number
 
-GROUPS = {"pose": slice(0, 6), "velocity": slice(6, 12), "acceleration": slice(12, 18)}
-_ANGULAR = np.array(["rad" in unit for unit in TARGET_UNITS])
 TABLE_UNITS = tuple(unit.replace("rad", "deg") for unit in TARGET_UNITS)
 # Tables 5 and 6: upper bounds of excellent, good and fair; above the last is poor.
 _GRADE_BOUNDS = {
@@ -36,30 +34,31 @@ _QUANTITY = {
 }
 
 
-@dataclass(frozen=True)
-class EvalSpec(GroupConfig):
-    """The test protocol (`eval` config group)."""
+@dataclass
+class EvalSpec(Spec):
+    """The test protocol (`eval` config group, conf/eval/paper.yaml): warm-ups and lag in s."""
 
     group: ClassVar[str] = "eval"
 
-    warmup_pose_s: float = 0.25  # §4.1: the pose Max Error leaves out the first 0.25 s
-    warmup_rates_s: float = 0.5  # §4.1: velocity and acceleration leave out 0.5 s
-    max_lag_s: float = 1.0  # phase delay is searched within ± this lag
-    figure_trajectory: int = 0  # which test trajectory Figures 6 and 7 show
+    warmup_pose_s: float
+    warmup_rates_s: float
+    max_lag_s: float
+    figure_trajectory: int
 
-    def __post_init__(self) -> None:
+    def check(self) -> None:
         for key in ("warmup_pose_s", "warmup_rates_s", "max_lag_s"):
             check_number(f"eval.{key}", getattr(self, key), 0.0)
         check_integer("eval.figure_trajectory", self.figure_trajectory, 0)
 
     def first_step(self, channel: int, dt: float) -> int:
         """Index of the first step after the warm-up of target channel `channel`."""
-        return math.ceil((self.warmup_pose_s if channel < 6 else self.warmup_rates_s) / dt - 1e-9)
+        pose = POSE.start <= channel < POSE.stop
+        return math.ceil((self.warmup_pose_s if pose else self.warmup_rates_s) / dt - 1e-9)
 
 
 def to_table_units(values: np.ndarray) -> np.ndarray:
     """Targets (..., 18) in SI -> the tables' units: every angular channel from rad to deg."""
-    return np.where(_ANGULAR, np.rad2deg(values), values)
+    return np.where(ANGULAR_TARGETS, np.rad2deg(values), values)
 
 
 def mse(truth: np.ndarray, prediction: np.ndarray) -> float:
@@ -126,8 +125,8 @@ def accuracy_table(truth: np.ndarray, prediction: np.ndarray, dt: float, spec: E
         delays = [phase_delay(a, b, dt, spec.max_lag_s) for a, b in zip(*after, strict=True)]
         finite = [d for d in delays if math.isfinite(d)]
         rows[name] = _row(name, (y[..., c], y_hat[..., c]), after, float(np.mean(finite)) if finite else math.nan)
-    start = spec.first_step(0, dt)
-    xyz = (y[..., :3], y_hat[..., :3])
+    start = spec.first_step(POSE.start, dt)
+    xyz = (y[..., POSITION], y_hat[..., POSITION])
     rows["position"] = _row("position", xyz, (xyz[0][:, start:], xyz[1][:, start:]), math.nan)
     table = pd.DataFrame.from_dict(rows, orient="index")
     table["unit"] = [*TABLE_UNITS, "m"]
@@ -149,7 +148,7 @@ def _row(name: str, whole: tuple[np.ndarray, np.ndarray], after: tuple[np.ndarra
 
 def group_mse(truth: np.ndarray, prediction: np.ndarray) -> dict[str, float]:
     """Physical MSE (SI units) of each output group over all steps, as Table 4 reports it."""
-    return {group: mse(truth[..., cols], prediction[..., cols]) for group, cols in GROUPS.items()}
+    return {group: mse(truth[..., cols], prediction[..., cols]) for group, cols in TARGET_GROUPS.items()}
 
 
 def flat_metrics(table: pd.DataFrame, mse_by_group: dict[str, float], prefix: str = "test") -> dict[str, float]:

@@ -1,4 +1,5 @@
-"""The networks and their training module (PAPER.md §3.3): a stacked LSTM, eq. 3-8's weighted loss, Adam, StepLR."""
+"""The networks and their training module (docs/spec.md, "Network and training"): a stacked LSTM (eq. 3-1 … 3-6)
+or a static MLP, eq. 3-8's weighted loss, Adam with a step or cosine schedule."""
 
 from __future__ import annotations
 
@@ -11,34 +12,34 @@ import numpy as np
 import torch
 from torch import nn
 
-from stewart.config import GroupConfig, check_integer, check_number
+from stewart.channels import N_CHANNELS, TARGET_GROUPS
+from stewart.config import Spec, check_choice, check_integer, check_number
 from stewart.data import Normaliser
-from stewart.kinematics import Platform
-from stewart.metrics import GROUPS
+from stewart.kinematics import PlatformSpec
 
 MODELS = ("lstm", "mlp")
 SCHEDULES = ("step", "cosine")
 ACTIVATIONS = {"tanh": nn.Tanh, "silu": nn.SiLU}
 
 
-@dataclass(frozen=True)
-class ModelSpec(GroupConfig):
-    """The network (`model` config group)."""
+@dataclass
+class ModelSpec(Spec):
+    """The network (`model` config group, conf/model/): `name` lstm or mlp; `activation` is the mlp's choice."""
 
     group: ClassVar[str] = "model"
 
-    name: str = "lstm"  # lstm: the paper's; mlp: a static per-step baseline (refs. 23-25)
-    num_layers: int = 3  # Table 2 (for mlp: hidden layers)
-    hidden_size: int = 32  # Table 2
-    dropout: float = 0.0  # between layers; the paper uses none
-    activation: str = "tanh"  # mlp only: tanh or silu
-    skip: bool = False  # add a linear map of the inputs to the outputs (FK is close to linear near home)
+    name: str
+    num_layers: int
+    hidden_size: int
+    dropout: float
+    activation: str
+    skip: bool
 
-    def __post_init__(self) -> None:
-        if self.name not in MODELS:
-            raise ValueError(f"model.name must be one of {MODELS}, got {self.name!r}")
-        if self.activation not in ACTIVATIONS:
-            raise ValueError(f"model.activation must be one of {tuple(ACTIVATIONS)}, got {self.activation!r}")
+    def check(self) -> None:
+        check_choice("model.name", self.name, MODELS)
+        check_choice("model.activation", self.activation, tuple(ACTIVATIONS))
+        if self.name == "lstm" and self.activation != "tanh":
+            raise ValueError(f"model.activation: the LSTM's cell uses tanh, got {self.activation!r} (mlp only)")
         if not isinstance(self.skip, bool):
             raise ValueError(f"model.skip must be true or false, got {self.skip!r}")
         for key in ("num_layers", "hidden_size"):
@@ -48,38 +49,37 @@ class ModelSpec(GroupConfig):
             raise ValueError(f"model.dropout must be below 1, got {self.dropout!r}")
 
 
-@dataclass(frozen=True)
-class LossWeights(GroupConfig):
-    """ω_p, ω_v, ω_a of eq. 3-8 (`loss` config group); the default is Table 4's scheme B."""
+@dataclass
+class LossSpec(Spec):
+    """ω_p, ω_v, ω_a of eq. 3-8 and the scheme's name (`loss` config group, conf/loss/: Table 4's schemes)."""
 
     group: ClassVar[str] = "loss"
 
-    name: str = "B"
-    pose: float = 1.0
-    velocity: float = 0.3
-    acceleration: float = 0.05
+    name: str
+    pose: float
+    velocity: float
+    acceleration: float
 
-    def __post_init__(self) -> None:
+    def check(self) -> None:
         for key in ("pose", "velocity", "acceleration"):
             check_number(f"loss.{key}", getattr(self, key), 0.0)
 
 
-@dataclass(frozen=True)
-class OptimSpec(GroupConfig):
-    """Adam and its step schedule (`optim` config group)."""
+@dataclass
+class OptimSpec(Spec):
+    """Adam and its learning-rate schedule (`optim` config group, conf/optim/adam.yaml): step or cosine."""
 
     group: ClassVar[str] = "optim"
 
-    lr: float = 0.005  # Table 2: initial learning rate
-    schedule: str = "step"  # step: Table 2's; cosine: from lr to 0 over all training steps
-    lr_decay: float = 0.2  # Table 2: factor …
-    lr_decay_every: int = 100  # … every 100 epochs
-    weight_decay: float = 0.0
+    lr: float
+    schedule: str
+    lr_decay: float
+    lr_decay_every: int
+    weight_decay: float
 
-    def __post_init__(self) -> None:
+    def check(self) -> None:
         check_number("optim.lr", self.lr, 0.0, strict=True)
-        if self.schedule not in SCHEDULES:
-            raise ValueError(f"optim.schedule must be one of {SCHEDULES}, got {self.schedule!r}")
+        check_choice("optim.schedule", self.schedule, SCHEDULES)
         check_number("optim.lr_decay", self.lr_decay, 0.0, strict=True)
         check_number("optim.weight_decay", self.weight_decay, 0.0)
         check_integer("optim.lr_decay_every", self.lr_decay_every, 1)
@@ -88,7 +88,7 @@ class OptimSpec(GroupConfig):
 class LSTMRegressor(nn.Module):
     """Stacked LSTM over (B, T, 18) inputs and a linear head to 18 outputs at every step."""
 
-    def __init__(self, spec: ModelSpec, n_inputs: int = 18, n_outputs: int = 18) -> None:
+    def __init__(self, spec: ModelSpec, n_inputs: int = N_CHANNELS, n_outputs: int = N_CHANNELS) -> None:
         super().__init__()
         dropout = spec.dropout if spec.num_layers > 1 else 0.0
         self.lstm = nn.LSTM(n_inputs, spec.hidden_size, spec.num_layers, batch_first=True, dropout=dropout)
@@ -103,7 +103,7 @@ class LSTMRegressor(nn.Module):
 class MLPRegressor(nn.Module):
     """A static map applied at every step on its own: (B, T, 18) -> (B, T, 18), no memory of the past."""
 
-    def __init__(self, spec: ModelSpec, n_inputs: int = 18, n_outputs: int = 18) -> None:
+    def __init__(self, spec: ModelSpec, n_inputs: int = N_CHANNELS, n_outputs: int = N_CHANNELS) -> None:
         super().__init__()
         self.activation = spec.activation
         layers: list[nn.Module] = []
@@ -122,7 +122,7 @@ class MLPRegressor(nn.Module):
 class WithSkip(nn.Module):
     """`network(x) + A x + b`: the network learns only what a linear map of the inputs leaves over."""
 
-    def __init__(self, network: nn.Module, n_inputs: int = 18, n_outputs: int = 18) -> None:
+    def __init__(self, network: nn.Module, n_inputs: int = N_CHANNELS, n_outputs: int = N_CHANNELS) -> None:
         super().__init__()
         self.network = network
         self.linear = nn.Linear(n_inputs, n_outputs)
@@ -137,9 +137,9 @@ def build_network(spec: ModelSpec) -> nn.Module:
     return WithSkip(network) if spec.skip else network
 
 
-def weighted_loss(prediction: torch.Tensor, target: torch.Tensor, weights: LossWeights) -> dict[str, torch.Tensor]:
+def weighted_loss(prediction: torch.Tensor, target: torch.Tensor, weights: LossSpec) -> dict[str, torch.Tensor]:
     """Eq. 3-8: ω_p MSE_p + ω_v MSE_v + ω_a MSE_a, in normalised space; returns the total and each group's MSE."""
-    parts = {group: torch.mean((prediction[..., cols] - target[..., cols]) ** 2) for group, cols in GROUPS.items()}
+    parts = {g: torch.mean((prediction[..., cols] - target[..., cols]) ** 2) for g, cols in TARGET_GROUPS.items()}
     parts["total"] = (
         weights.pose * parts["pose"]
         + weights.velocity * parts["velocity"]
@@ -166,13 +166,13 @@ class ForwardKinematicsModel(L.LightningModule):
     ) -> None:
         super().__init__()
         self.save_hyperparameters(logger=False)
-        self.spec = ModelSpec(**model)
-        self.weights = LossWeights(**loss)
-        self.optim = OptimSpec(**optim)
+        self.spec = ModelSpec.from_config(model)
+        self.weights = LossSpec.from_config(loss)
+        self.optim = OptimSpec.from_config(optim)
         self.network = build_network(self.spec)
         self.input_normaliser = Normaliser.from_dict(input_normaliser)
         self.target_normaliser = Normaliser.from_dict(target_normaliser)
-        self.platform = Platform(**{k: tuple(v) if isinstance(v, list) else v for k, v in platform.items()})
+        self.platform = PlatformSpec.from_config(platform)
         self._epoch_start = 0.0
         self._epoch_lr = self.optim.lr
 
@@ -180,11 +180,11 @@ class ForwardKinematicsModel(L.LightningModule):
     def create(
         cls,
         spec: ModelSpec,
-        weights: LossWeights,
+        weights: LossSpec,
         optim: OptimSpec,
         inputs: Normaliser,
         targets: Normaliser,
-        platform: Platform,
+        platform: PlatformSpec,
     ) -> ForwardKinematicsModel:
         """Build from typed configs and the fitted normalisers."""
         return cls(asdict(spec), asdict(weights), asdict(optim), inputs.to_dict(), targets.to_dict(), asdict(platform))

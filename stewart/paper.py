@@ -1,4 +1,4 @@
-"""The paper's published numbers (PAPER.md), to set beside ours. Units as the paper's tables."""
+"""The paper's published numbers (docs/spec.md), to set beside ours. Units as the paper's tables."""
 
 # Tables 7-9: RMSE and Max Error (after the warm-up) of the reference LSTM, in m, deg, m/s, m/s².
 # "position" is the paper's single position row; we read it as x, y and z together.
@@ -26,12 +26,13 @@ TABLE_3 = {
     (4, 32): (9.28e-6, 1.47),
 }
 
-# Table 4: loss-weight scheme -> (weights, pose MSE, velocity MSE, acceleration MSE), physical units.
+# Table 4: loss-weight scheme -> (pose MSE, velocity MSE, acceleration MSE), physical units.
+# The schemes' weights are config values: conf/loss/<scheme>.yaml.
 TABLE_4 = {
-    "A": ((1.0, 0.1, 0.01), 8.02e-6, 2.86e-5, 3.42e-4),
-    "B": ((1.0, 0.3, 0.05), 9.12e-6, 5.84e-6, 9.57e-5),
-    "C": ((1.0, 0.5, 0.1), 1.08e-5, 1.08e-5, 1.28e-4),
-    "D": ((1.0, 1.0, 0.2), 1.35e-5, 7.20e-6, 8.20e-5),
+    "A": (8.02e-6, 2.86e-5, 3.42e-4),
+    "B": (9.12e-6, 5.84e-6, 9.57e-5),
+    "C": (1.08e-5, 1.08e-5, 1.28e-4),
+    "D": (1.35e-5, 7.20e-6, 8.20e-5),
 }
 
 # Table 10: one forward step, ms (mean of 100).

@@ -1,14 +1,15 @@
 """``stewart-report``: the paper's Tables 3, 4 and 7-9 and figures, rebuilt from MLflow runs, beside the paper's.
 
-    stewart-report [--study ablation_arch --study ablation_loss] [--out reports/] [--reference RUN_ID]
-    stewart-report --best [RUN_ID] [--out reports/]
+    stewart-report [--study ablation_arch --study ablation_loss] [--out reports/] [--reference RUN_ID] [overrides …]
+    stewart-report --best [RUN_ID] [--out reports/] [overrides …]
 
 Reads the child runs of each study with ``mlflow.search_runs`` and writes
 ``ablations.md``, one CSV a table and the PNG figures. With ``--best`` it
-writes ``best.md`` instead: the ``experiment=best`` run against issue #4's goal
+writes ``best.md`` instead: the ``experiment=best`` run against its goal
 (every RMSE row of Tables 7-9 at least 3x better than the paper's), and the
-``best_ablation`` study beside it. The same runs give the same bytes, apart
-from the date in the header.
+``best_ablation`` study beside it. The store is the composed config's
+(``logger.*`` overrides, ``$MLFLOW_TRACKING_URI``) unless ``--tracking-uri``
+names one. The same runs give the same bytes, apart from the date in the header.
 """
 
 from __future__ import annotations
@@ -17,7 +18,8 @@ import argparse
 import math
 import shutil
 import tempfile
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from pathlib import Path
 
 import matplotlib
@@ -28,21 +30,25 @@ import matplotlib.pyplot as plt
 import mlflow
 import numpy as np
 import pandas as pd
+from hydra.errors import HydraException
 
 from stewart.metrics import grade, overall_grade
 from stewart.paper import TABLE_3, TABLE_4, TABLE_7_9
 from stewart.provenance import report_header
+from stewart.settings import compose
 from stewart.tracking import LoggerSpec
 
 STUDIES = ("ablation_arch", "ablation_loss")
+WEIGHT_COLUMNS = ("params.loss.pose", "params.loss.velocity", "params.loss.acceleration")  # ω_p, ω_v, ω_a
 MSE_COLUMNS = {
     "pose": "metrics.test/mse/pose",
     "velocity": "metrics.test/mse/velocity",
     "acceleration": "metrics.test/mse/acceleration",
 }
 FIGURES = ("loss_curve.png", "pose.png", "velocity_acceleration.png")
+REPORT_PACKAGES = ("torch", "lightning", "mlflow", "optuna")
 BEST_STUDY = "best_ablation"
-GOAL_FACTOR = 3.0  # issue #4: every RMSE row at least 3x better than the paper's
+GOAL_FACTOR = 3.0  # experiment=best's goal: every RMSE row at least 3x better than the paper's
 # PNG metadata without the matplotlib version: the same runs give the same bytes
 _PNG = {"metadata": {"Software": None}}
 
@@ -105,12 +111,13 @@ def table_3(runs: pd.DataFrame) -> pd.DataFrame:
 
 
 def table_4(runs: pd.DataFrame) -> pd.DataFrame:
-    """Loss-weight schemes: physical test MSE per group over seeds, beside Table 4."""
-    require(runs, ["params.loss.name", *MSE_COLUMNS.values()], "Table 4")
+    """Loss-weight schemes: the runs' weights, physical test MSE per group over seeds, beside Table 4."""
+    require(runs, ["params.loss.name", *MSE_COLUMNS.values(), *WEIGHT_COLUMNS], "Table 4")
     rows = []
     for scheme, cell in runs.groupby("params.loss.name", sort=False):
-        weights, *paper = TABLE_4.get(str(scheme), ((math.nan,) * 3, math.nan, math.nan, math.nan))
-        row = {"scheme": scheme, "weights": " : ".join(f"{w:g}" for w in weights), "seeds": len(cell)}
+        paper = TABLE_4.get(str(scheme), (math.nan, math.nan, math.nan))
+        weights = " : ".join(f"{float(cell[column].iloc[0]):g}" for column in WEIGHT_COLUMNS)
+        row = {"scheme": scheme, "weights": weights, "seeds": len(cell)}
         for (group, column), paper_value in zip(MSE_COLUMNS.items(), paper, strict=True):
             row[f"{group} MSE"] = mean_sd(cell[column])
             row[f"paper {group}"] = _number(paper_value)
@@ -240,61 +247,82 @@ def markdown(frame: pd.DataFrame) -> str:
     return "\n".join([header, rule, *body]) + "\n"
 
 
+@contextmanager
+def staged(out: Path) -> Iterator[Path]:
+    """A scratch folder whose files are copied into `out` only if the block completes: a failure writes nothing."""
+    with tempfile.TemporaryDirectory() as tmp:
+        staging = Path(tmp)
+        yield staging
+        out.mkdir(parents=True, exist_ok=True)
+        for item in staging.iterdir():
+            shutil.copyfile(item, out / item.name)
+
+
+def write_markdown(path: Path, title: str, sections: Sequence[str], **provenance: str) -> None:
+    """The report at `path`: the provenance header (date, machine, commit, then `provenance`) and the sections."""
+    header = report_header(title, packages=REPORT_PACKAGES, **provenance)
+    path.write_text(header + "\n" + "\n".join(sections))
+
+
+def table_3_section(arch: pd.DataFrame, staging: Path) -> str:
+    """Table 3 with its CSV and the two architecture figures, written into `staging`."""
+    t3 = table_3(arch)
+    t3.to_csv(staging / "table3.csv", index=False)
+    plot_validation_curves(arch, staging / "validation_loss_by_cell.png")
+    plot_mse_vs_layers(arch, staging / "mse_vs_layers.png")
+    return (
+        "## Table 3: layers × units\n\nValidation loss is eq. 3-8 in normalised space (the paper's column is"
+        " most likely its pose MSE: docs/spec.md, Ablations); test MSEs are physical (m², (m/s)², (m/s²)²) over"
+        " the 18 channels' groups; s/epoch is the median epoch on this CPU, validation included, against the"
+        " paper's RTX 3060.\n\n"
+        + markdown(t3)
+        + "\n![validation loss](validation_loss_by_cell.png)\n\n![MSE vs layers](mse_vs_layers.png)\n"
+    )
+
+
+def table_4_section(loss: pd.DataFrame, staging: Path) -> str:
+    """Table 4 with its CSV, written into `staging`."""
+    t4 = table_4(loss)
+    t4.to_csv(staging / "table4.csv", index=False)
+    return "## Table 4: loss weights\n\nPhysical test MSE per group, mean ± sd over seeds.\n\n" + markdown(t4)
+
+
+def tables_7_9_section(ref: pd.Series, staging: Path) -> str:
+    """Tables 7-9 of the reference run with their CSV and the run's figures, written into `staging`."""
+    t79 = tables_7_9(ref)
+    t79.to_csv(staging / "tables_7_9.csv", index=False)
+    figures = copy_figures(str(ref.run_id), staging, "reference")
+    return (
+        f"## Tables 7–9: reference run {ref.run_id}\n\n3 × 32, weights B, seed 0. RMSE over all steps;"
+        " Max Error and phase delay after the warm-up (0.25 s pose, 0.5 s rates);"
+        " positions in m, angles in degrees.\n\n" + markdown(t79) + "\n" + "\n\n".join(figures) + "\n"
+    )
+
+
 def build_report(studies: Sequence[str], out: Path, reference: str | None = None) -> Path:
     """Write ablations.md, the table CSVs and the figures for `studies` into `out`; returns the Markdown path."""
     runs = {study: study_runs(study) for study in studies}
-    sections, run_ids = [], []
-    with tempfile.TemporaryDirectory() as tmp:
-        staging = Path(tmp)
-        arch = runs.get("ablation_arch", pd.DataFrame())
-        if not arch.empty:
-            t3 = table_3(arch)
-            t3.to_csv(staging / "table3.csv", index=False)
-            plot_validation_curves(arch, staging / "validation_loss_by_cell.png")
-            plot_mse_vs_layers(arch, staging / "mse_vs_layers.png")
-            sections.append(
-                "## Table 3: layers × units\n\nValidation loss is eq. 3-8 in normalised space (the paper's column is"
-                " most likely its pose MSE, PAPER.md §3.4); test MSEs are physical (m², (m/s)², (m/s²)²) over the"
-                " 18 channels' groups; s/epoch is the median epoch on this CPU, validation included, against the"
-                " paper's RTX 3060.\n\n"
-                + markdown(t3)
-                + "\n![validation loss](validation_loss_by_cell.png)\n\n![MSE vs layers](mse_vs_layers.png)\n"
-            )
-        loss = runs.get("ablation_loss", pd.DataFrame())
-        if not loss.empty:
-            t4 = table_4(loss)
-            t4.to_csv(staging / "table4.csv", index=False)
-            sections.append(
-                "## Table 4: loss weights\n\nPhysical test MSE per group, mean ± sd over seeds.\n\n" + markdown(t4)
-            )
-        ref = reference_run(arch, reference)
-        if ref is not None:
-            t79 = tables_7_9(ref)
-            t79.to_csv(staging / "tables_7_9.csv", index=False)
-            figures = copy_figures(str(ref.run_id), staging, "reference")
-            sections.append(
-                f"## Tables 7–9: reference run {ref.run_id}\n\n3 × 32, weights B, seed 0. RMSE over all steps;"
-                " Max Error and phase delay after the warm-up (0.25 s pose, 0.5 s rates);"
-                " positions in m, angles in degrees.\n\n" + markdown(t79) + "\n" + "\n\n".join(figures) + "\n"
-            )
-            run_ids.append(str(ref.run_id))
+    arch = runs.get("ablation_arch", pd.DataFrame())
+    loss = runs.get("ablation_loss", pd.DataFrame())
+    ref = reference_run(arch, reference)
+    with staged(out) as staging:
+        sections = [
+            *([table_3_section(arch, staging)] if not arch.empty else []),
+            *([table_4_section(loss, staging)] if not loss.empty else []),
+            *([tables_7_9_section(ref, staging)] if ref is not None else []),
+        ]
+        run_ids = [str(ref.run_id)] if ref is not None else []
         for frame in runs.values():
             run_ids.extend(sorted(frame["run_id"]) if not frame.empty else [])
-        header = report_header(
+        write_markdown(
+            staging / "ablations.md",
             "Ablations of Li & Li (2026), rebuilt from MLflow",
-            packages=("torch", "lightning", "mlflow", "optuna"),
+            sections
+            or ["No finished runs of these studies in this store: run `stewart-sweep sweeps/<study>.yaml` first.\n"],
             studies=", ".join(f"{s} ({len(runs[s])} runs)" for s in studies),
             tracking_uri=mlflow.get_tracking_uri(),
             MLflow_run_ids=", ".join(dict.fromkeys(run_ids)) or "none",
         )
-        if not sections:
-            sections.append(
-                "No finished runs of these studies in this store: run `stewart-sweep sweeps/<study>.yaml` first.\n"
-            )
-        (staging / "ablations.md").write_text(header + "\n" + "\n".join(sections))
-        out.mkdir(parents=True, exist_ok=True)
-        for item in staging.iterdir():
-            shutil.copyfile(item, out / item.name)
     return out / "ablations.md"
 
 
@@ -361,42 +389,48 @@ def build_best_report(out: Path, run_id: str | None = None) -> Path:
     """Write best.md (with its CSVs and the run's figures) into `out`; returns the Markdown path."""
     run = find_run(run_id) if run_id is not None else latest_best_run()
     ablation = study_runs(BEST_STUDY)
-    with tempfile.TemporaryDirectory() as tmp:
-        staging = Path(tmp)
-        goals = goal_table(run)
-        goals.to_csv(staging / "best_goal.csv", index=False)
-        met = (goals["met"] == "yes").sum()
-        sections = [
-            f"## experiment=best, run {run.run_id}\n\nTrained at commit {run.get('tags.git_commit', '?')}."
-            f" {met} of {len(goals)} RMSE rows are at least"
-            f" {GOAL_FACTOR:g}x better than the paper's. RMSE over all test steps (the column compared), and after"
-            " the warm-up; positions in m, angles in degrees, rates in m/s and m/s².\n\n"
-            + markdown(goals)
-            + "\n"
-            + markdown(ratio_table(run.to_frame().T))
-            + "\n"
-            + "\n\n".join(copy_figures(str(run.run_id), staging, "best"))
-            + "\n"
-        ]
+    with staged(out) as staging:
+        sections = [best_run_section(run, staging)]
         if not ablation.empty:
-            table = ratio_table(ablation)
-            table.to_csv(staging / "best_ablation.csv", index=False)
-            sections.append(
-                f"## {BEST_STUDY}: activation × linear skip\n\nThe preset's data, batches and schedule at the"
-                " epochs shown (`stewart-sweep sweeps/best_ablation.yaml`); each cell is paper RMSE / ours, and"
-                f" the goal is ≥ {GOAL_FACTOR:g} in every column.\n\n" + markdown(table)
-            )
-        header = report_header(
+            sections.append(best_ablation_section(ablation, staging))
+        write_markdown(
+            staging / "best.md",
             "experiment=best against Tables 7-9, from MLflow",
-            packages=("torch", "lightning", "mlflow", "optuna"),
+            sections,
             tracking_uri=mlflow.get_tracking_uri(),
             MLflow_run_ids=", ".join([str(run.run_id), *sorted(ablation.get("run_id", []))]),
         )
-        (staging / "best.md").write_text(header + "\n" + "\n".join(sections))
-        out.mkdir(parents=True, exist_ok=True)
-        for item in staging.iterdir():
-            shutil.copyfile(item, out / item.name)
     return out / "best.md"
+
+
+def best_run_section(run: pd.Series, staging: Path) -> str:
+    """The best run's RMSE rows against the goal, with its CSV and the run's figures, written into `staging`."""
+    goals = goal_table(run)
+    goals.to_csv(staging / "best_goal.csv", index=False)
+    met = (goals["met"] == "yes").sum()
+    return (
+        f"## experiment=best, run {run.run_id}\n\nTrained at commit {run.get('tags.git_commit', '?')}."
+        f" {met} of {len(goals)} RMSE rows are at least"
+        f" {GOAL_FACTOR:g}x better than the paper's. RMSE over all test steps (the column compared), and after"
+        " the warm-up; positions in m, angles in degrees, rates in m/s and m/s².\n\n"
+        + markdown(goals)
+        + "\n"
+        + markdown(ratio_table(run.to_frame().T))
+        + "\n"
+        + "\n\n".join(copy_figures(str(run.run_id), staging, "best"))
+        + "\n"
+    )
+
+
+def best_ablation_section(ablation: pd.DataFrame, staging: Path) -> str:
+    """The best_ablation study's runs as paper RMSE / ours, with its CSV, written into `staging`."""
+    table = ratio_table(ablation)
+    table.to_csv(staging / "best_ablation.csv", index=False)
+    return (
+        f"## {BEST_STUDY}: activation × linear skip\n\nThe preset's data, batches and schedule at the"
+        " epochs shown (`stewart-sweep sweeps/best_ablation.yaml`); each cell is paper RMSE / ours, and"
+        f" the goal is ≥ {GOAL_FACTOR:g} in every column.\n\n" + markdown(table)
+    )
 
 
 def main(argv: Sequence[str] | None = None) -> None:
@@ -415,15 +449,18 @@ def main(argv: Sequence[str] | None = None) -> None:
         metavar="RUN_ID",
         help="write best.md instead, for this experiment=best run (default: the latest one)",
     )
-    parser.add_argument("--tracking-uri", help="MLflow store (default: the logger config's)")
+    parser.add_argument("--tracking-uri", help="MLflow store (default: the composed logger config's)")
+    parser.add_argument(
+        "overrides", nargs="*", help="Hydra overrides, e.g. logger.tracking_uri=sqlite:///other.db (before --best)"
+    )
     args = parser.parse_args(argv)
-    mlflow.set_tracking_uri(args.tracking_uri or LoggerSpec().uri)
     try:
+        mlflow.set_tracking_uri(args.tracking_uri or LoggerSpec.from_config(compose(args.overrides).logger).uri)
         if args.best:
             path = build_best_report(args.out, None if args.best == "latest" else args.best)
         else:
             path = build_report(args.study or list(STUDIES), args.out, args.reference)
-    except (LookupError, ValueError) as error:
+    except (LookupError, ValueError, HydraException) as error:
         parser.exit(2, f"stewart-report: {error}\n")
     print(f"wrote {path}")
 

@@ -1,36 +1,49 @@
-"""The composed config as typed, validated settings: one frozen dataclass a config group."""
+"""The composed configs as typed, validated specs, their schemas in Hydra's ConfigStore, and composing them.
+
+``conf/config.yaml`` (training, data, benchmarks, sweeps) is typed by
+:class:`RunSpec` and ``conf/evaluate.yaml`` by :class:`EvaluateSpec`: each file's
+defaults list starts with its schema, so Hydra checks every group's keys and
+types as it composes, and :meth:`Spec.from_config` builds the validated specs.
+Importing this module registers the schemas; the command entry points import it.
+"""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import ClassVar
 
+from hydra import compose as hydra_compose
+from hydra import initialize_config_dir
+from hydra.core.config_store import ConfigStore
+from hydra.errors import ConfigCompositionException
 from omegaconf import DictConfig
+from omegaconf.errors import ValidationError
 
-from stewart.config import GroupConfig, check_integer, check_number
+from stewart.config import CONF_DIR, Spec, check_integer, check_number
 from stewart.data import DataSpec
-from stewart.kinematics import Platform
+from stewart.kinematics import PlatformSpec
 from stewart.metrics import EvalSpec
-from stewart.model import LossWeights, ModelSpec, OptimSpec
+from stewart.model import LossSpec, ModelSpec, OptimSpec
 from stewart.tracking import LoggerSpec
-from stewart.trajectories import SineTrajectories
+from stewart.trajectories import TrajectorySpec
 
 
-@dataclass(frozen=True)
-class TrainerSpec(GroupConfig):
-    """How Lightning trains (`trainer` config group)."""
+@dataclass
+class TrainerSpec(Spec):
+    """How Lightning trains (`trainer` config group, conf/trainer/)."""
 
     group: ClassVar[str] = "trainer"
 
-    max_epochs: int = 150  # Table 2
-    gradient_clip_norm: float = 1.0  # Table 2: gradient threshold, L2 norm
-    val_every_n_steps: int = 20  # Table 2: validation frequency, iterations
-    patience: int = 30  # validations without improvement before stopping (MATLAB ValidationPatience; paper 20-50)
-    deterministic: bool = True
-    progress_bar: bool = True
-    threads: int | None = None  # torch intra-op threads; None: torch's default
+    max_epochs: int
+    gradient_clip_norm: float
+    val_every_n_steps: int
+    patience: int
+    deterministic: bool
+    progress_bar: bool
+    threads: int | None
 
-    def __post_init__(self) -> None:
+    def check(self) -> None:
         for key in ("max_epochs", "val_every_n_steps", "patience"):
             check_integer(f"trainer.{key}", getattr(self, key), 1)
         check_number("trainer.gradient_clip_norm", self.gradient_clip_norm, 0.0, strict=True)
@@ -38,36 +51,55 @@ class TrainerSpec(GroupConfig):
             check_integer("trainer.threads", self.threads, 1)
 
 
-@dataclass(frozen=True)
-class Settings:
-    """The composed config, typed and validated, one field a config group."""
+@dataclass
+class RunSpec(Spec):
+    """Everything one run is made of (conf/config.yaml): one field a config group, the seed and the preset."""
 
-    platform: Platform
-    trajectory: SineTrajectories
+    platform: PlatformSpec
+    trajectory: TrajectorySpec
     data: DataSpec
     model: ModelSpec
-    loss: LossWeights
+    loss: LossSpec
     optim: OptimSpec
     trainer: TrainerSpec
     logger: LoggerSpec
     eval: EvalSpec
     seed: int
     preset: str
+    resume: str | None
 
-    @classmethod
-    def from_config(cls, cfg: DictConfig) -> Settings:
-        seed = cfg.seed
-        check_integer("seed", seed, 0)
-        return cls(
-            Platform.from_config(cfg.platform),
-            SineTrajectories.from_config(cfg.trajectory),
-            DataSpec.from_config(cfg.data),
-            ModelSpec.from_config(cfg.model),
-            LossWeights.from_config(cfg.loss),
-            OptimSpec.from_config(cfg.optim),
-            TrainerSpec.from_config(cfg.trainer),
-            LoggerSpec.from_config(cfg.logger),
-            EvalSpec.from_config(cfg.eval),
-            seed,
-            str(cfg.preset),
-        )
+    def check(self) -> None:
+        check_integer("seed", self.seed, 0)
+
+
+@dataclass
+class EvaluateSpec(Spec):
+    """What ``stewart-evaluate`` scores and where it writes (conf/evaluate.yaml)."""
+
+    eval: EvalSpec
+    logger: LoggerSpec
+    run: str
+    dataset: str | None
+    out: str | None
+
+
+SCHEMAS = {"run_schema": RunSpec, "evaluate_schema": EvaluateSpec}
+
+for _name, _schema in SCHEMAS.items():
+    ConfigStore.instance().store(name=_name, node=_schema)
+
+
+def compose(overrides: Sequence[str] = (), config_name: str = "config") -> DictConfig:
+    """The composed ``conf/<config_name>.yaml`` with Hydra command-line style `overrides` (``data=smoke``).
+
+    A value of the wrong type for its key is a ValueError naming the key; an
+    unknown key or config option is Hydra's own error.
+    """
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3", job_name="stewart"):
+        try:
+            return hydra_compose(config_name=config_name, overrides=list(overrides))
+        except ConfigCompositionException as error:
+            cause = error.__cause__
+            if isinstance(cause, ValidationError):
+                raise ValueError(f"{cause.full_key}: {cause.msg.splitlines()[0]}") from error
+            raise

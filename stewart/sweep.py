@@ -21,7 +21,7 @@ import threading
 import warnings
 from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -34,8 +34,9 @@ from optuna.distributions import BaseDistribution, CategoricalDistribution, Floa
 from optuna.trial import TrialState
 from optuna_integration import PyTorchLightningPruningCallback
 
-from stewart.config import PROJECT_ROOT, compose
+from stewart.config import PROJECT_ROOT, Spec, load_spec
 from stewart.provenance import usable_cores
+from stewart.settings import compose
 from stewart.tracking import LoggerSpec, run_tags
 from stewart.train import train
 
@@ -49,22 +50,27 @@ _PARENT_ATTR = "mlflow_parent_run_id"
 _RUN_ATTR = "mlflow_run_id"
 
 
-@dataclass(frozen=True)
-class SweepSpec:
-    """One sweep file of sweeps/: what to vary, what to optimise, on top of which overrides."""
+@dataclass
+class SweepSpec(Spec):
+    """One sweep file of sweeps/: what to vary, what to optimise, on top of which overrides.
+
+    `space` maps an override key to a list of values (grid) or to {low, high,
+    log, int} (TPE). The defaults below are the sweep file format's: a file may
+    leave those keys out.
+    """
 
     study: str
     sampler: str
     metric: str
     direction: str = "minimize"
-    space: dict[str, Any] = field(default_factory=dict)  # override key -> list (grid) or {low, high, log|int}
+    space: dict[str, Any] = field(default_factory=dict)
     overrides: tuple[str, ...] = ()
     seeds: tuple[int, ...] = (0,)
     n_trials: int | None = None  # TPE only
     pruning: bool = False  # TPE only: median pruner on the metric monitored by Lightning
     prune_monitor: str = "val/loss_pose"  # normalised pose MSE: comparable across loss weights
 
-    def __post_init__(self) -> None:
+    def check(self) -> None:
         if self.sampler not in SAMPLERS:
             raise ValueError(f"sweep sampler must be one of {SAMPLERS}, got {self.sampler!r}")
         if self.direction not in ("minimize", "maximize"):
@@ -80,19 +86,16 @@ class SweepSpec:
 
     @classmethod
     def load(cls, path: str | Path) -> SweepSpec:
-        """Read a sweep YAML file; an unknown key or a missing one is an error naming it."""
+        """Read a sweep YAML file; an unknown key, a missing one or a bad value is an error naming it."""
         path = Path(path)
         if not path.is_file():
             raise FileNotFoundError(f"no sweep file {path}")
         raw = yaml.safe_load(path.read_text())
         if not isinstance(raw, dict):
             raise ValueError(f"{path} must hold a mapping")
-        known = set(cls.__dataclass_fields__)
-        if unknown := sorted(set(raw) - known):
-            raise ValueError(f"{path}: unknown sweep key(s) {unknown}; expected a subset of {sorted(known)}")
         try:
-            return cls(**{k: tuple(v) if k in ("overrides", "seeds") else v for k, v in raw.items()})
-        except TypeError as error:
+            return load_spec(cls, raw, what="sweep")
+        except ValueError as error:
             raise ValueError(f"{path}: {error}") from None
 
     def grid(self) -> list[dict[str, Any]]:
@@ -184,7 +187,7 @@ def prepare(spec: SweepSpec, storage: str, extra: Sequence[str]) -> optuna.Study
         parent = client.create_run(
             logger.experiment_id(), run_name=spec.study, tags={"study": spec.study, **run_tags("sweep")}
         )
-        client.log_text(parent.info.run_id, json.dumps(spec.__dict__, default=list, indent=2), "sweep.json")
+        client.log_text(parent.info.run_id, json.dumps(asdict(spec), indent=2), "sweep.json")
         study.set_user_attr(_PARENT_ATTR, parent.info.run_id)
     if spec.sampler == "grid":
         _queue_pending_points(study, spec)

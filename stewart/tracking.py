@@ -21,19 +21,19 @@ from mlflow.entities import Run
 from mlflow.exceptions import MlflowException
 from omegaconf import DictConfig, OmegaConf
 
-from stewart.config import PROJECT_ROOT, GroupConfig
+from stewart.config import PROJECT_ROOT, Spec
 from stewart.provenance import git_state
 
 
-@dataclass(frozen=True)
-class LoggerSpec(GroupConfig):
-    """Where runs go (`logger` config group)."""
+@dataclass
+class LoggerSpec(Spec):
+    """Where runs go (`logger` config group, conf/logger/mlflow.yaml); None picks the defaults below."""
 
     group: ClassVar[str] = "logger"
 
-    tracking_uri: str | None = None  # None: $MLFLOW_TRACKING_URI, else sqlite:///<project>/mlflow.db
-    artifact_location: str | None = None  # for a new experiment; None: <project>/mlartifacts
-    experiment_name: str = "stewart"
+    tracking_uri: str | None
+    artifact_location: str | None
+    experiment_name: str
 
     @property
     def uri(self) -> str:

@@ -12,6 +12,7 @@ import json
 import math
 import tempfile
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 import hydra
@@ -25,14 +26,23 @@ from mlflow.exceptions import MlflowException
 from omegaconf import DictConfig, OmegaConf
 
 from stewart.config import CONF_DIR, PROJECT_ROOT
-from stewart.data import TrajectoryDataModule
+from stewart.data import Dataset, TrajectoryDataModule
 from stewart.evaluate import comparison_table, evaluate_split
 from stewart.figures import save_figures
 from stewart.model import ForwardKinematicsModel
-from stewart.settings import Settings
+from stewart.settings import RunSpec
 from stewart.tracking import LoggerSpec, flatten, run_tags, stored_config, tracked_run
 
 RUNS_DIR = PROJECT_ROOT / ".cache" / "runs"  # local checkpoints, by MLflow run id, for resuming
+
+
+@dataclass(frozen=True)
+class Fitted:
+    """What training left: the best checkpoint, the epochs run and the monitored validation loss of the best."""
+
+    best_checkpoint: Path
+    epochs: int
+    best_score: float  # val/loss (eq. 3-8, normalised); NaN if never validated
 
 
 def train(
@@ -50,76 +60,102 @@ def train(
     run_id = cfg.get("resume")
     if run_id:
         cfg = stored_config(LoggerSpec.from_config(cfg.logger), str(run_id))
-    settings = Settings.from_config(cfg)
-    if settings.trainer.threads is not None:
-        torch.set_num_threads(settings.trainer.threads)
-    L.seed_everything(settings.seed, workers=True, verbose=False)
-    datamodule = TrajectoryDataModule(settings.platform, settings.trajectory, settings.data, settings.seed)
-    dataset = datamodule.dataset
-    model = ForwardKinematicsModel.create(
-        settings.model,
-        settings.loss,
-        settings.optim,
-        dataset.input_normaliser,
-        dataset.target_normaliser,
-        settings.platform,
-    )
-    resolved = OmegaConf.to_container(cfg, resolve=True)
-    assert isinstance(resolved, dict)
-    params = None if run_id else flatten({k: v for k, v in resolved.items() if k != "resume"})
-    all_tags = run_tags(settings.preset) | dict(tags or {})
-    with tracked_run(settings.logger, params=params, tags=all_tags, run_id=run_id) as run:
-        run_dir = RUNS_DIR / run.info.run_id
-        last = run_dir / "last.ckpt"
-        if run_id and not last.exists():
-            _fetch_last_checkpoint(run_id, run_dir)
-        checkpoints = ModelCheckpoint(dirpath=run_dir, filename="best", monitor="val/loss", save_last=True)
-        trainer = L.Trainer(
-            max_epochs=settings.trainer.max_epochs,
-            gradient_clip_val=settings.trainer.gradient_clip_norm,
-            gradient_clip_algorithm="norm",
-            val_check_interval=settings.trainer.val_every_n_steps,
-            check_val_every_n_epoch=None,  # count validation steps across epochs, as MATLAB does
-            num_sanity_val_steps=0,
-            callbacks=[checkpoints, EarlyStopping(monitor="val/loss", patience=settings.trainer.patience), *callbacks],
-            logger=MLFlowLogger(tracking_uri=settings.logger.uri, run_id=run.info.run_id),
-            deterministic=settings.trainer.deterministic,
-            enable_progress_bar=settings.trainer.progress_bar,
-            enable_model_summary=False,
-            log_every_n_steps=1,
-            default_root_dir=run_dir,
-            accelerator="cpu",
-        )
+    spec = RunSpec.from_config(cfg)
+    datamodule, model = build(spec)
+    params = None if run_id else run_params(cfg)
+    all_tags = run_tags(spec.preset) | dict(tags or {})
+    with tracked_run(spec.logger, params=params, tags=all_tags, run_id=run_id) as run:
         if not run_id:
             mlflow.log_text(OmegaConf.to_yaml(cfg, resolve=True), "config.yaml")
-        try:
-            trainer.fit(model, datamodule=datamodule, ckpt_path=str(last) if run_id else None)
-        finally:
-            if last.exists():
-                mlflow.log_artifact(str(last), "checkpoints")
-        best_path = checkpoints.best_model_path or str(last)
-        mlflow.log_artifact(best_path, "checkpoints")
-        best = ForwardKinematicsModel.load_from_checkpoint(best_path, map_location="cpu")
-        evaluation = evaluate_split(best, dataset, "test", settings.eval)
-        validation = evaluate_split(best, dataset, "val", settings.eval)
-        epoch_times = [m.value for m in mlflow.MlflowClient().get_metric_history(run.info.run_id, "epoch_time_s")]
-        best_score = checkpoints.best_model_score
-        metrics = {
-            **evaluation.metrics,
-            "val/best_loss": float(best_score) if best_score is not None else math.nan,
-            **{f"val/mse/{group}": value for group, value in validation.mse.items()},
-            "test/epochs": float(trainer.current_epoch),
-            "test/median_epoch_time_s": float(np.median(epoch_times)) if epoch_times else math.nan,
-        }
-        mlflow.log_metrics({k: v for k, v in metrics.items() if math.isfinite(v)})
-        with tempfile.TemporaryDirectory() as tmp:
-            folder = Path(tmp)
-            (folder / "metrics.json").write_text(json.dumps(metrics, indent=2, sort_keys=True))
-            evaluation.table.to_csv(folder / "accuracy.csv")
-            save_figures(folder, run.info.run_id, evaluation, settings.data.dt)
-            mlflow.log_artifacts(str(folder))
-        print(f"\nMLflow run {run.info.run_id} ({settings.logger.uri})")
-        print(comparison_table(evaluation.table).to_string())
+        fitted = fit(spec, datamodule, model, run.info.run_id, callbacks, resume=bool(run_id))
+        return evaluate_and_log(spec, datamodule.dataset, fitted, run.info.run_id)
+
+
+def run_params(cfg: DictConfig) -> dict[str, str]:
+    """Every resolved config value as an MLflow param (``model.hidden_size``, …), but `resume`."""
+    resolved = OmegaConf.to_container(cfg, resolve=True)
+    if not isinstance(resolved, dict):
+        raise TypeError(f"a run's config must be a mapping, got {type(resolved).__name__}")
+    return flatten({k: v for k, v in resolved.items() if k != "resume"})
+
+
+def build(spec: RunSpec) -> tuple[TrajectoryDataModule, ForwardKinematicsModel]:
+    """Seed everything, then the data (built or loaded from the cache) and the untrained model on its normalisers."""
+    if spec.trainer.threads is not None:
+        torch.set_num_threads(spec.trainer.threads)
+    L.seed_everything(spec.seed, workers=True, verbose=False)
+    datamodule = TrajectoryDataModule(spec.platform, spec.trajectory, spec.data, spec.seed)
+    dataset = datamodule.dataset
+    model = ForwardKinematicsModel.create(
+        spec.model, spec.loss, spec.optim, dataset.input_normaliser, dataset.target_normaliser, spec.platform
+    )
+    return datamodule, model
+
+
+def fit(
+    spec: RunSpec,
+    datamodule: TrajectoryDataModule,
+    model: ForwardKinematicsModel,
+    run_id: str,
+    callbacks: Sequence[Callback] = (),
+    resume: bool = False,
+) -> Fitted:
+    """Fit with Lightning into MLflow run `run_id` (from its last checkpoint if `resume`); log both checkpoints."""
+    run_dir = RUNS_DIR / run_id
+    last = run_dir / "last.ckpt"
+    if resume and not last.exists():
+        _fetch_last_checkpoint(run_id, run_dir)
+    checkpoints = ModelCheckpoint(dirpath=run_dir, filename="best", monitor="val/loss", save_last=True)
+    stopping = EarlyStopping(monitor="val/loss", patience=spec.trainer.patience)
+    trainer = L.Trainer(
+        max_epochs=spec.trainer.max_epochs,
+        gradient_clip_val=spec.trainer.gradient_clip_norm,
+        gradient_clip_algorithm="norm",
+        val_check_interval=spec.trainer.val_every_n_steps,
+        check_val_every_n_epoch=None,  # count validation steps across epochs, as MATLAB does
+        num_sanity_val_steps=0,
+        callbacks=[checkpoints, stopping, *callbacks],
+        logger=MLFlowLogger(tracking_uri=spec.logger.uri, run_id=run_id),
+        deterministic=spec.trainer.deterministic,
+        enable_progress_bar=spec.trainer.progress_bar,
+        enable_model_summary=False,
+        log_every_n_steps=1,
+        default_root_dir=run_dir,
+        accelerator="cpu",
+    )
+    try:
+        trainer.fit(model, datamodule=datamodule, ckpt_path=str(last) if resume else None)
+    finally:
+        if last.exists():
+            mlflow.log_artifact(str(last), "checkpoints")
+    best = checkpoints.best_model_path or str(last)
+    mlflow.log_artifact(best, "checkpoints")
+    score = checkpoints.best_model_score
+    return Fitted(Path(best), trainer.current_epoch, float(score) if score is not None else math.nan)
+
+
+def evaluate_and_log(spec: RunSpec, dataset: Dataset, fitted: Fitted, run_id: str) -> dict[str, float]:
+    """Score the best checkpoint on test and validation, log the metrics, tables and figures; return the metrics."""
+    best = ForwardKinematicsModel.load_from_checkpoint(fitted.best_checkpoint, map_location="cpu")
+    evaluation = evaluate_split(best, dataset, "test", spec.eval)
+    validation = evaluate_split(best, dataset, "val", spec.eval)
+    epoch_times = [m.value for m in mlflow.MlflowClient().get_metric_history(run_id, "epoch_time_s")]
+    metrics = {
+        **evaluation.metrics,
+        "val/best_loss": fitted.best_score,
+        **{f"val/mse/{group}": value for group, value in validation.mse.items()},
+        "test/epochs": float(fitted.epochs),
+        "test/median_epoch_time_s": float(np.median(epoch_times)) if epoch_times else math.nan,
+    }
+    mlflow.log_metrics({k: v for k, v in metrics.items() if math.isfinite(v)})
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(tmp)
+        (folder / "metrics.json").write_text(json.dumps(metrics, indent=2, sort_keys=True))
+        evaluation.table.to_csv(folder / "accuracy.csv")
+        save_figures(folder, run_id, evaluation, spec.data.dt)
+        mlflow.log_artifacts(str(folder))
+    print(f"\nMLflow run {run_id} ({spec.logger.uri})")
+    print(comparison_table(evaluation.table).to_string())
     return metrics
 
 

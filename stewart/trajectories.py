@@ -1,4 +1,4 @@
-"""Random sinusoidal pose trajectories with analytic derivatives (PAPER.md §3.2).
+"""Random sinusoidal pose trajectories with analytic derivatives (docs/spec.md, "Training data").
 
 Each of the 6 DOFs is the home pose plus a sum of K sinusoids A sin(2π f t + φ).
 A trajectory that drives any leg outside the stroke at any time step is
@@ -16,8 +16,8 @@ import numpy as np
 
 from stewart import _trajectories_jit as jit
 from stewart._parallel import run_rows
-from stewart.config import GroupConfig, check_integer, is_number
-from stewart.kinematics import Platform
+from stewart.config import Spec, check_integer, is_number
+from stewart.kinematics import PlatformSpec
 
 # Bump when the sampling scheme changes: it is part of every dataset cache key.
 GENERATOR_VERSION = 1
@@ -28,20 +28,23 @@ _TRAJECTORY_STREAM = 0
 _CANDIDATES_PER_ROUND = 16
 
 
-@dataclass(frozen=True)
-class SineTrajectories(GroupConfig):
-    """The random process of trajectories (conf/trajectory/sine.yaml); ranges are [min, max], uniform."""
+@dataclass
+class TrajectorySpec(Spec):
+    """The random process of trajectories (`trajectory` config group, conf/trajectory/sine.yaml).
+
+    Ranges are [min, max], drawn uniformly: amplitudes in m and deg, frequencies in Hz, phases in deg.
+    """
 
     group: ClassVar[str] = "trajectory"
 
-    components: int = 1  # K sinusoids summed per DOF
-    position_amplitude: tuple[float, float] = (0.0, 0.1)  # m, §3.2
-    attitude_amplitude_deg: tuple[float, float] = (0.0, 15.0)  # deg, §3.2
-    frequency_hz: tuple[float, float] = (0.025, 0.075)  # §3.2
-    phase_deg: tuple[float, float] = (0.0, 360.0)  # §3.2: 0 … 2π
-    max_draws: int = 1000  # candidates per trajectory before sampling gives up
+    components: int
+    position_amplitude: tuple[float, float]
+    attitude_amplitude_deg: tuple[float, float]
+    frequency_hz: tuple[float, float]
+    phase_deg: tuple[float, float]
+    max_draws: int
 
-    def __post_init__(self) -> None:
+    def check(self) -> None:
         for key in ("components", "max_draws"):
             check_integer(f"trajectory.{key}", getattr(self, key), 1)
         for key in ("position_amplitude", "attitude_amplitude_deg", "frequency_hz", "phase_deg"):
@@ -117,7 +120,7 @@ def trajectory_stream(seed: int, index: int) -> np.random.Generator:
 
 
 def draw(
-    platform: Platform, process: SineTrajectories, n_steps: int, dt: float, seed: int, indices: np.ndarray
+    platform: PlatformSpec, process: TrajectorySpec, n_steps: int, dt: float, seed: int, indices: np.ndarray
 ) -> Draws:
     """Rejection-sample the trajectories `indices` of stream `seed`: every leg inside the stroke at every step.
 
@@ -167,7 +170,7 @@ def draw(
     return Draws(process.scale(chosen), candidates)
 
 
-def motion(platform: Platform, params: SineParameters, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def motion(platform: PlatformSpec, params: SineParameters, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Pose, pose rate and pose acceleration of each trajectory at times t: each (n, T, 6), analytic."""
     n, steps = len(params), t.shape[0]
     pose, rate, accel = (np.empty((n, steps, 6)) for _ in range(3))

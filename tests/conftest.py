@@ -1,16 +1,33 @@
-"""Shared fixtures: the paper's platform, seeded randomness, and an independent IK to check against."""
+"""Shared fixtures: the paper's configuration, seeded randomness, and an independent IK to check against."""
 
 from collections.abc import Callable
 
 import numpy as np
 import pytest
 
-from stewart.kinematics import Platform
+from stewart.kinematics import PlatformSpec
+from stewart.metrics import EvalSpec
+from stewart.settings import RunSpec, compose
+from stewart.trajectories import TrajectorySpec
+
+PAPER = RunSpec.from_config(compose())  # the composed defaults: the paper's configuration, from conf/
 
 
 @pytest.fixture(scope="session")
-def platform() -> Platform:
-    return Platform()
+def platform() -> PlatformSpec:
+    return PAPER.platform
+
+
+@pytest.fixture(scope="session")
+def process() -> TrajectorySpec:
+    """The paper's sine process (conf/trajectory/sine.yaml)."""
+    return PAPER.trajectory
+
+
+@pytest.fixture(scope="session")
+def protocol() -> EvalSpec:
+    """The paper's test protocol (conf/eval/paper.yaml)."""
+    return PAPER.eval
 
 
 @pytest.fixture
@@ -19,7 +36,7 @@ def rng() -> np.random.Generator:
 
 
 @pytest.fixture
-def workspace_poses(platform: Platform, rng: np.random.Generator) -> Callable[[int], np.ndarray]:
+def workspace_poses(platform: PlatformSpec, rng: np.random.Generator) -> Callable[[int], np.ndarray]:
     """n random poses within ±0.1 m and ±15° of home, (n, 6)."""
 
     def sample(n: int) -> np.ndarray:
@@ -38,7 +55,7 @@ def rotation_from_elementary(roll: float, pitch: float, yaw: float) -> np.ndarra
     return rz @ ry @ rx
 
 
-def direct_leg_lengths(platform: Platform, pose: np.ndarray) -> np.ndarray:
+def direct_leg_lengths(platform: PlatformSpec, pose: np.ndarray) -> np.ndarray:
     """Leg lengths of one pose (6,), one leg at a time from elementary rotations (eq. 2-6, 2-7)."""
     x, y, z, roll, pitch, yaw = pose
     rotation = rotation_from_elementary(roll, pitch, yaw)

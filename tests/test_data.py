@@ -10,10 +10,8 @@ import pytest
 import torch
 
 from stewart import data as data_module
-from stewart.config import compose
+from stewart.channels import INPUT_NAMES, TARGET_NAMES
 from stewart.data import (
-    INPUT_NAMES,
-    TARGET_NAMES,
     DataSpec,
     Normaliser,
     TrajectoryDataModule,
@@ -26,9 +24,11 @@ from stewart.data import (
 )
 from stewart.datastore import Chunked, CorruptFileError, read_npz, write_npz
 from stewart.kinematics import inverse_kinematics, leg_rates
-from stewart.trajectories import SineTrajectories, draw, motion, time_grid
+from stewart.settings import compose
+from stewart.trajectories import TrajectorySpec, draw, motion, time_grid
 
-SMOKE = DataSpec(n_trajectories=12, n_steps=50, batch_size=4, cache_dir=None)
+SMOKE = DataSpec.from_config(compose(["data=smoke", "data.cache_dir=null"]).data)  # 12 × 50 steps, batches of 4
+SINE = TrajectorySpec.from_config(compose().trajectory)  # the paper's process
 
 
 @pytest.fixture
@@ -37,17 +37,7 @@ def spec(tmp_path):
 
 
 def build(platform, spec, seed=0):
-    return build_dataset(platform, SineTrajectories(), spec, seed)
-
-
-def test_channel_names_and_order():
-    assert INPUT_NAMES[:7] == ("L1", "L2", "L3", "L4", "L5", "L6", "dL1")
-    assert INPUT_NAMES[12:] == ("ddL1", "ddL2", "ddL3", "ddL4", "ddL5", "ddL6")
-    assert (
-        *("x", "y", "z", "roll", "pitch", "yaw"),
-        *("vx", "vy", "vz", "roll_rate", "pitch_rate", "yaw_rate"),
-        *("ax", "ay", "az", "roll_acc", "pitch_acc", "yaw_acc"),
-    ) == TARGET_NAMES
+    return build_dataset(platform, SINE, spec, seed)
 
 
 @pytest.mark.parametrize(
@@ -60,7 +50,7 @@ def test_presets_compose_and_validate(preset, n, storage):
 
 
 def test_inputs_are_the_ik_and_leg_rates_of_the_targets(platform):
-    params = draw(platform, SineTrajectories(), 200, 0.02, seed=0, indices=np.arange(6)).parameters
+    params = draw(platform, SINE, 200, 0.02, seed=0, indices=np.arange(6)).parameters
     inputs, targets = samples(platform, params, 200, 0.02)
     assert inputs.shape == targets.shape == (6, 200, 18)
     np.testing.assert_allclose(inputs[..., :6], inverse_kinematics(platform, targets[..., :6]), rtol=1e-14)
@@ -71,7 +61,7 @@ def test_inputs_are_the_ik_and_leg_rates_of_the_targets(platform):
 
 
 def test_leg_rates_match_central_differences_of_leg_lengths(platform):
-    params = draw(platform, SineTrajectories(), 1000, 0.02, seed=1, indices=np.arange(4)).parameters
+    params = draw(platform, SINE, 1000, 0.02, seed=1, indices=np.arange(4)).parameters
     inputs, _ = samples(platform, params, 1000, 0.02)
     length, rate, accel = inputs[..., :6], inputs[..., 6:12], inputs[..., 12:]
     dt = 0.02
@@ -140,7 +130,7 @@ def test_trajectory_i_does_not_depend_on_the_dataset_size(platform):
 
 
 def test_loaders_yield_float32_normalised_whole_trajectories(platform, spec):
-    module = TrajectoryDataModule(platform, SineTrajectories(), spec, seed=0)
+    module = TrajectoryDataModule(platform, SINE, spec, seed=0)
     dataset = module.dataset
     batches = list(module.train_dataloader())
     assert [b[0].shape for b in batches] == [(4, 50, 18), (4, 50, 18)]
@@ -156,7 +146,7 @@ def test_loaders_yield_float32_normalised_whole_trajectories(platform, spec):
 
 def test_windowed_training_visits_every_step_once_an_epoch_and_evaluates_whole_trajectories(platform, spec):
     windowed = replace(spec, window=10, batch_size=7)
-    module = TrajectoryDataModule(platform, SineTrajectories(), windowed, seed=0)
+    module = TrajectoryDataModule(platform, SINE, windowed, seed=0)
     dataset = module.dataset
     batches = list(module.train_dataloader())
     assert {b[0].shape[1:] for b in batches} == {(10, 18)}
@@ -173,7 +163,7 @@ def test_windowed_training_visits_every_step_once_an_epoch_and_evaluates_whole_t
 
 
 def test_single_step_windows_mix_steps_of_all_trajectories_in_a_batch(platform, spec):
-    module = TrajectoryDataModule(platform, SineTrajectories(), replace(spec, window=1, batch_size=400), seed=0)
+    module = TrajectoryDataModule(platform, SINE, replace(spec, window=1, batch_size=400), seed=0)
     dataset = module.dataset
     ((x, _),) = list(module.train_dataloader())
     assert x.shape == (400, 1, 18)
@@ -185,7 +175,7 @@ def test_single_step_windows_mix_steps_of_all_trajectories_in_a_batch(platform, 
 
 def test_training_order_is_shuffled_each_epoch_and_seeded(platform, spec):
     def epoch_orders(seed):
-        module = TrajectoryDataModule(platform, SineTrajectories(), replace(spec, batch_size=8), seed=seed)
+        module = TrajectoryDataModule(platform, SINE, replace(spec, batch_size=8), seed=seed)
         loader = module.train_dataloader()
         return [next(iter(loader))[0][:, 0, 0].tolist() for _ in range(3)]
 
@@ -197,9 +187,9 @@ def test_training_order_is_shuffled_each_epoch_and_seeded(platform, spec):
 
 def test_second_build_comes_from_the_cache(platform, spec, monkeypatch):
     first = build(platform, spec)
-    assert list(
-        (spec_dir := cache_path(spec.cache_dir, cache_key(platform, SineTrajectories(), spec, 0))).parent.iterdir()
-    ) == [spec_dir]
+    assert list((spec_dir := cache_path(spec.cache_dir, cache_key(platform, SINE, spec, 0))).parent.iterdir()) == [
+        spec_dir
+    ]
     monkeypatch.setattr(data_module, "_generate", lambda *a, **k: pytest.fail("regenerated despite a cache"))
     second = build(platform, spec)
     np.testing.assert_array_equal(first.inputs, second.inputs)
@@ -209,7 +199,7 @@ def test_second_build_comes_from_the_cache(platform, spec, monkeypatch):
 @pytest.mark.parametrize("damage", ["truncate", "flip", "garbage"])
 def test_a_corrupt_cache_is_reported_and_regenerated(platform, spec, caplog, damage):
     first = build(platform, spec)
-    path = cache_path(spec.cache_dir, cache_key(platform, SineTrajectories(), spec, 0))
+    path = cache_path(spec.cache_dir, cache_key(platform, SINE, spec, 0))
     raw = bytearray(path.read_bytes())
     if damage == "truncate":
         raw = raw[: len(raw) // 2]
@@ -228,8 +218,8 @@ def test_a_corrupt_cache_is_reported_and_regenerated(platform, spec, caplog, dam
 def test_a_cache_file_for_another_configuration_is_not_used(platform, spec, caplog):
     other = replace(spec, n_trajectories=15)
     build(platform, other)
-    source = cache_path(spec.cache_dir, cache_key(platform, SineTrajectories(), other, 0))
-    target = cache_path(spec.cache_dir, cache_key(platform, SineTrajectories(), spec, 0))
+    source = cache_path(spec.cache_dir, cache_key(platform, SINE, other, 0))
+    target = cache_path(spec.cache_dir, cache_key(platform, SINE, spec, 0))
     source.rename(target)
     with caplog.at_level(logging.WARNING, logger="stewart.data"):
         dataset = build(platform, spec)

@@ -1,17 +1,18 @@
 """FK solvers: the stepper equals the sequence prediction, the fast path equals torch, NR tracks exactly,
 the hybrid is exact from a learned estimate, cold-start statistics are right, and the MLP trains."""
 
+from dataclasses import replace
+
 import mlflow
 import numpy as np
 import pytest
 
 from stewart.benchmark import latest_run, realtime_table
-from stewart.config import compose
 from stewart.data import build_dataset
 from stewart.fk import HybridFK, LearnedFK, NewtonFK, cold_start
-from stewart.kinematics import Platform, leg_rates
+from stewart.kinematics import leg_rates
 from stewart.model import ForwardKinematicsModel
-from stewart.settings import Settings
+from stewart.settings import RunSpec, compose
 from stewart.tracking import LoggerSpec
 from stewart.train import train
 
@@ -19,24 +20,24 @@ from stewart.train import train
 @pytest.fixture(scope="module")
 def smoke_dataset(tmp_path_factory):
     cfg = compose(["experiment=smoke", f"data.cache_dir={tmp_path_factory.mktemp('cache')}"])
-    settings = Settings.from_config(cfg)
+    settings = RunSpec.from_config(cfg)
     return settings, build_dataset(settings.platform, settings.trajectory, settings.data, settings.seed)
 
 
 def untrained(smoke_dataset, **model):
     settings, dataset = smoke_dataset
-    spec = settings.model.__class__(**{**settings.model.__dict__, **model})
+    spec = replace(settings.model, **model)
     return ForwardKinematicsModel.create(
         spec, settings.loss, settings.optim, dataset.input_normaliser, dataset.target_normaliser, settings.platform
     )
 
 
-def test_input_channels_are_checked():
-    stepper = NewtonFK(Platform()).stream()
+def test_input_channels_are_checked(platform):
+    stepper = NewtonFK(platform).stream()
     with pytest.raises(ValueError, match="NaN or inf"):
         stepper.step(np.full(6, np.nan), np.zeros(6), np.zeros(6))
     with pytest.raises(ValueError, match=r"\(\.\.\., 6\)"):
-        NewtonFK(Platform()).stream().step(np.zeros(5), np.zeros(6), np.zeros(6))
+        NewtonFK(platform).stream().step(np.zeros(5), np.zeros(6), np.zeros(6))
 
 
 @pytest.mark.parametrize(
@@ -109,8 +110,7 @@ def test_the_hybrid_falls_back_and_flags_it_when_nr_fails(smoke_dataset):
     assert pose.shape == (6,)
 
 
-def test_cold_start_statistics_on_a_case_with_a_known_answer():
-    platform = Platform()
+def test_cold_start_statistics_on_a_case_with_a_known_answer(platform):
     home = platform.home_pose
     near = home + np.array([0.01, 0, 0, 0, 0, 0])
     # far below the base: NR from home converges to the mirror image above it, a wrong solution
@@ -127,11 +127,11 @@ def test_the_mlp_baseline_trains_on_the_smoke_experiment(tmp_path):
     assert np.isfinite(metrics["test/rmse/x"])
 
 
-def test_the_realtime_benchmark_measures_every_method(tmp_path):
+def test_the_realtime_benchmark_measures_every_method(tmp_path, monkeypatch):
     store = [f"logger.tracking_uri=sqlite:///{tmp_path / 'mlflow.db'}", f"logger.artifact_location={tmp_path / 'a'}"]
     for model in ("lstm", "mlp"):
         train(compose(["experiment=smoke", f"model={model}", *store, f"data.cache_dir={tmp_path / 'cache'}"]))
-    logger = LoggerSpec(tracking_uri=f"sqlite:///{tmp_path / 'mlflow.db'}")
+    logger = LoggerSpec.from_config(compose(store).logger)
     with pytest.raises(LookupError, match="no finished run"):
         latest_run(logger, "params.model.name = 'gru'")
     table = realtime_table(
@@ -141,3 +141,6 @@ def test_the_realtime_benchmark_measures_every_method(tmp_path):
     assert table.loc[0, "initial value"] == "yes"
     assert (table["initial value"][1:] == "no").all()
     assert all(float(v) > 0 for v in table["median step (µs)"])
+    # with no logger given, a run id is looked up in the composed config's store ($MLFLOW_TRACKING_URI here)
+    monkeypatch.setenv("MLFLOW_TRACKING_URI", logger.uri)
+    assert LearnedFK.load(latest_run(logger, "params.model.name = 'mlp'")).model.spec.name == "mlp"

@@ -31,7 +31,7 @@ def test_home_legs_have_the_closed_form_length(platform):
     # horizontal gap between joints 30° apart on radii 1.5 and 1.0, then Pythagoras with h = 2
     expected = np.sqrt(1.5**2 + 1.0**2 - 2 * 1.5 * 1.0 * np.cos(np.deg2rad(30.0)) + 2.0**2)
     np.testing.assert_allclose(inverse_kinematics(platform, platform.home_pose), np.full(6, expected), rtol=1e-15)
-    assert expected == pytest.approx(2.1568, abs=1e-4)  # PAPER.md §2 note
+    assert expected == pytest.approx(2.1568, abs=1e-4)  # docs/spec.md: the paper's numbers give 2.157 m, not L0 = 2.1 m
 
 
 def test_pure_lift_lengthens_every_leg_by_pythagoras(platform):

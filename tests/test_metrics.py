@@ -1,12 +1,12 @@
 """Metrics of §4.1 on hand-computed cases."""
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
 from stewart.metrics import (
-    EvalSpec,
     accuracy_table,
     flat_metrics,
     grade,
@@ -78,14 +78,14 @@ def test_table_units_turn_radians_to_degrees_only_for_angles():
     np.testing.assert_array_equal(np.delete(converted, angular), np.pi)
 
 
-def test_accuracy_table_leaves_the_warmup_out_of_max_error():
+def test_accuracy_table_leaves_the_warmup_out_of_max_error(protocol):
     dt, n_steps = 0.02, 200
     truth = np.zeros((2, n_steps, 18))
     prediction = truth.copy()
     prediction[:, :12, :6] = 1.0  # a start-up transient inside the 0.25 s pose window (12.5 steps)
     prediction[:, :25, 6:] = 1.0  # and inside the 0.5 s window of the rates
     prediction[:, 100, 0] = 0.01  # one real error after it
-    table = accuracy_table(truth, prediction, dt, EvalSpec())
+    table = accuracy_table(truth, prediction, dt, protocol)
     assert table.loc["x", "max_error"] == pytest.approx(0.01)
     assert table.loc["y", "max_error"] == 0.0
     assert table.loc["vx", "max_error"] == 0.0
@@ -95,10 +95,10 @@ def test_accuracy_table_leaves_the_warmup_out_of_max_error():
     assert table.loc["position", "max_error"] == pytest.approx(0.01)
 
 
-def test_flat_metric_names_and_group_mse_in_si():
+def test_flat_metric_names_and_group_mse_in_si(protocol):
     truth = np.broadcast_to(np.sin(np.arange(50) * 0.3)[None, :, None], (1, 50, 18))
     prediction = truth + np.repeat([0.1, 0.2, 0.3], 6)
-    table = accuracy_table(truth, prediction, 0.02, EvalSpec())
+    table = accuracy_table(truth, prediction, 0.02, protocol)
     metrics = flat_metrics(table, group_mse(truth, prediction))
     assert metrics["test/mse/pose"] == pytest.approx(0.01)
     assert metrics["test/mse/velocity"] == pytest.approx(0.04)
@@ -111,6 +111,6 @@ def test_flat_metric_names_and_group_mse_in_si():
 @pytest.mark.parametrize(
     ("key", "value"), [("warmup_pose_s", -0.1), ("max_lag_s", float("nan")), ("figure_trajectory", 1.5)]
 )
-def test_bad_eval_values_name_the_key(key, value):
+def test_bad_eval_values_name_the_key(protocol, key, value):
     with pytest.raises(ValueError, match=f"eval.{key}"):
-        EvalSpec(**{key: value})
+        replace(protocol, **{key: value})

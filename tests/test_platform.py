@@ -1,11 +1,13 @@
 """The platform: Table 1 defaults, a non-singular joint layout, validation, config loading."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from hydra.errors import MissingConfigException
 
-from stewart.config import compose
-from stewart.kinematics import Platform, paired_joint_angles
+from stewart.kinematics import PlatformSpec, paired_joint_angles
+from stewart.settings import compose
 
 
 def test_defaults_are_the_papers_table_1(platform):
@@ -43,13 +45,23 @@ def test_paired_layout_gives_the_three_pair_angles():
     assert plat == (45.0, 75.0, 165.0, 195.0, 285.0, 315.0)
 
 
-def test_paper_preset_builds_the_default_platform():
-    assert Platform.from_config(compose(["platform=paper"]).platform) == Platform()
+def test_paper_preset_builds_the_table_1_platform():
+    base, plat = paired_joint_angles(30.0)  # Table 1: α = 30°
+    table_1 = PlatformSpec(
+        base_radius=1.5,
+        platform_radius=1.0,
+        height=2.0,
+        nominal_leg=2.1,
+        stroke=0.25,
+        base_angles_deg=base,
+        platform_angles_deg=plat,
+    )
+    assert PlatformSpec.from_config(compose(["platform=paper"]).platform) == table_1
 
 
 def test_from_config_rejects_unknown_keys():
     with pytest.raises(ValueError, match=r"unknown platform config key.*'radius'"):
-        Platform.from_config({"radius": 1.0})
+        PlatformSpec.from_config({"radius": 1.0})
 
 
 def test_missing_preset_names_the_available_ones():
@@ -70,36 +82,37 @@ def test_missing_preset_names_the_available_ones():
         ("stroke", "0.25"),
     ],
 )
-def test_bad_geometry_is_rejected_naming_the_field(field, value):
+def test_bad_geometry_is_rejected_naming_the_field(platform, field, value):
     with pytest.raises(ValueError, match=field):
-        Platform(**{field: value})
+        replace(platform, **{field: value})
 
 
-def test_a_home_pose_outside_the_stroke_is_rejected():
+def test_a_home_pose_outside_the_stroke_is_rejected(platform):
     with pytest.raises(ValueError, match="height"):
-        Platform(height=3.0)
+        replace(platform, height=3.0)
 
 
 @pytest.mark.parametrize("field", ["base_angles_deg", "platform_angles_deg"])
-def test_joint_angles_must_be_six_finite_numbers(field):
+def test_joint_angles_must_be_six_finite_numbers(platform, field):
     with pytest.raises(ValueError, match=field):
-        Platform(**{field: (0.0, 60.0, 120.0)})
+        replace(platform, **{field: (0.0, 60.0, 120.0)})
     with pytest.raises(ValueError, match=field):
-        Platform(**{field: (0.0, 60.0, 120.0, 180.0, 240.0, float("inf"))})
+        replace(platform, **{field: (0.0, 60.0, 120.0, 180.0, 240.0, float("inf"))})
 
 
-def test_two_regular_hexagons_are_rejected_as_singular():
+def test_two_regular_hexagons_are_rejected_as_singular(platform):
     with pytest.raises(ValueError, match="singular"):
-        Platform(
+        replace(
+            platform,
             base_angles_deg=tuple(60.0 * k for k in range(6)),
             platform_angles_deg=tuple(60.0 * k + 30.0 for k in range(6)),
         )
 
 
-def test_zero_offset_paired_layout_is_rejected_as_singular():
+def test_zero_offset_paired_layout_is_rejected_as_singular(platform):
     base, plat = paired_joint_angles(0.0)
     with pytest.raises(ValueError, match="singular"):
-        Platform(base_angles_deg=base, platform_angles_deg=plat)
+        replace(platform, base_angles_deg=base, platform_angles_deg=plat)
 
 
 def test_check_stroke_flags_exactly_the_legs_outside(platform):

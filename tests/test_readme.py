@@ -16,3 +16,18 @@ def test_readme_has_python_examples():
 @pytest.mark.parametrize("code", BLOCKS)
 def test_readme_example_runs(code):
     exec(compile(code, str(README), "exec"), {})
+
+
+LAYOUT = re.search(r"## Layout\n\n(.*?)\n\n", README.read_text(), flags=re.DOTALL).group(1)
+LISTED = [
+    path for cell in re.findall(r"^\| (.*?) \|", LAYOUT, flags=re.MULTILINE) for path in re.findall(r"`([^`]+)`", cell)
+]
+
+
+def test_the_layout_table_matches_the_tree():
+    root = README.parent
+    for path in LISTED:
+        assert list(root.glob(path.rstrip("/"))), f"the layout table lists {path}, which is not in the tree"
+    modules = {p.relative_to(root).as_posix() for p in (root / "stewart").glob("*.py") if p.name != "__init__.py"}
+    covered = {m for m in modules for path in LISTED if Path(m).match(path)}
+    assert modules == covered, f"modules missing from the layout table: {sorted(modules - covered)}"

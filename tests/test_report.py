@@ -9,6 +9,7 @@ from stewart.paper import TABLE_7_9
 from stewart.report import build_best_report, build_report, mean_sd, table_3
 from stewart.report import main as report_main
 from stewart.report import study_runs as find_runs
+from stewart.settings import compose
 
 
 @pytest.fixture
@@ -30,7 +31,9 @@ def store(tmp_path):
                         tags={"study": study, "experiment_preset": "paper", "mlflow.parentRunId": parent.info.run_id},
                     )
                     rid = run.info.run_id
-                    params = {"model.num_layers": layers, "model.hidden_size": units, "loss.name": scheme, "seed": seed}
+                    weights = compose([f"loss={scheme}"]).loss
+                    params = {"model.num_layers": layers, "model.hidden_size": units, "seed": seed}
+                    params |= {f"loss.{key}": value for key, value in weights.items()}
                     for key, value in params.items():
                         client.log_param(rid, key, value)
                     scale = layers * (1 + seed)
@@ -99,6 +102,7 @@ def test_report_has_provenance_tables_figures_and_is_reproducible(store):
     assert "## Table 4" in text
     assert "## Tables 7–9" in text
     assert "| position | 0.001 | 0.00302 |" in text
+    assert "| A | 1 : 0.1 : 0.01 | 2 |" in text  # the weights the runs logged
     files = sorted(p.name for p in first.parent.iterdir())
     assert {"table3.csv", "table4.csv", "tables_7_9.csv", "mse_vs_layers.png", "reference_pose.png"} <= set(files)
     for name in files:
@@ -106,6 +110,16 @@ def test_report_has_provenance_tables_figures_and_is_reproducible(store):
         if name == "ablations.md":
             a, b = (b"\n".join(x for x in t.splitlines() if not x.startswith(b"- date:")) for t in (a, b))
         assert a == b, name
+
+
+def test_a_logger_override_picks_the_store_the_report_reads(store, monkeypatch):
+    monkeypatch.delenv("MLFLOW_TRACKING_URI", raising=False)
+    uri = f"sqlite:///{store / 'mlflow.db'}"
+    mlflow.set_tracking_uri(f"sqlite:///{store / 'elsewhere.db'}")  # not the store the override names
+    report_main(["--study", "ablation_loss", "--out", str(store / "out"), f"logger.tracking_uri={uri}"])
+    text = (store / "out" / "ablations.md").read_text()
+    assert f"- tracking uri: {uri}" in text
+    assert "- studies: ablation_loss (4 runs)" in text
 
 
 def test_a_store_without_the_studies_says_so(tmp_path):

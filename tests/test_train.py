@@ -11,10 +11,9 @@ import torch
 from hydra.errors import ConfigCompositionException
 from lightning.pytorch.callbacks import Callback
 
-from stewart.config import compose
 from stewart.evaluate import load_export, load_model
-from stewart.model import LossWeights, weighted_loss
-from stewart.settings import Settings
+from stewart.model import LossSpec, weighted_loss
+from stewart.settings import RunSpec, compose
 from stewart.tracking import LoggerSpec
 from stewart.train import train
 
@@ -93,7 +92,7 @@ def test_the_best_checkpoint_alone_predicts_in_physical_units(store):
     run_id = runs(cfg).iloc[-1].run_id
     model = load_model(run_id, LoggerSpec.from_config(cfg.logger))
     assert model.platform.base_radius == 1.5
-    settings = Settings.from_config(cfg)
+    settings = RunSpec.from_config(cfg)
     from stewart.data import build_dataset
     from stewart.evaluate import evaluate_split
 
@@ -119,7 +118,7 @@ def test_cosine_schedule_anneals_from_lr_towards_zero_over_the_run(store):
 
 
 def test_the_best_preset_trains_an_mlp_on_single_steps_end_to_end(store):
-    settings = Settings.from_config(compose(["experiment=best", *store]))
+    settings = RunSpec.from_config(compose(["experiment=best", *store]))
     assert (settings.model.name, settings.data.window, settings.optim.schedule) == ("mlp", 1, "cosine")
     tiny = ["data.n_trajectories=12", "data.n_steps=50", "data.batch_size=64", "model.hidden_size=8"]
     metrics = train(compose(["experiment=best", *store, *tiny, "trainer.max_epochs=2", "trainer.progress_bar=false"]))
@@ -137,7 +136,7 @@ def test_gradients_are_clipped_to_the_configured_norm(store):
 def test_loss_weights_combine_group_mses_as_eq_3_8():
     target = torch.zeros(2, 5, 18)
     prediction = torch.cat([torch.full((2, 5, 6), 1.0), torch.full((2, 5, 6), 2.0), torch.full((2, 5, 6), 3.0)], -1)
-    parts = weighted_loss(prediction, target, LossWeights(pose=1.0, velocity=0.3, acceleration=0.05))
+    parts = weighted_loss(prediction, target, LossSpec(name="B", pose=1.0, velocity=0.3, acceleration=0.05))
     assert float(parts["pose"]) == 1.0
     assert float(parts["velocity"]) == 4.0
     assert float(parts["acceleration"]) == 9.0
@@ -194,7 +193,7 @@ def test_resuming_a_missing_run_names_it(store):
 )
 def test_a_mistyped_value_is_a_clear_error(store, overrides, key):
     with pytest.raises(ValueError, match=key.replace(".", r"\.")):
-        Settings.from_config(smoke(store, *overrides))
+        RunSpec.from_config(smoke(store, *overrides))
 
 
 def test_an_unknown_key_is_rejected_by_hydra(store):
@@ -262,7 +261,7 @@ def test_evaluate_cli_prints_tables_7_to_9_for_a_run_and_an_export(store, tmp_pa
 
 
 def test_evaluate_names_what_is_missing(store, tmp_path):
-    logger = LoggerSpec(tracking_uri=f"sqlite:///{tmp_path / 'mlflow.db'}")
+    logger = LoggerSpec.from_config(compose(store).logger)
     with pytest.raises(LookupError, match="no MLflow run 'abc123'"):
         load_model("abc123", logger)
     with pytest.raises(FileNotFoundError, match="no checkpoint file"):

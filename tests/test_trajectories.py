@@ -1,22 +1,31 @@
 """Sine trajectories: analytic derivatives, stroke-limit rejection, determinism by (seed, index), bad configs."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
-from stewart.config import compose
-from stewart.kinematics import Platform, inverse_kinematics
-from stewart.trajectories import SineTrajectories, draw, motion, time_grid
+from stewart.kinematics import inverse_kinematics
+from stewart.settings import compose
+from stewart.trajectories import TrajectorySpec, draw, motion, time_grid
 
 DT, STEPS = 0.02, 1000
 
 
 @pytest.fixture(scope="module")
-def drawn(platform):
-    return draw(platform, SineTrajectories(), STEPS, DT, seed=7, indices=np.arange(200))
+def drawn(platform, process):
+    return draw(platform, process, STEPS, DT, seed=7, indices=np.arange(200))
 
 
 def test_paper_preset_is_the_default_process():
-    assert SineTrajectories.from_config(compose().trajectory) == SineTrajectories()
+    assert TrajectorySpec.from_config(compose().trajectory) == TrajectorySpec(
+        components=1,
+        position_amplitude=(0.0, 0.1),
+        attitude_amplitude_deg=(0.0, 15.0),
+        frequency_hz=(0.025, 0.075),
+        phase_deg=(0.0, 360.0),
+        max_draws=1000,
+    )
 
 
 def test_rates_and_accelerations_match_central_differences_over_time(platform, drawn):
@@ -40,8 +49,8 @@ def test_every_leg_stays_within_the_stroke_at_every_step(platform, drawn):
     assert not platform.check_stroke(inverse_kinematics(platform, pose)).any()
 
 
-def test_parameters_lie_in_the_configured_ranges(drawn):
-    process, p = SineTrajectories(), drawn.parameters
+def test_parameters_lie_in_the_configured_ranges(drawn, process):
+    p = drawn.parameters
     assert p.amplitude.shape == p.omega.shape == p.phase.shape == (200, 1, 6)
     assert (p.amplitude[..., :3] >= 0).all()
     assert (p.amplitude[..., :3] <= 0.1).all()
@@ -58,8 +67,8 @@ def test_acceptance_is_about_28_percent_for_the_papers_ranges(drawn):
     assert (drawn.candidates >= 1).all()
 
 
-def test_several_components_are_summed(platform):
-    process = SineTrajectories(components=3, position_amplitude=(0.0, 0.03), attitude_amplitude_deg=(0.0, 4.0))
+def test_several_components_are_summed(platform, process):
+    process = replace(process, components=3, position_amplitude=(0.0, 0.03), attitude_amplitude_deg=(0.0, 4.0))
     drawn = draw(platform, process, 100, DT, seed=0, indices=np.arange(5))
     assert drawn.parameters.amplitude.shape == (5, 3, 6)
     pose, _, _ = motion(platform, drawn.parameters, np.array([0.3]))
@@ -68,8 +77,7 @@ def test_several_components_are_summed(platform):
     np.testing.assert_allclose(pose[:, 0], expected, rtol=1e-14)
 
 
-def test_trajectory_i_is_the_same_whatever_the_count_or_order(platform):
-    process = SineTrajectories()
+def test_trajectory_i_is_the_same_whatever_the_count_or_order(platform, process):
     few = draw(platform, process, STEPS, DT, seed=3, indices=np.arange(10)).parameters
     many = draw(platform, process, STEPS, DT, seed=3, indices=np.arange(300)).parameters
     shuffled = draw(platform, process, STEPS, DT, seed=3, indices=np.array([9, 4, 250])).parameters
@@ -77,8 +85,7 @@ def test_trajectory_i_is_the_same_whatever_the_count_or_order(platform):
     np.testing.assert_array_equal(shuffled.phase, many.phase[[9, 4, 250]])
 
 
-def test_the_seed_changes_the_trajectories(platform):
-    process = SineTrajectories()
+def test_the_seed_changes_the_trajectories(platform, process):
     a = draw(platform, process, STEPS, DT, seed=1, indices=np.arange(5)).parameters
     b = draw(platform, process, STEPS, DT, seed=2, indices=np.arange(5)).parameters
     assert not np.array_equal(a.amplitude, b.amplitude)
@@ -100,18 +107,18 @@ def test_the_seed_changes_the_trajectories(platform):
         ("max_draws", 0),
     ],
 )
-def test_bad_config_values_name_the_key(key, value):
+def test_bad_config_values_name_the_key(process, key, value):
     with pytest.raises(ValueError, match=f"trajectory.{key}"):
-        SineTrajectories(**{key: value})
+        replace(process, **{key: value})
 
 
 def test_unknown_trajectory_key_is_rejected():
     with pytest.raises(ValueError, match="frequency"):
-        SineTrajectories.from_config({"frequency": [0.1, 0.2]})
+        TrajectorySpec.from_config({"frequency": [0.1, 0.2]})
 
 
-def test_hopeless_acceptance_stops_with_an_error_instead_of_looping():
+def test_hopeless_acceptance_stops_with_an_error_instead_of_looping(platform, process):
     # a stroke barely wider than the home legs: almost every motion leaves it
-    narrow = Platform(stroke=0.058)
+    narrow = replace(platform, stroke=0.058)
     with pytest.raises(ValueError, match=r"trajectory\.max_draws"):
-        draw(narrow, SineTrajectories(max_draws=40), STEPS, DT, seed=0, indices=np.arange(4))
+        draw(narrow, replace(process, max_draws=40), STEPS, DT, seed=0, indices=np.arange(4))

@@ -1,5 +1,5 @@
 # The paper-budget dataset: 100 trajectories × 1000 steps = 100,000 time-step samples, the size that
-# fits Table 3's 1.05 s/epoch (PAPER.md §3.2 note).
+# fits Table 3's 1.05 s/epoch (docs/spec.md, "Training data").
 n_trajectories: 100
 n_steps: 1000        # §3.2
 dt: 0.02             # s, §3.2

@@ -1,4 +1,4 @@
-# Random sinusoidal trajectories, PAPER.md §3.2: each DOF = home + sum of K sines A·sin(2π f t + φ),
+# Random sinusoidal trajectories (§3.2, docs/spec.md): each DOF = home + sum of K sines A·sin(2π f t + φ),
 # every parameter uniform in [min, max]. Trajectories that drive a leg outside the stroke are redrawn.
 components: 1                      # K: one sine per DOF, as in the paper
 position_amplitude: [0.0, 0.1]     # m (§3.2)

@@ -1,0 +1,118 @@
+"""The config: every option of every group composes and validates, each group is typed by its schema, and
+every value is defined in exactly one place."""
+
+import dataclasses
+import typing
+from pathlib import Path
+
+import pytest
+import yaml
+from omegaconf import OmegaConf
+
+from stewart.config import CONF_DIR
+from stewart.settings import SCHEMAS, EvaluateSpec, RunSpec, compose
+
+GROUPS = sorted(p.name for p in CONF_DIR.iterdir() if p.is_dir() and p.name != "experiment")
+OPTIONS = [(group, path.stem) for group in GROUPS for path in sorted((CONF_DIR / group).glob("*.yaml"))]
+PRESETS = sorted(path.stem for path in (CONF_DIR / "experiment").glob("*.yaml"))
+
+
+def schema_classes() -> set[type]:
+    """The root schemas and every spec dataclass nested in them."""
+    found, pending = set(), list(SCHEMAS.values())
+    while pending:
+        cls = pending.pop()
+        found.add(cls)
+        pending += [t for t in typing.get_type_hints(cls).values() if dataclasses.is_dataclass(t) and t not in found]
+    return found
+
+
+def test_every_group_has_options_and_every_preset_is_found():
+    assert {"platform", "trajectory", "data", "model", "loss", "optim", "trainer", "logger", "eval"} <= set(GROUPS)
+    assert {"paper", "smoke", "best"} <= set(PRESETS)
+
+
+@pytest.mark.parametrize(("group", "option"), OPTIONS)
+def test_every_option_of_every_group_composes_typed_and_validates(group, option):
+    cfg = compose([f"{group}={option}"])
+    assert OmegaConf.get_type(cfg[group]) is typing.get_type_hints(RunSpec)[group]
+    spec = RunSpec.from_config(cfg)
+    assert dataclasses.is_dataclass(getattr(spec, group))
+    if group in typing.get_type_hints(EvaluateSpec):
+        EvaluateSpec.from_config(compose([f"{group}={option}", "run=some-run"], config_name="evaluate"))
+
+
+@pytest.mark.parametrize("preset", PRESETS)
+def test_every_experiment_preset_composes_and_validates(preset):
+    spec = RunSpec.from_config(compose([f"experiment={preset}"]))
+    assert spec.preset == preset
+
+
+def test_a_spec_is_sealed_once_validated():
+    spec = RunSpec.from_config(compose())
+    with pytest.raises(dataclasses.FrozenInstanceError, match="hidden_size"):
+        spec.model.hidden_size = 64  # type: ignore[misc]
+    assert dataclasses.replace(spec.model, hidden_size=64).hidden_size == 64
+
+
+def test_a_missing_value_is_an_error_naming_the_key():
+    with pytest.raises(ValueError, match="run is missing"):
+        EvaluateSpec.from_config(compose(config_name="evaluate"))
+
+
+@pytest.mark.parametrize("schema", sorted(schema_classes(), key=lambda cls: cls.__name__), ids=lambda c: c.__name__)
+def test_no_schema_field_has_a_default_of_its_own(schema):
+    """Values live in conf/ only: a default in the dataclass would be a second place for them."""
+    with_default = [
+        f.name
+        for f in dataclasses.fields(schema)
+        if f.default is not dataclasses.MISSING or f.default_factory is not dataclasses.MISSING
+    ]
+    assert not with_default
+
+
+def leaves(mapping: dict, prefix: str = "") -> dict[str, object]:
+    """{"data.n_trajectories": 3000, …}: the dotted keys a YAML file sets, defaults lists left out."""
+    found: dict[str, object] = {}
+    for key, value in mapping.items():
+        if key == "defaults":
+            continue
+        if isinstance(value, dict):
+            found |= leaves(value, f"{prefix}{key}.")
+        else:
+            found[f"{prefix}{key}"] = value
+    return found
+
+
+def base_of(path: Path) -> tuple[list[str], str]:
+    """The overrides that compose what `path` builds on, and where its keys sit in the composed config."""
+    group = path.parent.name
+    raw = yaml.safe_load(path.read_text())
+    entries = [e for e in raw.get("defaults", []) if e != "_self_"]
+    if group == "experiment":  # a preset's base: the config without any preset, with the groups it swaps in
+        swaps = [f"{key.split('/')[-1]}={value}" for entry in entries for key, value in entry.items()]
+        return ["~experiment", *swaps], ""
+    (parent,) = entries  # a derived option of its group builds on one sibling option
+    return [f"{group}={parent}"], f"{group}."
+
+
+DERIVED = [
+    path
+    for path in sorted(CONF_DIR.glob("*/*.yaml"))
+    if path.parent.name == "experiment" or "defaults" in (yaml.safe_load(path.read_text()) or {})
+]
+
+
+@pytest.mark.parametrize("path", DERIVED, ids=lambda p: f"{p.parent.name}/{p.name}")
+def test_a_preset_or_derived_option_sets_only_what_differs_from_its_base(path):
+    """A value restated equal to the one it overrides is defined in two places."""
+    overrides, prefix = base_of(path)
+    base = OmegaConf.to_container(compose(overrides), resolve=True)
+    restated = []
+    for key, value in leaves(yaml.safe_load(path.read_text())).items():
+        node = base
+        for part in f"{prefix}{key}".split("."):
+            node = node[part]
+        if node == value:
+            restated.append(key)
+    assert not restated, f"{path.relative_to(CONF_DIR)} restates {restated} unchanged"
