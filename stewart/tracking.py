@@ -24,6 +24,9 @@ from omegaconf import DictConfig, OmegaConf
 from stewart.config import PROJECT_ROOT, Spec
 from stewart.provenance import git_state
 
+# Without this tag the MLflow 3 UI opens an experiment in its GenAI view, which hides training runs' metrics.
+UI_TAGS = {"mlflow.experimentKind": "custom_model_development"}
+
 
 @dataclass
 class LoggerSpec(Spec):
@@ -52,7 +55,7 @@ class LoggerSpec(Spec):
         if found is not None:
             return found.experiment_id
         try:
-            return mlflow.create_experiment(self.experiment_name, artifact_location=self.artifacts)
+            return mlflow.create_experiment(self.experiment_name, artifact_location=self.artifacts, tags=UI_TAGS)
         except MlflowException:  # created meanwhile by another worker
             return mlflow.get_experiment_by_name(self.experiment_name).experiment_id
 

@@ -67,6 +67,8 @@ def test_a_smoke_run_logs_everything_to_mlflow(store):
     assert params["optim.lr"] == "0.005"
     assert {"git_commit", "git_dirty", "experiment_preset", "host", "torch_version"} <= info.data.tags.keys()
     assert info.data.tags["experiment_preset"] == "smoke"
+    # the MLflow UI shows the experiment as model training, not in its GenAI view
+    assert client.get_experiment(info.info.experiment_id).tags["mlflow.experimentKind"] == "custom_model_development"
     for key in ("train/loss", "train/loss_pose", "val/loss", "val/loss_acceleration", "lr", "epoch_time_s"):
         assert client.get_metric_history(run.run_id, key), key
     for key in ("test/rmse/x", "test/rmse/roll", "test/max_error/vz", "test/phase_delay_s/yaw", "test/mse/pose"):
