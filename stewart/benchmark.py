@@ -106,7 +106,7 @@ def benchmark_motion(run: RunSpec, first: int, n_paths: int, n_steps: int) -> tu
     """
     indices = np.arange(first, first + n_paths)
     params = draw(run.platform, run.trajectory, n_steps, run.data.dt, run.seed, indices).parameters
-    return motion(run.platform, params, time_grid(n_steps, run.data.dt))
+    return motion(run.platform, run.trajectory, params, time_grid(n_steps, run.data.dt))
 
 
 def kinematics_rows(run: RunSpec, steps: int, batch: int, repeats: int) -> list[Row]:

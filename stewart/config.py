@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import typing
 from collections.abc import Mapping
 from numbers import Real
 from pathlib import Path
@@ -82,6 +83,11 @@ class Spec:
         """Build from a config group (typed or plain); unknown keys and bad values are errors naming the key."""
         return load_spec(cls, cfg)
 
+    @classmethod
+    def concrete(cls, cfg: Mapping[str, Any]) -> type[Spec]:
+        """The class that builds `cfg`: this one, or for a polymorphic group the subclass `cfg` names."""
+        return cls
+
 
 def load_spec(cls: type[S], cfg: Mapping[str, Any] | DictConfig, what: str | None = None) -> S:
     """The spec `cls` of the mapping `cfg`, typed against `cls` on the way.
@@ -92,7 +98,7 @@ def load_spec(cls: type[S], cfg: Mapping[str, Any] | DictConfig, what: str | Non
     """
     group = getattr(cls, "group", "")
     try:
-        typed = OmegaConf.merge(OmegaConf.structured(cls), cfg)
+        typed = OmegaConf.merge(schema(cls, cfg), cfg)
         return OmegaConf.to_object(typed)  # type: ignore[return-value]
     except ConfigKeyError as error:
         known = sorted(f.name for f in dataclasses.fields(cls))  # type: ignore[arg-type]
@@ -102,6 +108,27 @@ def load_spec(cls: type[S], cfg: Mapping[str, Any] | DictConfig, what: str | Non
         raise ValueError(f"{_key(group, error)} is missing: give it a value") from None
     except ValidationError as error:
         raise ValueError(f"{_key(group, error)}: {error.msg.splitlines()[0]}") from None
+
+
+def schema(cls: type[Spec], cfg: Mapping[str, Any] | DictConfig) -> DictConfig:
+    """The structured schema of `cls` for `cfg`: each polymorphic field, alone or as the values of a
+    dict, typed by the subclass its value names (a trajectory family, say)."""
+    cls = cls.concrete(cfg)
+    node = OmegaConf.structured(cls)
+    hints = typing.get_type_hints(cls)
+    for name in (f.name for f in dataclasses.fields(cls)):  # type: ignore[arg-type]
+        hint, value = hints[name], cfg.get(name)
+        if not isinstance(value, Mapping | DictConfig):
+            continue
+        if _is_spec(hint):
+            node[name] = schema(hint, value)
+        elif typing.get_origin(hint) is dict and _is_spec(typing.get_args(hint)[1]):
+            node[name] = {key: schema(typing.get_args(hint)[1], item) for key, item in value.items()}
+    return node
+
+
+def _is_spec(hint: object) -> bool:
+    return isinstance(hint, type) and issubclass(hint, Spec)
 
 
 def _key(group: str, error: ConfigKeyError | MissingMandatoryValue | ValidationError) -> str:

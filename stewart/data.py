@@ -27,21 +27,24 @@ import torch
 from torch.utils.data import BatchSampler, DataLoader, RandomSampler, SequentialSampler
 
 from stewart import _data_jit as jit
+from stewart import channels
 from stewart._parallel import run_rows
 from stewart.channels import INPUT_NAMES, N_CHANNELS, TARGET_NAMES
 from stewart.config import Spec, check_choice, check_integer, check_number
 from stewart.datastore import Chunked, CorruptFileError, read_npz, write_npz
-from stewart.kinematics import PlatformSpec
-from stewart.trajectories import GENERATOR_VERSION, SineParameters, TrajectorySpec, draw, time_grid
+from stewart.kinematics import PlatformSpec, leg_rates
+from stewart.trajectories import GENERATOR_VERSION, Parameters, SinesFamily, TrajectorySpec, draw, time_grid
 
 log = logging.getLogger(__name__)
 
 SPLITS = ("train", "val", "test")
 STORAGES = ("memory", "stream")
 # Bump when the layout of samples or of the cache file changes (with GENERATOR_VERSION, part of the cache key).
-FORMAT_VERSION = 1
-# spawn_key namespace of the split permutation (trajectories use 0).
+FORMAT_VERSION = 2
+# spawn_key namespace of the split permutation (trajectories use 0, the mixture's choice 2).
 _SPLIT_STREAM = 1
+# Cache members of the trajectory parameters: param.<name>.
+_PARAMETER = "param."
 
 
 @dataclass
@@ -109,22 +112,32 @@ def split_indices(n: int, fractions: tuple[float, float, float], seed: int) -> d
     return {name: np.sort(part) for name, part in zip(SPLITS, parts, strict=True)}
 
 
-def samples(platform: PlatformSpec, params: SineParameters, n_steps: int, dt: float) -> tuple[np.ndarray, np.ndarray]:
+def samples(
+    platform: PlatformSpec, process: TrajectorySpec, params: Parameters, n_steps: int, dt: float
+) -> tuple[np.ndarray, np.ndarray]:
     """Inputs [L, L', L''] and targets [q, q', q''] of each trajectory at steps k dt, float64 (n, n_steps, 18) each.
 
-    ``kinematics.leg_rates`` on ``trajectories.motion``, to rounding, computed in one pass.
+    ``kinematics.leg_rates`` on ``trajectories.motion``; sums of sines in one compiled pass.
     """
     n = len(params)
     inputs, targets = np.empty((n, n_steps, N_CHANNELS)), np.empty((n, n_steps, N_CHANNELS))
-    run_rows(
-        jit.sample_kernel,
-        (params.amplitude, params.omega, params.phase, inputs, targets),
-        platform.home_pose,
-        float(dt),
-        platform.base_joints,
-        platform.platform_joints,
-        min_rows=8,
-    )
+    for rows, family, part in process.parts(params):
+        if isinstance(family, SinesFamily):
+            mine = (np.empty((len(part), n_steps, N_CHANNELS)), np.empty((len(part), n_steps, N_CHANNELS)))
+            run_rows(
+                jit.sample_kernel,
+                (part["amplitude"], part["omega"], part["phase"], *mine),
+                platform.home_pose,
+                float(dt),
+                platform.base_joints,
+                platform.platform_joints,
+                min_rows=8,
+            )
+            inputs[rows], targets[rows] = mine
+        else:
+            pose = family.motion(platform.home_pose, part, time_grid(n_steps, dt))
+            inputs[rows] = channels.join(*leg_rates(platform, *pose))
+            targets[rows] = channels.join(*pose)
     return inputs, targets
 
 
@@ -182,8 +195,9 @@ class Dataset:
     """N trajectories, their split, their per-split channel ranges and, when materialised, their samples."""
 
     platform: PlatformSpec
+    process: TrajectorySpec
     spec: DataSpec
-    parameters: SineParameters  # trajectory i at row i
+    parameters: Parameters  # trajectory i at row i
     candidates: np.ndarray  # (N,) candidates drawn for each trajectory
     splits: dict[str, np.ndarray]  # trajectory indices
     ranges: dict[str, np.ndarray]  # per split, (2, 36): min and max of [inputs, targets]
@@ -209,7 +223,7 @@ class Dataset:
         """Physical float64 inputs and targets (n, T, 18) of trajectories `indices`."""
         if self.inputs is not None and self.targets is not None:
             return self.inputs[indices], self.targets[indices]
-        return samples(self.platform, self.parameters.take(indices), self.spec.n_steps, self.spec.dt)
+        return samples(self.platform, self.process, self.parameters.take(indices), self.spec.n_steps, self.spec.dt)
 
     def chunks(self, indices: np.ndarray) -> Iterator[tuple[np.ndarray, np.ndarray]]:
         """:meth:`fetch` in chunks of ``spec.chunk_trajectories``, in the order of `indices`."""
@@ -252,7 +266,7 @@ def build_dataset(
     path = cache_path(spec.cache_dir, key) if spec.cache_dir is not None else None
     if path is not None and path.exists():
         try:
-            return _load(path, key, platform, spec)
+            return _load(path, key, platform, process, spec)
         except CorruptFileError as error:
             log.warning("data cache %s is unusable (%s); regenerating it", path, error)
     dataset = _generate(platform, process, spec, seed, progress)
@@ -273,7 +287,7 @@ def _generate(
     split_of = np.empty(n, dtype=np.int64)
     for k, name in enumerate(SPLITS):
         split_of[splits[name]] = k
-    stacked = np.empty((n, 3, process.components, 6))
+    drawn_parts = []
     candidates = np.empty(n, dtype=np.int64)
     low = np.full((len(SPLITS), 2 * N_CHANNELS), np.inf)
     high = np.full((len(SPLITS), 2 * N_CHANNELS), -np.inf)
@@ -283,9 +297,9 @@ def _generate(
     for start in range(0, n, spec.chunk_trajectories):
         rows = np.arange(start, min(start + spec.chunk_trajectories, n))
         drawn = draw(platform, process, spec.n_steps, spec.dt, seed, rows)
-        stacked[rows] = drawn.parameters.stacked()
+        drawn_parts.append(drawn.parameters)
         candidates[rows] = drawn.candidates
-        chunk_inputs, chunk_targets = samples(platform, drawn.parameters, spec.n_steps, spec.dt)
+        chunk_inputs, chunk_targets = samples(platform, process, drawn.parameters, spec.n_steps, spec.dt)
         (in_low, in_high), (out_low, out_high) = _trajectory_ranges(chunk_inputs), _trajectory_ranges(chunk_targets)
         chunk_low, chunk_high = np.hstack([in_low, out_low]), np.hstack([in_high, out_high])
         for k in range(len(SPLITS)):
@@ -298,7 +312,8 @@ def _generate(
         if progress is not None:
             progress(len(rows))
     ranges = {name: np.stack([low[k], high[k]]) for k, name in enumerate(SPLITS)}
-    return Dataset(platform, spec, SineParameters.from_stacked(stacked), candidates, splits, ranges, inputs, targets)
+    parameters = Parameters.concatenate(drawn_parts)
+    return Dataset(platform, process, spec, parameters, candidates, splits, ranges, inputs, targets)
 
 
 def _trajectory_ranges(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -310,7 +325,7 @@ def _trajectory_ranges(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def _save(path: Path, key: Mapping[str, Any], dataset: Dataset) -> None:
     arrays: dict[str, np.ndarray] = {
-        "parameters": dataset.parameters.stacked(),
+        **{f"{_PARAMETER}{key}": value for key, value in dataset.parameters.arrays.items()},
         "candidates": dataset.candidates,
         **{f"split_{name}": idx for name, idx in dataset.splits.items()},
         **{f"range_{name}": r for name, r in dataset.ranges.items()},
@@ -320,15 +335,21 @@ def _save(path: Path, key: Mapping[str, Any], dataset: Dataset) -> None:
     write_npz(path, arrays, meta={"key": key, "created": time.strftime("%Y-%m-%dT%H:%M:%S%z")})
 
 
-def _load(path: Path, key: Mapping[str, Any], platform: PlatformSpec, spec: DataSpec) -> Dataset:
+def _load(
+    path: Path, key: Mapping[str, Any], platform: PlatformSpec, process: TrajectorySpec, spec: DataSpec
+) -> Dataset:
     arrays, meta = read_npz(path)
     if meta.get("key") != json.loads(json.dumps(key)):
         raise CorruptFileError(f"its key does not match the requested configuration: {meta.get('key')}")
+    parameters = {name.removeprefix(_PARAMETER): a for name, a in arrays.items() if name.startswith(_PARAMETER)}
+    if not parameters:
+        raise CorruptFileError("it holds no trajectory parameters")
     try:
         dataset = Dataset(
             platform,
+            process,
             spec,
-            SineParameters.from_stacked(arrays["parameters"]),
+            Parameters(parameters),
             arrays["candidates"],
             {name: arrays[f"split_{name}"] for name in SPLITS},
             {name: arrays[f"range_{name}"] for name in SPLITS},

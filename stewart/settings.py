@@ -4,6 +4,8 @@
 :class:`RunSpec` and ``conf/evaluate.yaml`` by :class:`EvaluateSpec`: each file's
 defaults list starts with its schema, so Hydra checks every group's keys and
 types as it composes, and :meth:`Spec.from_config` builds the validated specs.
+The `trajectory` group is polymorphic: each family file starts from its own
+family's schema (``sine_schema``, ``chirp_schema``, …).
 Importing this module registers the schemas; the command entry points import it.
 """
 
@@ -26,7 +28,7 @@ from stewart.kinematics import PlatformSpec
 from stewart.metrics import EvalSpec
 from stewart.model import LossSpec, ModelSpec, OptimSpec
 from stewart.tracking import LoggerSpec
-from stewart.trajectories import TrajectorySpec
+from stewart.trajectories import FAMILIES, TrajectorySpec
 
 
 @dataclass
@@ -70,6 +72,7 @@ class RunSpec(Spec):
 
     def check(self) -> None:
         check_integer("seed", self.seed, 0)
+        self.trajectory.check_duration((self.data.n_steps - 1) * self.data.dt)
 
 
 @dataclass
@@ -87,6 +90,9 @@ SCHEMAS = {"run_schema": RunSpec, "evaluate_schema": EvaluateSpec}
 
 for _name, _schema in SCHEMAS.items():
     ConfigStore.instance().store(name=_name, node=_schema)
+# The trajectory group is polymorphic: each family's YAML starts from its own schema, <family>_schema.
+for _family, _spec in FAMILIES.items():
+    ConfigStore.instance().store(group="trajectory", name=f"{_family}_schema", node=_spec)
 
 
 def compose(overrides: Sequence[str] = (), config_name: str = "config") -> DictConfig:

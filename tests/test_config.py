@@ -11,6 +11,7 @@ from omegaconf import OmegaConf
 
 from stewart.config import CONF_DIR
 from stewart.settings import SCHEMAS, EvaluateSpec, RunSpec, compose
+from stewart.trajectories import FAMILIES
 
 GROUPS = sorted(p.name for p in CONF_DIR.iterdir() if p.is_dir() and p.name != "experiment")
 OPTIONS = [(group, path.stem) for group in GROUPS for path in sorted((CONF_DIR / group).glob("*.yaml"))]
@@ -18,8 +19,8 @@ PRESETS = sorted(path.stem for path in (CONF_DIR / "experiment").glob("*.yaml"))
 
 
 def schema_classes() -> set[type]:
-    """The root schemas and every spec dataclass nested in them."""
-    found, pending = set(), list(SCHEMAS.values())
+    """The root schemas, the trajectory families and every spec dataclass nested in them."""
+    found, pending = set(), [*SCHEMAS.values(), *FAMILIES.values()]
     while pending:
         cls = pending.pop()
         found.add(cls)
@@ -35,7 +36,7 @@ def test_every_group_has_options_and_every_preset_is_found():
 @pytest.mark.parametrize(("group", "option"), OPTIONS)
 def test_every_option_of_every_group_composes_typed_and_validates(group, option):
     cfg = compose([f"{group}={option}"])
-    assert OmegaConf.get_type(cfg[group]) is typing.get_type_hints(RunSpec)[group]
+    assert issubclass(OmegaConf.get_type(cfg[group]), typing.get_type_hints(RunSpec)[group])  # a family, say
     spec = RunSpec.from_config(cfg)
     assert dataclasses.is_dataclass(getattr(spec, group))
     if group in typing.get_type_hints(EvaluateSpec):
@@ -84,23 +85,24 @@ def leaves(mapping: dict, prefix: str = "") -> dict[str, object]:
     return found
 
 
+def parents(path: Path) -> list[str]:
+    """The sibling options a group option builds on (its schema and placed members are not options)."""
+    entries = (yaml.safe_load(path.read_text()) or {}).get("defaults", [])
+    return [e for e in entries if isinstance(e, str) and (path.parent / f"{e}.yaml").is_file()]
+
+
 def base_of(path: Path) -> tuple[list[str], str]:
     """The overrides that compose what `path` builds on, and where its keys sit in the composed config."""
     group = path.parent.name
-    raw = yaml.safe_load(path.read_text())
-    entries = [e for e in raw.get("defaults", []) if e != "_self_"]
     if group == "experiment":  # a preset's base: the config without any preset, with the groups it swaps in
+        entries = yaml.safe_load(path.read_text()).get("defaults", [])
         swaps = [f"{key.split('/')[-1]}={value}" for entry in entries for key, value in entry.items()]
         return ["~experiment", *swaps], ""
-    (parent,) = entries  # a derived option of its group builds on one sibling option
+    (parent,) = parents(path)  # a derived option of its group builds on one sibling option
     return [f"{group}={parent}"], f"{group}."
 
 
-DERIVED = [
-    path
-    for path in sorted(CONF_DIR.glob("*/*.yaml"))
-    if path.parent.name == "experiment" or "defaults" in (yaml.safe_load(path.read_text()) or {})
-]
+DERIVED = [path for path in sorted(CONF_DIR.glob("*/*.yaml")) if path.parent.name == "experiment" or parents(path)]
 
 
 @pytest.mark.parametrize("path", DERIVED, ids=lambda p: f"{p.parent.name}/{p.name}")

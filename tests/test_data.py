@@ -51,18 +51,18 @@ def test_presets_compose_and_validate(preset, n, storage):
 
 def test_inputs_are_the_ik_and_leg_rates_of_the_targets(platform):
     params = draw(platform, SINE, 200, 0.02, seed=0, indices=np.arange(6)).parameters
-    inputs, targets = samples(platform, params, 200, 0.02)
+    inputs, targets = samples(platform, SINE, params, 200, 0.02)
     assert inputs.shape == targets.shape == (6, 200, 18)
     np.testing.assert_allclose(inputs[..., :6], inverse_kinematics(platform, targets[..., :6]), rtol=1e-14)
     rates = leg_rates(platform, targets[..., :6], targets[..., 6:12], targets[..., 12:])
     np.testing.assert_allclose(inputs, np.concatenate(rates, axis=-1), rtol=1e-12, atol=1e-15)
-    pose, rate, accel = motion(platform, params, time_grid(200, 0.02))
+    pose, rate, accel = motion(platform, SINE, params, time_grid(200, 0.02))
     np.testing.assert_allclose(targets, np.concatenate([pose, rate, accel], axis=-1), rtol=1e-14, atol=1e-16)
 
 
 def test_leg_rates_match_central_differences_of_leg_lengths(platform):
     params = draw(platform, SINE, 1000, 0.02, seed=1, indices=np.arange(4)).parameters
-    inputs, _ = samples(platform, params, 1000, 0.02)
+    inputs, _ = samples(platform, SINE, params, 1000, 0.02)
     length, rate, accel = inputs[..., :6], inputs[..., 6:12], inputs[..., 12:]
     dt = 0.02
     # central-difference error is Δt²/6 |L'''| (Δt²/12 |L''''| for the second derivative);
@@ -315,4 +315,46 @@ def test_stewart_data_cli_generates_reports_and_exports(tmp_path):
     assert "stroke-limit acceptance:" in result.stdout
     assert "steps/s" in result.stdout
     assert "roll_rate" in result.stdout
+    assert sorted(p.name for p in out.iterdir()) == ["test.npz", "train.npz", "val.npz"]
+
+
+@pytest.mark.parametrize("name", ["multisine", "chirp", "point_to_point", "smooth_random", "mixture"])
+def test_every_family_makes_a_dataset_that_caches_streams_and_exports_alike(platform, tmp_path, name):
+    process = TrajectorySpec.from_config(compose([f"trajectory={name}"]).trajectory)
+    spec = replace(SMOKE, n_steps=200, cache_dir=str(tmp_path / "cache"))  # 4 s: room for a 2 s dwell
+    made = build_dataset(platform, process, spec, 0)
+    cached = build_dataset(platform, process, spec, 0)
+    streamed = build_dataset(platform, process, replace(spec, storage="stream", cache_dir=None), 0)
+    test = made.splits["test"]
+    inputs, targets = made.fetch(test)
+    for other in (cached, streamed):
+        np.testing.assert_array_equal(other.fetch(test)[0], inputs)
+        np.testing.assert_array_equal(other.fetch(test)[1], targets)
+    lengths, rates, accels = leg_rates(platform, targets[..., :6], targets[..., 6:12], targets[..., 12:])
+    np.testing.assert_allclose(inputs, np.concatenate([lengths, rates, accels], axis=-1), atol=1e-12)
+    written = export(made, tmp_path / "export")
+    with np.load(written[2]) as exported:
+        assert exported["inputs"].shape == (len(test), 200, 18)
+
+
+def test_stewart_data_cli_makes_and_exports_the_mixture(tmp_path):
+    out = tmp_path / "export"
+    result = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "stewart.generate",
+            "trajectory=mixture",
+            "data=smoke",
+            "data.n_steps=200",
+            "data.cache_dir=null",
+            f"data.export_dir={out}",
+            f"hydra.run.dir={tmp_path / 'hydra'}",
+        ],
+        capture_output=True,
+        text=True,
+        check=True,
+        timeout=300,
+    )
+    assert "trajectories: 12 × 200 steps" in result.stdout
     assert sorted(p.name for p in out.iterdir()) == ["test.npz", "train.npz", "val.npz"]

@@ -1,5 +1,9 @@
-# Random sinusoidal trajectories (§3.2, docs/spec.md): each DOF = home + sum of K sines A·sin(2π f t + φ),
+# The paper's random sines (§3.2, docs/spec.md): each DOF = home + sum of K sines A·sin(2π f t + φ),
 # every parameter uniform in [min, max]. Trajectories that drive a leg outside the stroke are redrawn.
+defaults:
+  - sine_schema
+  - _self_
+name: sine
 components: 1                      # K: one sine per DOF, as in the paper
 position_amplitude: [0.0, 0.1]     # m (§3.2)
 attitude_amplitude_deg: [0.0, 15.0]  # deg (§3.2)
