@@ -9,7 +9,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import hydra
-import mlflow
 import numpy as np
 import pandas as pd
 from omegaconf import DictConfig
@@ -18,10 +17,10 @@ from stewart.channels import INPUT_NAMES, TARGET_NAMES
 from stewart.config import CONF_DIR
 from stewart.data import Dataset, build_dataset
 from stewart.metrics import EvalSpec, accuracy_table, flat_metrics, group_mse
-from stewart.model import ForwardKinematicsModel
+from stewart.model import ForwardKinematicsModel, load_model
 from stewart.paper import TABLE_7_9
 from stewart.settings import EvaluateSpec, RunSpec
-from stewart.tracking import LoggerSpec, get_run, stored_config
+from stewart.tracking import stored_config
 
 
 @dataclass(frozen=True, eq=False)
@@ -73,18 +72,6 @@ def comparison_table(table: pd.DataFrame) -> pd.DataFrame:
             "grade": ours["grade"],
         }
     return pd.DataFrame.from_dict(rows, orient="index")
-
-
-def load_model(reference: str, logger: LoggerSpec) -> ForwardKinematicsModel:
-    """A model from a checkpoint path, or from the best checkpoint of an MLflow run id."""
-    path = Path(reference)
-    if path.suffix == ".ckpt" or path.exists():
-        if not path.is_file():
-            raise FileNotFoundError(f"no checkpoint file {path}")
-        return ForwardKinematicsModel.load_from_checkpoint(path, map_location="cpu")
-    get_run(logger, reference)
-    local = mlflow.artifacts.download_artifacts(run_id=reference, artifact_path="checkpoints/best.ckpt")
-    return ForwardKinematicsModel.load_from_checkpoint(local, map_location="cpu")
 
 
 def load_export(path: str | Path) -> tuple[np.ndarray, np.ndarray, float]:

@@ -16,7 +16,6 @@ import torch
 
 from stewart import _fk_jit as jit
 from stewart import channels
-from stewart.evaluate import load_model
 from stewart.kinematics import (
     NR_MAX_ITER,
     NR_TOL,
@@ -26,7 +25,7 @@ from stewart.kinematics import (
     inverse_kinematics,
     pose_rates,
 )
-from stewart.model import ForwardKinematicsModel, LSTMRegressor, MLPRegressor, WithSkip
+from stewart.model import ForwardKinematicsModel, LSTMRegressor, MLPRegressor, WithSkip, load_model
 from stewart.settings import compose
 from stewart.tracking import LoggerSpec
 

@@ -5,9 +5,11 @@ from __future__ import annotations
 
 import time
 from dataclasses import asdict, dataclass
+from pathlib import Path
 from typing import Any, ClassVar
 
 import lightning as L
+import mlflow
 import numpy as np
 import torch
 from torch import nn
@@ -16,6 +18,7 @@ from stewart.channels import N_CHANNELS, TARGET_GROUPS
 from stewart.config import Spec, check_choice, check_integer, check_number
 from stewart.data import Normaliser
 from stewart.kinematics import PlatformSpec
+from stewart.tracking import LoggerSpec, get_run
 
 MODELS = ("lstm", "mlp")
 SCHEDULES = ("step", "cosine")
@@ -230,3 +233,15 @@ class ForwardKinematicsModel(L.LightningModule):
         x = torch.from_numpy(self.input_normaliser.transform(np.asarray(inputs, dtype=np.float64)).astype(np.float32))
         y = self(x.to(self.device)).cpu().numpy().astype(np.float64)
         return self.target_normaliser.inverse(y)
+
+
+def load_model(reference: str, logger: LoggerSpec) -> ForwardKinematicsModel:
+    """A model from a checkpoint path, or from the best checkpoint of an MLflow run id."""
+    path = Path(reference)
+    if path.suffix == ".ckpt" or path.exists():
+        if not path.is_file():
+            raise FileNotFoundError(f"no checkpoint file {path}")
+        return ForwardKinematicsModel.load_from_checkpoint(path, map_location="cpu")
+    get_run(logger, reference)
+    local = mlflow.artifacts.download_artifacts(run_id=reference, artifact_path="checkpoints/best.ckpt")
+    return ForwardKinematicsModel.load_from_checkpoint(local, map_location="cpu")

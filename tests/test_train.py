@@ -11,8 +11,8 @@ import torch
 from hydra.errors import ConfigCompositionException
 from lightning.pytorch.callbacks import Callback
 
-from stewart.evaluate import load_export, load_model
-from stewart.model import LossSpec, weighted_loss
+from stewart.evaluate import load_export
+from stewart.model import LossSpec, load_model, weighted_loss
 from stewart.settings import RunSpec, compose
 from stewart.tracking import LoggerSpec
 from stewart.train import train
