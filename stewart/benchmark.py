@@ -28,7 +28,6 @@ from stewart.fk import HybridFK, LearnedFK, NewtonFK, cold_start
 from stewart.kinematics import (
     NR_MAX_ITER,
     NR_TOL,
-    FKResult,
     PlatformSpec,
     forward_kinematics,
     inverse_kinematics,
@@ -288,22 +287,15 @@ def learned_method(name: str, learned: LearnedFK, test: TestSplit, fast: bool, c
 
 def hybrid_method(lstm: LearnedFK, test: TestSplit) -> Method:
     """The LSTM's estimate refined by a few NR iterations, falling back to the estimate where NR fails."""
-    platform, hybrid = test.platform, HybridFK(lstm)
-
-    def refine(estimate: np.ndarray) -> FKResult:
-        return forward_kinematics(platform, test.legs[0], estimate, tol=hybrid.tol, max_iter=hybrid.max_iter)
-
-    def batched() -> np.ndarray:
-        estimate = lstm.predict(*test.legs)[0]
-        fk = refine(estimate)
-        pose = np.where(fk.converged[..., None], fk.pose, estimate)
-        pose_rates(platform, pose, test.legs[1], test.legs[2])
-        return pose
-
-    seeded = refine(lstm.predict(*test.legs)[0])
+    hybrid = HybridFK(lstm)
+    seeded = hybrid.refine(test.legs[0], lstm.predict(*test.legs)[0])
     fallback = 1.0 - float(seeded.converged.mean())
     wrong = float(np.mean(seeded.converged & (np.abs(seeded.pose - test.truth).max(axis=-1) > 1e-4)))
     text = f"none needed; {fallback:.1%} of steps fall back to the LSTM, {wrong:.1%} converge to a wrong solution"
+
+    def batched() -> np.ndarray:
+        return hybrid.predict(*test.legs)[0]
+
     return Method(f"hybrid: LSTM + ≤ {hybrid.max_iter} NR", hybrid.stream(), batched, "no", text)
 
 

@@ -5,21 +5,27 @@ stewart-evaluate run=<mlflow run id or checkpoint path> [dataset=<export .npz>] 
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
 import hydra
+import mlflow
 import numpy as np
 import pandas as pd
+from mlflow.entities import Metric
 from omegaconf import DictConfig
 
+from stewart import channels
 from stewart.channels import INPUT_NAMES, TARGET_NAMES
 from stewart.config import CONF_DIR
 from stewart.data import Dataset, build_dataset
+from stewart.fk import HybridFK, LearnedFK, NewtonFK
 from stewart.metrics import EvalSpec, accuracy_table, flat_metrics, group_mse
-from stewart.model import ForwardKinematicsModel, load_model
+from stewart.model import ForwardKinematicsModel, is_checkpoint, load_model
 from stewart.paper import TABLE_7_9
 from stewart.settings import EvaluateSpec, RunSpec
+from stewart.suite import SuiteSpec, family_set
 from stewart.tracking import stored_config
 
 
@@ -54,6 +60,54 @@ def evaluate_split(model: ForwardKinematicsModel, dataset: Dataset, split: str, 
     """:func:`evaluate_arrays` on one split of a dataset."""
     inputs, targets = dataset.fetch(dataset.splits[split])
     return evaluate_arrays(model, inputs, targets, dataset.spec.dt, spec)
+
+
+# A suite scores the run's network ("model"), Newton-Raphson tracking and the hybrid of both.
+SUITE_COLUMNS = ("estimator", "family", "sensor", "channel", "rmse", "rmse_after_warmup", "max_error")
+
+
+def predictions(model: ForwardKinematicsModel, inputs: np.ndarray, truth: np.ndarray) -> dict[str, np.ndarray]:
+    """Each estimator's (N, T, 18) prediction from leg inputs (N, T, 18); NR starts from the true first pose."""
+    learned = LearnedFK(model)
+    legs = channels.split(inputs)
+    newton = NewtonFK(model.platform, initial_pose=truth[:, 0, channels.POSE])
+    return {
+        "model": model.predict_physical(inputs),
+        "newton_raphson": channels.join(*newton.track(*legs)),
+        "hybrid": channels.join(*HybridFK(learned).predict(*legs)),
+    }
+
+
+def score_suite(model: ForwardKinematicsModel, suite: SuiteSpec, protocol: EvalSpec) -> pd.DataFrame:
+    """One row a (estimator, family, sensor, channel) of Tables 7-9's channels: RMSE (all steps), RMSE and
+    Max Error after the warm-up, in table units (m, deg, …)."""
+    rows = []
+    for family in suite.families:
+        inputs, truth = family_set(model.platform, suite, family)
+        for sensor in suite.sensors:  # "ideal", the only sensor so far, reads the exact legs
+            for estimator, prediction in predictions(model, inputs, truth).items():
+                table = accuracy_table(truth, prediction, suite.dt, protocol)
+                for channel, row in table.iterrows():
+                    rows.append((estimator, family, sensor, channel, row.rmse, row.rmse_after_warmup, row.max_error))
+    return pd.DataFrame(rows, columns=list(SUITE_COLUMNS))
+
+
+def metric_name(estimator: str, family: str, sensor: str, metric: str, channel: str) -> str:
+    """MLflow name of one score: suite/<family>/<sensor>/<metric>/<channel> for the model, and
+    suite_<estimator>/… for the baselines."""
+    prefix = "suite" if estimator == "model" else f"suite_{estimator}"
+    return f"{prefix}/{family}/{sensor}/{metric}/{channel}"
+
+
+def suite_metrics(frame: pd.DataFrame) -> dict[str, float]:
+    """The scores of :func:`score_suite` as flat MLflow metrics (finite ones only)."""
+    found = {}
+    for row in frame.itertuples(index=False):
+        for metric in ("rmse", "rmse_after_warmup", "max_error"):
+            value = float(getattr(row, metric))
+            if np.isfinite(value):
+                found[metric_name(row.estimator, row.family, row.sensor, metric, row.channel)] = value
+    return found
 
 
 def comparison_table(table: pd.DataFrame) -> pd.DataFrame:
@@ -94,11 +148,39 @@ def load_export(path: str | Path) -> tuple[np.ndarray, np.ndarray, float]:
     return inputs, targets, float(t[1] - t[0])
 
 
+def log_suite(spec: EvaluateSpec, frame: pd.DataFrame) -> None:
+    """Log a suite's scores to the evaluated MLflow run: its metrics and suite/<name>/suite.csv."""
+    if spec.suite is None or is_checkpoint(spec.run):
+        return
+    client = mlflow.MlflowClient(spec.logger.uri)
+    stamp = int(time.time() * 1000)
+    scores = [Metric(key, value, stamp, 0) for key, value in suite_metrics(frame).items()]
+    for start in range(0, len(scores), 1000):  # MLflow takes at most 1000 metrics a batch
+        client.log_batch(spec.run, metrics=scores[start : start + 1000])
+    client.log_text(spec.run, frame.to_csv(index=False), f"suite/{spec.suite.name}/suite.csv")
+
+
+def suite_summary(frame: pd.DataFrame) -> pd.DataFrame:
+    """The model's RMSE on each family (rows) for each row of Tables 7-9 (columns), in table units."""
+    rows = frame[(frame["estimator"] == "model") & frame["channel"].isin(list(TABLE_7_9))]
+    table = rows.pivot_table(index=["family", "sensor"], columns="channel", values="rmse", sort=False)
+    return table[list(TABLE_7_9)]
+
+
 @hydra.main(config_path=str(CONF_DIR), config_name="evaluate", version_base="1.3")
 def main(cfg: DictConfig) -> None:
-    """Print (and with out=DIR write as CSV) Tables 7-9 of a run or checkpoint."""
+    """Print (and with out=DIR write as CSV) Tables 7-9 of a run or checkpoint, or its scores on a suite."""
     spec = EvaluateSpec.from_config(cfg)
     model = load_model(spec.run, spec.logger)
+    if spec.suite is not None:
+        frame = score_suite(model, spec.suite, spec.eval)
+        log_suite(spec, frame)
+        print(suite_summary(frame).to_string(float_format=lambda v: f"{v:.4g}"))
+        if spec.out is not None:
+            Path(spec.out).mkdir(parents=True, exist_ok=True)
+            frame.to_csv(Path(spec.out) / "suite.csv", index=False)
+            print(f"wrote {Path(spec.out) / 'suite.csv'}")
+        return
     if spec.dataset is None:  # the test split of the run's own data
         stored = RunSpec.from_config(stored_config(spec.logger, spec.run))
         dataset = build_dataset(stored.platform, stored.trajectory, stored.data, stored.seed)

@@ -19,6 +19,7 @@ from stewart import channels
 from stewart.kinematics import (
     NR_MAX_ITER,
     NR_TOL,
+    FKResult,
     PlatformSpec,
     as_rows,
     forward_kinematics,
@@ -175,7 +176,7 @@ def _numpy(parameter: torch.Tensor) -> np.ndarray:
 class NewtonFK:
     """Newton-Raphson tracking (Table 10's set-up): each step starts from the previous pose; exact rates.
 
-    `initial_pose` (6,) is needed, as for any NR; home if not given.
+    `initial_pose` (6,), or (N, 6) for :meth:`track`, is needed, as for any NR; home if not given.
     """
 
     platform: PlatformSpec
@@ -183,9 +184,29 @@ class NewtonFK:
     tol: float = NR_TOL
     max_iter: int = NR_MAX_ITER
 
+    def _start(self) -> np.ndarray:
+        return self.platform.home_pose if self.initial_pose is None else np.asarray(self.initial_pose, dtype=float)
+
     def stream(self) -> NewtonStepper:
-        start = self.platform.home_pose if self.initial_pose is None else np.asarray(self.initial_pose, dtype=float)
-        return NewtonStepper(self.platform, start.copy(), self.tol, self.max_iter)
+        return NewtonStepper(self.platform, self._start().copy(), self.tol, self.max_iter)
+
+    def track(self, lengths: np.ndarray, length_rates: np.ndarray, length_accels: np.ndarray) -> Triple:
+        """Whole sequences (N, T, 6) each: every trajectory tracked step by step from its own previous solution,
+        the first step from `initial_pose`; exact rates. Returns pose, rate, acceleration (N, T, 6) each.
+
+        A step where NR does not converge keeps its last iterate, and the next step starts from it.
+        """
+        legs = _inputs(lengths, length_rates, length_accels)
+        if legs.ndim != 3:
+            raise ValueError(f"track takes (N, T, 6) sequences, got inputs of shape {legs.shape}")
+        lengths, length_rates, length_accels = channels.split(legs)
+        pose = np.empty_like(lengths)
+        previous = np.broadcast_to(self._start(), pose[:, 0].shape)
+        for k in range(pose.shape[1]):
+            previous = pose[:, k] = forward_kinematics(
+                self.platform, lengths[:, k], previous, self.tol, self.max_iter
+            ).pose
+        return (pose, *pose_rates(self.platform, pose, length_rates, length_accels))
 
 
 @dataclass
@@ -223,6 +244,20 @@ class HybridFK:
 
     def stream(self) -> HybridStepper:
         return HybridStepper(self.learned.platform, self.learned.stream(fast=True), self.tol, self.max_iter)
+
+    def refine(self, lengths: np.ndarray, estimate: np.ndarray) -> FKResult:
+        """NR from the learned pose `estimate` (…, 6) towards `lengths` (…, 6), at most `max_iter` iterations."""
+        return forward_kinematics(self.learned.platform, lengths, estimate, self.tol, self.max_iter)
+
+    def predict(self, lengths: np.ndarray, length_rates: np.ndarray, length_accels: np.ndarray) -> Triple:
+        """Whole sequences (N, T, 6) each: the learned estimate refined by NR, with exact rates where NR
+        converged and the learned answer where it did not (as the stepper's fallback)."""
+        learned = self.learned.predict(lengths, length_rates, length_accels)
+        result = self.refine(lengths, learned[0])
+        ok = result.converged[..., None]
+        pose = np.where(ok, result.pose, learned[0])
+        rate, accel = pose_rates(self.learned.platform, pose, length_rates, length_accels)
+        return pose, np.where(ok, rate, learned[1]), np.where(ok, accel, learned[2])
 
 
 @dataclass

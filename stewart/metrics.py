@@ -90,9 +90,10 @@ def phase_delay(truth: np.ndarray, prediction: np.ndarray, dt: float, max_lag_s:
         return math.nan
     n = len(y)
     lag = min(n - 1, math.floor(max_lag_s / dt + 1e-9))
-    # np.correlate(a, v)[k] = sum_t a[t + k - (n-1)] v[t]: index n-1+τ is lag τ
-    full = np.correlate(y_hat, y, mode="full")[n - 1 - lag : n + lag] / norm
-    return float((np.argmax(np.abs(full)) - lag) * dt)
+    # only the lags searched: with `lag` zeros either side, valid-mode entry k is sum_t ŷ[t + k - lag] y[t]
+    padded = np.pad(y_hat, lag)
+    rho = np.correlate(padded, y, mode="valid") / norm  # index k is lag τ = k - lag
+    return float((np.argmax(np.abs(rho)) - lag) * dt)
 
 
 def grade(channel: str, metric: str, value: float) -> str:

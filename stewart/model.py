@@ -235,10 +235,15 @@ class ForwardKinematicsModel(L.LightningModule):
         return self.target_normaliser.inverse(y)
 
 
+def is_checkpoint(reference: str) -> bool:
+    """Whether `reference` names a checkpoint file (a .ckpt path, or any existing path) rather than a run id."""
+    return Path(reference).suffix == ".ckpt" or Path(reference).exists()
+
+
 def load_model(reference: str, logger: LoggerSpec) -> ForwardKinematicsModel:
     """A model from a checkpoint path, or from the best checkpoint of an MLflow run id."""
     path = Path(reference)
-    if path.suffix == ".ckpt" or path.exists():
+    if is_checkpoint(reference):
         if not path.is_file():
             raise FileNotFoundError(f"no checkpoint file {path}")
         return ForwardKinematicsModel.load_from_checkpoint(path, map_location="cpu")

@@ -27,6 +27,7 @@ from stewart.data import DataSpec
 from stewart.kinematics import PlatformSpec
 from stewart.metrics import EvalSpec
 from stewart.model import LossSpec, ModelSpec, OptimSpec
+from stewart.suite import SuiteSpec
 from stewart.tracking import LoggerSpec
 from stewart.trajectories import FAMILIES, TrajectorySpec
 
@@ -84,6 +85,7 @@ class EvaluateSpec(Spec):
     run: str
     dataset: str | None
     out: str | None
+    suite: SuiteSpec | None
 
 
 SCHEMAS = {"run_schema": RunSpec, "evaluate_schema": EvaluateSpec}

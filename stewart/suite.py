@@ -1,0 +1,68 @@
+"""Evaluation suites (``conf/suite/``): trajectory families, each with its count and seed, × sensors.
+
+:mod:`stewart.evaluate` scores a run on every (family, sensor) set of a suite with the metrics of
+Tables 7-9, beside Newton-Raphson and the hybrid.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+
+from stewart.config import Spec, check_choice, check_integer, check_number
+from stewart.data import samples
+from stewart.kinematics import PlatformSpec
+from stewart.trajectories import TrajectorySpec, draw
+
+# The sensors the legs can be read through. "ideal": the exact lengths, rates and accelerations.
+SENSORS = ("ideal",)
+
+
+@dataclass
+class SuiteFamilySpec(Spec):
+    """One family of a suite: its trajectory process (a conf/trajectory/ option), how many, from which seed."""
+
+    process: TrajectorySpec
+    trajectories: int
+    seed: int
+
+    def check(self) -> None:
+        check_integer("suite.families.trajectories", self.trajectories, 1)
+        check_integer("suite.families.seed", self.seed, 0)
+
+
+@dataclass
+class SuiteSpec(Spec):
+    """An evaluation suite (`suite` config group, conf/suite/): families × sensors, trajectories of n_steps × dt s."""
+
+    group: ClassVar[str] = "suite"
+
+    name: str
+    families: dict[str, SuiteFamilySpec]
+    sensors: tuple[str, ...]
+    n_steps: int
+    dt: float
+
+    def check(self) -> None:
+        if not self.families:
+            raise ValueError("suite.families must name at least one trajectory family")
+        if not self.sensors:
+            raise ValueError("suite.sensors must name at least one sensor")
+        for sensor in self.sensors:
+            check_choice("suite.sensors", sensor, SENSORS)
+        check_integer("suite.n_steps", self.n_steps, 2)
+        check_number("suite.dt", self.dt, 0.0, strict=True)
+        for key, family in self.families.items():
+            try:
+                family.process.check_duration((self.n_steps - 1) * self.dt)
+            except ValueError as error:
+                raise ValueError(f"suite.families.{key}: {error}") from None
+
+
+def family_set(platform: PlatformSpec, suite: SuiteSpec, family: str) -> tuple[np.ndarray, np.ndarray]:
+    """Physical inputs and targets (N, T, 18) of one family's trajectories 0 … N-1 under its seed."""
+    entry = suite.families[family]
+    drawn = draw(platform, entry.process, suite.n_steps, suite.dt, entry.seed, np.arange(entry.trajectories))
+    return samples(platform, entry.process, drawn.parameters, suite.n_steps, suite.dt)

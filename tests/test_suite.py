@@ -1,0 +1,59 @@
+"""The evaluation suite: a run scored on every family × sensor, with NR and the hybrid, in a CSV and in MLflow."""
+
+import subprocess
+import sys
+
+import mlflow
+import pandas as pd
+import pytest
+
+from stewart.evaluate import SUITE_COLUMNS, metric_name
+from stewart.settings import EvaluateSpec, compose
+from stewart.suite import SuiteSpec
+from stewart.train import train
+
+
+def test_the_generalization_suite_composes_every_family_with_its_count_and_seed():
+    suite = EvaluateSpec.from_config(compose(["run=r", "suite=generalization"], config_name="evaluate")).suite
+    assert set(suite.families) == {"sine", "multisine", "chirp", "point_to_point", "smooth_random"}
+    assert type(suite.families["chirp"].process).__name__ == "ChirpSpec"
+    assert len({entry.seed for entry in suite.families.values()}) == 5  # new trajectories for every family
+    assert suite.sensors == ("ideal",)
+    assert EvaluateSpec.from_config(compose(["run=r"], config_name="evaluate")).suite is None
+
+
+def test_a_suite_naming_an_unknown_family_or_sensor_is_an_error_naming_the_key():
+    entry = {"trajectories": 2, "seed": 1}
+    base = {"name": "s", "sensors": ["ideal"], "n_steps": 100, "dt": 0.02}
+    with pytest.raises(ValueError, match=r"trajectory\.name must be one of"):
+        SuiteSpec.from_config({**base, "families": {"spline": {"process": {"name": "spline"}, **entry}}})
+    sine = compose().trajectory
+    with pytest.raises(ValueError, match=r"suite\.sensors"):
+        SuiteSpec.from_config({**base, "sensors": ["lidar"], "families": {"sine": {"process": sine, **entry}}})
+
+
+def test_a_smoke_run_of_the_suite_writes_the_csv_and_logs_to_the_run(tmp_path):
+    store = [f"logger.tracking_uri=sqlite:///{tmp_path / 'mlflow.db'}", f"logger.artifact_location={tmp_path / 'a'}"]
+    train(compose(["experiment=smoke", *store, f"data.cache_dir={tmp_path / 'cache'}"]))
+    mlflow.set_tracking_uri(f"sqlite:///{tmp_path / 'mlflow.db'}")
+    run_id = mlflow.search_runs(experiment_names=["stewart"]).run_id.iloc[0]
+    tiny = [
+        f"suite.families.{f}.trajectories=2" for f in ("sine", "multisine", "chirp", "point_to_point", "smooth_random")
+    ]
+    command = ["-m", "stewart.evaluate", f"run={run_id}", "suite=generalization", f"out={tmp_path / 'out'}"]
+    subprocess.run(
+        [sys.executable, *command, "suite.n_steps=150", *tiny, *store], check=True, capture_output=True, timeout=300
+    )
+    frame = pd.read_csv(tmp_path / "out" / "suite.csv")
+    assert tuple(frame.columns) == SUITE_COLUMNS
+    assert len(frame) == 3 * 5 * 1 * 19  # estimators × families × sensors × (18 channels + position)
+    newton = frame[(frame.estimator == "newton_raphson") & (frame.channel == "position")]
+    assert (newton.rmse < 1e-5).all()  # NR tracking from the true first pose is exact on every family
+    logged = mlflow.MlflowClient().get_run(run_id).data.metrics
+    for estimator in ("model", "newton_raphson", "hybrid"):
+        for metric in ("rmse", "rmse_after_warmup", "max_error"):
+            assert metric_name(estimator, "chirp", "ideal", metric, "x") in logged
+    assert "suite/chirp/ideal/rmse/x" in logged
+    row = frame[(frame.estimator == "model") & (frame.family == "chirp") & (frame.channel == "x")].iloc[0]
+    assert logged["suite/chirp/ideal/rmse/x"] == pytest.approx(row.rmse)
+    assert mlflow.artifacts.load_text(f"runs:/{run_id}/suite/generalization/suite.csv").startswith("estimator,")
