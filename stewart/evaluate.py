@@ -14,7 +14,7 @@ import mlflow
 import numpy as np
 import pandas as pd
 from mlflow.entities import Metric
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 
 from stewart import channels
 from stewart.channels import INPUT_NAMES, TARGET_NAMES
@@ -149,7 +149,8 @@ def load_export(path: str | Path) -> tuple[np.ndarray, np.ndarray, float]:
 
 
 def log_suite(spec: EvaluateSpec, frame: pd.DataFrame) -> None:
-    """Log a suite's scores to the evaluated MLflow run: its metrics and suite/<name>/suite.csv."""
+    """Log a suite's scores to the evaluated MLflow run: its metrics, suite/<name>/suite.csv and the suite
+    itself, suite/<name>/suite.yaml, so what was scored can be drawn again."""
     if spec.suite is None or is_checkpoint(spec.run):
         return
     client = mlflow.MlflowClient(spec.logger.uri)
@@ -158,6 +159,9 @@ def log_suite(spec: EvaluateSpec, frame: pd.DataFrame) -> None:
     for start in range(0, len(scores), 1000):  # MLflow takes at most 1000 metrics a batch
         client.log_batch(spec.run, metrics=scores[start : start + 1000])
     client.log_text(spec.run, frame.to_csv(index=False), f"suite/{spec.suite.name}/suite.csv")
+    client.log_text(
+        spec.run, OmegaConf.to_yaml(OmegaConf.structured(spec.suite)), f"suite/{spec.suite.name}/suite.yaml"
+    )
 
 
 def suite_summary(frame: pd.DataFrame) -> pd.DataFrame:

@@ -2,12 +2,16 @@
 
     stewart-report [--study ablation_arch --study ablation_loss] [--out reports/] [--reference RUN_ID] [overrides …]
     stewart-report --best [RUN_ID] [--out reports/] [overrides …]
+    stewart-report --generalization [--run RUN_ID …] [--out reports/] [overrides …]
 
 Reads the child runs of each study with ``mlflow.search_runs`` and writes
 ``ablations.md``, one CSV a table and the PNG figures. With ``--best`` it
 writes ``best.md`` instead: the ``experiment=best`` run against its goal
 (every RMSE row of Tables 7-9 at least 3x better than the paper's), and the
-``best_ablation`` study beside it. The store is the composed config's
+``best_ablation`` study beside it. With ``--generalization`` it writes
+``generalization.md``: the paper, best and mixture runs scored on every family
+of the generalization suite (``stewart-evaluate suite=generalization``), beside
+Newton-Raphson and the hybrid. The store is the composed config's
 (``logger.*`` overrides, ``$MLFLOW_TRACKING_URI``) unless ``--tracking-uri``
 names one. The same runs give the same bytes, apart from the date in the header.
 """
@@ -20,6 +24,7 @@ import shutil
 import tempfile
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
+from dataclasses import replace
 from pathlib import Path
 
 import matplotlib
@@ -31,11 +36,16 @@ import mlflow
 import numpy as np
 import pandas as pd
 from hydra.errors import HydraException
+from omegaconf import OmegaConf
 
+from stewart.channels import TARGET_NAMES
+from stewart.evaluate import metric_name
 from stewart.metrics import grade, overall_grade
+from stewart.model import load_model
 from stewart.paper import TABLE_3, TABLE_4, TABLE_7_9
 from stewart.provenance import report_header
 from stewart.settings import compose
+from stewart.suite import SuiteSpec, family_set
 from stewart.tracking import LoggerSpec
 
 STUDIES = ("ablation_arch", "ablation_loss")
@@ -433,6 +443,200 @@ def best_ablation_section(ablation: pd.DataFrame, staging: Path) -> str:
     )
 
 
+# The generalization report: the learned models of these presets on every family of a suite.
+GENERALIZATION_PRESETS = {"paper": "paper LSTM", "best": "best MLP", "mixture": "mixture MLP"}
+GENERALIZATION_SUITE = "generalization"
+GENERALIZATION_GOAL = 2.0  # G1: within 2x of the model's own in-distribution RMSE on every family and row
+# The report's four quantities, pooled over their channels (as Table 7 pools x, y and z), in table units.
+QUANTITIES = {
+    "position": ("position", "m"),
+    "attitude": (("roll", "pitch", "yaw"), "deg"),
+    "velocity": (("vx", "vy", "vz"), "m/s"),
+    "acceleration": (("ax", "ay", "az"), "m/s²"),
+}
+
+
+def suite_score(run: pd.Series, estimator: str, family: str, channel: str, sensor: str = "ideal") -> float:
+    """One logged suite RMSE of `run` (NaN if it has none)."""
+    return float(run.get(f"metrics.{metric_name(estimator, family, sensor, 'rmse', channel)}", math.nan))
+
+
+def pooled(run: pd.Series, estimator: str, family: str, quantity: str) -> float:
+    """RMSE of a quantity over its channels: the root of their mean squared RMSE (equal sample counts)."""
+    names, _ = QUANTITIES[quantity]
+    if isinstance(names, str):
+        return suite_score(run, estimator, family, names)
+    return math.sqrt(np.mean([suite_score(run, estimator, family, c) ** 2 for c in names]))
+
+
+def generalization_runs(run_ids: Sequence[str]) -> dict[str, pd.Series]:
+    """The runs compared, by preset: those named, else the latest finished run of each preset with suite scores."""
+    if run_ids:
+        runs = [find_run(run_id) for run_id in run_ids]
+        return {str(run["tags.experiment_preset"]): run for run in runs}
+    found = {}
+    marker = f"metrics.{metric_name('model', 'sine', 'ideal', 'rmse', 'position')}"
+    for preset in GENERALIZATION_PRESETS:
+        runs = mlflow.search_runs(
+            search_all_experiments=True,
+            filter_string=f"tags.experiment_preset = '{preset}' and attributes.status = 'FINISHED'",
+            order_by=["attributes.start_time DESC"],
+        )
+        scored = runs[runs[marker].notna()] if marker in runs else runs.iloc[:0]
+        if scored.empty:
+            raise LookupError(
+                f"no finished experiment={preset} run with suite scores in {mlflow.get_tracking_uri()}: run"
+                f" `stewart-train experiment={preset}`, then `stewart-evaluate run=<id> suite={GENERALIZATION_SUITE}`"
+            )
+        found[preset] = scored.iloc[0]
+    return found
+
+
+def estimator_columns(runs: dict[str, pd.Series]) -> dict[str, tuple[pd.Series, str]]:
+    """Column label -> (run, estimator): each learned model, then NR and the hybrid of the last model."""
+    columns = {GENERALIZATION_PRESETS.get(preset, preset): (run, "model") for preset, run in runs.items()}
+    last_preset, last = list(runs.items())[-1]
+    columns["Newton-Raphson"] = (last, "newton_raphson")
+    columns[f"hybrid ({GENERALIZATION_PRESETS.get(last_preset, last_preset)} + NR)"] = (last, "hybrid")
+    return columns
+
+
+def headline_tables(runs: dict[str, pd.Series], families: Sequence[str]) -> dict[str, pd.DataFrame]:
+    """Per quantity: rows family, columns estimator, pooled RMSE in table units."""
+    columns = estimator_columns(runs)
+    return {
+        quantity: pd.DataFrame(
+            {
+                label: [pooled(run, estimator, f, quantity) for f in families]
+                for label, (run, estimator) in columns.items()
+            },
+            index=pd.Index(families, name="family"),
+        )
+        for quantity in QUANTITIES
+    }
+
+
+def in_distribution_ratios(run: pd.Series, families: Sequence[str]) -> pd.DataFrame:
+    """Rows family, columns the RMSE rows of Tables 7-9: suite RMSE / the run's own test-split RMSE, and the worst."""
+    require(run.to_frame().T, [f"metrics.test/rmse/{c}" for c in TABLE_7_9], "the ratio table")
+    table = pd.DataFrame(
+        {
+            c: [suite_score(run, "model", f, c) / float(run[f"metrics.test/rmse/{c}"]) for f in families]
+            for c in TABLE_7_9
+        },
+        index=pd.Index(families, name="family"),
+    )
+    table["worst"] = table.max(axis=1)
+    return table
+
+
+def paper_goal_table(runs: dict[str, pd.Series], family: str = "sine") -> pd.DataFrame:
+    """Each RMSE row of Tables 7-9 on the sine family: each model's paper RMSE / ours (the goal is ≥ 3)."""
+    return pd.DataFrame(
+        {
+            GENERALIZATION_PRESETS.get(p, p): [
+                paper / suite_score(run, "model", family, c) for c, (paper, _) in TABLE_7_9.items()
+            ]
+            for p, run in runs.items()
+        },
+        index=pd.Index(list(TABLE_7_9), name="row"),
+    )
+
+
+def plot_family_traces(runs: dict[str, pd.Series], suite: SuiteSpec, logger: LoggerSpec, path: Path) -> None:
+    """Per family (rows), trajectory 0 of the suite set: x and its acceleration, truth and each learned estimate."""
+    models = {GENERALIZATION_PRESETS.get(p, p): load_model(str(run.run_id), logger) for p, run in runs.items()}
+    platform = next(iter(models.values())).platform
+    families = list(suite.families)
+    fig, axes = plt.subplots(len(families), 2, figsize=(12, 2.4 * len(families)), sharex=True, squeeze=False)
+    x, ax_channel = TARGET_NAMES.index("x"), TARGET_NAMES.index("ax")
+    for row, family in zip(axes, families, strict=True):
+        one = replace(suite, families={family: replace(suite.families[family], trajectories=1)})
+        inputs, truth = family_set(platform, one, family)
+        t = np.arange(truth.shape[1]) * suite.dt
+        for ax, c, scale, unit in ((row[0], x, 1e3, "x (mm)"), (row[1], ax_channel, 1.0, "ax (m/s²)")):
+            ax.plot(t, truth[0, :, c] * scale, color="black", linewidth=1.6, label="true")
+            for label, model in models.items():
+                ax.plot(t, model.predict_physical(inputs)[0, :, c] * scale, linewidth=0.9, linestyle="--", label=label)
+            ax.set_title(f"{family}: {unit}", fontsize=10)
+            ax.grid(True, alpha=0.3)
+    for ax in axes[-1]:
+        ax.set_xlabel("t (s)")
+    axes[0, 0].legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100, **_PNG)
+    plt.close(fig)
+
+
+def _formatted(frame: pd.DataFrame, digits: str = ".3g") -> pd.DataFrame:
+    return frame.map(lambda v: "—" if pd.isna(v) else format(v, digits)).reset_index()
+
+
+def build_generalization_report(out: Path, logger: LoggerSpec, run_ids: Sequence[str] = ()) -> Path:
+    """Write generalization.md with its CSVs and figure into `out` from `logger`'s store; returns the Markdown path."""
+    runs = generalization_runs(run_ids)
+    last = list(runs.values())[-1]
+    suite_yaml = mlflow.artifacts.load_text(f"runs:/{last.run_id}/suite/{GENERALIZATION_SUITE}/suite.yaml")
+    suite = SuiteSpec.from_config(OmegaConf.create(suite_yaml))
+    families = list(suite.families)
+    headline = headline_tables(runs, families)
+    ratios = {preset: in_distribution_ratios(run, families) for preset, run in runs.items()}
+    goal = paper_goal_table(runs)
+    with staged(out) as staging:
+        long = pd.concat({q: t for q, t in headline.items()}, names=["quantity"]).reset_index()
+        long.to_csv(staging / "generalization.csv", index=False)
+        pd.concat(ratios, names=["preset"]).reset_index().to_csv(staging / "generalization_ratios.csv", index=False)
+        plot_family_traces(runs, suite, logger, staging / "generalization_traces.png")
+        sections = [generalization_goal_section(runs, ratios, goal)]
+        sections += [
+            f"## {quantity} RMSE ({unit})\n\n" + markdown(_formatted(headline[quantity]))
+            for quantity, (_, unit) in QUANTITIES.items()
+        ]
+        sections += [
+            f"## {GENERALIZATION_PRESETS.get(p, p)}: suite RMSE / its own test-split RMSE\n\n"
+            + markdown(_formatted(r, ".2f"))
+            for p, r in ratios.items()
+        ]
+        sections.append(
+            "## Trajectory 0 of each family\n\nx and its acceleration, truth and each learned estimate.\n\n"
+            "![traces](generalization_traces.png)\n"
+        )
+        write_markdown(
+            staging / "generalization.md",
+            "Generalization: learned FK on every trajectory family, beside the exact solvers",
+            sections,
+            suite=f"{suite.name}: "
+            + ", ".join(
+                f"{f} ({e.trajectories} × {suite.n_steps} steps, seed {e.seed})" for f, e in suite.families.items()
+            ),
+            tracking_uri=mlflow.get_tracking_uri(),
+            MLflow_run_ids=", ".join(f"{GENERALIZATION_PRESETS.get(p, p)} {run.run_id}" for p, run in runs.items()),
+        )
+    return out / "generalization.md"
+
+
+def generalization_goal_section(runs: dict[str, pd.Series], ratios: dict[str, pd.DataFrame], goal: pd.DataFrame) -> str:
+    """G1 for the mixture model: within 2x of its own in-distribution RMSE everywhere, and ≥ 3x the paper on sine."""
+    lines = ["## Goal G1\n"]
+    if "mixture" in ratios:
+        worst = float(ratios["mixture"]["worst"].max())
+        where = ratios["mixture"]["worst"].idxmax()
+        sine = float(goal[GENERALIZATION_PRESETS["mixture"]].min())
+        met_a, met_b = worst <= GENERALIZATION_GOAL, sine >= GOAL_FACTOR
+        lines.append(
+            f"- within {GENERALIZATION_GOAL:g}x of its own in-distribution RMSE on every family and RMSE row: worst"
+            f" ratio {worst:.2f} ({where}): {'met' if met_a else 'NOT met'};\n"
+            f"- on the sine family, every RMSE row at least {GOAL_FACTOR:g}x better than the paper's: worst"
+            f" {sine:.1f}x: {'met' if met_b else 'NOT met'}.\n\n"
+            f"G1 is {'met' if met_a and met_b else 'NOT met'}."
+        )
+    lines.append(
+        "\nPaper RMSE / ours on the sine family (new trajectories of the paper's process, its test protocol):\n\n"
+        + markdown(_formatted(goal, ".1f"))
+    )
+    return "\n".join(lines) + "\n"
+
+
 def main(argv: Sequence[str] | None = None) -> None:
     parser = argparse.ArgumentParser(
         prog="stewart-report", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -449,14 +653,30 @@ def main(argv: Sequence[str] | None = None) -> None:
         metavar="RUN_ID",
         help="write best.md instead, for this experiment=best run (default: the latest one)",
     )
+    parser.add_argument(
+        "--generalization",
+        action="store_true",
+        help="write generalization.md instead: the paper, best and mixture runs on every trajectory family",
+    )
+    parser.add_argument(
+        "--run",
+        action="append",
+        default=[],
+        help="with --generalization: a run to compare (default: the latest"
+        " paper, best and mixture runs with suite scores; the last one named also gives NR and the hybrid)",
+    )
     parser.add_argument("--tracking-uri", help="MLflow store (default: the composed logger config's)")
     parser.add_argument(
         "overrides", nargs="*", help="Hydra overrides, e.g. logger.tracking_uri=sqlite:///other.db (before --best)"
     )
     args = parser.parse_args(argv)
     try:
-        mlflow.set_tracking_uri(args.tracking_uri or LoggerSpec.from_config(compose(args.overrides).logger).uri)
-        if args.best:
+        logger = LoggerSpec.from_config(compose(args.overrides).logger)
+        logger = replace(logger, tracking_uri=args.tracking_uri) if args.tracking_uri else logger
+        mlflow.set_tracking_uri(logger.uri)
+        if args.generalization:
+            path = build_generalization_report(args.out, logger, args.run)
+        elif args.best:
             path = build_best_report(args.out, None if args.best == "latest" else args.best)
         else:
             path = build_report(args.study or list(STUDIES), args.out, args.reference)

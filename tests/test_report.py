@@ -184,3 +184,45 @@ def test_runs_of_an_older_metric_layout_are_named_not_a_traceback(tmp_path, caps
     assert exit_info.value.code == 2
     assert "older version of stewart" in capsys.readouterr().err
     assert not (tmp_path / "out").exists()  # nothing half-written
+
+
+def test_the_generalization_report_sets_every_model_beside_nr_on_every_family(tmp_path, monkeypatch):
+    from stewart.evaluate import log_suite, score_suite
+    from stewart.model import load_model
+    from stewart.settings import EvaluateSpec
+    from stewart.tracking import LoggerSpec
+    from stewart.train import train
+
+    monkeypatch.delenv("MLFLOW_TRACKING_URI", raising=False)
+    store = [f"logger.tracking_uri=sqlite:///{tmp_path / 'mlflow.db'}", f"logger.artifact_location={tmp_path / 'a'}"]
+    tiny = [
+        f"suite.families.{f}.trajectories=2" for f in ("sine", "multisine", "chirp", "point_to_point", "smooth_random")
+    ]
+    logger = LoggerSpec.from_config(compose(store).logger)
+    for preset in ("paper", "best", "mixture"):  # smoke models standing in for the three presets
+        train(compose(["experiment=smoke", f"preset={preset}", *store, f"data.cache_dir={tmp_path / 'cache'}"]))
+        run_id = mlflow.search_runs(experiment_names=["stewart"], order_by=["start_time DESC"]).run_id.iloc[0]
+        spec = EvaluateSpec.from_config(
+            compose([f"run={run_id}", "suite=generalization", "suite.n_steps=150", *tiny, *store], "evaluate")
+        )
+        log_suite(spec, score_suite(load_model(run_id, logger), spec.suite, spec.eval))
+    report_main(["--generalization", "--out", str(tmp_path / "out"), *store])
+    text = (tmp_path / "out" / "generalization.md").read_text()
+    for needle in (
+        "- git commit: ",
+        "- suite: generalization: sine (2 × 150 steps, seed 1001)",
+        "## Goal G1",
+        "G1 is ",
+    ):
+        assert needle in text
+    for heading in ("position RMSE (m)", "attitude RMSE (deg)", "velocity RMSE (m/s)", "acceleration RMSE (m/s²)"):
+        assert f"## {heading}" in text
+    assert "| family | paper LSTM | best MLP | mixture MLP | Newton-Raphson | hybrid (mixture MLP + NR) |" in text
+    ratios = pd.read_csv(tmp_path / "out" / "generalization_ratios.csv")
+    mixture = mlflow.search_runs(experiment_names=["stewart"], filter_string="tags.experiment_preset = 'mixture'")
+    chirp_x = ratios[(ratios.preset == "mixture") & (ratios.family == "chirp")].iloc[0]
+    run = mixture.iloc[0]
+    assert chirp_x["position"] == pytest.approx(
+        run["metrics.suite/chirp/ideal/rmse/position"] / run["metrics.test/rmse/position"]
+    )
+    assert (tmp_path / "out" / "generalization_traces.png").stat().st_size > 10_000
