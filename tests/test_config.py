@@ -35,12 +35,15 @@ def test_every_group_has_options_and_every_preset_is_found():
 
 @pytest.mark.parametrize(("group", "option"), OPTIONS)
 def test_every_option_of_every_group_composes_typed_and_validates(group, option):
-    cfg = compose([f"{group}={option}"])
-    assert issubclass(OmegaConf.get_type(cfg[group]), typing.get_type_hints(RunSpec)[group])  # a family, say
-    spec = RunSpec.from_config(cfg)
-    assert dataclasses.is_dataclass(getattr(spec, group))
-    if group in typing.get_type_hints(EvaluateSpec):
-        EvaluateSpec.from_config(compose([f"{group}={option}", "run=some-run"], config_name="evaluate"))
+    """Through each root config that has the group: conf/config.yaml, conf/evaluate.yaml or both."""
+    roots = [(RunSpec, "config", []), (EvaluateSpec, "evaluate", ["run=some-run"])]
+    used = [(schema, name, extra) for schema, name, extra in roots if group in typing.get_type_hints(schema)]
+    assert used, f"no root config has the group {group}"
+    for schema, name, extra in used:
+        cfg = compose([f"{group}={option}", *extra], config_name=name)
+        hint = typing.get_args(typing.get_type_hints(schema)[group]) or (typing.get_type_hints(schema)[group],)
+        assert issubclass(OmegaConf.get_type(cfg[group]), hint[0])  # its schema, or a subclass (a family, say)
+        assert dataclasses.is_dataclass(getattr(schema.from_config(cfg), group))
 
 
 @pytest.mark.parametrize("preset", PRESETS)
