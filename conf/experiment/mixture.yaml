@@ -6,3 +6,5 @@ defaults:
   - best
   - override /trajectory: mixture
 preset: mixture
+trainer:
+  patience: 40   # no early stop: on the mixture the validation loss is noisy until the cosine schedule cools
