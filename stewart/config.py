@@ -89,6 +89,37 @@ class Spec:
         return cls
 
 
+class Polymorphic(Spec):
+    """A spec whose config group holds several classes: the `name` key picks the one whose `kind` it is.
+
+    The group's base dataclass declares `name` and a `registry` dict; each concrete subclass that sets
+    `kind` is entered in it.
+    """
+
+    kind: ClassVar[str]
+    registry: ClassVar[dict[str, type[Polymorphic]]]
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        if "kind" in vars(cls):
+            cls.registry[cls.kind] = cls
+
+    def check(self) -> None:
+        name = getattr(self, "name", None)
+        if name != self.kind:
+            raise ValueError(f"{self.group}.name {name!r} does not name this class ({self.kind!r})")
+
+    @classmethod
+    def concrete(cls, cfg: Mapping[str, Any]) -> type[Spec]:
+        """The class that `cfg["name"]` picks; ValueError naming the key for an unknown name."""
+        if hasattr(cls, "kind"):
+            return cls
+        name = cfg.get("name")
+        if name not in cls.registry:
+            raise ValueError(f"{cls.group}.name must be one of {tuple(cls.registry)}, got {name!r}")
+        return cls.registry[name]
+
+
 def load_spec(cls: type[S], cfg: Mapping[str, Any] | DictConfig, what: str | None = None) -> S:
     """The spec `cls` of the mapping `cfg`, typed against `cls` on the way.
 

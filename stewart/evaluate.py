@@ -25,7 +25,7 @@ from stewart.metrics import EvalSpec, accuracy_table, flat_metrics, group_mse
 from stewart.model import ForwardKinematicsModel, is_checkpoint, load_model
 from stewart.paper import TABLE_7_9
 from stewart.settings import EvaluateSpec, RunSpec
-from stewart.suite import SuiteSpec, family_set
+from stewart.suite import SuiteSpec, family_set, measured
 from stewart.tracking import stored_config
 
 
@@ -67,7 +67,9 @@ SUITE_COLUMNS = ("estimator", "family", "sensor", "channel", "rmse", "rmse_after
 
 
 def predictions(model: ForwardKinematicsModel, inputs: np.ndarray, truth: np.ndarray) -> dict[str, np.ndarray]:
-    """Each estimator's (N, T, 18) prediction from leg inputs (N, T, 18); NR starts from the true first pose."""
+    """Each estimator's (N, T, 18) prediction from leg inputs (N, T, 18) as a sensor measured them: the network,
+    NR tracking the measured lengths from the true first pose with exact pose rates from the measured leg rates
+    (those of the sensor's own estimator), and the hybrid."""
     learned = LearnedFK(model)
     legs = channels.split(inputs)
     newton = NewtonFK(model.platform, initial_pose=truth[:, 0, channels.POSE])
@@ -84,8 +86,8 @@ def score_suite(model: ForwardKinematicsModel, suite: SuiteSpec, protocol: EvalS
     rows = []
     for family in suite.families:
         inputs, truth = family_set(model.platform, suite, family)
-        for sensor in suite.sensors:  # "ideal", the only sensor so far, reads the exact legs
-            for estimator, prediction in predictions(model, inputs, truth).items():
+        for sensor in suite.sensors:
+            for estimator, prediction in predictions(model, measured(suite, family, sensor, inputs), truth).items():
                 table = accuracy_table(truth, prediction, suite.dt, protocol)
                 for channel, row in table.iterrows():
                     rows.append((estimator, family, sensor, channel, row.rmse, row.rmse_after_warmup, row.max_error))

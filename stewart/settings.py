@@ -4,8 +4,8 @@
 :class:`RunSpec` and ``conf/evaluate.yaml`` by :class:`EvaluateSpec`: each file's
 defaults list starts with its schema, so Hydra checks every group's keys and
 types as it composes, and :meth:`Spec.from_config` builds the validated specs.
-The `trajectory` group is polymorphic: each family file starts from its own
-family's schema (``sine_schema``, ``chirp_schema``, …).
+The `trajectory` and `sensor` groups are polymorphic: each option's file starts
+from its class's schema (``sine_schema``, ``chirp_schema``, ``encoder_schema``, …).
 Importing this module registers the schemas; the command entry points import it.
 """
 
@@ -27,6 +27,7 @@ from stewart.data import DataSpec
 from stewart.kinematics import PlatformSpec
 from stewart.metrics import EvalSpec
 from stewart.model import LossSpec, ModelSpec, OptimSpec
+from stewart.sensors import SENSORS
 from stewart.suite import SuiteSpec
 from stewart.tracking import LoggerSpec
 from stewart.trajectories import FAMILIES, TrajectorySpec
@@ -92,9 +93,10 @@ SCHEMAS = {"run_schema": RunSpec, "evaluate_schema": EvaluateSpec}
 
 for _name, _schema in SCHEMAS.items():
     ConfigStore.instance().store(name=_name, node=_schema)
-# The trajectory group is polymorphic: each family's YAML starts from its own schema, <family>_schema.
-for _family, _spec in FAMILIES.items():
-    ConfigStore.instance().store(group="trajectory", name=f"{_family}_schema", node=_spec)
+# The trajectory and sensor groups are polymorphic: each option's YAML starts from its class's schema.
+for _group, _classes in (("trajectory", FAMILIES), ("sensor", SENSORS)):
+    for _name, _spec in _classes.items():
+        ConfigStore.instance().store(group=_group, name=f"{_name}_schema", node=_spec)
 
 
 def compose(overrides: Sequence[str] = (), config_name: str = "config") -> DictConfig:

@@ -1,4 +1,4 @@
-"""Evaluation suites (``conf/suite/``): trajectory families, each with its count and seed, × sensors.
+"""Evaluation suites (``conf/suite/``): trajectory families, each with its count and seed, × sensor models.
 
 :mod:`stewart.evaluate` scores a run on every (family, sensor) set of a suite with the metrics of
 Tables 7-9, beside Newton-Raphson and the hybrid.
@@ -6,18 +6,21 @@ Tables 7-9, beside Newton-Raphson and the hybrid.
 
 from __future__ import annotations
 
+import zlib
 from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy as np
 
-from stewart.config import Spec, check_choice, check_integer, check_number
+from stewart import channels
+from stewart.config import Spec, check_integer, check_number
 from stewart.data import samples
 from stewart.kinematics import PlatformSpec
+from stewart.sensors import SensorSpec
 from stewart.trajectories import TrajectorySpec, draw
 
-# The sensors the legs can be read through. "ideal": the exact lengths, rates and accelerations.
-SENSORS = ("ideal",)
+# spawn_key namespace of a suite's sensor noise, after the trajectories' (0) and the mixture's (2).
+_SENSOR_STREAM = 3
 
 
 @dataclass
@@ -41,7 +44,7 @@ class SuiteSpec(Spec):
 
     name: str
     families: dict[str, SuiteFamilySpec]
-    sensors: tuple[str, ...]
+    sensors: dict[str, SensorSpec]
     n_steps: int
     dt: float
 
@@ -49,9 +52,7 @@ class SuiteSpec(Spec):
         if not self.families:
             raise ValueError("suite.families must name at least one trajectory family")
         if not self.sensors:
-            raise ValueError("suite.sensors must name at least one sensor")
-        for sensor in self.sensors:
-            check_choice("suite.sensors", sensor, SENSORS)
+            raise ValueError("suite.sensors must name at least one sensor model")
         check_integer("suite.n_steps", self.n_steps, 2)
         check_number("suite.dt", self.dt, 0.0, strict=True)
         for key, family in self.families.items():
@@ -66,3 +67,12 @@ def family_set(platform: PlatformSpec, suite: SuiteSpec, family: str) -> tuple[n
     entry = suite.families[family]
     drawn = draw(platform, entry.process, suite.n_steps, suite.dt, entry.seed, np.arange(entry.trajectories))
     return samples(platform, entry.process, drawn.parameters, suite.n_steps, suite.dt)
+
+
+def measured(suite: SuiteSpec, family: str, sensor: str, inputs: np.ndarray) -> np.ndarray:
+    """Exact leg inputs (N, T, 18) of one family as `sensor` reads them, with noise fixed by the family's seed."""
+    stream = np.random.default_rng(
+        np.random.SeedSequence(suite.families[family].seed, spawn_key=(_SENSOR_STREAM, zlib.crc32(sensor.encode())))
+    )
+    legs = suite.sensors[sensor].measure(channels.split(inputs), suite.dt, stream)
+    return channels.join(*legs)

@@ -18,15 +18,15 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterator
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import ClassVar
 
 import numpy as np
 
 from stewart import _trajectories_jit as jit
 from stewart._parallel import run_rows
-from stewart.config import Spec, check_integer, check_number, is_number
+from stewart.config import Polymorphic, Spec, check_integer, check_number, is_number
 from stewart.kinematics import PlatformSpec, inverse_kinematics
 
 # Bump when a family's sampling scheme changes: it is part of every dataset cache key.
@@ -104,27 +104,13 @@ def motion(platform: PlatformSpec, process: TrajectorySpec, params: Parameters, 
 
 
 @dataclass
-class TrajectorySpec(Spec, ABC):
+class TrajectorySpec(Polymorphic, ABC):
     """A trajectory family (`trajectory` config group, conf/trajectory/): `name` picks the family."""
 
     group: ClassVar[str] = "trajectory"
-    family: ClassVar[str]  # the `name` that picks this class
+    registry: ClassVar[dict[str, type[Polymorphic]]] = {}
 
     name: str
-
-    def check(self) -> None:
-        if self.name != self.family:
-            raise ValueError(f"trajectory.name {self.name!r} does not name this family ({self.family!r})")
-
-    @classmethod
-    def concrete(cls, cfg: Mapping[str, Any]) -> type[Spec]:
-        """The family class that `cfg["name"]` picks; ValueError naming the key for an unknown family."""
-        if cls is not TrajectorySpec:
-            return cls
-        name = cfg.get("name")
-        if name not in FAMILIES:
-            raise ValueError(f"trajectory.name must be one of {tuple(FAMILIES)}, got {name!r}")
-        return FAMILIES[name]
 
     def check_duration(self, duration: float) -> None:
         """ValueError naming the key if trajectories `duration` s long cannot hold this family's motion."""
@@ -270,7 +256,7 @@ class SineSpec(SinesFamily):
     Ranges are [min, max], drawn uniformly: amplitudes in m and deg, frequencies in Hz, phases in deg.
     """
 
-    family: ClassVar[str] = "sine"
+    kind: ClassVar[str] = "sine"
 
     components: int
     position_amplitude: tuple[float, float]
@@ -305,7 +291,7 @@ class SmoothRandomSpec(SinesFamily):
     frequencies uniform in `band_hz`, random phases and equal amplitudes, scaled so the DOF's RMS is
     drawn uniformly from `position_rms` (m) or `attitude_rms_deg` (deg)."""
 
-    family: ClassVar[str] = "smooth_random"
+    kind: ClassVar[str] = "smooth_random"
 
     components: int
     band_hz: tuple[float, float]
@@ -337,7 +323,7 @@ class ChirpSpec(SampledSpec):
     f rising from `start_hz` at t = 0 to `end_hz` at the trajectory's end. Amplitude and phase are
     uniform in their [min, max] (m, deg)."""
 
-    family: ClassVar[str] = "chirp"
+    kind: ClassVar[str] = "chirp"
 
     position_amplitude: tuple[float, float]
     attitude_amplitude_deg: tuple[float, float]
@@ -390,7 +376,7 @@ class PointToPointSpec(SampledSpec):
     dwell, and so on. Each waypoint is home ± `position_amplitude` (m) and ± `attitude_amplitude_deg`
     (deg), uniform; move and dwell durations are uniform in `move_s` and `dwell_s`."""
 
-    family: ClassVar[str] = "point_to_point"
+    kind: ClassVar[str] = "point_to_point"
 
     position_amplitude: float
     attitude_amplitude_deg: float
@@ -465,7 +451,7 @@ class MixtureSpec(TrajectorySpec):
     """A weighted mix of families (conf/trajectory/mixture.yaml): trajectory i comes from the member that
     its own stream of (seed, i) picks by `weights`, drawn as that member draws its trajectory i."""
 
-    family: ClassVar[str] = "mixture"
+    kind: ClassVar[str] = "mixture"
 
     members: dict[str, TrajectorySpec]
     weights: dict[str, float]
@@ -533,6 +519,4 @@ class MixtureSpec(TrajectorySpec):
         return pose, rate, accel
 
 
-FAMILIES: dict[str, type[TrajectorySpec]] = {
-    cls.family: cls for cls in (SineSpec, ChirpSpec, PointToPointSpec, SmoothRandomSpec, MixtureSpec)
-}
+FAMILIES = TrajectorySpec.registry  # name -> family class: sine, smooth_random, chirp, point_to_point, mixture

@@ -10,6 +10,7 @@ import yaml
 from omegaconf import OmegaConf
 
 from stewart.config import CONF_DIR
+from stewart.sensors import SENSORS
 from stewart.settings import SCHEMAS, EvaluateSpec, RunSpec, compose
 from stewart.trajectories import FAMILIES
 
@@ -19,8 +20,8 @@ PRESETS = sorted(path.stem for path in (CONF_DIR / "experiment").glob("*.yaml"))
 
 
 def schema_classes() -> set[type]:
-    """The root schemas, the trajectory families and every spec dataclass nested in them."""
-    found, pending = set(), [*SCHEMAS.values(), *FAMILIES.values()]
+    """The root schemas, the trajectory families, the sensor models and every spec dataclass nested in them."""
+    found, pending = set(), [*SCHEMAS.values(), *FAMILIES.values(), *SENSORS.values()]
     while pending:
         cls = pending.pop()
         found.add(cls)
@@ -38,6 +39,10 @@ def test_every_option_of_every_group_composes_typed_and_validates(group, option)
     """Through each root config that has the group: conf/config.yaml, conf/evaluate.yaml or both."""
     roots = [(RunSpec, "config", []), (EvaluateSpec, "evaluate", ["run=some-run"])]
     used = [(schema, name, extra) for schema, name, extra in roots if group in typing.get_type_hints(schema)]
+    if group == "sensor":  # a suite's sensor models: composed into the generalization suite
+        cfg = compose(["run=r", "suite=generalization", f"+sensor@suite.sensors.probe={option}"], "evaluate")
+        assert type(EvaluateSpec.from_config(cfg).suite.sensors["probe"]).__name__.lower().startswith(option)
+        return
     assert used, f"no root config has the group {group}"
     for schema, name, extra in used:
         cfg = compose([f"{group}={option}", *extra], config_name=name)

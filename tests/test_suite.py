@@ -18,18 +18,26 @@ def test_the_generalization_suite_composes_every_family_with_its_count_and_seed(
     assert set(suite.families) == {"sine", "multisine", "chirp", "point_to_point", "smooth_random"}
     assert type(suite.families["chirp"].process).__name__ == "ChirpSpec"
     assert len({entry.seed for entry in suite.families.values()}) == 5  # new trajectories for every family
-    assert suite.sensors == ("ideal",)
+    assert {key: type(sensor).__name__ for key, sensor in suite.sensors.items()} == {
+        "ideal": "IdealSpec",
+        "encoder_1um": "EncoderSpec",
+        "encoder_10um": "EncoderSpec",
+        "encoder_100um": "EncoderSpec",
+    }
+    assert [s.resolution_um for k, s in suite.sensors.items() if k != "ideal"] == [1.0, 10.0, 100.0]
     assert EvaluateSpec.from_config(compose(["run=r"], config_name="evaluate")).suite is None
 
 
 def test_a_suite_naming_an_unknown_family_or_sensor_is_an_error_naming_the_key():
     entry = {"trajectories": 2, "seed": 1}
-    base = {"name": "s", "sensors": ["ideal"], "n_steps": 100, "dt": 0.02}
+    base = {"name": "s", "sensors": {"ideal": {"name": "ideal"}}, "n_steps": 100, "dt": 0.02}
     with pytest.raises(ValueError, match=r"trajectory\.name must be one of"):
         SuiteSpec.from_config({**base, "families": {"spline": {"process": {"name": "spline"}, **entry}}})
     sine = compose().trajectory
-    with pytest.raises(ValueError, match=r"suite\.sensors"):
-        SuiteSpec.from_config({**base, "sensors": ["lidar"], "families": {"sine": {"process": sine, **entry}}})
+    with pytest.raises(ValueError, match=r"sensor\.name must be one of"):
+        SuiteSpec.from_config(
+            {**base, "sensors": {"x": {"name": "lidar"}}, "families": {"sine": {"process": sine, **entry}}}
+        )
 
 
 def test_a_smoke_run_of_the_suite_writes_the_csv_and_logs_to_the_run(tmp_path):
@@ -46,9 +54,13 @@ def test_a_smoke_run_of_the_suite_writes_the_csv_and_logs_to_the_run(tmp_path):
     )
     frame = pd.read_csv(tmp_path / "out" / "suite.csv")
     assert tuple(frame.columns) == SUITE_COLUMNS
-    assert len(frame) == 3 * 5 * 1 * 19  # estimators × families × sensors × (18 channels + position)
-    newton = frame[(frame.estimator == "newton_raphson") & (frame.channel == "position")]
-    assert (newton.rmse < 1e-5).all()  # NR tracking from the true first pose is exact on every family
+    assert len(frame) == 3 * 5 * 4 * 19  # estimators × families × sensors × (18 channels + position)
+    assert set(frame.sensor) == {"ideal", "encoder_1um", "encoder_10um", "encoder_100um"}
+    newton = frame[(frame.estimator == "newton_raphson") & (frame.channel == "position")].set_index(
+        ["sensor", "family"]
+    )
+    assert (newton.loc["ideal"].rmse < 1e-5).all()  # NR tracking from the true first pose is exact on every family
+    assert (newton.loc["encoder_100um"].rmse > newton.loc["encoder_1um"].rmse).all()  # a coarser encoder costs pose
     logged = mlflow.MlflowClient().get_run(run_id).data.metrics
     for estimator in ("model", "newton_raphson", "hybrid"):
         for metric in ("rmse", "rmse_after_warmup", "max_error"):

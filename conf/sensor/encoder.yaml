@@ -1,0 +1,10 @@
+# A length encoder: only L is measured, in counts; the rates are estimated causally from it.
+defaults:
+  - encoder_schema
+  - _self_
+name: encoder
+resolution_um: 10.0   # µm a count: 0.1 µm on precision hexapods, about 250 µm on Hall-sensor actuators
+noise_um: 0.5         # µm of Gaussian jitter before counting
+rates: savgol         # backward (differences) or savgol (causal Savitzky-Golay)
+window: 25            # samples the Savitzky-Golay polynomial is fitted to (savgol only)
+order: 2              # its degree (savgol only)

@@ -1,0 +1,138 @@
+"""Sensor models (``conf/sensor/``): what a real platform measures of its legs, applied after the exact kinematics.
+
+- ``ideal``: the exact lengths, rates and accelerations, the paper's inputs;
+- ``gaussian``: all three with additive Gaussian noise, a σ each;
+- ``encoder``: only the lengths, quantized to the encoder's resolution after Gaussian jitter; the
+  rates and accelerations come from a causal estimator on the measured lengths (backward
+  differences, or a causal Savitzky-Golay fit of the last `window` samples).
+
+Lengths are in m throughout; sensor parameters are in µm (µm/s, µm/s²), as encoders are specified.
+Every estimator is causal: the estimate at step k uses samples 0 … k only.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+from scipy.signal import savgol_coeffs
+
+from stewart.config import Polymorphic, check_choice, check_integer, check_number
+
+MICRON = 1e-6  # m
+Legs = tuple[np.ndarray, np.ndarray, np.ndarray]  # lengths, rates, accelerations, each (N, T, 6)
+RATE_ESTIMATORS = ("backward", "savgol")
+
+
+@dataclass
+class SensorSpec(Polymorphic, ABC):
+    """A sensor model (`sensor` config group, conf/sensor/): `name` picks the model."""
+
+    group: ClassVar[str] = "sensor"
+    registry: ClassVar[dict[str, type[Polymorphic]]] = {}
+
+    name: str
+
+    @abstractmethod
+    def measure(self, legs: Legs, dt: float, rng: np.random.Generator) -> Legs:
+        """The measured (or estimated) lengths, rates and accelerations of exact `legs` sampled every `dt` s."""
+
+
+@dataclass
+class IdealSpec(SensorSpec):
+    """The exact legs (conf/sensor/ideal.yaml)."""
+
+    kind: ClassVar[str] = "ideal"
+
+    def measure(self, legs: Legs, dt: float, rng: np.random.Generator) -> Legs:
+        return legs
+
+
+@dataclass
+class GaussianSpec(SensorSpec):
+    """Additive white Gaussian noise on each of L, L' and L'' (conf/sensor/gaussian.yaml), σ in µm, µm/s, µm/s²."""
+
+    kind: ClassVar[str] = "gaussian"
+
+    length_sigma_um: float
+    rate_sigma_um_s: float
+    accel_sigma_um_s2: float
+
+    def check(self) -> None:
+        super().check()
+        for key in ("length_sigma_um", "rate_sigma_um_s", "accel_sigma_um_s2"):
+            check_number(f"sensor.{key}", getattr(self, key), 0.0)
+
+    def measure(self, legs: Legs, dt: float, rng: np.random.Generator) -> Legs:
+        sigmas = (self.length_sigma_um, self.rate_sigma_um_s, self.accel_sigma_um_s2)
+        return tuple(x + rng.normal(0.0, s * MICRON, x.shape) for x, s in zip(legs, sigmas, strict=True))  # type: ignore[return-value]
+
+
+@dataclass
+class EncoderSpec(SensorSpec):
+    """A length encoder (conf/sensor/encoder.yaml): counts of `resolution_um` after Gaussian jitter of
+    `noise_um`; rates and accelerations from the causal estimator `rates` ("backward" differences, or
+    "savgol": a polynomial of `order` fitted to the last `window` samples, evaluated at the newest)."""
+
+    kind: ClassVar[str] = "encoder"
+
+    resolution_um: float
+    noise_um: float
+    rates: str
+    window: int
+    order: int
+
+    def check(self) -> None:
+        super().check()
+        check_number("sensor.resolution_um", self.resolution_um, 0.0, strict=True)
+        check_number("sensor.noise_um", self.noise_um, 0.0)
+        check_choice("sensor.rates", self.rates, RATE_ESTIMATORS)
+        check_integer("sensor.window", self.window, 3)
+        check_integer("sensor.order", self.order, 2)
+        if self.order >= self.window:
+            raise ValueError(f"sensor.order ({self.order}) must be below sensor.window ({self.window})")
+
+    def measure(self, legs: Legs, dt: float, rng: np.random.Generator) -> Legs:
+        lengths = legs[0]
+        if self.rates == "savgol" and self.window > lengths.shape[-2]:
+            raise ValueError(f"sensor.window ({self.window}) is longer than the data ({lengths.shape[-2]} steps)")
+        step = self.resolution_um * MICRON
+        measured = np.round((lengths + rng.normal(0.0, self.noise_um * MICRON, lengths.shape)) / step) * step
+        if self.rates == "backward":
+            return measured, *backward_differences(measured, dt)
+        return measured, *causal_savgol(measured, dt, self.window, self.order)
+
+
+def backward_differences(lengths: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Causal first and second backward differences along time, (…, T, 6) each; 0 until there is history."""
+    rate, accel = np.zeros_like(lengths), np.zeros_like(lengths)
+    rate[..., 1:, :] = np.diff(lengths, axis=-2) / dt
+    accel[..., 2:, :] = np.diff(lengths, n=2, axis=-2) / dt**2
+    return rate, accel
+
+
+def causal_savgol(lengths: np.ndarray, dt: float, window: int, order: int) -> tuple[np.ndarray, np.ndarray]:
+    """Rate and acceleration at each step from a degree-`order` least-squares polynomial through the last
+    `window` samples (fewer at the start, down to order + 1), evaluated at the newest: causal, (…, T, 6)."""
+    steps = lengths.shape[-2]
+    rate, accel = np.zeros_like(lengths), np.zeros_like(lengths)
+    for k in range(order, min(window - 1, steps)):  # start-up: every sample so far
+        span = lengths[..., : k + 1, :]
+        rate[..., k, :] = _fit(span, k + 1, order, 1, dt)
+        accel[..., k, :] = _fit(span, k + 1, order, 2, dt)
+    if steps >= window:
+        windows = np.lib.stride_tricks.sliding_window_view(lengths, window, axis=-2)  # (…, T - W + 1, 6, W)
+        rate[..., window - 1 :, :] = windows @ savgol_coeffs(window, order, 1, dt, pos=window - 1, use="dot")
+        accel[..., window - 1 :, :] = windows @ savgol_coeffs(window, order, 2, dt, pos=window - 1, use="dot")
+    return rate, accel
+
+
+def _fit(span: np.ndarray, width: int, order: int, deriv: int, dt: float) -> np.ndarray:
+    """Derivative `deriv` at the newest sample of a degree-`order` fit to `span` (…, width, 6)."""
+    coeffs = savgol_coeffs(width, min(order, width - 1), deriv, dt, pos=width - 1, use="dot")
+    return np.einsum("...tj,t->...j", span, coeffs)
+
+
+SENSORS = SensorSpec.registry  # name -> sensor model class: ideal, gaussian, encoder
