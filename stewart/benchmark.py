@@ -23,8 +23,9 @@ import torch
 
 from stewart import channels
 from stewart.channels import ATTITUDE, POSITION
-from stewart.data import build_dataset
-from stewart.fk import HybridFK, LearnedFK, NewtonFK, cold_start
+from stewart.data import build_dataset, samples
+from stewart.evaluate import FILTER_WINDOWS
+from stewart.fk import FilteredNewtonFK, HybridFK, LearnedFK, NewtonFK, cold_start
 from stewart.kinematics import (
     NR_MAX_ITER,
     NR_TOL,
@@ -37,6 +38,7 @@ from stewart.kinematics import (
 from stewart.paper import TABLE_10_MS
 from stewart.provenance import report_header
 from stewart.report import markdown
+from stewart.sensors import EncoderSpec, backward_differences
 from stewart.settings import RunSpec, compose
 from stewart.tracking import LoggerSpec, stored_config
 from stewart.trajectories import draw, motion, time_grid
@@ -181,6 +183,51 @@ def data_rows(overrides: Sequence[str]) -> list[Row]:
         Row("stroke-limit acceptance", "fraction", dataset.acceptance_rate, "", "about 0.28"),
         Row("peak RSS of the process", "GiB", peak_gib, "includes the torch import", "≤ 2"),
     ]
+
+
+def filter_rows(run: RunSpec, resolutions_um: Sequence[float], n: int = 20) -> list[Row]:
+    """NR on encoder lengths of `n` trajectories of the run's process: position error, and linear acceleration
+    RMSE (after the rates' warm-up) with backward differences and with a causal Savitzky-Golay filter tuned on
+    `n` other trajectories."""
+    platform, dt, steps = run.platform, run.data.dt, run.data.n_steps
+
+    def trajectories(first: int) -> tuple[np.ndarray, np.ndarray]:
+        params = draw(platform, run.trajectory, steps, dt, run.seed, np.arange(first, first + n)).parameters
+        return samples(platform, run.trajectory, params, steps, dt)
+
+    (val_inputs, val_truth), (inputs, truth) = trajectories(0), trajectories(n)
+    warm = run.eval.first_step(channels.RATE.start, dt)
+    rows = []
+    for resolution in resolutions_um:
+        encoder = EncoderSpec(
+            name="encoder", resolution_um=resolution, noise_um=0.5, rates="backward", window=3, order=2
+        )
+        val_lengths = encoder.measure(channels.split(val_inputs), dt, np.random.default_rng(1))[0]
+        lengths = encoder.measure(channels.split(inputs), dt, np.random.default_rng(2))[0]
+        start = NewtonFK(platform, initial_pose=val_truth[:, 0, channels.POSE])
+        tuned = FilteredNewtonFK.tuned(start, dt, val_lengths, val_truth, FILTER_WINDOWS)
+        pose, _, accel = replace(tuned, newton=NewtonFK(platform, initial_pose=truth[:, 0, channels.POSE])).track(
+            lengths
+        )
+        exact = truth[:, warm:, channels.ACCELERATION][..., channels.POSITION]  # ax, ay, az: one unit, m/s²
+        differenced = backward_differences(pose, dt)[1][:, warm:, channels.POSITION]
+        position = np.sqrt(np.mean((pose - truth[..., channels.POSE])[:, warm:, channels.POSITION] ** 2))
+        rows += [
+            Row(f"NR position error, {resolution:g} µm encoder", "µm RMSE", position * 1e6, "", ""),
+            Row(f"NR + backward differences, {resolution:g} µm", "mm/s² RMSE", _rms(differenced - exact) * 1e3, "", ""),
+            Row(
+                f"NR + causal Savitzky-Golay (order 2), {resolution:g} µm",
+                "mm/s² RMSE",
+                _rms(accel[:, warm:, channels.POSITION] - exact) * 1e3,
+                f"window {tuned.window}, tuned on {n} other trajectories",
+                "",
+            ),
+        ]
+    return rows
+
+
+def _rms(x: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(x**2)))
 
 
 def _latency_us(stepper: Stepper, inputs: np.ndarray, repeats: int = 5) -> tuple[float, float]:
@@ -359,10 +406,12 @@ def main(argv: Sequence[str] | None = None) -> None:
     kin.add_argument("--batch", type=int, default=1_000_000, help="samples in each batched call")
     kin.add_argument("--repeats", type=int, default=7, help="repeats behind each median")
     data = sub.add_parser("data", help="dataset generation: time, steps/s, peak memory")
+    filters = sub.add_parser("filters", help="NR on encoder lengths: pose error, differenced and filtered rates")
+    filters.add_argument("--resolutions", type=float, nargs="+", default=[1.0, 10.0, 100.0], help="encoder µm")
     rt = sub.add_parser("realtime", help="Table 10: FK methods' step latency, throughput, accuracy, cold start")
     rt.add_argument("--lstm", help="MLflow run id of the LSTM (default: the latest experiment=paper run)")
     rt.add_argument("--mlp", help="MLflow run id of the MLP (default: the latest model=mlp run)")
-    for suite in (kin, data, rt):
+    for suite in (kin, data, filters, rt):
         suite.add_argument("--out", type=Path, help="also write the table, with provenance, to this Markdown file")
         suite.add_argument("overrides", nargs="*", help="Hydra overrides, e.g. platform=paper data=paper_100k")
     args = parser.parse_args(argv)
@@ -372,6 +421,9 @@ def main(argv: Sequence[str] | None = None) -> None:
         run = RunSpec.from_config(compose(args.overrides))
         table = markdown_table(kinematics_rows(run, args.steps, args.batch, args.repeats))
         title, packages = "Kinematics benchmark", ("numpy", "numba")
+    elif args.suite == "filters":
+        table = markdown_table(filter_rows(RunSpec.from_config(compose(args.overrides)), args.resolutions))
+        title, packages = "NR and causal filters on encoder lengths", ("numpy", "numba", "scipy")
     elif args.suite == "data":
         table = markdown_table(data_rows(args.overrides or ["data=paper_100k"]))
         title, packages = "Data generation benchmark", ("numpy", "numba", "torch")

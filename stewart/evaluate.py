@@ -6,7 +6,7 @@ stewart-evaluate run=<mlflow run id or checkpoint path> [dataset=<export .npz>] 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import hydra
@@ -20,7 +20,7 @@ from stewart import channels
 from stewart.channels import INPUT_NAMES, TARGET_NAMES
 from stewart.config import CONF_DIR
 from stewart.data import Dataset, build_dataset
-from stewart.fk import HybridFK, LearnedFK, NewtonFK
+from stewart.fk import FilteredNewtonFK, HybridFK, LearnedFK, NewtonFK
 from stewart.metrics import EvalSpec, accuracy_table, flat_metrics, group_mse
 from stewart.model import ForwardKinematicsModel, is_checkpoint, load_model
 from stewart.paper import TABLE_7_9
@@ -62,22 +62,37 @@ def evaluate_split(model: ForwardKinematicsModel, dataset: Dataset, split: str, 
     return evaluate_arrays(model, inputs, targets, dataset.spec.dt, spec)
 
 
-# A suite scores the run's network ("model"), Newton-Raphson tracking and the hybrid of both.
+# A suite scores the run's network ("model"), Newton-Raphson tracking (with the sensor's rates, and with a
+# causal filter on its poses) and the hybrid of both.
+# Windows (samples) the NR + filter baseline is tuned over, per (family, sensor).
+FILTER_WINDOWS = (5, 7, 9, 11, 15, 21, 25, 31, 41, 51, 61, 81)
 SUITE_COLUMNS = ("estimator", "family", "sensor", "channel", "rmse", "rmse_after_warmup", "max_error")
 
 
-def predictions(model: ForwardKinematicsModel, inputs: np.ndarray, truth: np.ndarray) -> dict[str, np.ndarray]:
-    """Each estimator's (N, T, 18) prediction from leg inputs (N, T, 18) as a sensor measured them: the network,
+def predictions(
+    model: ForwardKinematicsModel, inputs: np.ndarray, truth: np.ndarray, filtered: FilteredNewtonFK
+) -> dict[str, np.ndarray]:
+    """Each estimator's (N, T, 18) prediction from leg inputs (N, T, 18) as a sensor measured them: the network;
     NR tracking the measured lengths from the true first pose with exact pose rates from the measured leg rates
-    (those of the sensor's own estimator), and the hybrid."""
+    (those of the sensor's own estimator); NR with `filtered`'s causal filter on its poses instead; the hybrid."""
     learned = LearnedFK(model)
     legs = channels.split(inputs)
     newton = NewtonFK(model.platform, initial_pose=truth[:, 0, channels.POSE])
     return {
         "model": model.predict_physical(inputs),
         "newton_raphson": channels.join(*newton.track(*legs)),
+        "newton_raphson_filter": channels.join(*replace(filtered, newton=newton).track(legs[0])),
         "hybrid": channels.join(*HybridFK(learned).predict(*legs)),
     }
+
+
+def tuned_filter(model: ForwardKinematicsModel, suite: SuiteSpec, family: str, sensor: str) -> FilteredNewtonFK:
+    """NR + causal Savitzky-Golay (order 2) with the window of FILTER_WINDOWS that is best on the family's
+    validation trajectories, as `sensor` reads them."""
+    inputs, truth = family_set(model.platform, suite, family, validation=True)
+    lengths = channels.split(measured(suite, family, sensor, inputs, validation=True))[0]
+    newton = NewtonFK(model.platform, initial_pose=truth[:, 0, channels.POSE])
+    return FilteredNewtonFK.tuned(newton, suite.dt, lengths, truth, FILTER_WINDOWS)
 
 
 def score_suite(model: ForwardKinematicsModel, suite: SuiteSpec, protocol: EvalSpec) -> pd.DataFrame:
@@ -87,7 +102,9 @@ def score_suite(model: ForwardKinematicsModel, suite: SuiteSpec, protocol: EvalS
     for family in suite.families:
         inputs, truth = family_set(model.platform, suite, family)
         for sensor in suite.sensors:
-            for estimator, prediction in predictions(model, measured(suite, family, sensor, inputs), truth).items():
+            filtered = tuned_filter(model, suite, family, sensor)
+            measurement = measured(suite, family, sensor, inputs)
+            for estimator, prediction in predictions(model, measurement, truth, filtered).items():
                 table = accuracy_table(truth, prediction, suite.dt, protocol)
                 for channel, row in table.iterrows():
                     rows.append((estimator, family, sensor, channel, row.rmse, row.rmse_after_warmup, row.max_error))

@@ -9,6 +9,7 @@ whose ``step(L, dL, ddL)`` solves ONE time step, (6,) each, carrying its state.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -27,6 +28,7 @@ from stewart.kinematics import (
     pose_rates,
 )
 from stewart.model import ForwardKinematicsModel, LSTMRegressor, MLPRegressor, WithSkip, load_model
+from stewart.sensors import causal_savgol
 from stewart.settings import compose
 from stewart.tracking import LoggerSpec
 
@@ -200,13 +202,51 @@ class NewtonFK:
         if legs.ndim != 3:
             raise ValueError(f"track takes (N, T, 6) sequences, got inputs of shape {legs.shape}")
         lengths, length_rates, length_accels = channels.split(legs)
+        pose = self.poses(lengths)
+        return (pose, *pose_rates(self.platform, pose, length_rates, length_accels))
+
+    def poses(self, lengths: np.ndarray) -> np.ndarray:
+        """Poses (N, T, 6) of length sequences (N, T, 6), each step from the previous solution, the first from
+        `initial_pose`. A step where NR does not converge keeps its last iterate."""
+        lengths = np.asarray(lengths, dtype=np.float64)
         pose = np.empty_like(lengths)
         previous = np.broadcast_to(self._start(), pose[:, 0].shape)
         for k in range(pose.shape[1]):
             previous = pose[:, k] = forward_kinematics(
                 self.platform, lengths[:, k], previous, self.tol, self.max_iter
             ).pose
-        return (pose, *pose_rates(self.platform, pose, length_rates, length_accels))
+        return pose
+
+
+@dataclass
+class FilteredNewtonFK:
+    """The estimator a control engineer writes for measured lengths alone: NR tracking of the lengths, and
+    pose rate and acceleration from a causal Savitzky-Golay filter (degree `order`, last `window` samples
+    at `dt` s) on NR's poses."""
+
+    newton: NewtonFK
+    dt: float
+    window: int
+    order: int = 2
+
+    def track(self, lengths: np.ndarray) -> Triple:
+        """Length sequences (N, T, 6) -> pose, rate, acceleration (N, T, 6) each, causally."""
+        pose = self.newton.poses(lengths)
+        return (pose, *causal_savgol(pose, self.dt, self.window, self.order))
+
+    @classmethod
+    def tuned(
+        cls, newton: NewtonFK, dt: float, lengths: np.ndarray, truth: np.ndarray, windows: Sequence[int], order: int = 2
+    ) -> FilteredNewtonFK:
+        """The filter whose window, among `windows`, gives the lowest acceleration RMSE against `truth`
+        (N, T, 18) on validation `lengths` (N, T, 6)."""
+        pose = newton.poses(lengths)
+        accel = truth[..., channels.ACCELERATION]
+
+        def error(window: int) -> float:
+            return float(np.mean((causal_savgol(pose, dt, window, order)[1] - accel) ** 2))
+
+        return cls(newton, dt, min(windows, key=error), order)
 
 
 @dataclass

@@ -21,6 +21,8 @@ from stewart.trajectories import TrajectorySpec, draw
 
 # spawn_key namespace of a suite's sensor noise, after the trajectories' (0) and the mixture's (2).
 _SENSOR_STREAM = 3
+# Trajectories of each family, after the scored ones, that a baseline filter is tuned on.
+VALIDATION_TRAJECTORIES = 10
 
 
 @dataclass
@@ -62,17 +64,22 @@ class SuiteSpec(Spec):
                 raise ValueError(f"suite.families.{key}: {error}") from None
 
 
-def family_set(platform: PlatformSpec, suite: SuiteSpec, family: str) -> tuple[np.ndarray, np.ndarray]:
-    """Physical inputs and targets (N, T, 18) of one family's trajectories 0 … N-1 under its seed."""
+def family_set(
+    platform: PlatformSpec, suite: SuiteSpec, family: str, validation: bool = False
+) -> tuple[np.ndarray, np.ndarray]:
+    """Physical inputs and targets (N, T, 18) of one family's trajectories 0 … N-1 under its seed, or with
+    `validation` the next VALIDATION_TRAJECTORIES, which no score uses."""
     entry = suite.families[family]
-    drawn = draw(platform, entry.process, suite.n_steps, suite.dt, entry.seed, np.arange(entry.trajectories))
+    first, count = (entry.trajectories, VALIDATION_TRAJECTORIES) if validation else (0, entry.trajectories)
+    indices = np.arange(first, first + count)
+    drawn = draw(platform, entry.process, suite.n_steps, suite.dt, entry.seed, indices)
     return samples(platform, entry.process, drawn.parameters, suite.n_steps, suite.dt)
 
 
-def measured(suite: SuiteSpec, family: str, sensor: str, inputs: np.ndarray) -> np.ndarray:
-    """Exact leg inputs (N, T, 18) of one family as `sensor` reads them, with noise fixed by the family's seed."""
-    stream = np.random.default_rng(
-        np.random.SeedSequence(suite.families[family].seed, spawn_key=(_SENSOR_STREAM, zlib.crc32(sensor.encode())))
-    )
+def measured(suite: SuiteSpec, family: str, sensor: str, inputs: np.ndarray, validation: bool = False) -> np.ndarray:
+    """Exact leg inputs (N, T, 18) of one family as `sensor` reads them, with noise fixed by the family's seed
+    (a stream of its own for the validation set)."""
+    key = zlib.crc32(f"{sensor}{'/validation' if validation else ''}".encode())
+    stream = np.random.default_rng(np.random.SeedSequence(suite.families[family].seed, spawn_key=(_SENSOR_STREAM, key)))
     legs = suite.sensors[sensor].measure(channels.split(inputs), suite.dt, stream)
     return channels.join(*legs)

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from stewart.benchmark import benchmark_motion, data_rows
+from stewart.benchmark import benchmark_motion, data_rows, filter_rows
 from stewart.benchmark import main as benchmark_main
 from stewart.settings import RunSpec, compose
 
@@ -35,3 +35,13 @@ def test_the_data_benchmark_generates_what_the_overrides_say():
     rows = data_rows(["data=smoke", "data.n_steps=30", "trajectory.frequency_hz=[0.03,0.04]"])
     assert rows[0].measurement == "generate 12 trajectories × 30 steps, storage memory"
     assert 0 < rows[2].value <= 1  # acceptance
+
+
+def test_the_filter_benchmark_sets_a_tuned_filter_far_below_differencing():
+    run = RunSpec.from_config(compose(["data.n_steps=300"]))
+    rows = {row.measurement: row for row in filter_rows(run, [10.0], n=3)}
+    differenced = rows["NR + backward differences, 10 µm"].value
+    filtered = rows["NR + causal Savitzky-Golay (order 2), 10 µm"]
+    assert filtered.value < differenced / 10
+    assert "window" in filtered.reference
+    assert 1 < rows["NR position error, 10 µm encoder"].value < 20  # µm: NR on 10 µm counts

@@ -144,3 +144,28 @@ def test_the_realtime_benchmark_measures_every_method(tmp_path, monkeypatch):
     # with no logger given, a run id is looked up in the composed config's store ($MLFLOW_TRACKING_URI here)
     monkeypatch.setenv("MLFLOW_TRACKING_URI", logger.uri)
     assert LearnedFK.load(latest_run(logger, "params.model.name = 'mlp'")).model.spec.name == "mlp"
+
+
+def test_nr_with_a_tuned_causal_filter_estimates_rates_from_encoder_lengths(platform):
+    from stewart import channels
+    from stewart.data import samples
+    from stewart.fk import FilteredNewtonFK
+    from stewart.sensors import EncoderSpec, backward_differences
+    from stewart.trajectories import draw
+
+    process = RunSpec.from_config(compose()).trajectory
+    encoder = EncoderSpec(name="encoder", resolution_um=10.0, noise_um=0.5, rates="backward", window=3, order=2)
+
+    def encoder_set(first, seed):
+        params = draw(platform, process, 400, 0.02, 7, np.arange(first, first + 4)).parameters
+        inputs, truth = samples(platform, process, params, 400, 0.02)
+        return encoder.measure(channels.split(inputs), 0.02, np.random.default_rng(seed))[0], truth
+
+    (val_lengths, val_truth), (lengths, truth) = encoder_set(0, 1), encoder_set(10, 2)
+    tuned = FilteredNewtonFK.tuned(NewtonFK(platform, val_truth[:, 0, :6]), 0.02, val_lengths, val_truth, (5, 15, 41))
+    assert tuned.window == 15  # short windows pass the counts' noise, long ones lag
+    pose, _, accel = replace(tuned, newton=NewtonFK(platform, truth[:, 0, :6])).track(lengths)
+    assert np.abs(pose - truth[..., :6]).max() < 1e-4  # NR on 10 µm counts: the pose to tens of µm
+    differenced = backward_differences(pose, 0.02)[1]
+    error, naive = (np.sqrt(np.mean((a[:, 25:] - truth[:, 25:, 12:]) ** 2)) for a in (accel, differenced))
+    assert error < naive / 20

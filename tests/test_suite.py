@@ -54,7 +54,9 @@ def test_a_smoke_run_of_the_suite_writes_the_csv_and_logs_to_the_run(tmp_path):
     )
     frame = pd.read_csv(tmp_path / "out" / "suite.csv")
     assert tuple(frame.columns) == SUITE_COLUMNS
-    assert len(frame) == 3 * 5 * 4 * 19  # estimators × families × sensors × (18 channels + position)
+    assert len(frame) == 4 * 5 * 4 * 19  # estimators × families × sensors × (18 channels + position)
+    assert set(frame.estimator) == {"model", "newton_raphson", "newton_raphson_filter", "hybrid"}
+    assert frame[["rmse", "max_error"]].notna().all().all()
     assert set(frame.sensor) == {"ideal", "encoder_1um", "encoder_10um", "encoder_100um"}
     newton = frame[(frame.estimator == "newton_raphson") & (frame.channel == "position")].set_index(
         ["sensor", "family"]
@@ -62,7 +64,7 @@ def test_a_smoke_run_of_the_suite_writes_the_csv_and_logs_to_the_run(tmp_path):
     assert (newton.loc["ideal"].rmse < 1e-5).all()  # NR tracking from the true first pose is exact on every family
     assert (newton.loc["encoder_100um"].rmse > newton.loc["encoder_1um"].rmse).all()  # a coarser encoder costs pose
     logged = mlflow.MlflowClient().get_run(run_id).data.metrics
-    for estimator in ("model", "newton_raphson", "hybrid"):
+    for estimator in ("model", "newton_raphson", "newton_raphson_filter", "hybrid"):
         for metric in ("rmse", "rmse_after_warmup", "max_error"):
             assert metric_name(estimator, "chirp", "ideal", metric, "x") in logged
     assert "suite/chirp/ideal/rmse/x" in logged
