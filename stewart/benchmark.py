@@ -24,7 +24,7 @@ import torch
 from stewart import channels
 from stewart.channels import ATTITUDE, POSITION
 from stewart.data import build_dataset, samples
-from stewart.evaluate import FILTER_WINDOWS
+from stewart.evaluate import FILTER_ORDERS, FILTER_WINDOWS
 from stewart.fk import FilteredNewtonFK, HybridFK, LearnedFK, NewtonFK, cold_start
 from stewart.kinematics import (
     NR_MAX_ITER,
@@ -205,7 +205,7 @@ def filter_rows(run: RunSpec, resolutions_um: Sequence[float], n: int = 20) -> l
         val_lengths = encoder.measure(channels.split(val_inputs), dt, np.random.default_rng(1))[0]
         lengths = encoder.measure(channels.split(inputs), dt, np.random.default_rng(2))[0]
         start = NewtonFK(platform, initial_pose=val_truth[:, 0, channels.POSE])
-        tuned = FilteredNewtonFK.tuned(start, dt, val_lengths, val_truth, FILTER_WINDOWS)
+        tuned = FilteredNewtonFK.tuned(start, dt, val_lengths, val_truth, FILTER_WINDOWS, FILTER_ORDERS, warm)
         pose, _, accel = replace(tuned, newton=NewtonFK(platform, initial_pose=truth[:, 0, channels.POSE])).track(
             lengths
         )
@@ -216,10 +216,10 @@ def filter_rows(run: RunSpec, resolutions_um: Sequence[float], n: int = 20) -> l
             Row(f"NR position error, {resolution:g} µm encoder", "µm RMSE", position * 1e6, "", ""),
             Row(f"NR + backward differences, {resolution:g} µm", "mm/s² RMSE", _rms(differenced - exact) * 1e3, "", ""),
             Row(
-                f"NR + causal Savitzky-Golay (order 2), {resolution:g} µm",
+                f"NR + causal Savitzky-Golay, {resolution:g} µm",
                 "mm/s² RMSE",
                 _rms(accel[:, warm:, channels.POSITION] - exact) * 1e3,
-                f"window {tuned.window}, tuned on {n} other trajectories",
+                f"order {tuned.order}, window {tuned.window}, tuned on {n} other trajectories",
                 "",
             ),
         ]

@@ -64,8 +64,9 @@ def evaluate_split(model: ForwardKinematicsModel, dataset: Dataset, split: str, 
 
 # A suite scores the run's network ("model"), Newton-Raphson tracking (with the sensor's rates, and with a
 # causal filter on its poses) and the hybrid of both.
-# Windows (samples) the NR + filter baseline is tuned over, per (family, sensor).
-FILTER_WINDOWS = (5, 7, 9, 11, 15, 21, 25, 31, 41, 51, 61, 81)
+# Polynomial orders and windows (samples) the NR + filter baseline is tuned over, per (family, sensor).
+FILTER_ORDERS = (2, 3)
+FILTER_WINDOWS = (5, 7, 9, 11, 15, 21, 25, 31, 41, 51, 61, 81, 101, 121)
 SUITE_COLUMNS = ("estimator", "family", "sensor", "channel", "rmse", "rmse_after_warmup", "max_error")
 
 
@@ -86,13 +87,16 @@ def predictions(
     }
 
 
-def tuned_filter(model: ForwardKinematicsModel, suite: SuiteSpec, family: str, sensor: str) -> FilteredNewtonFK:
-    """NR + causal Savitzky-Golay (order 2) with the window of FILTER_WINDOWS that is best on the family's
-    validation trajectories, as `sensor` reads them."""
+def tuned_filter(
+    model: ForwardKinematicsModel, suite: SuiteSpec, family: str, sensor: str, protocol: EvalSpec
+) -> FilteredNewtonFK:
+    """NR + causal Savitzky-Golay with the order and window (FILTER_ORDERS × FILTER_WINDOWS) that are best on
+    the family's validation trajectories as `sensor` reads them, after the rates' warm-up of `protocol`."""
     inputs, truth = family_set(model.platform, suite, family, validation=True)
     lengths = channels.split(measured(suite, family, sensor, inputs, validation=True))[0]
     newton = NewtonFK(model.platform, initial_pose=truth[:, 0, channels.POSE])
-    return FilteredNewtonFK.tuned(newton, suite.dt, lengths, truth, FILTER_WINDOWS)
+    skip = protocol.first_step(channels.RATE.start, suite.dt)
+    return FilteredNewtonFK.tuned(newton, suite.dt, lengths, truth, FILTER_WINDOWS, FILTER_ORDERS, skip)
 
 
 def score_suite(model: ForwardKinematicsModel, suite: SuiteSpec, protocol: EvalSpec) -> pd.DataFrame:
@@ -102,7 +106,7 @@ def score_suite(model: ForwardKinematicsModel, suite: SuiteSpec, protocol: EvalS
     for family in suite.families:
         inputs, truth = family_set(model.platform, suite, family)
         for sensor in suite.sensors:
-            filtered = tuned_filter(model, suite, family, sensor)
+            filtered = tuned_filter(model, suite, family, sensor, protocol)
             measurement = measured(suite, family, sensor, inputs)
             for estimator, prediction in predictions(model, measurement, truth, filtered).items():
                 table = accuracy_table(truth, prediction, suite.dt, protocol)

@@ -236,17 +236,27 @@ class FilteredNewtonFK:
 
     @classmethod
     def tuned(
-        cls, newton: NewtonFK, dt: float, lengths: np.ndarray, truth: np.ndarray, windows: Sequence[int], order: int = 2
+        cls,
+        newton: NewtonFK,
+        dt: float,
+        lengths: np.ndarray,
+        truth: np.ndarray,
+        windows: Sequence[int],
+        orders: Sequence[int] = (2,),
+        skip: int = 0,
     ) -> FilteredNewtonFK:
-        """The filter whose window, among `windows`, gives the lowest acceleration RMSE against `truth`
-        (N, T, 18) on validation `lengths` (N, T, 6)."""
+        """The filter whose (order, window), among `orders` × `windows` (window > order), gives the lowest
+        acceleration RMSE against `truth` (N, T, 18) on validation `lengths` (N, T, 6), leaving out the
+        first `skip` steps (the rates' warm-up, say)."""
         pose = newton.poses(lengths)
-        accel = truth[..., channels.ACCELERATION]
+        accel = truth[:, skip:, channels.ACCELERATION]
 
-        def error(window: int) -> float:
-            return float(np.mean((causal_savgol(pose, dt, window, order)[1] - accel) ** 2))
+        def error(choice: tuple[int, int]) -> float:
+            order, window = choice
+            return float(np.mean((causal_savgol(pose, dt, window, order)[1][:, skip:] - accel) ** 2))
 
-        return cls(newton, dt, min(windows, key=error), order)
+        order, window = min(((o, w) for o in orders for w in windows if w > o), key=error)
+        return cls(newton, dt, window, order)
 
 
 @dataclass

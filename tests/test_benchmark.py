@@ -41,7 +41,7 @@ def test_the_filter_benchmark_sets_a_tuned_filter_far_below_differencing():
     run = RunSpec.from_config(compose(["data.n_steps=300"]))
     rows = {row.measurement: row for row in filter_rows(run, [10.0], n=3)}
     differenced = rows["NR + backward differences, 10 µm"].value
-    filtered = rows["NR + causal Savitzky-Golay (order 2), 10 µm"]
+    filtered = rows["NR + causal Savitzky-Golay, 10 µm"]
     assert filtered.value < differenced / 10
     assert "window" in filtered.reference
     assert 1 < rows["NR position error, 10 µm encoder"].value < 20  # µm: NR on 10 µm counts
