@@ -293,7 +293,14 @@ def test_unknown_data_key_is_rejected():
         DataSpec.from_config({"n_traj": 10})
 
 
-def test_stewart_data_cli_generates_reports_and_exports(tmp_path):
+@pytest.mark.parametrize(
+    ("overrides", "counts"),
+    [
+        (["data.n_trajectories=20", "seed=3"], "trajectories: 20 × 50 steps (train 14, val 3, test 3)"),
+        (["trajectory=mixture", "data.n_steps=200"], "trajectories: 12 × 200 steps"),  # any family
+    ],
+)
+def test_stewart_data_cli_generates_reports_and_exports(tmp_path, overrides, counts):
     out = tmp_path / "export"
     result = subprocess.run(
         [
@@ -301,8 +308,7 @@ def test_stewart_data_cli_generates_reports_and_exports(tmp_path):
             "-m",
             "stewart.generate",
             "data=smoke",
-            "data.n_trajectories=20",
-            "seed=3",
+            *overrides,
             f"data.cache_dir={tmp_path / 'cache'}",
             f"data.export_dir={out}",
             f"hydra.run.dir={tmp_path / 'hydra'}",
@@ -310,8 +316,9 @@ def test_stewart_data_cli_generates_reports_and_exports(tmp_path):
         capture_output=True,
         text=True,
         check=True,
+        timeout=300,
     )
-    assert "trajectories: 20 × 50 steps (train 14, val 3, test 3)" in result.stdout
+    assert counts in result.stdout
     assert "stroke-limit acceptance:" in result.stdout
     assert "steps/s" in result.stdout
     assert "roll_rate" in result.stdout
@@ -335,26 +342,3 @@ def test_every_family_makes_a_dataset_that_caches_streams_and_exports_alike(plat
     written = export(made, tmp_path / "export")
     with np.load(written[2]) as exported:
         assert exported["inputs"].shape == (len(test), 200, 18)
-
-
-def test_stewart_data_cli_makes_and_exports_the_mixture(tmp_path):
-    out = tmp_path / "export"
-    result = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "stewart.generate",
-            "trajectory=mixture",
-            "data=smoke",
-            "data.n_steps=200",
-            "data.cache_dir=null",
-            f"data.export_dir={out}",
-            f"hydra.run.dir={tmp_path / 'hydra'}",
-        ],
-        capture_output=True,
-        text=True,
-        check=True,
-        timeout=300,
-    )
-    assert "trajectories: 12 × 200 steps" in result.stdout
-    assert sorted(p.name for p in out.iterdir()) == ["test.npz", "train.npz", "val.npz"]
