@@ -12,6 +12,7 @@ Every estimator is causal: the estimate at step k uses samples 0 … k only.
 
 from __future__ import annotations
 
+import functools
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from typing import ClassVar
@@ -124,15 +125,23 @@ def causal_savgol(lengths: np.ndarray, dt: float, window: int, order: int) -> tu
         accel[..., k, :] = _fit(span, k + 1, order, 2, dt)
     if steps >= window:
         windows = np.lib.stride_tricks.sliding_window_view(lengths, window, axis=-2)  # (…, T - W + 1, 6, W)
-        rate[..., window - 1 :, :] = windows @ savgol_coeffs(window, order, 1, dt, pos=window - 1, use="dot")
-        accel[..., window - 1 :, :] = windows @ savgol_coeffs(window, order, 2, dt, pos=window - 1, use="dot")
+        rate[..., window - 1 :, :] = windows @ _newest(window, order, 1, dt)
+        accel[..., window - 1 :, :] = windows @ _newest(window, order, 2, dt)
     return rate, accel
 
 
 def _fit(span: np.ndarray, width: int, order: int, deriv: int, dt: float) -> np.ndarray:
     """Derivative `deriv` at the newest sample of a degree-`order` fit to `span` (…, width, 6)."""
-    coeffs = savgol_coeffs(width, min(order, width - 1), deriv, dt, pos=width - 1, use="dot")
-    return np.einsum("...tj,t->...j", span, coeffs)
+    return np.einsum("...tj,t->...j", span, _newest(width, min(order, width - 1), deriv, dt))
+
+
+@functools.cache
+def _newest(width: int, order: int, deriv: int, dt: float) -> np.ndarray:
+    """Savitzky-Golay weights of derivative `deriv` at the newest of `width` samples (cached: filters are
+    tuned over many windows, each with its start-up fits)."""
+    coeffs = savgol_coeffs(width, order, deriv, dt, pos=width - 1, use="dot")
+    coeffs.flags.writeable = False
+    return coeffs
 
 
 SENSORS = SensorSpec.registry  # name -> sensor model class: ideal, gaussian, encoder

@@ -198,6 +198,7 @@ def test_the_generalization_report_sets_every_model_beside_nr_on_every_family(tm
     tiny = [
         f"suite.families.{f}.trajectories=2" for f in ("sine", "multisine", "chirp", "point_to_point", "smooth_random")
     ]
+    tiny += ["~suite.sensors.encoder_1um", "~suite.sensors.encoder_100um"]  # the report reads the ideal sensor
     logger = LoggerSpec.from_config(compose(store).logger)
     for preset in ("paper", "best", "mixture"):  # smoke models standing in for the three presets
         train(compose(["experiment=smoke", f"preset={preset}", *store, f"data.cache_dir={tmp_path / 'cache'}"]))
