@@ -461,12 +461,12 @@ def suite_score(run: pd.Series, estimator: str, family: str, channel: str, senso
     return float(run.get(f"metrics.{metric_name(estimator, family, sensor, 'rmse', channel)}", math.nan))
 
 
-def pooled(run: pd.Series, estimator: str, family: str, quantity: str) -> float:
+def pooled(run: pd.Series, estimator: str, family: str, quantity: str, sensor: str = "ideal") -> float:
     """RMSE of a quantity over its channels: the root of their mean squared RMSE (equal sample counts)."""
     names, _ = QUANTITIES[quantity]
     if isinstance(names, str):
-        return suite_score(run, estimator, family, names)
-    return math.sqrt(np.mean([suite_score(run, estimator, family, c) ** 2 for c in names]))
+        return suite_score(run, estimator, family, names, sensor)
+    return math.sqrt(np.mean([suite_score(run, estimator, family, c, sensor) ** 2 for c in names]))
 
 
 def generalization_runs(run_ids: Sequence[str]) -> dict[str, pd.Series]:
@@ -493,12 +493,44 @@ def generalization_runs(run_ids: Sequence[str]) -> dict[str, pd.Series]:
 
 
 def estimator_columns(runs: dict[str, pd.Series]) -> dict[str, tuple[pd.Series, str]]:
-    """Column label -> (run, estimator): each learned model, then NR and the hybrid of the last model."""
+    """Column label -> (run, estimator): each learned model, then NR, NR + filter and the hybrid of the last model."""
     columns = {GENERALIZATION_PRESETS.get(preset, preset): (run, "model") for preset, run in runs.items()}
     last_preset, last = list(runs.items())[-1]
     columns["Newton-Raphson"] = (last, "newton_raphson")
+    columns["NR + filter"] = (last, "newton_raphson_filter")
     columns[f"hybrid ({GENERALIZATION_PRESETS.get(last_preset, last_preset)} + NR)"] = (last, "hybrid")
     return columns
+
+
+def sensor_tables(runs: dict[str, pd.Series], sensors: Sequence[str], family: str = "sine") -> dict[str, pd.DataFrame]:
+    """Per quantity: rows sensor model, columns estimator, pooled RMSE on one family, in table units."""
+    columns = estimator_columns(runs)
+    return {
+        quantity: pd.DataFrame(
+            {label: [pooled(run, est, family, quantity, s) for s in sensors] for label, (run, est) in columns.items()},
+            index=pd.Index(sensors, name="sensor"),
+        )
+        for quantity in QUANTITIES
+    }
+
+
+def plot_against_resolution(runs: dict[str, pd.Series], suite: SuiteSpec, path: Path, family: str = "sine") -> None:
+    """Velocity and acceleration RMSE on `family` against encoder resolution, one line per estimator."""
+    encoders = sorted(
+        ((key, s.resolution_um) for key, s in suite.sensors.items() if hasattr(s, "resolution_um")), key=lambda e: e[1]
+    )
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.5))
+    for ax, quantity in zip(axes, ("velocity", "acceleration"), strict=True):
+        for label, (run, estimator) in estimator_columns(runs).items():
+            values = [pooled(run, estimator, family, quantity, key) for key, _ in encoders]
+            ax.plot([r for _, r in encoders], values, marker="o", label=label)
+        ax.set(xscale="log", yscale="log", xlabel="encoder resolution (µm)", title=f"{quantity} RMSE, {family}")
+        ax.set_ylabel(f"RMSE ({QUANTITIES[quantity][1]})")
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0].legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100, **_PNG)
+    plt.close(fig)
 
 
 def headline_tables(runs: dict[str, pd.Series], families: Sequence[str]) -> dict[str, pd.DataFrame]:
@@ -600,6 +632,23 @@ def build_generalization_report(out: Path, logger: LoggerSpec, run_ids: Sequence
         sections.append(
             "## Trajectory 0 of each family\n\nx and its acceleration, truth and each learned estimate.\n\n"
             "![traces](generalization_traces.png)\n"
+        )
+        sensors = list(suite.sensors)
+        by_sensor = sensor_tables(runs, sensors)
+        pd.concat(by_sensor, names=["quantity"]).reset_index().to_csv(
+            staging / "generalization_sensors.csv", index=False
+        )
+        plot_against_resolution(runs, suite, staging / "generalization_resolution.png")
+        sections.append(
+            "## Sensors: the sine family read through each sensor model\n\nThe networks see the sensor's"
+            " channels (an encoder's rates from its own causal filter); NR tracks the measured lengths, with"
+            " exact pose rates from the measured leg rates; NR + filter puts a causal Savitzky-Golay filter,"
+            " tuned on validation trajectories, on NR's poses.\n\n"
+            + "\n".join(
+                f"### {quantity} RMSE ({unit})\n\n" + markdown(_formatted(by_sensor[quantity]))
+                for quantity, (_, unit) in QUANTITIES.items()
+            )
+            + "\n![RMSE against resolution](generalization_resolution.png)\n"
         )
         write_markdown(
             staging / "generalization.md",

@@ -218,7 +218,12 @@ def test_the_generalization_report_sets_every_model_beside_nr_on_every_family(tm
         assert needle in text
     for heading in ("position RMSE (m)", "attitude RMSE (deg)", "velocity RMSE (m/s)", "acceleration RMSE (m/s²)"):
         assert f"## {heading}" in text
-    assert "| family | paper LSTM | best MLP | mixture MLP | Newton-Raphson | hybrid (mixture MLP + NR) |" in text
+    columns = "| paper LSTM | best MLP | mixture MLP | Newton-Raphson | NR + filter | hybrid (mixture MLP + NR) |"
+    assert f"| family {columns}" in text
+    assert "## Sensors: the sine family read through each sensor model" in text
+    assert f"| sensor {columns}" in text
+    assert "| encoder_10um |" in text
+    assert (tmp_path / "out" / "generalization_resolution.png").is_file()
     ratios = pd.read_csv(tmp_path / "out" / "generalization_ratios.csv")
     mixture = mlflow.search_runs(experiment_names=["stewart"], filter_string="tags.experiment_preset = 'mixture'")
     chirp_x = ratios[(ratios.preset == "mixture") & (ratios.family == "chirp")].iloc[0]
