@@ -456,17 +456,21 @@ QUANTITIES = {
 }
 
 
-def suite_score(run: pd.Series, estimator: str, family: str, channel: str, sensor: str = "ideal") -> float:
-    """One logged suite RMSE of `run` (NaN if it has none)."""
-    return float(run.get(f"metrics.{metric_name(estimator, family, sensor, 'rmse', channel)}", math.nan))
+def suite_score(
+    run: pd.Series, estimator: str, family: str, channel: str, sensor: str = "ideal", metric: str = "rmse"
+) -> float:
+    """One logged suite score of `run`, RMSE over all steps by default (NaN if it has none)."""
+    return float(run.get(f"metrics.{metric_name(estimator, family, sensor, metric, channel)}", math.nan))
 
 
-def pooled(run: pd.Series, estimator: str, family: str, quantity: str, sensor: str = "ideal") -> float:
+def pooled(
+    run: pd.Series, estimator: str, family: str, quantity: str, sensor: str = "ideal", metric: str = "rmse"
+) -> float:
     """RMSE of a quantity over its channels: the root of their mean squared RMSE (equal sample counts)."""
     names, _ = QUANTITIES[quantity]
     if isinstance(names, str):
-        return suite_score(run, estimator, family, names, sensor)
-    return math.sqrt(np.mean([suite_score(run, estimator, family, c, sensor) ** 2 for c in names]))
+        return suite_score(run, estimator, family, names, sensor, metric)
+    return math.sqrt(np.mean([suite_score(run, estimator, family, c, sensor, metric) ** 2 for c in names]))
 
 
 def generalization_runs(run_ids: Sequence[str]) -> dict[str, pd.Series]:
@@ -503,11 +507,15 @@ def estimator_columns(runs: dict[str, pd.Series]) -> dict[str, tuple[pd.Series, 
 
 
 def sensor_tables(runs: dict[str, pd.Series], sensors: Sequence[str], family: str = "sine") -> dict[str, pd.DataFrame]:
-    """Per quantity: rows sensor model, columns estimator, pooled RMSE on one family, in table units."""
+    """Per quantity: rows sensor model, columns estimator, pooled RMSE after the warm-up on one family, in table
+    units: a causal filter's start-up, like the LSTM's, is left out."""
     columns = estimator_columns(runs)
     return {
         quantity: pd.DataFrame(
-            {label: [pooled(run, est, family, quantity, s) for s in sensors] for label, (run, est) in columns.items()},
+            {
+                label: [pooled(run, est, family, quantity, s, "rmse_after_warmup") for s in sensors]
+                for label, (run, est) in columns.items()
+            },
             index=pd.Index(sensors, name="sensor"),
         )
         for quantity in QUANTITIES
@@ -515,16 +523,18 @@ def sensor_tables(runs: dict[str, pd.Series], sensors: Sequence[str], family: st
 
 
 def plot_against_resolution(runs: dict[str, pd.Series], suite: SuiteSpec, path: Path, family: str = "sine") -> None:
-    """Velocity and acceleration RMSE on `family` against encoder resolution, one line per estimator."""
+    """Velocity and acceleration RMSE after the warm-up on `family` against encoder resolution, one line an
+    estimator."""
     encoders = sorted(
         ((key, s.resolution_um) for key, s in suite.sensors.items() if hasattr(s, "resolution_um")), key=lambda e: e[1]
     )
     fig, axes = plt.subplots(1, 2, figsize=(12, 4.5))
     for ax, quantity in zip(axes, ("velocity", "acceleration"), strict=True):
         for label, (run, estimator) in estimator_columns(runs).items():
-            values = [pooled(run, estimator, family, quantity, key) for key, _ in encoders]
+            values = [pooled(run, estimator, family, quantity, key, "rmse_after_warmup") for key, _ in encoders]
             ax.plot([r for _, r in encoders], values, marker="o", label=label)
-        ax.set(xscale="log", yscale="log", xlabel="encoder resolution (µm)", title=f"{quantity} RMSE, {family}")
+        title = f"{quantity} RMSE after the warm-up, {family}"
+        ax.set(xscale="log", yscale="log", xlabel="encoder resolution (µm)", title=title)
         ax.set_ylabel(f"RMSE ({QUANTITIES[quantity][1]})")
         ax.grid(True, which="both", alpha=0.3)
     axes[0].legend(fontsize=8)
@@ -640,10 +650,11 @@ def build_generalization_report(out: Path, logger: LoggerSpec, run_ids: Sequence
         )
         plot_against_resolution(runs, suite, staging / "generalization_resolution.png")
         sections.append(
-            "## Sensors: the sine family read through each sensor model\n\nThe networks see the sensor's"
-            " channels (an encoder's rates from its own causal filter); NR tracks the measured lengths, with"
-            " exact pose rates from the measured leg rates; NR + filter puts a causal Savitzky-Golay filter,"
-            " tuned on validation trajectories, on NR's poses.\n\n"
+            "## Sensors: the sine family read through each sensor model\n\nRMSE after the warm-up (0.25 s pose,"
+            " 0.5 s rates), so the start-up of a causal filter is left out as the LSTM's is. The networks see the"
+            " sensor's channels (an encoder's rates from its own causal filter); NR tracks the measured lengths,"
+            " with exact pose rates from the measured leg rates; NR + filter puts a causal Savitzky-Golay filter,"
+            " tuned on validation trajectories, on NR's poses. The networks were trained on exact legs.\n\n"
             + "\n".join(
                 f"### {quantity} RMSE ({unit})\n\n" + markdown(_formatted(by_sensor[quantity]))
                 for quantity, (_, unit) in QUANTITIES.items()
