@@ -204,11 +204,8 @@ def filter_rows(run: RunSpec, resolutions_um: Sequence[float], n: int = 20) -> l
         )
         val_lengths = encoder.measure(channels.split(val_inputs), dt, np.random.default_rng(1))[0]
         lengths = encoder.measure(channels.split(inputs), dt, np.random.default_rng(2))[0]
-        start = NewtonFK(platform, initial_pose=val_truth[:, 0, channels.POSE])
-        tuned = FilteredNewtonFK.tuned(start, dt, val_lengths, val_truth, FILTER_WINDOWS, FILTER_ORDERS, warm)
-        pose, _, accel = replace(tuned, newton=NewtonFK(platform, initial_pose=truth[:, 0, channels.POSE])).track(
-            lengths
-        )
+        tuned = FilteredNewtonFK.tuned(platform, dt, val_lengths, val_truth, FILTER_WINDOWS, FILTER_ORDERS, warm)
+        pose, _, accel = tuned.track(lengths, truth[:, 0, channels.POSE])
         exact = truth[:, warm:, channels.ACCELERATION][..., channels.POSITION]  # ax, ay, az: one unit, m/s²
         differenced = backward_differences(pose, dt)[1][:, warm:, channels.POSITION]
         position = np.sqrt(np.mean((pose - truth[..., channels.POSE])[:, warm:, channels.POSITION] ** 2))

@@ -123,7 +123,8 @@ def samples(
     inputs, targets = np.empty((n, n_steps, N_CHANNELS)), np.empty((n, n_steps, N_CHANNELS))
     for rows, family, part in process.parts(params):
         if isinstance(family, SinesFamily):
-            mine = (np.empty((len(part), n_steps, N_CHANNELS)), np.empty((len(part), n_steps, N_CHANNELS)))
+            whole = isinstance(rows, slice)  # one family: the kernel writes the outputs in place
+            mine = (inputs, targets) if whole else tuple(np.empty((len(part), n_steps, N_CHANNELS)) for _ in range(2))
             run_rows(
                 jit.sample_kernel,
                 (part["amplitude"], part["omega"], part["phase"], *mine),
@@ -133,7 +134,8 @@ def samples(
                 platform.platform_joints,
                 min_rows=8,
             )
-            inputs[rows], targets[rows] = mine
+            if not whole:
+                inputs[rows], targets[rows] = mine
         else:
             pose = family.motion(platform.home_pose, part, time_grid(n_steps, dt))
             inputs[rows] = channels.join(*leg_rates(platform, *pose))

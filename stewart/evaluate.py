@@ -6,7 +6,7 @@ stewart-evaluate run=<mlflow run id or checkpoint path> [dataset=<export .npz>] 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 
 import hydra
@@ -78,11 +78,11 @@ def predictions(
     (those of the sensor's own estimator); NR with `filtered`'s causal filter on its poses instead; the hybrid."""
     learned = LearnedFK(model)
     legs = channels.split(inputs)
-    newton = NewtonFK(model.platform, initial_pose=truth[:, 0, channels.POSE])
+    start = truth[:, 0, channels.POSE]
     return {
         "model": model.predict_physical(inputs),
-        "newton_raphson": channels.join(*newton.track(*legs)),
-        "newton_raphson_filter": channels.join(*replace(filtered, newton=newton).track(legs[0])),
+        "newton_raphson": channels.join(*NewtonFK(model.platform, initial_pose=start).track(*legs)),
+        "newton_raphson_filter": channels.join(*filtered.track(legs[0], start)),
         "hybrid": channels.join(*HybridFK(learned).predict(*legs)),
     }
 
@@ -94,9 +94,8 @@ def tuned_filter(
     the family's validation trajectories as `sensor` reads them, after the rates' warm-up of `protocol`."""
     inputs, truth = family_set(model.platform, suite, family, validation=True)
     lengths = channels.split(measured(suite, family, sensor, inputs, validation=True))[0]
-    newton = NewtonFK(model.platform, initial_pose=truth[:, 0, channels.POSE])
     skip = protocol.first_step(channels.RATE.start, suite.dt)
-    return FilteredNewtonFK.tuned(newton, suite.dt, lengths, truth, FILTER_WINDOWS, FILTER_ORDERS, skip)
+    return FilteredNewtonFK.tuned(model.platform, suite.dt, lengths, truth, FILTER_WINDOWS, FILTER_ORDERS, skip)
 
 
 def score_suite(model: ForwardKinematicsModel, suite: SuiteSpec, protocol: EvalSpec) -> pd.DataFrame:

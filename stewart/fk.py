@@ -224,20 +224,21 @@ class FilteredNewtonFK:
     pose rate and acceleration from a causal Savitzky-Golay filter (degree `order`, last `window` samples
     at `dt` s) on NR's poses."""
 
-    newton: NewtonFK
+    platform: PlatformSpec
     dt: float
     window: int
     order: int = 2
 
-    def track(self, lengths: np.ndarray) -> Triple:
-        """Length sequences (N, T, 6) -> pose, rate, acceleration (N, T, 6) each, causally."""
-        pose = self.newton.poses(lengths)
+    def track(self, lengths: np.ndarray, initial_pose: np.ndarray) -> Triple:
+        """Length sequences (N, T, 6), NR's first step from `initial_pose` (N, 6) -> pose, rate, acceleration
+        (N, T, 6) each, causally."""
+        pose = NewtonFK(self.platform, initial_pose=initial_pose).poses(lengths)
         return (pose, *causal_savgol(pose, self.dt, self.window, self.order))
 
     @classmethod
     def tuned(
         cls,
-        newton: NewtonFK,
+        platform: PlatformSpec,
         dt: float,
         lengths: np.ndarray,
         truth: np.ndarray,
@@ -246,9 +247,9 @@ class FilteredNewtonFK:
         skip: int = 0,
     ) -> FilteredNewtonFK:
         """The filter whose (order, window), among `orders` × `windows` (window > order), gives the lowest
-        acceleration RMSE against `truth` (N, T, 18) on validation `lengths` (N, T, 6), leaving out the
-        first `skip` steps (the rates' warm-up, say)."""
-        pose = newton.poses(lengths)
+        acceleration RMSE against `truth` (N, T, 18) on validation `lengths` (N, T, 6), NR starting from the
+        true first poses, leaving out the first `skip` steps (the rates' warm-up, say)."""
+        pose = NewtonFK(platform, initial_pose=truth[:, 0, channels.POSE]).poses(lengths)
         accel = truth[:, skip:, channels.ACCELERATION]
 
         def error(choice: tuple[int, int]) -> float:
@@ -256,7 +257,7 @@ class FilteredNewtonFK:
             return float(np.mean((causal_savgol(pose, dt, window, order)[1][:, skip:] - accel) ** 2))
 
         order, window = min(((o, w) for o in orders for w in windows if w > o), key=error)
-        return cls(newton, dt, window, order)
+        return cls(platform, dt, window, order)
 
 
 @dataclass

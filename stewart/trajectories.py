@@ -224,6 +224,10 @@ class SinesFamily(SampledSpec):
     def unit_shape(self, duration: float) -> tuple[int, ...]:
         return (3, self.components, 6)
 
+    def check(self) -> None:
+        super().check()
+        check_integer("trajectory.components", self.components, 1)
+
     def motion(self, home: np.ndarray, params: Parameters, t: np.ndarray) -> Motion:
         n, steps = len(params), t.shape[0]
         pose, rate, accel = (np.empty((n, steps, 6)) for _ in range(3))
@@ -266,7 +270,6 @@ class SineSpec(SinesFamily):
 
     def check(self) -> None:
         super().check()
-        check_integer("trajectory.components", self.components, 1)
         _check_ranges(self, ("position_amplitude", "attitude_amplitude_deg"), 0.0)
         _check_ranges(self, ("frequency_hz", "phase_deg"))
         if self.frequency_hz[0] <= 0:
@@ -300,7 +303,6 @@ class SmoothRandomSpec(SinesFamily):
 
     def check(self) -> None:
         super().check()
-        check_integer("trajectory.components", self.components, 1)
         _check_ranges(self, ("position_rms", "attitude_rms_deg"), 0.0)
         _check_ranges(self, ("band_hz",))
         if self.band_hz[0] <= 0:

@@ -162,9 +162,9 @@ def test_nr_with_a_tuned_causal_filter_estimates_rates_from_encoder_lengths(plat
         return encoder.measure(channels.split(inputs), 0.02, np.random.default_rng(seed))[0], truth
 
     (val_lengths, val_truth), (lengths, truth) = encoder_set(0, 1), encoder_set(10, 2)
-    tuned = FilteredNewtonFK.tuned(NewtonFK(platform, val_truth[:, 0, :6]), 0.02, val_lengths, val_truth, (5, 15, 41))
+    tuned = FilteredNewtonFK.tuned(platform, 0.02, val_lengths, val_truth, (5, 15, 41))
     assert tuned.window == 15  # short windows pass the counts' noise, long ones lag
-    pose, _, accel = replace(tuned, newton=NewtonFK(platform, truth[:, 0, :6])).track(lengths)
+    pose, _, accel = tuned.track(lengths, truth[:, 0, :6])
     assert np.abs(pose - truth[..., :6]).max() < 1e-4  # NR on 10 µm counts: the pose to tens of µm
     differenced = backward_differences(pose, 0.02)[1]
     error, naive = (np.sqrt(np.mean((a[:, 25:] - truth[:, 25:, 12:]) ** 2)) for a in (accel, differenced))
