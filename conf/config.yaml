@@ -5,6 +5,7 @@ defaults:
   - platform: paper
   - trajectory: sine
   - data: paper
+  - sensor: ideal   # the paper's exact inputs; conf/sensor/ has noise and encoder models
   - model: lstm
   - loss: B
   - optim: adam

@@ -21,9 +21,10 @@ def lstm_step(
 ):  # fmt: skip
     """One step of a stacked LSTM (torch gate order i, f, g, o) and its linear head, in physical units.
 
-    x (18,) physical input; w_ih (L, 4H, W), w_hh (L, 4H, H), bias (L, 4H) = b_ih + b_hh, widths (L,)
-    the input width of each layer; head (18, H), (18,); skip (18, 18), (18,) the linear input-to-output
-    path (zeros without one); h, c (L, H) state, updated in place; gates (4H,), xn (18,) scratch;
+    x (C,) the physical input channels the network reads; w_ih (L, 4H, W), w_hh (L, 4H, H), bias (L, 4H) =
+    b_ih + b_hh, widths (L,) the input width of each layer; head (18, H), (18,); skip (18, C), (18,) the
+    linear input-to-output path (zeros without one); h, c (L, H) state, updated in place; gates (4H,),
+    xn (C,) scratch;
     y (18,) physical output.
     """
     _normalise(x, in_scale, in_shift, xn)
@@ -59,7 +60,7 @@ def mlp_step(
     """One step of a tanh (or, with `silu`, SiLU) MLP and its linear head, in physical units.
 
     weights (L, H, W), biases (L, H), widths (L,) input width of each layer; skip as in
-    :func:`lstm_step`; a (max(H, 18),), b (H,), xn (18,) scratch.
+    :func:`lstm_step`; a (max(H, C),), b (H,), xn (C,) scratch.
     """
     _normalise(x, in_scale, in_shift, xn)
     n_layers, hidden = biases.shape

@@ -186,9 +186,11 @@ def data_rows(overrides: Sequence[str]) -> list[Row]:
 
 
 def filter_rows(run: RunSpec, resolutions_um: Sequence[float], n: int = 20) -> list[Row]:
-    """NR on encoder lengths of `n` trajectories of the run's process: position error, and linear acceleration
-    RMSE (after the rates' warm-up) with backward differences and with a causal Savitzky-Golay filter tuned on
-    `n` other trajectories."""
+    """NR on the lengths of `n` trajectories of the run's process read by its encoder (``sensor=encoder``) at each
+    resolution: position error, and linear acceleration RMSE (after the rates' warm-up) with backward
+    differences and with a causal Savitzky-Golay filter tuned on `n` other trajectories."""
+    if not isinstance(run.sensor, EncoderSpec):
+        raise ValueError(f"sensor: the filter benchmark reads lengths with an encoder, got {run.sensor.name!r}")
     platform, dt, steps = run.platform, run.data.dt, run.data.n_steps
 
     def trajectories(first: int) -> tuple[np.ndarray, np.ndarray]:
@@ -199,9 +201,7 @@ def filter_rows(run: RunSpec, resolutions_um: Sequence[float], n: int = 20) -> l
     warm = run.eval.first_step(channels.RATE.start, dt)
     rows = []
     for resolution in resolutions_um:
-        encoder = EncoderSpec(
-            name="encoder", resolution_um=resolution, noise_um=0.5, rates="backward", window=3, order=2
-        )
+        encoder = replace(run.sensor, resolution_um=resolution)
         val_lengths = encoder.measure(channels.split(val_inputs), dt, np.random.default_rng(1))[0]
         lengths = encoder.measure(channels.split(inputs), dt, np.random.default_rng(2))[0]
         tuned = FilteredNewtonFK.tuned(platform, dt, val_lengths, val_truth, FILTER_WINDOWS, FILTER_ORDERS, warm)
@@ -419,7 +419,8 @@ def main(argv: Sequence[str] | None = None) -> None:
         table = markdown_table(kinematics_rows(run, args.steps, args.batch, args.repeats))
         title, packages = "Kinematics benchmark", ("numpy", "numba")
     elif args.suite == "filters":
-        table = markdown_table(filter_rows(RunSpec.from_config(compose(args.overrides)), args.resolutions))
+        run = RunSpec.from_config(compose(["sensor=encoder", *args.overrides]))
+        table = markdown_table(filter_rows(run, args.resolutions))
         title, packages = "NR and causal filters on encoder lengths", ("numpy", "numba", "scipy")
     elif args.suite == "data":
         table = markdown_table(data_rows(args.overrides or ["data=paper_100k"]))

@@ -31,6 +31,11 @@ ACCELERATION = slice(12, 18)
 POSITION = slice(0, 3)
 ATTITUDE = slice(3, 6)
 
+# What a model reads of the 18 leg channels (`data.inputs`): the paper's lengths, rates and accelerations,
+# or the lengths alone (a recurrent model then infers the rates from the sequence).
+INPUT_SETS: dict[str, slice] = {"lengths_rates_accels": slice(0, N_CHANNELS), "lengths": POSE}
+INPUT_WIDTHS: dict[str, int] = {name: len(range(N_CHANNELS)[served]) for name, served in INPUT_SETS.items()}
+
 # The target groups of eq. 3-8's loss and of the MSE tables, by name.
 TARGET_GROUPS: dict[str, slice] = {"pose": POSE, "velocity": RATE, "acceleration": ACCELERATION}
 # Target channels whose unit is angular (rad, rad/s, rad/s²).

@@ -2,7 +2,10 @@
 
 A dataset is N trajectories of `n_steps` steps. Its inputs are the 18 channels of
 leg lengths, rates and accelerations, its targets the 18 channels of pose, pose
-rate and pose acceleration (:mod:`stewart.channels`). It is split by trajectory, normalised per channel
+rate and pose acceleration (:mod:`stewart.channels`). A sensor model
+(:mod:`stewart.sensors`) reads the exact legs as they are served: noise drawn
+afresh each training epoch, fixed on validation and test; a model is served the
+channels `data.inputs` names. It is split by trajectory, normalised per channel
 to [-1, 1] on the training split (eq. 3-7), and cached on disk. With
 ``storage: stream`` only the trajectory parameters are kept and samples are
 generated batch by batch, so 1e8 steps never sit in memory.
@@ -27,12 +30,13 @@ import torch
 from torch.utils.data import BatchSampler, DataLoader, RandomSampler, SequentialSampler
 
 from stewart import _data_jit as jit
-from stewart import channels
+from stewart import channels, sensors
 from stewart._parallel import run_rows
-from stewart.channels import INPUT_NAMES, N_CHANNELS, TARGET_NAMES
+from stewart.channels import INPUT_NAMES, INPUT_SETS, N_CHANNELS, TARGET_NAMES
 from stewart.config import Spec, check_choice, check_integer, check_number
 from stewart.datastore import Chunked, CorruptFileError, read_npz, write_npz
 from stewart.kinematics import PlatformSpec, leg_rates
+from stewart.sensors import SensorSpec
 from stewart.trajectories import GENERATOR_VERSION, Parameters, SinesFamily, TrajectorySpec, draw, time_grid
 
 log = logging.getLogger(__name__)
@@ -41,8 +45,11 @@ SPLITS = ("train", "val", "test")
 STORAGES = ("memory", "stream")
 # Bump when the layout of samples or of the cache file changes (with GENERATOR_VERSION, part of the cache key).
 FORMAT_VERSION = 2
-# spawn_key namespace of the split permutation (trajectories use 0, the mixture's choice 2).
+# spawn_key namespace of the split permutation (trajectories use 0, the mixture's choice 2, a suite's sensors 3).
 _SPLIT_STREAM = 1
+# spawn_key namespace of the sensor noise of a run's trajectories: (_NOISE_STREAM, trajectory, 0) fixed,
+# (_NOISE_STREAM, trajectory, 1 + epoch) in training.
+_NOISE_STREAM = 4
 # Cache members of the trajectory parameters: param.<name>.
 _PARAMETER = "param."
 
@@ -52,7 +59,8 @@ class DataSpec(Spec):
     """How much data, how it is sampled, split and served (`data` config group, conf/data/).
 
     dt in s; `split` the train/val/test fractions by trajectory; `window` None
-    for whole trajectories; `cache_dir` and `export_dir` None for none.
+    for whole trajectories; `inputs` the channels a model reads (channels.INPUT_SETS);
+    `cache_dir` and `export_dir` None for none.
     """
 
     group: ClassVar[str] = "data"
@@ -63,6 +71,7 @@ class DataSpec(Spec):
     split: tuple[float, float, float]
     batch_size: int
     window: int | None
+    inputs: str
     storage: str
     chunk_trajectories: int
     num_workers: int
@@ -80,6 +89,7 @@ class DataSpec(Spec):
             if self.storage != "memory":
                 raise ValueError("data.window needs data.storage=memory: windows are cut from materialised samples")
         check_number("data.dt", self.dt, 0.0, strict=True)
+        check_choice("data.inputs", self.inputs, tuple(INPUT_SETS))
         check_choice("data.storage", self.storage, STORAGES)
         fractions = np.asarray(self.split, dtype=float)
         if fractions.shape != (3,) or not np.isfinite(fractions).all() or (fractions < 0).any():
@@ -199,6 +209,7 @@ class Dataset:
     platform: PlatformSpec
     process: TrajectorySpec
     spec: DataSpec
+    seed: int
     parameters: Parameters  # trajectory i at row i
     candidates: np.ndarray  # (N,) candidates drawn for each trajectory
     splits: dict[str, np.ndarray]  # trajectory indices
@@ -213,8 +224,9 @@ class Dataset:
 
     @property
     def input_normaliser(self) -> Normaliser:
-        """Fitted on the training split's inputs."""
-        return Normaliser(self.ranges["train"][0, :N_CHANNELS], self.ranges["train"][1, :N_CHANNELS])
+        """Fitted on the training split's exact inputs, the channels a model reads (``data.inputs``)."""
+        served = INPUT_SETS[self.spec.inputs]
+        return Normaliser(self.ranges["train"][0, served], self.ranges["train"][1, served])
 
     @property
     def target_normaliser(self) -> Normaliser:
@@ -226,6 +238,17 @@ class Dataset:
         if self.inputs is not None and self.targets is not None:
             return self.inputs[indices], self.targets[indices]
         return samples(self.platform, self.process, self.parameters.take(indices), self.spec.n_steps, self.spec.dt)
+
+    def read(self, indices: np.ndarray, sensor: SensorSpec, epoch: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Inputs of trajectories `indices` as `sensor` measures them, and their exact targets, (n, T, 18) each.
+
+        Trajectory i's noise comes from (seed, i) and, in training, the `epoch`: fresh every epoch, whatever
+        the batches; with `epoch` None (validation, test) it is the same on every call.
+        """
+        inputs, targets = self.fetch(indices)
+        draw = 0 if epoch is None else 1 + epoch
+        streams = [np.random.SeedSequence(self.seed, spawn_key=(_NOISE_STREAM, int(i), draw)) for i in indices]
+        return sensors.read(sensor, inputs, self.spec.dt, streams), targets
 
     def chunks(self, indices: np.ndarray) -> Iterator[tuple[np.ndarray, np.ndarray]]:
         """:meth:`fetch` in chunks of ``spec.chunk_trajectories``, in the order of `indices`."""
@@ -268,7 +291,7 @@ def build_dataset(
     path = cache_path(spec.cache_dir, key) if spec.cache_dir is not None else None
     if path is not None and path.exists():
         try:
-            return _load(path, key, platform, process, spec)
+            return _load(path, key, platform, process, spec, seed)
         except CorruptFileError as error:
             log.warning("data cache %s is unusable (%s); regenerating it", path, error)
     dataset = _generate(platform, process, spec, seed, progress)
@@ -315,7 +338,7 @@ def _generate(
             progress(len(rows))
     ranges = {name: np.stack([low[k], high[k]]) for k, name in enumerate(SPLITS)}
     parameters = Parameters.concatenate(drawn_parts)
-    return Dataset(platform, process, spec, parameters, candidates, splits, ranges, inputs, targets)
+    return Dataset(platform, process, spec, seed, parameters, candidates, splits, ranges, inputs, targets)
 
 
 def _trajectory_ranges(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -338,7 +361,7 @@ def _save(path: Path, key: Mapping[str, Any], dataset: Dataset) -> None:
 
 
 def _load(
-    path: Path, key: Mapping[str, Any], platform: PlatformSpec, process: TrajectorySpec, spec: DataSpec
+    path: Path, key: Mapping[str, Any], platform: PlatformSpec, process: TrajectorySpec, spec: DataSpec, seed: int
 ) -> Dataset:
     arrays, meta = read_npz(path)
     if meta.get("key") != json.loads(json.dumps(key)):
@@ -351,6 +374,7 @@ def _load(
             platform,
             process,
             spec,
+            seed,
             Parameters(parameters),
             arrays["candidates"],
             {name: arrays[f"split_{name}"] for name in SPLITS},
@@ -396,49 +420,87 @@ def export(dataset: Dataset, directory: str | Path) -> list[Path]:
     return written
 
 
-class SplitBatches(torch.utils.data.Dataset):
-    """One split served as normalised float32 batches: item [positions] -> (inputs, targets), each (B, T, 18).
+Batch = tuple[int | None, list[int]]  # (training epoch, or None for fixed noise; positions within the split)
 
-    Indexed by a list of positions within the split (a BatchSampler drives it), so a
+
+class EpochBatches(BatchSampler):
+    """Batches of positions, each tagged with the epoch whose sensor noise it reads: the training epoch
+    Lightning passes to ``set_epoch`` with `augment` (noise fresh every epoch), None without (fixed)."""
+
+    def __init__(self, sampler: torch.utils.data.Sampler[int], batch_size: int, augment: bool) -> None:
+        super().__init__(sampler, batch_size, drop_last=False)
+        self.augment = augment
+        self.epoch = 0
+
+    def set_epoch(self, epoch: int) -> None:
+        self.epoch = epoch
+
+    def __iter__(self) -> Iterator[Batch]:  # type: ignore[override]
+        epoch = self.epoch if self.augment else None
+        for batch in super().__iter__():
+            yield epoch, batch
+
+
+class SplitBatches(torch.utils.data.Dataset):
+    """One split served as normalised float32 batches: item (epoch, [positions]) -> (inputs, targets),
+    (B, T, C) and (B, T, 18), the inputs as `sensor` reads them and only the channels a model reads.
+
+    Indexed by a list of positions within the split (an :class:`EpochBatches` drives it), so a
     streamed dataset generates a whole batch in one call.
     """
 
-    def __init__(self, dataset: Dataset, split: str) -> None:
-        self.dataset = dataset
+    def __init__(self, dataset: Dataset, split: str, sensor: SensorSpec) -> None:
+        self.dataset, self.sensor = dataset, sensor
         self.indices = dataset.splits[split]
+        self.served = INPUT_SETS[dataset.spec.inputs]
         self.input_normaliser = dataset.input_normaliser
         self.target_normaliser = dataset.target_normaliser
 
     def __len__(self) -> int:
         return len(self.indices)
 
-    def __getitem__(self, positions: list[int]) -> tuple[torch.Tensor, torch.Tensor]:
-        inputs, targets = self.dataset.fetch(self.indices[np.asarray(positions)])
+    def __getitem__(self, batch: Batch) -> tuple[torch.Tensor, torch.Tensor]:
+        epoch, positions = batch
+        inputs, targets = self.dataset.read(self.indices[np.asarray(positions)], self.sensor, epoch)
         return (
-            torch.from_numpy(self.input_normaliser.transform(inputs).astype(np.float32)),
+            torch.from_numpy(self.input_normaliser.transform(inputs[..., self.served]).astype(np.float32)),
             torch.from_numpy(self.target_normaliser.transform(targets).astype(np.float32)),
         )
 
 
 class SplitWindows(torch.utils.data.Dataset):
-    """The training split cut into consecutive windows of `window` steps: item [positions] -> (B, window, 18) each.
+    """The training split cut into consecutive windows of `window` steps: item (epoch, [positions]) ->
+    (B, window, C) and (B, window, 18), read through `sensor` as whole trajectories (a causal rate estimate
+    needs the history before a window), the noise of the batch's epoch.
 
     Position w is window w mod (T // window) of trajectory w // (T // window), so
     one epoch of a random order visits every step once (but a last partial window).
-    The split is normalised to float32 once, up front.
+    The split is normalised to float32 once an epoch (once, for an exact sensor).
     """
 
-    def __init__(self, dataset: Dataset, split: str, window: int) -> None:
-        inputs, targets = dataset.fetch(dataset.splits[split])
-        self.inputs = torch.from_numpy(dataset.input_normaliser.transform(inputs).astype(np.float32))
+    def __init__(self, dataset: Dataset, split: str, window: int, sensor: SensorSpec) -> None:
+        self.dataset, self.sensor, self.window = dataset, sensor, window
+        self.indices = dataset.splits[split]
+        self.served = INPUT_SETS[dataset.spec.inputs]
+        self.per_trajectory = dataset.spec.n_steps // window
+        _, targets = dataset.fetch(self.indices)
         self.targets = torch.from_numpy(dataset.target_normaliser.transform(targets).astype(np.float32))
-        self.window = window
-        self.per_trajectory = inputs.shape[1] // window
+        self.inputs: torch.Tensor | None = None
+        self.read_epoch: int | None = None
+
+    def _read(self, epoch: int | None) -> torch.Tensor:
+        inputs, _ = self.dataset.read(self.indices, self.sensor, epoch)
+        self.read_epoch = epoch
+        normalised = self.dataset.input_normaliser.transform(inputs[..., self.served])
+        return torch.from_numpy(normalised.astype(np.float32))
 
     def __len__(self) -> int:
-        return len(self.inputs) * self.per_trajectory
+        return len(self.indices) * self.per_trajectory
 
-    def __getitem__(self, positions: list[int]) -> tuple[torch.Tensor, torch.Tensor]:
+    def __getitem__(self, batch: Batch) -> tuple[torch.Tensor, torch.Tensor]:
+        epoch, positions = batch
+        if self.inputs is None or (epoch != self.read_epoch and not self.sensor.exact):
+            self.inputs = self._read(epoch)
         position = torch.as_tensor(positions)
         trajectory, slot = position // self.per_trajectory, position % self.per_trajectory
         steps = (slot * self.window)[:, None] + torch.arange(self.window)
@@ -446,18 +508,20 @@ class SplitWindows(torch.utils.data.Dataset):
 
 
 class TrajectoryDataModule(L.LightningDataModule):
-    """Train/val/test loaders of normalised float32 (B, T, 18) batches.
+    """Train/val/test loaders of normalised float32 batches, inputs (B, T, C) as `sensor` reads them.
 
     Training batches shuffle trajectories (or, with ``data.window``, windows)
-    every epoch from a generator seeded with `seed`; time order inside a
-    trajectory or a window is never touched. Validation and test batches are
-    always whole trajectories, in order; with windows, each holds about as many
-    steps as a training batch.
+    every epoch from a generator seeded with `seed`, with sensor noise drawn afresh
+    each epoch; time order inside a trajectory or a window is never touched.
+    Validation and test batches are always whole trajectories, in order, with
+    fixed noise; with windows, each holds about as many steps as a training batch.
     """
 
-    def __init__(self, platform: PlatformSpec, process: TrajectorySpec, spec: DataSpec, seed: int) -> None:
+    def __init__(
+        self, platform: PlatformSpec, process: TrajectorySpec, spec: DataSpec, sensor: SensorSpec, seed: int
+    ) -> None:
         super().__init__()
-        self.platform, self.process, self.spec, self.seed = platform, process, spec, seed
+        self.platform, self.process, self.spec, self.sensor, self.seed = platform, process, spec, sensor, seed
 
     @cached_property
     def dataset(self) -> Dataset:
@@ -469,7 +533,11 @@ class TrajectoryDataModule(L.LightningDataModule):
 
     def _loader(self, split: str, shuffle: bool) -> DataLoader:
         window = self.spec.window
-        batches = SplitWindows(self.dataset, split, window) if shuffle and window else SplitBatches(self.dataset, split)
+        batches = (
+            SplitWindows(self.dataset, split, window, self.sensor)
+            if shuffle and window
+            else SplitBatches(self.dataset, split, self.sensor)
+        )
         order = (
             RandomSampler(batches, generator=torch.Generator().manual_seed(self.seed))
             if shuffle
@@ -480,7 +548,7 @@ class TrajectoryDataModule(L.LightningDataModule):
             size = max(1, size * window // self.spec.n_steps)
         return DataLoader(
             batches,
-            sampler=BatchSampler(order, size, drop_last=False),
+            sampler=EpochBatches(order, size, augment=shuffle),
             batch_size=None,
             num_workers=self.spec.num_workers,
             persistent_workers=self.spec.num_workers > 0,

@@ -24,6 +24,7 @@ from stewart.fk import FilteredNewtonFK, HybridFK, LearnedFK, NewtonFK
 from stewart.metrics import EvalSpec, accuracy_table, flat_metrics, group_mse
 from stewart.model import ForwardKinematicsModel, is_checkpoint, load_model
 from stewart.paper import TABLE_7_9
+from stewart.sensors import SensorSpec
 from stewart.settings import EvaluateSpec, RunSpec
 from stewart.suite import SuiteSpec, family_set, measured
 from stewart.tracking import stored_config
@@ -56,9 +57,11 @@ def evaluate_arrays(
     return Evaluation(targets, prediction, table, group_mse(targets, prediction), figure, model.spec.name.upper())
 
 
-def evaluate_split(model: ForwardKinematicsModel, dataset: Dataset, split: str, spec: EvalSpec) -> Evaluation:
-    """:func:`evaluate_arrays` on one split of a dataset."""
-    inputs, targets = dataset.fetch(dataset.splits[split])
+def evaluate_split(
+    model: ForwardKinematicsModel, dataset: Dataset, split: str, spec: EvalSpec, sensor: SensorSpec
+) -> Evaluation:
+    """:func:`evaluate_arrays` on one split of a dataset, its inputs read through `sensor` with fixed noise."""
+    inputs, targets = dataset.read(dataset.splits[split], sensor)
     return evaluate_arrays(model, inputs, targets, dataset.spec.dt, spec)
 
 
@@ -75,7 +78,8 @@ def predictions(
 ) -> dict[str, np.ndarray]:
     """Each estimator's (N, T, 18) prediction from leg inputs (N, T, 18) as a sensor measured them: the network;
     NR tracking the measured lengths from the true first pose with exact pose rates from the measured leg rates
-    (those of the sensor's own estimator); NR with `filtered`'s causal filter on its poses instead; the hybrid."""
+    (those of the sensor's own estimator); NR with `filtered`'s causal filter on its poses instead; the hybrid,
+    given what the network reads."""
     learned = LearnedFK(model)
     legs = channels.split(inputs)
     start = truth[:, 0, channels.POSE]
@@ -83,7 +87,7 @@ def predictions(
         "model": model.predict_physical(inputs),
         "newton_raphson": channels.join(*NewtonFK(model.platform, initial_pose=start).track(*legs)),
         "newton_raphson_filter": channels.join(*filtered.track(legs[0], start)),
-        "hybrid": channels.join(*HybridFK(learned).predict(*legs)),
+        "hybrid": channels.join(*HybridFK(learned).predict(*(legs if learned.takes_rates else legs[:1]))),
     }
 
 
@@ -210,7 +214,7 @@ def main(cfg: DictConfig) -> None:
     if spec.dataset is None:  # the test split of the run's own data
         stored = RunSpec.from_config(stored_config(spec.logger, spec.run))
         dataset = build_dataset(stored.platform, stored.trajectory, stored.data, stored.seed)
-        evaluation = evaluate_split(model, dataset, "test", spec.eval)
+        evaluation = evaluate_split(model, dataset, "test", spec.eval, stored.sensor)
     else:
         inputs, targets, dt = load_export(spec.dataset)
         evaluation = evaluate_arrays(model, inputs, targets, dt, spec.eval)

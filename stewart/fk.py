@@ -4,6 +4,8 @@ Each takes leg lengths, rates and accelerations (m, m/s, m/s²) and returns pose
 pose rate and pose acceleration, the three target groups of :mod:`stewart.channels`.
 ``predict`` works on whole sequences (N, T, 6); ``stream()`` returns a stepper
 whose ``step(L, dL, ddL)`` solves ONE time step, (6,) each, carrying its state.
+A network trained on the lengths alone (``data.inputs=lengths``) takes only
+``predict(L)`` and ``step(L)``; giving it rates is an error.
 """
 
 from __future__ import annotations
@@ -28,7 +30,7 @@ from stewart.kinematics import (
     pose_rates,
 )
 from stewart.model import ForwardKinematicsModel, LSTMRegressor, MLPRegressor, WithSkip, load_model
-from stewart.sensors import causal_savgol
+from stewart.sensors import SensorSpec, causal_savgol
 from stewart.settings import compose
 from stewart.tracking import LoggerSpec
 
@@ -41,12 +43,38 @@ def _inputs(lengths: np.ndarray, rates: np.ndarray, accels: np.ndarray) -> np.nd
     return channels.join(*rows).reshape(*lead, channels.N_CHANNELS)
 
 
+def _model_inputs(
+    model: ForwardKinematicsModel, lengths: np.ndarray, rates: np.ndarray | None, accels: np.ndarray | None
+) -> np.ndarray:
+    """The channels `model` reads (…, 6) or (…, 18), validated: rates and accelerations go only to a model
+    that reads them, and such a model needs both."""
+    given = rates is not None, accels is not None
+    if model.inputs == "lengths":
+        if any(given):
+            raise ValueError(
+                "this model reads the leg lengths alone (data.inputs=lengths): pass no length_rates or length_accels"
+            )
+        rows, lead = as_rows(("lengths", lengths))
+        return rows[0].reshape(*lead, channels.N_LEGS)
+    if not all(given):
+        raise ValueError(
+            f"this model reads leg lengths, rates and accelerations (data.inputs={model.inputs}): pass all three"
+        )
+    return _inputs(lengths, rates, accels)  # type: ignore[arg-type]
+
+
 class LearnedFK:
-    """A trained network (LSTM or MLP) as a forward-kinematics solver; no initial value needed."""
+    """A trained network (LSTM or MLP) as a forward-kinematics solver; no initial value needed.
+
+    `sensor` is the sensor model it was trained with: an encoder's ``rates_of`` gives the leg rates an
+    18-channel model expects from measured lengths; `takes_rates` says whether it reads them at all.
+    """
 
     def __init__(self, model: ForwardKinematicsModel) -> None:
         self.model = model.eval()
         self.platform: PlatformSpec = model.platform
+        self.sensor: SensorSpec = model.sensor
+        self.takes_rates = model.inputs != "lengths"
 
     @classmethod
     def load(cls, reference: str, logger: LoggerSpec | None = None) -> LearnedFK:
@@ -56,9 +84,14 @@ class LearnedFK:
         """
         return cls(load_model(reference, logger or LoggerSpec.from_config(compose().logger)))
 
-    def predict(self, lengths: np.ndarray, length_rates: np.ndarray, length_accels: np.ndarray) -> Triple:
-        """Whole sequences (N, T, 6) each, from a zero state -> pose, rate, acceleration (N, T, 6) each."""
-        return channels.split(self.model.predict_physical(_inputs(lengths, length_rates, length_accels)))
+    def predict(
+        self, lengths: np.ndarray, length_rates: np.ndarray | None = None, length_accels: np.ndarray | None = None
+    ) -> Triple:
+        """Whole sequences (N, T, 6) each, from a zero state -> pose, rate, acceleration (N, T, 6) each.
+        Rates and accelerations only for a model that reads them (`takes_rates`)."""
+        return channels.split(
+            self.model.predict_physical(_model_inputs(self.model, lengths, length_rates, length_accels))
+        )
 
     def stream(self, fast: bool = True) -> FastStepper | TorchStepper:
         """A stepper from a zero state: compiled over the trained weights (`fast`), or eager torch."""
@@ -79,9 +112,12 @@ class TorchStepper:
         )
 
     @torch.no_grad()
-    def step(self, lengths: np.ndarray, length_rates: np.ndarray, length_accels: np.ndarray) -> Triple:
-        x = torch.from_numpy(_inputs(lengths, length_rates, length_accels)).float().to(self.in_scale.device)
-        x = (x * self.in_scale + self.in_shift).reshape(1, 1, channels.N_CHANNELS)
+    def step(
+        self, lengths: np.ndarray, length_rates: np.ndarray | None = None, length_accels: np.ndarray | None = None
+    ) -> Triple:
+        x = _model_inputs(self.model, lengths, length_rates, length_accels)
+        x = torch.from_numpy(x).float().to(self.in_scale.device)
+        x = (x * self.in_scale + self.in_shift).reshape(1, 1, self.model.n_inputs)
         if isinstance(self.network, LSTMRegressor):
             hidden, self.state = self.network.lstm(x, self.state)
             y = self.network.head(hidden)
@@ -97,12 +133,13 @@ class FastStepper:
     """One step at a time in one compiled call over the trained weights (float64), with the LSTM state."""
 
     def __init__(self, model: ForwardKinematicsModel) -> None:
+        self.model = model
         network, skip = _unwrap(model.network)
         self.in_scale, self.in_shift = model.input_normaliser.affine()
         self.out_scale, self.out_shift = model.target_normaliser.inverse_affine()
         width = channels.N_CHANNELS
-        self.y, self.xn = np.empty(width), np.empty(width)
-        self.skip_w = np.zeros((width, width)) if skip is None else _numpy(skip.weight)
+        self.y, self.xn = np.empty(width), np.empty(model.n_inputs)
+        self.skip_w = np.zeros((width, model.n_inputs)) if skip is None else _numpy(skip.weight)
         self.skip_b = np.zeros(width) if skip is None else _numpy(skip.bias)
         if isinstance(network, LSTMRegressor):
             self._lstm = True
@@ -146,10 +183,12 @@ class FastStepper:
             self.h[:] = 0.0
             self.c[:] = 0.0
 
-    def step(self, lengths: np.ndarray, length_rates: np.ndarray, length_accels: np.ndarray) -> Triple:
-        x = _inputs(lengths, length_rates, length_accels)
-        if x.shape != (channels.N_CHANNELS,):
-            raise ValueError(f"a step takes three (6,) arrays, got inputs of shape {x.shape}")
+    def step(
+        self, lengths: np.ndarray, length_rates: np.ndarray | None = None, length_accels: np.ndarray | None = None
+    ) -> Triple:
+        x = _model_inputs(self.model, lengths, length_rates, length_accels)
+        if x.shape != (self.model.n_inputs,):
+            raise ValueError(f"a step takes (6,) arrays, got inputs of shape {x.shape}")
         if self._lstm:
             jit.lstm_step(
                 x, self.in_scale, self.in_shift, self.w_ih, self.w_hh, self.bias, self.widths,
@@ -285,8 +324,9 @@ class NewtonStepper:
 class HybridFK:
     """The learned estimate seeds a few Newton-Raphson iterations, then exact rates: no initial value, exact.
 
-    If NR does not converge within `max_iter`, the step falls back to the learned
-    estimate and ``fallback`` says so.
+    The pose rates are the exact ones of the refined pose and the leg rates; a model on the lengths alone
+    is given no leg rates, so its own rates stand. If NR does not converge within `max_iter`, the step
+    falls back to the learned estimate and ``fallback`` says so.
     """
 
     learned: LearnedFK
@@ -300,15 +340,26 @@ class HybridFK:
         """NR from the learned pose `estimate` (…, 6) towards `lengths` (…, 6), at most `max_iter` iterations."""
         return forward_kinematics(self.learned.platform, lengths, estimate, self.tol, self.max_iter)
 
-    def predict(self, lengths: np.ndarray, length_rates: np.ndarray, length_accels: np.ndarray) -> Triple:
+    def predict(
+        self, lengths: np.ndarray, length_rates: np.ndarray | None = None, length_accels: np.ndarray | None = None
+    ) -> Triple:
         """Whole sequences (N, T, 6) each: the learned estimate refined by NR, with exact rates where NR
         converged and the learned answer where it did not (as the stepper's fallback)."""
         learned = self.learned.predict(lengths, length_rates, length_accels)
         result = self.refine(lengths, learned[0])
         ok = result.converged[..., None]
         pose = np.where(ok, result.pose, learned[0])
-        rate, accel = pose_rates(self.learned.platform, pose, length_rates, length_accels)
+        rate, accel = _rates(self.learned.platform, pose, length_rates, length_accels, learned)
         return pose, np.where(ok, rate, learned[1]), np.where(ok, accel, learned[2])
+
+
+def _rates(
+    platform: PlatformSpec, pose: np.ndarray, rates: np.ndarray | None, accels: np.ndarray | None, learned: Triple
+) -> tuple[np.ndarray, np.ndarray]:
+    """The exact pose rates of `pose` and the leg rates, or without leg rates the `learned` estimate's."""
+    if rates is None or accels is None:
+        return learned[1], learned[2]
+    return pose_rates(platform, pose, rates, accels)
 
 
 @dataclass
@@ -322,15 +373,16 @@ class HybridStepper:
     fallback: bool = False
     iterations: int = 0
 
-    def step(self, lengths: np.ndarray, length_rates: np.ndarray, length_accels: np.ndarray) -> Triple:
+    def step(
+        self, lengths: np.ndarray, length_rates: np.ndarray | None = None, length_accels: np.ndarray | None = None
+    ) -> Triple:
         estimate = self.learned.step(lengths, length_rates, length_accels)
         result = forward_kinematics(self.platform, lengths, estimate[0], self.tol, self.max_iter)
         self.iterations = int(result.iterations)
         self.fallback = not bool(result.converged)
         if self.fallback:
             return estimate
-        rate, accel = pose_rates(self.platform, result.pose, length_rates, length_accels)
-        return result.pose, rate, accel
+        return result.pose, *_rates(self.platform, result.pose, length_rates, length_accels, estimate)
 
 
 @dataclass(frozen=True)

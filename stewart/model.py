@@ -14,10 +14,11 @@ import numpy as np
 import torch
 from torch import nn
 
-from stewart.channels import N_CHANNELS, TARGET_GROUPS
+from stewart.channels import INPUT_SETS, INPUT_WIDTHS, N_CHANNELS, TARGET_GROUPS
 from stewart.config import Spec, check_choice, check_integer, check_number
 from stewart.data import Normaliser
 from stewart.kinematics import PlatformSpec
+from stewart.sensors import SensorSpec
 from stewart.tracking import LoggerSpec, get_run
 
 MODELS = ("lstm", "mlp")
@@ -134,10 +135,10 @@ class WithSkip(nn.Module):
         return self.network(x) + self.linear(x)
 
 
-def build_network(spec: ModelSpec) -> nn.Module:
-    """The network `spec` names."""
-    network = MLPRegressor(spec) if spec.name == "mlp" else LSTMRegressor(spec)
-    return WithSkip(network) if spec.skip else network
+def build_network(spec: ModelSpec, n_inputs: int = N_CHANNELS) -> nn.Module:
+    """The network `spec` names, reading `n_inputs` channels."""
+    network = MLPRegressor(spec, n_inputs) if spec.name == "mlp" else LSTMRegressor(spec, n_inputs)
+    return WithSkip(network, n_inputs) if spec.skip else network
 
 
 def weighted_loss(prediction: torch.Tensor, target: torch.Tensor, weights: LossSpec) -> dict[str, torch.Tensor]:
@@ -155,7 +156,8 @@ class ForwardKinematicsModel(L.LightningModule):
     """Trains a network on normalised sequences; its checkpoint alone predicts in physical units.
 
     The checkpoint's hyperparameters carry the model spec, the loss weights, the
-    optimiser, both normalisers and the platform.
+    optimiser, both normalisers, the platform, the channels the network reads
+    (`inputs`, a key of channels.INPUT_SETS) and the sensor model it was trained with.
     """
 
     def __init__(
@@ -166,13 +168,19 @@ class ForwardKinematicsModel(L.LightningModule):
         input_normaliser: dict[str, list[float]],
         target_normaliser: dict[str, list[float]],
         platform: dict[str, Any],
+        inputs: str,
+        sensor: dict[str, Any],
     ) -> None:
         super().__init__()
         self.save_hyperparameters(logger=False)
         self.spec = ModelSpec.from_config(model)
         self.weights = LossSpec.from_config(loss)
         self.optim = OptimSpec.from_config(optim)
-        self.network = build_network(self.spec)
+        check_choice("inputs", inputs, tuple(INPUT_SETS))
+        self.inputs = inputs
+        self.served = INPUT_SETS[inputs]
+        self.sensor = SensorSpec.from_config(sensor)
+        self.network = build_network(self.spec, INPUT_WIDTHS[inputs])
         self.input_normaliser = Normaliser.from_dict(input_normaliser)
         self.target_normaliser = Normaliser.from_dict(target_normaliser)
         self.platform = PlatformSpec.from_config(platform)
@@ -188,9 +196,25 @@ class ForwardKinematicsModel(L.LightningModule):
         inputs: Normaliser,
         targets: Normaliser,
         platform: PlatformSpec,
+        served: str,
+        sensor: SensorSpec,
     ) -> ForwardKinematicsModel:
-        """Build from typed configs and the fitted normalisers."""
-        return cls(asdict(spec), asdict(weights), asdict(optim), inputs.to_dict(), targets.to_dict(), asdict(platform))
+        """Build from typed configs, the fitted normalisers, the channels it reads and the sensor it trains with."""
+        return cls(
+            asdict(spec),
+            asdict(weights),
+            asdict(optim),
+            inputs.to_dict(),
+            targets.to_dict(),
+            asdict(platform),
+            served,
+            asdict(sensor),
+        )
+
+    @property
+    def n_inputs(self) -> int:
+        """How many input channels the network reads: 18, or 6 for the lengths alone."""
+        return INPUT_WIDTHS[self.inputs]
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         return self.network(x)
@@ -228,9 +252,15 @@ class ForwardKinematicsModel(L.LightningModule):
 
     @torch.no_grad()
     def predict_physical(self, inputs: np.ndarray) -> np.ndarray:
-        """Physical inputs (N, T, 18) -> physical predictions (N, T, 18), float64."""
+        """Physical inputs (N, T, C) -> physical predictions (N, T, 18), float64. C is the network's own
+        input width, or the 18 measured leg channels, of which it reads its own (`inputs`)."""
         self.eval()
-        x = torch.from_numpy(self.input_normaliser.transform(np.asarray(inputs, dtype=np.float64)).astype(np.float32))
+        inputs = np.asarray(inputs, dtype=np.float64)
+        if inputs.shape[-1] == N_CHANNELS:
+            inputs = inputs[..., self.served]
+        elif inputs.shape[-1] != self.n_inputs:
+            raise ValueError(f"the network reads {self.n_inputs} or {N_CHANNELS} channels, got {inputs.shape[-1]}")
+        x = torch.from_numpy(self.input_normaliser.transform(inputs).astype(np.float32))
         y = self(x.to(self.device)).cpu().numpy().astype(np.float64)
         return self.target_normaliser.inverse(y)
 
@@ -240,13 +270,23 @@ def is_checkpoint(reference: str) -> bool:
     return Path(reference).suffix == ".ckpt" or Path(reference).exists()
 
 
+# What every checkpoint written before the sensor models was trained on, which it does not record.
+_BEFORE_SENSORS: dict[str, Any] = {"inputs": "lengths_rates_accels", "sensor": {"name": "ideal"}}
+
+
+def load_checkpoint(path: str | Path) -> ForwardKinematicsModel:
+    """The model of a checkpoint file, on the CPU."""
+    stored = torch.load(path, map_location="cpu", weights_only=False)["hyper_parameters"]
+    missing = {key: value for key, value in _BEFORE_SENSORS.items() if key not in stored}
+    return ForwardKinematicsModel.load_from_checkpoint(path, map_location="cpu", **missing)
+
+
 def load_model(reference: str, logger: LoggerSpec) -> ForwardKinematicsModel:
     """A model from a checkpoint path, or from the best checkpoint of an MLflow run id."""
     path = Path(reference)
     if is_checkpoint(reference):
         if not path.is_file():
             raise FileNotFoundError(f"no checkpoint file {path}")
-        return ForwardKinematicsModel.load_from_checkpoint(path, map_location="cpu")
+        return load_checkpoint(path)
     get_run(logger, reference)
-    local = mlflow.artifacts.download_artifacts(run_id=reference, artifact_path="checkpoints/best.ckpt")
-    return ForwardKinematicsModel.load_from_checkpoint(local, map_location="cpu")
+    return load_checkpoint(mlflow.artifacts.download_artifacts(run_id=reference, artifact_path="checkpoints/best.ckpt"))

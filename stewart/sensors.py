@@ -14,12 +14,14 @@ from __future__ import annotations
 
 import functools
 from abc import ABC, abstractmethod
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy as np
 from scipy.signal import savgol_coeffs
 
+from stewart import channels
 from stewart.config import Polymorphic, check_choice, check_integer, check_number
 
 MICRON = 1e-6  # m
@@ -36,6 +38,11 @@ class SensorSpec(Polymorphic, ABC):
 
     name: str
 
+    exact: ClassVar[bool] = False  # whether the model reads the legs unchanged
+
+    def check_steps(self, n_steps: int) -> None:
+        """Raise ValueError naming the key if the model cannot read sequences of `n_steps` samples."""
+
     @abstractmethod
     def measure(self, legs: Legs, dt: float, rng: np.random.Generator) -> Legs:
         """The measured (or estimated) lengths, rates and accelerations of exact `legs` sampled every `dt` s."""
@@ -46,6 +53,7 @@ class IdealSpec(SensorSpec):
     """The exact legs (conf/sensor/ideal.yaml)."""
 
     kind: ClassVar[str] = "ideal"
+    exact: ClassVar[bool] = True
 
     def measure(self, legs: Legs, dt: float, rng: np.random.Generator) -> Legs:
         return legs
@@ -95,15 +103,34 @@ class EncoderSpec(SensorSpec):
         if self.order >= self.window:
             raise ValueError(f"sensor.order ({self.order}) must be below sensor.window ({self.window})")
 
+    def check_steps(self, n_steps: int) -> None:
+        if self.rates == "savgol" and self.window > n_steps:
+            raise ValueError(f"sensor.window ({self.window}) is longer than the data ({n_steps} steps)")
+
     def measure(self, legs: Legs, dt: float, rng: np.random.Generator) -> Legs:
         lengths = legs[0]
-        if self.rates == "savgol" and self.window > lengths.shape[-2]:
-            raise ValueError(f"sensor.window ({self.window}) is longer than the data ({lengths.shape[-2]} steps)")
+        self.check_steps(lengths.shape[-2])
         step = self.resolution_um * MICRON
         measured = np.round((lengths + rng.normal(0.0, self.noise_um * MICRON, lengths.shape)) / step) * step
+        return measured, *self.rates_of(measured, dt)
+
+    def rates_of(self, lengths: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        """The causal estimates of L' and L'' (…, T, 6) from measured lengths (…, T, 6) sampled every `dt` s:
+        what a model trained with this sensor reads beside the lengths."""
         if self.rates == "backward":
-            return measured, *backward_differences(measured, dt)
-        return measured, *causal_savgol(measured, dt, self.window, self.order)
+            return backward_differences(lengths, dt)
+        return causal_savgol(lengths, dt, self.window, self.order)
+
+
+def read(sensor: SensorSpec, inputs: np.ndarray, dt: float, streams: Sequence[np.random.SeedSequence]) -> np.ndarray:
+    """Exact leg channels (n, T, 18) as `sensor` measures them, trajectory i's noise drawn from `streams[i]`,
+    so a trajectory reads the same whichever batch it is in; (n, T, 18), the input itself for an exact sensor."""
+    if sensor.exact:
+        return inputs
+    out = np.empty_like(inputs)
+    for row, stream in enumerate(streams):
+        out[row] = channels.join(*sensor.measure(channels.split(inputs[row]), dt, np.random.default_rng(stream)))
+    return out
 
 
 def backward_differences(lengths: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:

@@ -27,7 +27,7 @@ from stewart.data import DataSpec
 from stewart.kinematics import PlatformSpec
 from stewart.metrics import EvalSpec
 from stewart.model import LossSpec, ModelSpec, OptimSpec
-from stewart.sensors import SENSORS
+from stewart.sensors import SENSORS, SensorSpec
 from stewart.suite import SuiteSpec
 from stewart.tracking import LoggerSpec
 from stewart.trajectories import FAMILIES, TrajectorySpec
@@ -62,6 +62,7 @@ class RunSpec(Spec):
     platform: PlatformSpec
     trajectory: TrajectorySpec
     data: DataSpec
+    sensor: SensorSpec
     model: ModelSpec
     loss: LossSpec
     optim: OptimSpec
@@ -75,6 +76,7 @@ class RunSpec(Spec):
     def check(self) -> None:
         check_integer("seed", self.seed, 0)
         self.trajectory.check_duration((self.data.n_steps - 1) * self.data.dt)
+        self.sensor.check_steps(self.data.n_steps)
 
 
 @dataclass

@@ -62,6 +62,11 @@ class SuiteSpec(Spec):
                 family.process.check_duration((self.n_steps - 1) * self.dt)
             except ValueError as error:
                 raise ValueError(f"suite.families.{key}: {error}") from None
+        for key, sensor in self.sensors.items():
+            try:
+                sensor.check_steps(self.n_steps)
+            except ValueError as error:
+                raise ValueError(f"suite.sensors.{key}: {error}") from None
 
 
 def family_set(

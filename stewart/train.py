@@ -29,7 +29,7 @@ from stewart.config import CONF_DIR, PROJECT_ROOT
 from stewart.data import Dataset, TrajectoryDataModule
 from stewart.evaluate import comparison_table, evaluate_split
 from stewart.figures import save_figures
-from stewart.model import ForwardKinematicsModel
+from stewart.model import ForwardKinematicsModel, load_checkpoint
 from stewart.settings import RunSpec
 from stewart.tracking import LoggerSpec, flatten, run_tags, stored_config, tracked_run
 
@@ -84,10 +84,17 @@ def build(spec: RunSpec) -> tuple[TrajectoryDataModule, ForwardKinematicsModel]:
     if spec.trainer.threads is not None:
         torch.set_num_threads(spec.trainer.threads)
     L.seed_everything(spec.seed, workers=True, verbose=False)
-    datamodule = TrajectoryDataModule(spec.platform, spec.trajectory, spec.data, spec.seed)
+    datamodule = TrajectoryDataModule(spec.platform, spec.trajectory, spec.data, spec.sensor, spec.seed)
     dataset = datamodule.dataset
     model = ForwardKinematicsModel.create(
-        spec.model, spec.loss, spec.optim, dataset.input_normaliser, dataset.target_normaliser, spec.platform
+        spec.model,
+        spec.loss,
+        spec.optim,
+        dataset.input_normaliser,
+        dataset.target_normaliser,
+        spec.platform,
+        spec.data.inputs,
+        spec.sensor,
     )
     return datamodule, model
 
@@ -135,10 +142,11 @@ def fit(
 
 
 def evaluate_and_log(spec: RunSpec, dataset: Dataset, fitted: Fitted, run_id: str) -> dict[str, float]:
-    """Score the best checkpoint on test and validation, log the metrics, tables and figures; return the metrics."""
-    best = ForwardKinematicsModel.load_from_checkpoint(fitted.best_checkpoint, map_location="cpu")
-    evaluation = evaluate_split(best, dataset, "test", spec.eval)
-    validation = evaluate_split(best, dataset, "val", spec.eval)
+    """Score the best checkpoint on test and validation, read through the run's sensor model with fixed noise;
+    log the metrics, tables and figures; return the metrics."""
+    best = load_checkpoint(fitted.best_checkpoint)
+    evaluation = evaluate_split(best, dataset, "test", spec.eval, spec.sensor)
+    validation = evaluate_split(best, dataset, "val", spec.eval, spec.sensor)
     epoch_times = [m.value for m in mlflow.MlflowClient().get_metric_history(run_id, "epoch_time_s")]
     metrics = {
         **evaluation.metrics,

@@ -24,11 +24,13 @@ from stewart.data import (
 )
 from stewart.datastore import Chunked, CorruptFileError, read_npz, write_npz
 from stewart.kinematics import inverse_kinematics, leg_rates
+from stewart.sensors import SensorSpec
 from stewart.settings import compose
 from stewart.trajectories import TrajectorySpec, draw, motion, time_grid
 
 SMOKE = DataSpec.from_config(compose(["data=smoke", "data.cache_dir=null"]).data)  # 12 × 50 steps, batches of 4
 SINE = TrajectorySpec.from_config(compose().trajectory)  # the paper's process
+IDEAL = SensorSpec.from_config(compose().sensor)  # the paper's exact inputs
 
 
 @pytest.fixture
@@ -130,7 +132,7 @@ def test_trajectory_i_does_not_depend_on_the_dataset_size(platform):
 
 
 def test_loaders_yield_float32_normalised_whole_trajectories(platform, spec):
-    module = TrajectoryDataModule(platform, SINE, spec, seed=0)
+    module = TrajectoryDataModule(platform, SINE, spec, IDEAL, seed=0)
     dataset = module.dataset
     batches = list(module.train_dataloader())
     assert [b[0].shape for b in batches] == [(4, 50, 18), (4, 50, 18)]
@@ -146,7 +148,7 @@ def test_loaders_yield_float32_normalised_whole_trajectories(platform, spec):
 
 def test_windowed_training_visits_every_step_once_an_epoch_and_evaluates_whole_trajectories(platform, spec):
     windowed = replace(spec, window=10, batch_size=7)
-    module = TrajectoryDataModule(platform, SINE, windowed, seed=0)
+    module = TrajectoryDataModule(platform, SINE, windowed, IDEAL, seed=0)
     dataset = module.dataset
     batches = list(module.train_dataloader())
     assert {b[0].shape[1:] for b in batches} == {(10, 18)}
@@ -163,7 +165,7 @@ def test_windowed_training_visits_every_step_once_an_epoch_and_evaluates_whole_t
 
 
 def test_single_step_windows_mix_steps_of_all_trajectories_in_a_batch(platform, spec):
-    module = TrajectoryDataModule(platform, SINE, replace(spec, window=1, batch_size=400), seed=0)
+    module = TrajectoryDataModule(platform, SINE, replace(spec, window=1, batch_size=400), IDEAL, seed=0)
     dataset = module.dataset
     ((x, _),) = list(module.train_dataloader())
     assert x.shape == (400, 1, 18)
@@ -175,7 +177,7 @@ def test_single_step_windows_mix_steps_of_all_trajectories_in_a_batch(platform, 
 
 def test_training_order_is_shuffled_each_epoch_and_seeded(platform, spec):
     def epoch_orders(seed):
-        module = TrajectoryDataModule(platform, SINE, replace(spec, batch_size=8), seed=seed)
+        module = TrajectoryDataModule(platform, SINE, replace(spec, batch_size=8), IDEAL, seed=seed)
         loader = module.train_dataloader()
         return [next(iter(loader))[0][:, 0, 0].tolist() for _ in range(3)]
 

@@ -28,7 +28,14 @@ def untrained(smoke_dataset, **model):
     settings, dataset = smoke_dataset
     spec = replace(settings.model, **model)
     return ForwardKinematicsModel.create(
-        spec, settings.loss, settings.optim, dataset.input_normaliser, dataset.target_normaliser, settings.platform
+        spec,
+        settings.loss,
+        settings.optim,
+        dataset.input_normaliser,
+        dataset.target_normaliser,
+        settings.platform,
+        settings.data.inputs,
+        settings.sensor,
     )
 
 

@@ -99,7 +99,7 @@ def test_the_best_checkpoint_alone_predicts_in_physical_units(store):
     from stewart.evaluate import evaluate_split
 
     dataset = build_dataset(settings.platform, settings.trajectory, settings.data, settings.seed)
-    again = evaluate_split(model, dataset, "test", settings.eval).metrics
+    again = evaluate_split(model, dataset, "test", settings.eval, settings.sensor).metrics
     assert again["test/rmse/x"] == pytest.approx(metrics["test/rmse/x"], rel=1e-6)
 
 

@@ -24,7 +24,7 @@ families:
 # RMSE on 20 sine trajectories of another seed (5) among 5, 9, 15, 25, 41, 61, 81 and 121 samples.
 sensors:
   encoder_1um: {resolution_um: 1.0, window: 9}
-  encoder_10um: {resolution_um: 10.0, window: 15}
+  encoder_10um: {resolution_um: 10.0}  # conf/sensor/encoder.yaml's: 10 µm, window 15
   encoder_100um: {resolution_um: 100.0, window: 25}
 n_steps: 1000        # the paper's protocol: 20 s at 0.02 s (docs/spec.md, "Training data")
 dt: 0.02
