@@ -445,8 +445,18 @@ def best_ablation_section(ablation: pd.DataFrame, staging: Path) -> str:
 
 # The generalization report: the learned models of these presets on every family of a suite.
 GENERALIZATION_PRESETS = {"paper": "paper LSTM", "best": "best MLP", "mixture": "mixture MLP"}
+# Models trained through the encoder sensor model: in the report when the store has them scored.
+SENSOR_PRESETS = {
+    "encoder_mlp": "encoder MLP",
+    "encoder_lstm": "encoder LSTM",
+    "encoder_lstm_lengths": "encoder LSTM on lengths",
+}
+LABELS = GENERALIZATION_PRESETS | SENSOR_PRESETS
 GENERALIZATION_SUITE = "generalization"
 GENERALIZATION_GOAL = 2.0  # G1: within 2x of the model's own in-distribution RMSE on every family and row
+# G2: the best learned rate estimator at least 2x better than NR + filter on the training process, no worse
+# on the other families, with a pose within 1.5x of NR's. G3: the lengths-only LSTM the best at 10 µm.
+FILTER_GOAL, POSE_GOAL, G3_SENSOR = 2.0, 1.5, "encoder_10um"
 # The report's four quantities, pooled over their channels (as Table 7 pools x, y and z), in table units.
 QUANTITIES = {
     "position": ("position", "m"),
@@ -474,42 +484,52 @@ def pooled(
 
 
 def generalization_runs(run_ids: Sequence[str]) -> dict[str, pd.Series]:
-    """The runs compared, by preset: those named, else the latest finished run of each preset with suite scores."""
+    """The runs compared, by preset: those named, else the latest finished run of each preset with suite scores
+    (GENERALIZATION_PRESETS must have one; SENSOR_PRESETS join when they do), the exact-input models last."""
     if run_ids:
         runs = [find_run(run_id) for run_id in run_ids]
         return {str(run["tags.experiment_preset"]): run for run in runs}
     found = {}
     marker = f"metrics.{metric_name('model', 'sine', 'ideal', 'rmse', 'position')}"
-    for preset in GENERALIZATION_PRESETS:
+    for preset in (*SENSOR_PRESETS, *GENERALIZATION_PRESETS):
         runs = mlflow.search_runs(
             search_all_experiments=True,
             filter_string=f"tags.experiment_preset = '{preset}' and attributes.status = 'FINISHED'",
             order_by=["attributes.start_time DESC"],
         )
         scored = runs[runs[marker].notna()] if marker in runs else runs.iloc[:0]
-        if scored.empty:
+        if not scored.empty:
+            found[preset] = scored.iloc[0]
+        elif preset in GENERALIZATION_PRESETS:
             raise LookupError(
                 f"no finished experiment={preset} run with suite scores in {mlflow.get_tracking_uri()}: run"
                 f" `stewart-train experiment={preset}`, then `stewart-evaluate run=<id> suite={GENERALIZATION_SUITE}`"
             )
-        found[preset] = scored.iloc[0]
     return found
 
 
-def estimator_columns(runs: dict[str, pd.Series]) -> dict[str, tuple[pd.Series, str]]:
-    """Column label -> (run, estimator): each learned model, then NR, NR + filter and the hybrid of the last model."""
-    columns = {GENERALIZATION_PRESETS.get(preset, preset): (run, "model") for preset, run in runs.items()}
-    last_preset, last = list(runs.items())[-1]
+def estimator_columns(runs: dict[str, pd.Series], hybrids: Sequence[str] = ()) -> dict[str, tuple[pd.Series, str]]:
+    """Column label -> (run, estimator): each learned model, then NR, NR + filter, and the hybrid of each of the
+    presets `hybrids` (default: of the last model)."""
+    columns = {LABELS.get(preset, preset): (run, "model") for preset, run in runs.items()}
+    last = list(runs.values())[-1]
     columns["Newton-Raphson"] = (last, "newton_raphson")
     columns["NR + filter"] = (last, "newton_raphson_filter")
-    columns[f"hybrid ({GENERALIZATION_PRESETS.get(last_preset, last_preset)} + NR)"] = (last, "hybrid")
+    for preset in hybrids or list(runs)[-1:]:
+        columns[f"hybrid ({LABELS.get(preset, preset)} + NR)"] = (runs[preset], "hybrid")
     return columns
+
+
+def sensor_columns(runs: dict[str, pd.Series]) -> dict[str, tuple[pd.Series, str]]:
+    """The sensor section's estimators: every model, NR, NR + filter, and the hybrid of each sensor-trained model
+    (of the last model when there is none)."""
+    return estimator_columns(runs, [p for p in runs if p in SENSOR_PRESETS])
 
 
 def sensor_tables(runs: dict[str, pd.Series], sensors: Sequence[str], family: str = "sine") -> dict[str, pd.DataFrame]:
     """Per quantity: rows sensor model, columns estimator, pooled RMSE after the warm-up on one family, in table
     units: a causal filter's start-up, like the LSTM's, is left out."""
-    columns = estimator_columns(runs)
+    columns = sensor_columns(runs)
     return {
         quantity: pd.DataFrame(
             {
@@ -530,7 +550,7 @@ def plot_against_resolution(runs: dict[str, pd.Series], suite: SuiteSpec, path: 
     )
     fig, axes = plt.subplots(1, 2, figsize=(12, 4.5))
     for ax, quantity in zip(axes, ("velocity", "acceleration"), strict=True):
-        for label, (run, estimator) in estimator_columns(runs).items():
+        for label, (run, estimator) in sensor_columns(runs).items():
             values = [pooled(run, estimator, family, quantity, key, "rmse_after_warmup") for key, _ in encoders]
             ax.plot([r for _, r in encoders], values, marker="o", label=label)
         title = f"{quantity} RMSE after the warm-up, {family}"
@@ -576,9 +596,7 @@ def paper_goal_table(runs: dict[str, pd.Series], family: str = "sine") -> pd.Dat
     """Each RMSE row of Tables 7-9 on the sine family: each model's paper RMSE / ours (the goal is ≥ 3)."""
     return pd.DataFrame(
         {
-            GENERALIZATION_PRESETS.get(p, p): [
-                paper / suite_score(run, "model", family, c) for c, (paper, _) in TABLE_7_9.items()
-            ]
+            LABELS.get(p, p): [paper / suite_score(run, "model", family, c) for c, (paper, _) in TABLE_7_9.items()]
             for p, run in runs.items()
         },
         index=pd.Index(list(TABLE_7_9), name="row"),
@@ -587,7 +605,7 @@ def paper_goal_table(runs: dict[str, pd.Series], family: str = "sine") -> pd.Dat
 
 def plot_family_traces(runs: dict[str, pd.Series], suite: SuiteSpec, logger: LoggerSpec, path: Path) -> None:
     """Per family (rows), trajectory 0 of the suite set: x and its acceleration, truth and each learned estimate."""
-    models = {GENERALIZATION_PRESETS.get(p, p): load_model(str(run.run_id), logger) for p, run in runs.items()}
+    models = {LABELS.get(p, p): load_model(str(run.run_id), logger) for p, run in runs.items()}
     platform = next(iter(models.values())).platform
     families = list(suite.families)
     fig, axes = plt.subplots(len(families), 2, figsize=(12, 2.4 * len(families)), sharex=True, squeeze=False)
@@ -622,25 +640,27 @@ def build_generalization_report(out: Path, logger: LoggerSpec, run_ids: Sequence
     suite = SuiteSpec.from_config(OmegaConf.create(suite_yaml))
     families = list(suite.families)
     headline = headline_tables(runs, families)
-    ratios = {preset: in_distribution_ratios(run, families) for preset, run in runs.items()}
+    # A sensor-trained model's test split is read through its sensor: only exact-input models compare with the
+    # suite's exact legs (ratios) or are drawn on them (traces).
+    exact = {preset: run for preset, run in runs.items() if preset not in SENSOR_PRESETS}
+    ratios = {preset: in_distribution_ratios(run, families) for preset, run in exact.items()}
     goal = paper_goal_table(runs)
     with staged(out) as staging:
         long = pd.concat({q: t for q, t in headline.items()}, names=["quantity"]).reset_index()
         long.to_csv(staging / "generalization.csv", index=False)
         pd.concat(ratios, names=["preset"]).reset_index().to_csv(staging / "generalization_ratios.csv", index=False)
-        plot_family_traces(runs, suite, logger, staging / "generalization_traces.png")
+        plot_family_traces(exact, suite, logger, staging / "generalization_traces.png")
         sections = [generalization_goal_section(runs, ratios, goal)]
         sections += [
             f"## {quantity} RMSE ({unit})\n\n" + markdown(_formatted(headline[quantity]))
             for quantity, (_, unit) in QUANTITIES.items()
         ]
         sections += [
-            f"## {GENERALIZATION_PRESETS.get(p, p)}: suite RMSE / its own test-split RMSE\n\n"
-            + markdown(_formatted(r, ".2f"))
+            f"## {LABELS.get(p, p)}: suite RMSE / its own test-split RMSE\n\n" + markdown(_formatted(r, ".2f"))
             for p, r in ratios.items()
         ]
         sections.append(
-            "## Trajectory 0 of each family\n\nx and its acceleration, truth and each learned estimate.\n\n"
+            "## Trajectory 0 of each family\n\nx and its acceleration, truth and each exact-input model's estimate.\n\n"
             "![traces](generalization_traces.png)\n"
         )
         sensors = list(suite.sensors)
@@ -654,13 +674,18 @@ def build_generalization_report(out: Path, logger: LoggerSpec, run_ids: Sequence
             " 0.5 s rates), so the start-up of a causal filter is left out as the LSTM's is. The networks see the"
             " sensor's channels (an encoder's rates from its own causal filter); NR tracks the measured lengths,"
             " with exact pose rates from the measured leg rates; NR + filter puts a causal Savitzky-Golay filter,"
-            " tuned on validation trajectories, on NR's poses. The networks were trained on exact legs.\n\n"
+            " tuned on validation trajectories, on NR's poses. The encoder models were trained through a 10 µm"
+            " encoder (conf/sensor/encoder.yaml), the others on exact legs. A hybrid is given what its network reads:"
+            " with leg rates, its pose rates are the exact ones of the refined pose; a lengths-only network's hybrid"
+            " keeps the network's rates.\n\n"
             + "\n".join(
                 f"### {quantity} RMSE ({unit})\n\n" + markdown(_formatted(by_sensor[quantity]))
                 for quantity, (_, unit) in QUANTITIES.items()
             )
             + "\n![RMSE against resolution](generalization_resolution.png)\n"
         )
+        if any(p in SENSOR_PRESETS for p in runs) and encoder_sensors(suite):
+            sections.append(sensor_goal_section(runs, suite))
         write_markdown(
             staging / "generalization.md",
             "Generalization: learned FK on every trajectory family, beside the exact solvers",
@@ -670,7 +695,7 @@ def build_generalization_report(out: Path, logger: LoggerSpec, run_ids: Sequence
                 f"{f} ({e.trajectories} × {suite.n_steps} steps, seed {e.seed})" for f, e in suite.families.items()
             ),
             tracking_uri=mlflow.get_tracking_uri(),
-            MLflow_run_ids=", ".join(f"{GENERALIZATION_PRESETS.get(p, p)} {run.run_id}" for p, run in runs.items()),
+            MLflow_run_ids=", ".join(f"{LABELS.get(p, p)} {run.run_id}" for p, run in runs.items()),
         )
     return out / "generalization.md"
 
@@ -695,6 +720,93 @@ def generalization_goal_section(runs: dict[str, pd.Series], ratios: dict[str, pd
         + markdown(_formatted(goal, ".1f"))
     )
     return "\n".join(lines) + "\n"
+
+
+def encoder_sensors(suite: SuiteSpec) -> list[tuple[str, float]]:
+    """The suite's encoder sensor models as (key, resolution µm), finest first."""
+    found = [(key, s.resolution_um) for key, s in suite.sensors.items() if hasattr(s, "resolution_um")]
+    return sorted(found, key=lambda entry: entry[1])
+
+
+def learned_rate_columns(runs: dict[str, pd.Series]) -> dict[str, tuple[pd.Series, str]]:
+    """The sensor section's estimators whose rates are learned: each model, and the hybrid of a lengths-only
+    model (a hybrid given leg rates takes its rates from them, not from the network)."""
+    return {
+        label: (run, estimator)
+        for label, (run, estimator) in sensor_columns(runs).items()
+        if estimator == "model" or (estimator == "hybrid" and run.get("params.data.inputs") == "lengths")
+    }
+
+
+def sensor_goal_table(runs: dict[str, pd.Series], suite: SuiteSpec, home: str = "sine") -> pd.DataFrame:
+    """G2, per encoder resolution and rate quantity: the best learned estimator on the training process `home`
+    (RMSE after the warm-up), NR + filter / it there (goal ≥ 2), its worst RMSE / NR + filter's on the other
+    families (goal ≤ 1), and its worst pose RMSE / NR's, position or attitude (goal ≤ 1.5)."""
+    columns = sensor_columns(runs)
+    last = list(runs.values())[-1]
+    others = [f for f in suite.families if f != home]
+    rows = []
+    for key, resolution in encoder_sensors(suite):
+
+        def score(column: tuple[pd.Series, str], family: str, quantity: str, sensor: str = key) -> float:
+            return pooled(column[0], column[1], family, quantity, sensor, "rmse_after_warmup")
+
+        for quantity in ("velocity", "acceleration"):
+            learned = learned_rate_columns(runs)
+            label = min(learned, key=lambda name: score(learned[name], home, quantity))
+            best, filtered = learned[label], columns["NR + filter"]
+            factor = score(filtered, home, quantity) / score(best, home, quantity)
+            elsewhere = max((score(best, f, quantity) / score(filtered, f, quantity) for f in others), default=math.nan)
+            pose = max(
+                score(best, home, q) / score((last, "newton_raphson"), home, q) for q in ("position", "attitude")
+            )
+            met = factor >= FILTER_GOAL and not elsewhere > 1.0 and pose <= POSE_GOAL
+            rows.append(
+                {
+                    "resolution_um": resolution,
+                    "quantity": quantity,
+                    "best learned": label,
+                    "RMSE": score(best, home, quantity),
+                    "NR + filter": score(filtered, home, quantity),
+                    "filter / learned": factor,
+                    "worst other family, learned / filter": elsewhere,
+                    "pose / NR's": pose,
+                    "G2": "met" if met else "NOT met",
+                }
+            )
+    return pd.DataFrame(rows)
+
+
+def sensor_goal_section(runs: dict[str, pd.Series], suite: SuiteSpec, home: str = "sine") -> str:
+    """G2 (:func:`sensor_goal_table`) and G3: is the lengths-only LSTM the best acceleration estimator at 10 µm?"""
+    table = sensor_goal_table(runs, suite, home)
+    g2 = "met" if (table["G2"] == "met").all() else "NOT met"
+    lines = [
+        "## Goals G2 and G3: learned rate estimators against NR + a tuned causal filter\n",
+        f"G2, at every encoder resolution: the best learned estimator of velocity and of acceleration (a model, or"
+        f" the hybrid of a lengths-only model) at least {FILTER_GOAL:g}x better than NR + filter on the training"
+        f" process ({home}), no worse on the other families, with a pose within {POSE_GOAL:g}x of NR's. RMSE after"
+        " the warm-up, in table units.\n",
+        markdown(table.map(lambda v: format(v, ".3g") if isinstance(v, float) else v)),
+        f"\nG2 is {g2}.\n",
+    ]
+    lengths_only = SENSOR_PRESETS["encoder_lstm_lengths"]
+    columns = sensor_columns(runs)
+    if lengths_only in columns and G3_SENSOR in suite.sensors:
+        scores = {
+            label: pooled(run, est, home, "acceleration", G3_SENSOR, "rmse_after_warmup")
+            for label, (run, est) in columns.items()
+        }
+        best = min(scores, key=scores.__getitem__)
+        ratio = scores[lengths_only] / scores[best]
+        verdict = (
+            "met" if best == lengths_only else f"NOT met: it is {ratio:.3g}x the best, {best} ({scores[best]:.3g})"
+        )
+        lines.append(
+            f"G3, the {lengths_only} the best acceleration estimator at {G3_SENSOR} on {home}: its RMSE"
+            f" {scores[lengths_only]:.3g} m/s²; G3 is {verdict}.\n"
+        )
+    return "\n".join(lines)
 
 
 def main(argv: Sequence[str] | None = None) -> None:

@@ -200,8 +200,11 @@ def test_the_generalization_report_sets_every_model_beside_nr_on_every_family(tm
     ]
     tiny += ["~suite.sensors.encoder_1um", "~suite.sensors.encoder_100um"]  # the report reads the ideal sensor
     logger = LoggerSpec.from_config(compose(store).logger)
-    for preset in ("paper", "best", "mixture"):  # smoke models standing in for the three presets
-        train(compose(["experiment=smoke", f"preset={preset}", *store, f"data.cache_dir={tmp_path / 'cache'}"]))
+    encoder = ["sensor=encoder", "sensor.window=9", "data.inputs=lengths"]
+    presets = {"encoder_lstm_lengths": encoder, "paper": [], "best": [], "mixture": []}
+    for preset, extra in presets.items():  # smoke models standing in for the presets
+        cache = f"data.cache_dir={tmp_path / 'cache'}"
+        train(compose(["experiment=smoke", f"preset={preset}", *extra, *store, cache]))
         run_id = mlflow.search_runs(experiment_names=["stewart"], order_by=["start_time DESC"]).run_id.iloc[0]
         spec = EvaluateSpec.from_config(
             compose([f"run={run_id}", "suite=generalization", "suite.n_steps=150", *tiny, *store], "evaluate")
@@ -218,11 +221,15 @@ def test_the_generalization_report_sets_every_model_beside_nr_on_every_family(tm
         assert needle in text
     for heading in ("position RMSE (m)", "attitude RMSE (deg)", "velocity RMSE (m/s)", "acceleration RMSE (m/s²)"):
         assert f"## {heading}" in text
-    columns = "| paper LSTM | best MLP | mixture MLP | Newton-Raphson | NR + filter | hybrid (mixture MLP + NR) |"
-    assert f"| family {columns}" in text
+    models = "| encoder LSTM on lengths | paper LSTM | best MLP | mixture MLP | Newton-Raphson | NR + filter |"
+    assert f"| family {models} hybrid (mixture MLP + NR) |" in text
     assert "## Sensors: the sine family read through each sensor model" in text
-    assert f"| sensor {columns}" in text
+    assert f"| sensor {models} hybrid (encoder LSTM on lengths + NR) |" in text
     assert "| encoder_10um |" in text
+    assert "## Goals G2 and G3" in text
+    assert text.count("| 10 | ") == 2  # G2: velocity and acceleration at the one encoder left
+    assert "G2 is " in text
+    assert "G3, the encoder LSTM on lengths the best acceleration estimator at encoder_10um" in text
     assert (tmp_path / "out" / "generalization_resolution.png").is_file()
     ratios = pd.read_csv(tmp_path / "out" / "generalization_ratios.csv")
     mixture = mlflow.search_runs(experiment_names=["stewart"], filter_string="tags.experiment_preset = 'mixture'")

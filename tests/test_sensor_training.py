@@ -121,6 +121,8 @@ def test_a_lengths_only_model_predicts_in_batch_and_streaming_alike(lengths_only
         np.testing.assert_allclose(steps, whole, rtol=1e-4, atol=1e-6)
     hybrid = HybridFK(learned).predict(lengths)
     np.testing.assert_array_equal(hybrid[1], learned.predict(lengths)[1])  # no leg rates: its own rates stand
+    first = HybridFK(learned).stream().step(lengths[0, 0])
+    np.testing.assert_allclose(np.concatenate(first), np.concatenate([x[0, 0] for x in hybrid]), rtol=1e-4, atol=1e-6)
 
 
 def test_rates_go_only_to_a_model_that_reads_them(lengths_only):

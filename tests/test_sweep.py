@@ -13,6 +13,7 @@ from optuna.distributions import CategoricalDistribution
 from optuna.trial import TrialState
 
 from stewart import sweep as sweep_module
+from stewart.settings import RunSpec, compose
 from stewart.sweep import SweepSpec, open_storage, run_sweep
 
 SWEEPS = Path(__file__).resolve().parent.parent / "sweeps"
@@ -80,6 +81,15 @@ def test_committed_sweep_files_load_with_the_papers_grids():
     search = SweepSpec.load(SWEEPS / "search.yaml")
     assert search.sampler == "tpe"
     assert search.pruning
+
+
+def test_the_encoder_resolution_sweep_trains_each_encoder_preset_at_each_resolution():
+    points = SweepSpec.load(SWEEPS / "encoder_resolution.yaml").grid()
+    assert len(points) == 3 * 3
+    for point in points:
+        spec = RunSpec.from_config(compose([f"{key}={value}" for key, value in point.items()]))
+        assert spec.preset == point["experiment"]
+        assert spec.sensor.resolution_um == point["sensor.resolution_um"]
 
 
 @pytest.mark.parametrize(
