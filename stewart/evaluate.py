@@ -74,12 +74,13 @@ SUITE_COLUMNS = ("estimator", "family", "sensor", "channel", "rmse", "rmse_after
 
 
 def predictions(
-    model: ForwardKinematicsModel, inputs: np.ndarray, truth: np.ndarray, filtered: FilteredNewtonFK
+    model: ForwardKinematicsModel, inputs: np.ndarray, truth: np.ndarray, filtered: FilteredNewtonFK, exact: bool
 ) -> dict[str, np.ndarray]:
     """Each estimator's (N, T, 18) prediction from leg inputs (N, T, 18) as a sensor measured them: the network;
     NR tracking the measured lengths from the true first pose with exact pose rates from the measured leg rates
     (those of the sensor's own estimator); NR with `filtered`'s causal filter on its poses instead; the hybrid,
-    given what the network reads."""
+    given what the network reads, with exact pose rates where the sensor is `exact`, else the network's rates
+    (NR's pose rates from estimated leg rates are the newton_raphson estimator already)."""
     learned = LearnedFK(model)
     legs = channels.split(inputs)
     start = truth[:, 0, channels.POSE]
@@ -87,7 +88,9 @@ def predictions(
         "model": model.predict_physical(inputs),
         "newton_raphson": channels.join(*NewtonFK(model.platform, initial_pose=start).track(*legs)),
         "newton_raphson_filter": channels.join(*filtered.track(legs[0], start)),
-        "hybrid": channels.join(*HybridFK(learned).predict(*(legs if learned.takes_rates else legs[:1]))),
+        "hybrid": channels.join(
+            *HybridFK(learned, learned_rates=not exact).predict(*(legs if learned.takes_rates else legs[:1]))
+        ),
     }
 
 
@@ -111,7 +114,8 @@ def score_suite(model: ForwardKinematicsModel, suite: SuiteSpec, protocol: EvalS
         for sensor in suite.sensors:
             filtered = tuned_filter(model, suite, family, sensor, protocol)
             measurement = measured(suite, family, sensor, inputs)
-            for estimator, prediction in predictions(model, measurement, truth, filtered).items():
+            exact = suite.sensors[sensor].exact
+            for estimator, prediction in predictions(model, measurement, truth, filtered, exact).items():
                 table = accuracy_table(truth, prediction, suite.dt, protocol)
                 for channel, row in table.iterrows():
                     rows.append((estimator, family, sensor, channel, row.rmse, row.rmse_after_warmup, row.max_error))

@@ -324,17 +324,21 @@ class NewtonStepper:
 class HybridFK:
     """The learned estimate seeds a few Newton-Raphson iterations, then exact rates: no initial value, exact.
 
-    The pose rates are the exact ones of the refined pose and the leg rates; a model on the lengths alone
-    is given no leg rates, so its own rates stand. If NR does not converge within `max_iter`, the step
-    falls back to the learned estimate and ``fallback`` says so.
+    The pose rates are the exact ones of the refined pose and the leg rates, unless `learned_rates`: leg
+    rates estimated from measured lengths make "exact" pose rates no better than their estimate, and the
+    network's own rates may be better. A model on the lengths alone is given no leg rates, so its own rates
+    stand. If NR does not converge within `max_iter`, the step falls back to the learned estimate and
+    ``fallback`` says so.
     """
 
     learned: LearnedFK
     tol: float = 1e-9
     max_iter: int = 3
+    learned_rates: bool = False
 
     def stream(self) -> HybridStepper:
-        return HybridStepper(self.learned.platform, self.learned.stream(fast=True), self.tol, self.max_iter)
+        stepper = self.learned.stream(fast=True)
+        return HybridStepper(self.learned.platform, stepper, self.tol, self.max_iter, self.learned_rates)
 
     def refine(self, lengths: np.ndarray, estimate: np.ndarray) -> FKResult:
         """NR from the learned pose `estimate` (…, 6) towards `lengths` (…, 6), at most `max_iter` iterations."""
@@ -349,7 +353,8 @@ class HybridFK:
         result = self.refine(lengths, learned[0])
         ok = result.converged[..., None]
         pose = np.where(ok, result.pose, learned[0])
-        rate, accel = _rates(self.learned.platform, pose, length_rates, length_accels, learned)
+        legs = (None, None) if self.learned_rates else (length_rates, length_accels)
+        rate, accel = _rates(self.learned.platform, pose, *legs, learned)
         return pose, np.where(ok, rate, learned[1]), np.where(ok, accel, learned[2])
 
 
@@ -370,6 +375,7 @@ class HybridStepper:
     learned: FastStepper
     tol: float
     max_iter: int
+    learned_rates: bool
     fallback: bool = False
     iterations: int = 0
 
@@ -382,7 +388,8 @@ class HybridStepper:
         self.fallback = not bool(result.converged)
         if self.fallback:
             return estimate
-        return result.pose, *_rates(self.platform, result.pose, length_rates, length_accels, estimate)
+        legs = (None, None) if self.learned_rates else (length_rates, length_accels)
+        return result.pose, *_rates(self.platform, result.pose, *legs, estimate)
 
 
 @dataclass(frozen=True)

@@ -675,9 +675,9 @@ def build_generalization_report(out: Path, logger: LoggerSpec, run_ids: Sequence
             " sensor's channels (an encoder's rates from its own causal filter); NR tracks the measured lengths,"
             " with exact pose rates from the measured leg rates; NR + filter puts a causal Savitzky-Golay filter,"
             " tuned on validation trajectories, on NR's poses. The encoder models were trained through a 10 µm"
-            " encoder (conf/sensor/encoder.yaml), the others on exact legs. A hybrid is given what its network reads:"
-            " with leg rates, its pose rates are the exact ones of the refined pose; a lengths-only network's hybrid"
-            " keeps the network's rates.\n\n"
+            " encoder (conf/sensor/encoder.yaml), the others on exact legs. A hybrid refines its network's pose by"
+            " NR; on exact legs its pose rates are the exact ones, through an encoder it keeps the network's rates"
+            " (NR's pose rates from the encoder's leg rates are the Newton-Raphson column).\n\n"
             + "\n".join(
                 f"### {quantity} RMSE ({unit})\n\n" + markdown(_formatted(by_sensor[quantity]))
                 for quantity, (_, unit) in QUANTITIES.items()
@@ -729,38 +729,37 @@ def encoder_sensors(suite: SuiteSpec) -> list[tuple[str, float]]:
 
 
 def learned_rate_columns(runs: dict[str, pd.Series]) -> dict[str, tuple[pd.Series, str]]:
-    """The sensor section's estimators whose rates are learned: each model, and the hybrid of a lengths-only
-    model (a hybrid given leg rates takes its rates from them, not from the network)."""
+    """The sensor section's estimators whose rates are learned (through an encoder): each model and each hybrid."""
     return {
         label: (run, estimator)
         for label, (run, estimator) in sensor_columns(runs).items()
-        if estimator == "model" or (estimator == "hybrid" and run.get("params.data.inputs") == "lengths")
+        if estimator in ("model", "hybrid")
     }
 
 
 def sensor_goal_table(runs: dict[str, pd.Series], suite: SuiteSpec, home: str = "sine") -> pd.DataFrame:
     """G2, per encoder resolution and rate quantity: the best learned estimator on the training process `home`
     (RMSE after the warm-up), NR + filter / it there (goal ≥ 2), its worst RMSE / NR + filter's on the other
-    families (goal ≤ 1), and its worst pose RMSE / NR's, position or attitude (goal ≤ 1.5)."""
-    columns = sensor_columns(runs)
-    last = list(runs.values())[-1]
+    families (goal ≤ 1), and its worst pose RMSE / NR's, position or attitude (goal ≤ 1.5). A model and its
+    hybrid share their rates: the better pose breaks the tie."""
+    columns, learned = sensor_columns(runs), learned_rate_columns(runs)
+    filtered, newton = columns["NR + filter"], columns["Newton-Raphson"]
     others = [f for f in suite.families if f != home]
     rows = []
-    for key, resolution in encoder_sensors(suite):
+    for sensor, resolution in encoder_sensors(suite):
 
-        def score(column: tuple[pd.Series, str], family: str, quantity: str, sensor: str = key) -> float:
-            return pooled(column[0], column[1], family, quantity, sensor, "rmse_after_warmup")
+        def score(column: tuple[pd.Series, str], family: str, quantity: str, at: str = sensor) -> float:
+            return pooled(column[0], column[1], family, quantity, at, "rmse_after_warmup")
+
+        def pose(column: tuple[pd.Series, str], at: str = sensor) -> float:
+            return max(score(column, home, q, at) / score(newton, home, q, at) for q in ("position", "attitude"))
 
         for quantity in ("velocity", "acceleration"):
-            learned = learned_rate_columns(runs)
-            label = min(learned, key=lambda name: score(learned[name], home, quantity))
-            best, filtered = learned[label], columns["NR + filter"]
+            label = min(learned, key=lambda name, q=quantity: (score(learned[name], home, q), pose(learned[name])))
+            best = learned[label]
             factor = score(filtered, home, quantity) / score(best, home, quantity)
             elsewhere = max((score(best, f, quantity) / score(filtered, f, quantity) for f in others), default=math.nan)
-            pose = max(
-                score(best, home, q) / score((last, "newton_raphson"), home, q) for q in ("position", "attitude")
-            )
-            met = factor >= FILTER_GOAL and not elsewhere > 1.0 and pose <= POSE_GOAL
+            met = factor >= FILTER_GOAL and not elsewhere > 1.0 and pose(best) <= POSE_GOAL
             rows.append(
                 {
                     "resolution_um": resolution,
@@ -770,7 +769,7 @@ def sensor_goal_table(runs: dict[str, pd.Series], suite: SuiteSpec, home: str = 
                     "NR + filter": score(filtered, home, quantity),
                     "filter / learned": factor,
                     "worst other family, learned / filter": elsewhere,
-                    "pose / NR's": pose,
+                    "pose / NR's": pose(best),
                     "G2": "met" if met else "NOT met",
                 }
             )
@@ -784,7 +783,7 @@ def sensor_goal_section(runs: dict[str, pd.Series], suite: SuiteSpec, home: str 
     lines = [
         "## Goals G2 and G3: learned rate estimators against NR + a tuned causal filter\n",
         f"G2, at every encoder resolution: the best learned estimator of velocity and of acceleration (a model, or"
-        f" the hybrid of a lengths-only model) at least {FILTER_GOAL:g}x better than NR + filter on the training"
+        f" its hybrid: the same rates, NR's pose) at least {FILTER_GOAL:g}x better than NR + filter on the training"
         f" process ({home}), no worse on the other families, with a pose within {POSE_GOAL:g}x of NR's. RMSE after"
         " the warm-up, in table units.\n",
         markdown(table.map(lambda v: format(v, ".3g") if isinstance(v, float) else v)),

@@ -99,19 +99,20 @@ def test_a_bad_sensor_or_inputs_value_names_the_key(overrides, key):
 
 @pytest.fixture(scope="module")
 def lengths_only():
-    """An untrained lengths-only LSTM and an 18-channel MLP on smoke data, and one test trajectory's exact legs."""
+    """An untrained lengths-only LSTM and an 18-channel MLP on smoke data, and two test trajectories' exact legs
+    and poses."""
     spec = RunSpec.from_config(compose([*ENCODER, "data.inputs=lengths", "model.num_layers=2"]))
     _, lstm = build(spec)
     _, mlp = build(
         replace(spec, data=replace(spec.data, inputs="lengths_rates_accels"), model=replace(spec.model, name="mlp"))
     )
     data = build_dataset(spec.platform, spec.trajectory, spec.data, spec.seed)
-    legs = channels.split(data.fetch(data.splits["test"][:2])[0])
-    return lstm, mlp, legs
+    inputs, truth = data.fetch(data.splits["test"][:2])
+    return lstm, mlp, channels.split(inputs), truth
 
 
 def test_a_lengths_only_model_predicts_in_batch_and_streaming_alike(lengths_only):
-    lstm, _, (lengths, _, _) = lengths_only
+    lstm, _, (lengths, _, _), _ = lengths_only
     learned = LearnedFK(lstm)
     assert not learned.takes_rates
     whole = np.concatenate(learned.predict(lengths), axis=-1)[0]
@@ -126,7 +127,7 @@ def test_a_lengths_only_model_predicts_in_batch_and_streaming_alike(lengths_only
 
 
 def test_rates_go_only_to_a_model_that_reads_them(lengths_only):
-    lstm, mlp, (lengths, rates, accels) = lengths_only
+    lstm, mlp, (lengths, rates, accels), _ = lengths_only
     with pytest.raises(ValueError, match="reads the leg lengths alone"):
         LearnedFK(lstm).predict(lengths, rates, accels)
     with pytest.raises(ValueError, match="reads the leg lengths alone"):
@@ -152,7 +153,7 @@ def test_a_lengths_only_encoder_run_carries_its_sensor_and_inputs(tmp_path):
 
 
 def test_a_checkpoint_from_before_the_sensor_models_loads_as_an_exact_18_channel_model(tmp_path, lengths_only):
-    _, mlp, _ = lengths_only
+    _, mlp, _, _ = lengths_only
     path = tmp_path / "old.ckpt"
     old = {key: value for key, value in mlp.hparams.items() if key not in ("inputs", "sensor")}
     torch.save({"state_dict": mlp.state_dict(), "hyper_parameters": old, "pytorch-lightning_version": "2.5"}, path)
@@ -160,3 +161,18 @@ def test_a_checkpoint_from_before_the_sensor_models_loads_as_an_exact_18_channel
     assert isinstance(model, ForwardKinematicsModel)
     assert model.inputs == "lengths_rates_accels"
     assert model.sensor.name == "ideal"
+
+
+def test_a_hybrid_with_learned_rates_refines_the_pose_and_keeps_the_networks_rates(lengths_only):
+    _, mlp, legs, truth = lengths_only
+    learned = LearnedFK(mlp)
+    network = learned.predict(*legs)
+    exact = HybridFK(learned, max_iter=50).predict(*legs)
+    kept = HybridFK(learned, max_iter=50, learned_rates=True).predict(*legs)
+    np.testing.assert_allclose(exact[0], truth[..., channels.POSE], atol=1e-9)  # NR's pose of the lengths
+    np.testing.assert_array_equal(kept[0], exact[0])
+    np.testing.assert_array_equal(kept[1], network[1])
+    np.testing.assert_array_equal(kept[2], network[2])
+    assert not np.allclose(exact[1], network[1])  # the exact pose rates are another answer
+    step = HybridFK(learned, max_iter=50, learned_rates=True).stream().step(*(x[0, 0] for x in legs))
+    np.testing.assert_allclose(np.concatenate(step), np.concatenate([x[0, 0] for x in kept]), rtol=1e-4, atol=1e-6)
