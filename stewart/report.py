@@ -548,17 +548,20 @@ def plot_against_resolution(runs: dict[str, pd.Series], suite: SuiteSpec, path: 
     encoders = sorted(
         ((key, s.resolution_um) for key, s in suite.sensors.items() if hasattr(s, "resolution_um")), key=lambda e: e[1]
     )
-    fig, axes = plt.subplots(1, 2, figsize=(12, 4.5))
+    fig, axes = plt.subplots(1, 2, figsize=(12, 5.5))
+    columns = sensor_columns(runs)
+    colours = plt.get_cmap("tab20")(np.linspace(0, 1, 20))
     for ax, quantity in zip(axes, ("velocity", "acceleration"), strict=True):
-        for label, (run, estimator) in sensor_columns(runs).items():
+        for k, (label, (run, estimator)) in enumerate(columns.items()):
             values = [pooled(run, estimator, family, quantity, key, "rmse_after_warmup") for key, _ in encoders]
-            ax.plot([r for _, r in encoders], values, marker="o", label=label)
+            style = {"linestyle": "--", "marker": "x"} if estimator == "hybrid" else {"marker": "o"}
+            ax.plot([r for _, r in encoders], values, label=label, color=colours[(2 * k) % 20 + k // 10], **style)
         title = f"{quantity} RMSE after the warm-up, {family}"
         ax.set(xscale="log", yscale="log", xlabel="encoder resolution (µm)", title=title)
         ax.set_ylabel(f"RMSE ({QUANTITIES[quantity][1]})")
         ax.grid(True, which="both", alpha=0.3)
-    axes[0].legend(fontsize=8)
-    fig.tight_layout()
+    fig.legend(*axes[0].get_legend_handles_labels(), loc="lower center", ncol=4, fontsize=8)
+    fig.tight_layout(rect=(0, 0.16, 1, 1))
     fig.savefig(path, dpi=100, **_PNG)
     plt.close(fig)
 
