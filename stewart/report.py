@@ -654,6 +654,12 @@ def build_generalization_report(out: Path, logger: LoggerSpec, run_ids: Sequence
         pd.concat(ratios, names=["preset"]).reset_index().to_csv(staging / "generalization_ratios.csv", index=False)
         plot_family_traces(exact, suite, logger, staging / "generalization_traces.png")
         sections = [generalization_goal_section(runs, ratios, goal)]
+        if len(exact) < len(runs):
+            sections.append(
+                "Up to the sensor section, every estimator reads the suite's exact legs (sensor `ideal`). The"
+                " encoder models were trained through a 10 µm encoder, so exact legs are off their design: their"
+                " setting is the sensor section.\n"
+            )
         sections += [
             f"## {quantity} RMSE ({unit})\n\n" + markdown(_formatted(headline[quantity]))
             for quantity, (_, unit) in QUANTITIES.items()

@@ -226,6 +226,7 @@ def test_the_generalization_report_sets_every_model_beside_nr_on_every_family(tm
     assert "## Sensors: the sine family read through each sensor model" in text
     assert f"| sensor {models} hybrid (encoder LSTM on lengths + NR) |" in text
     assert "| encoder_10um |" in text
+    assert "exact legs are off their design" in text  # the encoder model's headline scores are marked
     assert "## Goals G2 and G3" in text
     assert text.count("| 10 | ") == 2  # G2: velocity and acceleration at the one encoder left
     assert "G2 is " in text
