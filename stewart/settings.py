@@ -40,6 +40,7 @@ class TrainerSpec(Spec):
     group: ClassVar[str] = "trainer"
 
     max_epochs: int
+    max_steps: int | None
     gradient_clip_norm: float
     val_every_n_steps: int
     patience: int
@@ -53,6 +54,8 @@ class TrainerSpec(Spec):
         check_number("trainer.gradient_clip_norm", self.gradient_clip_norm, 0.0, strict=True)
         if self.threads is not None:
             check_integer("trainer.threads", self.threads, 1)
+        if self.max_steps is not None:
+            check_integer("trainer.max_steps", self.max_steps, 1)
 
 
 @dataclass

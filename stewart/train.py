@@ -116,6 +116,7 @@ def fit(
     stopping = EarlyStopping(monitor="val/loss", patience=spec.trainer.patience)
     trainer = L.Trainer(
         max_epochs=spec.trainer.max_epochs,
+        max_steps=-1 if spec.trainer.max_steps is None else spec.trainer.max_steps,  # -1: no step limit
         gradient_clip_val=spec.trainer.gradient_clip_norm,
         gradient_clip_algorithm="norm",
         val_check_interval=spec.trainer.val_every_n_steps,

@@ -128,6 +128,20 @@ def test_the_best_preset_trains_an_mlp_on_single_steps_end_to_end(store):
     assert runs(compose(store)).iloc[-1]["tags.experiment_preset"] == "best"
 
 
+class FinalStep(Callback):
+    """The optimiser steps taken when training ends."""
+
+    def on_train_end(self, trainer, pl_module):
+        self.global_step = trainer.global_step
+
+
+def test_max_steps_ends_training_at_that_optimiser_step_before_max_epochs(store):
+    final = FinalStep()
+    train(smoke(store, "trainer.max_steps=3"), callbacks=[final])
+    assert final.global_step == 3  # smoke alone runs 4 epochs of 2 steps
+    assert RunSpec.from_config(smoke(store)).trainer.max_steps is None  # no cap by default
+
+
 def test_gradients_are_clipped_to_the_configured_norm(store):
     record = Record()
     train(smoke(store, "trainer.gradient_clip_norm=0.001"), callbacks=[record])
