@@ -59,7 +59,9 @@ class DataSpec(Spec):
     """How much data, how it is sampled, split and served (`data` config group, conf/data/).
 
     dt in s; `split` the train/val/test fractions by trajectory; `window` None
-    for whole trajectories; `inputs` the channels a model reads (channels.INPUT_SETS);
+    for whole trajectories; `burn_in` the first steps of each training window that
+    warm a recurrent state up and are left out of the loss (0: none); `inputs` the
+    channels a model reads (channels.INPUT_SETS);
     `cache_dir` and `export_dir` None for none.
     """
 
@@ -71,6 +73,7 @@ class DataSpec(Spec):
     split: tuple[float, float, float]
     batch_size: int
     window: int | None
+    burn_in: int
     inputs: str
     storage: str
     chunk_trajectories: int
@@ -88,6 +91,9 @@ class DataSpec(Spec):
                 raise ValueError(f"data.window={self.window} is longer than data.n_steps={self.n_steps}")
             if self.storage != "memory":
                 raise ValueError("data.window needs data.storage=memory: windows are cut from materialised samples")
+        check_integer("data.burn_in", self.burn_in, 0)
+        if self.burn_in and (self.window is None or self.burn_in >= self.window):
+            raise ValueError(f"data.burn_in={self.burn_in} needs a data.window longer than it, got {self.window}")
         check_number("data.dt", self.dt, 0.0, strict=True)
         check_choice("data.inputs", self.inputs, tuple(INPUT_SETS))
         check_choice("data.storage", self.storage, STORAGES)
@@ -469,20 +475,24 @@ class SplitBatches(torch.utils.data.Dataset):
 
 
 class SplitWindows(torch.utils.data.Dataset):
-    """The training split cut into consecutive windows of `window` steps: item (epoch, [positions]) ->
-    (B, window, C) and (B, window, 18), read through `sensor` as whole trajectories (a causal rate estimate
-    needs the history before a window), the noise of the batch's epoch.
+    """The training split cut into windows of `window` steps: item (epoch, [positions]) -> inputs
+    (B, window, C) and targets (B, window - burn_in, 18) of the window's last steps, read through `sensor`
+    as whole trajectories (a causal rate estimate needs the history before a window), the noise of the
+    batch's epoch. A network is scored on the targets' steps only: the first `burn_in` steps warm it up.
 
-    Position w is window w mod (T // window) of trajectory w // (T // window), so
-    one epoch of a random order visits every step once (but a last partial window).
+    Windows start every window - burn_in steps, so their scored steps tile the trajectory: position w is
+    window w mod P of trajectory w // P, P = (T - burn_in) // (window - burn_in), and one epoch of a random
+    order scores every step once but the first burn_in and a last partial window.
     The split is normalised to float32 once an epoch (once, for an exact sensor).
     """
 
     def __init__(self, dataset: Dataset, split: str, window: int, sensor: SensorSpec) -> None:
         self.dataset, self.sensor, self.window = dataset, sensor, window
+        self.burn_in = dataset.spec.burn_in
+        self.stride = window - self.burn_in
         self.indices = dataset.splits[split]
         self.served = INPUT_SETS[dataset.spec.inputs]
-        self.per_trajectory = dataset.spec.n_steps // window
+        self.per_trajectory = (dataset.spec.n_steps - self.burn_in) // self.stride
         _, targets = dataset.fetch(self.indices)
         self.targets = torch.from_numpy(dataset.target_normaliser.transform(targets).astype(np.float32))
         self.inputs: torch.Tensor | None = None
@@ -503,8 +513,9 @@ class SplitWindows(torch.utils.data.Dataset):
             self.inputs = self._read(epoch)
         position = torch.as_tensor(positions)
         trajectory, slot = position // self.per_trajectory, position % self.per_trajectory
-        steps = (slot * self.window)[:, None] + torch.arange(self.window)
-        return self.inputs[trajectory[:, None], steps], self.targets[trajectory[:, None], steps]
+        steps = (slot * self.stride)[:, None] + torch.arange(self.window)
+        rows = trajectory[:, None]
+        return self.inputs[rows, steps], self.targets[rows, steps[:, self.burn_in :]]
 
 
 class TrajectoryDataModule(L.LightningDataModule):

@@ -221,7 +221,9 @@ class ForwardKinematicsModel(L.LightningModule):
 
     def _step(self, batch: tuple[torch.Tensor, torch.Tensor], stage: str) -> torch.Tensor:
         inputs, targets = batch
-        parts = weighted_loss(self(inputs), targets, self.weights)
+        # targets shorter than the inputs are those of the last steps: the first ones only warm the state up
+        prediction = self(inputs)[:, inputs.shape[1] - targets.shape[1] :]
+        parts = weighted_loss(prediction, targets, self.weights)
         for name, value in parts.items():
             key = f"{stage}/loss" if name == "total" else f"{stage}/loss_{name}"
             self.log(key, value, on_epoch=True, on_step=False, batch_size=len(inputs), prog_bar=name == "total")

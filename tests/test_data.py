@@ -164,6 +164,31 @@ def test_windowed_training_visits_every_step_once_an_epoch_and_evaluates_whole_t
     assert [b[0].shape for b in module.val_dataloader()] == [(1, 50, 18), (1, 50, 18)]
 
 
+def test_burn_in_windows_overlap_so_that_their_scored_steps_tile_each_trajectory(platform, spec):
+    module = TrajectoryDataModule(platform, SINE, replace(spec, window=10, burn_in=4, batch_size=100), IDEAL, seed=0)
+    dataset = module.dataset
+    ((x, y),) = list(module.train_dataloader())
+    per_trajectory = (50 - 4) // (10 - 4)  # windows start every 6 steps
+    assert x.shape == (8 * per_trajectory, 10, 18)
+    assert y.shape == (8 * per_trajectory, 6, 18)  # targets of the last 6 steps of each window
+    inputs, targets = dataset.fetch(dataset.splits["train"])
+    xn = dataset.input_normaliser.transform(inputs).astype(np.float32)
+    yn = dataset.target_normaliser.transform(targets).astype(np.float32)
+    scored = {trajectory: [] for trajectory in range(8)}
+    for window, window_targets in zip(x.numpy(), y.numpy(), strict=True):
+        trajectory, start = np.argwhere((xn == window[0]).all(axis=-1))[0]
+        np.testing.assert_array_equal(window, xn[trajectory, start : start + 10])
+        np.testing.assert_array_equal(window_targets, yn[trajectory, start + 4 : start + 10])
+        scored[int(trajectory)] += range(start + 4, start + 10)
+    assert all(sorted(steps) == list(range(4, 4 + 6 * per_trajectory)) for steps in scored.values())
+
+
+@pytest.mark.parametrize(("window", "burn_in"), [(None, 4), (10, 10), (10, -1)])
+def test_a_burn_in_needs_a_longer_window(spec, window, burn_in):
+    with pytest.raises(ValueError, match=r"data\.burn_in"):
+        replace(spec, window=window, burn_in=burn_in)
+
+
 def test_single_step_windows_mix_steps_of_all_trajectories_in_a_batch(platform, spec):
     module = TrajectoryDataModule(platform, SINE, replace(spec, window=1, batch_size=400), IDEAL, seed=0)
     dataset = module.dataset

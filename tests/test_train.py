@@ -15,7 +15,7 @@ from stewart.evaluate import load_export
 from stewart.model import LossSpec, load_model, weighted_loss
 from stewart.settings import RunSpec, compose
 from stewart.tracking import LoggerSpec
-from stewart.train import train
+from stewart.train import build, train
 
 
 @pytest.fixture
@@ -140,6 +140,17 @@ def test_max_steps_ends_training_at_that_optimiser_step_before_max_epochs(store)
     train(smoke(store, "trainer.max_steps=3"), callbacks=[final])
     assert final.global_step == 3  # smoke alone runs 4 epochs of 2 steps
     assert RunSpec.from_config(smoke(store)).trainer.max_steps is None  # no cap by default
+
+
+@pytest.mark.filterwarnings("ignore:You are trying to `self.log\\(\\)`")  # a loss outside a Trainer
+def test_the_burn_in_steps_of_a_window_are_left_out_of_the_loss(store):
+    _, model = build(RunSpec.from_config(smoke(store, "data.window=10", "data.burn_in=4")))
+    inputs = torch.randn(3, 10, 18)
+    with torch.no_grad():
+        last = model(inputs)[:, 4:]
+        assert float(model.training_step((inputs, last), 0)) == 0.0  # scored on the last 6 steps only
+        assert float(model.training_step((inputs, model(inputs)[:, :6]), 0)) > 0.0
+    assert train(smoke(store, "data.window=10", "data.burn_in=4"))["test/rmse/x"] > 0
 
 
 def test_gradients_are_clipped_to_the_configured_norm(store):
