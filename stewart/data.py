@@ -252,6 +252,8 @@ class Dataset:
         the batches; with `epoch` None (validation, test) it is the same on every call.
         """
         inputs, targets = self.fetch(indices)
+        if sensor.exact:
+            return inputs, targets
         draw = 0 if epoch is None else 1 + epoch
         streams = [np.random.SeedSequence(self.seed, spawn_key=(_NOISE_STREAM, int(i), draw)) for i in indices]
         return sensors.read(sensor, inputs, self.spec.dt, streams), targets

@@ -49,7 +49,7 @@ def _model_inputs(
     """The channels `model` reads (…, 6) or (…, 18), validated: rates and accelerations go only to a model
     that reads them, and such a model needs both."""
     given = rates is not None, accels is not None
-    if model.inputs == "lengths":
+    if not model.takes_rates:
         if any(given):
             raise ValueError(
                 "this model reads the leg lengths alone (data.inputs=lengths): pass no length_rates or length_accels"
@@ -74,7 +74,7 @@ class LearnedFK:
         self.model = model.eval()
         self.platform: PlatformSpec = model.platform
         self.sensor: SensorSpec = model.sensor
-        self.takes_rates = model.inputs != "lengths"
+        self.takes_rates = model.takes_rates
 
     @classmethod
     def load(cls, reference: str, logger: LoggerSpec | None = None) -> LearnedFK:
@@ -353,16 +353,21 @@ class HybridFK:
         result = self.refine(lengths, learned[0])
         ok = result.converged[..., None]
         pose = np.where(ok, result.pose, learned[0])
-        legs = (None, None) if self.learned_rates else (length_rates, length_accels)
-        rate, accel = _rates(self.learned.platform, pose, *legs, learned)
+        rate, accel = _rates(self.learned.platform, pose, length_rates, length_accels, learned, self.learned_rates)
         return pose, np.where(ok, rate, learned[1]), np.where(ok, accel, learned[2])
 
 
 def _rates(
-    platform: PlatformSpec, pose: np.ndarray, rates: np.ndarray | None, accels: np.ndarray | None, learned: Triple
+    platform: PlatformSpec,
+    pose: np.ndarray,
+    rates: np.ndarray | None,
+    accels: np.ndarray | None,
+    learned: Triple,
+    keep: bool,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """The exact pose rates of `pose` and the leg rates, or without leg rates the `learned` estimate's."""
-    if rates is None or accels is None:
+    """The exact pose rates of `pose` and the leg rates, or (`keep`, or without leg rates) the `learned`
+    estimate's."""
+    if keep or rates is None or accels is None:
         return learned[1], learned[2]
     return pose_rates(platform, pose, rates, accels)
 
@@ -388,8 +393,9 @@ class HybridStepper:
         self.fallback = not bool(result.converged)
         if self.fallback:
             return estimate
-        legs = (None, None) if self.learned_rates else (length_rates, length_accels)
-        return result.pose, *_rates(self.platform, result.pose, *legs, estimate)
+        return result.pose, *_rates(
+            self.platform, result.pose, length_rates, length_accels, estimate, self.learned_rates
+        )
 
 
 @dataclass(frozen=True)

@@ -196,7 +196,7 @@ class ForwardKinematicsModel(L.LightningModule):
         inputs: Normaliser,
         targets: Normaliser,
         platform: PlatformSpec,
-        served: str,
+        input_set: str,
         sensor: SensorSpec,
     ) -> ForwardKinematicsModel:
         """Build from typed configs, the fitted normalisers, the channels it reads and the sensor it trains with."""
@@ -207,7 +207,7 @@ class ForwardKinematicsModel(L.LightningModule):
             inputs.to_dict(),
             targets.to_dict(),
             asdict(platform),
-            served,
+            input_set,
             asdict(sensor),
         )
 
@@ -215,6 +215,11 @@ class ForwardKinematicsModel(L.LightningModule):
     def n_inputs(self) -> int:
         """How many input channels the network reads: 18, or 6 for the lengths alone."""
         return INPUT_WIDTHS[self.inputs]
+
+    @property
+    def takes_rates(self) -> bool:
+        """Whether the network reads leg rates and accelerations beside the lengths."""
+        return self.n_inputs == N_CHANNELS
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         return self.network(x)

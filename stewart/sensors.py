@@ -124,9 +124,7 @@ class EncoderSpec(SensorSpec):
 
 def read(sensor: SensorSpec, inputs: np.ndarray, dt: float, streams: Sequence[np.random.SeedSequence]) -> np.ndarray:
     """Exact leg channels (n, T, 18) as `sensor` measures them, trajectory i's noise drawn from `streams[i]`,
-    so a trajectory reads the same whichever batch it is in; (n, T, 18), the input itself for an exact sensor."""
-    if sensor.exact:
-        return inputs
+    so a trajectory reads the same whichever batch it is in; (n, T, 18)."""
     out = np.empty_like(inputs)
     for row, stream in enumerate(streams):
         out[row] = channels.join(*sensor.measure(channels.split(inputs[row]), dt, np.random.default_rng(stream)))
