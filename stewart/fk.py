@@ -87,14 +87,14 @@ class LearnedFK:
     def predict(
         self, lengths: np.ndarray, length_rates: np.ndarray | None = None, length_accels: np.ndarray | None = None
     ) -> Triple:
-        """Whole sequences (N, T, 6) each, from a zero state -> pose, rate, acceleration (N, T, 6) each.
+        """Whole sequences (N, T, 6) each, from the initial state -> pose, rate, acceleration (N, T, 6) each.
         Rates and accelerations only for a model that reads them (`takes_rates`)."""
         return channels.split(
             self.model.predict_physical(_model_inputs(self.model, lengths, length_rates, length_accels))
         )
 
     def stream(self, fast: bool = True) -> FastStepper | TorchStepper:
-        """A stepper from a zero state: compiled over the trained weights (`fast`), or eager torch."""
+        """A stepper from the initial state (zero or learned): compiled over the weights (`fast`), or eager torch."""
         return FastStepper(self.model) if fast else TorchStepper(self.model)
 
 
@@ -119,7 +119,8 @@ class TorchStepper:
         x = torch.from_numpy(x).float().to(self.in_scale.device)
         x = (x * self.in_scale + self.in_shift).reshape(1, 1, self.model.n_inputs)
         if isinstance(self.network, LSTMRegressor):
-            hidden, self.state = self.network.lstm(x, self.state)
+            state = self.network.initial_state(x[:, 0]) if self.state is None else self.state
+            hidden, self.state = self.network.lstm(x, state)
             y = self.network.head(hidden)
         else:
             y = self.network(x)
@@ -159,6 +160,9 @@ class FastStepper:
             self.head_w, self.head_b = _numpy(network.head.weight), _numpy(network.head.bias)
             self.h, self.c = np.zeros((n, hidden)), np.zeros((n, hidden))
             self.gates = np.empty(4 * hidden)
+            learned = network.initial
+            self.initial = None if learned is None else (_numpy(learned.weight), _numpy(learned.bias))
+            self.fresh = True
         elif isinstance(network, MLPRegressor):
             self._lstm = False
             linears = [m for m in network.body if isinstance(m, torch.nn.Linear)]
@@ -178,10 +182,18 @@ class FastStepper:
             raise TypeError(f"no fast path for {type(network).__name__}")
 
     def reset(self) -> None:
-        """Back to the zero state of a new sequence."""
+        """Back to the initial state of a new sequence: zero, or the learned one from its first input."""
         if self._lstm:
             self.h[:] = 0.0
             self.c[:] = 0.0
+            self.fresh = True
+
+    def _start(self, x: np.ndarray) -> None:
+        """The learned initial state from the first input (once a sequence: numpy is fast enough)."""
+        weight, bias = self.initial  # type: ignore[misc]
+        z = (weight @ (x * self.in_scale + self.in_shift) + bias).reshape(2, *self.h.shape)
+        self.h[:] = np.tanh(z[0])  # as LSTMRegressor.initial_state
+        self.c[:] = z[1]
 
     def step(
         self, lengths: np.ndarray, length_rates: np.ndarray | None = None, length_accels: np.ndarray | None = None
@@ -190,6 +202,9 @@ class FastStepper:
         if x.shape != (self.model.n_inputs,):
             raise ValueError(f"a step takes (6,) arrays, got inputs of shape {x.shape}")
         if self._lstm:
+            if self.fresh and self.initial is not None:
+                self._start(x)
+            self.fresh = False
             jit.lstm_step(
                 x, self.in_scale, self.in_shift, self.w_ih, self.w_hh, self.bias, self.widths,
                 self.head_w, self.head_b, self.skip_w, self.skip_b, self.out_scale, self.out_shift,

@@ -22,13 +22,15 @@ from stewart.sensors import SensorSpec
 from stewart.tracking import LoggerSpec, get_run
 
 MODELS = ("lstm", "mlp")
+INITIAL_STATES = ("zero", "learned")
 SCHEDULES = ("step", "cosine")
 ACTIVATIONS = {"tanh": nn.Tanh, "silu": nn.SiLU}
 
 
 @dataclass
 class ModelSpec(Spec):
-    """The network (`model` config group, conf/model/): `name` lstm or mlp; `activation` is the mlp's choice."""
+    """The network (`model` config group, conf/model/): `name` lstm or mlp; `activation` is the mlp's choice,
+    `initial_state` the LSTM's: zero (the paper's) or learned from each sequence's first input."""
 
     group: ClassVar[str] = "model"
 
@@ -38,12 +40,16 @@ class ModelSpec(Spec):
     dropout: float
     activation: str
     skip: bool
+    initial_state: str
 
     def check(self) -> None:
         check_choice("model.name", self.name, MODELS)
         check_choice("model.activation", self.activation, tuple(ACTIVATIONS))
+        check_choice("model.initial_state", self.initial_state, INITIAL_STATES)
         if self.name == "lstm" and self.activation != "tanh":
             raise ValueError(f"model.activation: the LSTM's cell uses tanh, got {self.activation!r} (mlp only)")
+        if self.name == "mlp" and self.initial_state != "zero":
+            raise ValueError(f"model.initial_state: the MLP has no state, got {self.initial_state!r} (lstm only)")
         if not isinstance(self.skip, bool):
             raise ValueError(f"model.skip must be true or false, got {self.skip!r}")
         for key in ("num_layers", "hidden_size"):
@@ -90,17 +96,31 @@ class OptimSpec(Spec):
 
 
 class LSTMRegressor(nn.Module):
-    """Stacked LSTM over (B, T, 18) inputs and a linear head to 18 outputs at every step."""
+    """Stacked LSTM over (B, T, 18) inputs and a linear head to 18 outputs at every step.
+
+    With a learned initial state, a linear map of the first input gives every layer's (h, c): the
+    first step already knows where the platform is, so the zero state's start-up transient goes.
+    """
 
     def __init__(self, spec: ModelSpec, n_inputs: int = N_CHANNELS, n_outputs: int = N_CHANNELS) -> None:
         super().__init__()
         dropout = spec.dropout if spec.num_layers > 1 else 0.0
         self.lstm = nn.LSTM(n_inputs, spec.hidden_size, spec.num_layers, batch_first=True, dropout=dropout)
         self.head = nn.Linear(spec.hidden_size, n_outputs)
+        learned = spec.initial_state == "learned"
+        self.initial = nn.Linear(n_inputs, 2 * spec.num_layers * spec.hidden_size) if learned else None
+
+    def initial_state(self, first: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor] | None:
+        """(B, C) normalised first inputs -> (h0, c0), (layers, B, H) each; None: the zero state."""
+        if self.initial is None:
+            return None
+        z = self.initial(first).reshape(len(first), 2, self.lstm.num_layers, self.lstm.hidden_size)
+        # h = o ⊙ tanh(c) lies in (-1, 1) (eq. 3-6), so h0 is squashed into it; c is unbounded
+        return torch.tanh(z[:, 0]).transpose(0, 1).contiguous(), z[:, 1].transpose(0, 1).contiguous()
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         """(B, T, 18) normalised inputs -> (B, T, 18) normalised targets."""
-        hidden, _ = self.lstm(x)
+        hidden, _ = self.lstm(x, self.initial_state(x[:, 0]))
         return self.head(hidden)
 
 
@@ -279,13 +299,16 @@ def is_checkpoint(reference: str) -> bool:
 
 # What every checkpoint written before the sensor models was trained on, which it does not record.
 _BEFORE_SENSORS: dict[str, Any] = {"inputs": "lengths_rates_accels", "sensor": {"name": "ideal"}}
+# ... and before the learned initial state: every LSTM started from zeros.
+_BEFORE_INITIAL_STATE: dict[str, Any] = {"initial_state": "zero"}
 
 
 def load_checkpoint(path: str | Path) -> ForwardKinematicsModel:
     """The model of a checkpoint file, on the CPU."""
     stored = torch.load(path, map_location="cpu", weights_only=False)["hyper_parameters"]
     missing = {key: value for key, value in _BEFORE_SENSORS.items() if key not in stored}
-    return ForwardKinematicsModel.load_from_checkpoint(path, map_location="cpu", **missing)
+    model = _BEFORE_INITIAL_STATE | stored["model"]
+    return ForwardKinematicsModel.load_from_checkpoint(path, map_location="cpu", model=model, **missing)
 
 
 def load_model(reference: str, logger: LoggerSpec) -> ForwardKinematicsModel:

@@ -7,6 +7,7 @@ import mlflow
 import numpy as np
 import pytest
 
+from stewart import channels
 from stewart.benchmark import latest_run, realtime_table
 from stewart.data import build_dataset
 from stewart.fk import HybridFK, LearnedFK, NewtonFK, cold_start
@@ -52,6 +53,7 @@ def test_input_channels_are_checked(platform):
     [
         {"name": "lstm", "num_layers": 3, "hidden_size": 8},
         {"name": "lstm", "num_layers": 2, "hidden_size": 8, "skip": True},
+        {"name": "lstm", "num_layers": 2, "hidden_size": 8, "initial_state": "learned"},
         {"name": "mlp", "num_layers": 2, "hidden_size": 16},
         {"name": "mlp", "num_layers": 3, "hidden_size": 16, "activation": "silu", "skip": True},
     ],
@@ -66,6 +68,25 @@ def test_streaming_steps_equal_the_sequence_prediction_and_torch(smoke_dataset, 
         stepper = learned.stream(fast=fast)
         steps = np.stack([np.concatenate(stepper.step(*(x[k] for x in legs))) for k in range(len(inputs[0]))])
         np.testing.assert_allclose(steps, whole, rtol=0, atol=1e-5 * np.abs(whole).max())
+
+
+def test_a_learned_initial_state_is_a_function_of_the_first_input_and_restarts_on_reset(smoke_dataset):
+    _, dataset = smoke_dataset
+    model = untrained(smoke_dataset, name="lstm", num_layers=2, hidden_size=8, initial_state="learned")
+    inputs, _ = dataset.fetch(dataset.splits["test"][:2])
+    later = inputs.copy()
+    later[:, 1:] = inputs[::-1, 1:]  # the same first step, then another trajectory's
+    first = model.predict_physical(inputs)[:, 0]
+    np.testing.assert_allclose(model.predict_physical(later)[:, 0], first, rtol=1e-6)
+    zero = untrained(smoke_dataset, name="lstm", num_layers=2, hidden_size=8)
+    zero.network.lstm.load_state_dict(model.network.lstm.state_dict())
+    zero.network.head.load_state_dict(model.network.head.state_dict())
+    assert np.abs(zero.predict_physical(inputs)[:, 0] - first).max() > 1e-3  # the state, not the input, differs
+    stepper = LearnedFK(model).stream()
+    legs = [channels.split(inputs[0, k]) for k in range(3)]
+    run = [np.concatenate(stepper.step(*leg)) for leg in legs]
+    stepper.reset()
+    np.testing.assert_allclose(np.concatenate(stepper.step(*legs[0])), run[0], rtol=1e-12)
 
 
 def test_newton_tracking_recovers_ground_truth(platform):

@@ -152,15 +152,21 @@ def test_a_lengths_only_encoder_run_carries_its_sensor_and_inputs(tmp_path):
     assert learned.predict(lengths)[0].shape == (1, 50, 6)
 
 
-def test_a_checkpoint_from_before_the_sensor_models_loads_as_an_exact_18_channel_model(tmp_path, lengths_only):
-    _, mlp, _, _ = lengths_only
+@pytest.mark.parametrize("name", ["mlp", "lstm"])
+def test_a_checkpoint_from_before_the_sensor_models_loads_as_an_exact_18_channel_zero_state_model(tmp_path, name):
+    spec = RunSpec.from_config(compose([*SMOKE, f"model={name}"]))
+    _, trained = build(spec)
     path = tmp_path / "old.ckpt"
-    old = {key: value for key, value in mlp.hparams.items() if key not in ("inputs", "sensor")}
-    torch.save({"state_dict": mlp.state_dict(), "hyper_parameters": old, "pytorch-lightning_version": "2.5"}, path)
+    old = {key: value for key, value in trained.hparams.items() if key not in ("inputs", "sensor")}
+    old["model"] = {key: value for key, value in old["model"].items() if key != "initial_state"}
+    torch.save({"state_dict": trained.state_dict(), "hyper_parameters": old, "pytorch-lightning_version": "2.5"}, path)
     model = load_model(str(path), LoggerSpec.from_config(compose().logger))
     assert isinstance(model, ForwardKinematicsModel)
     assert model.inputs == "lengths_rates_accels"
     assert model.sensor.name == "ideal"
+    assert model.spec.initial_state == "zero"
+    x = np.full((1, 5, 18), 2.2)
+    np.testing.assert_allclose(model.predict_physical(x), trained.predict_physical(x))
 
 
 def test_a_hybrid_with_learned_rates_refines_the_pose_and_keeps_the_networks_rates(lengths_only):

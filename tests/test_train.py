@@ -216,6 +216,8 @@ def test_resuming_a_missing_run_names_it(store):
         (["optim.schedule=linear"], "optim.schedule"),
         (["model.skip=maybe"], "model.skip"),
         (["model=mlp", "model.activation=relu"], "model.activation"),
+        (["model.initial_state=random"], "model.initial_state"),
+        (["model=mlp", "model.initial_state=learned"], "model.initial_state"),
     ],
 )
 def test_a_mistyped_value_is_a_clear_error(store, overrides, key):

@@ -6,3 +6,4 @@ hidden_size: 128
 dropout: 0.0
 activation: tanh   # tanh or silu
 skip: false        # true: add a linear map of the inputs to the outputs
+initial_state: zero  # no state to start: only the LSTM may learn one

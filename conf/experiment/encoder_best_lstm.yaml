@@ -1,0 +1,9 @@
+# @package _global_
+# experiment=best_lstm on what a 10 µm length encoder gives (conf/sensor/encoder.yaml), reading the counted
+# lengths alone (data.inputs=lengths): memory must infer the leg rates and accelerations. README, "Real sensors".
+defaults:
+  - best_lstm
+  - override /sensor: encoder
+preset: encoder_best_lstm
+data:
+  inputs: lengths
