@@ -150,7 +150,7 @@ def test_a_study_whose_space_changed_is_refused_before_any_trial(tmp_path, store
         run_sweep(spec, storage, extra=store)
     assert len(trials(storage)) == 1
     with pytest.raises(SystemExit) as exit_info:
-        sweep_module.main(["--storage", storage, str(tmp_path / "tiny.yaml"), *store])
+        sweep_module.main([str(tmp_path / "tiny.yaml"), *store, "--storage", storage])  # options after overrides
     assert exit_info.value.code == 2
     assert "Give the sweep a new study name" in capsys.readouterr().err
 
