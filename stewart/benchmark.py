@@ -23,7 +23,7 @@ import torch
 
 from stewart import channels
 from stewart.channels import ATTITUDE, POSITION
-from stewart.data import build_dataset, samples
+from stewart.data import build_dataset, samples, split_indices
 from stewart.evaluate import FILTER_ORDERS, FILTER_WINDOWS
 from stewart.fk import FilteredNewtonFK, HybridFK, LearnedFK, NewtonFK, cold_start
 from stewart.kinematics import (
@@ -37,9 +37,9 @@ from stewart.kinematics import (
 )
 from stewart.paper import TABLE_10_MS
 from stewart.provenance import report_header
-from stewart.report import markdown
 from stewart.sensors import EncoderSpec, backward_differences
 from stewart.settings import RunSpec, compose
+from stewart.tables import markdown
 from stewart.tracking import LoggerSpec, stored_config
 from stewart.trajectories import draw, motion, time_grid
 
@@ -227,17 +227,23 @@ def _rms(x: np.ndarray) -> float:
     return float(np.sqrt(np.mean(x**2)))
 
 
-def _latency_us(stepper: Stepper, inputs: np.ndarray, repeats: int = 5) -> tuple[float, float]:
-    """Median and p99 µs of one step over a trajectory (T, 18), run `repeats` times, state carried along."""
-    stepper.step(*channels.split(inputs[0]))  # compile before timing
+def _latency_us(stepper: Stepper, inputs: np.ndarray, repeats: int = 5, rates: bool = True) -> tuple[float, float]:
+    """Median and p99 µs of one step over a trajectory (T, 18), run `repeats` times, state carried along;
+    without `rates`, each step is given the lengths alone."""
+    steps = [channels.split(x) if rates else channels.split(x)[:1] for x in inputs]
+    stepper.step(*steps[0])  # compile before timing
     times = []
     for _ in range(repeats):
-        for x in inputs:
-            legs = channels.split(x)
+        for legs in steps:
             t0 = time.perf_counter_ns()
             stepper.step(*legs)
             times.append(time.perf_counter_ns() - t0)
     return float(np.median(times)) / 1e3, float(np.percentile(times, 99)) / 1e3
+
+
+def step_latency_us(learned: LearnedFK, inputs: np.ndarray, repeats: int = 5) -> tuple[float, float]:
+    """Median and p99 µs of one compiled step of a trained network over a trajectory's inputs (T, 18)."""
+    return _latency_us(learned.stream(fast=True), inputs, repeats, rates=learned.takes_rates)
 
 
 def _pose_errors(truth: np.ndarray, pose: np.ndarray) -> tuple[float, float, float, float]:
@@ -266,6 +272,13 @@ def latest_run(logger: LoggerSpec, filter_string: str) -> str:
     return str(found.run_id.iloc[0])
 
 
+def _same_trajectories(a: RunSpec, b: RunSpec) -> bool:
+    """Whether trajectory i of run `a` is trajectory i of run `b`."""
+    return (a.platform, a.trajectory, a.seed, a.data.n_steps, a.data.dt) == (
+        b.platform, b.trajectory, b.seed, b.data.n_steps, b.data.dt
+    )  # fmt: skip
+
+
 @dataclass(frozen=True, eq=False)
 class TestSplit:
     """The test split an FK method is measured on: leg inputs (N, T, 6) ×3 and true poses (N, T, 6)."""
@@ -277,11 +290,18 @@ class TestSplit:
     warm: int  # first step after the pose warm-up, as Table 7
 
     @classmethod
-    def of_run(cls, run_id: str, logger: LoggerSpec) -> TestSplit:
-        """The test split of run `run_id`'s own data and protocol."""
-        run = RunSpec.from_config(stored_config(logger, run_id))
+    def held_out(cls, run_ids: Sequence[str], logger: LoggerSpec) -> TestSplit:
+        """The test split of the run of `run_ids` with the most trajectories, less any trajectory another of them
+        trained or validated on: runs of one process and seed share trajectory i whatever their data size."""
+        specs = [RunSpec.from_config(stored_config(logger, run_id)) for run_id in run_ids]
+        run = max(specs, key=lambda spec: spec.data.n_trajectories)
         dataset = build_dataset(run.platform, run.trajectory, run.data, run.seed)
-        inputs, targets = dataset.fetch(dataset.splits["test"])
+        test = dataset.splits["test"]
+        for other in specs:
+            if _same_trajectories(other, run):
+                seen = split_indices(other.data.n_trajectories, other.data.split, other.seed)
+                test = np.setdiff1d(test, np.concatenate([seen["train"], seen["val"]]))
+        inputs, targets = dataset.fetch(test)
         warm = run.eval.first_step(channels.POSE.start, run.data.dt)
         return cls(run.platform, channels.split(inputs), channels.split(targets)[0], inputs[0], warm)
 
@@ -361,20 +381,27 @@ def measure(method: Method, test: TestSplit) -> dict[str, str]:
     }
 
 
-def realtime_table(lstm_run: str, mlp_run: str, logger: LoggerSpec) -> pd.DataFrame:
+def realtime_table(lstm_run: str, mlp_run: str, logger: LoggerSpec, best_lstm_run: str | None = None) -> pd.DataFrame:
     """Table 10, extended: latency, throughput, test pose accuracy and cold start of each FK method.
 
-    Measured on the LSTM run's test split; with CUDA, the eager LSTM on the GPU too.
+    The paper's LSTM, an MLP and, if given, the best LSTM, measured on trajectories none of them saw
+    (:meth:`TestSplit.held_out`); with CUDA, the eager LSTM on the GPU too.
     """
     lstm, mlp = LearnedFK.load(lstm_run, logger), LearnedFK.load(mlp_run, logger)
-    test = TestSplit.of_run(lstm_run, logger)
+    test = TestSplit.held_out([lstm_run, mlp_run, *([best_lstm_run] if best_lstm_run else [])], logger)
     methods = [
         newton_method(test),
         learned_method("LSTM, eager torch", lstm, test, fast=False, cold_start=_TRANSIENT),
         learned_method("LSTM, compiled step", lstm, test, fast=True, cold_start=_TRANSIENT),
         learned_method("MLP (static), compiled step", mlp, test, fast=True, cold_start="none needed"),
-        hybrid_method(lstm, test),
     ]
+    if best_lstm_run:
+        best = LearnedFK.load(best_lstm_run, logger)
+        start = "a learned initial state" if best.model.spec.initial_state == "learned" else "a start-up transient"
+        methods.append(
+            learned_method("best LSTM, compiled step", best, test, fast=True, cold_start=f"none needed; {start}")
+        )
+    methods.append(hybrid_method(lstm, test))
     if torch.cuda.is_available():
         on_gpu = LearnedFK(LearnedFK.load(lstm_run, logger).model.to("cuda"))
         name = f"LSTM, eager torch on {torch.cuda.get_device_name(0)}"
@@ -408,6 +435,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     rt = sub.add_parser("realtime", help="Table 10: FK methods' step latency, throughput, accuracy, cold start")
     rt.add_argument("--lstm", help="MLflow run id of the LSTM (default: the latest experiment=paper run)")
     rt.add_argument("--mlp", help="MLflow run id of the MLP (default: the latest model=mlp run)")
+    rt.add_argument("--best-lstm", help="MLflow run id of the best LSTM (experiment=best_lstm): one row more")
     for suite in (kin, data, filters, rt):
         suite.add_argument("--out", type=Path, help="also write the table, with provenance, to this Markdown file")
         suite.add_argument("overrides", nargs="*", help="Hydra overrides, e.g. platform=paper data=paper_100k")
@@ -429,13 +457,14 @@ def main(argv: Sequence[str] | None = None) -> None:
         logger = LoggerSpec.from_config(compose(args.overrides).logger)
         lstm = args.lstm or latest_run(logger, "tags.experiment_preset = 'paper' and params.model.name = 'lstm'")
         mlp = args.mlp or latest_run(logger, "params.model.name = 'mlp'")
-        frame = realtime_table(lstm, mlp, logger)
+        frame = realtime_table(lstm, mlp, logger, args.best_lstm)
         if args.out:
             frame.to_csv(args.out.with_suffix(".csv"), index=False)
         paper = ", ".join(f"{k} {v} ms" for k, v in TABLE_10_MS.items())
         table = markdown(frame) + f"\nGPU: {frame.attrs['gpu']}. The paper's Table 10 (mean of 100 steps): {paper}.\n"
         title, packages = "Real-time FK benchmark (Table 10, extended)", ("numpy", "numba", "torch")
-        extra = {"MLflow_run_ids": f"LSTM {lstm}, MLP {mlp}"}
+        best = f", best LSTM {args.best_lstm}" if args.best_lstm else ""
+        extra = {"MLflow_run_ids": f"LSTM {lstm}, MLP {mlp}{best}"}
     print(table)
     if args.out:
         command = " ".join(["python -m stewart.benchmark", *(argv if argv is not None else sys.argv[1:])])

@@ -19,7 +19,7 @@ from stewart.config import Spec, check_choice, check_integer, check_number
 from stewart.data import Normaliser
 from stewart.kinematics import PlatformSpec
 from stewart.sensors import SensorSpec
-from stewart.tracking import LoggerSpec, get_run
+from stewart.tracking import LEGACY_VALUES, LoggerSpec, get_run
 
 MODELS = ("lstm", "mlp")
 INITIAL_STATES = ("zero", "learned")
@@ -297,17 +297,12 @@ def is_checkpoint(reference: str) -> bool:
     return Path(reference).suffix == ".ckpt" or Path(reference).exists()
 
 
-# What every checkpoint written before the sensor models was trained on, which it does not record.
-_BEFORE_SENSORS: dict[str, Any] = {"inputs": "lengths_rates_accels", "sensor": {"name": "ideal"}}
-# ... and before the learned initial state: every LSTM started from zeros.
-_BEFORE_INITIAL_STATE: dict[str, Any] = {"initial_state": "zero"}
-
-
 def load_checkpoint(path: str | Path) -> ForwardKinematicsModel:
-    """The model of a checkpoint file, on the CPU."""
+    """The model of a checkpoint file, on the CPU; hyperparameters it predates at their LEGACY_VALUES."""
     stored = torch.load(path, map_location="cpu", weights_only=False)["hyper_parameters"]
-    missing = {key: value for key, value in _BEFORE_SENSORS.items() if key not in stored}
-    model = _BEFORE_INITIAL_STATE | stored["model"]
+    legacy = {"inputs": LEGACY_VALUES["data"]["inputs"], "sensor": LEGACY_VALUES["sensor"]}
+    missing = {key: value for key, value in legacy.items() if key not in stored}
+    model = LEGACY_VALUES["model"] | stored["model"]
     return ForwardKinematicsModel.load_from_checkpoint(path, map_location="cpu", model=model, **missing)
 
 

@@ -46,6 +46,7 @@ from stewart.paper import TABLE_3, TABLE_4, TABLE_7_9
 from stewart.provenance import report_header
 from stewart.settings import compose
 from stewart.suite import SuiteSpec, family_set
+from stewart.tables import markdown
 from stewart.tracking import LoggerSpec
 
 STUDIES = ("ablation_arch", "ablation_loss")
@@ -247,14 +248,6 @@ def copy_figures(run_id: str, folder: Path, prefix: str) -> list[str]:
             shutil.copyfile(local, folder / f"{prefix}_{name}")
             lines.append(f"![{name}]({prefix}_{name})")
     return lines
-
-
-def markdown(frame: pd.DataFrame) -> str:
-    """A DataFrame as a Markdown table, cells as they print."""
-    header = "| " + " | ".join(map(str, frame.columns)) + " |"
-    rule = "|" + "---|" * len(frame.columns)
-    body = ["| " + " | ".join(map(str, row)) + " |" for row in frame.itertuples(index=False)]
-    return "\n".join([header, rule, *body]) + "\n"
 
 
 @contextmanager

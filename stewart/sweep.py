@@ -209,10 +209,13 @@ def _key(params: Mapping[str, Any]) -> str:
     return json.dumps(dict(params), sort_keys=True, default=str)
 
 
-def work(spec: SweepSpec, storage: str, extra: Sequence[str], threads: int | None = None) -> None:
-    """One worker: claim queued trials (grid) or ask new ones (TPE) until the study is done."""
+def work(spec: SweepSpec, storage: str, extra: Sequence[str], threads: int | None = None, worker: int = 0) -> None:
+    """One worker (number `worker` on this host): claim queued trials (grid) or ask new ones (TPE) until the
+    study is done."""
     rdb = open_storage(storage)
-    study = optuna.load_study(study_name=spec.study, storage=rdb, sampler=_sampler(spec))
+    study = optuna.load_study(study_name=spec.study, storage=rdb)
+    # a sampler seeded alike in every worker, or again on resume, would draw the same trials as before
+    study.sampler = _sampler(spec, seed=len(study.get_trials(deepcopy=False)) + worker)
     parent = str(study.user_attrs[_PARENT_ATTR])
     extra = [*extra, f"trainer.threads={threads}"] if threads else list(extra)
     if spec.sampler == "tpe":
@@ -276,9 +279,11 @@ def _report(study: optuna.Study, trial: optuna.trial.FrozenTrial) -> None:
     print(f"[{study.study_name}] trial {trial.number} {trial.state.name}{value} {trial.params}", flush=True)
 
 
-def _sampler(spec: SweepSpec) -> optuna.samplers.BaseSampler:
+def _sampler(spec: SweepSpec, seed: int = 0) -> optuna.samplers.BaseSampler:
     # grid trials come from the queue with fixed params; the sampler only matters for TPE
-    return optuna.samplers.TPESampler(seed=0) if spec.sampler == "tpe" else optuna.samplers.RandomSampler(seed=0)
+    if spec.sampler == "tpe":
+        return optuna.samplers.TPESampler(seed=seed)
+    return optuna.samplers.RandomSampler(seed=seed)
 
 
 def open_storage(url: str) -> optuna.storages.RDBStorage:
@@ -335,7 +340,9 @@ def run_sweep(
     else:
         threads = max(1, usable_cores() // workers)
         context = multiprocessing.get_context("spawn")
-        processes = [context.Process(target=work, args=(spec, storage, list(extra), threads)) for _ in range(workers)]
+        processes = [
+            context.Process(target=work, args=(spec, storage, list(extra), threads, k)) for k in range(workers)
+        ]
         for process in processes:
             process.start()
         for process in processes:

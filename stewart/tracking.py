@@ -24,6 +24,14 @@ from omegaconf import DictConfig, OmegaConf
 from stewart.config import PROJECT_ROOT, Spec
 from stewart.provenance import git_state
 
+# Config keys added after the first runs were logged, at the values that reproduce those runs: a stored
+# config or checkpoint without them was trained this way (exact 18-channel inputs, zero initial state, …).
+LEGACY_VALUES: dict[str, dict[str, Any]] = {
+    "data": {"burn_in": 0, "inputs": "lengths_rates_accels"},
+    "sensor": {"name": "ideal"},
+    "trainer": {"max_steps": None},
+    "model": {"initial_state": "zero"},
+}
 # Without this tag the MLflow 3 UI opens an experiment in its GenAI view, which hides training runs' metrics.
 UI_TAGS = {"mlflow.experimentKind": "custom_model_development"}
 
@@ -124,9 +132,9 @@ def get_run(spec: LoggerSpec, run_id: str) -> Run:
 
 
 def stored_config(spec: LoggerSpec, run_id: str) -> DictConfig:
-    """The resolved ``config.yaml`` logged with run `run_id`."""
+    """The resolved ``config.yaml`` logged with run `run_id`; keys it predates at their LEGACY_VALUES."""
     get_run(spec, run_id)
     cfg = OmegaConf.create(mlflow.artifacts.load_text(f"runs:/{run_id}/config.yaml"))
     if not isinstance(cfg, DictConfig):
         raise ValueError(f"run {run_id} has no config mapping in config.yaml")
-    return cfg
+    return OmegaConf.merge(OmegaConf.create(LEGACY_VALUES), cfg)

@@ -1,7 +1,9 @@
 """Sweeps: sweep files, exactly-once grid points with several workers, resume, failures, MLflow nesting, TPE."""
 
+import json
 import multiprocessing
 import os
+from dataclasses import replace
 from pathlib import Path
 
 import mlflow
@@ -15,6 +17,7 @@ from optuna.trial import TrialState
 from stewart import sweep as sweep_module
 from stewart.settings import RunSpec, compose
 from stewart.sweep import SweepSpec, open_storage, run_sweep
+from stewart.tracking import LoggerSpec, tracked_run
 
 SWEEPS = Path(__file__).resolve().parent.parent / "sweeps"
 
@@ -203,6 +206,22 @@ def test_tpe_with_pruning_runs_the_configured_number_of_trials(tmp_path, store):
     run_sweep(SweepSpec.load(path), storage, extra=store)
     finished = [t for t in trials(storage, "tpe") if t.state in (TrialState.COMPLETE, TrialState.PRUNED)]
     assert len(finished) == 2
+
+
+def test_a_resumed_tpe_study_draws_new_trials_not_the_first_ones_again(tmp_path, store, monkeypatch):
+    def instant_train(cfg, callbacks, tags):  # an MLflow run, no training: only the draws matter here
+        with tracked_run(LoggerSpec.from_config(cfg.logger), tags=tags):
+            return {"val/mse/pose": cfg.optim.lr}
+
+    monkeypatch.setattr(sweep_module, "train", instant_train)
+    storage = f"sqlite:///{tmp_path / 'optuna.db'}"
+    space = {"optim.lr": {"low": 1e-3, "high": 1e-2, "log": True}, "model.hidden_size": [4, 5, 6, 7, 8, 9]}
+    spec = SweepSpec(study="tpe", sampler="tpe", metric="val/mse/pose", n_trials=2, space=space)
+    run_sweep(spec, storage, extra=store)
+    run_sweep(replace(spec, n_trials=4), storage, extra=store)  # resumed, with a larger budget
+    drawn = [json.dumps(t.params, sort_keys=True) for t in trials(storage, "tpe")]
+    assert [t.state for t in trials(storage, "tpe")] == [TrialState.COMPLETE] * 4
+    assert len(set(drawn)) == 4
 
 
 @pytest.mark.skipif(

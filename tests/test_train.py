@@ -10,11 +10,12 @@ import pytest
 import torch
 from hydra.errors import ConfigCompositionException
 from lightning.pytorch.callbacks import Callback
+from omegaconf import OmegaConf
 
 from stewart.evaluate import load_export
 from stewart.model import LossSpec, load_model, weighted_loss
 from stewart.settings import RunSpec, compose
-from stewart.tracking import LoggerSpec
+from stewart.tracking import LoggerSpec, stored_config
 from stewart.train import build, train
 
 
@@ -202,6 +203,22 @@ def test_an_interrupted_run_ends_killed_and_resumes_in_the_same_run(store):
     assert max(epochs) == 3  # the smoke experiment's 4 epochs, finished
     assert max(m.step for m in client.get_metric_history(killed.run_id, "train/loss")) > steps_before
     assert math.isfinite(metrics["test/rmse/x"])
+
+
+def test_a_run_logged_before_later_config_keys_reads_back_as_it_was_trained(store):
+    cfg = smoke(store)
+    train(cfg)
+    run_id = runs(cfg).iloc[-1].run_id
+    old = OmegaConf.to_container(cfg, resolve=True)
+    for group, key in [("data", "burn_in"), ("data", "inputs"), ("model", "initial_state"), ("trainer", "max_steps")]:
+        del old[group][key]
+    del old["sensor"]
+    with mlflow.start_run(run_id=run_id):
+        mlflow.log_text(OmegaConf.to_yaml(OmegaConf.create(old)), "config.yaml")  # as an older stewart left it
+    spec = RunSpec.from_config(stored_config(LoggerSpec.from_config(cfg.logger), run_id))
+    assert (spec.data.burn_in, spec.data.inputs, spec.sensor.name) == (0, "lengths_rates_accels", "ideal")
+    assert (spec.model.initial_state, spec.trainer.max_steps) == ("zero", None)
+    assert spec.model == RunSpec.from_config(cfg).model
 
 
 def test_resuming_a_missing_run_names_it(store):
