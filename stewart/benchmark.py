@@ -246,6 +246,15 @@ def step_latency_us(learned: LearnedFK, inputs: np.ndarray, repeats: int = 5) ->
     return _latency_us(learned.stream(fast=True), inputs, repeats, rates=learned.takes_rates)
 
 
+def step_latencies(run_ids: Sequence[str], logger: LoggerSpec) -> dict[str, tuple[float, float]]:
+    """Run id -> median and p99 µs of one compiled step of its network, measured one after another in this
+    process on the same trajectory: the first run's trajectory 0, drawn from its process and seed."""
+    run = RunSpec.from_config(stored_config(logger, run_ids[0]))
+    params = draw(run.platform, run.trajectory, run.data.n_steps, run.data.dt, run.seed, np.arange(1)).parameters
+    inputs = samples(run.platform, run.trajectory, params, run.data.n_steps, run.data.dt)[0][0]
+    return {run_id: step_latency_us(LearnedFK.load(run_id, logger), inputs) for run_id in run_ids}
+
+
 def _pose_errors(truth: np.ndarray, pose: np.ndarray) -> tuple[float, float, float, float]:
     """Position RMSE and Max Error (m), attitude RMSE and Max Error (deg), over (…, 6) poses."""
     error = pose - truth

@@ -3,17 +3,21 @@
     stewart-report [--study ablation_arch --study ablation_loss] [--out reports/] [--reference RUN_ID] [overrides …]
     stewart-report --best [RUN_ID] [--out reports/] [overrides …]
     stewart-report --generalization [--run RUN_ID …] [--out reports/] [overrides …]
+    stewart-report --data-scale [--out reports/] [overrides …]
 
 Reads the child runs of each study with ``mlflow.search_runs`` and writes
 ``ablations.md``, one CSV a table and the PNG figures. With ``--best`` it
-writes ``best.md`` instead: the ``experiment=best`` run against its goal
-(every RMSE row of Tables 7-9 at least 3x better than the paper's), and the
-``best_ablation`` study beside it. With ``--generalization`` it writes
+writes ``best.md`` instead: the ``experiment=best`` and ``experiment=best_lstm``
+runs against their goal (every RMSE row of Tables 7-9 at least 3x better than
+the paper's), their cost, and the ``best_ablation`` and ``best_lstm_search``
+studies beside them. With ``--data-scale`` it writes ``data_scale.md``: test
+RMSE against trajectories from the ``data_scale`` studies, with slopes and cost. With ``--generalization`` it writes
 ``generalization.md``: the paper, best and mixture runs scored on every family
 of the generalization suite (``stewart-evaluate suite=generalization``), beside
 Newton-Raphson and the hybrid. The store is the composed config's
 (``logger.*`` overrides, ``$MLFLOW_TRACKING_URI``) unless ``--tracking-uri``
-names one. The same runs give the same bytes, apart from the date in the header.
+names one. The same runs give the same bytes, apart from the date in the header
+and the step latencies, which are measured when the report is written.
 """
 
 from __future__ import annotations
@@ -22,7 +26,7 @@ import argparse
 import math
 import shutil
 import tempfile
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import replace
 from pathlib import Path
@@ -38,6 +42,7 @@ import pandas as pd
 from hydra.errors import HydraException
 from omegaconf import OmegaConf
 
+from stewart.benchmark import step_latencies
 from stewart.channels import TARGET_NAMES
 from stewart.evaluate import metric_name
 from stewart.metrics import grade, overall_grade
@@ -59,6 +64,16 @@ MSE_COLUMNS = {
 FIGURES = ("loss_curve.png", "pose.png", "velocity_acceleration.png")
 REPORT_PACKAGES = ("torch", "lightning", "mlflow", "optuna")
 BEST_STUDY = "best_ablation"
+BEST_LSTM_STUDY = "best_lstm_search"
+# The LSTM choices the search varies, as the best report shows them (MLflow param names).
+BEST_LSTM_CHOICES = (
+    "model.initial_state",
+    "model.num_layers",
+    "model.hidden_size",
+    "optim.lr",
+    "data.burn_in",
+    "loss.name",
+)
 GOAL_FACTOR = 3.0  # experiment=best's goal: every RMSE row at least 3x better than the paper's
 # PNG metadata without the matplotlib version: the same runs give the same bytes
 _PNG = {"metadata": {"Software": None}}
@@ -329,20 +344,26 @@ def build_report(studies: Sequence[str], out: Path, reference: str | None = None
     return out / "ablations.md"
 
 
-def latest_best_run() -> pd.Series:
-    """The latest finished ``experiment=best`` run that no sweep started; LookupError if there is none."""
+def latest_preset_run(preset: str) -> pd.Series | None:
+    """The latest finished ``experiment=<preset>`` run that no sweep started, or None."""
     runs = mlflow.search_runs(
         search_all_experiments=True,
-        filter_string="tags.experiment_preset = 'best' and attributes.status = 'FINISHED'",
+        filter_string=f"tags.experiment_preset = '{preset}' and attributes.status = 'FINISHED'",
         order_by=["attributes.start_time DESC"],
     )
     if "tags.study" in runs:
         runs = runs[runs["tags.study"].isna()]
-    if runs.empty:
+    return None if runs.empty else runs.iloc[0]
+
+
+def latest_best_run() -> pd.Series:
+    """The latest finished ``experiment=best`` run that no sweep started; LookupError if there is none."""
+    run = latest_preset_run("best")
+    if run is None:
         raise LookupError(
             f"no finished experiment=best run in {mlflow.get_tracking_uri()}: run `stewart-train experiment=best`"
         )
-    return runs.iloc[0]
+    return run
 
 
 def goal_table(run: pd.Series) -> pd.DataFrame:
@@ -366,9 +387,10 @@ def goal_table(run: pd.Series) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def ratio_table(runs: pd.DataFrame) -> pd.DataFrame:
-    """One row a run: its network choices, epochs, wall time, and paper RMSE / ours for every row of Tables 7-9."""
-    needed = ["params.model.activation", "params.model.skip", "params.seed", "metrics.test/epochs"]
+def ratio_table(runs: pd.DataFrame, choices: Sequence[str] = ("model.activation", "model.skip")) -> pd.DataFrame:
+    """One row a run: its config `choices`, seed, epochs, wall time, and paper RMSE / ours for every row of
+    Tables 7-9."""
+    needed = [*(f"params.{key}" for key in choices), "params.seed", "metrics.test/epochs"]
     require(runs, [*needed, *(f"metrics.test/rmse/{c}" for c in TABLE_7_9)], "the ratio table")
     rows = []
     for _, run in runs.iterrows():
@@ -376,11 +398,10 @@ def ratio_table(runs: pd.DataFrame) -> pd.DataFrame:
         rows.append(
             {
                 "run": str(run.run_id)[:8],
-                "activation": run["params.model.activation"],
-                "skip": run["params.model.skip"],
+                **{key.split(".", 1)[-1]: run[f"params.{key}"] for key in choices},
                 "seed": run["params.seed"],
                 "epochs": int(float(run["metrics.test/epochs"])),
-                "minutes": f"{(run.end_time - run.start_time).total_seconds() / 60:.1f}",
+                "minutes": f"{minutes(run):.1f}",
                 **{name: f"{ratio:.1f}" for name, ratio in ratios.items()},
                 "worst": f"{min(ratios.values()):.1f}",
             }
@@ -388,40 +409,101 @@ def ratio_table(runs: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def build_best_report(out: Path, run_id: str | None = None) -> Path:
-    """Write best.md (with its CSVs and the run's figures) into `out`; returns the Markdown path."""
+def minutes(run: pd.Series) -> float:
+    """A run's wall time in minutes, start to end: data, training and evaluation."""
+    return (run.end_time - run.start_time).total_seconds() / 60
+
+
+def parameters(run_id: str, logger: LoggerSpec) -> int:
+    """How many weights the network of run `run_id` has."""
+    return sum(p.numel() for p in load_model(run_id, logger).network.parameters())
+
+
+def cost_table(runs: dict[str, pd.Series], logger: LoggerSpec) -> pd.DataFrame:
+    """One row a labelled run: minutes, epochs, parameters and its compiled step's latency, the latencies measured
+    side by side now (:func:`stewart.benchmark.step_latencies`)."""
+    latency = step_latencies([str(run.run_id) for run in runs.values()], logger)
+    rows = []
+    for label, run in runs.items():
+        median, p99 = latency[str(run.run_id)]
+        rows.append(
+            {
+                "model": label,
+                "run": str(run.run_id)[:8],
+                "minutes": f"{minutes(run):.1f}",
+                "epochs": int(float(run.get("metrics.test/epochs", math.nan))),
+                "parameters": parameters(str(run.run_id), logger),
+                "median step (µs)": f"{median:.1f}",
+                "p99 step (µs)": f"{p99:.1f}",
+            }
+        )
+    return pd.DataFrame(rows)
+
+
+def build_best_report(out: Path, logger: LoggerSpec, run_id: str | None = None, lstm_run_id: str | None = None) -> Path:
+    """Write best.md (with its CSVs and the runs' figures) into `out`: the best MLP and, when the store has one,
+    the best LSTM against the goal, their cost, and the studies that chose them; returns the Markdown path."""
     run = find_run(run_id) if run_id is not None else latest_best_run()
-    ablation = study_runs(BEST_STUDY)
+    lstm = find_run(lstm_run_id) if lstm_run_id is not None else latest_preset_run("best_lstm")
+    ablation, search = study_runs(BEST_STUDY), study_runs(BEST_LSTM_STUDY)
     with staged(out) as staging:
         sections = [best_run_section(run, staging)]
+        if lstm is not None:
+            sections.append(best_run_section(lstm, staging, BEST_LSTM_CHOICES))
+            cost = cost_table({"best MLP": run, "best LSTM": lstm}, logger)
+            sections.append(
+                "## Cost\n\nWall minutes of each run on this machine (data, training and evaluation), and one"
+                " compiled streaming step (`LearnedFK.stream()`), the two measured one after the other when this"
+                " report was written.\n\n" + markdown(cost)
+            )
         if not ablation.empty:
             sections.append(best_ablation_section(ablation, staging))
+        if not search.empty:
+            sections.append(best_lstm_search_section(search, staging))
+        lstm_ids = [str(lstm.run_id)] if lstm is not None else []
         write_markdown(
             staging / "best.md",
-            "experiment=best against Tables 7-9, from MLflow",
+            "experiment=best and experiment=best_lstm against Tables 7-9, from MLflow",
             sections,
             tracking_uri=mlflow.get_tracking_uri(),
-            MLflow_run_ids=", ".join([str(run.run_id), *sorted(ablation.get("run_id", []))]),
+            MLflow_run_ids=", ".join(
+                [str(run.run_id), *lstm_ids, *sorted(ablation.get("run_id", [])), *sorted(search.get("run_id", []))]
+            ),
         )
     return out / "best.md"
 
 
-def best_run_section(run: pd.Series, staging: Path) -> str:
-    """The best run's RMSE rows against the goal, with its CSV and the run's figures, written into `staging`."""
+def best_run_section(run: pd.Series, staging: Path, choices: Sequence[str] = ("model.activation", "model.skip")) -> str:
+    """A preset run's RMSE rows against the goal, with its CSV and the run's figures, written into `staging`."""
+    preset = str(run["tags.experiment_preset"])
     goals = goal_table(run)
-    goals.to_csv(staging / "best_goal.csv", index=False)
+    goals.to_csv(staging / f"{preset}_goal.csv", index=False)
     met = (goals["met"] == "yes").sum()
+    missed = ", ".join(goals["channel"][goals["met"] != "yes"]) or "none"
     return (
-        f"## experiment=best, run {run.run_id}\n\nTrained at commit {run.get('tags.git_commit', '?')}."
-        f" {met} of {len(goals)} RMSE rows are at least"
-        f" {GOAL_FACTOR:g}x better than the paper's. RMSE over all test steps (the column compared), and after"
+        f"## experiment={preset}, run {run.run_id}\n\nTrained at commit {run.get('tags.git_commit', '?')}."
+        f" {met} of {len(goals)} RMSE rows are at least {GOAL_FACTOR:g}x better than the paper's"
+        f" (missed: {missed}). RMSE over all test steps (the column compared), and after"
         " the warm-up; positions in m, angles in degrees, rates in m/s and m/s².\n\n"
         + markdown(goals)
         + "\n"
-        + markdown(ratio_table(run.to_frame().T))
+        + markdown(ratio_table(run.to_frame().T, choices))
         + "\n"
-        + "\n\n".join(copy_figures(str(run.run_id), staging, "best"))
+        + "\n\n".join(copy_figures(str(run.run_id), staging, preset))
         + "\n"
+    )
+
+
+def best_lstm_search_section(search: pd.DataFrame, staging: Path) -> str:
+    """The best_lstm_search study's finished trials as paper RMSE / ours, best validation pose first, with its CSV."""
+    search = search.sort_values("metrics.val/mse/pose").reset_index(drop=True)
+    table = ratio_table(search, BEST_LSTM_CHOICES)
+    table.insert(1, "val pose MSE", [f"{v:.3g}" for v in search["metrics.val/mse/pose"]])
+    table.to_csv(staging / "best_lstm_search.csv", index=False)
+    return (
+        f"## {BEST_LSTM_STUDY}: choosing the LSTM\n\n`stewart-sweep sweeps/{BEST_LSTM_STUDY}.yaml`: TPE at a short"
+        " budget of optimiser steps, ranked by the physical validation pose MSE (the study's metric); pruned"
+        " trials are left out. Each ratio cell is paper RMSE / ours on the test split.\n\n" + markdown(table)
     )
 
 
@@ -434,6 +516,185 @@ def best_ablation_section(ablation: pd.DataFrame, staging: Path) -> str:
         " epochs shown (`stewart-sweep sweeps/best_ablation.yaml`); each cell is paper RMSE / ours, and"
         f" the goal is ≥ {GOAL_FACTOR:g} in every column.\n\n" + markdown(table)
     )
+
+
+# The data-scale studies (sweeps/data_scale*.yaml) and what sets each apart.
+DATA_SCALE_STUDIES = {
+    "data_scale": "exact leg lengths, rates and accelerations (the paper's setting)",
+    "data_scale_encoder": "a 10 µm length encoder: the MLP on the encoder filter's rates, the LSTM on the lengths",
+}
+
+
+def scale_points(runs: pd.DataFrame) -> pd.DataFrame:
+    """One row a run of a data-scale study: model family, preset, trajectories, seed, wall minutes and the
+    pooled test RMSE of each quantity over all steps (Tables 7-9's protocol)."""
+    needed = ["params.model.name", "params.data.n_trajectories", "params.seed"]
+    require(runs, [*needed, *(f"metrics.test/rmse/{c}" for c in TABLE_7_9)], "the data-scale report")
+    rows = []
+    for _, run in runs.iterrows():
+        rmse = {q: pooled_rmse(lambda c, r=run: float(r[f"metrics.test/rmse/{c}"]), q) for q in QUANTITIES}
+        rows.append(
+            {
+                "model": str(run["params.model.name"]),
+                "preset": str(run["tags.experiment_preset"]),
+                "trajectories": int(run["params.data.n_trajectories"]),
+                "seed": int(run["params.seed"]),
+                "minutes": minutes(run),
+                "run_id": str(run.run_id),
+                **rmse,
+            }
+        )
+    return pd.DataFrame(rows).sort_values(["model", "trajectories", "seed"]).reset_index(drop=True)
+
+
+def scale_summary(points: pd.DataFrame) -> pd.DataFrame:
+    """Mean and sd over seeds of each quantity's RMSE and of the minutes, per model and data size (long form)."""
+    long = points.melt(
+        id_vars=["model", "preset", "trajectories", "seed", "minutes"], value_vars=list(QUANTITIES), var_name="quantity"
+    )
+    grouped = long.groupby(["model", "preset", "trajectories", "quantity"], sort=False)
+    return grouped.agg(
+        mean=("value", "mean"), sd=("value", "std"), seeds=("seed", "count"), minutes=("minutes", "mean")
+    ).reset_index()
+
+
+def scale_slopes(summary: pd.DataFrame) -> pd.DataFrame:
+    """The least-squares slope of log10 RMSE against log10 trajectories, per model and quantity: -0.5 is the
+    1/√n of averaging noise, 0 no gain from data."""
+    rows = []
+    for model, part in summary.groupby("model", sort=False):
+        row = {"model": model}
+        for quantity in QUANTITIES:
+            cell = part[part["quantity"] == quantity]
+            row[quantity] = f"{np.polyfit(np.log10(cell['trajectories']), np.log10(cell['mean']), 1)[0]:.2f}"
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def paper_rmse(quantity: str) -> float:
+    """The paper's Tables 7-9 RMSE of a quantity, pooled over its channels, in table units."""
+    return pooled_rmse(lambda c: TABLE_7_9[c][0], quantity)
+
+
+def plot_data_scale(summary: pd.DataFrame, title: str, path: Path) -> None:
+    """RMSE of each quantity against trajectories, log-log, mean ± sd over seeds per model, the paper's line."""
+    fig, axes = plt.subplots(1, len(QUANTITIES), figsize=(16, 4.2))
+    for ax, (quantity, (_, unit)) in zip(axes, QUANTITIES.items(), strict=True):
+        for model, part in summary[summary["quantity"] == quantity].groupby("model", sort=False):
+            ax.errorbar(
+                part["trajectories"], part["mean"], yerr=part["sd"].fillna(0), marker="o", capsize=3, label=model
+            )
+        ax.axhline(paper_rmse(quantity), color="grey", linestyle="--", label="paper (100 trajectories)")
+        ax.set(xscale="log", yscale="log", xlabel="trajectories", ylabel=f"test RMSE ({unit})", title=quantity)
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0].legend(fontsize=8)
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100, **_PNG)
+    plt.close(fig)
+
+
+def lstm_against_mlp(summary: pd.DataFrame) -> pd.DataFrame:
+    """Per data size: the LSTM's mean RMSE over the MLP's for each quantity (below 1: the LSTM is better)."""
+    means = summary.pivot_table(index=["trajectories", "quantity"], columns="model", values="mean")
+    ratio = (means["lstm"] / means["mlp"]).unstack("quantity")[list(QUANTITIES)]
+    table = ratio.map(lambda v: f"{v:.2f}").reset_index()
+    table["LSTM better in"] = [f"{int((row < 1).sum())} of {len(QUANTITIES)}" for _, row in ratio.iterrows()]
+    return table
+
+
+def data_scale_conclusion(summary: pd.DataFrame, longer: float, slower: float) -> str:
+    """Plain words from the numbers: where the LSTM beats the MLP, and what it costs (`longer`: its minutes a run
+    over the MLP's, `slower`: its step latency over the MLP's)."""
+    means = summary.pivot_table(index=["trajectories", "quantity"], columns="model", values="mean")
+    better = (means["lstm"] < means["mlp"]).unstack("quantity")[list(QUANTITIES)]
+    everywhere = [int(n) for n, row in better.iterrows() if row.all()]
+    wins = {q: [int(n) for n in better.index[better[q]]] for q in QUANTITIES}
+    where = ", ".join(f"{q} at {', '.join(map(str, n))}" for q, n in wins.items() if n) or "no quantity at any size"
+    verdict = (
+        f"at {', '.join(map(str, everywhere))} trajectories the LSTM is better in every quantity, so there memory"
+        " is worth its cost if the accuracy matters more than the latency."
+        if everywhere
+        else "at no data size measured is the LSTM better in every quantity: memory does not pay for itself here."
+    )
+    return (
+        f"The LSTM is more accurate than the MLP in: {where} (trajectories). It takes {longer:.1f}x the MLP's"
+        f" minutes a run at this budget and {slower:.1f}x its step latency; {verdict}"
+    )
+
+
+def data_scale_section(study: str, runs: pd.DataFrame, logger: LoggerSpec, staging: Path) -> tuple[str, pd.DataFrame]:
+    """One study's tables, figure, slopes, costs and conclusion, written into `staging`; and its summary."""
+    points = scale_points(runs)
+    if set(points["model"]) != {"lstm", "mlp"}:
+        raise ValueError(f"study {study} has finished runs of {sorted(set(points['model']))} only: it compares both")
+    summary = scale_summary(points)
+    plot_data_scale(summary, DATA_SCALE_STUDIES[study], staging / f"{study}.png")
+    cells = points.groupby(["model", "trajectories"])
+    wide = cells.agg(seeds=("seed", "count"), minutes=("minutes", "mean")).reset_index()
+    wide["minutes"] = wide["minutes"].map(lambda m: f"{m:.1f}")
+    for quantity in QUANTITIES:
+        wide[quantity] = cells[quantity].agg(mean_sd).to_numpy()
+    largest = points.loc[points.groupby("model")["trajectories"].idxmax()]
+    by_id = runs.set_index("run_id", drop=False)
+    costs = cost_table({row.model: by_id.loc[row.run_id] for row in largest.itertuples()}, logger)
+    median_minutes = points.groupby("model")["minutes"].median()
+    costs["minutes"] = [f"{median_minutes[model]:.1f}" for model in costs["model"]]
+    step = costs.set_index("model")["median step (µs)"].astype(float)
+    conclusion = data_scale_conclusion(
+        summary, median_minutes["lstm"] / median_minutes["mlp"], step["lstm"] / step["mlp"]
+    )
+    presets = ", ".join(f"{m}: experiment={p}" for m, p in points.groupby("model")["preset"].first().items())
+    units = ", ".join(f"{q} {u}" for q, (_, u) in QUANTITIES.items())
+    text = (
+        f"## {study}: {DATA_SCALE_STUDIES[study]}\n\n`stewart-sweep sweeps/{study}.yaml` ({presets}); {len(points)}"
+        f" runs. Test RMSE over all steps of each run's own held-out trajectories (15 % of its data), pooled over a"
+        f" quantity's channels, mean ± sd over seeds ({units}). The paper's (Tables 7-9, 100 trajectories): "
+        + ", ".join(f"{q} {paper_rmse(q):.3g}" for q in QUANTITIES)
+        + ".\n\n"
+        + markdown(wide)
+        + f"\n![{study}]({study}.png)\n\nFitted slope of log RMSE against log trajectories:\n\n"
+        + markdown(scale_slopes(summary))
+        + "\nLSTM RMSE / MLP RMSE (below 1: the LSTM is better):\n\n"
+        + markdown(lstm_against_mlp(summary))
+        + "\nCost: median wall minutes a run over the study (data, training and evaluation), parameters, and"
+        " the compiled streaming step of each model's largest-data run, the two measured one after the other"
+        " when this report was written:\n\n"
+        + markdown(costs.drop(columns=["run", "epochs"]))
+        + "\n**Conclusion.** "
+        + conclusion
+        + "\n"
+    )
+    return text, summary.assign(study=study)
+
+
+def build_data_scale_report(out: Path, logger: LoggerSpec) -> Path:
+    """Write data_scale.md, data_scale.csv and a figure a study into `out`; returns the Markdown path."""
+    runs = {study: study_runs(study) for study in DATA_SCALE_STUDIES}
+    found = {study: frame for study, frame in runs.items() if not frame.empty}
+    if "data_scale" not in found:
+        raise LookupError(
+            f"no finished runs of study data_scale in {mlflow.get_tracking_uri()}:"
+            " run `stewart-sweep sweeps/data_scale.yaml` first"
+        )
+    with staged(out) as staging:
+        sections, summaries = [], []
+        for study, frame in found.items():
+            text, summary = data_scale_section(study, frame, logger, staging)
+            sections.append(text)
+            summaries.append(summary)
+        pd.concat(summaries).to_csv(staging / "data_scale.csv", index=False, float_format="%.6g")
+        commits = sorted({str(c) for frame in found.values() for c in frame["tags.git_commit"]})
+        write_markdown(
+            staging / "data_scale.md",
+            "Accuracy against data: the best MLP and the best LSTM, from MLflow",
+            sections,
+            studies=", ".join(f"{s} ({len(f)} runs)" for s, f in found.items()),
+            trained_at_commits=", ".join(commits),
+            tracking_uri=mlflow.get_tracking_uri(),
+            MLflow_run_ids=", ".join(sorted(r for f in found.values() for r in f["run_id"])),
+        )
+    return out / "data_scale.md"
 
 
 # The generalization report: the learned models of these presets on every family of a suite.
@@ -466,14 +727,20 @@ def suite_score(
     return float(run.get(f"metrics.{metric_name(estimator, family, sensor, metric, channel)}", math.nan))
 
 
+def pooled_rmse(score: Callable[[str], float], quantity: str) -> float:
+    """RMSE of a quantity over its channels from each channel's RMSE `score`: the root of their mean square
+    (equal sample counts)."""
+    names, _ = QUANTITIES[quantity]
+    if isinstance(names, str):
+        return score(names)
+    return math.sqrt(np.mean([score(c) ** 2 for c in names]))
+
+
 def pooled(
     run: pd.Series, estimator: str, family: str, quantity: str, sensor: str = "ideal", metric: str = "rmse"
 ) -> float:
-    """RMSE of a quantity over its channels: the root of their mean squared RMSE (equal sample counts)."""
-    names, _ = QUANTITIES[quantity]
-    if isinstance(names, str):
-        return suite_score(run, estimator, family, names, sensor, metric)
-    return math.sqrt(np.mean([suite_score(run, estimator, family, c, sensor, metric) ** 2 for c in names]))
+    """A suite score of a quantity, pooled over its channels (:func:`pooled_rmse`)."""
+    return pooled_rmse(lambda c: suite_score(run, estimator, family, c, sensor, metric), quantity)
 
 
 def generalization_runs(run_ids: Sequence[str]) -> dict[str, pd.Series]:
@@ -832,6 +1099,16 @@ def main(argv: Sequence[str] | None = None) -> None:
         help="write generalization.md instead: the paper, best and mixture runs on every trajectory family",
     )
     parser.add_argument(
+        "--best-lstm",
+        metavar="RUN_ID",
+        help="with --best: the experiment=best_lstm run (default: the latest one, if any)",
+    )
+    parser.add_argument(
+        "--data-scale",
+        action="store_true",
+        help="write data_scale.md instead: RMSE against trajectories from the data_scale studies",
+    )
+    parser.add_argument(
         "--run",
         action="append",
         default=[],
@@ -849,8 +1126,10 @@ def main(argv: Sequence[str] | None = None) -> None:
         mlflow.set_tracking_uri(logger.uri)
         if args.generalization:
             path = build_generalization_report(args.out, logger, args.run)
+        elif args.data_scale:
+            path = build_data_scale_report(args.out, logger)
         elif args.best:
-            path = build_best_report(args.out, None if args.best == "latest" else args.best)
+            path = build_best_report(args.out, logger, None if args.best == "latest" else args.best, args.best_lstm)
         else:
             path = build_report(args.study or list(STUDIES), args.out, args.reference)
     except (LookupError, ValueError, HydraException) as error:

@@ -26,6 +26,7 @@ from pathlib import Path
 from typing import Any
 
 import mlflow
+import numpy as np
 import optuna
 import pandas as pd
 import sqlalchemy
@@ -214,8 +215,10 @@ def work(spec: SweepSpec, storage: str, extra: Sequence[str], threads: int | Non
     study is done."""
     rdb = open_storage(storage)
     study = optuna.load_study(study_name=spec.study, storage=rdb)
-    # a sampler seeded alike in every worker, or again on resume, would draw the same trials as before
-    study.sampler = _sampler(spec, seed=len(study.get_trials(deepcopy=False)) + worker)
+    # a sampler seeded alike in every worker, or again on resume, would draw the same trials as another:
+    # each worker's seed comes from (trials so far, its number), a pair no other worker on this host shares
+    started = len(study.get_trials(deepcopy=False))
+    study.sampler = _sampler(spec, seed=int(np.random.SeedSequence([started, worker]).generate_state(1)[0]))
     parent = str(study.user_attrs[_PARENT_ATTR])
     extra = [*extra, f"trainer.threads={threads}"] if threads else list(extra)
     if spec.sampler == "tpe":

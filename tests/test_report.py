@@ -1,6 +1,7 @@
 """The report: Tables 3, 4 and 7-9 from MLflow runs, the paper beside, provenance, reproducible bytes."""
 
 import mlflow
+import numpy as np
 import pandas as pd
 import pytest
 
@@ -10,6 +11,7 @@ from stewart.report import build_best_report, build_report, mean_sd, table_3
 from stewart.report import main as report_main
 from stewart.report import study_runs as find_runs
 from stewart.settings import compose
+from stewart.tracking import LoggerSpec
 
 
 @pytest.fixture
@@ -151,7 +153,7 @@ def test_best_report_checks_every_row_against_a_third_of_the_paper(store):
     best = log_best_run(client, experiment, figure, roll_rmse=0.026 / 2)  # roll only 2x better
     cells = [log_best_run(client, experiment, figure, 0.001, "best_ablation", a) for a in ("tanh", "silu")]
     log_best_run(client, experiment, figure, 0.001, "another_study")  # newer, but started by a sweep
-    text = build_best_report(store / "out").read_text()
+    text = build_best_report(store / "out", LoggerSpec.from_config(compose().logger)).read_text()
     assert f"## experiment=best, run {best}" in text
     assert "9 of 10 RMSE rows are at least 3x better" in text
     assert "| roll | 0.013 | 0.0052 | 0.026 | 0.00867 | 2.0 | NO |" in text
@@ -165,7 +167,7 @@ def test_best_report_checks_every_row_against_a_third_of_the_paper(store):
 def test_best_report_without_a_best_run_says_how_to_make_one(tmp_path):
     mlflow.set_tracking_uri(f"sqlite:///{tmp_path / 'empty.db'}")
     with pytest.raises(LookupError, match="stewart-train experiment=best"):
-        build_best_report(tmp_path / "out")
+        build_best_report(tmp_path / "out", LoggerSpec.from_config(compose().logger))
 
 
 def test_runs_of_an_older_metric_layout_are_named_not_a_traceback(tmp_path, capsys):
@@ -190,7 +192,6 @@ def test_the_generalization_report_sets_every_model_beside_nr_on_every_family(tm
     from stewart.evaluate import log_suite, score_suite
     from stewart.model import load_model
     from stewart.settings import EvaluateSpec
-    from stewart.tracking import LoggerSpec
     from stewart.train import train
 
     monkeypatch.delenv("MLFLOW_TRACKING_URI", raising=False)
@@ -240,3 +241,52 @@ def test_the_generalization_report_sets_every_model_beside_nr_on_every_family(tm
         run["metrics.suite/chirp/ideal/rmse/position"] / run["metrics.test/rmse/position"]
     )
     assert (tmp_path / "out" / "generalization_traces.png").stat().st_size > 10_000
+
+
+def test_the_data_scale_report_fits_each_models_curve_and_weighs_its_cost(tmp_path, monkeypatch):
+    from stewart.sweep import SweepSpec, run_sweep
+
+    monkeypatch.delenv("MLFLOW_TRACKING_URI", raising=False)
+    store = [
+        f"logger.tracking_uri=sqlite:///{tmp_path / 'mlflow.db'}",
+        f"logger.artifact_location={tmp_path / 'a'}",
+        f"data.cache_dir={tmp_path / 'cache'}",
+    ]
+    out = tmp_path / "out"
+    with pytest.raises(SystemExit) as exit_info:
+        report_main(["--data-scale", "--out", str(out), *store])
+    assert exit_info.value.code == 2  # no study yet: says which sweep to run
+    smoke = ("experiment=smoke", "trainer.max_steps=6", "trainer.max_epochs=100", "trainer.val_every_n_steps=3")
+    spec = SweepSpec(
+        study="data_scale",
+        sampler="grid",
+        metric="val/mse/pose",
+        space={"model": ["mlp", "lstm"], "data.n_trajectories": [12, 24]},
+        seeds=(0, 1),
+        overrides=smoke,
+    )
+    run_sweep(spec, f"sqlite:///{tmp_path / 'optuna.db'}", extra=store)
+    report_main(["--data-scale", "--out", str(out), *store])
+    text = (out / "data_scale.md").read_text()
+    summary = pd.read_csv(out / "data_scale.csv")
+    assert len(summary) == 2 * 2 * 4  # model × size × quantity
+    assert set(summary["seeds"]) == {2}
+    runs = find_runs("data_scale")
+    assert len(runs) == 8
+    lstm_small = runs[(runs["params.model.name"] == "lstm") & (runs["params.data.n_trajectories"] == "12")]
+    position = summary[(summary.model == "lstm") & (summary.trajectories == 12) & (summary.quantity == "position")]
+    assert position["mean"].iloc[0] == pytest.approx(lstm_small["metrics.test/rmse/position"].mean(), rel=1e-5)
+    attitude = summary[(summary.model == "mlp") & (summary.quantity == "attitude")].sort_values("trajectories")
+    slope = np.polyfit(np.log10([12, 24]), np.log10(attitude["mean"]), 1)[0]
+    assert attitude_slope(text, "mlp") == f"{slope:.2f}"
+    for needle in ("## data_scale:", "![data_scale](data_scale.png)", "**Conclusion.** The LSTM", "step latency"):
+        assert needle in text
+    for run_id in runs.run_id:
+        assert run_id in text
+    assert (out / "data_scale.png").is_file()
+
+
+def attitude_slope(text: str, model: str) -> str:
+    """The attitude cell of a model's row in the report's slope table (the table whose rows have 5 cells)."""
+    rows = [line.strip("| ").split(" | ") for line in text.splitlines() if line.startswith(f"| {model} | ")]
+    return next(cells[2] for cells in rows if len(cells) == 5)

@@ -208,7 +208,7 @@ def test_tpe_with_pruning_runs_the_configured_number_of_trials(tmp_path, store):
     assert len(finished) == 2
 
 
-def test_a_resumed_tpe_study_draws_new_trials_not_the_first_ones_again(tmp_path, store, monkeypatch):
+def test_tpe_workers_and_resumed_studies_draw_new_trials_not_anothers_again(tmp_path, store, monkeypatch):
     def instant_train(cfg, callbacks, tags):  # an MLflow run, no training: only the draws matter here
         with tracked_run(LoggerSpec.from_config(cfg.logger), tags=tags):
             return {"val/mse/pose": cfg.optim.lr}
@@ -217,7 +217,10 @@ def test_a_resumed_tpe_study_draws_new_trials_not_the_first_ones_again(tmp_path,
     storage = f"sqlite:///{tmp_path / 'optuna.db'}"
     space = {"optim.lr": {"low": 1e-3, "high": 1e-2, "log": True}, "model.hidden_size": [4, 5, 6, 7, 8, 9]}
     spec = SweepSpec(study="tpe", sampler="tpe", metric="val/mse/pose", n_trials=2, space=space)
-    run_sweep(spec, storage, extra=store)
+    sweep_module.prepare(spec, storage, store)
+    # worker 1 starts on the empty study, worker 0 after worker 1's first trial: the order a race can give
+    sweep_module.work(replace(spec, n_trials=1), storage, store, worker=1)
+    sweep_module.work(spec, storage, store, worker=0)
     run_sweep(replace(spec, n_trials=4), storage, extra=store)  # resumed, with a larger budget
     drawn = [json.dumps(t.params, sort_keys=True) for t in trials(storage, "tpe")]
     assert [t.state for t in trials(storage, "tpe")] == [TrialState.COMPLETE] * 4
