@@ -5,7 +5,8 @@
 # - shuffled 200-step windows in batches of 32 (truncated back-propagation), not 70 whole sequences:
 #   about 330 optimiser steps an epoch instead of 3;
 # - a learned initial state from each window's first input, so the state does not start from zero;
-# - 2 × 128 units, a cosine schedule over the whole run.
+# - 3 × 64 units, scheme A's weights, Adam from 0.0094 on a cosine schedule over the whole run, no burn-in:
+#   trial 12 of the search, the best validation pose MSE of its 16 trials (reports/best.md).
 defaults:
   - override /loss: A
 preset: best_lstm
@@ -13,11 +14,11 @@ data:
   n_trajectories: 3000
   window: 200
 model:
-  num_layers: 2
-  hidden_size: 128
+  num_layers: 3
+  hidden_size: 64
   initial_state: learned
 optim:
-  lr: 0.003
+  lr: 0.0094
   schedule: cosine
 trainer:
   max_epochs: 40
