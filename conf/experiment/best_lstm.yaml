@@ -5,7 +5,7 @@
 # - shuffled 200-step windows in batches of 32 (truncated back-propagation), not 70 whole sequences:
 #   about 330 optimiser steps an epoch instead of 3;
 # - a learned initial state from each window's first input, so the state does not start from zero;
-# - 3 × 64 units, scheme A's weights, Adam from 0.0094 on a cosine schedule over the whole run, no burn-in:
+# - 3 (the paper's) × 64 units, scheme A's weights, Adam from 0.0094 on a cosine schedule over the whole run, no burn-in:
 #   trial 12 of the search, the best validation pose MSE of its 16 trials (reports/best.md).
 defaults:
   - override /loss: A
@@ -14,7 +14,6 @@ data:
   n_trajectories: 3000
   window: 200
 model:
-  num_layers: 3
   hidden_size: 64
   initial_state: learned
 optim:
