@@ -23,6 +23,7 @@ and the step latencies, which are measured when the report is written.
 from __future__ import annotations
 
 import argparse
+import functools
 import math
 import shutil
 import tempfile
@@ -53,6 +54,7 @@ from stewart.settings import compose
 from stewart.suite import SuiteSpec, family_set
 from stewart.tables import markdown
 from stewart.tracking import LoggerSpec
+from stewart.train import run_params
 
 STUDIES = ("ablation_arch", "ablation_loss")
 WEIGHT_COLUMNS = ("params.loss.pose", "params.loss.velocity", "params.loss.acceleration")  # ω_p, ω_v, ω_a
@@ -276,10 +278,41 @@ def staged(out: Path) -> Iterator[Path]:
             shutil.copyfile(item, out / item.name)
 
 
-def write_markdown(path: Path, title: str, sections: Sequence[str], **provenance: str) -> None:
-    """The report at `path`: the provenance header (date, machine, commit, then `provenance`) and the sections."""
-    header = report_header(title, packages=REPORT_PACKAGES, **provenance)
+def write_markdown(path: Path, title: str, sections: Sequence[str], runs: pd.DataFrame, **provenance: str) -> None:
+    """The report at `path`: the provenance header (date, machine, commit, then `provenance` and what the `runs`
+    it reads were built from, :func:`built_from`) and the sections."""
+    header = report_header(title, packages=REPORT_PACKAGES, **provenance, **built_from(runs))
     path.write_text(header + "\n" + "\n".join(sections))
+
+
+def built_from(runs: pd.DataFrame) -> dict[str, str]:
+    """Provenance lines for the runs a report reads: their presets, the config values that every run sets
+    away from its preset's (the overrides they share), and the keys whose overrides differ across runs.
+    Where the store is kept (``logger.*``) is left out: it is not how a run was made."""
+    if runs.empty:
+        return {"presets": "none"}
+    presets = [str(p) for p in runs["tags.experiment_preset"]]
+    overrides = []
+    for preset, (_, run) in zip(presets, runs.iterrows(), strict=True):
+        base = preset_params(preset)
+        own = {k.removeprefix("params."): v for k, v in run.items() if k.startswith("params.") and isinstance(v, str)}
+        overrides.append({k: v for k, v in own.items() if base.get(k) != v and not k.startswith("logger.")})
+    first, keys = overrides[0], set().union(*overrides)
+    shared = sorted(k for k in keys if all(o.get(k, None) == first.get(k) for o in overrides))
+    return {
+        "presets": ", ".join(sorted(set(presets))),
+        "overrides_every_run_shares": " ".join(f"{k}={first[k]}" for k in shared) or "none",
+        "overrides_that_differ_across_runs": ", ".join(sorted(keys - set(shared))) or "none",
+    }
+
+
+@functools.cache
+def preset_params(preset: str) -> dict[str, str]:
+    """The MLflow params a run of ``experiment=<preset>`` gets with no override; empty for a preset conf/ lacks."""
+    try:
+        return run_params(compose([f"experiment={preset}"]))
+    except HydraException:
+        return {}
 
 
 def table_3_section(arch: pd.DataFrame, staging: Path) -> str:
@@ -337,6 +370,7 @@ def build_report(studies: Sequence[str], out: Path, reference: str | None = None
             "Ablations of Li & Li (2026), rebuilt from MLflow",
             sections
             or ["No finished runs of these studies in this store: run `stewart-sweep sweeps/<study>.yaml` first.\n"],
+            pd.concat([*runs.values(), *([ref.to_frame().T] if ref is not None else [])]).drop_duplicates("run_id"),
             studies=", ".join(f"{s} ({len(runs[s])} runs)" for s in studies),
             tracking_uri=mlflow.get_tracking_uri(),
             MLflow_run_ids=", ".join(dict.fromkeys(run_ids)) or "none",
@@ -465,6 +499,7 @@ def build_best_report(out: Path, logger: LoggerSpec, run_id: str | None = None, 
             staging / "best.md",
             "experiment=best and experiment=best_lstm against Tables 7-9, from MLflow",
             sections,
+            pd.concat([run.to_frame().T, *([lstm.to_frame().T] if lstm is not None else []), ablation, search]),
             tracking_uri=mlflow.get_tracking_uri(),
             MLflow_run_ids=", ".join(
                 [str(run.run_id), *lstm_ids, *sorted(ablation.get("run_id", [])), *sorted(search.get("run_id", []))]
@@ -580,9 +615,10 @@ def plot_data_scale(summary: pd.DataFrame, title: str, path: Path) -> None:
     """RMSE of each quantity against trajectories, log-log, mean ± sd over seeds per model, the paper's line."""
     fig, axes = plt.subplots(1, len(QUANTITIES), figsize=(16, 4.2))
     for ax, (quantity, (_, unit)) in zip(axes, QUANTITIES.items(), strict=True):
-        for model, part in summary[summary["quantity"] == quantity].groupby("model", sort=False):
+        for (model, preset), part in summary[summary["quantity"] == quantity].groupby(["model", "preset"], sort=False):
+            label = f"{model} (experiment={preset})"
             ax.errorbar(
-                part["trajectories"], part["mean"], yerr=part["sd"].fillna(0), marker="o", capsize=3, label=model
+                part["trajectories"], part["mean"], yerr=part["sd"].fillna(0), marker="o", capsize=3, label=label
             )
         ax.axhline(paper_rmse(quantity), color="grey", linestyle="--", label="paper (100 trajectories)")
         ax.set(xscale="log", yscale="log", xlabel="trajectories", ylabel=f"test RMSE ({unit})", title=quantity)
@@ -689,6 +725,7 @@ def build_data_scale_report(out: Path, logger: LoggerSpec) -> Path:
             staging / "data_scale.md",
             "Accuracy against data: the best MLP and the best LSTM, from MLflow",
             sections,
+            pd.concat(found.values()),
             studies=", ".join(f"{s} ({len(f)} runs)" for s, f in found.items()),
             trained_at_commits=", ".join(commits),
             tracking_uri=mlflow.get_tracking_uri(),
@@ -959,6 +996,7 @@ def build_generalization_report(out: Path, logger: LoggerSpec, run_ids: Sequence
             staging / "generalization.md",
             "Generalization: learned FK on every trajectory family, beside the exact solvers",
             sections,
+            pd.DataFrame(list(runs.values())),
             suite=f"{suite.name}: "
             + ", ".join(
                 f"{f} ({e.trajectories} × {suite.n_steps} steps, seed {e.seed})" for f, e in suite.families.items()

@@ -281,6 +281,10 @@ def test_the_data_scale_report_fits_each_models_curve_and_weighs_its_cost(tmp_pa
     assert attitude_slope(text, "mlp") == f"{slope:.2f}"
     for needle in ("## data_scale:", "![data_scale](data_scale.png)", "**Conclusion.** The LSTM", "step latency"):
         assert needle in text
+    header = dict(line[2:].split(": ", 1) for line in text.splitlines() if line.startswith("- ") and ": " in line)
+    assert header["presets"] == "smoke"  # a smoke study says so
+    assert "trainer.max_steps=6" in header["overrides every run shares"].split()
+    assert {"data.n_trajectories", "model.name", "seed"} <= set(header["overrides that differ across runs"].split(", "))
     for run_id in runs.run_id:
         assert run_id in text
     assert (out / "data_scale.png").is_file()
