@@ -23,6 +23,7 @@ import torch
 
 from stewart import channels
 from stewart.channels import ATTITUDE, POSITION
+from stewart.cli import user_errors
 from stewart.data import build_dataset, samples, split_indices
 from stewart.evaluate import FILTER_ORDERS, FILTER_WINDOWS
 from stewart.fk import FilteredNewtonFK, HybridFK, LearnedFK, NewtonFK, cold_start
@@ -431,6 +432,7 @@ def markdown_table(rows: Sequence[Row]) -> str:
     return markdown(frame)
 
 
+@user_errors("python -m stewart.benchmark")
 def main(argv: Sequence[str] | None = None) -> None:
     parser = argparse.ArgumentParser(prog="python -m stewart.benchmark", description=__doc__)
     sub = parser.add_subparsers(dest="suite", required=True)

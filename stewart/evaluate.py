@@ -18,8 +18,10 @@ from omegaconf import DictConfig, OmegaConf
 
 from stewart import channels
 from stewart.channels import INPUT_NAMES, TARGET_NAMES
+from stewart.cli import user_errors
 from stewart.config import CONF_DIR
 from stewart.data import Dataset, build_dataset
+from stewart.datastore import read_npz
 from stewart.fk import FilteredNewtonFK, HybridFK, LearnedFK, NewtonFK
 from stewart.metrics import EvalSpec, accuracy_table, flat_metrics, group_mse
 from stewart.model import ForwardKinematicsModel, is_checkpoint, load_model
@@ -163,16 +165,16 @@ def load_export(path: str | Path) -> tuple[np.ndarray, np.ndarray, float]:
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"no dataset file {path}")
-    with np.load(path, allow_pickle=False) as archive:
-        missing = {"inputs", "targets", "t", "input_names", "target_names"} - set(archive.files)
-        if missing:
-            raise ValueError(f"{path} lacks {sorted(missing)}: not an export of stewart-data")
-        if tuple(archive["input_names"]) != INPUT_NAMES or tuple(archive["target_names"]) != TARGET_NAMES:
-            raise ValueError(
-                f"{path} has channels {tuple(archive['input_names'])} -> {tuple(archive['target_names'])}, "
-                f"expected {INPUT_NAMES} -> {TARGET_NAMES}"
-            )
-        inputs, targets, t = archive["inputs"], archive["targets"], archive["t"]
+    archive, _ = read_npz(path)
+    missing = {"inputs", "targets", "t", "input_names", "target_names"} - set(archive)
+    if missing:
+        raise ValueError(f"{path} lacks {sorted(missing)}: not an export of stewart-data")
+    if tuple(archive["input_names"]) != INPUT_NAMES or tuple(archive["target_names"]) != TARGET_NAMES:
+        raise ValueError(
+            f"{path} has channels {tuple(archive['input_names'])} -> {tuple(archive['target_names'])}, "
+            f"expected {INPUT_NAMES} -> {TARGET_NAMES}"
+        )
+    inputs, targets, t = archive["inputs"], archive["targets"], archive["t"]
     if inputs.ndim != 3 or inputs.shape != targets.shape or inputs.shape[1] != len(t) or len(t) < 2:
         raise ValueError(f"{path}: inputs {inputs.shape}, targets {targets.shape} and t {t.shape} do not fit")
     return inputs, targets, float(t[1] - t[0])
@@ -202,6 +204,7 @@ def suite_summary(frame: pd.DataFrame) -> pd.DataFrame:
 
 
 @hydra.main(config_path=str(CONF_DIR), config_name="evaluate", version_base="1.3")
+@user_errors("stewart-evaluate")
 def main(cfg: DictConfig) -> None:
     """Print (and with out=DIR write as CSV) Tables 7-9 of a run or checkpoint, or its scores on a suite."""
     spec = EvaluateSpec.from_config(cfg)

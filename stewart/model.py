@@ -3,6 +3,7 @@ or a static MLP, eq. 3-8's weighted loss, Adam with a step or cosine schedule.""
 
 from __future__ import annotations
 
+import pickle
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -15,8 +16,10 @@ import torch
 from torch import nn
 
 from stewart.channels import INPUT_SETS, INPUT_WIDTHS, N_CHANNELS, TARGET_GROUPS
+from stewart.cli import one_line
 from stewart.config import Spec, check_choice, check_integer, check_number
 from stewart.data import Normaliser
+from stewart.datastore import CorruptFileError
 from stewart.kinematics import PlatformSpec
 from stewart.sensors import SensorSpec
 from stewart.tracking import LEGACY_VALUES, LoggerSpec, get_run
@@ -298,8 +301,12 @@ def is_checkpoint(reference: str) -> bool:
 
 
 def load_checkpoint(path: str | Path) -> ForwardKinematicsModel:
-    """The model of a checkpoint file, on the CPU; hyperparameters it predates at their LEGACY_VALUES."""
-    stored = torch.load(path, map_location="cpu", weights_only=False)["hyper_parameters"]
+    """The model of a checkpoint file, on the CPU; hyperparameters it predates at their LEGACY_VALUES.
+    CorruptFileError if the file is not a whole checkpoint of this project."""
+    try:
+        stored = torch.load(path, map_location="cpu", weights_only=False)["hyper_parameters"]
+    except (RuntimeError, EOFError, OSError, KeyError, pickle.UnpicklingError) as error:
+        raise CorruptFileError(f"{path} is not a readable checkpoint ({one_line(error)})") from error
     legacy = {"inputs": LEGACY_VALUES["data"]["inputs"], "sensor": LEGACY_VALUES["sensor"]}
     missing = {key: value for key, value in legacy.items() if key not in stored}
     model = LEGACY_VALUES["model"] | stored["model"]

@@ -25,6 +25,7 @@ from lightning.pytorch.loggers import MLFlowLogger
 from mlflow.exceptions import MlflowException
 from omegaconf import DictConfig, OmegaConf
 
+from stewart.cli import user_errors
 from stewart.config import CONF_DIR, PROJECT_ROOT
 from stewart.data import Dataset, TrajectoryDataModule
 from stewart.evaluate import comparison_table, evaluate_split
@@ -178,6 +179,7 @@ def _fetch_last_checkpoint(run_id: str, run_dir: Path) -> None:
 
 
 @hydra.main(config_path=str(CONF_DIR), config_name="config", version_base="1.3")
+@user_errors("stewart-train")
 def main(cfg: DictConfig) -> float:
     """Hydra entry point; returns the test position RMSE so Hydra sweepers can read an objective."""
     return train(cfg)["test/rmse/position"]
