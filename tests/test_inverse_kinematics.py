@@ -1,7 +1,6 @@
 """Rotation and inverse kinematics against direct evaluation and known values."""
 
 import numpy as np
-import pytest
 from conftest import direct_leg_lengths, rotation_from_elementary
 
 from stewart.kinematics import inverse_kinematics, rotation_matrix
@@ -30,8 +29,11 @@ def test_rotation_is_orthonormal(rng):
 def test_home_legs_have_the_closed_form_length(platform):
     # horizontal gap between joints 30° apart on radii 1.5 and 1.0, then Pythagoras with h = 2
     expected = np.sqrt(1.5**2 + 1.0**2 - 2 * 1.5 * 1.0 * np.cos(np.deg2rad(30.0)) + 2.0**2)
-    np.testing.assert_allclose(inverse_kinematics(platform, platform.home_pose), np.full(6, expected), rtol=1e-15)
-    assert expected == pytest.approx(2.1568, abs=1e-4)  # docs/spec.md: the paper's numbers give 2.157 m, not L0 = 2.1 m
+    home = inverse_kinematics(platform, platform.home_pose)
+    np.testing.assert_allclose(home, np.full(6, expected), rtol=1e-15)
+    np.testing.assert_allclose(
+        home, 2.1568, atol=1e-4
+    )  # docs/spec.md: the paper's numbers give 2.157 m, not L0 = 2.1 m
 
 
 def test_pure_lift_lengthens_every_leg_by_pythagoras(platform):
