@@ -182,6 +182,8 @@ def prepare(spec: SweepSpec, storage: str, extra: Sequence[str]) -> optuna.Study
         load_if_exists=True,
     )
     check_space(study, spec)
+    if study.metric_names != [spec.metric]:
+        study.set_metric_names([spec.metric])  # optuna-dashboard shows it instead of "Objective 0"
     if _PARENT_ATTR not in study.user_attrs:
         logger = LoggerSpec.from_config(compose(list(extra)).logger)
         client = mlflow.MlflowClient(logger.uri)

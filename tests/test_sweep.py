@@ -223,6 +223,7 @@ def test_tpe_workers_and_resumed_studies_draw_new_trials_not_anothers_again(tmp_
     sweep_module.work(spec, storage, store, worker=0)
     run_sweep(replace(spec, n_trials=4), storage, extra=store)  # resumed, with a larger budget
     drawn = [json.dumps(t.params, sort_keys=True) for t in trials(storage, "tpe")]
+    assert optuna.load_study(study_name="tpe", storage=storage).metric_names == ["val/mse/pose"]
     assert [t.state for t in trials(storage, "tpe")] == [TrialState.COMPLETE] * 4
     assert len(set(drawn)) == 4
 
