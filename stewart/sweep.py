@@ -161,13 +161,26 @@ def objective(trial: optuna.Trial, spec: SweepSpec, extra: Sequence[str], parent
     tags = {"mlflow.parentRunId": parent_run_id, "study": spec.study, "trial": str(trial.number)}
     try:
         metrics = train(cfg, callbacks=callbacks, tags=tags)
+    except optuna.TrialPruned:
+        if (run_id := _trial_run(trial, spec)) is not None:  # stopped on purpose, not failed: MLflow says so
+            client = mlflow.MlflowClient()
+            client.set_tag(run_id, "pruned", "true")
+            client.set_terminated(run_id, "KILLED")
+        raise
     finally:
-        last = mlflow.last_active_run()
-        if last is not None and last.data.tags.get("study") == spec.study:
-            trial.set_user_attr(_RUN_ATTR, last.info.run_id)
+        if (run_id := _trial_run(trial, spec)) is not None:
+            trial.set_user_attr(_RUN_ATTR, run_id)
     if spec.metric not in metrics:
         raise KeyError(f"metric {spec.metric!r} is not among the run's metrics: {sorted(metrics)}")
     return metrics[spec.metric]
+
+
+def _trial_run(trial: optuna.Trial, spec: SweepSpec) -> str | None:
+    """The MLflow run of `trial`, if its training got as far as starting one."""
+    last = mlflow.last_active_run()
+    if last is None or (last.data.tags.get("study"), last.data.tags.get("trial")) != (spec.study, str(trial.number)):
+        return None
+    return last.info.run_id
 
 
 def prepare(spec: SweepSpec, storage: str, extra: Sequence[str]) -> optuna.Study:

@@ -208,6 +208,29 @@ def test_tpe_with_pruning_runs_the_configured_number_of_trials(tmp_path, store):
     assert len(finished) == 2
 
 
+def test_a_trial_worse_than_the_median_is_pruned_and_its_run_says_so(tmp_path, store):
+    storage = f"sqlite:///{tmp_path / 'optuna.db'}"
+    space = {"optim.lr": {"low": 1e-3, "high": 1e-2, "log": True}}
+    spec = SweepSpec(study="prune", sampler="tpe", metric="val/mse/pose", n_trials=6, pruning=True, space=space)
+    study = sweep_module.prepare(spec, storage, store)
+    for _ in range(5):  # the median pruner's start-up trials, far better than a smoke run can be
+        good = optuna.trial.create_trial(
+            params={"optim.lr": 0.005, "seed": 0},
+            distributions=sweep_module.distributions(spec),
+            value=1e-12,
+            intermediate_values=dict.fromkeys(range(10), 1e-12),
+        )
+        study.add_trial(good)
+    sweep_module.work(spec, storage, store)
+    trained = trials(storage, "prune")[-1]
+    assert trained.state == TrialState.PRUNED
+    mlflow.set_tracking_uri(f"sqlite:///{tmp_path / 'mlflow.db'}")
+    run = mlflow.get_run(trained.user_attrs["mlflow_run_id"])
+    assert run.info.status == "KILLED"
+    assert run.data.tags["pruned"] == "true"
+    assert max(m.step for m in mlflow.MlflowClient().get_metric_history(run.info.run_id, "epoch")) < 3
+
+
 def test_tpe_workers_and_resumed_studies_draw_new_trials_not_anothers_again(tmp_path, store, monkeypatch):
     def instant_train(cfg, callbacks, tags):  # an MLflow run, no training: only the draws matter here
         with tracked_run(LoggerSpec.from_config(cfg.logger), tags=tags):
