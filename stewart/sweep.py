@@ -12,6 +12,7 @@ interrupted ones run again. A TPE study runs until it has `n_trials` complete.
 from __future__ import annotations
 
 import argparse
+import gc
 import itertools
 import json
 import logging
@@ -245,6 +246,7 @@ def work(spec: SweepSpec, storage: str, extra: Sequence[str], threads: int | Non
                 n_trials=remaining,
                 callbacks=[optuna.study.MaxTrialsCallback(spec.n_trials, states=finished), _report],
                 catch=(Exception,),
+                gc_after_trial=True,
             )
         return
     while (trial := _claim(study, rdb)) is not None:
@@ -262,6 +264,7 @@ def work(spec: SweepSpec, storage: str, extra: Sequence[str], threads: int | Non
             else:
                 frozen = study.tell(trial, value)
         _report(study, frozen)
+        gc.collect()  # a finished trial's trainer, model and data hold each other in cycles: free them now
 
 
 def _claim(study: optuna.Study, storage: optuna.storages.RDBStorage) -> optuna.Trial | None:
