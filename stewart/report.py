@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import argparse
 import functools
+import json
 import math
 import shutil
 import tempfile
@@ -52,6 +53,7 @@ from stewart.paper import TABLE_3, TABLE_4, TABLE_7_9
 from stewart.provenance import report_header
 from stewart.settings import compose
 from stewart.suite import SuiteSpec, family_set
+from stewart.sweep import SweepSpec
 from stewart.tables import markdown
 from stewart.tracking import LoggerSpec
 from stewart.train import run_params
@@ -549,8 +551,24 @@ def best_ablation_section(ablation: pd.DataFrame, staging: Path) -> str:
     return (
         f"## {BEST_STUDY}: activation × linear skip\n\nThe preset's data, batches and schedule at the"
         " epochs shown (`stewart-sweep sweeps/best_ablation.yaml`); each cell is paper RMSE / ours, and"
-        f" the goal is ≥ {GOAL_FACTOR:g} in every column.\n\n" + markdown(table)
+        f" the goal is ≥ {GOAL_FACTOR:g} in every column. {grid_progress(BEST_STUDY, ablation)}\n\n" + markdown(table)
     )
+
+
+def grid_progress(study: str, runs: pd.DataFrame) -> str:
+    """How many of a grid study's points (seeds included) have finished `runs`, from the sweep its parent run
+    logged; and what to run if not all."""
+    parents = mlflow.search_runs(
+        search_all_experiments=True,
+        filter_string=f"tags.study = '{study}' and tags.experiment_preset = 'sweep'",
+        order_by=["attributes.start_time DESC"],
+    )
+    if parents.empty:
+        return f"{len(runs)} finished runs."
+    spec = SweepSpec(**json.loads(mlflow.artifacts.load_text(f"runs:/{parents.run_id.iloc[0]}/sweep.json")))
+    points = len(spec.grid())
+    done = f"{len(runs)} of its {points} grid points have finished runs in this store"
+    return f"{done}." if len(runs) >= points else f"{done}: rerun `stewart-sweep sweeps/{study}.yaml` for the rest."
 
 
 # The data-scale studies (sweeps/data_scale*.yaml) and what sets each apart.
@@ -683,8 +701,9 @@ def data_scale_section(study: str, runs: pd.DataFrame, logger: LoggerSpec, stagi
     presets = ", ".join(f"{m}: experiment={p}" for m, p in points.groupby("model")["preset"].first().items())
     units = ", ".join(f"{q} {u}" for q, (_, u) in QUANTITIES.items())
     text = (
-        f"## {study}: {DATA_SCALE_STUDIES[study]}\n\n`stewart-sweep sweeps/{study}.yaml` ({presets}); {len(points)}"
-        f" runs. Test RMSE over all steps of each run's own held-out trajectories (15 % of its data), pooled over a"
+        f"## {study}: {DATA_SCALE_STUDIES[study]}\n\n`stewart-sweep sweeps/{study}.yaml` ({presets});"
+        f" {grid_progress(study, runs)} Test RMSE over all steps of each run's own held-out trajectories"
+        " (15 % of its data), pooled over a"
         f" quantity's channels, mean ± sd over seeds ({units}). The paper's (Tables 7-9, 100 trajectories): "
         + ", ".join(f"{q} {paper_rmse(q):.3g}" for q in QUANTITIES)
         + ".\n\n"

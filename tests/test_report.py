@@ -273,6 +273,7 @@ def test_the_data_scale_report_fits_each_models_curve_and_weighs_its_cost(tmp_pa
     assert set(summary["seeds"]) == {2}
     runs = find_runs("data_scale")
     assert len(runs) == 8
+    assert "8 of its 8 grid points have finished runs in this store." in text
     lstm_small = runs[(runs["params.model.name"] == "lstm") & (runs["params.data.n_trajectories"] == "12")]
     position = summary[(summary.model == "lstm") & (summary.trajectories == 12) & (summary.quantity == "position")]
     assert position["mean"].iloc[0] == pytest.approx(lstm_small["metrics.test/rmse/position"].mean(), rel=1e-5)
