@@ -434,7 +434,7 @@ def ratio_table(runs: pd.DataFrame, choices: Sequence[str] = ("model.activation"
         rows.append(
             {
                 "run": str(run.run_id)[:8],
-                **{key.split(".", 1)[-1]: run[f"params.{key}"] for key in choices},
+                **{key.split(".", 1)[-1]: _param(run[f"params.{key}"]) for key in choices},
                 "seed": run["params.seed"],
                 "epochs": int(float(run["metrics.test/epochs"])),
                 "minutes": f"{minutes(run):.1f}",
@@ -443,6 +443,15 @@ def ratio_table(runs: pd.DataFrame, choices: Sequence[str] = ("model.activation"
             }
         )
     return pd.DataFrame(rows)
+
+
+def _param(value: str) -> str:
+    """A logged param as a table shows it: a fraction to 3 significant figures, anything else as logged."""
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        return value
+    return value if number.is_integer() else f"{number:.3g}"
 
 
 def minutes(run: pd.Series) -> float:
