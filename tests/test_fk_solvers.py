@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from stewart import channels
-from stewart.benchmark import latest_run, realtime_table
-from stewart.data import build_dataset
+from stewart.benchmark import TestSplit, latest_run, realtime_table
+from stewart.data import build_dataset, split_indices
 from stewart.fk import HybridFK, LearnedFK, NewtonFK, cold_start
 from stewart.kinematics import leg_rates
 from stewart.model import ForwardKinematicsModel
@@ -157,15 +157,27 @@ def test_the_mlp_baseline_trains_on_the_smoke_experiment(tmp_path):
 
 def test_the_realtime_benchmark_measures_every_method(tmp_path, monkeypatch):
     store = [f"logger.tracking_uri=sqlite:///{tmp_path / 'mlflow.db'}", f"logger.artifact_location={tmp_path / 'a'}"]
+    cache = f"data.cache_dir={tmp_path / 'cache'}"
     for model in ("lstm", "mlp"):
-        train(compose(["experiment=smoke", f"model={model}", *store, f"data.cache_dir={tmp_path / 'cache'}"]))
+        train(compose(["experiment=smoke", f"model={model}", *store, cache]))
+    best = ["experiment=smoke", "preset=best_lstm", "model.initial_state=learned", "data.n_trajectories=40"]
+    train(compose([*best, *store, cache]))
     logger = LoggerSpec.from_config(compose(store).logger)
     with pytest.raises(LookupError, match="no finished run"):
         latest_run(logger, "params.model.name = 'gru'")
-    table = realtime_table(
-        latest_run(logger, "params.model.name = 'lstm'"), latest_run(logger, "params.model.name = 'mlp'"), logger
-    )
-    assert len(table) == 5
+    runs = [
+        latest_run(logger, f"params.model.name = '{m}' and params.data.n_trajectories = '12'") for m in ("lstm", "mlp")
+    ]
+    best_lstm = latest_run(logger, "tags.experiment_preset = 'best_lstm'")
+    # the 40-trajectory run's test split, less what the 12-trajectory runs trained or validated on
+    seen = split_indices(12, (0.7, 0.15, 0.15), 0)
+    unseen = np.setdiff1d(split_indices(40, (0.7, 0.15, 0.15), 0)["test"], np.concatenate([seen["train"], seen["val"]]))
+    assert 0 < len(unseen) < 6
+    assert TestSplit.held_out([*runs, best_lstm], logger).truth.shape[0] == len(unseen)
+    table = realtime_table(*runs, logger, best_lstm)
+    assert len(table) == 6
+    assert table.loc[4, "method"] == "best LSTM, compiled step"
+    assert "a learned initial state" in table.loc[4, "cold start"]
     assert table.loc[0, "initial value"] == "yes"
     assert (table["initial value"][1:] == "no").all()
     assert all(float(v) > 0 for v in table["median step (µs)"])
