@@ -113,7 +113,7 @@ def fit(
     last = run_dir / "last.ckpt"
     if resume and not last.exists():
         _fetch_last_checkpoint(run_id, run_dir)
-    checkpoints = ModelCheckpoint(dirpath=run_dir, filename="best", monitor="val/loss", save_last=True)
+    checkpoints = MlflowCheckpoint(run_id, dirpath=run_dir, filename="best", monitor="val/loss", save_last=True)
     stopping = EarlyStopping(monitor="val/loss", patience=spec.trainer.patience)
     trainer = L.Trainer(
         max_epochs=spec.trainer.max_epochs,
@@ -141,6 +141,32 @@ def fit(
     mlflow.log_artifact(best, "checkpoints")
     score = checkpoints.best_model_score
     return Fitted(Path(best), trainer.current_epoch, float(score) if score is not None else math.nan)
+
+
+class MlflowCheckpoint(ModelCheckpoint):
+    """A ModelCheckpoint that copies each checkpoint into the MLflow run as soon as it is written (at every
+    validation), so a run killed on one host resumes from the store on any other."""
+
+    def __init__(self, run_id: str, **kwargs: object) -> None:
+        super().__init__(**kwargs)
+        self.run_id = run_id
+        self._sent: dict[str, int] = {}
+
+    def on_validation_end(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
+        super().on_validation_end(trainer, pl_module)
+        self._upload()
+
+    def on_train_epoch_end(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
+        super().on_train_epoch_end(trainer, pl_module)
+        self._upload()
+
+    def _upload(self) -> None:
+        client = mlflow.MlflowClient()
+        for path in sorted(Path(str(self.dirpath)).glob("*.ckpt")):
+            stamp = path.stat().st_mtime_ns
+            if self._sent.get(path.name) != stamp:
+                client.log_artifact(self.run_id, str(path), "checkpoints")
+                self._sent[path.name] = stamp
 
 
 def evaluate_and_log(spec: RunSpec, dataset: Dataset, fitted: Fitted, run_id: str) -> dict[str, float]:
@@ -171,11 +197,15 @@ def evaluate_and_log(spec: RunSpec, dataset: Dataset, fitted: Fitted, run_id: st
 
 def _fetch_last_checkpoint(run_id: str, run_dir: Path) -> None:
     """Bring the run's last checkpoint from MLflow when this machine has none."""
-    try:
-        mlflow.artifacts.download_artifacts(run_id=run_id, artifact_path="checkpoints/last.ckpt", dst_path=str(run_dir))
-    except (MlflowException, OSError) as error:
-        raise FileNotFoundError(f"run {run_id} has no last checkpoint to resume from") from error
-    (run_dir / "checkpoints" / "last.ckpt").replace(run_dir / "last.ckpt")
+    run_dir.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(dir=run_dir) as download:
+        try:
+            local = mlflow.artifacts.download_artifacts(
+                run_id=run_id, artifact_path="checkpoints/last.ckpt", dst_path=download
+            )
+        except (MlflowException, OSError) as error:
+            raise FileNotFoundError(f"run {run_id} has no last checkpoint to resume from") from error
+        Path(local).replace(run_dir / "last.ckpt")
 
 
 @hydra.main(config_path=str(CONF_DIR), config_name="config", version_base="1.3")
