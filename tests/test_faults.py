@@ -1,5 +1,4 @@
-"""Faults, for real: a training process killed with SIGKILL resumes from the checkpoint its MLflow run holds,
-on a host that has none of its local files, in the same run."""
+"""Faults, for real: training and sweep processes stopped with SIGKILL or SIGINT, and what each leaves."""
 
 import collections
 import shutil
@@ -7,59 +6,112 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 
 import mlflow
+import optuna
+import pytest
 import torch
+import yaml
+from optuna.trial import TrialState
 
 from stewart.settings import compose
+from stewart.sweep import SweepSpec, run_sweep
 from stewart.train import RUNS_DIR, train
 
 DEADLINE_S = 120
 
 
-def test_a_run_killed_with_sigkill_resumes_from_its_mlflow_checkpoint_in_the_same_run(tmp_path):
-    store = [
+@pytest.fixture
+def store(tmp_path):
+    mlflow.set_tracking_uri(f"sqlite:///{tmp_path / 'mlflow.db'}")
+    return [
         f"logger.tracking_uri=sqlite:///{tmp_path / 'mlflow.db'}",
         f"logger.artifact_location={tmp_path / 'artifacts'}",
         f"data.cache_dir={tmp_path / 'cache'}",
     ]
-    smoke = ["experiment=smoke", "trainer.max_epochs=60", "trainer.patience=1000", *store]
-    process = subprocess.Popen(
-        [sys.executable, "-m", "stewart.train", *smoke], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
-    )
-    mlflow.set_tracking_uri(f"sqlite:///{tmp_path / 'mlflow.db'}")
+
+
+def start(*argv: str) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-m", *argv], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+
+def wait_for(process: subprocess.Popen, found: Callable[[], str | None]) -> str:
+    """Poll `found` until it returns a value while `process` still runs; fail after DEADLINE_S."""
+    deadline = time.monotonic() + DEADLINE_S
+    while time.monotonic() < deadline:
+        assert process.poll() is None, "the process ended before the fault could be injected"
+        value = found()
+        if value is not None:
+            return value
+        time.sleep(0.1)
+    raise TimeoutError(f"nothing found in {DEADLINE_S} s")
+
+
+def checkpointed_run() -> str | None:
+    """A run whose last checkpoint already is in the store."""
     client = mlflow.MlflowClient()
+    for run_id in mlflow.search_runs(search_all_experiments=True).get("run_id", []):
+        if "checkpoints/last.ckpt" in {a.path for a in client.list_artifacts(run_id, "checkpoints")}:
+            return str(run_id)
+    return None
+
+
+def stop(process: subprocess.Popen, sig: signal.Signals) -> int:
     try:
-        deadline = time.monotonic() + DEADLINE_S
-        run_id = None
-        while time.monotonic() < deadline and process.poll() is None:
-            found = mlflow.search_runs(search_all_experiments=True) if (tmp_path / "mlflow.db").exists() else []
-            if len(found):
-                run_id = str(found.run_id.iloc[0])
-                if "checkpoints/last.ckpt" in {a.path for a in client.list_artifacts(run_id, "checkpoints")}:
-                    break
-            time.sleep(0.1)
-        assert process.poll() is None, "training ended before it could be killed"
-        process.send_signal(signal.SIGKILL)
-        process.wait(timeout=30)
+        process.send_signal(sig)
+        return process.wait(timeout=DEADLINE_S)
     finally:
         process.kill()
+
+
+def test_a_run_killed_with_sigkill_resumes_from_its_mlflow_checkpoint_in_the_same_run(tmp_path, store):
+    process = start("stewart.train", "experiment=smoke", "trainer.max_epochs=60", "trainer.patience=1000", *store)
+    run_id = wait_for(process, checkpointed_run)
+    stop(process, signal.SIGKILL)
+    client = mlflow.MlflowClient()
     assert client.get_run(run_id).info.status == "RUNNING"  # what a SIGKILL leaves behind
     shutil.rmtree(RUNS_DIR / run_id, ignore_errors=True)  # another host: no local checkpoint
     saved = mlflow.artifacts.download_artifacts(
         run_id=run_id, artifact_path="checkpoints/last.ckpt", dst_path=str(tmp_path)
     )
     checkpoint_step = torch.load(saved, map_location="cpu", weights_only=False)["global_step"]
-    before = {(m.step, m.timestamp) for m in client.get_metric_history(run_id, "train/loss")}
     resumed_at = int(time.time() * 1000)
     train(compose([*store, f"resume={run_id}"]))
     assert len(mlflow.search_runs(search_all_experiments=True)) == 1  # no second run
     assert client.get_run(run_id).info.status == "FINISHED"
     history = client.get_metric_history(run_id, "train/loss")
-    after = [m.step for m in history if m.timestamp >= resumed_at]
     assert checkpoint_step > 0
-    assert min(after) > checkpoint_step  # it went on from the checkpoint, not from step 0
+    assert min(m.step for m in history if m.timestamp >= resumed_at) > checkpoint_step  # not from step 0 again
     assert max(m.value for m in client.get_metric_history(run_id, "epoch")) == 59
     logged = collections.Counter(m.step for m in history)
     assert all(count == 1 for step, count in logged.items() if step <= checkpoint_step)
-    assert len(before) >= 1
+
+
+def test_ctrl_c_ends_a_training_process_and_its_run_killed(store):
+    process = start("stewart.train", "experiment=smoke", "trainer.max_epochs=400", "trainer.patience=1000", *store)
+    run_id = wait_for(process, checkpointed_run)
+    assert stop(process, signal.SIGINT) != 0
+    assert mlflow.MlflowClient().get_run(run_id).info.status == "KILLED"
+
+
+def test_ctrl_c_fails_a_sweep_workers_trial_and_a_rerun_completes_every_point_once(tmp_path, store):
+    sweep = tmp_path / "grid.yaml"
+    space = {"model.hidden_size": [4, 5]}
+    raw = {"study": "grid", "sampler": "grid", "metric": "val/best_loss", "space": space, "seeds": [0]}
+    sweep.write_text(
+        yaml.safe_dump(raw | {"overrides": ["experiment=smoke", "trainer.max_epochs=400", "trainer.patience=1000"]})
+    )
+    storage = f"sqlite:///{tmp_path / 'optuna.db'}"
+    process = start("stewart.sweep", str(sweep), "--storage", storage, *store)
+    child = wait_for(process, checkpointed_run)
+    assert stop(process, signal.SIGINT) != 0
+    trials = optuna.load_study(study_name="grid", storage=storage).get_trials()
+    assert [t.state for t in trials if t.state != TrialState.WAITING] == [TrialState.FAIL]
+    assert mlflow.MlflowClient().get_run(child).info.status == "KILLED"
+    rerun = raw | {"overrides": ("experiment=smoke",)}  # the same points at the smoke budget, to keep the test short
+    run_sweep(SweepSpec(**rerun), storage, extra=store)
+    done = [
+        t for t in optuna.load_study(study_name="grid", storage=storage).get_trials() if t.state == TrialState.COMPLETE
+    ]
+    assert sorted(t.params["model.hidden_size"] for t in done) == [4, 5]
