@@ -658,8 +658,9 @@ def plot_data_scale(summary: pd.DataFrame, title: str, path: Path) -> None:
 
 
 def lstm_against_mlp(summary: pd.DataFrame) -> pd.DataFrame:
-    """Per data size: the LSTM's mean RMSE over the MLP's for each quantity (below 1: the LSTM is better)."""
-    means = summary.pivot_table(index=["trajectories", "quantity"], columns="model", values="mean")
+    """Per data size both models have runs at: the LSTM's mean RMSE over the MLP's for each quantity (below 1:
+    the LSTM is better)."""
+    means = summary.pivot_table(index=["trajectories", "quantity"], columns="model", values="mean").dropna()
     ratio = (means["lstm"] / means["mlp"]).unstack("quantity")[list(QUANTITIES)]
     table = ratio.map(lambda v: f"{v:.2f}").reset_index()
     table["LSTM better in"] = [f"{int((row < 1).sum())} of {len(QUANTITIES)}" for _, row in ratio.iterrows()]
@@ -669,19 +670,25 @@ def lstm_against_mlp(summary: pd.DataFrame) -> pd.DataFrame:
 def data_scale_conclusion(summary: pd.DataFrame, longer: float, slower: float) -> str:
     """Plain words from the numbers: where the LSTM beats the MLP, and what it costs (`longer`: its minutes a run
     over the MLP's, `slower`: its step latency over the MLP's)."""
-    means = summary.pivot_table(index=["trajectories", "quantity"], columns="model", values="mean")
+    means = summary.pivot_table(index=["trajectories", "quantity"], columns="model", values="mean").dropna()
     better = (means["lstm"] < means["mlp"]).unstack("quantity")[list(QUANTITIES)]
     everywhere = [int(n) for n, row in better.iterrows() if row.all()]
     wins = {q: [int(n) for n in better.index[better[q]]] for q in QUANTITIES}
-    where = ", ".join(f"{q} at {', '.join(map(str, n))}" for q, n in wins.items() if n) or "no quantity at any size"
+    where = ", ".join(f"{q} at {', '.join(map(str, n))} trajectories" for q, n in wins.items() if n)
     verdict = (
-        f"at {', '.join(map(str, everywhere))} trajectories the LSTM is better in every quantity, so there memory"
-        " is worth its cost if the accuracy matters more than the latency."
+        f"at {', '.join(map(str, everywhere))} trajectories the LSTM is better in every quantity: there memory"
+        " is worth its cost."
         if everywhere
         else "at no data size measured is the LSTM better in every quantity: memory does not pay for itself here."
     )
+    sizes = ", ".join(str(int(n)) for n in better.index)
+    accurate = (
+        f"The LSTM is more accurate than the MLP in {where}"
+        if where
+        else "The LSTM is less accurate than the MLP in every quantity at every size"
+    )
     return (
-        f"The LSTM is more accurate than the MLP in: {where} (trajectories). It takes {longer:.1f}x the MLP's"
+        f"{accurate} (sizes both have runs at: {sizes}). It takes {longer:.1f}x the MLP's"
         f" minutes a run at this budget and {slower:.1f}x its step latency; {verdict}"
     )
 
