@@ -33,7 +33,14 @@ def store(tmp_path):
 
 
 def start(*argv: str) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, "-m", *argv], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    """A command in a fresh interpreter that takes Ctrl-C as a terminal would give it, even where this test runs
+    in the background (which would leave SIGINT ignored in the child)."""
+    return subprocess.Popen(
+        [sys.executable, "-m", *argv],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
 
 
 def wait_for(process: subprocess.Popen, found: Callable[[], str | None]) -> str:
