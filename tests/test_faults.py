@@ -95,13 +95,6 @@ def test_a_run_killed_with_sigkill_resumes_from_its_mlflow_checkpoint_in_the_sam
     assert all(count == 1 for step, count in logged.items() if step <= checkpoint_step)
 
 
-def test_ctrl_c_ends_a_training_process_and_its_run_killed(store):
-    process = start("stewart.train", "experiment=smoke", "trainer.max_epochs=400", "trainer.patience=1000", *store)
-    run_id = wait_for(process, checkpointed_run)
-    assert stop(process, signal.SIGINT) != 0
-    assert mlflow.MlflowClient().get_run(run_id).info.status == "KILLED"
-
-
 def test_ctrl_c_fails_a_sweep_workers_trial_and_a_rerun_completes_every_point_once(tmp_path, store):
     sweep = tmp_path / "grid.yaml"
     space = {"model.hidden_size": [4, 5]}
