@@ -11,7 +11,7 @@ import argparse
 import resource
 import sys
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Protocol
@@ -247,13 +247,12 @@ def step_latency_us(learned: LearnedFK, inputs: np.ndarray, repeats: int = 5) ->
     return _latency_us(learned.stream(fast=True), inputs, repeats, rates=learned.takes_rates)
 
 
-def step_latencies(run_ids: Sequence[str], logger: LoggerSpec) -> dict[str, tuple[float, float]]:
-    """Run id -> median and p99 µs of one compiled step of its network, measured one after another in this
-    process on the same trajectory: the first run's trajectory 0, drawn from its process and seed."""
-    run = RunSpec.from_config(stored_config(logger, run_ids[0]))
+def step_latencies(models: Mapping[str, LearnedFK], run: RunSpec) -> dict[str, tuple[float, float]]:
+    """Label -> median and p99 µs of one compiled step of each network, measured one after another in this
+    process on the same trajectory: trajectory 0 of `run`'s process and seed."""
     params = draw(run.platform, run.trajectory, run.data.n_steps, run.data.dt, run.seed, np.arange(1)).parameters
     inputs = samples(run.platform, run.trajectory, params, run.data.n_steps, run.data.dt)[0][0]
-    return {run_id: step_latency_us(LearnedFK.load(run_id, logger), inputs) for run_id in run_ids}
+    return {label: step_latency_us(learned, inputs) for label, learned in models.items()}
 
 
 def _pose_errors(truth: np.ndarray, pose: np.ndarray) -> tuple[float, float, float, float]:

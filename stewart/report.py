@@ -47,15 +47,16 @@ from omegaconf import OmegaConf
 from stewart.benchmark import step_latencies
 from stewart.channels import TARGET_NAMES
 from stewart.evaluate import metric_name
+from stewart.fk import LearnedFK
 from stewart.metrics import grade, overall_grade
 from stewart.model import load_model
 from stewart.paper import TABLE_3, TABLE_4, TABLE_7_9
 from stewart.provenance import report_header
-from stewart.settings import compose
+from stewart.settings import RunSpec, compose
 from stewart.suite import SuiteSpec, family_set
 from stewart.sweep import SweepSpec
 from stewart.tables import markdown
-from stewart.tracking import LoggerSpec
+from stewart.tracking import LoggerSpec, stored_config
 from stewart.train import run_params
 
 STUDIES = ("ablation_arch", "ablation_loss")
@@ -459,25 +460,22 @@ def minutes(run: pd.Series) -> float:
     return (run.end_time - run.start_time).total_seconds() / 60
 
 
-def parameters(run_id: str, logger: LoggerSpec) -> int:
-    """How many weights the network of run `run_id` has."""
-    return sum(p.numel() for p in load_model(run_id, logger).network.parameters())
-
-
 def cost_table(runs: dict[str, pd.Series], logger: LoggerSpec) -> pd.DataFrame:
     """One row a labelled run: minutes, epochs, parameters and its compiled step's latency, the latencies measured
-    side by side now (:func:`stewart.benchmark.step_latencies`)."""
-    latency = step_latencies([str(run.run_id) for run in runs.values()], logger)
+    side by side now (:func:`stewart.benchmark.step_latencies`, on the first run's process)."""
+    models = {label: LearnedFK.load(str(run.run_id), logger) for label, run in runs.items()}
+    first = str(next(iter(runs.values())).run_id)
+    latency = step_latencies(models, RunSpec.from_config(stored_config(logger, first)))
     rows = []
     for label, run in runs.items():
-        median, p99 = latency[str(run.run_id)]
+        median, p99 = latency[label]
         rows.append(
             {
                 "model": label,
                 "run": str(run.run_id)[:8],
                 "minutes": f"{minutes(run):.1f}",
                 "epochs": int(float(run.get("metrics.test/epochs", math.nan))),
-                "parameters": parameters(str(run.run_id), logger),
+                "parameters": sum(p.numel() for p in models[label].model.network.parameters()),
                 "median step (µs)": f"{median:.1f}",
                 "p99 step (µs)": f"{p99:.1f}",
             }

@@ -135,10 +135,8 @@ def fit(
     try:
         trainer.fit(model, datamodule=datamodule, ckpt_path=str(last) if resume else None)
     finally:
-        if last.exists():
-            mlflow.log_artifact(str(last), "checkpoints")
+        checkpoints.upload()  # whatever was written since the last validation, also when fit raised
     best = checkpoints.best_model_path or str(last)
-    mlflow.log_artifact(best, "checkpoints")
     score = checkpoints.best_model_score
     return Fitted(Path(best), trainer.current_epoch, float(score) if score is not None else math.nan)
 
@@ -154,13 +152,14 @@ class MlflowCheckpoint(ModelCheckpoint):
 
     def on_validation_end(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
         super().on_validation_end(trainer, pl_module)
-        self._upload()
+        self.upload()
 
     def on_train_epoch_end(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
         super().on_train_epoch_end(trainer, pl_module)
-        self._upload()
+        self.upload()
 
-    def _upload(self) -> None:
+    def upload(self) -> None:
+        """Copy into the run every checkpoint file written or rewritten since the last upload."""
         client = mlflow.MlflowClient()
         for path in sorted(Path(str(self.dirpath)).glob("*.ckpt")):
             stamp = path.stat().st_mtime_ns
