@@ -22,8 +22,11 @@ run: setup
 	$(BIN)/stewart-train
 	@echo "Browse the runs: $(BIN)/mlflow ui --backend-store-uri sqlite:///$(CURDIR)/mlflow.db"
 
+# Two test processes (pytest-xdist); FAST=1 leaves out the slow tests (real processes and signals), which CI runs.
+PYTEST_ARGS ?= -n auto --dist loadgroup $(if $(FAST),-m "not slow")
+
 test: setup lint
-	$(BIN)/python -m pytest
+	$(BIN)/python -m pytest $(PYTEST_ARGS)
 
 lint: setup
 	$(BIN)/ruff check .

@@ -9,7 +9,6 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-import hydra
 import mlflow
 import numpy as np
 import pandas as pd
@@ -18,8 +17,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from stewart import channels
 from stewart.channels import INPUT_NAMES, TARGET_NAMES
-from stewart.cli import user_errors
-from stewart.config import CONF_DIR
+from stewart.cli import hydra_command
 from stewart.data import Dataset, build_dataset
 from stewart.datastore import read_npz
 from stewart.fk import FilteredNewtonFK, HybridFK, LearnedFK, NewtonFK
@@ -203,8 +201,7 @@ def suite_summary(frame: pd.DataFrame) -> pd.DataFrame:
     return table[list(TABLE_7_9)]
 
 
-@hydra.main(config_path=str(CONF_DIR), config_name="evaluate", version_base="1.3")
-@user_errors("stewart-evaluate")
+@hydra_command("stewart-evaluate", config_name="evaluate")
 def main(cfg: DictConfig) -> None:
     """Print (and with out=DIR write as CSV) Tables 7-9 of a run or checkpoint, or its scores on a suite."""
     spec = EvaluateSpec.from_config(cfg)

@@ -8,15 +8,13 @@ from __future__ import annotations
 
 import time
 
-import hydra
 import numpy as np
 import pandas as pd
 from omegaconf import DictConfig
 from tqdm import tqdm
 
 from stewart.channels import INPUT_NAMES, INPUT_UNITS, TARGET_NAMES, TARGET_UNITS
-from stewart.cli import user_errors
-from stewart.config import CONF_DIR
+from stewart.cli import hydra_command
 from stewart.data import SPLITS, build_dataset, export
 from stewart.settings import RunSpec
 
@@ -28,8 +26,7 @@ def channel_table(low: np.ndarray, high: np.ndarray) -> pd.DataFrame:
     )
 
 
-@hydra.main(config_path=str(CONF_DIR), config_name="config", version_base="1.3")
-@user_errors("stewart-data")
+@hydra_command("stewart-data", config_name="config")
 def main(cfg: DictConfig) -> None:
     run = RunSpec.from_config(cfg)
     spec = run.data

@@ -7,6 +7,10 @@ study's queue, and workers claim queued trials one at a time through the
 storage, so each point runs exactly once however many workers or hosts share
 it. Rerunning the command resumes: completed points are skipped, failed and
 interrupted ones run again. A TPE study runs until it has `n_trials` complete.
+
+Each worker beats its trial's heartbeat every ``--heartbeat`` seconds; a trial
+silent for three beats belongs to a dead worker. A worker whose queue runs dry
+fails such trials, ends their MLflow runs KILLED and runs their points again.
 """
 
 from __future__ import annotations
@@ -20,7 +24,7 @@ import multiprocessing
 import sys
 import threading
 import warnings
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -33,13 +37,14 @@ import pandas as pd
 import sqlalchemy
 import yaml
 from optuna.distributions import BaseDistribution, CategoricalDistribution, FloatDistribution, IntDistribution
-from optuna.trial import TrialState
+from optuna.trial import FrozenTrial, TrialState
 from optuna_integration import PyTorchLightningPruningCallback
 
+from stewart.cli import user_errors
 from stewart.config import PROJECT_ROOT, Spec, load_spec
 from stewart.provenance import usable_cores
 from stewart.settings import compose
-from stewart.tracking import LoggerSpec, run_tags
+from stewart.tracking import LoggerSpec, heartbeat, run_tags
 from stewart.train import train
 
 log = logging.getLogger(__name__)
@@ -50,6 +55,8 @@ SAMPLERS = ("grid", "tpe")
 DEFAULT_STORAGE = f"sqlite:///{PROJECT_ROOT / 'optuna.db'}"
 _PARENT_ATTR = "mlflow_parent_run_id"
 _RUN_ATTR = "mlflow_run_id"
+HEARTBEAT_S = 60  # Optuna trial heartbeat; a trial silent for GRACE_BEATS of them is a dead worker's
+GRACE_BEATS = 3
 
 
 @dataclass
@@ -125,6 +132,11 @@ def distributions(spec: SweepSpec) -> dict[str, BaseDistribution]:
     return space | {"seed": CategoricalDistribution(list(spec.seeds))}
 
 
+def _first(dist: BaseDistribution) -> Any:
+    """A value the distribution can draw: its first choice, or its low end."""
+    return dist.choices[0] if isinstance(dist, CategoricalDistribution) else dist.low
+
+
 def _suggest(trial: optuna.Trial, spec: SweepSpec) -> dict[str, Any]:
     params: dict[str, Any] = {}
     for key, dist in distributions(spec).items():
@@ -184,12 +196,17 @@ def _trial_run(trial: optuna.Trial, spec: SweepSpec) -> str | None:
     return last.info.run_id
 
 
-def prepare(spec: SweepSpec, storage: str, extra: Sequence[str]) -> optuna.Study:
-    """Create or load the study once (before any worker starts), its MLflow parent run, and its queue."""
+def prepare(spec: SweepSpec, storage: str, extra: Sequence[str], heartbeat_s: int = HEARTBEAT_S) -> optuna.Study:
+    """Create or load the study once (before any worker starts), its MLflow parent run, and its queue.
+
+    A trial's config is composed first, so a bad override or space key stops the sweep before it writes anything.
+    """
+    example = {key: _first(dist) for key, dist in distributions(spec).items()}
+    logger = LoggerSpec.from_config(compose(overrides_of(spec, example, extra)).logger)
     pruner = optuna.pruners.MedianPruner(n_warmup_steps=2) if spec.pruning else optuna.pruners.NopPruner()
     study = optuna.create_study(
         study_name=spec.study,
-        storage=open_storage(storage),
+        storage=open_storage(storage, heartbeat_s, _on_dead_worker(spec, extra)),
         sampler=_sampler(spec),
         pruner=pruner,
         direction=spec.direction,
@@ -199,7 +216,6 @@ def prepare(spec: SweepSpec, storage: str, extra: Sequence[str]) -> optuna.Study
     if study.metric_names != [spec.metric]:
         study.set_metric_names([spec.metric])  # optuna-dashboard shows it instead of "Objective 0"
     if _PARENT_ATTR not in study.user_attrs:
-        logger = LoggerSpec.from_config(compose(list(extra)).logger)
         client = mlflow.MlflowClient(logger.uri)
         parent = client.create_run(
             logger.experiment_id(), run_name=spec.study, tags={"study": spec.study, **run_tags("sweep")}
@@ -207,14 +223,30 @@ def prepare(spec: SweepSpec, storage: str, extra: Sequence[str]) -> optuna.Study
         client.log_text(parent.info.run_id, json.dumps(asdict(spec), indent=2), "sweep.json")
         study.set_user_attr(_PARENT_ATTR, parent.info.run_id)
     if spec.sampler == "grid":
+        optuna.storages.fail_stale_trials(study)
         _queue_pending_points(study, spec)
     return study
 
 
+def _on_dead_worker(spec: SweepSpec, extra: Sequence[str]) -> Callable[[optuna.Study, FrozenTrial], None]:
+    """The callback for a trial failed for its stale heartbeat: its MLflow run, left RUNNING, ends KILLED, and
+    a grid point is queued again (a TPE study asks for a new trial anyway)."""
+
+    def end_run(study: optuna.Study, trial: FrozenTrial) -> None:
+        log.warning("[%s] trial %d: its worker died, the trial is FAIL", study.study_name, trial.number)
+        logger = LoggerSpec.from_config(compose(list(extra)).logger)
+        client = mlflow.MlflowClient(logger.uri)
+        query = f"tags.study = '{spec.study}' AND tags.trial = '{trial.number}' AND attributes.status = 'RUNNING'"
+        for run in client.search_runs([logger.experiment_id()], query):
+            client.set_terminated(run.info.run_id, "KILLED")
+        if spec.sampler == "grid":
+            study.enqueue_trial(trial.params or trial.system_attrs["fixed_params"])
+
+    return end_run
+
+
 def _queue_pending_points(study: optuna.Study, spec: SweepSpec) -> None:
-    """Fail trials whose worker died (stale heartbeat), then queue each grid point that no trial has
-    completed, is running or is waiting for."""
-    optuna.storages.fail_stale_trials(study)
+    """Queue each grid point that no trial has completed, is running or is waiting for."""
     keep = (TrialState.COMPLETE, TrialState.PRUNED, TrialState.WAITING, TrialState.RUNNING)
     taken = {_key(t.params or t.system_attrs.get("fixed_params", {})) for t in study.get_trials(states=keep)}
     for point in spec.grid():
@@ -226,10 +258,17 @@ def _key(params: Mapping[str, Any]) -> str:
     return json.dumps(dict(params), sort_keys=True, default=str)
 
 
-def work(spec: SweepSpec, storage: str, extra: Sequence[str], threads: int | None = None, worker: int = 0) -> None:
+def work(
+    spec: SweepSpec,
+    storage: str,
+    extra: Sequence[str],
+    threads: int | None = None,
+    worker: int = 0,
+    heartbeat_s: int = HEARTBEAT_S,
+) -> None:
     """One worker (number `worker` on this host): claim queued trials (grid) or ask new ones (TPE) until the
-    study is done."""
-    rdb = open_storage(storage)
+    study is done; a grid worker whose queue runs dry takes over dead workers' points."""
+    rdb = open_storage(storage, heartbeat_s, _on_dead_worker(spec, extra))
     study = optuna.load_study(study_name=spec.study, storage=rdb)
     # a sampler seeded alike in every worker, or again on resume, would draw the same trials as another:
     # each worker's seed comes from (trials so far, its number), a pair no other worker on this host shares
@@ -249,7 +288,7 @@ def work(spec: SweepSpec, storage: str, extra: Sequence[str], threads: int | Non
                 gc_after_trial=True,
             )
         return
-    while (trial := _claim(study, rdb)) is not None:
+    while (trial := _next_trial(study, rdb)) is not None:
         with _heartbeat(rdb, trial._trial_id):
             try:
                 value = objective(trial, spec, extra, parent)
@@ -265,6 +304,14 @@ def work(spec: SweepSpec, storage: str, extra: Sequence[str], threads: int | Non
                 frozen = study.tell(trial, value)
         _report(study, frozen)
         gc.collect()  # a finished trial's trainer, model and data hold each other in cycles: free them now
+
+
+def _next_trial(study: optuna.Study, storage: optuna.storages.RDBStorage) -> optuna.Trial | None:
+    """The next queued trial; once the queue is empty, the points of dead workers' trials, queued again."""
+    if (trial := _claim(study, storage)) is not None:
+        return trial
+    optuna.storages.fail_stale_trials(study)  # the storage's callback queues their points
+    return _claim(study, storage)
 
 
 def _claim(study: optuna.Study, storage: optuna.storages.RDBStorage) -> optuna.Trial | None:
@@ -307,9 +354,19 @@ def _sampler(spec: SweepSpec, seed: int = 0) -> optuna.samplers.BaseSampler:
     return optuna.samplers.RandomSampler(seed=seed)
 
 
-def open_storage(url: str) -> optuna.storages.RDBStorage:
-    """An Optuna RDB storage (sqlite, PostgreSQL, …) with heartbeats, so dead workers' trials are reclaimed."""
-    storage = optuna.storages.RDBStorage(url, heartbeat_interval=60, grace_period=180)
+def open_storage(
+    url: str,
+    heartbeat_s: int = HEARTBEAT_S,
+    on_dead: Callable[[optuna.Study, FrozenTrial], None] | None = None,
+) -> optuna.storages.RDBStorage:
+    """An Optuna RDB storage (sqlite, PostgreSQL, …) with heartbeats every `heartbeat_s` seconds, so dead
+    workers' trials are reclaimed; `on_dead` is called with each trial failed for its stale heartbeat."""
+    storage = optuna.storages.RDBStorage(
+        url,
+        heartbeat_interval=heartbeat_s,
+        grace_period=GRACE_BEATS * heartbeat_s,
+        heartbeat_stale_trial_callback=on_dead,
+    )
     if storage.engine.name == "sqlite":
         _serialise_sqlite(storage.engine)
     return storage
@@ -352,30 +409,48 @@ def summary(study: optuna.Study) -> pd.DataFrame:
 
 
 def run_sweep(
-    spec: SweepSpec, storage: str = DEFAULT_STORAGE, workers: int = 1, extra: Sequence[str] = ()
+    spec: SweepSpec,
+    storage: str = DEFAULT_STORAGE,
+    workers: int = 1,
+    extra: Sequence[str] = (),
+    heartbeat_s: int = HEARTBEAT_S,
 ) -> optuna.Study:
-    """Prepare the study, run `workers` processes on it, close its parent run; return the study."""
-    study = prepare(spec, storage, extra)
-    if workers == 1:
-        work(spec, storage, extra)
-    else:
-        threads = max(1, usable_cores() // workers)
-        context = multiprocessing.get_context("spawn")
-        processes = [
-            context.Process(target=work, args=(spec, storage, list(extra), threads, k)) for k in range(workers)
-        ]
-        for process in processes:
-            process.start()
-        for process in processes:
-            process.join()
-    study = optuna.load_study(study_name=spec.study, storage=open_storage(storage))
-    states = {t.state for t in study.get_trials(deepcopy=False)}
+    """Prepare the study, run `workers` processes on it, close its parent run (FINISHED once every point or
+    trial is done, FAILED otherwise); return the study."""
+    study = prepare(spec, storage, extra, heartbeat_s)
     logger = LoggerSpec.from_config(compose(list(extra)).logger)
-    status = "FINISHED" if states <= {TrialState.COMPLETE, TrialState.PRUNED} else "FAILED"
-    mlflow.MlflowClient(logger.uri).set_terminated(str(study.user_attrs[_PARENT_ATTR]), status)
+    parent = str(study.user_attrs[_PARENT_ATTR])
+    with heartbeat(logger.uri, parent):
+        if workers == 1:
+            work(spec, storage, extra, heartbeat_s=heartbeat_s)
+        else:
+            threads = max(1, usable_cores() // workers)
+            context = multiprocessing.get_context("spawn")
+            processes = [
+                context.Process(target=work, args=(spec, storage, list(extra), threads, k, heartbeat_s))
+                for k in range(workers)
+            ]
+            for process in processes:
+                process.start()
+            for process in processes:
+                process.join()
+    study = optuna.load_study(study_name=spec.study, storage=open_storage(storage))
+    mlflow.MlflowClient(logger.uri).set_terminated(parent, "FINISHED" if done(study, spec) else "FAILED")
     return study
 
 
+def done(study: optuna.Study, spec: SweepSpec) -> bool:
+    """Whether the sweep is over: every grid point has a finished trial, or a TPE study has `n_trials`.
+
+    A failed trial whose point ran again does not count against it.
+    """
+    finished = study.get_trials(deepcopy=False, states=(TrialState.COMPLETE, TrialState.PRUNED))
+    if spec.sampler == "tpe":
+        return len(finished) >= spec.n_trials
+    return {_key(point) for point in spec.grid()} <= {_key(t.params) for t in finished}
+
+
+@user_errors("stewart-sweep")
 def main(argv: Sequence[str] | None = None) -> None:
     parser = argparse.ArgumentParser(
         prog="stewart-sweep", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -383,18 +458,24 @@ def main(argv: Sequence[str] | None = None) -> None:
     parser.add_argument("sweep", type=Path, help="a sweep file, e.g. sweeps/ablation_arch.yaml")
     parser.add_argument("--storage", default=DEFAULT_STORAGE, help=f"Optuna storage URL (default {DEFAULT_STORAGE})")
     parser.add_argument("--workers", type=int, default=1, help="worker processes on this host")
+    parser.add_argument(
+        "--heartbeat",
+        type=int,
+        default=HEARTBEAT_S,
+        metavar="S",
+        help=f"trial heartbeat in seconds; a worker silent for {GRACE_BEATS} is dead (default {HEARTBEAT_S})",
+    )
     parser.add_argument("overrides", nargs="*", help="Hydra overrides for every trial, e.g. trainer.max_epochs=50")
     args = parser.parse_intermixed_args(argv)  # options may follow the overrides
     if args.workers < 1:
         parser.error("--workers must be at least 1")
-    try:
-        spec = SweepSpec.load(args.sweep)
-        study = run_sweep(spec, args.storage, args.workers, args.overrides)
-    except (FileNotFoundError, ValueError) as error:
-        parser.exit(2, f"stewart-sweep: {error}\n")
+    if args.heartbeat < 1:
+        parser.error("--heartbeat must be at least 1 second")
+    spec = SweepSpec.load(args.sweep)
+    study = run_sweep(spec, args.storage, args.workers, args.overrides, args.heartbeat)
     print(summary(study).to_string())
     print(f"optuna-dashboard {args.storage}  # browse the study; MLflow parent run {study.user_attrs[_PARENT_ATTR]}")
-    if any(t.state == TrialState.FAIL for t in study.get_trials(deepcopy=False)):
+    if not done(study, spec):
         sys.exit(1)
 
 

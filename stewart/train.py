@@ -15,7 +15,6 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-import hydra
 import lightning as L
 import mlflow
 import numpy as np
@@ -25,8 +24,8 @@ from lightning.pytorch.loggers import MLFlowLogger
 from mlflow.exceptions import MlflowException
 from omegaconf import DictConfig, OmegaConf
 
-from stewart.cli import user_errors
-from stewart.config import CONF_DIR, PROJECT_ROOT
+from stewart.cli import hydra_command
+from stewart.config import PROJECT_ROOT
 from stewart.data import Dataset, TrajectoryDataModule
 from stewart.evaluate import comparison_table, evaluate_split
 from stewart.figures import save_figures
@@ -207,8 +206,7 @@ def _fetch_last_checkpoint(run_id: str, run_dir: Path) -> None:
         Path(local).replace(run_dir / "last.ckpt")
 
 
-@hydra.main(config_path=str(CONF_DIR), config_name="config", version_base="1.3")
-@user_errors("stewart-train")
+@hydra_command("stewart-train", config_name="config")
 def main(cfg: DictConfig) -> float:
     """Hydra entry point; returns the test position RMSE so Hydra sweepers can read an objective."""
     return train(cfg)["test/rmse/position"]

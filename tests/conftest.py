@@ -1,8 +1,20 @@
-"""Shared fixtures: the paper's configuration, seeded randomness, and an independent IK to check against."""
+"""Shared fixtures: the paper's configuration, seeded randomness, an independent IK to check against, and a
+PostgreSQL server of the tests' own."""
 
-from collections.abc import Callable
+import glob
+import os
+import pwd
+import shutil
+import signal
+import socket
+import subprocess
+import tempfile
+import time
+from collections.abc import Callable, Iterator
+from pathlib import Path
 
 import numpy as np
+import psycopg
 import pytest
 
 from stewart.kinematics import PlatformSpec
@@ -67,3 +79,62 @@ def direct_leg_lengths(platform: PlatformSpec, pose: np.ndarray) -> np.ndarray:
         joint = platform.platform_radius * np.array([np.cos(theta_p), np.sin(theta_p), 0.0])
         lengths.append(np.linalg.norm(rotation @ joint + np.array([x, y, z]) - base))
     return np.array(lengths)
+
+
+def _postgres_bin() -> Path | None:
+    """The folder of PostgreSQL's server programs: on PATH, or where Debian's packages put them."""
+    found = shutil.which("initdb")
+    candidates = [Path(found).parent] if found else []
+    candidates += [Path(d) for d in sorted(glob.glob("/usr/lib/postgresql/*/bin"), reverse=True)]
+    return next((d for d in candidates if (d / "initdb").exists() and (d / "postgres").exists()), None)
+
+
+@pytest.fixture(scope="session")
+def postgres_url() -> Iterator[str]:
+    """A PostgreSQL database on 127.0.0.1: STEWART_TEST_POSTGRES_URL's (.ci/postgres), or a server this fixture
+    starts from the installed binaries (as the `postgres` user when the tests run as root, which PostgreSQL
+    refuses) and stops at the end; the test is skipped, saying why, where there is neither."""
+    if url := os.environ.get("STEWART_TEST_POSTGRES_URL"):
+        yield url
+        return
+    bin_dir = _postgres_bin()
+    if bin_dir is None:
+        pytest.skip("no PostgreSQL server (initdb) found: install postgresql or set STEWART_TEST_POSTGRES_URL")
+    try:
+        user = pwd.getpwnam("postgres") if os.getuid() == 0 else pwd.getpwuid(os.getuid())
+    except KeyError:
+        pytest.skip("PostgreSQL refuses to run as root, and there is no postgres user to run it as")
+    as_user = None if os.getuid() != 0 else lambda: (os.setgid(user.pw_gid), os.setuid(user.pw_uid))
+    root = Path(tempfile.mkdtemp(prefix="stewart-pg-"))
+    os.chown(root, user.pw_uid, user.pw_gid)
+    with socket.socket() as probe:  # a free port on loopback
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL, "preexec_fn": as_user}
+    subprocess.run([bin_dir / "initdb", "-D", root / "data", "-U", "stewart", "--auth=trust"], check=True, **quiet)
+    server = subprocess.Popen(
+        [bin_dir / "postgres", "-D", root / "data", "-h", "127.0.0.1", "-p", str(port), "-k", root, "-c", "fsync=off"],
+        **quiet,
+    )
+    url = f"postgresql://stewart@127.0.0.1:{port}/postgres"
+    try:
+        _wait_until_accepting(url, server)
+        yield url
+    finally:
+        server.send_signal(signal.SIGINT)  # fast shutdown: SIGTERM would wait for pooled connections
+        server.wait(timeout=30)
+        shutil.rmtree(root, ignore_errors=True)
+
+
+def _wait_until_accepting(url: str, server: subprocess.Popen, timeout_s: float = 30.0) -> None:
+    deadline = time.monotonic() + timeout_s
+    while True:
+        if server.poll() is not None:
+            raise RuntimeError(f"the test PostgreSQL server exited with status {server.returncode}")
+        try:
+            psycopg.connect(url).close()
+            return
+        except psycopg.OperationalError:
+            if time.monotonic() > deadline:
+                raise
+            time.sleep(0.2)

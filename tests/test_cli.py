@@ -11,6 +11,7 @@ from stewart.settings import RunSpec, compose
 from stewart.train import build
 
 TIMEOUT_S = 120
+pytestmark = pytest.mark.slow  # a fresh interpreter a command: `make test FAST=1` leaves them out
 
 
 def run(*argv: str, env: dict[str, str] | None = None) -> subprocess.CompletedProcess:
@@ -74,6 +75,24 @@ def test_a_bad_config_value_is_named_by_train_and_data(tmp_path):
 def test_a_bad_override_is_named_by_the_benchmark(tmp_path):
     result = run("-m", "stewart.benchmark", "kinematics", "platform=nowhere")
     assert_one_line(result, "python -m stewart.benchmark", "nowhere")
+
+
+@pytest.mark.parametrize(
+    ("argv", "command", "message"),
+    [
+        (("stewart.train", "model.hiden_size=3"), "stewart-train", "model.hiden_size"),
+        (("stewart.train", "--multirun", "model.num_layers=1,x"), "stewart-train", "model.num_layers"),
+        (("stewart.generate", "data=nowhere"), "stewart-data", "data/nowhere"),
+        (("stewart.evaluate", "run=x", "suite=nowhere"), "stewart-evaluate", "suite/nowhere"),
+        (("stewart.sweep", "sweeps/none.yaml"), "stewart-sweep", "no sweep file sweeps/none.yaml"),
+        (("stewart.sweep", "sweeps/search.yaml", "model.hiden_size=3"), "stewart-sweep", "model.hiden_size"),
+        (("stewart.report", "--best", "nope", "logger.tracking_uri=sqlite:///{tmp}/m.db"), "stewart-report", "nope"),
+        (("stewart.runs", "logger.nowhere=1"), "stewart-runs", "logger.nowhere"),
+    ],
+    ids=["train", "train-multirun", "data", "evaluate", "sweep-file", "sweep-override", "report", "runs"],
+)
+def test_a_bad_override_or_argument_is_named_by_every_command(tmp_path, argv, command, message):
+    assert_one_line(run("-m", *(a.format(tmp=tmp_path) for a in argv)), command, message)
 
 
 def test_the_whole_trace_is_still_there_on_request(tmp_path):

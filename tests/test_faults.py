@@ -6,7 +6,7 @@ import signal
 import subprocess
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 import mlflow
 import optuna
@@ -15,11 +15,14 @@ import torch
 import yaml
 from optuna.trial import TrialState
 
+from stewart import runs
 from stewart.settings import compose
-from stewart.sweep import SweepSpec, run_sweep
+from stewart.sweep import SweepSpec, prepare, run_sweep
+from stewart.tracking import PROCESS_TAG, Process, stale
 from stewart.train import RUNS_DIR, train
 
 DEADLINE_S = 120
+pytestmark = pytest.mark.slow  # real processes, tens of seconds each: `make test FAST=1` leaves them out
 
 
 @pytest.fixture
@@ -43,11 +46,12 @@ def start(*argv: str) -> subprocess.Popen:
     )
 
 
-def wait_for(process: subprocess.Popen, found: Callable[[], str | None]) -> str:
-    """Poll `found` until it returns a value while `process` still runs; fail after DEADLINE_S."""
+def wait_for(process: subprocess.Popen | Sequence[subprocess.Popen], found: Callable[[], object]) -> object:
+    """Poll `found` until it returns a value while every process still runs; fail after DEADLINE_S."""
+    processes = [process] if isinstance(process, subprocess.Popen) else process
     deadline = time.monotonic() + DEADLINE_S
     while time.monotonic() < deadline:
-        assert process.poll() is None, "the process ended before the fault could be injected"
+        assert all(p.poll() is None for p in processes), "a process ended before the fault could be injected"
         value = found()
         if value is not None:
             return value
@@ -55,29 +59,48 @@ def wait_for(process: subprocess.Popen, found: Callable[[], str | None]) -> str:
     raise TimeoutError(f"nothing found in {DEADLINE_S} s")
 
 
+def checkpointed_runs() -> list[str]:
+    """The runs whose last checkpoint already is in the store."""
+    client = mlflow.MlflowClient()
+    return [
+        str(run_id)
+        for run_id in mlflow.search_runs(search_all_experiments=True).get("run_id", [])
+        if "checkpoints/last.ckpt" in {a.path for a in client.list_artifacts(run_id, "checkpoints")}
+    ]
+
+
 def checkpointed_run() -> str | None:
     """A run whose last checkpoint already is in the store."""
-    client = mlflow.MlflowClient()
-    for run_id in mlflow.search_runs(search_all_experiments=True).get("run_id", []):
-        if "checkpoints/last.ckpt" in {a.path for a in client.list_artifacts(run_id, "checkpoints")}:
-            return str(run_id)
-    return None
+    return next(iter(checkpointed_runs()), None)
 
 
 def stop(process: subprocess.Popen, sig: signal.Signals) -> int:
+    """Send `sig` (again every few seconds, as a user presses Ctrl-C again: a SIGINT that lands in a
+    finaliser is swallowed by Python) until the process ends; its exit status."""
     try:
-        process.send_signal(sig)
-        return process.wait(timeout=DEADLINE_S)
+        deadline = time.monotonic() + DEADLINE_S
+        while time.monotonic() < deadline:
+            process.send_signal(sig)
+            try:
+                return process.wait(timeout=5)
+            except subprocess.TimeoutExpired:
+                continue
+        raise TimeoutError(f"the process outlived {sig.name} for {DEADLINE_S} s")
     finally:
         process.kill()
 
 
-def test_a_run_killed_with_sigkill_resumes_from_its_mlflow_checkpoint_in_the_same_run(tmp_path, store):
+def test_a_run_killed_with_sigkill_resumes_from_its_mlflow_checkpoint_in_the_same_run(tmp_path, store, capsys):
     process = start("stewart.train", "experiment=smoke", "trainer.max_epochs=60", "trainer.patience=1000", *store)
     run_id = wait_for(process, checkpointed_run)
+    with pytest.raises(ValueError, match=f"still running, in process {process.pid}"):
+        train(compose([*store, f"resume={run_id}"]))  # two processes must never train one run
     stop(process, signal.SIGKILL)
     client = mlflow.MlflowClient()
     assert client.get_run(run_id).info.status == "RUNNING"  # what a SIGKILL leaves behind
+    assert stale(client.get_run(run_id))
+    runs.main(["--stale", *store])
+    assert run_id in capsys.readouterr().out
     shutil.rmtree(RUNS_DIR / run_id, ignore_errors=True)  # another host: no local checkpoint
     saved = mlflow.artifacts.download_artifacts(
         run_id=run_id, artifact_path="checkpoints/last.ckpt", dst_path=str(tmp_path)
@@ -115,3 +138,36 @@ def test_ctrl_c_fails_a_sweep_workers_trial_and_a_rerun_completes_every_point_on
         t for t in optuna.load_study(study_name="grid", storage=storage).get_trials() if t.state == TrialState.COMPLETE
     ]
     assert sorted(t.params["model.hidden_size"] for t in done) == [4, 5]
+
+
+def test_ctrl_c_ends_a_training_process_and_its_run_killed(store):
+    process = start("stewart.train", "experiment=smoke", "trainer.max_epochs=400", "trainer.patience=1000", *store)
+    run_id = wait_for(process, checkpointed_run)
+    assert stop(process, signal.SIGINT) != 0
+    assert mlflow.MlflowClient().get_run(run_id).info.status == "KILLED"
+
+
+def test_a_sweep_worker_killed_mid_trial_leaves_its_point_to_the_survivor_and_its_run_killed(tmp_path, store):
+    sweep = tmp_path / "grid.yaml"
+    raw = {"study": "grid", "sampler": "grid", "metric": "val/best_loss", "space": {"model.hidden_size": [4, 5, 6]}}
+    overrides = ["experiment=smoke", "trainer.max_epochs=30", "trainer.patience=1000"]
+    sweep.write_text(yaml.safe_dump(raw | {"overrides": overrides}))
+    storage = f"sqlite:///{tmp_path / 'optuna.db'}"
+    prepare(SweepSpec.load(sweep), storage, store)  # the first host creates the study (README)
+    workers = [start("stewart.sweep", str(sweep), "--storage", storage, "--heartbeat", "1", *store) for _ in "ab"]
+    try:
+        both = wait_for(workers, lambda: found if len(found := checkpointed_runs()) == 2 else None)
+        client = mlflow.MlflowClient()
+        pids = {Process.parse(client.get_run(run).data.tags[PROCESS_TAG]).pid: run for run in both}
+        victim, survivor = sorted(workers, key=lambda worker: worker.pid not in pids)
+        stop(victim, signal.SIGKILL)
+        assert survivor.wait(timeout=DEADLINE_S) == 0  # every point done
+    finally:
+        for worker in workers:
+            worker.kill()
+    found = optuna.load_study(study_name="grid", storage=storage).get_trials()
+    done = sorted(t.params["model.hidden_size"] for t in found if t.state == TrialState.COMPLETE)
+    assert done == [4, 5, 6]  # each exactly once, the dead worker's point by the survivor
+    assert [t.state for t in found].count(TrialState.FAIL) == 1
+    assert client.get_run(pids[victim.pid]).info.status == "KILLED"
+    assert set(mlflow.search_runs(search_all_experiments=True)["status"]) == {"FINISHED", "KILLED"}

@@ -31,3 +31,18 @@ def test_the_layout_table_matches_the_tree():
     modules = {p.relative_to(root).as_posix() for p in (root / "stewart").glob("*.py") if p.name != "__init__.py"}
     covered = {m for m in modules for path in LISTED if Path(m).match(path)}
     assert modules == covered, f"modules missing from the layout table: {sorted(modules - covered)}"
+
+
+FAULTS = re.search(r"## Faults\n(.*?)\n## ", README.read_text(), flags=re.DOTALL).group(1)
+
+
+def test_every_test_the_faults_table_names_exists():
+    named = re.findall(r"`(?:tests/)?(test_\w+\.py)(?:::(test_\w+))?`|`(test_\w+)`", FAULTS)
+    sources = {p.name: p.read_text() for p in (README.parent / "tests").glob("test_*.py")}
+    assert len(named) > 10
+    for module, function, bare in named:
+        if module:
+            assert module in sources, f"the faults table names {module}, which does not exist"
+        name = function or bare
+        if name:
+            assert any(f"def {name}(" in text for text in sources.values()), f"no test {name}"

@@ -10,6 +10,7 @@ import mlflow
 import optuna
 import pytest
 import yaml
+from hydra.errors import HydraException
 from lightning.pytorch.callbacks import Callback
 from optuna.distributions import CategoricalDistribution
 from optuna.trial import TrialState
@@ -158,6 +159,15 @@ def test_a_study_whose_space_changed_is_refused_before_any_trial(tmp_path, store
     assert "Give the sweep a new study name" in capsys.readouterr().err
 
 
+@pytest.mark.parametrize("bad", [{"overrides": ["model.hiden_size=3"]}, {"space": {"model.hiden_size": [3, 4]}}])
+def test_a_bad_override_or_space_key_stops_the_sweep_before_it_writes_anything(tmp_path, store, bad):
+    storage = tmp_path / "optuna.db"
+    with pytest.raises(HydraException, match=r"model\.hiden_size"):
+        run_sweep(tiny_grid(tmp_path, **bad), f"sqlite:///{storage}", extra=store)
+    assert not storage.exists()
+    assert not (tmp_path / "mlflow.db").exists()
+
+
 def test_a_trial_that_raises_in_training_is_failed_in_optuna_and_mlflow(tmp_path, store):
     storage = f"sqlite:///{tmp_path / 'optuna.db'}"
     spec = tiny_grid(tmp_path, space={"trainer.max_epochs": [2]}, metric="no/such/metric")
@@ -251,11 +261,8 @@ def test_tpe_workers_and_resumed_studies_draw_new_trials_not_anothers_again(tmp_
     assert len(set(drawn)) == 4
 
 
-@pytest.mark.skipif(
-    not os.environ.get("STEWART_TEST_POSTGRES_URL"), reason="set STEWART_TEST_POSTGRES_URL (.ci/postgres)"
-)
-def test_two_workers_share_one_study_on_postgresql_and_run_each_point_once(tmp_path, store):
-    url = os.environ["STEWART_TEST_POSTGRES_URL"]
+def test_two_workers_share_one_study_on_postgresql_and_run_each_point_once(tmp_path, store, postgres_url):
+    url = postgres_url
     spec = tiny_grid(tmp_path, study=f"pg_{os.getpid()}_{tmp_path.name}", space={"model.hidden_size": [4, 5, 6, 7]})
     try:
         run_sweep(spec, url, workers=2, extra=store)
