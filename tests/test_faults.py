@@ -59,13 +59,15 @@ def wait_for(process: subprocess.Popen | Sequence[subprocess.Popen], found: Call
     raise TimeoutError(f"nothing found in {DEADLINE_S} s")
 
 
-def checkpointed_runs() -> list[str]:
-    """The runs whose last checkpoint already is in the store."""
+def checkpointed_runs(status: str | None = None) -> list[str]:
+    """The runs (of that status) whose last checkpoint already is in the store."""
     client = mlflow.MlflowClient()
+    found = mlflow.search_runs(search_all_experiments=True)
     return [
         str(run_id)
-        for run_id in mlflow.search_runs(search_all_experiments=True).get("run_id", [])
-        if "checkpoints/last.ckpt" in {a.path for a in client.list_artifacts(run_id, "checkpoints")}
+        for run_id, state in zip(found.get("run_id", []), found.get("status", []), strict=True)
+        if status in (None, state)
+        and "checkpoints/last.ckpt" in {a.path for a in client.list_artifacts(run_id, "checkpoints")}
     ]
 
 
@@ -156,7 +158,7 @@ def test_a_sweep_worker_killed_mid_trial_leaves_its_point_to_the_survivor_and_it
     prepare(SweepSpec.load(sweep), storage, store)  # the first host creates the study (README)
     workers = [start("stewart.sweep", str(sweep), "--storage", storage, "--heartbeat", "1", *store) for _ in "ab"]
     try:
-        both = wait_for(workers, lambda: found if len(found := checkpointed_runs()) == 2 else None)
+        both = wait_for(workers, lambda: found if len(found := checkpointed_runs("RUNNING")) == 2 else None)
         client = mlflow.MlflowClient()
         pids = {Process.parse(client.get_run(run).data.tags[PROCESS_TAG]).pid: run for run in both}
         victim, survivor = sorted(workers, key=lambda worker: worker.pid not in pids)
