@@ -41,7 +41,7 @@ from stewart.provenance import report_header
 from stewart.sensors import EncoderSpec, backward_differences
 from stewart.settings import RunSpec, compose
 from stewart.tables import markdown
-from stewart.tracking import LoggerSpec, stored_config
+from stewart.tracking import LoggerSpec, source_run, stored_config
 from stewart.trajectories import draw, motion, time_grid
 
 PAPER_NR_STEP_MS = TABLE_10_MS["newton_raphson"]  # previous pose as initial value
@@ -443,9 +443,9 @@ def main(argv: Sequence[str] | None = None) -> None:
     filters = sub.add_parser("filters", help="NR on encoder lengths: pose error, differenced and filtered rates")
     filters.add_argument("--resolutions", type=float, nargs="+", default=[1.0, 10.0, 100.0], help="encoder µm")
     rt = sub.add_parser("realtime", help="Table 10: FK methods' step latency, throughput, accuracy, cold start")
-    rt.add_argument("--lstm", help="MLflow run id of the LSTM (default: the latest experiment=paper run)")
-    rt.add_argument("--mlp", help="MLflow run id of the MLP (default: the latest model=mlp run)")
-    rt.add_argument("--best-lstm", help="MLflow run id of the best LSTM (experiment=best_lstm): one row more")
+    rt.add_argument("--lstm", help="run id or models:/ URI of the LSTM (default: the latest experiment=paper run)")
+    rt.add_argument("--mlp", help="run id or models:/ URI of the MLP (default: the latest model=mlp run)")
+    rt.add_argument("--best-lstm", help="run id or models:/ URI of the best LSTM (experiment=best_lstm): one row more")
     for suite in (kin, data, filters, rt):
         suite.add_argument("--out", type=Path, help="also write the table, with provenance, to this Markdown file")
         suite.add_argument("overrides", nargs="*", help="Hydra overrides, e.g. platform=paper data=paper_100k")
@@ -467,13 +467,16 @@ def main(argv: Sequence[str] | None = None) -> None:
         logger = LoggerSpec.from_config(compose(args.overrides).logger)
         lstm = args.lstm or latest_run(logger, "tags.experiment_preset = 'paper' and params.model.name = 'lstm'")
         mlp = args.mlp or latest_run(logger, "params.model.name = 'mlp'")
-        frame = realtime_table(lstm, mlp, logger, args.best_lstm)
+        # registry URIs (models:/name@alias) name their source runs, whose test splits the benchmark needs
+        lstm, mlp = source_run(logger, lstm), source_run(logger, mlp)
+        best_lstm = source_run(logger, args.best_lstm) if args.best_lstm else None
+        frame = realtime_table(lstm, mlp, logger, best_lstm)
         if args.out:
             frame.to_csv(args.out.with_suffix(".csv"), index=False)
         paper = ", ".join(f"{k} {v} ms" for k, v in TABLE_10_MS.items())
         table = markdown(frame) + f"\nGPU: {frame.attrs['gpu']}. The paper's Table 10 (mean of 100 steps): {paper}.\n"
         title, packages = "Real-time FK benchmark (Table 10, extended)", ("numpy", "numba", "torch")
-        best = f", best LSTM {args.best_lstm}" if args.best_lstm else ""
+        best = f", best LSTM {best_lstm}" if best_lstm else ""
         extra = {"MLflow_run_ids": f"LSTM {lstm}, MLP {mlp}{best}"}
     print(table)
     if args.out:

@@ -229,6 +229,16 @@ class Dataset:
         return len(self.parameters) / float(self.candidates.sum())
 
     @property
+    def key(self) -> dict[str, Any]:
+        """Everything that determines its content (:func:`cache_key`)."""
+        return cache_key(self.platform, self.process, self.spec, self.seed)
+
+    @property
+    def fingerprint(self) -> str:
+        """The hash of its :attr:`key`, as its cache file is named."""
+        return fingerprint(self.key)
+
+    @property
     def input_normaliser(self) -> Normaliser:
         """Fitted on the training split's exact inputs, the channels a model reads (``data.inputs``)."""
         served = INPUT_SETS[self.spec.inputs]
@@ -277,10 +287,14 @@ def cache_key(platform: PlatformSpec, process: TrajectorySpec, spec: DataSpec, s
     }
 
 
+def fingerprint(key: Mapping[str, Any]) -> str:
+    """A short hash of a :func:`cache_key`: equal for datasets of equal content."""
+    return hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()[:20]
+
+
 def cache_path(cache_dir: str | Path, key: Mapping[str, Any]) -> Path:
-    """Where the dataset of `key` is cached: a hash of the key."""
-    digest = hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()[:20]
-    return Path(cache_dir) / f"dataset-{digest}.npz"
+    """Where the dataset of `key` is cached: its fingerprint."""
+    return Path(cache_dir) / f"dataset-{fingerprint(key)}.npz"
 
 
 def build_dataset(

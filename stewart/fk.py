@@ -78,9 +78,10 @@ class LearnedFK:
 
     @classmethod
     def load(cls, reference: str, logger: LoggerSpec | None = None) -> LearnedFK:
-        """From an MLflow run id (its best checkpoint) or a checkpoint path.
+        """From an MLflow run id (its best checkpoint), a registry URI (``models:/stewart-fk@champion``: the best
+        checkpoint of the version's source run) or a checkpoint path.
 
-        A run id is looked up in `logger`'s store; None: the composed config's (conf/logger/).
+        Runs and models are looked up in `logger`'s store; None: the composed config's (conf/logger/).
         """
         return cls(load_model(reference, logger or LoggerSpec.from_config(compose().logger)))
 

@@ -22,7 +22,7 @@ from stewart.data import Normaliser
 from stewart.datastore import CorruptFileError
 from stewart.kinematics import PlatformSpec
 from stewart.sensors import SensorSpec
-from stewart.tracking import LEGACY_VALUES, LoggerSpec, get_run
+from stewart.tracking import LEGACY_VALUES, LoggerSpec, get_run, source_run
 
 MODELS = ("lstm", "mlp")
 INITIAL_STATES = ("zero", "learned")
@@ -314,11 +314,13 @@ def load_checkpoint(path: str | Path) -> ForwardKinematicsModel:
 
 
 def load_model(reference: str, logger: LoggerSpec) -> ForwardKinematicsModel:
-    """A model from a checkpoint path, or from the best checkpoint of an MLflow run id."""
+    """A model from a checkpoint path, or from the best checkpoint of an MLflow run id or of the source run of a
+    registered model (``models:/stewart-fk@champion``, ``models:/stewart-fk/3``)."""
     path = Path(reference)
     if is_checkpoint(reference):
         if not path.is_file():
             raise FileNotFoundError(f"no checkpoint file {path}")
         return load_checkpoint(path)
-    get_run(logger, reference)
-    return load_checkpoint(mlflow.artifacts.download_artifacts(run_id=reference, artifact_path="checkpoints/best.ckpt"))
+    run_id = source_run(logger, reference)
+    get_run(logger, run_id)
+    return load_checkpoint(mlflow.artifacts.download_artifacts(run_id=run_id, artifact_path="checkpoints/best.ckpt"))

@@ -44,6 +44,7 @@ import pandas as pd
 from hydra.errors import HydraException
 from omegaconf import OmegaConf
 
+from stewart import registry
 from stewart.benchmark import step_latencies
 from stewart.channels import TARGET_NAMES
 from stewart.evaluate import metric_name
@@ -514,7 +515,19 @@ def build_best_report(out: Path, logger: LoggerSpec, run_id: str | None = None, 
                 [str(run.run_id), *lstm_ids, *sorted(ablation.get("run_id", [])), *sorted(search.get("run_id", []))]
             ),
         )
+    crown(logger, str(run.run_id))
     return out / "best.md"
+
+
+def crown(logger: LoggerSpec, run_id: str) -> None:
+    """Register the best run's model under conf/register.yaml's name and alias; say so, or why not."""
+    cfg = compose([f"run={run_id}"], config_name="register")
+    try:
+        version = registry.register(logger, run_id, cfg.name, cfg.alias)
+    except LookupError as error:
+        print(f"not registered: {error}")
+        return
+    print(f"registered run {run_id} as {registry.model_uri(cfg.name, cfg.alias, version)}")
 
 
 def best_run_section(run: pd.Series, staging: Path, choices: Sequence[str] = ("model.activation", "model.skip")) -> str:

@@ -22,7 +22,7 @@ from hydra.errors import ConfigCompositionException
 from omegaconf import DictConfig
 from omegaconf.errors import ValidationError
 
-from stewart.config import CONF_DIR, Spec, check_integer, check_number
+from stewart.config import CONF_DIR, Spec, check_choice, check_integer, check_number
 from stewart.data import DataSpec
 from stewart.kinematics import PlatformSpec
 from stewart.metrics import EvalSpec
@@ -31,6 +31,9 @@ from stewart.sensors import SENSORS, SensorSpec
 from stewart.suite import SuiteSpec
 from stewart.tracking import LoggerSpec
 from stewart.trajectories import FAMILIES, TrajectorySpec
+
+ACCELERATORS = ("auto", "cpu", "gpu", "cuda", "mps")
+PRECISIONS = ("32-true", "16-mixed", "bf16-mixed", "16-true", "bf16-true", "64-true")
 
 
 @dataclass
@@ -47,10 +50,23 @@ class TrainerSpec(Spec):
     deterministic: bool
     progress_bar: bool
     threads: int | None
+    accelerator: str
+    devices: str  # "auto" or a count
+    precision: str | None
+
+    @property
+    def device_count(self) -> int | str:
+        """`devices` as Lightning takes it."""
+        return int(self.devices) if self.devices.isdigit() else self.devices
 
     def check(self) -> None:
         for key in ("max_epochs", "val_every_n_steps", "patience"):
             check_integer(f"trainer.{key}", getattr(self, key), 1)
+        check_choice("trainer.accelerator", self.accelerator, ACCELERATORS)
+        if self.devices != "auto" and not (self.devices.isdigit() and int(self.devices) >= 1):
+            raise ValueError(f"trainer.devices must be auto or a count ≥ 1, got {self.devices!r}")
+        if self.precision is not None:
+            check_choice("trainer.precision", self.precision, PRECISIONS)
         check_number("trainer.gradient_clip_norm", self.gradient_clip_norm, 0.0, strict=True)
         if self.threads is not None:
             check_integer("trainer.threads", self.threads, 1)
@@ -94,7 +110,17 @@ class EvaluateSpec(Spec):
     suite: SuiteSpec | None
 
 
-SCHEMAS = {"run_schema": RunSpec, "evaluate_schema": EvaluateSpec}
+@dataclass
+class RegisterSpec(Spec):
+    """Which run's model ``stewart-register`` registers, under which name and alias (conf/register.yaml)."""
+
+    logger: LoggerSpec
+    run: str
+    name: str
+    alias: str | None
+
+
+SCHEMAS = {"run_schema": RunSpec, "evaluate_schema": EvaluateSpec, "register_schema": RegisterSpec}
 
 for _name, _schema in SCHEMAS.items():
     ConfigStore.instance().store(name=_name, node=_schema)

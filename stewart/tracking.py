@@ -39,7 +39,7 @@ log = logging.getLogger(__name__)
 LEGACY_VALUES: dict[str, dict[str, Any]] = {
     "data": {"burn_in": 0, "inputs": "lengths_rates_accels"},
     "sensor": {"name": "ideal"},
-    "trainer": {"max_steps": None},
+    "trainer": {"max_steps": None, "accelerator": "cpu", "devices": "auto", "precision": None},
     "model": {"initial_state": "zero"},
 }
 # Without this tag the MLflow 3 UI opens an experiment in its GenAI view, which hides training runs' metrics.
@@ -246,6 +246,24 @@ def get_run(spec: LoggerSpec, run_id: str) -> Run:
         return mlflow.get_run(run_id)
     except MlflowException as error:
         raise LookupError(f"no MLflow run {run_id!r} in {spec.uri}") from error
+
+
+def source_run(spec: LoggerSpec, reference: str) -> str:
+    """The run id behind `reference`: a run id as it is, or the source run of a registered model version,
+    ``models:/<name>@<alias>`` or ``models:/<name>/<version>``; a clear error if the registry has none."""
+    if not reference.startswith("models:/"):
+        return reference
+    name, by_alias, alias = reference.removeprefix("models:/").partition("@")
+    client = mlflow.MlflowClient(spec.uri)
+    try:
+        if by_alias:
+            version = client.get_model_version_by_alias(name, alias)
+        else:
+            name, _, number = name.partition("/")
+            version = client.get_model_version(name, number)
+    except MlflowException as error:
+        raise LookupError(f"no registered model {reference} in {spec.uri}") from error
+    return str(version.run_id)
 
 
 def stored_config(spec: LoggerSpec, run_id: str) -> DictConfig:

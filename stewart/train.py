@@ -24,6 +24,7 @@ from lightning.pytorch.loggers import MLFlowLogger
 from mlflow.exceptions import MlflowException
 from omegaconf import DictConfig, OmegaConf
 
+from stewart import registry
 from stewart.cli import hydra_command
 from stewart.config import PROJECT_ROOT
 from stewart.data import Dataset, TrajectoryDataModule
@@ -129,7 +130,9 @@ def fit(
         enable_model_summary=False,
         log_every_n_steps=1,
         default_root_dir=run_dir,
-        accelerator="cpu",
+        accelerator=spec.trainer.accelerator,
+        devices=spec.trainer.device_count,
+        precision=spec.trainer.precision,
     )
     try:
         trainer.fit(model, datamodule=datamodule, ckpt_path=str(last) if resume else None)
@@ -169,7 +172,7 @@ class MlflowCheckpoint(ModelCheckpoint):
 
 def evaluate_and_log(spec: RunSpec, dataset: Dataset, fitted: Fitted, run_id: str) -> dict[str, float]:
     """Score the best checkpoint on test and validation, read through the run's sensor model with fixed noise;
-    log the metrics, tables and figures; return the metrics."""
+    log the metrics, tables, figures, the dataset and the MLflow model; return the metrics."""
     best = load_checkpoint(fitted.best_checkpoint)
     evaluation = evaluate_split(best, dataset, "test", spec.eval, spec.sensor)
     validation = evaluate_split(best, dataset, "val", spec.eval, spec.sensor)
@@ -182,6 +185,8 @@ def evaluate_and_log(spec: RunSpec, dataset: Dataset, fitted: Fitted, run_id: st
         "test/median_epoch_time_s": float(np.median(epoch_times)) if epoch_times else math.nan,
     }
     mlflow.log_metrics({k: v for k, v in metrics.items() if math.isfinite(v)})
+    registry.log_dataset(dataset)
+    registry.log_model(fitted.best_checkpoint, dataset)
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         (folder / "metrics.json").write_text(json.dumps(metrics, indent=2, sort_keys=True))

@@ -146,7 +146,7 @@ def log_best_run(client, experiment, figure, roll_rmse, study=None, activation="
     return rid
 
 
-def test_best_report_checks_every_row_against_a_third_of_the_paper(store):
+def test_best_report_checks_every_row_against_a_third_of_the_paper(store, capsys):
     client = mlflow.MlflowClient()
     experiment = client.get_experiment_by_name("stewart").experiment_id
     figure = store / "figure.png"
@@ -162,6 +162,7 @@ def test_best_report_checks_every_row_against_a_third_of_the_paper(store):
     for rid in (best, *cells):
         assert rid in text
     assert (store / "out" / "best_pose.png").exists()
+    assert f"not registered: run {best} has no MLflow model" in capsys.readouterr().out  # made by hand, not train()
 
 
 def test_best_report_without_a_best_run_says_how_to_make_one(tmp_path):

@@ -143,6 +143,22 @@ def test_max_steps_ends_training_at_that_optimiser_step_before_max_epochs(store)
     assert RunSpec.from_config(smoke(store)).trainer.max_steps is None  # no cap by default
 
 
+class Hardware(Callback):
+    """Records what the trainer ran on."""
+
+    def on_train_start(self, trainer, pl_module):
+        self.accelerator = type(trainer.accelerator).__name__
+        self.precision = trainer.precision
+
+
+def test_the_accelerator_devices_and_precision_come_from_the_trainer_config(store):
+    seen = Hardware()
+    train(smoke(store, "trainer.accelerator=cpu", "trainer.devices=1", "trainer.precision=64-true"), callbacks=[seen])
+    assert (seen.accelerator, seen.precision) == ("CPUAccelerator", "64-true")
+    default = RunSpec.from_config(smoke(store)).trainer
+    assert (default.accelerator, default.device_count, default.precision) == ("auto", "auto", None)
+
+
 @pytest.mark.filterwarnings("ignore:You are trying to `self.log\\(\\)`")  # a loss outside a Trainer
 def test_the_burn_in_steps_of_a_window_are_left_out_of_the_loss(store):
     _, model = build(RunSpec.from_config(smoke(store, "data.window=10", "data.burn_in=4")))
@@ -235,6 +251,9 @@ def test_resuming_a_missing_run_names_it(store):
         (["model=mlp", "model.activation=relu"], "model.activation"),
         (["model.initial_state=random"], "model.initial_state"),
         (["model=mlp", "model.initial_state=learned"], "model.initial_state"),
+        (["trainer.accelerator=tpu"], "trainer.accelerator"),
+        (["trainer.devices=0"], "trainer.devices"),
+        (["trainer.precision=8-bit"], "trainer.precision"),
     ],
 )
 def test_a_mistyped_value_is_a_clear_error(store, overrides, key):

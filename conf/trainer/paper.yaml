@@ -7,3 +7,6 @@ patience: 30             # validations without improvement before stopping (§3.
 deterministic: true
 progress_bar: true
 threads: null            # torch intra-op threads; null: torch's default
+accelerator: auto        # Lightning's: auto (a GPU when there is one), cpu, gpu, cuda, mps
+devices: auto            # auto, or how many devices
+precision: null          # Lightning's, e.g. 16-mixed or bf16-mixed on a GPU; null: 32-bit
