@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import resource
 import sys
+import tempfile
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, replace
@@ -43,6 +44,11 @@ from stewart.settings import RunSpec, compose
 from stewart.tables import markdown
 from stewart.tracking import LoggerSpec, source_run, stored_config
 from stewart.trajectories import draw, motion, time_grid
+
+try:  # the onnx extra: without it, the realtime table has no onnxruntime rows and says so
+    from stewart import export as onnx_export
+except ImportError:
+    onnx_export = None
 
 PAPER_NR_STEP_MS = TABLE_10_MS["newton_raphson"]  # previous pose as initial value
 
@@ -358,6 +364,20 @@ def learned_method(name: str, learned: LearnedFK, test: TestSplit, fast: bool, c
     return Method(name, learned.stream(fast=fast), lambda: learned.predict(*test.legs)[0], "no", cold_start)
 
 
+def onnx_method(name: str, learned: LearnedFK, test: TestSplit, folder: Path, cold_start: str) -> Method:
+    """A trained network exported to ONNX (`stewart.export`) into `folder`: stepped and batched by onnxruntime."""
+    assert onnx_export is not None
+    onnx_export.export(learned.model, folder, name)
+    inputs = np.concatenate(test.legs, axis=-1)
+    return Method(
+        name,
+        onnx_export.OnnxStepper(folder),
+        lambda: onnx_export.run_sequences(folder, inputs)[..., channels.POSE],
+        "no",
+        cold_start,
+    )
+
+
 def hybrid_method(lstm: LearnedFK, test: TestSplit) -> Method:
     """The LSTM's estimate refined by a few NR iterations, falling back to the estimate where NR fails."""
     hybrid = HybridFK(lstm)
@@ -394,7 +414,8 @@ def realtime_table(lstm_run: str, mlp_run: str, logger: LoggerSpec, best_lstm_ru
     """Table 10, extended: latency, throughput, test pose accuracy and cold start of each FK method.
 
     The paper's LSTM, an MLP and, if given, the best LSTM, measured on trajectories none of them saw
-    (:meth:`TestSplit.held_out`); with CUDA, the eager LSTM on the GPU too.
+    (:meth:`TestSplit.held_out`); with the onnx extra, the LSTM and MLP through onnxruntime; with CUDA, the
+    eager LSTM on the GPU too.
     """
     lstm, mlp = LearnedFK.load(lstm_run, logger), LearnedFK.load(mlp_run, logger)
     test = TestSplit.held_out([lstm_run, mlp_run, *([best_lstm_run] if best_lstm_run else [])], logger)
@@ -411,11 +432,18 @@ def realtime_table(lstm_run: str, mlp_run: str, logger: LoggerSpec, best_lstm_ru
             learned_method("best LSTM, compiled step", best, test, fast=True, cold_start=f"none needed; {start}")
         )
     methods.append(hybrid_method(lstm, test))
+    with tempfile.TemporaryDirectory() as exported:
+        if onnx_export is not None:
+            folder = Path(exported)
+            methods.append(onnx_method("LSTM, onnxruntime step", lstm, test, folder / "lstm", _TRANSIENT))
+            methods.append(onnx_method("MLP (static), onnxruntime step", mlp, test, folder / "mlp", "none needed"))
+        rows = [measure(method, test) for method in methods]
     if torch.cuda.is_available():
         on_gpu = LearnedFK(LearnedFK.load(lstm_run, logger).model.to("cuda"))
         name = f"LSTM, eager torch on {torch.cuda.get_device_name(0)}"
-        methods.append(learned_method(name, on_gpu, test, fast=False, cold_start=_TRANSIENT))
-    table = pd.DataFrame([measure(method, test) for method in methods])
+        rows.append(measure(learned_method(name, on_gpu, test, fast=False, cold_start=_TRANSIENT), test))
+    table = pd.DataFrame(rows)
+    table.attrs["onnx"] = "" if onnx_export is not None else "onnxruntime rows not measured: pip install -e .[onnx]"
     table.attrs["gpu"] = (
         f"measured on {torch.cuda.get_device_name(0)}" if torch.cuda.is_available() else "not measured: no CUDA device"
     )
@@ -474,7 +502,10 @@ def main(argv: Sequence[str] | None = None) -> None:
         if args.out:
             frame.to_csv(args.out.with_suffix(".csv"), index=False)
         paper = ", ".join(f"{k} {v} ms" for k, v in TABLE_10_MS.items())
-        table = markdown(frame) + f"\nGPU: {frame.attrs['gpu']}. The paper's Table 10 (mean of 100 steps): {paper}.\n"
+        onnx = f" {frame.attrs['onnx']}." if frame.attrs["onnx"] else ""
+        table = (
+            markdown(frame) + f"\nGPU: {frame.attrs['gpu']}.{onnx} The paper's Table 10 (mean of 100 steps): {paper}.\n"
+        )
         title, packages = "Real-time FK benchmark (Table 10, extended)", ("numpy", "numba", "torch")
         best = f", best LSTM {best_lstm}" if best_lstm else ""
         extra = {"MLflow_run_ids": f"LSTM {lstm}, MLP {mlp}{best}"}

@@ -29,7 +29,7 @@ from stewart.kinematics import (
     inverse_kinematics,
     pose_rates,
 )
-from stewart.model import ForwardKinematicsModel, LSTMRegressor, MLPRegressor, WithSkip, load_model
+from stewart.model import ForwardKinematicsModel, LSTMRegressor, MLPRegressor, load_model, split_skip
 from stewart.sensors import SensorSpec, causal_savgol
 from stewart.settings import compose
 from stewart.tracking import LoggerSpec
@@ -104,7 +104,7 @@ class TorchStepper:
 
     def __init__(self, model: ForwardKinematicsModel) -> None:
         self.model = model
-        self.network, self.skip = _unwrap(model.network)
+        self.network, self.skip = split_skip(model.network)
         self.state: tuple[torch.Tensor, torch.Tensor] | None = None
         device = model.device
         self.in_scale, self.in_shift = (torch.from_numpy(a).float().to(device) for a in model.input_normaliser.affine())
@@ -136,7 +136,7 @@ class FastStepper:
 
     def __init__(self, model: ForwardKinematicsModel) -> None:
         self.model = model
-        network, skip = _unwrap(model.network)
+        network, skip = split_skip(model.network)
         self.in_scale, self.in_shift = model.input_normaliser.affine()
         self.out_scale, self.out_shift = model.target_normaliser.inverse_affine()
         width = channels.N_CHANNELS
@@ -218,11 +218,6 @@ class FastStepper:
                 self.a, self.b, self.xn, self.y,
             )  # fmt: skip
         return channels.split(self.y.copy())
-
-
-def _unwrap(network: torch.nn.Module) -> tuple[torch.nn.Module, torch.nn.Linear | None]:
-    """The core network and its linear input-to-output path, if it has one."""
-    return (network.network, network.linear) if isinstance(network, WithSkip) else (network, None)
 
 
 def _numpy(parameter: torch.Tensor) -> np.ndarray:

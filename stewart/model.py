@@ -117,7 +117,7 @@ class LSTMRegressor(nn.Module):
         """(B, C) normalised first inputs -> (h0, c0), (layers, B, H) each; None: the zero state."""
         if self.initial is None:
             return None
-        z = self.initial(first).reshape(len(first), 2, self.lstm.num_layers, self.lstm.hidden_size)
+        z = self.initial(first).reshape(-1, 2, self.lstm.num_layers, self.lstm.hidden_size)  # -1: traced batch
         # h = o ⊙ tanh(c) lies in (-1, 1) (eq. 3-6), so h0 is squashed into it; c is unbounded
         return torch.tanh(z[:, 0]).transpose(0, 1).contiguous(), z[:, 1].transpose(0, 1).contiguous()
 
@@ -156,6 +156,11 @@ class WithSkip(nn.Module):
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         return self.network(x) + self.linear(x)
+
+
+def split_skip(network: nn.Module) -> tuple[nn.Module, nn.Linear | None]:
+    """The core network and its linear input-to-output path, if it has one."""
+    return (network.network, network.linear) if isinstance(network, WithSkip) else (network, None)
 
 
 def build_network(spec: ModelSpec, n_inputs: int = N_CHANNELS) -> nn.Module:

@@ -120,7 +120,21 @@ class RegisterSpec(Spec):
     alias: str | None
 
 
-SCHEMAS = {"run_schema": RunSpec, "evaluate_schema": EvaluateSpec, "register_schema": RegisterSpec}
+@dataclass
+class ExportSpec(Spec):
+    """Which network ``stewart-export`` writes as ONNX, and where (conf/export.yaml)."""
+
+    logger: LoggerSpec
+    run: str
+    out: str
+
+
+SCHEMAS = {
+    "run_schema": RunSpec,
+    "evaluate_schema": EvaluateSpec,
+    "register_schema": RegisterSpec,
+    "export_schema": ExportSpec,
+}
 
 for _name, _schema in SCHEMAS.items():
     ConfigStore.instance().store(name=_name, node=_schema)

@@ -7,7 +7,7 @@ import mlflow
 import numpy as np
 import pytest
 
-from stewart import channels
+from stewart import benchmark, channels
 from stewart.benchmark import TestSplit, latest_run, realtime_table
 from stewart.data import build_dataset, split_indices
 from stewart.fk import HybridFK, LearnedFK, NewtonFK, cold_start
@@ -175,7 +175,14 @@ def test_the_realtime_benchmark_measures_every_method(tmp_path, monkeypatch):
     assert 0 < len(unseen) < 6
     assert TestSplit.held_out([*runs, best_lstm], logger).truth.shape[0] == len(unseen)
     table = realtime_table(*runs, logger, best_lstm)
-    assert len(table) == 6
+    if benchmark.onnx_export is None:  # without the onnx extra: no onnxruntime rows, and the table says so
+        assert len(table) == 6
+        assert "not measured" in table.attrs["onnx"]
+    else:
+        assert len(table) == 8
+        assert list(table["method"][6:]) == ["LSTM, onnxruntime step", "MLP (static), onnxruntime step"]
+        accuracy = table.set_index("method")["position RMSE / Max after warm-up (mm)"]
+        assert accuracy["MLP (static), onnxruntime step"] == accuracy["MLP (static), compiled step"]  # 3 figures
     assert table.loc[4, "method"] == "best LSTM, compiled step"
     assert "a learned initial state" in table.loc[4, "cold start"]
     assert table.loc[0, "initial value"] == "yes"
