@@ -11,7 +11,7 @@ A network trained on the lengths alone (``data.inputs=lengths``) takes only
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -258,14 +258,23 @@ class NewtonFK:
     def poses(self, lengths: np.ndarray) -> np.ndarray:
         """Poses (N, T, 6) of length sequences (N, T, 6), each step from the previous solution, the first from
         `initial_pose`. A step where NR does not converge keeps its last iterate."""
+        return self.solve(lengths)[0]
+
+    def solve(
+        self, lengths: np.ndarray, progress: Callable[[int], None] | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`poses`, and where NR converged (N, T); `progress`, if given, is called with each step done."""
         lengths = np.asarray(lengths, dtype=np.float64)
         pose = np.empty_like(lengths)
+        converged = np.empty(lengths.shape[:2], dtype=bool)
         previous = np.broadcast_to(self._start(), pose[:, 0].shape)
         for k in range(pose.shape[1]):
-            previous = pose[:, k] = forward_kinematics(
-                self.platform, lengths[:, k], previous, self.tol, self.max_iter
-            ).pose
-        return pose
+            result = forward_kinematics(self.platform, lengths[:, k], previous, self.tol, self.max_iter)
+            previous = pose[:, k] = result.pose
+            converged[:, k] = result.converged
+            if progress is not None:
+                progress(1)
+        return pose, converged
 
 
 @dataclass
@@ -360,12 +369,18 @@ class HybridFK:
     ) -> Triple:
         """Whole sequences (N, T, 6) each: the learned estimate refined by NR, with exact rates where NR
         converged and the learned answer where it did not (as the stepper's fallback)."""
+        return self.solve(lengths, length_rates, length_accels)[0]
+
+    def solve(
+        self, lengths: np.ndarray, length_rates: np.ndarray | None = None, length_accels: np.ndarray | None = None
+    ) -> tuple[Triple, np.ndarray]:
+        """:meth:`predict`, and where NR converged (N, T): elsewhere the step fell back to the learned answer."""
         learned = self.learned.predict(lengths, length_rates, length_accels)
         result = self.refine(lengths, learned[0])
         ok = result.converged[..., None]
         pose = np.where(ok, result.pose, learned[0])
         rate, accel = _rates(self.learned.platform, pose, length_rates, length_accels, learned, self.learned_rates)
-        return pose, np.where(ok, rate, learned[1]), np.where(ok, accel, learned[2])
+        return (pose, np.where(ok, rate, learned[1]), np.where(ok, accel, learned[2])), result.converged
 
 
 def _rates(

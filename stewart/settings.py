@@ -27,7 +27,7 @@ from stewart.data import DataSpec
 from stewart.kinematics import PlatformSpec
 from stewart.metrics import EvalSpec
 from stewart.model import LossSpec, ModelSpec, OptimSpec
-from stewart.sensors import SENSORS, SensorSpec
+from stewart.sensors import RATE_ESTIMATORS, SENSORS, SensorSpec
 from stewart.suite import SuiteSpec
 from stewart.tracking import LoggerSpec
 from stewart.trajectories import FAMILIES, TrajectorySpec
@@ -129,11 +129,40 @@ class ExportSpec(Spec):
     out: str
 
 
+SOLVERS = ("hybrid", "learned", "newton")
+
+
+@dataclass
+class FKSpec(Spec):
+    """What ``stewart-fk`` solves, with which solver, and how it treats the log (conf/fk.yaml)."""
+
+    logger: LoggerSpec
+    platform: PlatformSpec
+    input: str
+    out: str
+    solver: str
+    run: str | None
+    nan: str
+    rates: str
+    window: int
+    order: int
+
+    def check(self) -> None:
+        check_choice("solver", self.solver, SOLVERS)
+        check_choice("nan", self.nan, ("stop", "skip"))
+        check_choice("rates", self.rates, RATE_ESTIMATORS)
+        check_integer("window", self.window, 3)
+        check_integer("order", self.order, 2)
+        if self.order >= self.window:
+            raise ValueError(f"order ({self.order}) must be below window ({self.window})")
+
+
 SCHEMAS = {
     "run_schema": RunSpec,
     "evaluate_schema": EvaluateSpec,
     "register_schema": RegisterSpec,
     "export_schema": ExportSpec,
+    "fk_schema": FKSpec,
 }
 
 for _name, _schema in SCHEMAS.items():

@@ -88,8 +88,33 @@ def test_a_bad_override_is_named_by_the_benchmark(tmp_path):
         (("stewart.sweep", "sweeps/search.yaml", "model.hiden_size=3"), "stewart-sweep", "model.hiden_size"),
         (("stewart.report", "--best", "nope", "logger.tracking_uri=sqlite:///{tmp}/m.db"), "stewart-report", "nope"),
         (("stewart.runs", "logger.nowhere=1"), "stewart-runs", "logger.nowhere"),
+        (("stewart.logs", "input=none.csv", "out=x.csv", "solver=newton"), "stewart-fk", "no log file none.csv"),
+        (("stewart.logs", "input=none.csv", "out=x.csv", "solver=fast"), "stewart-fk", "solver must be one of"),
+        (
+            ("stewart.export", "run=nope", "out={tmp}/x", "logger.tracking_uri=sqlite:///{tmp}/m.db"),
+            "stewart-export",
+            "no MLflow run 'nope'",
+        ),
+        (
+            ("stewart.registry", "run=nope", "logger.tracking_uri=sqlite:///{tmp}/m.db"),
+            "stewart-register",
+            "no MLflow run 'nope'",
+        ),
     ],
-    ids=["train", "train-multirun", "data", "evaluate", "sweep-file", "sweep-override", "report", "runs"],
+    ids=[
+        "train",
+        "train-multirun",
+        "data",
+        "evaluate",
+        "sweep-file",
+        "sweep-override",
+        "report",
+        "runs",
+        "fk-missing-log",
+        "fk-bad-solver",
+        "export",
+        "register",
+    ],
 )
 def test_a_bad_override_or_argument_is_named_by_every_command(tmp_path, argv, command, message):
     assert_one_line(run("-m", *(a.format(tmp=tmp_path) for a in argv)), command, message)

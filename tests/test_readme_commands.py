@@ -4,7 +4,8 @@ Each command runs in a scratch folder whose store holds a smoke LSTM run (tagged
 the commands that look up "the latest paper run") and a smoke MLP run, which stand in for ``<run id>``.
 What a command does decides how far it runs:
 
-- quick ones run as they are (smoke trainings, datasets, evaluations, ``stewart-runs``);
+- quick ones run as they are (smoke trainings, datasets, evaluations, registering, exporting, ``stewart-fk``
+  on a smoke trajectory's log, ``stewart-runs``);
 - a Hydra command that would train for minutes composes its config and prints it (``--cfg job``), and a
   ``--multirun`` gets smoke overrides appended;
 - an argparse command that would run for minutes parses its arguments, loads its files and runs, up to the
@@ -21,11 +22,16 @@ import sys
 from pathlib import Path
 
 import mlflow
+import numpy as np
+import pandas as pd
 import pytest
 from hydra.core.global_hydra import GlobalHydra
 
-from stewart import benchmark, evaluate, generate, report, runs, sweep, tracking, train
-from stewart.settings import compose
+from stewart import benchmark, evaluate, export, generate, logs, registry, report, runs, sweep, tracking, train
+from stewart.channels import INPUT_NAMES
+from stewart.data import samples
+from stewart.settings import RunSpec, compose
+from stewart.trajectories import draw
 
 ROOT = Path(__file__).resolve().parent.parent
 BLOCKS = re.findall(r"```bash\n(.*?)```", (ROOT / "README.md").read_text(), flags=re.DOTALL)
@@ -35,7 +41,15 @@ COMMANDS = [line for line in LINES if line]
 # workspace among them all
 pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("readme_commands")]
 
-HYDRA = {"stewart-train": train.main, "stewart-data": generate.main, "stewart-evaluate": evaluate.main}
+HYDRA = {
+    "stewart-train": train.main,
+    "stewart-data": generate.main,
+    "stewart-evaluate": evaluate.main,
+    "stewart-register": registry.main,
+    "stewart-export": export.main,
+    "stewart-fk": logs.main,
+}
+QUICK = ("stewart-data", "stewart-register", "stewart-export", "stewart-fk")  # run as they are
 # argparse commands, and the functions where their work begins
 ARGPARSE = {
     "stewart-sweep": (sweep.main, [(sweep, "run_sweep")]),
@@ -80,7 +94,8 @@ def test_the_readme_has_commands_and_this_file_knows_each_program():
 @pytest.fixture(scope="module")
 def workspace(tmp_path_factory):
     """A scratch folder (the working directory) with the repo's sweeps/, a default store holding a smoke LSTM
-    ('paper' preset) and MLP run, and the smoke dataset exported to exported/; the LSTM's run id."""
+    ('paper' preset, registered as models:/stewart-fk@champion) and MLP run, the smoke dataset exported to
+    exported/, and a smoke trajectory's legs as legs.csv and legs.parquet; the LSTM's run id."""
     root = tmp_path_factory.mktemp("readme")
     (root / "sweeps").symlink_to(ROOT / "sweeps")
     patch = pytest.MonkeyPatch()
@@ -91,6 +106,13 @@ def workspace(tmp_path_factory):
     lstm = mlflow.last_active_run().info.run_id
     train.train(compose(["experiment=smoke", "model=mlp", "data.window=1"]))
     run_hydra(generate.main, ["data=smoke", "data.export_dir=exported/"], patch)
+    registry.register(tracking.LoggerSpec.from_config(compose().logger), lstm, "stewart-fk", "champion")
+    smoke = RunSpec.from_config(compose(["experiment=smoke"]))
+    params = draw(smoke.platform, smoke.trajectory, smoke.data.n_steps, smoke.data.dt, 0, np.arange(1)).parameters
+    legs = samples(smoke.platform, smoke.trajectory, params, smoke.data.n_steps, smoke.data.dt)[0][0]
+    log = pd.DataFrame(legs, columns=list(INPUT_NAMES)).assign(t=smoke.data.dt * np.arange(len(legs)))
+    log.to_csv(root / "legs.csv", index=False)
+    log.to_parquet(root / "legs.parquet")
     yield lstm
     patch.undo()
 
@@ -118,7 +140,7 @@ def test_the_readme_command_works_as_written(command, workspace, monkeypatch, ca
         executable = str(Path(sys.executable).parent / name)
         subprocess.run([executable, *argv, "--help"], check=True, capture_output=True, timeout=120)
     elif name in HYDRA:
-        quick = any(a in ("experiment=smoke", "data=smoke") for a in argv) or name == "stewart-data"
+        quick = any(a in ("experiment=smoke", "data=smoke") for a in argv) or name in QUICK
         quick |= name == "stewart-evaluate" and not any(a.startswith("suite=") for a in argv)
         if "--multirun" in argv:
             argv = [*argv, *SMOKE]
