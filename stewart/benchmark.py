@@ -1,4 +1,4 @@
-"""Speed benchmarks: ``python -m stewart.benchmark kinematics`` and ``… data``.
+"""Speed benchmarks: ``python -m stewart.benchmark kinematics``, ``… data``, ``… training``, ``… realtime``.
 
 Kinematics figures are medians over repeats on this machine, and ratios compare
 methods measured in the same run; the data figures come from one full run.
@@ -8,6 +8,7 @@ Pass ``--out reports/<suite>.md`` to write the table with its provenance header.
 from __future__ import annotations
 
 import argparse
+import math
 import resource
 import sys
 import tempfile
@@ -43,6 +44,7 @@ from stewart.sensors import EncoderSpec, backward_differences
 from stewart.settings import RunSpec, compose
 from stewart.tables import markdown
 from stewart.tracking import LoggerSpec, source_run, stored_config
+from stewart.train import train
 from stewart.trajectories import draw, motion, time_grid
 
 try:  # the onnx extra: without it, the realtime table has no onnxruntime rows and says so
@@ -190,6 +192,24 @@ def data_rows(overrides: Sequence[str]) -> list[Row]:
         Row("stroke-limit acceptance", "fraction", dataset.acceptance_rate, "", "about 0.28"),
         Row("peak RSS of the process", "GiB", peak_gib, "includes the torch import", "≤ 2"),
     ]
+
+
+def training_rows(overrides: Sequence[str], epochs: int) -> list[Row]:
+    """The median epoch time of `epochs` epochs of the composed experiment, on the CPU and on the GPU when there
+    is one (else a row that says so), each a run in a throwaway MLflow store; the data cache is the config's."""
+    with tempfile.TemporaryDirectory() as tmp:
+        store = [f"logger.tracking_uri=sqlite:///{tmp}/mlflow.db", f"logger.artifact_location={tmp}/artifacts"]
+        budget = [f"trainer.max_epochs={epochs}", "trainer.max_steps=null", "trainer.progress_bar=false"]
+        cfg = compose([*overrides, *store, *budget])
+        what = f"experiment={cfg.preset}, {epochs} epochs"
+        rows = []
+        for accelerator in ("cpu", "gpu") if torch.cuda.is_available() else ("cpu",):
+            metrics = train(compose([*overrides, *store, *budget, f"trainer.accelerator={accelerator}"]))
+            device = "CPU" if accelerator == "cpu" else torch.cuda.get_device_name(0)
+            rows.append(Row(f"median epoch on the {device}", "s", metrics["test/median_epoch_time_s"], what, ""))
+    if not torch.cuda.is_available():
+        rows.append(Row("median epoch on a GPU", "s", math.nan, "not measured: no GPU", ""))
+    return rows
 
 
 def filter_rows(run: RunSpec, resolutions_um: Sequence[float], n: int = 20) -> list[Row]:
@@ -470,11 +490,13 @@ def main(argv: Sequence[str] | None = None) -> None:
     data = sub.add_parser("data", help="dataset generation: time, steps/s, peak memory")
     filters = sub.add_parser("filters", help="NR on encoder lengths: pose error, differenced and filtered rates")
     filters.add_argument("--resolutions", type=float, nargs="+", default=[1.0, 10.0, 100.0], help="encoder µm")
+    training = sub.add_parser("training", help="median epoch time of an experiment on the CPU and on a GPU")
+    training.add_argument("--epochs", type=int, default=3, help="epochs timed (default 3)")
     rt = sub.add_parser("realtime", help="Table 10: FK methods' step latency, throughput, accuracy, cold start")
     rt.add_argument("--lstm", help="run id or models:/ URI of the LSTM (default: the latest experiment=paper run)")
     rt.add_argument("--mlp", help="run id or models:/ URI of the MLP (default: the latest model=mlp run)")
     rt.add_argument("--best-lstm", help="run id or models:/ URI of the best LSTM (experiment=best_lstm): one row more")
-    for suite in (kin, data, filters, rt):
+    for suite in (kin, data, filters, training, rt):
         suite.add_argument("--out", type=Path, help="also write the table, with provenance, to this Markdown file")
         suite.add_argument("overrides", nargs="*", help="Hydra overrides, e.g. platform=paper data=paper_100k")
     args = parser.parse_args(argv)
@@ -488,6 +510,9 @@ def main(argv: Sequence[str] | None = None) -> None:
         run = RunSpec.from_config(compose(["sensor=encoder", *args.overrides]))
         table = markdown_table(filter_rows(run, args.resolutions))
         title, packages = "NR and causal filters on encoder lengths", ("numpy", "numba", "scipy")
+    elif args.suite == "training":
+        table = markdown_table(training_rows(args.overrides or ["experiment=best"], args.epochs))
+        title, packages = "Training benchmark", ("torch", "lightning")
     elif args.suite == "data":
         table = markdown_table(data_rows(args.overrides or ["data=paper_100k"]))
         title, packages = "Data generation benchmark", ("numpy", "numba", "torch")

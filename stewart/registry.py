@@ -27,9 +27,11 @@ from mlflow.entities.model_registry import ModelVersion
 from mlflow.models import infer_signature
 from omegaconf import DictConfig
 
+from stewart import channels
 from stewart.channels import INPUT_NAMES, INPUT_SETS, TARGET_NAMES
 from stewart.cli import hydra_command
 from stewart.data import Dataset
+from stewart.fk import LearnedFK
 from stewart.model import ForwardKinematicsModel, load_checkpoint
 from stewart.settings import RegisterSpec
 from stewart.tracking import LoggerSpec, get_run
@@ -49,25 +51,26 @@ class ForwardKinematicsPyfunc(mlflow.pyfunc.PythonModel):
     """A trained network as an MLflow pyfunc: a DataFrame of one sequence's input channels -> its 18 targets."""
 
     def load_context(self, context: mlflow.pyfunc.PythonModelContext) -> None:
-        self.model = load_checkpoint(context.artifacts["checkpoint"])
+        self.fk = LearnedFK(load_checkpoint(context.artifacts["checkpoint"]))
 
     def predict(
         self, context: mlflow.pyfunc.PythonModelContext, model_input: pd.DataFrame, params: dict | None = None
     ) -> pd.DataFrame:
-        return predict_frame(self.model, pd.DataFrame(model_input))
+        return predict_frame(self.fk, pd.DataFrame(model_input))
 
 
-def predict_frame(model: ForwardKinematicsModel, frame: pd.DataFrame) -> pd.DataFrame:
-    """One sequence's input channels (T rows) -> its targets (T rows × 18, SI); a clear error for missing
-    channels or non-finite values."""
-    columns = input_columns(model)
+def predict_frame(fk: LearnedFK, frame: pd.DataFrame) -> pd.DataFrame:
+    """One sequence's input channels (T rows) -> its targets (T rows × 18, SI) through ``LearnedFK.predict``;
+    a clear error for missing channels or non-finite values."""
+    columns = input_columns(fk.model)
     missing = [c for c in columns if c not in frame.columns]
     if missing:
         raise ValueError(f"the model reads columns {columns}; missing {missing}")
     inputs = frame[columns].to_numpy(dtype=np.float64)
     if not np.isfinite(inputs).all():
         raise ValueError(f"non-finite input in row {int(np.flatnonzero(~np.isfinite(inputs).all(axis=1))[0])}")
-    return pd.DataFrame(model.predict_physical(inputs[None])[0], columns=list(TARGET_NAMES), index=frame.index)
+    legs = channels.split(inputs[None]) if fk.takes_rates else (inputs[None],)
+    return pd.DataFrame(channels.join(*fk.predict(*legs))[0], columns=list(TARGET_NAMES), index=frame.index)
 
 
 def requirements() -> list[str]:
@@ -78,10 +81,10 @@ def requirements() -> list[str]:
 def log_model(checkpoint: Path, dataset: Dataset) -> str:
     """Log the checkpoint's network as the active run's MLflow model, with a signature and an input example
     (the first steps of a test trajectory); return its model URI."""
-    model = load_checkpoint(checkpoint)
+    fk = LearnedFK(load_checkpoint(checkpoint))
     inputs, _ = dataset.fetch(dataset.splits["test"][:1])
-    example = pd.DataFrame(inputs[0, :EXAMPLE_STEPS][:, INPUT_SETS[model.inputs]], columns=input_columns(model))
-    signature = infer_signature(example, predict_frame(model, example))
+    example = pd.DataFrame(inputs[0, :EXAMPLE_STEPS][:, INPUT_SETS[fk.model.inputs]], columns=input_columns(fk.model))
+    signature = infer_signature(example, predict_frame(fk, example))
     info = mlflow.pyfunc.log_model(
         name=MODEL_NAME,
         python_model=ForwardKinematicsPyfunc(),

@@ -10,8 +10,12 @@ from __future__ import annotations
 
 import json
 import math
+import signal
+import sys
 import tempfile
-from collections.abc import Mapping, Sequence
+import threading
+from collections.abc import Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -65,11 +69,63 @@ def train(
     datamodule, model = build(spec)
     params = None if run_id else run_params(cfg)
     all_tags = run_tags(spec.preset) | dict(tags or {})
-    with tracked_run(spec.logger, params=params, tags=all_tags, run_id=run_id) as run:
+    with tracked_run(spec.logger, params=params, tags=all_tags, run_id=run_id) as run, deferred_interrupts() as ctrl_c:
         if not run_id:
             mlflow.log_text(OmegaConf.to_yaml(cfg, resolve=True), "config.yaml")
-        fitted = fit(spec, datamodule, model, run.info.run_id, callbacks, resume=bool(run_id))
-        return evaluate_and_log(spec, datamodule.dataset, fitted, run.info.run_id)
+        stop = StopOnInterrupt(ctrl_c)
+        fitted = fit(spec, datamodule, model, run.info.run_id, [*callbacks, stop], resume=bool(run_id))
+        ctrl_c.check()
+        metrics = evaluate_and_log(spec, datamodule.dataset, fitted, run.info.run_id)
+        ctrl_c.check()
+        return metrics
+
+
+class Interrupt:
+    """Ctrl-C, deferred to the points that `check` it: the first SIGINT is noted, a second raises at once."""
+
+    def __init__(self) -> None:
+        self.requested = False
+
+    def handle(self, _signum: int, _frame: object) -> None:
+        if self.requested:
+            raise KeyboardInterrupt
+        self.requested = True
+        print("\nCtrl-C: stopping after this step (again to stop at once)", file=sys.stderr, flush=True)
+
+    def check(self) -> None:
+        """Raise KeyboardInterrupt here if Ctrl-C was pressed."""
+        if self.requested:
+            raise KeyboardInterrupt
+
+
+@contextmanager
+def deferred_interrupts() -> Iterator[Interrupt]:
+    """Defer Ctrl-C while the block runs, on the main thread where Python takes it as KeyboardInterrupt.
+
+    A KeyboardInterrupt raised in the middle of a write to a sqlite MLflow store can leave the database
+    locked, so that the run can no longer end KILLED; deferred, it is raised between steps instead.
+    """
+    interrupt = Interrupt()
+    takes_ctrl_c = signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    if not takes_ctrl_c or threading.current_thread() is not threading.main_thread():
+        yield interrupt
+        return
+    previous = signal.signal(signal.SIGINT, interrupt.handle)
+    try:
+        yield interrupt
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+class StopOnInterrupt(Callback):
+    """Ends training at the next batch once Ctrl-C was pressed; `train` then raises KeyboardInterrupt."""
+
+    def __init__(self, interrupt: Interrupt) -> None:
+        self.interrupt = interrupt
+
+    def on_train_batch_end(self, trainer: L.Trainer, *_args: object) -> None:
+        if self.interrupt.requested:
+            trainer.should_stop = True
 
 
 def run_params(cfg: DictConfig) -> dict[str, str]:

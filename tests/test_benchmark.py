@@ -2,8 +2,9 @@
 
 import numpy as np
 import pytest
+import torch
 
-from stewart.benchmark import benchmark_motion, data_rows, filter_rows
+from stewart.benchmark import benchmark_motion, data_rows, filter_rows, training_rows
 from stewart.benchmark import main as benchmark_main
 from stewart.settings import RunSpec, compose
 
@@ -48,3 +49,12 @@ def test_the_filter_benchmark_sets_a_tuned_filter_far_below_differencing():
     assert 1 < rows["NR position error, 10 µm encoder"].value < 20  # µm: NR on 10 µm counts
     with pytest.raises(ValueError, match="sensor: the filter benchmark reads lengths with an encoder"):
         filter_rows(RunSpec.from_config(compose(["data.n_steps=300"])), [10.0], n=3)
+
+
+def test_the_training_benchmark_times_epochs_on_the_cpu_and_says_when_there_is_no_gpu(tmp_path):
+    rows = training_rows(["experiment=smoke", f"data.cache_dir={tmp_path}"], epochs=2)
+    assert rows[0].measurement == "median epoch on the CPU"
+    assert rows[0].value > 0
+    assert rows[0].reference == "experiment=smoke, 2 epochs"
+    if not torch.cuda.is_available():
+        assert (rows[-1].reference, np.isnan(rows[-1].value)) == ("not measured: no GPU", True)

@@ -77,14 +77,14 @@ def checkpointed_run() -> str | None:
 
 
 def stop(process: subprocess.Popen, sig: signal.Signals) -> int:
-    """Send `sig` (again every few seconds, as a user presses Ctrl-C again: a SIGINT that lands in a
-    finaliser is swallowed by Python) until the process ends; its exit status."""
+    """Send `sig` until the process ends, again every 20 s as a user presses Ctrl-C again (training stops at
+    the next step, so one is enough unless the machine is very slow); its exit status."""
     try:
         deadline = time.monotonic() + DEADLINE_S
         while time.monotonic() < deadline:
             process.send_signal(sig)
             try:
-                return process.wait(timeout=5)
+                return process.wait(timeout=20)
             except subprocess.TimeoutExpired:
                 continue
         raise TimeoutError(f"the process outlived {sig.name} for {DEADLINE_S} s")

@@ -50,6 +50,7 @@ HYDRA = {
     "stewart-fk": logs.main,
 }
 QUICK = ("stewart-data", "stewart-register", "stewart-export", "stewart-fk")  # run as they are
+BENCHMARK_WORK = ("kinematics_rows", "filter_rows", "data_rows", "training_rows", "realtime_table")
 # argparse commands, and the functions where their work begins
 ARGPARSE = {
     "stewart-sweep": (sweep.main, [(sweep, "run_sweep")]),
@@ -61,7 +62,7 @@ ARGPARSE = {
     "stewart-runs": (runs.main, []),
     "python -m stewart.benchmark": (
         benchmark.main,
-        [(benchmark, name) for name in ("kinematics_rows", "filter_rows", "data_rows", "realtime_table")],
+        [(benchmark, name) for name in BENCHMARK_WORK],
     ),
 }
 HELP = ("mlflow", "optuna-dashboard")

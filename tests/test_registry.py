@@ -86,7 +86,7 @@ def test_the_pyfunc_names_missing_channels_and_non_finite_rows(trained):
         model.predict(frame.drop(columns=["dL1"]))
     frame.iloc[2, 4] = np.nan
     with pytest.raises(ValueError, match="row 2"):
-        registry.predict_frame(model.unwrap_python_model().model, frame)
+        registry.predict_frame(model.unwrap_python_model().fk, frame)
 
 
 def test_registering_moves_the_alias_to_each_new_version_and_loads_by_registry_uri(trained, capsys, monkeypatch):
