@@ -200,11 +200,11 @@ def training_rows(overrides: Sequence[str], epochs: int) -> list[Row]:
     with tempfile.TemporaryDirectory() as tmp:
         store = [f"logger.tracking_uri=sqlite:///{tmp}/mlflow.db", f"logger.artifact_location={tmp}/artifacts"]
         budget = [f"trainer.max_epochs={epochs}", "trainer.max_steps=null", "trainer.progress_bar=false"]
-        cfg = compose([*overrides, *store, *budget])
-        what = f"experiment={cfg.preset}, {epochs} epochs"
         rows = []
         for accelerator in ("cpu", "gpu") if torch.cuda.is_available() else ("cpu",):
-            metrics = train(compose([*overrides, *store, *budget, f"trainer.accelerator={accelerator}"]))
+            cfg = compose([*overrides, *store, *budget, f"trainer.accelerator={accelerator}"])
+            metrics = train(cfg)
+            what = f"experiment={cfg.preset}, {epochs} epochs"
             device = "CPU" if accelerator == "cpu" else torch.cuda.get_device_name(0)
             rows.append(Row(f"median epoch on the {device}", "s", metrics["test/median_epoch_time_s"], what, ""))
     if not torch.cuda.is_available():

@@ -33,7 +33,7 @@ from stewart.datastore import CorruptFileError
 from stewart.fk import HybridFK, LearnedFK, NewtonFK
 from stewart.kinematics import PlatformSpec, inverse_kinematics, pose_rates
 from stewart.model import load_model
-from stewart.sensors import EncoderSpec, SensorSpec, backward_differences, causal_savgol
+from stewart.sensors import EncoderSpec, SensorSpec, estimate_rates
 from stewart.settings import FKSpec
 
 LENGTHS = list(channels.INPUT_NAMES[channels.POSE])
@@ -97,9 +97,7 @@ def leg_rates(spec: FKSpec, lengths: np.ndarray, dt: float, sensor: SensorSpec |
     one, else conf/fk.yaml's."""
     if isinstance(sensor, EncoderSpec):
         return sensor.rates_of(lengths, dt)
-    if spec.rates == "backward":
-        return backward_differences(lengths, dt)
-    return causal_savgol(lengths, dt, spec.window, spec.order)
+    return estimate_rates(lengths, dt, spec.rates, spec.window, spec.order)
 
 
 def solve_log(spec: FKSpec, log: pd.DataFrame, platform: PlatformSpec, learned: LearnedFK | None) -> pd.DataFrame:
@@ -111,18 +109,18 @@ def solve_log(spec: FKSpec, log: pd.DataFrame, platform: PlatformSpec, learned: 
     else:
         rates, accels = leg_rates(spec, lengths, dt, learned.sensor if learned else None)
     n = len(lengths)
-    converged = np.full(n, np.nan)
+    converged: np.ndarray | None = None  # where NR ran: newton and hybrid
     fallback = np.zeros(n, dtype=bool)
     with tqdm(total=n, desc=f"stewart-fk {spec.solver}", unit="row", disable=n < 10_000) as bar:
         if spec.solver == "newton":
             pose, ok = NewtonFK(platform).solve(lengths[None], progress=bar.update)
-            converged, triple = ok[0].astype(float), (pose[0], *pose_rates(platform, pose[0], rates, accels))
+            converged, triple = ok[0], (pose[0], *pose_rates(platform, pose[0], rates, accels))
         else:
             assert learned is not None
             given = (lengths, rates, accels) if learned.takes_rates else (lengths,)
             if spec.solver == "hybrid":
                 result, ok = HybridFK(learned).solve(*(a[None] for a in given))
-                converged, fallback = ok[0].astype(float), ~ok[0]
+                converged, fallback = ok[0], ~ok[0]
             else:
                 result = learned.predict(*(a[None] for a in given))
             triple = tuple(a[0] for a in result)
@@ -133,8 +131,8 @@ def solve_log(spec: FKSpec, log: pd.DataFrame, platform: PlatformSpec, learned: 
     out["residual"] = np.nan
     out.loc[kept, "residual"] = np.abs(inverse_kinematics(platform, triple[0]) - lengths).max(axis=1)
     out["converged"] = pd.array([pd.NA] * len(log), dtype="boolean")
-    if spec.solver != "learned":
-        out.loc[kept, "converged"] = converged.astype(bool)
+    if converged is not None:
+        out.loc[kept, "converged"] = converged
     out["fallback"] = False
     out.loc[kept, "fallback"] = fallback
     out["out_of_stroke"] = False

@@ -16,7 +16,6 @@ from __future__ import annotations
 import json
 from importlib import metadata
 from pathlib import Path
-from typing import Any
 
 import mlflow
 import numpy as np
@@ -78,10 +77,10 @@ def requirements() -> list[str]:
     return [f"{name}=={metadata.version(name)}" for name in REQUIREMENTS]
 
 
-def log_model(checkpoint: Path, dataset: Dataset) -> str:
-    """Log the checkpoint's network as the active run's MLflow model, with a signature and an input example
-    (the first steps of a test trajectory); return its model URI."""
-    fk = LearnedFK(load_checkpoint(checkpoint))
+def log_model(checkpoint: Path, model: ForwardKinematicsModel, dataset: Dataset) -> str:
+    """Log the checkpoint's network (`model`, loaded from it) as the active run's MLflow model, with a signature
+    and an input example (the first steps of a test trajectory); return its model URI."""
+    fk = LearnedFK(model)
     inputs, _ = dataset.fetch(dataset.splits["test"][:1])
     example = pd.DataFrame(inputs[0, :EXAMPLE_STEPS][:, INPUT_SETS[fk.model.inputs]], columns=input_columns(fk.model))
     signature = infer_signature(example, predict_frame(fk, example))
@@ -108,9 +107,10 @@ def log_dataset(dataset: Dataset) -> None:
 
 def register(logger: LoggerSpec, run_id: str, name: str, alias: str | None) -> ModelVersion:
     """Register run `run_id`'s MLflow model as a new version of `name`, and point `alias` at it."""
-    get_run(logger, run_id)
+    experiment = get_run(logger, run_id).info.experiment_id
     client = mlflow.MlflowClient(logger.uri)
-    if not any(m.name == MODEL_NAME for m in _logged_models(logger, run_id)):
+    logged = client.search_logged_models([experiment], filter_string=f"source_run_id = '{run_id}'")
+    if not any(m.name == MODEL_NAME for m in logged):
         raise LookupError(
             f"run {run_id} has no MLflow model (it was trained before runs logged one): train it again, or"
             f" register a newer run"
@@ -119,13 +119,6 @@ def register(logger: LoggerSpec, run_id: str, name: str, alias: str | None) -> M
     if alias:
         client.set_registered_model_alias(name, alias, version.version)
     return version
-
-
-def _logged_models(logger: LoggerSpec, run_id: str) -> list[Any]:
-    experiment = get_run(logger, run_id).info.experiment_id
-    return mlflow.search_logged_models(
-        experiment_ids=[experiment], filter_string=f"source_run_id = '{run_id}'", output_format="list"
-    )
 
 
 @hydra_command("stewart-register", config_name="register")

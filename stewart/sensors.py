@@ -97,11 +97,7 @@ class EncoderSpec(SensorSpec):
         super().check()
         check_number("sensor.resolution_um", self.resolution_um, 0.0, strict=True)
         check_number("sensor.noise_um", self.noise_um, 0.0)
-        check_choice("sensor.rates", self.rates, RATE_ESTIMATORS)
-        check_integer("sensor.window", self.window, 3)
-        check_integer("sensor.order", self.order, 2)
-        if self.order >= self.window:
-            raise ValueError(f"sensor.order ({self.order}) must be below sensor.window ({self.window})")
+        check_estimator("sensor.", self.rates, self.window, self.order)
 
     def check_steps(self, n_steps: int) -> None:
         if self.rates == "savgol" and self.window > n_steps:
@@ -117,9 +113,26 @@ class EncoderSpec(SensorSpec):
     def rates_of(self, lengths: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
         """The causal estimates of L' and L'' (…, T, 6) from measured lengths (…, T, 6) sampled every `dt` s:
         what a model trained with this sensor reads beside the lengths."""
-        if self.rates == "backward":
-            return backward_differences(lengths, dt)
-        return causal_savgol(lengths, dt, self.window, self.order)
+        return estimate_rates(lengths, dt, self.rates, self.window, self.order)
+
+
+def check_estimator(prefix: str, rates: str, window: int, order: int) -> None:
+    """ValueError naming the config key (`prefix` + ``rates``, ``window``, ``order``) of a bad estimator setting."""
+    check_choice(f"{prefix}rates", rates, RATE_ESTIMATORS)
+    check_integer(f"{prefix}window", window, 3)
+    check_integer(f"{prefix}order", order, 2)
+    if order >= window:
+        raise ValueError(f"{prefix}order ({order}) must be below {prefix}window ({window})")
+
+
+def estimate_rates(
+    lengths: np.ndarray, dt: float, rates: str, window: int, order: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """Causal L' and L'' (…, T, 6) of lengths (…, T, 6) sampled every `dt` s: `rates` "backward" differences, or
+    "savgol" (degree `order` over the last `window` samples)."""
+    if rates == "backward":
+        return backward_differences(lengths, dt)
+    return causal_savgol(lengths, dt, window, order)
 
 
 def read(sensor: SensorSpec, inputs: np.ndarray, dt: float, streams: Sequence[np.random.SeedSequence]) -> np.ndarray:

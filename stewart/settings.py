@@ -27,7 +27,7 @@ from stewart.data import DataSpec
 from stewart.kinematics import PlatformSpec
 from stewart.metrics import EvalSpec
 from stewart.model import LossSpec, ModelSpec, OptimSpec
-from stewart.sensors import RATE_ESTIMATORS, SENSORS, SensorSpec
+from stewart.sensors import SENSORS, SensorSpec, check_estimator
 from stewart.suite import SuiteSpec
 from stewart.tracking import LoggerSpec
 from stewart.trajectories import FAMILIES, TrajectorySpec
@@ -150,11 +150,7 @@ class FKSpec(Spec):
     def check(self) -> None:
         check_choice("solver", self.solver, SOLVERS)
         check_choice("nan", self.nan, ("stop", "skip"))
-        check_choice("rates", self.rates, RATE_ESTIMATORS)
-        check_integer("window", self.window, 3)
-        check_integer("order", self.order, 2)
-        if self.order >= self.window:
-            raise ValueError(f"order ({self.order}) must be below window ({self.window})")
+        check_estimator("", self.rates, self.window, self.order)
 
 
 SCHEMAS = {

@@ -218,7 +218,7 @@ def tracked_run(
 ) -> Iterator[mlflow.ActiveRun]:
     """Start (or, with `run_id`, reopen) a run; it ends FINISHED, FAILED on an exception, KILLED on Ctrl-C.
 
-    Lightning turns Ctrl-C into SystemExit, so any non-Exception counts as killed.
+    Ctrl-C arrives as KeyboardInterrupt (or, from inside Lightning, SystemExit): any non-Exception counts as killed.
     While open, the run names its process and beats its heartbeat (see :func:`stale`).
     """
     experiment = spec.experiment_id()

@@ -242,7 +242,7 @@ def evaluate_and_log(spec: RunSpec, dataset: Dataset, fitted: Fitted, run_id: st
     }
     mlflow.log_metrics({k: v for k, v in metrics.items() if math.isfinite(v)})
     registry.log_dataset(dataset)
-    registry.log_model(fitted.best_checkpoint, dataset)
+    registry.log_model(fitted.best_checkpoint, best, dataset)
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         (folder / "metrics.json").write_text(json.dumps(metrics, indent=2, sort_keys=True))
