@@ -7,7 +7,7 @@ TORCH_SPEC ?= torch==2.13.0
 TORCH_PIP_ARGS ?=
 BIN := $(VENV)/bin
 
-.PHONY: setup run test lint bench clean
+.PHONY: setup run test lint docs bench clean
 
 setup: $(VENV)/.installed
 
@@ -15,12 +15,12 @@ $(VENV)/.installed: pyproject.toml Makefile
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet $(TORCH_PIP_ARGS) "$(TORCH_SPEC)"
-	$(BIN)/python -m pip install --quiet -e ".[dev,onnx]"
+	$(BIN)/python -m pip install --quiet -e ".[dev,docs,onnx]"
 	touch $@
 
 run: setup
 	$(BIN)/stewart-train
-	@echo "Browse the runs: $(BIN)/mlflow ui --backend-store-uri sqlite:///$(CURDIR)/mlflow.db"
+	@echo "Browse the runs: $(BIN)/mlflow ui --backend-store-uri sqlite:///$(CURDIR)/mlflow.db, then the link above"
 
 # Two test processes (pytest-xdist); FAST=1 leaves out the slow tests (real processes and signals), which CI runs.
 PYTEST_ARGS ?= -n auto --dist loadgroup $(if $(FAST),-m "not slow")
@@ -32,10 +32,14 @@ lint: setup
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
 
+# The documentation site (guides, architecture, API reference from the docstrings) into site/; CI builds it strict.
+docs: setup
+	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict --quiet
+
 bench: setup
-	$(BIN)/python -m stewart.benchmark kinematics --out reports/kinematics.md
-	$(BIN)/python -m stewart.benchmark data --out reports/data.md
+	$(BIN)/stewart-benchmark kinematics --out reports/kinematics.md
+	$(BIN)/stewart-benchmark data --out reports/data.md
 
 clean:
-	rm -rf $(VENV) .pytest_cache .ruff_cache
+	rm -rf $(VENV) .pytest_cache .ruff_cache site
 	find . -name __pycache__ -type d -prune -exec rm -rf {} +

@@ -1,4 +1,4 @@
-# The composed configuration, typed by stewart.settings.RunSpec. Its defaults ARE the paper's set-up
+# The composed configuration, typed by stewart.config.schemas.RunSpec. Its defaults ARE the paper's set-up
 # (docs/spec.md, "Training").
 defaults:
   - run_schema

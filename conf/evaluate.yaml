@@ -1,5 +1,5 @@
 # stewart-evaluate run=<MLflow run id or checkpoint path> [dataset=<export .npz>] [suite=<name>] [out=DIR]
-# Typed by stewart.settings.EvaluateSpec.
+# Typed by stewart.config.schemas.EvaluateSpec.
 defaults:
   - evaluate_schema
   - eval: paper

@@ -1,5 +1,5 @@
 # stewart-export run=<MLflow run id | models:/<name>@<alias> | checkpoint path> out=<folder>
-# Typed by stewart.settings.ExportSpec.
+# Typed by stewart.config.schemas.ExportSpec.
 defaults:
   - export_schema
   - logger: mlflow

@@ -1,5 +1,5 @@
 # stewart-fk input=<log .csv|.parquet> out=<.csv|.parquet> [solver=hybrid|learned|newton] [run=<model>]
-# Typed by stewart.settings.FKSpec.
+# Typed by stewart.config.schemas.FKSpec.
 defaults:
   - fk_schema
   - platform: paper   # newton's platform; learned and hybrid use the model's own

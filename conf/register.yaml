@@ -1,5 +1,5 @@
 # stewart-register run=<MLflow run id> [name=<registered model>] [alias=<alias>|null]
-# Typed by stewart.settings.RegisterSpec.
+# Typed by stewart.config.schemas.RegisterSpec.
 defaults:
   - register_schema
   - logger: mlflow

@@ -1,1 +1,1 @@
-"""stewart: learned and exact forward kinematics of a Stewart platform."""
+"""stewart: the forward kinematics of a Stewart platform, exact (Newton-Raphson) and learned (LSTM, MLP)."""

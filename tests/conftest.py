@@ -13,14 +13,26 @@ import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
+import mlflow
 import numpy as np
+import pandas as pd
 import psycopg
 import pytest
+import torch
+from lightning.pytorch.callbacks import Callback
 
-from stewart.kinematics import PlatformSpec
-from stewart.metrics import EvalSpec
-from stewart.settings import RunSpec, compose
-from stewart.trajectories import TrajectorySpec
+from stewart.config.compose import compose
+from stewart.config.schemas import RunSpec
+from stewart.core import channels
+from stewart.core.channels import TARGET_NAMES
+from stewart.core.kinematics import NR_TOL, PlatformSpec
+from stewart.core.metrics import EvalSpec
+from stewart.core.trajectories import TrajectorySpec, draw
+from stewart.data.loaders import TrajectoryDataModule
+from stewart.data.samples import samples
+from stewart.deploy import log_fk as logs
+from stewart.tracking.store import LoggerSpec
+from stewart.training.train import build
 
 PAPER = RunSpec.from_config(compose())  # the composed defaults: the paper's configuration, from conf/
 
@@ -138,3 +150,133 @@ def _wait_until_accepting(url: str, server: subprocess.Popen, timeout_s: float =
             if time.monotonic() > deadline:
                 raise
             time.sleep(0.2)
+
+
+SMOKE_OVERRIDES = ["experiment=smoke", "data.cache_dir=null"]
+
+
+ENCODER_OVERRIDES = [*SMOKE_OVERRIDES, "sensor=encoder", "sensor.window=9"]
+
+
+def module(*overrides: str, base: tuple[str, ...] = tuple(ENCODER_OVERRIDES)) -> TrajectoryDataModule:
+    spec = RunSpec.from_config(compose([*base, *overrides]))
+    return TrajectoryDataModule(spec.platform, spec.trajectory, spec.data, spec.sensor, spec.seed)
+
+
+@pytest.fixture
+def store(tmp_path):
+    """Overrides that send runs, artifacts and data caches to a temporary place."""
+    return [
+        f"logger.tracking_uri=sqlite:///{tmp_path / 'mlflow.db'}",
+        f"logger.artifact_location={tmp_path / 'artifacts'}",
+        f"data.cache_dir={tmp_path / 'cache'}",
+    ]
+
+
+def smoke(store, *extra):
+    return compose(["experiment=smoke", *store, *extra])
+
+
+def logged_runs(cfg):
+    mlflow.set_tracking_uri(LoggerSpec.from_config(cfg.logger).uri)
+    return mlflow.search_runs(experiment_names=["stewart"], order_by=["start_time ASC"])
+
+
+@pytest.fixture
+def live_store(tmp_path):
+    mlflow.set_tracking_uri(f"sqlite:///{tmp_path / 'mlflow.db'}")
+    return [f"logger.tracking_uri=sqlite:///{tmp_path / 'mlflow.db'}", f"logger.artifact_location={tmp_path / 'a'}"]
+
+
+class Record(Callback):
+    """Gradient norms after clipping, and optionally an interruption at the start of an epoch."""
+
+    def __init__(self, stop_at_epoch=None, error=KeyboardInterrupt):
+        self.norms, self.stop_at_epoch, self.error = [], stop_at_epoch, error
+
+    def on_before_zero_grad(self, trainer, pl_module, optimizer):
+        grads = [p.grad.norm() for p in pl_module.parameters() if p.grad is not None]
+        if grads:
+            self.norms.append(float(torch.linalg.vector_norm(torch.stack(grads))))
+
+    def on_train_epoch_start(self, trainer, pl_module):
+        if trainer.current_epoch == self.stop_at_epoch:
+            raise self.error("stopped by the test")
+
+
+def untrained(*overrides):
+    """An untrained smoke network (random weights, fitted normalisers)."""
+    return build(RunSpec.from_config(compose(["experiment=smoke", "data.cache_dir=null", *overrides])))[1]
+
+
+SMOKE_RUN = RunSpec.from_config(compose(["experiment=smoke", "data.cache_dir=null"]))
+
+
+POSE_ATOL = 10 * NR_TOL  # NR stops within NR_TOL of the lengths; the pose follows to about that
+
+
+@pytest.fixture(scope="module")
+def motion():
+    """One smoke trajectory's exact legs and pose, (T, 18) each, and its time step."""
+    run = SMOKE_RUN
+    params = draw(run.platform, run.trajectory, run.data.n_steps, run.data.dt, 5, np.arange(1)).parameters
+    inputs, targets = samples(run.platform, run.trajectory, params, run.data.n_steps, run.data.dt)
+    return inputs[0], targets[0], run.data.dt
+
+
+def as_log(legs: np.ndarray, dt: float, rates: bool = True) -> pd.DataFrame:
+    frame = pd.DataFrame(legs, columns=list(channels.INPUT_NAMES))
+    frame.insert(0, "t", 10.0 + dt * np.arange(len(legs)))
+    return frame if rates else frame[["t", *logs.LENGTHS]]
+
+
+@pytest.fixture
+def sweep_store(tmp_path):
+    """A store holding a parent and child runs as stewart-sweep leaves them, without training anything."""
+    mlflow.set_tracking_uri(f"sqlite:///{tmp_path / 'mlflow.db'}")
+    experiment = mlflow.create_experiment("stewart", artifact_location=(tmp_path / "art").as_uri())
+    client = mlflow.MlflowClient()
+    figure = tmp_path / "figure.png"
+    figure.write_bytes(b"\x89PNG fake")
+    for study, cells in (("ablation_arch", [(1, 32), (3, 32)]), ("ablation_loss", [(3, 32)])):
+        parent = client.create_run(experiment, tags={"study": study, "experiment_preset": "sweep"})
+        client.set_terminated(parent.info.run_id)
+        for layers, units in cells:
+            for seed in (0, 1):
+                for scheme in ("B",) if study == "ablation_arch" else ("A", "B"):
+                    run = client.create_run(
+                        experiment,
+                        tags={"study": study, "experiment_preset": "paper", "mlflow.parentRunId": parent.info.run_id},
+                    )
+                    rid = run.info.run_id
+                    weights = compose([f"loss={scheme}"]).loss
+                    params = {"model.num_layers": layers, "model.hidden_size": units, "seed": seed}
+                    params |= {f"loss.{key}": value for key, value in weights.items()}
+                    for key, value in params.items():
+                        client.log_param(rid, key, value)
+                    scale = layers * (1 + seed)
+                    metrics = {
+                        "val/best_loss": 1e-3 * scale,
+                        "test/mse/pose": 1e-5 * scale,
+                        "test/mse/velocity": 2e-5 * scale,
+                        "test/mse/acceleration": 3e-5 * scale,
+                        "test/median_epoch_time_s": 0.4,
+                        **{f"test/rmse/{c}": 0.001 for c in (*TARGET_NAMES, "position")},
+                        **{f"test/max_error/{c}": 0.002 for c in (*TARGET_NAMES, "position")},
+                    }
+                    for step in range(3):
+                        client.log_metric(rid, "val/loss", 1e-2 / (step + 1), step=20 * step)
+                        client.log_metric(rid, "epoch", 6 * step, step=20 * step)
+                    for key, value in metrics.items():
+                        client.log_metric(rid, key, value)
+                    for name in ("loss_curve.png", "pose.png", "velocity_acceleration.png"):
+                        client.log_artifact(rid, str(figure))
+                        client.log_artifact(rid, str(renamed(figure, name)))
+                    client.set_terminated(rid)
+    return tmp_path
+
+
+def renamed(path, name):
+    target = path.with_name(name)
+    target.write_bytes(path.read_bytes())
+    return target

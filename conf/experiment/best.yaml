@@ -1,10 +1,10 @@
 # @package _global_
 # Beyond the paper: every RMSE row of Tables 7-9 at least 3x better than the paper's, on the
 # same test protocol (held-out trajectories of the same process; same metrics and warm-up windows).
-# Why each change, README "Accuracy beyond the paper":
+# Why each change, docs/training.md, "Presets beyond the paper":
 # - FK and the pose rates are static maps of (L, L', L''), so a static network is enough, and without
-#   memory there is no start-up transient: the MLP, with SiLU (tanh saturates: 25x the pose MSE in
-#   sweeps/best_ablation.yaml; a linear skip helps tanh but not SiLU, so it stays off as in model/mlp);
+#   memory there is no start-up transient: the MLP, with SiLU (tanh saturates: sweeps/best_ablation.yaml,
+#   reports/best.md; a linear skip helps tanh more than SiLU, so it stays off as in model/mlp);
 # - it trains on single steps drawn across trajectories (data.window=1), in batches of 4096;
 # - 30x the paper's trajectories: its 70 training trajectories cover the 6-DOF workspace thinly;
 # - a cosine schedule over the whole run, and scheme A's weights (pose is the hardest group to fit).

@@ -1,7 +1,7 @@
 # @package _global_
 # The paper's model family, trained as well as this project can make it on experiment=best's data budget
-# (3000 trajectories, 40 epochs), chosen by sweeps/best_lstm_search.yaml. Why each change, README
-# "Accuracy beyond the paper":
+# (3000 trajectories, 40 epochs), chosen by sweeps/best_lstm_search.yaml. Why each change, docs/training.md,
+# "Presets beyond the paper":
 # - shuffled 200-step windows in batches of 32 (truncated back-propagation), not 70 whole sequences:
 #   about 330 optimiser steps an epoch instead of 3;
 # - a learned initial state from each window's first input, so the state does not start from zero;

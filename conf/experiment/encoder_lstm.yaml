@@ -1,7 +1,7 @@
 # @package _global_
 # An LSTM trained on what a 10 µm length encoder gives (conf/sensor/encoder.yaml): its counted lengths and the
 # leg rates and accelerations of its causal Savitzky-Golay filter, fresh sensor noise every epoch. The same
-# 3000 trajectories as experiment=best; memory may filter the estimated rates further. README, "Real sensors".
+# 3000 trajectories as experiment=best; memory may filter the estimated rates further. docs/evaluation.md, "Training through a sensor model".
 # - shuffled 200-step windows (each from a zero state) in batches of 32: about 330 optimiser steps an epoch;
 # - 2 × 128 units, a cosine schedule; scheme D's weights, the most on the rates the sensor does not measure.
 defaults:

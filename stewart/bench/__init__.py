@@ -1,0 +1,1 @@
+"""Speed benchmarks, one module per suite."""

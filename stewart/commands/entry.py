@@ -1,0 +1,59 @@
+"""The Hydra entry point of a command: a bad override exits 2 with one line, as every command's user errors do.
+
+Hydra reports a bad override over several lines and exits 1. So :func:`hydra_command` reads the
+command line's overrides first, composes them (each value of a ``--multirun`` sweep) and exits 2 with
+one line if one is bad; then Hydra's own ``main`` runs the task, inside :func:`~stewart.core.errors.user_errors`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import functools
+import sys
+from collections.abc import Callable, Sequence
+
+import hydra
+
+from stewart.config.compose import check_overrides
+from stewart.core.errors import user_errors
+from stewart.core.paths import CONF_DIR
+
+# Hydra answers these itself, without composing the task's config.
+HYDRA_ANSWERS = ("help", "hydra_help", "version", "info", "shell_completion")
+
+
+def hydra_arguments(argv: Sequence[str]) -> tuple[argparse.Namespace, list[str]]:
+    """Hydra's command line (``--help`` prints it): its options and overrides, and what this parser does not
+    know. Hydra keeps its own parser private, so its flags are restated here; anything unknown is left to it."""
+    parser = argparse.ArgumentParser(add_help=False, allow_abbrev=False)
+    parser.add_argument("overrides", nargs="*")
+    for flags in (("--help", "-h"), ("--hydra-help",), ("--version",), ("--resolve",), ("--run", "-r")):
+        parser.add_argument(*flags, action="store_true")
+    parser.add_argument("--multirun", "-m", action="store_true")
+    parser.add_argument("--shell-completion", "-sc", action="store_true")
+    for flags in (("--cfg", "-c"), ("--package", "-p"), ("--config-path", "-cp"), ("--config-dir", "-cd")):
+        parser.add_argument(*flags)
+    parser.add_argument("--config-name", "-cn")
+    parser.add_argument("--experimental-rerun")
+    parser.add_argument("--info", "-i", nargs="?", const="all")
+    return parser.parse_known_intermixed_args(list(argv))
+
+
+def hydra_command(command: str, config_name: str) -> Callable[[Callable[..., object]], Callable[[], object]]:
+    """Make `task(cfg)` the Hydra entry point `command` over ``conf/<config_name>.yaml``."""
+
+    def decorate(task: Callable[..., object]) -> Callable[[], object]:
+        hydra_main = hydra.main(config_path=str(CONF_DIR), config_name=config_name, version_base="1.3")(
+            user_errors(command)(task)
+        )
+
+        @functools.wraps(task)
+        def entry() -> object:
+            args, unknown = hydra_arguments(sys.argv[1:])
+            if not unknown and not any(getattr(args, name) for name in HYDRA_ANSWERS):
+                user_errors(command)(check_overrides)(args.overrides, args.config_name or config_name, args.multirun)
+            return hydra_main()
+
+        return entry
+
+    return decorate

@@ -1,0 +1,63 @@
+"""``stewart-evaluate``: the paper's Tables 7-9 for any run or checkpoint, on any dataset, or its scores on a suite.
+
+    stewart-evaluate run=<mlflow run id or checkpoint path> [dataset=<export .npz>] [out=DIR]
+    stewart-evaluate run=<run id> suite=generalization [out=DIR]
+
+Prints the tables; with ``out=DIR`` also writes them as CSV files into DIR.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from omegaconf import DictConfig
+
+from stewart.commands.entry import hydra_command
+from stewart.config.schemas import EvaluateSpec, RunSpec
+from stewart.data.dataset import build_dataset
+from stewart.model.checkpoints import load_model
+from stewart.tracking.store import stored_config
+from stewart.training.evaluate import (
+    comparison_table,
+    evaluate_arrays,
+    evaluate_split,
+    load_export,
+    log_suite,
+    score_suite,
+    suite_summary,
+)
+
+
+@hydra_command("stewart-evaluate", config_name="evaluate")
+def main(cfg: DictConfig) -> None:
+    """Print (and with out=DIR write as CSV) Tables 7-9 of a run or checkpoint, or its scores on a suite."""
+    spec = EvaluateSpec.from_config(cfg)
+    model = load_model(spec.run, spec.logger)
+    if spec.suite is not None:
+        frame = score_suite(model, spec.suite, spec.eval)
+        log_suite(spec, frame)
+        print(suite_summary(frame).to_string(float_format=lambda v: f"{v:.4g}"))
+        if spec.out is not None:
+            Path(spec.out).mkdir(parents=True, exist_ok=True)
+            frame.to_csv(Path(spec.out) / "suite.csv", index=False)
+            print(f"wrote {Path(spec.out) / 'suite.csv'}")
+        return
+    if spec.dataset is None:  # the test split of the run's own data
+        stored = RunSpec.from_config(stored_config(spec.logger, spec.run))
+        dataset = build_dataset(stored.platform, stored.trajectory, stored.data, stored.seed)
+        evaluation = evaluate_split(model, dataset, "test", spec.eval, stored.sensor)
+    else:
+        inputs, targets, dt = load_export(spec.dataset)
+        evaluation = evaluate_arrays(model, inputs, targets, dt, spec.eval)
+    comparison = comparison_table(evaluation.table)
+    print(comparison.to_string())
+    if spec.out is not None:
+        out = Path(spec.out)
+        out.mkdir(parents=True, exist_ok=True)
+        comparison.to_csv(out / "tables_7_9.csv")
+        evaluation.table.to_csv(out / "accuracy.csv")
+        print(f"wrote {out / 'tables_7_9.csv'} and {out / 'accuracy.csv'}")
+
+
+if __name__ == "__main__":
+    main()

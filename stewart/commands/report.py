@@ -1,0 +1,104 @@
+"""``stewart-report``: the paper's Tables 3, 4 and 7-9 and figures, rebuilt from MLflow runs, beside the paper's.
+
+    stewart-report [--study ablation_arch --study ablation_loss] [--out reports/] [--reference RUN_ID] [overrides …]
+    stewart-report --best [RUN_ID] [--out reports/] [overrides …]
+    stewart-report --generalization [--run RUN_ID …] [--out reports/] [overrides …]
+    stewart-report --data-scale [--out reports/] [overrides …]
+
+Reads the child runs of each study with ``mlflow.search_runs`` and writes
+``ablations.md``, one CSV a table and the PNG figures. With ``--best`` it
+writes ``best.md`` instead: the ``experiment=best`` and ``experiment=best_lstm``
+runs against their goal (every RMSE row of Tables 7-9 at least 3x better than
+the paper's), their cost, and the ``best_ablation`` and ``best_lstm_search``
+studies beside them. With ``--data-scale`` it writes ``data_scale.md``: test
+RMSE against trajectories from the ``data_scale`` studies, with slopes and cost. With ``--generalization`` it writes
+``generalization.md``: the paper, best and mixture runs scored on every family
+of the generalization suite (``stewart-evaluate suite=generalization``), beside
+Newton-Raphson and the hybrid. The store is the composed config's
+(``logger.*`` overrides, ``$MLFLOW_TRACKING_URI``) unless ``--tracking-uri``
+names one. The same runs give the same bytes, apart from the date in the header
+and the step latencies, which are measured when the report is written.
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Sequence
+from dataclasses import replace
+from pathlib import Path
+
+import mlflow
+
+from stewart.config.compose import compose
+from stewart.core.errors import user_errors
+from stewart.deploy.registry import register_champion
+from stewart.reporting.ablations import STUDIES, build_report
+from stewart.reporting.best import build_best_report, latest_best_run
+from stewart.reporting.data_scale import build_data_scale_report
+from stewart.reporting.generalization import build_generalization_report
+from stewart.tracking.queries import find_run
+from stewart.tracking.store import LoggerSpec
+
+
+@user_errors("stewart-report")
+def main(argv: Sequence[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(
+        prog="stewart-report", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("--study", action="append", help=f"study names (default: {', '.join(STUDIES)})")
+    parser.add_argument("--out", type=Path, default=Path("reports"), help="output folder (default reports/)")
+    parser.add_argument(
+        "--reference", help="MLflow run id for Tables 7-9 (default: 3 × 32, B, seed 0 of ablation_arch)"
+    )
+    parser.add_argument(
+        "--best",
+        nargs="?",
+        const="latest",
+        metavar="RUN_ID",
+        help="write best.md instead, for this experiment=best run (default: the latest one)",
+    )
+    parser.add_argument(
+        "--generalization",
+        action="store_true",
+        help="write generalization.md instead: the paper, best and mixture runs on every trajectory family",
+    )
+    parser.add_argument(
+        "--best-lstm",
+        metavar="RUN_ID",
+        help="with --best: the experiment=best_lstm run (default: the latest one, if any)",
+    )
+    parser.add_argument(
+        "--data-scale",
+        action="store_true",
+        help="write data_scale.md instead: RMSE against trajectories from the data_scale studies",
+    )
+    parser.add_argument(
+        "--run",
+        action="append",
+        default=[],
+        help="with --generalization: a run to compare (default: the latest"
+        " paper, best and mixture runs with suite scores; the last one named also gives NR and the hybrid)",
+    )
+    parser.add_argument("--tracking-uri", help="MLflow store (default: the composed logger config's)")
+    parser.add_argument(
+        "overrides", nargs="*", help="Hydra overrides, e.g. logger.tracking_uri=sqlite:///other.db (before --best)"
+    )
+    args = parser.parse_args(argv)
+    logger = LoggerSpec.from_config(compose(args.overrides).logger)
+    logger = replace(logger, tracking_uri=args.tracking_uri) if args.tracking_uri else logger
+    mlflow.set_tracking_uri(logger.uri)
+    if args.generalization:
+        path = build_generalization_report(args.out, logger, args.run)
+    elif args.data_scale:
+        path = build_data_scale_report(args.out, logger)
+    elif args.best:
+        path = build_best_report(args.out, logger, None if args.best == "latest" else args.best, args.best_lstm)
+        best = latest_best_run() if args.best == "latest" else find_run(args.best)  # the run the report is of
+        register_champion(logger, str(best.run_id))
+    else:
+        path = build_report(args.study or list(STUDIES), args.out, args.reference)
+    print(f"wrote {path}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,67 @@
+"""``stewart-sweep``: Optuna studies over Hydra overrides, each trial one ``train(cfg)`` and one MLflow child run.
+
+stewart-sweep sweeps/ablation_arch.yaml [--storage URL] [--workers N] [Hydra overrides …]
+
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from stewart.config.compose import compose
+from stewart.core.errors import user_errors
+from stewart.study import sweep
+from stewart.study.sweep import (
+    DEFAULT_STORAGE,
+    GRACE_BEATS,
+    PARENT_RUN_ATTR,
+    TRIAL_HEARTBEAT_S,
+    SweepSpec,
+    done,
+    run_sweep,
+    summary,
+)
+from stewart.tracking.store import LoggerSpec, ui_link
+
+# --help says how a study runs, from the module that runs it
+HOW_IT_RUNS = "\n" + (sweep.__doc__ or "").split("\n\n", 1)[-1]
+
+
+@user_errors("stewart-sweep")
+def main(argv: Sequence[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(
+        prog="stewart-sweep",
+        description=__doc__ + HOW_IT_RUNS,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("sweep", type=Path, help="a sweep file, e.g. sweeps/ablation_arch.yaml")
+    parser.add_argument("--storage", default=DEFAULT_STORAGE, help=f"Optuna storage URL (default {DEFAULT_STORAGE})")
+    parser.add_argument("--workers", type=int, default=1, help="worker processes on this host")
+    parser.add_argument(
+        "--heartbeat",
+        type=int,
+        default=TRIAL_HEARTBEAT_S,
+        metavar="S",
+        help=f"trial heartbeat in seconds; a worker silent for {GRACE_BEATS} is dead (default {TRIAL_HEARTBEAT_S})",
+    )
+    parser.add_argument("overrides", nargs="*", help="Hydra overrides for every trial, e.g. trainer.max_epochs=50")
+    args = parser.parse_intermixed_args(argv)  # options may follow the overrides
+    if args.workers < 1:
+        parser.error("--workers must be at least 1")
+    if args.heartbeat < 1:
+        parser.error("--heartbeat must be at least 1 second")
+    spec = SweepSpec.load(args.sweep)
+    study = run_sweep(spec, args.storage, args.workers, args.overrides, args.heartbeat)
+    print(summary(study).to_string())
+    logger = LoggerSpec.from_config(compose(args.overrides).logger)
+    print(f"optuna-dashboard {args.storage}  # browse the study; MLflow parent run {study.user_attrs[PARENT_RUN_ATTR]}")
+    print(f"browse its runs: {ui_link(logger.experiment_id())} (mlflow ui --backend-store-uri {logger.uri})")
+    if not done(study, spec):
+        sys.exit(1)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,24 @@
+"""``stewart-train``: one composed config in, one complete MLflow run out (:func:`stewart.training.train.train`).
+
+stewart-train                                    # the paper's experiment
+stewart-train experiment=smoke                   # seconds
+stewart-train --multirun model.num_layers=1,2,3,4 model.hidden_size=32,64
+stewart-train resume=<run id>                    # continue an interrupted run
+"""
+
+from __future__ import annotations
+
+from omegaconf import DictConfig
+
+from stewart.commands.entry import hydra_command
+from stewart.training.train import train
+
+
+@hydra_command("stewart-train", config_name="config")
+def main(cfg: DictConfig) -> float:
+    """Hydra entry point; returns the test position RMSE so Hydra sweepers can read an objective."""
+    return train(cfg)["test/rmse/position"]
+
+
+if __name__ == "__main__":
+    main()

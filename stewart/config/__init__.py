@@ -1,0 +1,1 @@
+"""The composed Hydra configs: their typed schemas, and composing them."""

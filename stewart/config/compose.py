@@ -1,0 +1,49 @@
+"""Composing ``conf/`` with Hydra's compose API, and checking a command line's overrides before Hydra runs."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+from hydra import compose as hydra_compose
+from hydra import initialize_config_dir
+from hydra.core.override_parser.overrides_parser import OverridesParser
+from hydra.errors import ConfigCompositionException
+from omegaconf import DictConfig
+from omegaconf.errors import ValidationError
+
+from stewart.config import schemas  # noqa: F401 - registers the schemas that compose types against
+from stewart.core.paths import CONF_DIR
+
+
+def check_overrides(overrides: Sequence[str], config_name: str, multirun: bool) -> None:
+    """Compose `overrides` as Hydra would (with ``--multirun``, each sweep value with the others at their first);
+    Hydra's or the schema's error if one is bad. ``hydra.*`` overrides are Hydra's own, left to it."""
+
+    parsed = [o for o in OverridesParser.create().parse_overrides(list(overrides)) if not o.is_hydra_override()]
+    if not multirun:
+        compose([o.input_line for o in parsed], config_name)
+        return
+    choices = [
+        [f"{o.get_key_element()}={v}" for v in o.sweep_string_iterator()] if o.is_sweep_override() else [o.input_line]
+        for o in parsed
+    ]
+    first = [values[0] for values in choices]
+    variants = {(*first[:k], value, *first[k + 1 :]) for k, values in enumerate(choices) for value in values}
+    for variant in sorted(variants) or [()]:
+        compose(list(variant), config_name)
+
+
+def compose(overrides: Sequence[str] = (), config_name: str = "config") -> DictConfig:
+    """The composed ``conf/<config_name>.yaml`` with Hydra command-line style `overrides` (``data=smoke``).
+
+    A value of the wrong type for its key is a ValueError naming the key; an
+    unknown key or config option is Hydra's own error.
+    """
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3", job_name="stewart"):
+        try:
+            return hydra_compose(config_name=config_name, overrides=list(overrides))
+        except ConfigCompositionException as error:
+            cause = error.__cause__
+            if isinstance(cause, ValidationError):
+                raise ValueError(f"{cause.full_key}: {cause.msg.splitlines()[0]}") from error
+            raise

@@ -1,0 +1,1 @@
+"""The numba kernels behind the kinematics, the trajectories, the samples and the learned steps."""

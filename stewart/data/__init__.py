@@ -1,0 +1,1 @@
+"""Datasets: generation, normalisation, the `.npz` cache, loaders for Lightning, and evaluation suites."""

@@ -1,0 +1,89 @@
+"""Evaluation suites (``conf/suite/``): trajectory families, each with its count and seed, × sensor models.
+
+:mod:`stewart.training.evaluate` scores a run on every (family, sensor) set of a suite with the metrics of
+Tables 7-9, beside Newton-Raphson and the hybrid.
+"""
+
+from __future__ import annotations
+
+import zlib
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+
+from stewart.core import channels
+from stewart.core.kinematics import PlatformSpec
+from stewart.core.sensors import SensorSpec
+from stewart.core.spec import Spec, check_integer, check_number
+from stewart.core.streams import Stream, generator
+from stewart.core.trajectories import TrajectorySpec, draw
+from stewart.data.samples import samples
+
+# Trajectories of each family, after the scored ones, that a baseline filter is tuned on.
+VALIDATION_TRAJECTORIES = 10
+
+
+@dataclass
+class SuiteFamilySpec(Spec):
+    """One family of a suite: its trajectory process (a conf/trajectory/ option), how many, from which seed."""
+
+    process: TrajectorySpec
+    trajectories: int
+    seed: int
+
+    def check(self) -> None:
+        check_integer("suite.families.trajectories", self.trajectories, 1)
+        check_integer("suite.families.seed", self.seed, 0)
+
+
+@dataclass
+class SuiteSpec(Spec):
+    """An evaluation suite (`suite` config group, conf/suite/): families × sensors, trajectories of n_steps × dt s."""
+
+    group: ClassVar[str] = "suite"
+
+    name: str
+    families: dict[str, SuiteFamilySpec]
+    sensors: dict[str, SensorSpec]
+    n_steps: int
+    dt: float
+
+    def check(self) -> None:
+        if not self.families:
+            raise ValueError("suite.families must name at least one trajectory family")
+        if not self.sensors:
+            raise ValueError("suite.sensors must name at least one sensor model")
+        check_integer("suite.n_steps", self.n_steps, 2)
+        check_number("suite.dt", self.dt, 0.0, strict=True)
+        for key, family in self.families.items():
+            try:
+                family.process.check_duration((self.n_steps - 1) * self.dt)
+            except ValueError as error:
+                raise ValueError(f"suite.families.{key}: {error}") from None
+        for key, sensor in self.sensors.items():
+            try:
+                sensor.check_steps(self.n_steps)
+            except ValueError as error:
+                raise ValueError(f"suite.sensors.{key}: {error}") from None
+
+
+def family_set(
+    platform: PlatformSpec, suite: SuiteSpec, family: str, validation: bool = False
+) -> tuple[np.ndarray, np.ndarray]:
+    """Physical inputs and targets (N, T, 18) of one family's trajectories 0 … N-1 under its seed, or with
+    `validation` the next VALIDATION_TRAJECTORIES, which no score uses."""
+    entry = suite.families[family]
+    first, count = (entry.trajectories, VALIDATION_TRAJECTORIES) if validation else (0, entry.trajectories)
+    indices = np.arange(first, first + count)
+    drawn = draw(platform, entry.process, suite.n_steps, suite.dt, entry.seed, indices)
+    return samples(platform, entry.process, drawn.parameters, suite.n_steps, suite.dt)
+
+
+def measured(suite: SuiteSpec, family: str, sensor: str, inputs: np.ndarray, validation: bool = False) -> np.ndarray:
+    """Exact leg inputs (N, T, 18) of one family as `sensor` reads them, with noise fixed by the family's seed
+    (a stream of its own for the validation set)."""
+    key = zlib.crc32(f"{sensor}{'/validation' if validation else ''}".encode())
+    stream = generator(suite.families[family].seed, Stream.SUITE_SENSOR, key)
+    legs = suite.sensors[sensor].measure(channels.split(inputs), suite.dt, stream)
+    return channels.join(*legs)

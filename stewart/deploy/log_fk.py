@@ -1,0 +1,143 @@
+"""Forward kinematics over a user's own log of leg lengths (the ``stewart-fk`` command's work).
+
+The log (CSV or Parquet) has a time column ``t`` (s, increasing, evenly spaced) and the leg lengths
+``L1``…``L6`` (m), optionally their rates ``dL1``…``dL6`` and accelerations ``ddL1``…``ddL6``. Without them,
+a causal estimator (``rates=savgol`` or ``backward``, conf/fk.yaml) gives them from the lengths; a model
+trained through a sensor model gets its own sensor's estimates. The output has, for every row, ``t``, the
+18 pose channels ``x``…``yaw_acc`` (SI units), and:
+
+- ``residual``: max over legs of |IK(pose) − L| (m), the trust signal that needs no ground truth;
+- ``converged``: whether Newton-Raphson converged there (empty for ``solver=learned``, which runs none);
+- ``fallback``: the hybrid kept the learned estimate, NR having failed;
+- ``out_of_stroke``: a measured length lies outside nominal_leg ± stroke (flagged, never clipped);
+- ``skipped``: a row with a missing value, left out (``nan=skip``; ``nan=stop`` refuses the log).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from tqdm import tqdm
+
+from stewart.config.schemas import FKSpec
+from stewart.core import channels
+from stewart.core.errors import CorruptFileError
+from stewart.core.kinematics import PlatformSpec, inverse_kinematics, pose_rates
+from stewart.core.sensors import EncoderSpec, SensorSpec, estimate_rates
+from stewart.solvers.hybrid import HybridFK
+from stewart.solvers.learned import LearnedFK
+from stewart.solvers.newton import NewtonFK
+
+LENGTHS = list(channels.INPUT_NAMES[channels.POSE])
+
+
+RATES = list(channels.INPUT_NAMES[channels.RATE])
+
+
+ACCELS = list(channels.INPUT_NAMES[channels.ACCELERATION])
+
+
+REGULAR_RTOL = 1e-3  # how far a time step may stray from the median step before the log counts as irregular
+
+
+def read_log(path: Path) -> pd.DataFrame:
+    """The log at `path` (.csv or .parquet); a clear error for a missing, unreadable or foreign file."""
+    if not path.is_file():
+        raise FileNotFoundError(f"no log file {path}")
+    readers = {".csv": pd.read_csv, ".parquet": pd.read_parquet}
+    if path.suffix not in readers:
+        raise ValueError(f"{path}: a log must be .csv or .parquet, got {path.suffix or 'no extension'}")
+    try:
+        return readers[path.suffix](path)
+    except Exception as error:  # each reader fails its own way on a damaged file
+        raise CorruptFileError(f"{path} is not a readable {path.suffix[1:]} file ({error})") from error
+
+
+def check_log(log: pd.DataFrame, nan: str) -> tuple[np.ndarray, float, bool]:
+    """Validate a log: (rows kept, as a mask; the time step in s; whether it has rates and accelerations).
+
+    Missing columns, a partial set of rates, an unsorted or irregular ``t`` and (``nan=stop``) a missing
+    value are errors that name the first offending row.
+    """
+    missing = [c for c in ["t", *LENGTHS] if c not in log.columns]
+    if missing:
+        raise ValueError(f"the log lacks columns {missing}: it needs t and {', '.join(LENGTHS)}")
+    given = [c for c in RATES + ACCELS if c in log.columns]
+    if given and len(given) != len(RATES + ACCELS):
+        absent = [c for c in RATES + ACCELS if c not in log.columns]
+        raise ValueError(f"the log has some rate columns but lacks {absent}: give all of dL1…ddL6, or none")
+    if len(log) < 3:
+        raise ValueError(f"the log has {len(log)} rows: at least 3 are needed")
+    t = log["t"].to_numpy(dtype=np.float64)
+    if np.isnan(t).any():
+        raise ValueError(f"row {int(np.flatnonzero(np.isnan(t))[0])} has no time t")
+    steps = np.diff(t)
+    if (steps <= 0).any():
+        row = int(np.flatnonzero(steps <= 0)[0]) + 1
+        raise ValueError(f"t is not increasing: row {row} (t = {t[row]}) follows t = {t[row - 1]}")
+    dt = float(np.median(steps))
+    irregular = np.abs(steps - dt) > REGULAR_RTOL * dt
+    if irregular.any():
+        row = int(np.flatnonzero(irregular)[0]) + 1
+        raise ValueError(f"t is not evenly spaced: row {row} is {steps[row - 1]:.6g} s after the last, not {dt:.6g} s")
+    values = log[[*LENGTHS, *given]].to_numpy(dtype=np.float64)
+    bad = ~np.isfinite(values).all(axis=1)
+    if bad.any() and nan == "stop":
+        raise ValueError(
+            f"{int(bad.sum())} row(s) have missing values, the first row {int(np.flatnonzero(bad)[0])}:"
+            " fix them, or pass nan=skip to leave them out"
+        )
+    return ~bad, dt, bool(given)
+
+
+def measured_leg_rates(
+    spec: FKSpec, lengths: np.ndarray, dt: float, sensor: SensorSpec | None
+) -> tuple[np.ndarray, np.ndarray]:
+    """Causal L' and L'' (T, 6) of measured lengths: the model's own sensor estimator if it was trained through
+    one, else conf/fk.yaml's."""
+    if isinstance(sensor, EncoderSpec):
+        return sensor.rates_of(lengths, dt)
+    return estimate_rates(lengths, dt, spec.rates, spec.window, spec.order)
+
+
+def solve_log(spec: FKSpec, log: pd.DataFrame, platform: PlatformSpec, learned: LearnedFK | None) -> pd.DataFrame:
+    """FK at every row of a checked log: the output table of the module docstring."""
+    kept, dt, has_rates = check_log(log, spec.nan)
+    lengths = log.loc[kept, LENGTHS].to_numpy(dtype=np.float64)
+    if has_rates:
+        rates, accels = (log.loc[kept, cols].to_numpy(dtype=np.float64) for cols in (RATES, ACCELS))
+    else:
+        rates, accels = measured_leg_rates(spec, lengths, dt, learned.sensor if learned else None)
+    n = len(lengths)
+    converged: np.ndarray | None = None  # where NR ran: newton and hybrid
+    fallback = np.zeros(n, dtype=bool)
+    with tqdm(total=n, desc=f"stewart-fk {spec.solver}", unit="row", disable=n < 10_000) as bar:
+        if spec.solver == "newton":
+            pose, ok = NewtonFK(platform).solve(lengths[None], progress=bar.update)
+            converged, triple = ok[0], (pose[0], *pose_rates(platform, pose[0], rates, accels))
+        else:
+            assert learned is not None
+            given = (lengths, rates, accels) if learned.takes_rates else (lengths,)
+            if spec.solver == "hybrid":
+                result, ok = HybridFK(learned).solve(*(a[None] for a in given))
+                converged, fallback = ok[0], ~ok[0]
+            else:
+                result = learned.predict(*(a[None] for a in given))
+            triple = tuple(a[0] for a in result)
+            bar.update(n)
+    out = pd.DataFrame(np.nan, index=log.index, columns=["t", *channels.TARGET_NAMES])
+    out["t"] = log["t"]
+    out.loc[kept, list(channels.TARGET_NAMES)] = channels.join(*triple)
+    out["residual"] = np.nan
+    out.loc[kept, "residual"] = np.abs(inverse_kinematics(platform, triple[0]) - lengths).max(axis=1)
+    out["converged"] = pd.array([pd.NA] * len(log), dtype="boolean")
+    if converged is not None:
+        out.loc[kept, "converged"] = converged
+    out["fallback"] = False
+    out.loc[kept, "fallback"] = fallback
+    out["out_of_stroke"] = False
+    out.loc[kept, "out_of_stroke"] = platform.check_stroke(lengths).any(axis=1)
+    out["skipped"] = ~kept
+    return out

@@ -1,0 +1,44 @@
+"""Loading a trained model: from a checkpoint file, an MLflow run id or a registered model's URI."""
+
+from __future__ import annotations
+
+import pickle
+from pathlib import Path
+
+import mlflow
+import torch
+
+from stewart.core.errors import CorruptFileError, one_line
+from stewart.model.module import ForwardKinematicsModel
+from stewart.tracking.store import LEGACY_VALUES, LoggerSpec, get_run, source_run
+
+
+def is_checkpoint(reference: str) -> bool:
+    """Whether `reference` names a checkpoint file (a .ckpt path, or any existing path) rather than a run id."""
+    return Path(reference).suffix == ".ckpt" or Path(reference).exists()
+
+
+def load_checkpoint(path: str | Path) -> ForwardKinematicsModel:
+    """The model of a checkpoint file, on the CPU; hyperparameters it predates at their LEGACY_VALUES.
+    CorruptFileError if the file is not a whole checkpoint of this project."""
+    try:
+        stored = torch.load(path, map_location="cpu", weights_only=False)["hyper_parameters"]
+    except (RuntimeError, EOFError, OSError, KeyError, pickle.UnpicklingError) as error:
+        raise CorruptFileError(f"{path} is not a readable checkpoint ({one_line(error)})") from error
+    legacy = {"inputs": LEGACY_VALUES["data"]["inputs"], "sensor": LEGACY_VALUES["sensor"]}
+    missing = {key: value for key, value in legacy.items() if key not in stored}
+    model = LEGACY_VALUES["model"] | stored["model"]
+    return ForwardKinematicsModel.load_from_checkpoint(path, map_location="cpu", model=model, **missing)
+
+
+def load_model(reference: str, logger: LoggerSpec) -> ForwardKinematicsModel:
+    """A model from a checkpoint path, or from the best checkpoint of an MLflow run id or of the source run of a
+    registered model (``models:/stewart-fk@champion``, ``models:/stewart-fk/3``)."""
+    path = Path(reference)
+    if is_checkpoint(reference):
+        if not path.is_file():
+            raise FileNotFoundError(f"no checkpoint file {path}")
+        return load_checkpoint(path)
+    run_id = source_run(logger, reference)
+    get_run(logger, run_id)
+    return load_checkpoint(mlflow.artifacts.download_artifacts(run_id=run_id, artifact_path="checkpoints/best.ckpt"))

@@ -1,0 +1,1 @@
+"""Forward-kinematics solvers behind one interface: learned, Newton-Raphson (with a causal filter), hybrid."""

@@ -1,0 +1,48 @@
+"""Measuring a solver's streaming step: median and p99 latency of one ``step`` call, side by side."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Mapping
+from typing import Protocol
+
+import numpy as np
+
+from stewart.config.schemas import RunSpec
+from stewart.core import channels
+from stewart.core.trajectories import draw
+from stewart.data.samples import samples
+from stewart.solvers.learned import LearnedFK
+
+
+class Stepper(Protocol):
+    def step(self, lengths: np.ndarray, length_rates: np.ndarray, length_accels: np.ndarray) -> tuple: ...
+
+
+def stepper_latency_us(
+    stepper: Stepper, inputs: np.ndarray, repeats: int = 5, rates: bool = True
+) -> tuple[float, float]:
+    """Median and p99 µs of one step over a trajectory (T, 18), run `repeats` times, state carried along;
+    without `rates`, each step is given the lengths alone."""
+    steps = [channels.split(x) if rates else channels.split(x)[:1] for x in inputs]
+    stepper.step(*steps[0])  # compile before timing
+    times = []
+    for _ in range(repeats):
+        for legs in steps:
+            t0 = time.perf_counter_ns()
+            stepper.step(*legs)
+            times.append(time.perf_counter_ns() - t0)
+    return float(np.median(times)) / 1e3, float(np.percentile(times, 99)) / 1e3
+
+
+def step_latency_us(learned: LearnedFK, inputs: np.ndarray, repeats: int = 5) -> tuple[float, float]:
+    """Median and p99 µs of one compiled step of a trained network over a trajectory's inputs (T, 18)."""
+    return stepper_latency_us(learned.stream(fast=True), inputs, repeats, rates=learned.takes_rates)
+
+
+def step_latencies(models: Mapping[str, LearnedFK], run: RunSpec) -> dict[str, tuple[float, float]]:
+    """Label -> median and p99 µs of one compiled step of each network, measured one after another in this
+    process on the same trajectory: trajectory 0 of `run`'s process and seed."""
+    params = draw(run.platform, run.trajectory, run.data.n_steps, run.data.dt, run.seed, np.arange(1)).parameters
+    inputs = samples(run.platform, run.trajectory, params, run.data.n_steps, run.data.dt)[0][0]
+    return {label: step_latency_us(learned, inputs) for label, learned in models.items()}

@@ -1,0 +1,1 @@
+"""Sweeps: Optuna studies over Hydra overrides, each trial one training run."""

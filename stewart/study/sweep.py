@@ -1,0 +1,460 @@
+"""Optuna studies over Hydra overrides, each trial one ``train(cfg)`` and one MLflow child run.
+
+A grid study puts every grid point (× seed) that has not completed into the
+study's queue, and workers claim queued trials one at a time through the
+storage, so each point runs exactly once however many workers or hosts share
+it. Rerunning the command resumes: completed points are skipped, failed and
+interrupted ones run again. A TPE study runs until it has `n_trials` complete.
+
+Each worker beats its trial's heartbeat every ``--heartbeat`` seconds; a trial
+silent for three beats belongs to a dead worker. A worker whose queue runs dry
+fails such trials, ends their MLflow runs KILLED and runs their points again.
+"""
+
+from __future__ import annotations
+
+import gc
+import itertools
+import json
+import logging
+import multiprocessing
+import threading
+import warnings
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import mlflow
+import numpy as np
+import optuna
+import pandas as pd
+import sqlalchemy
+import yaml
+from optuna.distributions import BaseDistribution, CategoricalDistribution, FloatDistribution, IntDistribution
+from optuna.trial import FrozenTrial, TrialState
+from optuna_integration import PyTorchLightningPruningCallback
+
+from stewart.config.compose import compose
+from stewart.core.paths import PROJECT_ROOT
+from stewart.core.provenance import usable_cores
+from stewart.core.spec import Spec, load_spec
+from stewart.tracking.heartbeat import heartbeat
+from stewart.tracking.store import LoggerSpec, run_tags
+from stewart.training.train import train
+
+log = logging.getLogger(__name__)
+
+
+# Heartbeats and stale-trial recovery are marked experimental in Optuna; the sweep relies on them knowingly.
+warnings.filterwarnings("ignore", category=optuna.exceptions.ExperimentalWarning)
+
+
+SAMPLERS = ("grid", "tpe")
+
+
+DEFAULT_STORAGE = f"sqlite:///{PROJECT_ROOT / 'optuna.db'}"
+
+
+PARENT_RUN_ATTR = "mlflow_parent_run_id"
+
+
+_RUN_ATTR = "mlflow_run_id"
+
+
+TRIAL_HEARTBEAT_S = 60  # Optuna trial heartbeat; a trial silent for GRACE_BEATS of them is a dead worker's
+
+
+GRACE_BEATS = 3
+
+
+@dataclass
+class SweepSpec(Spec):
+    """One sweep file of sweeps/: what to vary, what to optimise, on top of which overrides.
+
+    `space` maps an override key to a list of values (grid) or to {low, high,
+    log, int} (TPE). The defaults below are the sweep file format's: a file may
+    leave those keys out.
+    """
+
+    study: str
+    sampler: str
+    metric: str
+    direction: str = "minimize"
+    space: dict[str, Any] = field(default_factory=dict)
+    overrides: tuple[str, ...] = ()
+    seeds: tuple[int, ...] = (0,)
+    n_trials: int | None = None  # TPE only
+    pruning: bool = False  # TPE only: median pruner on the metric monitored by Lightning
+    prune_monitor: str = "val/loss_pose"  # normalised pose MSE: comparable across loss weights
+
+    def check(self) -> None:
+        if self.sampler not in SAMPLERS:
+            raise ValueError(f"sweep sampler must be one of {SAMPLERS}, got {self.sampler!r}")
+        if self.direction not in ("minimize", "maximize"):
+            raise ValueError(f"sweep direction must be minimize or maximize, got {self.direction!r}")
+        if not self.space:
+            raise ValueError("sweep space is empty: name at least one override to vary")
+        if self.sampler == "grid":
+            for key, values in self.space.items():
+                if not isinstance(values, list | tuple) or not values:
+                    raise ValueError(f"grid sweep space {key!r} must be a non-empty list of values, got {values!r}")
+        elif not isinstance(self.n_trials, int) or self.n_trials < 1:
+            raise ValueError(f"a tpe sweep needs n_trials ≥ 1, got {self.n_trials!r}")
+
+    @classmethod
+    def load(cls, path: str | Path) -> SweepSpec:
+        """Read a sweep YAML file; an unknown key, a missing one or a bad value is an error naming it."""
+        path = Path(path)
+        if not path.is_file():
+            raise FileNotFoundError(f"no sweep file {path}")
+        raw = yaml.safe_load(path.read_text())
+        if not isinstance(raw, dict):
+            raise ValueError(f"{path} must hold a mapping")
+        try:
+            return load_spec(cls, raw, what="sweep")
+        except ValueError as error:
+            raise ValueError(f"{path}: {error}") from None
+
+    def grid(self) -> list[dict[str, Any]]:
+        """Every grid point, seed included, in a fixed order."""
+        keys = list(self.space)
+        points = itertools.product(*(self.space[k] for k in keys), self.seeds)
+        return [dict(zip([*keys, "seed"], values, strict=True)) for values in points]
+
+
+def overrides_of(spec: SweepSpec, params: Mapping[str, Any], extra: Sequence[str]) -> list[str]:
+    """Hydra overrides of one trial: the sweep's base, the command line's, then the trial's own values."""
+    return [*spec.overrides, *extra, *(f"{key}={value}" for key, value in params.items())]
+
+
+def distributions(spec: SweepSpec) -> dict[str, BaseDistribution]:
+    """The Optuna distribution of every parameter the sweep varies, the seed included."""
+    space: dict[str, BaseDistribution] = {}
+    for key, dist in spec.space.items():
+        if isinstance(dist, list | tuple):
+            space[key] = CategoricalDistribution(list(dist))
+        elif dist.get("int"):
+            space[key] = IntDistribution(dist["low"], dist["high"], log=dist.get("log", False))
+        else:
+            space[key] = FloatDistribution(dist["low"], dist["high"], log=dist.get("log", False))
+    return space | {"seed": CategoricalDistribution(list(spec.seeds))}
+
+
+def _first(dist: BaseDistribution) -> Any:
+    """A value the distribution can draw: its first choice, or its low end."""
+    return dist.choices[0] if isinstance(dist, CategoricalDistribution) else dist.low
+
+
+def _suggest(trial: optuna.Trial, spec: SweepSpec) -> dict[str, Any]:
+    params: dict[str, Any] = {}
+    for key, dist in distributions(spec).items():
+        if isinstance(dist, CategoricalDistribution):
+            params[key] = trial.suggest_categorical(key, dist.choices)
+        elif isinstance(dist, IntDistribution):
+            params[key] = trial.suggest_int(key, dist.low, dist.high, log=dist.log)
+        else:
+            params[key] = trial.suggest_float(key, dist.low, dist.high, log=dist.log)
+    return params
+
+
+def check_space(study: optuna.Study, spec: SweepSpec) -> None:
+    """ValueError if the study's trials drew a parameter from another space than the sweep file's now.
+
+    Optuna fixes each parameter's distribution with the first trial, so a study
+    cannot take, say, an extra seed: every new trial would fail.
+    """
+    expected = distributions(spec)
+    for trial in study.get_trials(deepcopy=False):
+        for key, dist in trial.distributions.items():
+            if key in expected and dist != expected[key]:
+                raise ValueError(
+                    f"study {spec.study!r} drew {key!r} from {dist}, but the sweep file now says {expected[key]}:"
+                    " a study's space is fixed by its first trial. Give the sweep a new study name, or delete the"
+                    f" study (optuna delete-study --study-name {spec.study} --storage URL) to start it afresh."
+                )
+
+
+def objective(trial: optuna.Trial, spec: SweepSpec, extra: Sequence[str], parent_run_id: str) -> float:
+    """Compose the trial's config, train it as a child run of the study's parent run, return the metric."""
+    params = _suggest(trial, spec)
+    cfg = compose(overrides_of(spec, params, extra))
+    callbacks = [PyTorchLightningPruningCallback(trial, monitor=spec.prune_monitor)] if spec.pruning else []
+    tags = {"mlflow.parentRunId": parent_run_id, "study": spec.study, "trial": str(trial.number)}
+    try:
+        metrics = train(cfg, callbacks=callbacks, tags=tags)
+    except optuna.TrialPruned:
+        if (run_id := _trial_run(trial, spec)) is not None:  # stopped on purpose, not failed: MLflow says so
+            client = mlflow.MlflowClient()
+            client.set_tag(run_id, "pruned", "true")
+            client.set_terminated(run_id, "KILLED")
+        raise
+    finally:
+        if (run_id := _trial_run(trial, spec)) is not None:
+            trial.set_user_attr(_RUN_ATTR, run_id)
+    if spec.metric not in metrics:
+        raise KeyError(f"metric {spec.metric!r} is not among the run's metrics: {sorted(metrics)}")
+    return metrics[spec.metric]
+
+
+def _trial_run(trial: optuna.Trial, spec: SweepSpec) -> str | None:
+    """The MLflow run of `trial`, if its training got as far as starting one."""
+    last = mlflow.last_active_run()
+    if last is None or (last.data.tags.get("study"), last.data.tags.get("trial")) != (spec.study, str(trial.number)):
+        return None
+    return last.info.run_id
+
+
+def prepare(spec: SweepSpec, storage: str, extra: Sequence[str], heartbeat_s: int = TRIAL_HEARTBEAT_S) -> optuna.Study:
+    """Create or load the study once (before any worker starts), its MLflow parent run, and its queue.
+
+    A trial's config is composed first, so a bad override or space key stops the sweep before it writes anything.
+    """
+    example = {key: _first(dist) for key, dist in distributions(spec).items()}
+    logger = LoggerSpec.from_config(compose(overrides_of(spec, example, extra)).logger)
+    pruner = optuna.pruners.MedianPruner(n_warmup_steps=2) if spec.pruning else optuna.pruners.NopPruner()
+    study = optuna.create_study(
+        study_name=spec.study,
+        storage=open_storage(storage, heartbeat_s, _on_dead_worker(spec, extra)),
+        sampler=_sampler(spec),
+        pruner=pruner,
+        direction=spec.direction,
+        load_if_exists=True,
+    )
+    check_space(study, spec)
+    if study.metric_names != [spec.metric]:
+        study.set_metric_names([spec.metric])  # optuna-dashboard shows it instead of "Objective 0"
+    if PARENT_RUN_ATTR not in study.user_attrs:
+        client = mlflow.MlflowClient(logger.uri)
+        parent = client.create_run(
+            logger.experiment_id(), run_name=spec.study, tags={"study": spec.study, **run_tags("sweep")}
+        )
+        client.log_text(parent.info.run_id, json.dumps(asdict(spec), indent=2), "sweep.json")
+        study.set_user_attr(PARENT_RUN_ATTR, parent.info.run_id)
+    if spec.sampler == "grid":
+        optuna.storages.fail_stale_trials(study)
+        _queue_pending_points(study, spec)
+    return study
+
+
+def _on_dead_worker(spec: SweepSpec, extra: Sequence[str]) -> Callable[[optuna.Study, FrozenTrial], None]:
+    """The callback for a trial failed for its stale heartbeat: its MLflow run, left RUNNING, ends KILLED, and
+    a grid point is queued again (a TPE study asks for a new trial anyway)."""
+
+    def end_run(study: optuna.Study, trial: FrozenTrial) -> None:
+        log.warning("[%s] trial %d: its worker died, the trial is FAIL", study.study_name, trial.number)
+        logger = LoggerSpec.from_config(compose(list(extra)).logger)
+        client = mlflow.MlflowClient(logger.uri)
+        query = f"tags.study = '{spec.study}' AND tags.trial = '{trial.number}' AND attributes.status = 'RUNNING'"
+        for run in client.search_runs([logger.experiment_id()], query):
+            client.set_terminated(run.info.run_id, "KILLED")
+        if spec.sampler == "grid":
+            study.enqueue_trial(trial.params or trial.system_attrs["fixed_params"])
+
+    return end_run
+
+
+def _queue_pending_points(study: optuna.Study, spec: SweepSpec) -> None:
+    """Queue each grid point that no trial has completed, is running or is waiting for."""
+    keep = (TrialState.COMPLETE, TrialState.PRUNED, TrialState.WAITING, TrialState.RUNNING)
+    taken = {_key(t.params or t.system_attrs.get("fixed_params", {})) for t in study.get_trials(states=keep)}
+    for point in spec.grid():
+        if _key(point) not in taken:
+            study.enqueue_trial(point)
+
+
+def _key(params: Mapping[str, Any]) -> str:
+    return json.dumps(dict(params), sort_keys=True, default=str)
+
+
+def work(
+    spec: SweepSpec,
+    storage: str,
+    extra: Sequence[str],
+    threads: int | None = None,
+    worker: int = 0,
+    heartbeat_s: int = TRIAL_HEARTBEAT_S,
+) -> None:
+    """One worker (number `worker` on this host): claim queued trials (grid) or ask new ones (TPE) until the
+    study is done; a grid worker whose queue runs dry takes over dead workers' points."""
+    rdb = open_storage(storage, heartbeat_s, _on_dead_worker(spec, extra))
+    study = optuna.load_study(study_name=spec.study, storage=rdb)
+    # a sampler seeded alike in every worker, or again on resume, would draw the same trials as another:
+    # each worker's seed comes from (trials so far, its number), a pair no other worker on this host shares
+    started = len(study.get_trials(deepcopy=False))
+    study.sampler = _sampler(spec, seed=int(np.random.SeedSequence([started, worker]).generate_state(1)[0]))
+    parent = str(study.user_attrs[PARENT_RUN_ATTR])
+    extra = [*extra, f"trainer.threads={threads}"] if threads else list(extra)
+    if spec.sampler == "tpe":
+        finished = (TrialState.COMPLETE, TrialState.PRUNED)
+        remaining = spec.n_trials - len(study.get_trials(deepcopy=False, states=finished))
+        if remaining > 0:  # at most that many attempts, so repeated failures cannot loop forever
+            study.optimize(
+                lambda t: objective(t, spec, extra, parent),
+                n_trials=remaining,
+                callbacks=[optuna.study.MaxTrialsCallback(spec.n_trials, states=finished), _report],
+                catch=(Exception,),
+                gc_after_trial=True,
+            )
+        return
+    while (trial := _next_trial(study, rdb)) is not None:
+        with _heartbeat(rdb, trial._trial_id):
+            try:
+                value = objective(trial, spec, extra, parent)
+            except optuna.TrialPruned:
+                frozen = study.tell(trial, state=TrialState.PRUNED)
+            except Exception as error:
+                log.error("trial %d failed: %s: %s", trial.number, type(error).__name__, error)
+                frozen = study.tell(trial, state=TrialState.FAIL)
+            except BaseException:  # Ctrl-C: the point runs again on resume
+                study.tell(trial, state=TrialState.FAIL)
+                raise
+            else:
+                frozen = study.tell(trial, value)
+        _report(study, frozen)
+        gc.collect()  # a finished trial's trainer, model and data hold each other in cycles: free them now
+
+
+def _next_trial(study: optuna.Study, storage: optuna.storages.RDBStorage) -> optuna.Trial | None:
+    """The next queued trial; once the queue is empty, the points of dead workers' trials, queued again."""
+    if (trial := _claim(study, storage)) is not None:
+        return trial
+    optuna.storages.fail_stale_trials(study)  # the storage's callback queues their points
+    return _claim(study, storage)
+
+
+def _claim(study: optuna.Study, storage: optuna.storages.RDBStorage) -> optuna.Trial | None:
+    """Take one queued trial; the storage lets only one worker move it from WAITING to RUNNING."""
+    for waiting in study.get_trials(deepcopy=False, states=(TrialState.WAITING,)):
+        # FrozenTrial keeps the storage's id private; study.ask() would create a trial when it loses a race
+        if storage.set_trial_state_values(waiting._trial_id, TrialState.RUNNING):
+            return optuna.Trial(study, waiting._trial_id)
+    return None
+
+
+@contextmanager
+def _heartbeat(storage: optuna.storages.RDBStorage, trial_id: int) -> Iterator[None]:
+    """Record the trial's heartbeat while it runs, so a host that dies leaves a trial others can reclaim."""
+    stop = threading.Event()
+
+    def beat() -> None:
+        while not stop.wait(storage.get_heartbeat_interval() or 60):
+            storage.record_heartbeat(trial_id)
+
+    storage.record_heartbeat(trial_id)
+    thread = threading.Thread(target=beat, daemon=True)
+    thread.start()
+    try:
+        yield
+    finally:
+        stop.set()
+        thread.join()
+
+
+def _report(study: optuna.Study, trial: optuna.trial.FrozenTrial) -> None:
+    value = "" if trial.value is None else f" {trial.value:.6g}"
+    print(f"[{study.study_name}] trial {trial.number} {trial.state.name}{value} {trial.params}", flush=True)
+
+
+def _sampler(spec: SweepSpec, seed: int = 0) -> optuna.samplers.BaseSampler:
+    # grid trials come from the queue with fixed params; the sampler only matters for TPE
+    if spec.sampler == "tpe":
+        return optuna.samplers.TPESampler(seed=seed)
+    return optuna.samplers.RandomSampler(seed=seed)
+
+
+def open_storage(
+    url: str,
+    heartbeat_s: int = TRIAL_HEARTBEAT_S,
+    on_dead: Callable[[optuna.Study, FrozenTrial], None] | None = None,
+) -> optuna.storages.RDBStorage:
+    """An Optuna RDB storage (sqlite, PostgreSQL, …) with heartbeats every `heartbeat_s` seconds, so dead
+    workers' trials are reclaimed; `on_dead` is called with each trial failed for its stale heartbeat."""
+    storage = optuna.storages.RDBStorage(
+        url,
+        heartbeat_interval=heartbeat_s,
+        grace_period=GRACE_BEATS * heartbeat_s,
+        heartbeat_stale_trial_callback=on_dead,
+    )
+    if storage.engine.name == "sqlite":
+        _serialise_sqlite(storage.engine)
+    return storage
+
+
+def _serialise_sqlite(engine: sqlalchemy.engine.Engine) -> None:
+    """Make every sqlite transaction take the write lock when it begins.
+
+    pysqlite opens a transaction only at the first write and sqlite ignores SELECT … FOR UPDATE, so
+    two workers could both read a trial as WAITING and both claim it. BEGIN IMMEDIATE (SQLAlchemy's
+    pysqlite recipe) makes the read and the write one atomic step; the busy timeout lets the other
+    worker wait its turn instead of failing.
+    """
+
+    @sqlalchemy.event.listens_for(engine, "connect")
+    def _autocommit_driver(dbapi_connection: Any, _record: Any) -> None:
+        dbapi_connection.isolation_level = None  # SQLAlchemy, not the driver, emits BEGIN
+        dbapi_connection.execute("PRAGMA busy_timeout = 60000")
+
+    @sqlalchemy.event.listens_for(engine, "begin")
+    def _begin_immediate(connection: sqlalchemy.engine.Connection) -> None:
+        connection.exec_driver_sql("BEGIN IMMEDIATE")
+
+    engine.dispose()  # pooled connections were opened before the hooks
+
+
+def summary(study: optuna.Study) -> pd.DataFrame:
+    """One row a trial: number, state, value, params, MLflow run id."""
+    rows = [
+        {
+            "trial": t.number,
+            "state": t.state.name,
+            "value": t.value,
+            **t.params,
+            "mlflow_run": t.user_attrs.get(_RUN_ATTR),
+        }
+        for t in study.get_trials(deepcopy=False)
+    ]
+    return pd.DataFrame(rows).set_index("trial") if rows else pd.DataFrame()
+
+
+def run_sweep(
+    spec: SweepSpec,
+    storage: str = DEFAULT_STORAGE,
+    workers: int = 1,
+    extra: Sequence[str] = (),
+    heartbeat_s: int = TRIAL_HEARTBEAT_S,
+) -> optuna.Study:
+    """Prepare the study, run `workers` processes on it, close its parent run (FINISHED once every point or
+    trial is done, FAILED otherwise); return the study."""
+    study = prepare(spec, storage, extra, heartbeat_s)
+    logger = LoggerSpec.from_config(compose(list(extra)).logger)
+    parent = str(study.user_attrs[PARENT_RUN_ATTR])
+    with heartbeat(logger.uri, parent):
+        if workers == 1:
+            work(spec, storage, extra, heartbeat_s=heartbeat_s)
+        else:
+            threads = max(1, usable_cores() // workers)
+            context = multiprocessing.get_context("spawn")
+            processes = [
+                context.Process(target=work, args=(spec, storage, list(extra), threads, k, heartbeat_s))
+                for k in range(workers)
+            ]
+            for process in processes:
+                process.start()
+            for process in processes:
+                process.join()
+    study = optuna.load_study(study_name=spec.study, storage=open_storage(storage))
+    mlflow.MlflowClient(logger.uri).set_terminated(parent, "FINISHED" if done(study, spec) else "FAILED")
+    return study
+
+
+def done(study: optuna.Study, spec: SweepSpec) -> bool:
+    """Whether the sweep is over: every grid point has a finished trial, or a TPE study has `n_trials`.
+
+    A failed trial whose point ran again does not count against it.
+    """
+    finished = study.get_trials(deepcopy=False, states=(TrialState.COMPLETE, TrialState.PRUNED))
+    if spec.sampler == "tpe":
+        return len(finished) >= spec.n_trials
+    return {_key(point) for point in spec.grid()} <= {_key(t.params) for t in finished}

@@ -1,0 +1,61 @@
+"""A run context that always ends FINISHED, FAILED or KILLED, and reopening a run to resume it."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager
+
+import mlflow
+
+from stewart.tracking.heartbeat import PROCESS_TAG, Process, heartbeat, last_heartbeat, stale
+from stewart.tracking.store import LoggerSpec, get_run
+
+
+def reopen(spec: LoggerSpec, run_id: str) -> None:
+    """Make run `run_id` ready to be reopened: a clear error if a live process still has it open; a stale run
+    is ended KILLED first, so that it says so even if reopening fails before the run starts again."""
+    run = get_run(spec, run_id)
+    if run.info.status != "RUNNING":
+        return
+    process = Process.parse(run.data.tags.get(PROCESS_TAG))
+    if process is not None and process.alive():
+        raise ValueError(f"run {run_id} is still running, in process {process.pid} on {process.host}: stop it first")
+    if not stale(run):
+        raise ValueError(
+            f"run {run_id} is RUNNING on {process.host if process else 'another host'} and beat"
+            f" {time.time() - last_heartbeat(run):.0f} s ago; if its process is gone, end it with"
+            f" `stewart-runs --stale --kill --grace 0` first"
+        )
+    mlflow.MlflowClient(spec.uri).set_terminated(run_id, "KILLED")
+
+
+@contextmanager
+def tracked_run(
+    spec: LoggerSpec,
+    run_name: str | None = None,
+    params: Mapping[str, str] | None = None,
+    tags: Mapping[str, str] | None = None,
+    run_id: str | None = None,
+) -> Iterator[mlflow.ActiveRun]:
+    """Start (or, with `run_id`, reopen) a run; it ends FINISHED, FAILED on an exception, KILLED on Ctrl-C.
+
+    Ctrl-C arrives as KeyboardInterrupt (or, from inside Lightning, SystemExit): any non-Exception counts as killed.
+    While open, the run names its process and beats its heartbeat (see :func:`stale`).
+    """
+    experiment = spec.experiment_id()
+    if run_id is not None:
+        reopen(spec, run_id)
+    with mlflow.start_run(run_id=run_id, experiment_id=None if run_id else experiment, run_name=run_name) as run:
+        if params:
+            mlflow.log_params(dict(params))
+        mlflow.set_tags({**(tags or {}), PROCESS_TAG: Process.current().tag()})
+        try:
+            with heartbeat(spec.uri, run.info.run_id):
+                yield run
+        except Exception:
+            mlflow.end_run("FAILED")
+            raise
+        except BaseException:
+            mlflow.end_run("KILLED")
+            raise

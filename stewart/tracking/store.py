@@ -1,0 +1,141 @@
+"""Where runs are stored, the provenance tags every run carries, and reading a run back.
+
+The default store is ``sqlite:///<project>/mlflow.db`` with artifacts under
+``<project>/mlartifacts`` (MLflow 3 refuses the plain file store). The
+``logger`` config group, or ``MLFLOW_TRACKING_URI``, points elsewhere.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import platform as host
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, ClassVar
+
+import mlflow
+import torch
+from mlflow.entities import Run
+from mlflow.exceptions import MlflowException
+from omegaconf import DictConfig, OmegaConf
+
+from stewart.core.paths import PROJECT_ROOT
+from stewart.core.provenance import git_state
+from stewart.core.spec import Spec
+
+log = logging.getLogger(__name__)
+
+
+# Config keys added after the first runs were logged, at the values that reproduce those runs: a stored
+# config or checkpoint without them was trained this way (exact 18-channel inputs, zero initial state, …).
+LEGACY_VALUES: dict[str, dict[str, Any]] = {
+    "data": {"burn_in": 0, "inputs": "lengths_rates_accels"},
+    "sensor": {"name": "ideal"},
+    "trainer": {"max_steps": None, "accelerator": "cpu", "devices": "auto", "precision": None},
+    "model": {"initial_state": "zero"},
+}
+
+
+# Marks the experiment as model training. MLflow 3's UI still opens it in its GenAI view, which hides training
+# runs' metrics, unless the URL asks for the model-training view: ui_link.
+UI_TAGS = {"mlflow.experimentKind": "custom_model_development"}
+UI_URL = "http://127.0.0.1:5000"  # where `mlflow ui` serves by default
+
+
+@dataclass
+class LoggerSpec(Spec):
+    """Where runs go (`logger` config group, conf/logger/mlflow.yaml); None picks the defaults below."""
+
+    group: ClassVar[str] = "logger"
+
+    tracking_uri: str | None
+    artifact_location: str | None
+    experiment_name: str
+
+    @property
+    def uri(self) -> str:
+        """The tracking URI in force: the config key, then the environment, then the project's sqlite file."""
+        return self.tracking_uri or os.environ.get("MLFLOW_TRACKING_URI") or f"sqlite:///{PROJECT_ROOT / 'mlflow.db'}"
+
+    @property
+    def artifacts(self) -> str:
+        """Artifact root URI for experiments this creates."""
+        return Path(self.artifact_location or PROJECT_ROOT / "mlartifacts").resolve().as_uri()
+
+    def experiment_id(self) -> str:
+        """The id of the experiment, created with the artifact root if it does not exist yet."""
+        mlflow.set_tracking_uri(self.uri)
+        found = mlflow.get_experiment_by_name(self.experiment_name)
+        if found is not None:
+            return found.experiment_id
+        try:
+            return mlflow.create_experiment(self.experiment_name, artifact_location=self.artifacts, tags=UI_TAGS)
+        except MlflowException:  # created meanwhile by another worker
+            return mlflow.get_experiment_by_name(self.experiment_name).experiment_id
+
+
+def flatten(cfg: Mapping[str, Any], prefix: str = "") -> dict[str, str]:
+    """Nested config -> {"data.n_trajectories": "100", …}, every leaf as a string (MLflow params)."""
+    flat: dict[str, str] = {}
+    for key, value in cfg.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, Mapping):
+            flat |= flatten(value, f"{name}.")
+        else:
+            flat[name] = str(value)
+    return flat
+
+
+def run_tags(preset: str) -> dict[str, str]:
+    """Provenance tags every run carries."""
+    state = git_state()
+    return {
+        "git_commit": state.commit,
+        "git_dirty": str(state.dirty),
+        "experiment_preset": preset,
+        "host": host.node(),
+        "torch_version": torch.__version__,
+    }
+
+
+def get_run(spec: LoggerSpec, run_id: str) -> Run:
+    """The run `run_id`; a clear error if this store has none."""
+    mlflow.set_tracking_uri(spec.uri)
+    try:
+        return mlflow.get_run(run_id)
+    except MlflowException as error:
+        raise LookupError(f"no MLflow run {run_id!r} in {spec.uri}") from error
+
+
+def source_run(spec: LoggerSpec, reference: str) -> str:
+    """The run id behind `reference`: a run id as it is, or the source run of a registered model version,
+    ``models:/<name>@<alias>`` or ``models:/<name>/<version>``; a clear error if the registry has none."""
+    if not reference.startswith("models:/"):
+        return reference
+    name, by_alias, alias = reference.removeprefix("models:/").partition("@")
+    client = mlflow.MlflowClient(spec.uri)
+    try:
+        if by_alias:
+            version = client.get_model_version_by_alias(name, alias)
+        else:
+            name, _, number = name.partition("/")
+            version = client.get_model_version(name, number)
+    except MlflowException as error:
+        raise LookupError(f"no registered model {reference} in {spec.uri}") from error
+    return str(version.run_id)
+
+
+def stored_config(spec: LoggerSpec, run_id: str) -> DictConfig:
+    """The resolved ``config.yaml`` logged with run `run_id`; keys it predates at their LEGACY_VALUES."""
+    get_run(spec, run_id)
+    cfg = OmegaConf.create(mlflow.artifacts.load_text(f"runs:/{run_id}/config.yaml"))
+    if not isinstance(cfg, DictConfig):
+        raise ValueError(f"run {run_id} has no config mapping in config.yaml")
+    return OmegaConf.merge(OmegaConf.create(LEGACY_VALUES), cfg)
+
+
+def ui_link(experiment_id: str, base: str = UI_URL) -> str:
+    """The MLflow UI's page of an experiment's runs, in its Model training view."""
+    return f"{base}/#/experiments/{experiment_id}/runs?workflowType=machine_learning"

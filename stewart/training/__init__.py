@@ -1,0 +1,1 @@
+"""Training a model into an MLflow run, evaluating it, and its figures."""

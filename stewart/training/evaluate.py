@@ -1,0 +1,204 @@
+"""Scoring a trained model: the paper's Tables 7-9 for any run or checkpoint, on any dataset, or on every
+(family, sensor) set of a suite beside Newton-Raphson, NR + filter and the hybrid."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import mlflow
+import numpy as np
+import pandas as pd
+from mlflow.entities import Metric
+from omegaconf import OmegaConf
+
+from stewart.config.schemas import EvaluateSpec
+from stewart.core import channels
+from stewart.core.channels import INPUT_NAMES, TARGET_NAMES
+from stewart.core.metrics import EvalSpec, accuracy_table, flat_metrics, group_mse
+from stewart.core.npz import read_npz
+from stewart.core.paper import TABLE_7_9
+from stewart.core.sensors import SensorSpec
+from stewart.data.dataset import Dataset
+from stewart.data.suite import SuiteSpec, family_set, measured
+from stewart.model.checkpoints import is_checkpoint
+from stewart.model.module import ForwardKinematicsModel
+from stewart.solvers.hybrid import HybridFK
+from stewart.solvers.learned import LearnedFK
+from stewart.solvers.newton import FilteredNewtonFK, NewtonFK
+
+
+@dataclass(frozen=True, eq=False)
+class Evaluation:
+    """A model's predictions on a set of trajectories and their accuracy."""
+
+    truth: np.ndarray  # (N, T, 18) SI
+    prediction: np.ndarray  # (N, T, 18) SI
+    table: pd.DataFrame  # per channel, table units
+    mse: dict[str, float]  # per group, SI
+    figure_trajectory: int
+    model_kind: str  # the network that predicted: "LSTM" or "MLP"
+
+    @property
+    def metrics(self) -> dict[str, float]:
+        """Flat MLflow metrics: test/rmse/<channel>, test/max_error/<channel>, test/mse/<group>, …"""
+        return flat_metrics(self.table, self.mse)
+
+
+def evaluate_arrays(
+    model: ForwardKinematicsModel, inputs: np.ndarray, targets: np.ndarray, dt: float, spec: EvalSpec
+) -> Evaluation:
+    """Predict physical targets from physical inputs (N, T, 18) and score them."""
+    prediction = model.predict_physical(inputs)
+    table = accuracy_table(targets, prediction, dt, spec)
+    figure = min(max(spec.figure_trajectory, 0), len(targets) - 1)
+    return Evaluation(targets, prediction, table, group_mse(targets, prediction), figure, model.spec.name.upper())
+
+
+def evaluate_split(
+    model: ForwardKinematicsModel, dataset: Dataset, split: str, spec: EvalSpec, sensor: SensorSpec
+) -> Evaluation:
+    """:func:`evaluate_arrays` on one split of a dataset, its inputs read through `sensor` with fixed noise."""
+    inputs, targets = dataset.read(dataset.splits[split], sensor)
+    return evaluate_arrays(model, inputs, targets, dataset.spec.dt, spec)
+
+
+# A suite scores the run's network ("model"), Newton-Raphson tracking (with the sensor's rates, and with a
+# causal filter on its poses) and the hybrid of both.
+# Polynomial orders and windows (samples) the NR + filter baseline is tuned over, per (family, sensor).
+FILTER_ORDERS = (2, 3)
+
+
+FILTER_WINDOWS = (5, 7, 9, 11, 15, 21, 25, 31, 41, 51, 61, 81, 101, 121)
+
+
+SUITE_COLUMNS = ("estimator", "family", "sensor", "channel", "rmse", "rmse_after_warmup", "max_error")
+
+
+def predictions(
+    model: ForwardKinematicsModel, inputs: np.ndarray, truth: np.ndarray, filtered: FilteredNewtonFK, exact: bool
+) -> dict[str, np.ndarray]:
+    """Each estimator's (N, T, 18) prediction from leg inputs (N, T, 18) as a sensor measured them: the network;
+    NR tracking the measured lengths from the true first pose with exact pose rates from the measured leg rates
+    (those of the sensor's own estimator); NR with `filtered`'s causal filter on its poses instead; the hybrid,
+    given what the network reads, with exact pose rates where the sensor is `exact`, else the network's rates
+    (NR's pose rates from estimated leg rates are the newton_raphson estimator already)."""
+    learned = LearnedFK(model)
+    legs = channels.split(inputs)
+    start = truth[:, 0, channels.POSE]
+    return {
+        "model": model.predict_physical(inputs),
+        "newton_raphson": channels.join(*NewtonFK(model.platform, initial_pose=start).track(*legs)),
+        "newton_raphson_filter": channels.join(*filtered.track(legs[0], start)),
+        "hybrid": channels.join(
+            *HybridFK(learned, learned_rates=not exact).predict(*(legs if learned.takes_rates else legs[:1]))
+        ),
+    }
+
+
+def tuned_filter(
+    model: ForwardKinematicsModel, suite: SuiteSpec, family: str, sensor: str, protocol: EvalSpec
+) -> FilteredNewtonFK:
+    """NR + causal Savitzky-Golay with the order and window (FILTER_ORDERS × FILTER_WINDOWS) that are best on
+    the family's validation trajectories as `sensor` reads them, after the rates' warm-up of `protocol`."""
+    inputs, truth = family_set(model.platform, suite, family, validation=True)
+    lengths = channels.split(measured(suite, family, sensor, inputs, validation=True))[0]
+    skip = protocol.first_step(channels.RATE.start, suite.dt)
+    return FilteredNewtonFK.tuned(model.platform, suite.dt, lengths, truth, FILTER_WINDOWS, FILTER_ORDERS, skip)
+
+
+def score_suite(model: ForwardKinematicsModel, suite: SuiteSpec, protocol: EvalSpec) -> pd.DataFrame:
+    """One row a (estimator, family, sensor, channel) of Tables 7-9's channels: RMSE (all steps), RMSE and
+    Max Error after the warm-up, in table units (m, deg, …)."""
+    rows = []
+    for family in suite.families:
+        inputs, truth = family_set(model.platform, suite, family)
+        for sensor in suite.sensors:
+            filtered = tuned_filter(model, suite, family, sensor, protocol)
+            measurement = measured(suite, family, sensor, inputs)
+            exact = suite.sensors[sensor].exact
+            for estimator, prediction in predictions(model, measurement, truth, filtered, exact).items():
+                table = accuracy_table(truth, prediction, suite.dt, protocol)
+                for channel, row in table.iterrows():
+                    rows.append((estimator, family, sensor, channel, row.rmse, row.rmse_after_warmup, row.max_error))
+    return pd.DataFrame(rows, columns=list(SUITE_COLUMNS))
+
+
+def metric_name(estimator: str, family: str, sensor: str, metric: str, channel: str) -> str:
+    """MLflow name of one score: suite/<family>/<sensor>/<metric>/<channel> for the model, and
+    suite_<estimator>/… for the baselines."""
+    prefix = "suite" if estimator == "model" else f"suite_{estimator}"
+    return f"{prefix}/{family}/{sensor}/{metric}/{channel}"
+
+
+def suite_metrics(frame: pd.DataFrame) -> dict[str, float]:
+    """The scores of :func:`score_suite` as flat MLflow metrics (finite ones only)."""
+    found = {}
+    for row in frame.itertuples(index=False):
+        for metric in ("rmse", "rmse_after_warmup", "max_error"):
+            value = float(getattr(row, metric))
+            if np.isfinite(value):
+                found[metric_name(row.estimator, row.family, row.sensor, metric, row.channel)] = value
+    return found
+
+
+def comparison_table(table: pd.DataFrame) -> pd.DataFrame:
+    """Tables 7-9: our RMSE, Max Error (after the warm-up), phase delay and grade beside the paper's."""
+    rows = {}
+    for name, (paper_rmse, paper_max) in TABLE_7_9.items():
+        ours = table.loc[name]
+        rows[name] = {
+            "unit": ours["unit"],
+            "rmse": ours["rmse"],
+            "paper_rmse": paper_rmse,
+            "paper/ours": paper_rmse / ours["rmse"],
+            "max_error": ours["max_error"],
+            "paper_max_error": paper_max,
+            "phase_delay_s": ours["phase_delay_s"],
+            "grade": ours["grade"],
+        }
+    return pd.DataFrame.from_dict(rows, orient="index")
+
+
+def load_export(path: str | Path) -> tuple[np.ndarray, np.ndarray, float]:
+    """Inputs, targets (N, T, 18) and Δt from an export file of ``stewart-data``; checks its channels."""
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"no dataset file {path}")
+    archive, _ = read_npz(path)
+    missing = {"inputs", "targets", "t", "input_names", "target_names"} - set(archive)
+    if missing:
+        raise ValueError(f"{path} lacks {sorted(missing)}: not an export of stewart-data")
+    if tuple(archive["input_names"]) != INPUT_NAMES or tuple(archive["target_names"]) != TARGET_NAMES:
+        raise ValueError(
+            f"{path} has channels {tuple(archive['input_names'])} -> {tuple(archive['target_names'])}, "
+            f"expected {INPUT_NAMES} -> {TARGET_NAMES}"
+        )
+    inputs, targets, t = archive["inputs"], archive["targets"], archive["t"]
+    if inputs.ndim != 3 or inputs.shape != targets.shape or inputs.shape[1] != len(t) or len(t) < 2:
+        raise ValueError(f"{path}: inputs {inputs.shape}, targets {targets.shape} and t {t.shape} do not fit")
+    return inputs, targets, float(t[1] - t[0])
+
+
+def log_suite(spec: EvaluateSpec, frame: pd.DataFrame) -> None:
+    """Log a suite's scores to the evaluated MLflow run: its metrics, suite/<name>/suite.csv and the suite
+    itself, suite/<name>/suite.yaml, so what was scored can be drawn again."""
+    if spec.suite is None or is_checkpoint(spec.run):
+        return
+    client = mlflow.MlflowClient(spec.logger.uri)
+    stamp = int(time.time() * 1000)
+    scores = [Metric(key, value, stamp, 0) for key, value in suite_metrics(frame).items()]
+    for start in range(0, len(scores), 1000):  # MLflow takes at most 1000 metrics a batch
+        client.log_batch(spec.run, metrics=scores[start : start + 1000])
+    client.log_text(spec.run, frame.to_csv(index=False), f"suite/{spec.suite.name}/suite.csv")
+    client.log_text(
+        spec.run, OmegaConf.to_yaml(OmegaConf.structured(spec.suite)), f"suite/{spec.suite.name}/suite.yaml"
+    )
+
+
+def suite_summary(frame: pd.DataFrame) -> pd.DataFrame:
+    """The model's RMSE on each family (rows) for each row of Tables 7-9 (columns), in table units."""
+    rows = frame[(frame["estimator"] == "model") & frame["channel"].isin(list(TABLE_7_9))]
+    table = rows.pivot_table(index=["family", "sensor"], columns="channel", values="rmse", sort=False)
+    return table[list(TABLE_7_9)]

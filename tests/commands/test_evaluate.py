@@ -1,0 +1,75 @@
+"""`stewart-evaluate`: Tables 7-9 of a run or an export, and what is missing named."""
+
+import subprocess
+import sys
+
+import pytest
+
+from stewart.config.compose import compose
+from stewart.model.checkpoints import load_model
+from stewart.tracking.store import LoggerSpec
+from stewart.training.evaluate import load_export
+from stewart.training.train import train
+from tests.conftest import logged_runs, smoke
+
+
+def test_evaluate_cli_prints_tables_7_to_9_for_a_run_and_an_export(store, tmp_path):
+    cfg = smoke(store, f"data.export_dir={tmp_path / 'export'}")
+    train(cfg)
+    run_id = logged_runs(cfg).iloc[-1].run_id
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "stewart.commands.data",
+            "experiment=smoke",
+            *store,
+            f"data.export_dir={tmp_path / 'export'}",
+        ],
+        check=True,
+        capture_output=True,
+    )
+    logger = [a for a in store if a.startswith("logger.")]
+    out = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "stewart.commands.evaluate",
+            f"run={run_id}",
+            f"dataset={tmp_path / 'export' / 'test.npz'}",
+            f"out={tmp_path / 'tables'}",
+            *logger,
+        ],
+        check=True,
+        capture_output=True,
+        text=True,
+    ).stdout
+    assert "paper_rmse" in out
+    assert "yaw" in out
+    assert (tmp_path / "tables" / "tables_7_9.csv").is_file()
+    inputs, _, dt = load_export(tmp_path / "export" / "test.npz")
+    assert inputs.shape[2] == 18
+    assert dt == pytest.approx(0.02)
+
+
+def test_evaluate_names_what_is_missing(store, tmp_path):
+    logger = LoggerSpec.from_config(compose(store).logger)
+    with pytest.raises(LookupError, match="no MLflow run 'abc123'"):
+        load_model("abc123", logger)
+    with pytest.raises(FileNotFoundError, match="no checkpoint file"):
+        load_model(str(tmp_path / "missing.ckpt"), logger)
+    with pytest.raises(FileNotFoundError, match="no dataset file"):
+        load_export(tmp_path / "missing.npz")
+    bad = tmp_path / "bad.npz"
+    import numpy as np
+
+    np.savez(
+        bad,
+        inputs=np.zeros((1, 3, 18)),
+        targets=np.zeros((1, 3, 18)),
+        t=np.arange(3) * 0.02,
+        input_names=np.array(["a"] * 18),
+        target_names=np.array(["b"] * 18),
+    )
+    with pytest.raises(ValueError, match="expected"):
+        load_export(bad)

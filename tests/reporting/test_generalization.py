@@ -1,0 +1,87 @@
+"""generalization.md: every model beside NR on every family and sensor, and goals G1 and G2 as the metrics say."""
+
+import mlflow
+import pandas as pd
+import pytest
+
+from stewart.commands.report import main as report_main
+from stewart.config.compose import compose
+from stewart.core.paper import TABLE_7_9
+from stewart.tracking.store import LoggerSpec
+
+
+def test_the_generalization_report_sets_every_model_beside_nr_on_every_family(tmp_path, monkeypatch):
+    from stewart.config.schemas import EvaluateSpec
+    from stewart.model.checkpoints import load_model
+    from stewart.training.evaluate import log_suite, score_suite
+    from stewart.training.train import train
+
+    monkeypatch.delenv("MLFLOW_TRACKING_URI", raising=False)
+    store = [
+        f"logger.tracking_uri=sqlite:///{tmp_path / 'mlflow.db'}",
+        f"logger.artifact_location={tmp_path / 'a'}",
+    ]
+    tiny = [
+        f"suite.families.{f}.trajectories=2" for f in ("sine", "multisine", "chirp", "point_to_point", "smooth_random")
+    ]
+    tiny += ["~suite.sensors.encoder_1um", "~suite.sensors.encoder_100um"]  # the report reads the ideal sensor
+    logger = LoggerSpec.from_config(compose(store).logger)
+    encoder = ["sensor=encoder", "sensor.window=9", "data.inputs=lengths"]
+    presets = {"encoder_lstm_lengths": encoder, "paper": [], "best": [], "mixture": []}
+    for preset, extra in presets.items():  # smoke models standing in for the presets
+        cache = f"data.cache_dir={tmp_path / 'cache'}"
+        train(compose(["experiment=smoke", f"preset={preset}", *extra, *store, cache]))
+        run_id = mlflow.search_runs(experiment_names=["stewart"], order_by=["start_time DESC"]).run_id.iloc[0]
+        spec = EvaluateSpec.from_config(
+            compose([f"run={run_id}", "suite=generalization", "suite.n_steps=150", *tiny, *store], "evaluate")
+        )
+        log_suite(spec, score_suite(load_model(run_id, logger), spec.suite, spec.eval))
+    report_main(["--generalization", "--out", str(tmp_path / "out"), *store])
+    text = (tmp_path / "out" / "generalization.md").read_text()
+    for needle in (
+        "- git commit: ",
+        "- suite: generalization: sine (2 × 150 steps, seed 1001)",
+        "## Goal G1",
+    ):
+        assert needle in text
+    # G1 from the mixture run's own metrics: its worst suite RMSE / test RMSE, and the paper / ours on sine
+    mixture_run = mlflow.search_runs(
+        experiment_names=["stewart"], filter_string="tags.experiment_preset = 'mixture'"
+    ).iloc[0]
+    families = ("sine", "multisine", "chirp", "point_to_point", "smooth_random")
+    worst = max(
+        float(mixture_run[f"metrics.suite/{f}/ideal/rmse/{c}"]) / float(mixture_run[f"metrics.test/rmse/{c}"])
+        for f in families
+        for c in TABLE_7_9
+    )
+    sine = min(paper / float(mixture_run[f"metrics.suite/sine/ideal/rmse/{c}"]) for c, (paper, _) in TABLE_7_9.items())
+    assert f"worst ratio {worst:.2f}" in text
+    assert f"worst {sine:.1f}x" in text
+    assert f"G1 is {'met' if worst <= 2 and sine >= 3 else 'NOT met'}." in text
+    for heading in ("position RMSE (m)", "attitude RMSE (deg)", "velocity RMSE (m/s)", "acceleration RMSE (m/s²)"):
+        assert f"## {heading}" in text
+    models = "| encoder LSTM on lengths | paper LSTM | best MLP | mixture MLP | Newton-Raphson | NR + filter |"
+    assert f"| family {models} hybrid (mixture MLP + NR) |" in text
+    assert "## Sensors: the sine family read through each sensor model" in text
+    assert f"| sensor {models} hybrid (encoder LSTM on lengths + NR) |" in text
+    assert "| encoder_10um |" in text
+    assert "exact legs are off their design" in text  # the encoder model's headline scores are marked
+    assert "## Goals G2 and G3" in text
+    assert text.count("| 10 | ") == 2  # G2: velocity and acceleration at the one encoder left
+    g2_rows = [line for line in text.splitlines() if line.startswith("| 10 | ")]
+    verdicts = [row.strip("| ").split(" | ")[-1] for row in g2_rows]
+    assert set(verdicts) <= {"met", "NOT met"}
+    assert f"G2 is {'met' if verdicts == ['met', 'met'] else 'NOT met'}." in text
+    for row in g2_rows:  # filter / learned is the ratio of the row's two RMSE cells
+        cells = row.strip("| ").split(" | ")
+        assert float(cells[5]) == pytest.approx(float(cells[4]) / float(cells[3]), rel=2e-2)
+    assert "G3, the encoder LSTM on lengths the best acceleration estimator at encoder_10um" in text
+    assert (tmp_path / "out" / "generalization_resolution.png").is_file()
+    ratios = pd.read_csv(tmp_path / "out" / "generalization_ratios.csv")
+    mixture = mlflow.search_runs(experiment_names=["stewart"], filter_string="tags.experiment_preset = 'mixture'")
+    chirp_x = ratios[(ratios.preset == "mixture") & (ratios.family == "chirp")].iloc[0]
+    run = mixture.iloc[0]
+    assert chirp_x["position"] == pytest.approx(
+        run["metrics.suite/chirp/ideal/rmse/position"] / run["metrics.test/rmse/position"]
+    )
+    assert (tmp_path / "out" / "generalization_traces.png").stat().st_size > 10_000

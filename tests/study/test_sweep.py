@@ -1,0 +1,276 @@
+"""Sweeps: sweep files, exactly-once grid points with several workers, resume, failures, MLflow nesting, TPE."""
+
+import json
+import multiprocessing
+import os
+from dataclasses import replace
+
+import mlflow
+import optuna
+import pytest
+import yaml
+from hydra.errors import HydraException
+from lightning.pytorch.callbacks import Callback
+from optuna.distributions import CategoricalDistribution
+from optuna.trial import TrialState
+
+from stewart.commands import sweep as sweep_command
+from stewart.config.compose import compose
+from stewart.config.schemas import RunSpec
+from stewart.core.paths import PROJECT_ROOT
+from stewart.study import sweep as sweep_module
+from stewart.study.sweep import SweepSpec, open_storage, run_sweep
+from stewart.tracking.runs import tracked_run
+from stewart.tracking.store import LoggerSpec
+
+SWEEPS = PROJECT_ROOT / "sweeps"
+
+
+@pytest.fixture
+def store(tmp_path):
+    return [
+        "experiment=smoke",
+        f"logger.tracking_uri=sqlite:///{tmp_path / 'mlflow.db'}",
+        f"logger.artifact_location={tmp_path / 'artifacts'}",
+        f"data.cache_dir={tmp_path / 'cache'}",
+    ]
+
+
+def tiny_grid(tmp_path, **changes):
+    raw = {
+        "study": "tiny",
+        "sampler": "grid",
+        "metric": "val/best_loss",
+        "space": {"model.hidden_size": [4, 6]},
+        "seeds": [0],
+    } | changes
+    path = tmp_path / "tiny.yaml"
+    path.write_text(yaml.safe_dump(raw))
+    return SweepSpec.load(path)
+
+
+def trials(storage, name="tiny"):
+    return optuna.load_study(study_name=name, storage=open_storage(storage)).get_trials()
+
+
+def claim_all(url, name, claimed):
+    storage = open_storage(url)
+    study = optuna.load_study(study_name=name, storage=storage)
+    numbers = []
+    while (trial := sweep_module._claim(study, storage)) is not None:
+        numbers.append(trial.number)
+    claimed.put(numbers)
+
+
+def test_racing_workers_never_claim_one_queued_trial_twice(tmp_path):
+    # Before sqlite transactions began IMMEDIATE, two workers took ~5 % of 200 queued trials twice.
+    url = f"sqlite:///{tmp_path / 'optuna.db'}"
+    study = optuna.create_study(study_name="race", storage=open_storage(url))
+    for x in range(200):
+        study.enqueue_trial({"x": x})
+    context = multiprocessing.get_context("spawn")
+    claimed = context.Queue()
+    workers = [context.Process(target=claim_all, args=(url, "race", claimed)) for _ in range(2)]
+    for worker in workers:
+        worker.start()
+    numbers = [n for _ in workers for n in claimed.get(timeout=120)]
+    for worker in workers:
+        worker.join()
+    assert sorted(numbers) == list(range(200))
+
+
+def test_committed_sweep_files_load_with_the_papers_grids():
+    arch = SweepSpec.load(SWEEPS / "ablation_arch.yaml")
+    assert len(arch.grid()) == 4 * 2 * 3
+    loss = SweepSpec.load(SWEEPS / "ablation_loss.yaml")
+    assert {p["loss"] for p in loss.grid()} == {"A", "B", "C", "D"}
+    assert len(loss.grid()) == 12
+    search = SweepSpec.load(SWEEPS / "search.yaml")
+    assert search.sampler == "tpe"
+    assert search.pruning
+
+
+def test_the_encoder_resolution_sweep_trains_each_encoder_preset_at_each_resolution():
+    points = SweepSpec.load(SWEEPS / "encoder_resolution.yaml").grid()
+    assert len(points) == 3 * 3
+    for point in points:
+        spec = RunSpec.from_config(compose([f"{key}={value}" for key, value in point.items()]))
+        assert spec.preset == point["experiment"]
+        assert spec.sensor.resolution_um == point["sensor.resolution_um"]
+
+
+@pytest.mark.parametrize(
+    ("changes", "message"),
+    [
+        ({"sampler": "random"}, "sampler"),
+        ({"space": {}}, "space is empty"),
+        ({"space": {"model.hidden_size": 4}}, "non-empty list"),
+        ({"colour": "red"}, "unknown sweep key"),
+        ({"sampler": "tpe"}, "n_trials"),
+    ],
+)
+def test_bad_sweep_files_are_rejected(tmp_path, changes, message):
+    with pytest.raises(ValueError, match=message):
+        tiny_grid(tmp_path, **changes)
+
+
+def test_two_workers_run_every_grid_point_exactly_once_as_mlflow_children(tmp_path, store):
+    storage = f"sqlite:///{tmp_path / 'optuna.db'}"
+    spec = tiny_grid(tmp_path, space={"model.hidden_size": [4, 5, 6]})
+    study = run_sweep(spec, storage, workers=2, extra=store)
+    done = [t for t in trials(storage) if t.state == TrialState.COMPLETE]
+    assert sorted(t.params["model.hidden_size"] for t in done) == [4, 5, 6]
+    assert len(trials(storage)) == 3
+    mlflow.set_tracking_uri(f"sqlite:///{tmp_path / 'mlflow.db'}")
+    parent = study.user_attrs["mlflow_parent_run_id"]
+    children = mlflow.search_runs(experiment_names=["stewart"], filter_string=f"tags.mlflow.parentRunId = '{parent}'")
+    assert sorted(children["tags.trial"].astype(int)) == [t.number for t in done]
+    assert set(children["tags.study"]) == {"tiny"}
+    assert {t.user_attrs["mlflow_run_id"] for t in done} == set(children.run_id)
+    assert mlflow.get_run(parent).info.status == "FINISHED"
+
+
+def test_rerunning_resumes_and_failed_points_run_again(tmp_path, store):
+    storage = f"sqlite:///{tmp_path / 'optuna.db'}"
+    spec = tiny_grid(tmp_path, space={"model.hidden_size": [4, 0]})  # 0 is invalid: that trial fails
+    run_sweep(spec, storage, extra=store)
+    first = trials(storage)
+    assert sorted(t.state.name for t in first) == ["COMPLETE", "FAIL"]
+    run_sweep(spec, storage, extra=store)
+    second = trials(storage)
+    assert len(second) == 3  # only the failed point ran again
+    assert [t.params["model.hidden_size"] for t in second if t.state == TrialState.COMPLETE] == [4]
+    mlflow.set_tracking_uri(f"sqlite:///{tmp_path / 'mlflow.db'}")
+    runs = mlflow.search_runs(
+        experiment_names=["stewart"], filter_string="tags.study = 'tiny' and tags.experiment_preset = 'smoke'"
+    )
+    assert len(runs) == 1  # the invalid config never started a child run
+
+
+def test_a_study_whose_space_changed_is_refused_before_any_trial(tmp_path, store, capsys):
+    storage = f"sqlite:///{tmp_path / 'optuna.db'}"
+    study = optuna.create_study(study_name="tiny", storage=open_storage(storage))
+    drawn = {"model.hidden_size": CategoricalDistribution([4, 6]), "seed": CategoricalDistribution([0])}
+    study.add_trial(optuna.trial.create_trial(params={"model.hidden_size": 4, "seed": 0}, distributions=drawn, value=1))
+    spec = tiny_grid(tmp_path, seeds=[0, 1])  # one seed more than the study was made with
+    with pytest.raises(ValueError, match=r"'seed' from .* a study's space is fixed by its first trial"):
+        run_sweep(spec, storage, extra=store)
+    assert len(trials(storage)) == 1
+    with pytest.raises(SystemExit) as exit_info:
+        sweep_command.main([str(tmp_path / "tiny.yaml"), *store, "--storage", storage])  # options after overrides
+    assert exit_info.value.code == 2
+    assert "Give the sweep a new study name" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("bad", [{"overrides": ["model.hiden_size=3"]}, {"space": {"model.hiden_size": [3, 4]}}])
+def test_a_bad_override_or_space_key_stops_the_sweep_before_it_writes_anything(tmp_path, store, bad):
+    storage = tmp_path / "optuna.db"
+    with pytest.raises(HydraException, match=r"model\.hiden_size"):
+        run_sweep(tiny_grid(tmp_path, **bad), f"sqlite:///{storage}", extra=store)
+    assert not storage.exists()
+    assert not (tmp_path / "mlflow.db").exists()
+
+
+def test_a_trial_that_raises_in_training_is_failed_in_optuna_and_mlflow(tmp_path, store):
+    storage = f"sqlite:///{tmp_path / 'optuna.db'}"
+    spec = tiny_grid(tmp_path, space={"trainer.max_epochs": [2]}, metric="no/such/metric")
+    run_sweep(spec, storage, extra=store)
+    (trial,) = trials(storage)
+    assert trial.state == TrialState.FAIL
+    mlflow.set_tracking_uri(f"sqlite:///{tmp_path / 'mlflow.db'}")
+    assert mlflow.get_run(trial.user_attrs["mlflow_run_id"]).info.status == "FINISHED"  # training itself worked
+
+
+def test_a_trial_whose_training_raises_is_failed_in_optuna_and_mlflow(tmp_path, store, monkeypatch):
+    class Explode(Callback):
+        def on_train_epoch_start(self, trainer, pl_module):
+            raise RuntimeError("boom")
+
+    real_train = sweep_module.train
+    monkeypatch.setattr(
+        sweep_module, "train", lambda cfg, callbacks, tags: real_train(cfg, [*callbacks, Explode()], tags)
+    )
+    storage = f"sqlite:///{tmp_path / 'optuna.db'}"
+    run_sweep(tiny_grid(tmp_path, space={"model.hidden_size": [4, 5]}), storage, extra=store)
+    found = trials(storage)
+    assert [t.state for t in found] == [TrialState.FAIL, TrialState.FAIL]  # the sweep went on after the first
+    mlflow.set_tracking_uri(f"sqlite:///{tmp_path / 'mlflow.db'}")
+    assert {mlflow.get_run(t.user_attrs["mlflow_run_id"]).info.status for t in found} == {"FAILED"}
+
+
+def test_tpe_with_pruning_runs_the_configured_number_of_trials(tmp_path, store):
+    storage = f"sqlite:///{tmp_path / 'optuna.db'}"
+    path = tmp_path / "tpe.yaml"
+    path.write_text(
+        yaml.safe_dump(
+            {
+                "study": "tpe",
+                "sampler": "tpe",
+                "metric": "val/mse/pose",
+                "n_trials": 2,
+                "pruning": True,
+                "space": {
+                    "model.hidden_size": {"low": 4, "high": 8, "int": True},
+                    "optim.lr": {"low": 1e-3, "high": 1e-2, "log": True},
+                },
+            }
+        )
+    )
+    run_sweep(SweepSpec.load(path), storage, extra=store)
+    finished = [t for t in trials(storage, "tpe") if t.state in (TrialState.COMPLETE, TrialState.PRUNED)]
+    assert len(finished) == 2
+
+
+def test_a_trial_worse_than_the_median_is_pruned_and_its_run_says_so(tmp_path, store):
+    storage = f"sqlite:///{tmp_path / 'optuna.db'}"
+    space = {"optim.lr": {"low": 1e-3, "high": 1e-2, "log": True}}
+    spec = SweepSpec(study="prune", sampler="tpe", metric="val/mse/pose", n_trials=6, pruning=True, space=space)
+    study = sweep_module.prepare(spec, storage, store)
+    for _ in range(5):  # the median pruner's start-up trials, far better than a smoke run can be
+        good = optuna.trial.create_trial(
+            params={"optim.lr": 0.005, "seed": 0},
+            distributions=sweep_module.distributions(spec),
+            value=1e-12,
+            intermediate_values=dict.fromkeys(range(10), 1e-12),
+        )
+        study.add_trial(good)
+    sweep_module.work(spec, storage, store)
+    trained = trials(storage, "prune")[-1]
+    assert trained.state == TrialState.PRUNED
+    mlflow.set_tracking_uri(f"sqlite:///{tmp_path / 'mlflow.db'}")
+    run = mlflow.get_run(trained.user_attrs["mlflow_run_id"])
+    assert run.info.status == "KILLED"
+    assert run.data.tags["pruned"] == "true"
+    assert max(m.step for m in mlflow.MlflowClient().get_metric_history(run.info.run_id, "epoch")) < 3
+
+
+def test_tpe_workers_and_resumed_studies_draw_new_trials_not_anothers_again(tmp_path, store, monkeypatch):
+    def instant_train(cfg, callbacks, tags):  # an MLflow run, no training: only the draws matter here
+        with tracked_run(LoggerSpec.from_config(cfg.logger), tags=tags):
+            return {"val/mse/pose": cfg.optim.lr}
+
+    monkeypatch.setattr(sweep_module, "train", instant_train)
+    storage = f"sqlite:///{tmp_path / 'optuna.db'}"
+    space = {"optim.lr": {"low": 1e-3, "high": 1e-2, "log": True}, "model.hidden_size": [4, 5, 6, 7, 8, 9]}
+    spec = SweepSpec(study="tpe", sampler="tpe", metric="val/mse/pose", n_trials=2, space=space)
+    sweep_module.prepare(spec, storage, store)
+    # worker 1 starts on the empty study, worker 0 after worker 1's first trial: the order a race can give
+    sweep_module.work(replace(spec, n_trials=1), storage, store, worker=1)
+    sweep_module.work(spec, storage, store, worker=0)
+    run_sweep(replace(spec, n_trials=4), storage, extra=store)  # resumed, with a larger budget
+    drawn = [json.dumps(t.params, sort_keys=True) for t in trials(storage, "tpe")]
+    assert optuna.load_study(study_name="tpe", storage=storage).metric_names == ["val/mse/pose"]
+    assert [t.state for t in trials(storage, "tpe")] == [TrialState.COMPLETE] * 4
+    assert len(set(drawn)) == 4
+
+
+def test_two_workers_share_one_study_on_postgresql_and_run_each_point_once(tmp_path, store, postgres_url):
+    url = postgres_url
+    spec = tiny_grid(tmp_path, study=f"pg_{os.getpid()}_{tmp_path.name}", space={"model.hidden_size": [4, 5, 6, 7]})
+    try:
+        run_sweep(spec, url, workers=2, extra=store)
+        found = trials(url, spec.study)
+        assert sorted(t.params["model.hidden_size"] for t in found) == [4, 5, 6, 7]
+        assert all(t.state == TrialState.COMPLETE for t in found)
+    finally:
+        optuna.delete_study(study_name=spec.study, storage=url)

@@ -1,0 +1,136 @@
+"""Every command answers a user's mistake in one line on stderr, with exit status 2 and no traceback."""
+
+import os
+import subprocess
+import sys
+
+import pytest
+import torch
+
+from stewart.config.compose import compose
+from stewart.config.schemas import RunSpec
+from stewart.training.train import build
+
+TIMEOUT_S = 120
+
+
+pytestmark = pytest.mark.slow  # a fresh interpreter a command: `make test FAST=1` leaves them out
+
+
+def run(*argv: str, env: dict[str, str] | None = None) -> subprocess.CompletedProcess:
+    """A command as its user starts it, in a fresh interpreter."""
+    environment = {key: value for key, value in os.environ.items() if key != "HYDRA_FULL_ERROR"} | (env or {})
+    return subprocess.run(
+        [sys.executable, *argv], capture_output=True, text=True, timeout=TIMEOUT_S, env=environment, check=False
+    )
+
+
+def assert_one_line(result: subprocess.CompletedProcess, command: str, message: str) -> None:
+    assert result.returncode == 2, result.stderr
+    lines = [line for line in result.stderr.splitlines() if line.strip()]
+    assert "Traceback" not in result.stderr
+    assert lines[-1].startswith(f"{command}: "), lines
+    assert message in lines[-1]
+    assert sum(line.startswith(f"{command}: ") for line in lines) == 1
+
+
+@pytest.fixture(scope="module")
+def checkpoint(tmp_path_factory):
+    """A whole checkpoint of an untrained smoke model, as training writes one."""
+    _, model = build(RunSpec.from_config(compose(["experiment=smoke", "data.cache_dir=null"])))
+    path = tmp_path_factory.mktemp("ckpt") / "model.ckpt"
+    whole = {"state_dict": model.state_dict(), "hyper_parameters": dict(model.hparams)}
+    torch.save(whole | {"pytorch-lightning_version": "2.6"}, path)
+    return path
+
+
+def test_a_missing_run_is_named_by_evaluate_and_the_benchmark(tmp_path):
+    store = f"logger.tracking_uri=sqlite:///{tmp_path / 'mlflow.db'}"
+    assert_one_line(
+        run("-m", "stewart.commands.evaluate", "run=nope", store), "stewart-evaluate", "no MLflow run 'nope'"
+    )
+    benchmark = run("-m", "stewart.commands.benchmark", "realtime", "--lstm", "nope", "--mlp", "nope", store)
+    assert_one_line(benchmark, "stewart-benchmark", "no MLflow run 'nope'")
+
+
+def test_a_missing_or_truncated_checkpoint_is_named(tmp_path, checkpoint):
+    missing = run("-m", "stewart.commands.evaluate", f"run={tmp_path / 'gone.ckpt'}")
+    assert_one_line(missing, "stewart-evaluate", "no checkpoint file")
+    truncated = tmp_path / "truncated.ckpt"
+    truncated.write_bytes(checkpoint.read_bytes()[:2000])
+    result = run("-m", "stewart.commands.evaluate", f"run={truncated}")
+    assert_one_line(result, "stewart-evaluate", f"{truncated} is not a readable checkpoint")
+
+
+@pytest.mark.parametrize("content", [b"not a zip file at all", b"PK\x03\x04 truncated"], ids=["garbage", "truncated"])
+def test_a_corrupt_dataset_file_is_named(tmp_path, checkpoint, content):
+    export = tmp_path / "test.npz"
+    export.write_bytes(content)
+    result = run("-m", "stewart.commands.evaluate", f"run={checkpoint}", f"dataset={export}")
+    assert_one_line(result, "stewart-evaluate", str(export))
+
+
+def test_a_bad_config_value_is_named_by_train_and_data(tmp_path):
+    train = run("-m", "stewart.commands.train", "experiment=smoke", "model.hidden_size=0", f"data.cache_dir={tmp_path}")
+    assert_one_line(train, "stewart-train", "model.hidden_size")
+    data = run("-m", "stewart.commands.data", "data=smoke", "data.n_trajectories=0", f"data.cache_dir={tmp_path}")
+    assert_one_line(data, "stewart-data", "data.n_trajectories")
+
+
+def test_a_bad_override_is_named_by_the_benchmark(tmp_path):
+    result = run("-m", "stewart.commands.benchmark", "kinematics", "platform=nowhere")
+    assert_one_line(result, "stewart-benchmark", "nowhere")
+
+
+@pytest.mark.parametrize(
+    ("argv", "command", "message"),
+    [
+        (("stewart.commands.train", "model.hiden_size=3"), "stewart-train", "model.hiden_size"),
+        (("stewart.commands.train", "--multirun", "model.num_layers=1,x"), "stewart-train", "model.num_layers"),
+        (("stewart.commands.data", "data=nowhere"), "stewart-data", "data/nowhere"),
+        (("stewart.commands.evaluate", "run=x", "suite=nowhere"), "stewart-evaluate", "suite/nowhere"),
+        (("stewart.commands.sweep", "sweeps/none.yaml"), "stewart-sweep", "no sweep file sweeps/none.yaml"),
+        (("stewart.commands.sweep", "sweeps/search.yaml", "model.hiden_size=3"), "stewart-sweep", "model.hiden_size"),
+        (
+            ("stewart.commands.report", "--best", "nope", "logger.tracking_uri=sqlite:///{tmp}/m.db"),
+            "stewart-report",
+            "nope",
+        ),
+        (("stewart.commands.runs", "logger.nowhere=1"), "stewart-runs", "logger.nowhere"),
+        (("stewart.commands.fk", "input=none.csv", "out=x.csv", "solver=newton"), "stewart-fk", "no log file none.csv"),
+        (("stewart.commands.fk", "input=none.csv", "out=x.csv", "solver=fast"), "stewart-fk", "solver must be one of"),
+        (
+            ("stewart.commands.export", "run=nope", "out={tmp}/x", "logger.tracking_uri=sqlite:///{tmp}/m.db"),
+            "stewart-export",
+            "no MLflow run 'nope'",
+        ),
+        (
+            ("stewart.commands.register", "run=nope", "logger.tracking_uri=sqlite:///{tmp}/m.db"),
+            "stewart-register",
+            "no MLflow run 'nope'",
+        ),
+    ],
+    ids=[
+        "train",
+        "train-multirun",
+        "data",
+        "evaluate",
+        "sweep-file",
+        "sweep-override",
+        "report",
+        "runs",
+        "fk-missing-log",
+        "fk-bad-solver",
+        "export",
+        "register",
+    ],
+)
+def test_a_bad_override_or_argument_is_named_by_every_command(tmp_path, argv, command, message):
+    assert_one_line(run("-m", *(a.format(tmp=tmp_path) for a in argv)), command, message)
+
+
+def test_the_whole_trace_is_still_there_on_request(tmp_path):
+    result = run("-m", "stewart.commands.evaluate", "run=nope", f"logger.tracking_uri=sqlite:///{tmp_path / 'm.db'}",
+                 env={"HYDRA_FULL_ERROR": "1"})  # fmt: skip
+    assert result.returncode != 0
+    assert "Traceback" in result.stderr

@@ -1,0 +1,183 @@
+"""Faults, for real: training and sweep processes stopped with SIGKILL or SIGINT, and what each leaves."""
+
+import collections
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Callable, Sequence
+
+import mlflow
+import optuna
+import pytest
+import torch
+import yaml
+from optuna.trial import TrialState
+
+from stewart.commands import runs
+from stewart.config.compose import compose
+from stewart.study.sweep import SweepSpec, prepare, run_sweep
+from stewart.tracking.heartbeat import PROCESS_TAG, Process, stale
+from stewart.training.train import RUNS_DIR, train
+
+DEADLINE_S = 120
+
+
+pytestmark = pytest.mark.slow  # real processes, tens of seconds each: `make test FAST=1` leaves them out
+
+
+@pytest.fixture
+def store(tmp_path):
+    mlflow.set_tracking_uri(f"sqlite:///{tmp_path / 'mlflow.db'}")
+    return [
+        f"logger.tracking_uri=sqlite:///{tmp_path / 'mlflow.db'}",
+        f"logger.artifact_location={tmp_path / 'artifacts'}",
+        f"data.cache_dir={tmp_path / 'cache'}",
+    ]
+
+
+def start(*argv: str) -> subprocess.Popen:
+    """A command in a fresh interpreter that takes Ctrl-C as a terminal would give it, even where this test runs
+    in the background (which would leave SIGINT ignored in the child)."""
+    return subprocess.Popen(
+        [sys.executable, "-m", *argv],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
+
+
+def wait_for(process: subprocess.Popen | Sequence[subprocess.Popen], found: Callable[[], object]) -> object:
+    """Poll `found` until it returns a value while every process still runs; fail after DEADLINE_S."""
+    processes = [process] if isinstance(process, subprocess.Popen) else process
+    deadline = time.monotonic() + DEADLINE_S
+    while time.monotonic() < deadline:
+        assert all(p.poll() is None for p in processes), "a process ended before the fault could be injected"
+        value = found()
+        if value is not None:
+            return value
+        time.sleep(0.1)
+    raise TimeoutError(f"nothing found in {DEADLINE_S} s")
+
+
+def checkpointed_runs(status: str | None = None) -> list[str]:
+    """The runs (of that status) whose last checkpoint already is in the store."""
+    client = mlflow.MlflowClient()
+    found = mlflow.search_runs(search_all_experiments=True)
+    return [
+        str(run_id)
+        for run_id, state in zip(found.get("run_id", []), found.get("status", []), strict=True)
+        if status in (None, state)
+        and "checkpoints/last.ckpt" in {a.path for a in client.list_artifacts(run_id, "checkpoints")}
+    ]
+
+
+def checkpointed_run() -> str | None:
+    """A run whose last checkpoint already is in the store."""
+    return next(iter(checkpointed_runs()), None)
+
+
+def stop(process: subprocess.Popen, sig: signal.Signals) -> int:
+    """Send `sig` until the process ends, again every 20 s as a user presses Ctrl-C again (training stops at
+    the next step, so one is enough unless the machine is very slow); its exit status."""
+    try:
+        deadline = time.monotonic() + DEADLINE_S
+        while time.monotonic() < deadline:
+            process.send_signal(sig)
+            try:
+                return process.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                continue
+        raise TimeoutError(f"the process outlived {sig.name} for {DEADLINE_S} s")
+    finally:
+        process.kill()
+
+
+def test_a_run_killed_with_sigkill_resumes_from_its_mlflow_checkpoint_in_the_same_run(tmp_path, store, capsys):
+    process = start(
+        "stewart.commands.train", "experiment=smoke", "trainer.max_epochs=60", "trainer.patience=1000", *store
+    )
+    run_id = wait_for(process, checkpointed_run)
+    with pytest.raises(ValueError, match=f"still running, in process {process.pid}"):
+        train(compose([*store, f"resume={run_id}"]))  # two processes must never train one run
+    stop(process, signal.SIGKILL)
+    client = mlflow.MlflowClient()
+    assert client.get_run(run_id).info.status == "RUNNING"  # what a SIGKILL leaves behind
+    assert stale(client.get_run(run_id))
+    runs.main(["--stale", *store])
+    assert run_id in capsys.readouterr().out
+    shutil.rmtree(RUNS_DIR / run_id, ignore_errors=True)  # another host: no local checkpoint
+    saved = mlflow.artifacts.download_artifacts(
+        run_id=run_id, artifact_path="checkpoints/last.ckpt", dst_path=str(tmp_path)
+    )
+    checkpoint_step = torch.load(saved, map_location="cpu", weights_only=False)["global_step"]
+    resumed_at = int(time.time() * 1000)
+    train(compose([*store, f"resume={run_id}"]))
+    assert len(mlflow.search_runs(search_all_experiments=True)) == 1  # no second run
+    assert client.get_run(run_id).info.status == "FINISHED"
+    history = client.get_metric_history(run_id, "train/loss")
+    assert checkpoint_step > 0
+    assert min(m.step for m in history if m.timestamp >= resumed_at) > checkpoint_step  # not from step 0 again
+    assert max(m.value for m in client.get_metric_history(run_id, "epoch")) == 59
+    logged = collections.Counter(m.step for m in history)
+    assert all(count == 1 for step, count in logged.items() if step <= checkpoint_step)
+
+
+def test_ctrl_c_fails_a_sweep_workers_trial_and_a_rerun_completes_every_point_once(tmp_path, store):
+    sweep = tmp_path / "grid.yaml"
+    space = {"model.hidden_size": [4, 5]}
+    raw = {"study": "grid", "sampler": "grid", "metric": "val/best_loss", "space": space, "seeds": [0]}
+    sweep.write_text(
+        yaml.safe_dump(raw | {"overrides": ["experiment=smoke", "trainer.max_epochs=400", "trainer.patience=1000"]})
+    )
+    storage = f"sqlite:///{tmp_path / 'optuna.db'}"
+    process = start("stewart.commands.sweep", str(sweep), "--storage", storage, *store)
+    child = wait_for(process, checkpointed_run)
+    assert stop(process, signal.SIGINT) != 0
+    trials = optuna.load_study(study_name="grid", storage=storage).get_trials()
+    assert [t.state for t in trials if t.state != TrialState.WAITING] == [TrialState.FAIL]
+    assert mlflow.MlflowClient().get_run(child).info.status == "KILLED"
+    rerun = raw | {"overrides": ("experiment=smoke",)}  # the same points at the smoke budget, to keep the test short
+    run_sweep(SweepSpec(**rerun), storage, extra=store)
+    done = [
+        t for t in optuna.load_study(study_name="grid", storage=storage).get_trials() if t.state == TrialState.COMPLETE
+    ]
+    assert sorted(t.params["model.hidden_size"] for t in done) == [4, 5]
+
+
+def test_ctrl_c_ends_a_training_process_and_its_run_killed(store):
+    process = start(
+        "stewart.commands.train", "experiment=smoke", "trainer.max_epochs=400", "trainer.patience=1000", *store
+    )
+    run_id = wait_for(process, checkpointed_run)
+    assert stop(process, signal.SIGINT) != 0
+    assert mlflow.MlflowClient().get_run(run_id).info.status == "KILLED"
+
+
+def test_a_sweep_worker_killed_mid_trial_leaves_its_point_to_the_survivor_and_its_run_killed(tmp_path, store):
+    sweep = tmp_path / "grid.yaml"
+    raw = {"study": "grid", "sampler": "grid", "metric": "val/best_loss", "space": {"model.hidden_size": [4, 5, 6]}}
+    overrides = ["experiment=smoke", "trainer.max_epochs=30", "trainer.patience=1000"]
+    sweep.write_text(yaml.safe_dump(raw | {"overrides": overrides}))
+    storage = f"sqlite:///{tmp_path / 'optuna.db'}"
+    prepare(SweepSpec.load(sweep), storage, store)  # the first host creates the study (README)
+    workers = [
+        start("stewart.commands.sweep", str(sweep), "--storage", storage, "--heartbeat", "1", *store) for _ in "ab"
+    ]
+    try:
+        both = wait_for(workers, lambda: found if len(found := checkpointed_runs("RUNNING")) == 2 else None)
+        client = mlflow.MlflowClient()
+        pids = {Process.parse(client.get_run(run).data.tags[PROCESS_TAG]).pid: run for run in both}
+        victim, survivor = sorted(workers, key=lambda worker: worker.pid not in pids)
+        stop(victim, signal.SIGKILL)
+        assert survivor.wait(timeout=DEADLINE_S) == 0  # every point done
+    finally:
+        for worker in workers:
+            worker.kill()
+    found = optuna.load_study(study_name="grid", storage=storage).get_trials()
+    done = sorted(t.params["model.hidden_size"] for t in found if t.state == TrialState.COMPLETE)
+    assert done == [4, 5, 6]  # each exactly once, the dead worker's point by the survivor
+    assert [t.state for t in found].count(TrialState.FAIL) == 1
+    assert client.get_run(pids[victim.pid]).info.status == "KILLED"
+    assert set(mlflow.search_runs(search_all_experiments=True)["status"]) == {"FINISHED", "KILLED"}

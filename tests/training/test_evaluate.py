@@ -1,0 +1,45 @@
+"""A run scored on a suite: every family × sensor, with NR and the hybrid, in a CSV and in MLflow."""
+
+import subprocess
+import sys
+
+import mlflow
+import pandas as pd
+import pytest
+
+from stewart.config.compose import compose
+from stewart.training.evaluate import SUITE_COLUMNS, metric_name
+from stewart.training.train import train
+
+
+def test_a_smoke_run_of_the_suite_writes_the_csv_and_logs_to_the_run(tmp_path):
+    store = [f"logger.tracking_uri=sqlite:///{tmp_path / 'mlflow.db'}", f"logger.artifact_location={tmp_path / 'a'}"]
+    train(compose(["experiment=smoke", *store, f"data.cache_dir={tmp_path / 'cache'}"]))
+    mlflow.set_tracking_uri(f"sqlite:///{tmp_path / 'mlflow.db'}")
+    run_id = mlflow.search_runs(experiment_names=["stewart"]).run_id.iloc[0]
+    tiny = [
+        f"suite.families.{f}.trajectories=2" for f in ("sine", "multisine", "chirp", "point_to_point", "smooth_random")
+    ]
+    command = ["-m", "stewart.commands.evaluate", f"run={run_id}", "suite=generalization", f"out={tmp_path / 'out'}"]
+    subprocess.run(
+        [sys.executable, *command, "suite.n_steps=150", *tiny, *store], check=True, capture_output=True, timeout=300
+    )
+    frame = pd.read_csv(tmp_path / "out" / "suite.csv")
+    assert tuple(frame.columns) == SUITE_COLUMNS
+    assert len(frame) == 4 * 5 * 4 * 19  # estimators × families × sensors × (18 channels + position)
+    assert set(frame.estimator) == {"model", "newton_raphson", "newton_raphson_filter", "hybrid"}
+    assert frame[["rmse", "max_error"]].notna().all().all()
+    assert set(frame.sensor) == {"ideal", "encoder_1um", "encoder_10um", "encoder_100um"}
+    newton = frame[(frame.estimator == "newton_raphson") & (frame.channel == "position")].set_index(
+        ["sensor", "family"]
+    )
+    assert (newton.loc["ideal"].rmse < 1e-5).all()  # NR tracking from the true first pose is exact on every family
+    assert (newton.loc["encoder_100um"].rmse > newton.loc["encoder_1um"].rmse).all()  # a coarser encoder costs pose
+    logged = mlflow.MlflowClient().get_run(run_id).data.metrics
+    for estimator in ("model", "newton_raphson", "newton_raphson_filter", "hybrid"):
+        for metric in ("rmse", "rmse_after_warmup", "max_error"):
+            assert metric_name(estimator, "chirp", "ideal", metric, "x") in logged
+    assert "suite/chirp/ideal/rmse/x" in logged
+    row = frame[(frame.estimator == "model") & (frame.family == "chirp") & (frame.channel == "x")].iloc[0]
+    assert logged["suite/chirp/ideal/rmse/x"] == pytest.approx(row.rmse)
+    assert mlflow.artifacts.load_text(f"runs:/{run_id}/suite/generalization/suite.csv").startswith("estimator,")
