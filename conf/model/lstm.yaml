@@ -6,3 +6,4 @@ dropout: 0.0   # between LSTM layers; the paper uses none
 activation: tanh  # fixed: the LSTM cell's own nonlinearity (eq. 3-3, 3-6); only model=mlp may change it
 skip: false    # true: add a linear map of the inputs to the head's outputs
 initial_state: zero  # the paper's h = c = 0; learned: a linear map of the first input gives every layer's (h, c)
+window: null  # the pose window of a causal filter (model=fir); a pose network reads none

@@ -21,6 +21,7 @@ from stewart.core.atomic import write_table
 from stewart.deploy.log_fk import read_log, solve_log
 from stewart.model.checkpoints import load_model
 from stewart.solvers.learned import LearnedFK
+from stewart.solvers.learned_filter import LearnedFilterFK, is_filter_run
 
 
 @hydra_command("stewart-fk", config_name="fk")
@@ -29,19 +30,22 @@ def main(cfg: DictConfig) -> None:
     spec = FKSpec.from_config(cfg)
     started = time.perf_counter()
     log = read_log(Path(spec.input))
-    learned = None
-    if spec.solver != "newton":
+    learned = filtered = None
+    if spec.run is not None and is_filter_run(spec.run, spec.logger):  # NR's pose, the filter's rates
+        filtered = LearnedFilterFK.load(spec.run, spec.logger)
+    elif spec.solver != "newton":
         if spec.run is None:
             raise ValueError(f"solver={spec.solver} needs a trained model: run=<run id, models:/… URI or .ckpt>")
         learned = LearnedFK(load_model(spec.run, spec.logger))
-    platform = learned.platform if learned else spec.platform
-    out = solve_log(spec, log, platform, learned)
+    platform = learned.platform if learned else filtered.platform if filtered else spec.platform
+    out = solve_log(spec, log, platform, learned, filtered)
     write_table(out, Path(spec.out))
     seconds = time.perf_counter() - started
     skipped = int(out["skipped"].sum())
+    solver = "filter" if filtered else spec.solver
     listed = f" (rows {', '.join(map(str, np.flatnonzero(out['skipped'])[:10]))}{'…' if skipped > 10 else ''})"
     print(
-        f"{len(out)} rows in {seconds:.2f} s ({len(out) / seconds:.3g} rows/s) with solver={spec.solver} → {spec.out};"
+        f"{len(out)} rows in {seconds:.2f} s ({len(out) / seconds:.3g} rows/s) with solver={solver} → {spec.out};"
         f" {int(out['fallback'].sum())} fallback, {int(out['out_of_stroke'].sum())} out of stroke,"
         f" {skipped} skipped{listed if skipped else ''}; max residual {out['residual'].max():.3g} m"
     )

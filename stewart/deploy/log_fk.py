@@ -28,6 +28,7 @@ from stewart.core.kinematics import PlatformSpec, inverse_kinematics, pose_rates
 from stewart.core.sensors import EncoderSpec, SensorSpec, estimate_rates
 from stewart.solvers.hybrid import HybridFK
 from stewart.solvers.learned import LearnedFK
+from stewart.solvers.learned_filter import LearnedFilterFK
 from stewart.solvers.newton import NewtonFK
 
 LENGTHS = list(channels.INPUT_NAMES[channels.POSE])
@@ -102,9 +103,18 @@ def measured_leg_rates(
     return estimate_rates(lengths, dt, spec.rates, spec.window, spec.order)
 
 
-def solve_log(spec: FKSpec, log: pd.DataFrame, platform: PlatformSpec, learned: LearnedFK | None) -> pd.DataFrame:
-    """FK at every row of a checked log: the output table of the module docstring."""
+def solve_log(
+    spec: FKSpec,
+    log: pd.DataFrame,
+    platform: PlatformSpec,
+    learned: LearnedFK | None,
+    filtered: LearnedFilterFK | None = None,
+) -> pd.DataFrame:
+    """FK at every row of a checked log: the output table of the module docstring. With `filtered`, NR gives
+    the pose and the filter its rates from NR's poses, whatever `spec.solver` says."""
     kept, dt, has_rates = check_log(log, spec.nan)
+    if filtered is not None:
+        filtered.check_dt(dt, key="the log's time step (t)")
     lengths = log.loc[kept, LENGTHS].to_numpy(dtype=np.float64)
     if has_rates:
         rates, accels = (log.loc[kept, cols].to_numpy(dtype=np.float64) for cols in (RATES, ACCELS))
@@ -114,7 +124,10 @@ def solve_log(spec: FKSpec, log: pd.DataFrame, platform: PlatformSpec, learned: 
     converged: np.ndarray | None = None  # where NR ran: newton and hybrid
     fallback = np.zeros(n, dtype=bool)
     with tqdm(total=n, desc=f"stewart-fk {spec.solver}", unit="row", disable=n < 10_000) as bar:
-        if spec.solver == "newton":
+        if filtered is not None:
+            pose, ok = NewtonFK(platform).solve(lengths[None], progress=bar.update)
+            converged, triple = ok[0], (pose[0], *(x[0] for x in filtered.filter.apply(pose)))
+        elif spec.solver == "newton":
             pose, ok = NewtonFK(platform).solve(lengths[None], progress=bar.update)
             converged, triple = ok[0], (pose[0], *pose_rates(platform, pose[0], rates, accels))
         else:

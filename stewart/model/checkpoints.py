@@ -10,6 +10,7 @@ import torch
 
 from stewart.core.errors import CorruptFileError, one_line
 from stewart.model.module import ForwardKinematicsModel
+from stewart.model.specs import NETWORKS
 from stewart.tracking.store import LEGACY_VALUES, LoggerSpec, get_run, source_run
 
 
@@ -40,5 +41,9 @@ def load_model(reference: str, logger: LoggerSpec) -> ForwardKinematicsModel:
             raise FileNotFoundError(f"no checkpoint file {path}")
         return load_checkpoint(path)
     run_id = source_run(logger, reference)
-    get_run(logger, run_id)
+    learner = get_run(logger, run_id).data.params.get("model.name", "lstm")
+    if learner not in NETWORKS:
+        raise ValueError(
+            f"run {run_id} fitted a causal filter (model={learner}), not a pose network: give it as a filter run"
+        )
     return load_checkpoint(mlflow.artifacts.download_artifacts(run_id=run_id, artifact_path="checkpoints/best.ckpt"))

@@ -9,7 +9,8 @@ from torch import nn
 
 from stewart.core.spec import Spec, check_choice, check_integer, check_number
 
-MODELS = ("lstm", "mlp")
+MODELS = ("lstm", "mlp", "fir")
+NETWORKS = ("lstm", "mlp")  # the pose networks; the others are causal filters on NR's poses (stewart.training.filter)
 
 
 INITIAL_STATES = ("zero", "learned")
@@ -23,7 +24,8 @@ ACTIVATIONS = {"tanh": nn.Tanh, "silu": nn.SiLU}
 
 @dataclass
 class ModelSpec(Spec):
-    """The network (`model` config group, conf/model/): `name` lstm or mlp; `activation` is the mlp's choice,
+    """The learner (`model` config group, conf/model/): `name` lstm or mlp, a pose network, or fir, a causal
+    filter on NR's last `window` poses (null for the networks); `activation` is the mlp's choice,
     `initial_state` the LSTM's: zero (the paper's) or learned from each sequence's first input."""
 
     group: ClassVar[str] = "model"
@@ -35,9 +37,14 @@ class ModelSpec(Spec):
     activation: str
     skip: bool
     initial_state: str
+    window: int | None
 
     def check(self) -> None:
         check_choice("model.name", self.name, MODELS)
+        if self.name in NETWORKS and self.window is not None:
+            raise ValueError(f"model.window: a pose network reads no pose window, got {self.window!r} (fir only)")
+        if self.name not in NETWORKS:
+            check_integer("model.window", self.window, 2)
         check_choice("model.activation", self.activation, tuple(ACTIVATIONS))
         check_choice("model.initial_state", self.initial_state, INITIAL_STATES)
         if self.name == "lstm" and self.activation != "tanh":

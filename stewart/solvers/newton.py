@@ -91,7 +91,11 @@ class FilteredNewtonFK:
         """Length sequences (N, T, 6), NR's first step from `initial_pose` (N, 6) -> pose, rate, acceleration
         (N, T, 6) each, causally."""
         pose = NewtonFK(self.platform, initial_pose=initial_pose).poses(lengths)
-        return (pose, *causal_savgol(pose, self.dt, self.window, self.order))
+        return (pose, *self.rates_of(pose))
+
+    def rates_of(self, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Rate and acceleration (N, T, 6) of pose sequences (N, T, 6), by the causal filter alone."""
+        return causal_savgol(pose, self.dt, self.window, self.order)
 
     @classmethod
     def tuned(
@@ -108,6 +112,20 @@ class FilteredNewtonFK:
         acceleration RMSE against `truth` (N, T, 18) on validation `lengths` (N, T, 6), NR starting from the
         true first poses, leaving out the first `skip` steps (the rates' warm-up, say)."""
         pose = NewtonFK(platform, initial_pose=truth[:, 0, channels.POSE]).poses(lengths)
+        return cls.tuned_on_poses(platform, dt, pose, truth, windows, orders, skip)
+
+    @classmethod
+    def tuned_on_poses(
+        cls,
+        platform: PlatformSpec,
+        dt: float,
+        pose: np.ndarray,
+        truth: np.ndarray,
+        windows: Sequence[int],
+        orders: Sequence[int] = (2,),
+        skip: int = 0,
+    ) -> FilteredNewtonFK:
+        """:meth:`tuned` on NR's poses (N, T, 6) already tracked."""
         accel = truth[:, skip:, channels.ACCELERATION]
 
         def error(choice: tuple[int, int]) -> float:

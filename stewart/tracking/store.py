@@ -34,7 +34,7 @@ LEGACY_VALUES: dict[str, dict[str, Any]] = {
     "data": {"burn_in": 0, "inputs": "lengths_rates_accels"},
     "sensor": {"name": "ideal"},
     "trainer": {"max_steps": None, "accelerator": "cpu", "devices": "auto", "precision": None},
-    "model": {"initial_state": "zero"},
+    "model": {"initial_state": "zero", "window": None},
 }
 
 

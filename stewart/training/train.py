@@ -19,8 +19,10 @@ from stewart.config.schemas import RunSpec
 from stewart.core.paths import PROJECT_ROOT
 from stewart.data.loaders import TrajectoryDataModule
 from stewart.model.module import ForwardKinematicsModel
+from stewart.model.specs import NETWORKS
 from stewart.tracking.runs import tracked_run
 from stewart.tracking.store import LoggerSpec, run_tags, stored_config
+from stewart.training.filter import train_filter
 from stewart.training.interrupts import StopOnInterrupt, deferred_interrupts
 from stewart.training.record import Fitted, evaluate_and_log, run_params
 
@@ -43,6 +45,10 @@ def train(
     if run_id:
         cfg = stored_config(LoggerSpec.from_config(cfg.logger), str(run_id))
     spec = RunSpec.from_config(cfg)
+    if spec.model.name not in NETWORKS:
+        if run_id:
+            raise ValueError(f"run {run_id} fitted a filter in closed form: there is nothing to resume, fit it again")
+        return train_filter(cfg, tags)
     datamodule, model = build(spec)
     params = None if run_id else run_params(cfg)
     all_tags = run_tags(spec.preset) | dict(tags or {})

@@ -1,0 +1,130 @@
+"""NR + a learned causal filter: the pose from Newton-Raphson on the measured lengths, the pose rate and
+acceleration from a filter fitted to motion over NR's last W poses (docs/evaluation.md, "Where learning pays").
+
+The estimator for a platform that measures its leg lengths alone: NR gives the pose to the encoder's
+resolution, and the filter turns its history into rates. ``track`` works on whole sequences; ``stream()``
+keeps the last W poses in a ring buffer and, until it holds W, estimates with a cubic Savitzky-Golay fit of
+the poses so far and says so (``warming_up``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import mlflow
+import numpy as np
+
+from stewart.core.channels import Motion
+from stewart.core.kinematics import NR_MAX_ITER, NR_TOL, PlatformSpec, forward_kinematics
+from stewart.core.sensors import causal_savgol
+from stewart.core.window_filter import FALLBACK_ORDER, FIRFilter
+from stewart.model.specs import NETWORKS
+from stewart.solvers.newton import NewtonFK
+from stewart.tracking.store import LoggerSpec, get_run, source_run
+
+FILTER_ARTIFACT = "filter/filter.npz"  # where a filter run keeps its filter
+
+
+@dataclass
+class LearnedFilterFK:
+    """NR tracking of length sequences and `filter` on its poses; every estimate uses past samples only."""
+
+    platform: PlatformSpec
+    filter: FIRFilter
+    tol: float = NR_TOL
+    max_iter: int = NR_MAX_ITER
+
+    @property
+    def dt(self) -> float:
+        """The sample interval (s) the filter was fitted at: it applies at this one only."""
+        return self.filter.dt
+
+    def check_dt(self, dt: float, key: str = "data.dt") -> None:
+        """ValueError naming `key` unless `dt` is the filter's sample interval."""
+        if not np.isclose(dt, self.dt, rtol=1e-9, atol=0.0):
+            raise ValueError(f"{key}={dt:g} s, but the filter was fitted at {self.dt:g} s: refit it at this rate")
+
+    def track(self, lengths: np.ndarray, initial_pose: np.ndarray) -> Motion:
+        """Length sequences (N, T, 6), NR's first step from `initial_pose` (N, 6) -> pose, rate, acceleration
+        (N, T, 6) each, causally; the first W - 1 steps' rates from the Savitzky-Golay fallback."""
+        pose = NewtonFK(self.platform, initial_pose=initial_pose, tol=self.tol, max_iter=self.max_iter).poses(lengths)
+        return (pose, *self.filter.apply(pose))
+
+    def stream(self, initial_pose: np.ndarray | None = None) -> FilterStepper:
+        """A stepper whose first NR step starts from `initial_pose` (6,), home if not given."""
+        start = self.platform.home_pose if initial_pose is None else np.asarray(initial_pose, dtype=np.float64)
+        return FilterStepper(self, start.copy())
+
+    def save(self, path: Path) -> Path:
+        """The filter and the platform it was fitted on, to `path` (.npz)."""
+        return self.filter.save(path, platform=asdict(self.platform))
+
+    @classmethod
+    def read(cls, path: Path) -> LearnedFilterFK:
+        """What :meth:`save` wrote."""
+        fir, meta = FIRFilter.read(path)
+        return cls(PlatformSpec.from_config(meta["platform"]), fir)
+
+    @classmethod
+    def load(cls, reference: str, logger: LoggerSpec) -> LearnedFilterFK:
+        """From a saved filter (.npz), a filter run's id, or a registry URI naming one (``models:/name@alias``)."""
+        if reference.endswith(".npz") or Path(reference).is_file():
+            if not Path(reference).is_file():
+                raise FileNotFoundError(f"no filter file {reference}")
+            return cls.read(Path(reference))
+        run_id = source_run(logger, reference)
+        run = get_run(logger, run_id)
+        if run.data.params.get("model.name", "lstm") in NETWORKS:
+            raise ValueError(
+                f"run {run_id} trained a pose network (model={run.data.params['model.name']}), not a filter"
+            )
+        try:
+            local = mlflow.artifacts.download_artifacts(run_id=run_id, artifact_path=FILTER_ARTIFACT)
+        except Exception as error:
+            raise LookupError(f"run {run_id} holds no filter ({FILTER_ARTIFACT}): it is not a filter run") from error
+        return cls.read(Path(local))
+
+
+@dataclass
+class FilterStepper:
+    """One servo tick at a time: NR from the previous pose, the last W poses kept in a ring buffer."""
+
+    fk: LearnedFilterFK
+    pose: np.ndarray
+    count: int = 0
+    converged: bool = True
+    buffer: np.ndarray = field(init=False)
+
+    def __post_init__(self) -> None:
+        self.buffer = np.empty((self.fk.filter.window, self.pose.shape[-1]))
+
+    @property
+    def warming_up(self) -> bool:
+        """Whether the last estimate came from the Savitzky-Golay fallback: fewer than W poses so far."""
+        return self.count < self.fk.filter.window
+
+    def step(self, lengths: np.ndarray) -> Motion:
+        """Leg lengths (6,) -> pose, rate, acceleration (6,) each."""
+        fk = self.fk
+        result = forward_kinematics(fk.platform, lengths, self.pose, fk.tol, fk.max_iter)
+        self.pose, self.converged = result.pose, bool(result.converged)  # a failed step keeps its last iterate
+        window = fk.filter.window
+        self.buffer[self.count % window] = self.pose
+        self.count += 1
+        if self.warming_up:
+            rate, accel = (
+                x[0, -1] for x in causal_savgol(self.buffer[None, : self.count], fk.dt, window, FALLBACK_ORDER)
+            )
+        else:
+            rate, accel = fk.filter.step(np.roll(self.buffer, -(self.count % window), axis=0))
+        return self.pose.copy(), rate, accel
+
+
+def is_filter_run(reference: str, logger: LoggerSpec) -> bool:
+    """Whether `reference` names a causal filter (a saved .npz, or a run that fitted one) rather than a network."""
+    if reference.endswith(".npz"):
+        return True
+    if reference.endswith(".ckpt") or Path(reference).exists():
+        return False
+    return get_run(logger, source_run(logger, reference)).data.params.get("model.name") not in NETWORKS

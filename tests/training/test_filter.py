@@ -1,0 +1,65 @@
+"""`model=fir`: a causal filter after NR, fitted into an MLflow run beside NR + a tuned Savitzky-Golay filter."""
+
+import mlflow
+import numpy as np
+import pytest
+
+from stewart.config.compose import compose
+from stewart.config.schemas import RunSpec
+from stewart.core import channels
+from stewart.data.dataset import build_dataset
+from stewart.model.checkpoints import load_model
+from stewart.solvers.learned_filter import LearnedFilterFK
+from stewart.tracking.store import LoggerSpec
+from stewart.training.filter import nr_poses
+from stewart.training.train import train
+
+FIR = ["experiment=smoke", "model=fir", "model.window=9", "sensor=encoder", "sensor.window=9"]
+
+
+def test_a_filter_run_logs_its_filter_and_the_savgol_bar_beside_it(store):
+    cfg = compose([*FIR, *store])
+    metrics = train(cfg)
+    logger = LoggerSpec.from_config(cfg.logger)
+    run = mlflow.search_runs(experiment_names=["stewart"]).iloc[0]
+    assert run["params.model.name"] == "fir"
+    for key in (
+        "test/rmse_after_warmup/ax",
+        "test/savgol/rmse_after_warmup/ax",
+        "test/savgol_over_filter/acceleration",
+    ):
+        assert key in metrics
+        assert run[f"metrics.{key}"] == pytest.approx(metrics[key])
+    fk = LearnedFilterFK.load(str(run.run_id), logger)
+    assert fk.filter.window == 9
+    spec = RunSpec.from_config(cfg)
+    fk.check_dt(spec.data.dt)
+    dataset = build_dataset(spec.platform, spec.trajectory, spec.data, spec.seed)
+    poses, truth = nr_poses(spec, dataset, "test", epoch=None)
+    skip = spec.eval.first_step(channels.RATE.start, spec.data.dt)
+    ax = channels.TARGET_NAMES.index("ax") - channels.ACCELERATION.start
+    error = fk.filter.apply(poses)[1][:, skip:, ax] - truth[:, skip:, channels.TARGET_NAMES.index("ax")]
+    assert np.sqrt(np.mean(error**2)) == pytest.approx(metrics["test/rmse_after_warmup/ax"], rel=1e-6)
+    with pytest.raises(ValueError, match=r"fitted a causal filter .*not a pose network"):
+        load_model(str(run.run_id), logger)
+
+
+def test_a_network_run_is_not_a_filter_run(store):
+    cfg = compose(["experiment=smoke", *store])
+    train(cfg)
+    run_id = mlflow.search_runs(experiment_names=["stewart"]).run_id.iloc[0]
+    with pytest.raises(ValueError, match="trained a pose network"):
+        LearnedFilterFK.load(run_id, LoggerSpec.from_config(cfg.logger))
+
+
+@pytest.mark.parametrize(
+    ("overrides", "message"),
+    [
+        (["model.window=60"], r"model.window \(60\) is longer than the data"),
+        (["model.window=1"], "model.window must be an integer ≥ 2"),
+        (["model=lstm", "model.window=9"], "model.window: a pose network reads no pose window"),
+    ],
+)
+def test_a_bad_window_names_the_key(store, overrides, message):
+    with pytest.raises(ValueError, match=message):
+        train(compose([*FIR, *store, *overrides]))
