@@ -1,8 +1,10 @@
-"""``stewart-export``: a run's (or a registered model's, or a checkpoint's) network as ONNX graphs.
+"""``stewart-export``: a run's (or a registered model's, or a checkpoint's) network as ONNX graphs, or a filter
+run's (or a saved filter's) step.
 
     stewart-export run=<run id | models:/stewart-fk@champion | .ckpt> out=DIR
+    stewart-export run=<filter run id | filter.npz> out=DIR
 
-What DIR holds: :mod:`stewart.deploy.onnx`.
+What DIR holds: :mod:`stewart.deploy.onnx` for a network, :mod:`stewart.deploy.onnx_filter` for a filter.
 """
 
 from __future__ import annotations
@@ -14,14 +16,19 @@ from omegaconf import DictConfig
 from stewart.commands.entry import hydra_command
 from stewart.config.schemas import ExportSpec
 from stewart.deploy.onnx import export_onnx
+from stewart.deploy.onnx_filter import export_filter_onnx
 from stewart.model.checkpoints import load_model
+from stewart.solvers.learned_filter import LearnedFilterFK, is_filter_run
 
 
 @hydra_command("stewart-export", config_name="export")
 def main(cfg: DictConfig) -> None:
-    """Export a run's (or registered model's, or checkpoint's) network to ONNX."""
+    """Export a network, or a filter's step, to ONNX."""
     spec = ExportSpec.from_config(cfg)
-    path = export_onnx(load_model(spec.run, spec.logger), Path(spec.out), spec.run)
+    if is_filter_run(spec.run, spec.logger):
+        path = export_filter_onnx(LearnedFilterFK.load(spec.run, spec.logger).filter, Path(spec.out), spec.run)
+    else:
+        path = export_onnx(load_model(spec.run, spec.logger), Path(spec.out), spec.run)
     print(f"wrote {', '.join(sorted(p.name for p in path.parent.iterdir()))} into {path.parent}")
 
 

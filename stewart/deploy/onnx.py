@@ -119,13 +119,13 @@ def export_onnx(model: ForwardKinematicsModel, out: Path, source: str) -> Path:
     }
     with replaced_folder(out) as staging:
         x = torch.zeros(1, 4, width)
-        _write(SequenceGraph(model), (x,), staging / "sequence.onnx", ["inputs"], ["outputs"], {"inputs": [0, 1]})
+        write_graph(SequenceGraph(model), (x,), staging / "sequence.onnx", ["inputs"], ["outputs"], {"inputs": [0, 1]})
         if state is None:
-            _write(StepGraph(model), (x[:, 0],), staging / "step.onnx", ["inputs"], ["outputs"], {"inputs": [0]})
+            write_graph(StepGraph(model), (x[:, 0],), staging / "step.onnx", ["inputs"], ["outputs"], {"inputs": [0]})
         else:
             h = torch.zeros(state[0], 1, state[1])
             batch = {"inputs": [0], "h": [1], "c": [1]}
-            _write(StepGraph(model), (x[:, 0], h, h), staging / "step.onnx", ["inputs", "h", "c"],
+            write_graph(StepGraph(model), (x[:, 0], h, h), staging / "step.onnx", ["inputs", "h", "c"],
                    ["outputs", "h_next", "c_next"], batch)  # fmt: skip
             manifest["step"] = {
                 "file": "step.onnx",
@@ -135,12 +135,14 @@ def export_onnx(model: ForwardKinematicsModel, out: Path, source: str) -> Path:
             learned = model.spec.initial_state == "learned"
             manifest["state"] = {"shape": [state[0], "N", state[1]], "initial": "start.onnx" if learned else "zeros"}
             if learned:
-                _write(StartGraph(model), (x[:, 0],), staging / "start.onnx", ["inputs"], ["h", "c"], {"inputs": [0]})
+                write_graph(
+                    StartGraph(model), (x[:, 0],), staging / "start.onnx", ["inputs"], ["h", "c"], {"inputs": [0]}
+                )
         (staging / "channels.json").write_text(json.dumps(manifest, indent=2))
     return out / "channels.json"
 
 
-def _write(
+def write_graph(
     graph: nn.Module,
     args: tuple[torch.Tensor, ...],
     path: Path,

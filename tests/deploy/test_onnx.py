@@ -74,7 +74,7 @@ def test_the_manifest_says_how_to_start_the_state(tmp_path):
 
 def test_a_failed_export_leaves_nothing_and_a_new_one_replaces_the_old_whole(tmp_path, monkeypatch):
     export_onnx(untrained(), tmp_path / "fk", "first")
-    write = export_module._write
+    write = export_module.write_graph
     calls = []
 
     def fail_second(*args, **kwargs):
@@ -83,7 +83,7 @@ def test_a_failed_export_leaves_nothing_and_a_new_one_replaces_the_old_whole(tmp
             raise RuntimeError("disk full")
         return write(*args, **kwargs)
 
-    monkeypatch.setattr(export_module, "_write", fail_second)
+    monkeypatch.setattr(export_module, "write_graph", fail_second)
     with pytest.raises(RuntimeError, match="disk full"):
         export_onnx(untrained(), tmp_path / "fk", "second")
     assert json.loads((tmp_path / "fk" / "channels.json").read_text())["source"] == "first"  # the old one, whole

@@ -1,0 +1,90 @@
+"""ONNX export of a causal window filter's step, the window of past poses as explicit state (``stewart-export``
+with a filter run).
+
+writes into DIR:
+
+- ``filter_step.onnx``: one servo tick after NR. Inputs ``pose`` (N, 6), NR's newest pose, and ``window``
+  (N, W - 1, 6), the W - 1 poses before it, oldest first → ``rate``, ``accel`` (N, 6) and ``window_next``
+  (N, W - 1, 6), the state for the next tick;
+- ``filter.json``: the window, the sample interval it applies at, the channel names and units, the source.
+
+The graph is in float64: a pose of metres differenced at the encoder's micrometres loses its rates in
+float32. The controller runs NR itself (it needs the platform's IK only) and starts the window with W - 1
+copies of its first pose (zero rates until the window has filled with real history).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import onnxruntime
+import torch
+from torch import nn
+
+from stewart.core import channels
+from stewart.core.atomic import replaced_folder
+from stewart.core.window_filter import FIRFilter
+from stewart.deploy.onnx import OPSET, write_graph
+
+
+class FilterStepGraph(nn.Module):
+    """(pose (N, 6), window (N, W - 1, 6)) -> (rate, accel, window_next), as :meth:`FIRFilter.step`."""
+
+    def __init__(self, fir: FIRFilter) -> None:
+        super().__init__()
+        self.register_buffer("rate_weights", torch.as_tensor(fir.rate_weights.T, dtype=torch.float64))  # (W, 6)
+        self.register_buffer("accel_weights", torch.as_tensor(fir.accel_weights.T, dtype=torch.float64))
+
+    def forward(self, pose: torch.Tensor, window: torch.Tensor) -> tuple[torch.Tensor, ...]:
+        full = torch.cat([window, pose[:, None]], dim=1)  # (N, W, 6), oldest first
+        offsets = full - pose[:, None]
+        rate = (offsets * self.rate_weights).sum(dim=1)
+        accel = (offsets * self.accel_weights).sum(dim=1)
+        return rate, accel, full[:, 1:]
+
+
+def export_filter_onnx(fir: FIRFilter, out: Path, source: str) -> Path:
+    """Write filter_step.onnx and filter.json of `fir` into `out`, whole or not at all; returns the JSON's path."""
+    pose_names = list(channels.TARGET_NAMES[channels.POSE])
+    manifest = {
+        "source": source,
+        "window": fir.window,
+        "dt_s": fir.dt,
+        "step": {"file": "filter_step.onnx", "inputs": ["pose", "window"], "outputs": ["rate", "accel", "window_next"]},
+        "pose": [{"name": n, "unit": u} for n, u in zip(pose_names, channels.TARGET_UNITS[:6], strict=True)],
+        "rates": list(channels.TARGET_NAMES[channels.RATE]),
+        "accels": list(channels.TARGET_NAMES[channels.ACCELERATION]),
+        "state": {"window": ["N", fir.window - 1, 6], "initial": "W - 1 copies of the first pose"},
+        "opset": OPSET,
+    }
+    with replaced_folder(out) as staging:
+        args = (torch.zeros(1, 6, dtype=torch.float64), torch.zeros(1, fir.window - 1, 6, dtype=torch.float64))
+        write_graph(
+            FilterStepGraph(fir), args, staging / "filter_step.onnx", manifest["step"]["inputs"],
+            manifest["step"]["outputs"], {"pose": [0], "window": [0]},
+        )  # fmt: skip
+        (staging / "filter.json").write_text(json.dumps(manifest, indent=2))
+    return out / "filter.json"
+
+
+class OnnxFilterStepper:
+    """The exported filter step with onnxruntime, the window carried as a controller carries it."""
+
+    def __init__(self, folder: Path) -> None:
+        self.manifest = json.loads((folder / "filter.json").read_text())
+        options = onnxruntime.SessionOptions()
+        options.intra_op_num_threads = 1
+        self.session = onnxruntime.InferenceSession(
+            str(folder / "filter_step.onnx"), sess_options=options, providers=["CPUExecutionProvider"]
+        )
+        self.window: np.ndarray | None = None
+
+    def step(self, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """NR's newest pose (6,) -> rate, acceleration (6,)."""
+        x = np.asarray(pose, dtype=np.float64).reshape(1, 6)
+        if self.window is None:
+            self.window = np.repeat(x[:, None], self.manifest["window"] - 1, axis=1)
+        rate, accel, self.window = self.session.run(None, {"pose": x, "window": self.window})
+        return rate[0], accel[0]

@@ -1,0 +1,45 @@
+"""The ONNX filter step: equal to the stream's step once the window is full, the window carried as state."""
+
+import sys
+
+import numpy as np
+import pytest
+from hydra.core.global_hydra import GlobalHydra
+
+pytest.importorskip("onnxruntime", reason="the onnx extra is not installed: pip install -e .[onnx]")
+
+from stewart.commands import export as export_command
+from stewart.core.kinematics import inverse_kinematics
+from stewart.core.window_filter import FIRFilter
+from stewart.deploy.onnx_filter import OnnxFilterStepper, export_filter_onnx
+from stewart.solvers.learned_filter import LearnedFilterFK
+
+WINDOW, STEPS, DT = 21, 60, 0.02
+
+
+def test_the_onnx_step_equals_the_streams_step_once_the_window_is_full(platform, rng, tmp_path):
+    fir = FIRFilter(DT, rng.normal(size=(6, WINDOW)) / DT, rng.normal(size=(6, WINDOW)) / DT**2)
+    manifest = export_filter_onnx(fir, tmp_path / "f", "test")
+    assert manifest.name == "filter.json"
+    t = (np.arange(STEPS) * DT)[:, None]
+    poses = platform.home_pose + 0.01 * np.sin(2 * np.pi * 0.3 * t + np.arange(6))
+    stream = LearnedFilterFK(platform, fir).stream(poses[0])
+    onnx = OnnxFilterStepper(tmp_path / "f")
+    for k, target in enumerate(poses):
+        pose, rate, accel = stream.step(inverse_kinematics(platform, target))
+        onnx_rate, onnx_accel = onnx.step(pose)
+        if not stream.warming_up:
+            np.testing.assert_allclose(onnx_rate, rate, rtol=1e-5, atol=1e-9, err_msg=f"step {k}")
+            np.testing.assert_allclose(onnx_accel, accel, rtol=1e-5, atol=1e-9, err_msg=f"step {k}")
+    assert k == STEPS - 1
+
+
+def test_stewart_export_writes_a_saved_filters_step(platform, rng, tmp_path, monkeypatch, capsys):
+    fir = FIRFilter(DT, rng.normal(size=(6, WINDOW)), rng.normal(size=(6, WINDOW)))
+    path = LearnedFilterFK(platform, fir).save(tmp_path / "filter.npz")
+    monkeypatch.setattr(sys, "argv", ["stewart-export", f"run={path}", f"out={tmp_path / 'out'}"])
+    try:
+        export_command.main()
+    finally:
+        GlobalHydra.instance().clear()
+    assert "wrote filter.json, filter_step.onnx" in capsys.readouterr().out
