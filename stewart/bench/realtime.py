@@ -15,7 +15,7 @@ import torch
 from stewart.bench.table import median_seconds
 from stewart.config.schemas import RunSpec
 from stewart.core import channels
-from stewart.core.channels import ATTITUDE, POSITION
+from stewart.core.channels import ATTITUDE, POSITION, Motion
 from stewart.core.kinematics import (
     PlatformSpec,
     forward_kinematics,
@@ -28,14 +28,16 @@ from stewart.data.spec import split_indices
 from stewart.solvers.hybrid import HybridFK
 from stewart.solvers.latency import Stepper, stepper_latency_us
 from stewart.solvers.learned import LearnedFK
+from stewart.solvers.learned_filter import LearnedFilterFK
 from stewart.solvers.newton import NewtonFK, cold_start
 from stewart.tracking.queries import latest_run
 from stewart.tracking.store import LoggerSpec, source_run, stored_config
 
 try:  # the onnx extra: without it, the realtime table has no onnxruntime rows and says so
     from stewart.deploy import onnx as onnx_export
+    from stewart.deploy import onnx_filter
 except ImportError:
-    onnx_export = None
+    onnx_export = onnx_filter = None
 
 
 def _pose_errors(truth: np.ndarray, pose: np.ndarray) -> tuple[float, float, float, float]:
@@ -97,6 +99,7 @@ class Method:
     batched: Callable[[], np.ndarray]  # -> poses (N, T, 6)
     initial_value: str
     cold_start: str
+    rates: bool = True  # whether its step takes leg rates and accelerations beside the lengths
 
 
 _TRANSIENT = "none needed; a start-up transient"
@@ -155,9 +158,37 @@ def hybrid_method(lstm: LearnedFK, test: HeldOutSplit) -> Method:
     return Method(f"hybrid: LSTM + ≤ {hybrid.max_iter} NR", hybrid.stream(), batched, "no", text)
 
 
+class NewtonOnnxFilter:
+    """A controller's tick with an exported filter: NR from the previous pose, then the filter's ONNX step."""
+
+    def __init__(self, fk: LearnedFilterFK, folder: Path, initial_pose: np.ndarray) -> None:
+        self.fk, self.pose = fk, initial_pose.copy()
+        self.onnx = onnx_filter.OnnxFilterStepper(folder)
+
+    def step(self, lengths: np.ndarray) -> Motion:
+        self.pose = forward_kinematics(self.fk.platform, lengths, self.pose, self.fk.tol, self.fk.max_iter).pose
+        return (self.pose.copy(), *self.onnx.step(self.pose))
+
+
+def filter_methods(fk: LearnedFilterFK, test: HeldOutSplit, folder: Path | None) -> list[Method]:
+    """NR + the learned filter, its step in numpy and, with the onnx extra (`folder` for the export), through
+    onnxruntime: NR's pose, so NR's accuracy; the filter's rates, which this table does not score."""
+    start, name = test.truth[0, 0], f"NR + learned filter (W = {fk.filter.window})"
+
+    def batched() -> np.ndarray:
+        return fk.track(test.legs[0], test.truth[:, 0])[0]
+
+    methods = [Method(f"{name}, step", fk.stream(start), batched, "yes", "as NR's", rates=False)]
+    if folder is not None:
+        onnx_filter.export_filter_onnx(fk.filter, folder, name)
+        stepper = NewtonOnnxFilter(fk, folder, start)
+        methods.append(Method(f"{name}, onnxruntime filter step", stepper, batched, "yes", "as NR's", rates=False))
+    return methods
+
+
 def measure(method: Method, test: HeldOutSplit) -> dict[str, str]:
     """One row of the table: step latency, batched throughput and pose accuracy after the warm-up."""
-    median, p99 = stepper_latency_us(method.stepper, test.first_trajectory)
+    median, p99 = stepper_latency_us(method.stepper, test.first_trajectory, rates=method.rates)
     seconds = median_seconds(method.batched, 3)
     pose = method.batched()
     pos_rmse, pos_max, att_rmse, att_max = _pose_errors(test.truth[:, test.warm :], pose[:, test.warm :])
@@ -173,12 +204,18 @@ def measure(method: Method, test: HeldOutSplit) -> dict[str, str]:
     }
 
 
-def realtime_table(lstm_run: str, mlp_run: str, logger: LoggerSpec, best_lstm_run: str | None = None) -> pd.DataFrame:
+def realtime_table(
+    lstm_run: str,
+    mlp_run: str,
+    logger: LoggerSpec,
+    best_lstm_run: str | None = None,
+    filter_run: str | None = None,
+) -> pd.DataFrame:
     """Table 10, extended: latency, throughput, test pose accuracy and cold start of each FK method.
 
     The paper's LSTM, an MLP and, if given, the best LSTM, measured on trajectories none of them saw
-    (:meth:`HeldOutSplit.held_out`); with the onnx extra, the LSTM and MLP through onnxruntime; with CUDA, the
-    eager LSTM on the GPU too.
+    (:meth:`HeldOutSplit.held_out`); with the onnx extra, the LSTM and MLP through onnxruntime; with a
+    `filter_run` (a filter run or a saved filter), NR + that filter; with CUDA, the eager LSTM on the GPU too.
     """
     lstm, mlp = LearnedFK.load(lstm_run, logger), LearnedFK.load(mlp_run, logger)
     test = HeldOutSplit.held_out([lstm_run, mlp_run, *([best_lstm_run] if best_lstm_run else [])], logger)
@@ -200,6 +237,9 @@ def realtime_table(lstm_run: str, mlp_run: str, logger: LoggerSpec, best_lstm_ru
             folder = Path(exported)
             methods.append(onnx_method("LSTM, onnxruntime step", lstm, test, folder / "lstm", _TRANSIENT))
             methods.append(onnx_method("MLP (static), onnxruntime step", mlp, test, folder / "mlp", "none needed"))
+        if filter_run is not None:
+            fk = LearnedFilterFK.load(filter_run, logger)
+            methods += filter_methods(fk, test, Path(exported) / "filter" if onnx_export is not None else None)
         rows = [measure(method, test) for method in methods]
     if torch.cuda.is_available():
         on_gpu = LearnedFK(LearnedFK.load(lstm_run, logger).model.to("cuda"))

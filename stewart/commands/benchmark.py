@@ -44,6 +44,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     rt = sub.add_parser("realtime", help="Table 10: FK methods' step latency, throughput, accuracy, cold start")
     rt.add_argument("--lstm", help="run id or models:/ URI of the LSTM (default: the latest experiment=paper run)")
     rt.add_argument("--mlp", help="run id or models:/ URI of the MLP (default: the latest model=mlp run)")
+    rt.add_argument("--filter", help="a filter run, models:/ URI or filter.npz: NR + that learned filter, rows more")
     rt.add_argument("--best-lstm", help="run id or models:/ URI of the best LSTM (experiment=best_lstm): one row more")
     for suite in (kin, data, filters, training, house, rt):
         suite.add_argument("--out", type=Path, help="also write the table, with provenance, to this Markdown file")
@@ -71,13 +72,13 @@ def main(argv: Sequence[str] | None = None) -> None:
     else:
         logger = LoggerSpec.from_config(compose(args.overrides).logger)
         lstm, mlp, best_lstm = realtime_runs(logger, args.lstm, args.mlp, args.best_lstm)
-        frame = realtime_table(lstm, mlp, logger, best_lstm)
+        frame = realtime_table(lstm, mlp, logger, best_lstm, args.filter)
         if args.out:
             write_table(frame, args.out.with_suffix(".csv"))
         table = realtime_markdown(frame)
         title, packages = "Real-time FK benchmark (Table 10, extended)", ("numpy", "numba", "torch")
         best = f", best LSTM {best_lstm}" if best_lstm else ""
-        extra = {"MLflow_run_ids": f"LSTM {lstm}, MLP {mlp}{best}"}
+        extra = {"MLflow_run_ids": f"LSTM {lstm}, MLP {mlp}{best}" + (f", filter {args.filter}" if args.filter else "")}
     print(table)
     if args.out:
         command = " ".join(["stewart-benchmark", *(argv if argv is not None else sys.argv[1:])])

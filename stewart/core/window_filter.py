@@ -16,8 +16,7 @@ import numpy as np
 from stewart.core.npz import read_npz, write_npz
 from stewart.core.sensors import causal_savgol
 
-FALLBACK_ORDER = 3  # the Savitzky-Golay degree used until a window is full: cubic, the strong classical bar
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
 
 
 def windows(poses: np.ndarray, window: int) -> np.ndarray:
@@ -32,11 +31,14 @@ def windows(poses: np.ndarray, window: int) -> np.ndarray:
 @dataclass(frozen=True, eq=False)
 class FIRFilter:
     """A linear causal filter per DOF: rate = window · rate_weights[d], acceleration = window · accel_weights[d],
-    each (6, W), over offsets from the newest of the last W poses sampled every `dt` s."""
+    each (6, W), over offsets from the newest of the last W poses sampled every `dt` s. Until W poses exist, a
+    causal Savitzky-Golay filter of degree `fallback_order` over the last `fallback_window` stands in."""
 
     dt: float
     rate_weights: np.ndarray  # (6, W), 1/s
     accel_weights: np.ndarray  # (6, W), 1/s²
+    fallback_window: int
+    fallback_order: int
 
     @property
     def window(self) -> int:
@@ -44,12 +46,16 @@ class FIRFilter:
 
     def apply(self, poses: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Rate and acceleration (N, T, 6) of pose sequences (N, T, 6), causally: the filter from step W - 1 on,
-        a cubic Savitzky-Golay fit of every pose so far before (:func:`warming_up` says where)."""
-        rate, accel = causal_savgol(poses, self.dt, self.window, FALLBACK_ORDER)
+        the Savitzky-Golay fallback before (:func:`warming_up` says where)."""
+        rate, accel = self.fallback(poses)
         full = windows(poses, self.window)
         rate[..., self.window - 1 :, :] = np.einsum("...dw,dw->...d", full, self.rate_weights)
         accel[..., self.window - 1 :, :] = np.einsum("...dw,dw->...d", full, self.accel_weights)
         return rate, accel
+
+    def fallback(self, poses: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The Savitzky-Golay fallback's rate and acceleration (…, T, 6) of poses (…, T, 6), causally."""
+        return causal_savgol(poses, self.dt, self.fallback_window, self.fallback_order)
 
     def step(self, window: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Rate and acceleration (6,) at the newest of one full window of poses (W, 6), oldest first."""
@@ -59,6 +65,7 @@ class FIRFilter:
     def save(self, path: Path, **meta: object) -> Path:
         """Write the filter, and `meta` beside it, to `path` (.npz), atomically."""
         meta = {**meta, "kind": "fir", "dt": self.dt, "window": self.window, "format_version": FORMAT_VERSION}
+        meta |= {"fallback_window": self.fallback_window, "fallback_order": self.fallback_order}
         write_npz(path, {"rate_weights": self.rate_weights, "accel_weights": self.accel_weights}, meta)
         return path
 
@@ -66,9 +73,10 @@ class FIRFilter:
     def read(cls, path: Path) -> tuple[FIRFilter, dict]:
         """The filter :meth:`save` wrote, and its meta; ValueError if `path` holds something else."""
         arrays, meta = read_npz(path)
-        if meta.get("kind") != "fir" or "rate_weights" not in arrays:
-            raise ValueError(f"{path} is not a saved window filter (it holds {sorted(arrays) or 'no arrays'})")
-        return cls(float(meta["dt"]), arrays["rate_weights"], arrays["accel_weights"]), meta
+        if meta.get("kind") != "fir" or meta.get("format_version") != FORMAT_VERSION:
+            raise ValueError(f"{path} is not a saved window filter of this version (it holds {sorted(arrays)})")
+        weights = arrays["rate_weights"], arrays["accel_weights"]
+        return cls(float(meta["dt"]), *weights, int(meta["fallback_window"]), int(meta["fallback_order"])), meta
 
 
 def warming_up(steps: int, window: int) -> np.ndarray:
@@ -77,10 +85,17 @@ def warming_up(steps: int, window: int) -> np.ndarray:
 
 
 def fit_fir(
-    poses: np.ndarray, rates: np.ndarray, accels: np.ndarray, window: int, dt: float, ridge: float = 0.0
+    poses: np.ndarray,
+    rates: np.ndarray,
+    accels: np.ndarray,
+    window: int,
+    dt: float,
+    fallback: tuple[int, int] = (21, 3),
+    ridge: float = 0.0,
 ) -> FIRFilter:
     """The least-squares FIR of `window` samples from pose sequences (N, T, 6) to their exact rates and
-    accelerations (N, T, 6) at each window's newest step, per DOF, in closed form.
+    accelerations (N, T, 6) at each window's newest step, per DOF, in closed form; `fallback` (window, order)
+    is the Savitzky-Golay filter that stands in before a window is full (a tuned one, best).
 
     The normal equations are solved for the minimum-norm solution (windows of smooth motion span few
     directions, and the newest offset is always 0); `ridge`, relative to the mean diagonal of each DOF's
@@ -97,4 +112,4 @@ def fit_fir(
         targets = np.stack([rates[:, end, dof].ravel(), accels[:, end, dof].ravel()], axis=1)
         solved = np.linalg.lstsq(gram, x.T @ targets, rcond=None)[0]
         rate_weights[dof], accel_weights[dof] = solved[:, 0], solved[:, 1]
-    return FIRFilter(float(dt), rate_weights, accel_weights)
+    return FIRFilter(float(dt), rate_weights, accel_weights, *fallback)

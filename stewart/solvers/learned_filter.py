@@ -3,8 +3,8 @@ acceleration from a filter fitted to motion over NR's last W poses (docs/evaluat
 
 The estimator for a platform that measures its leg lengths alone: NR gives the pose to the encoder's
 resolution, and the filter turns its history into rates. ``track`` works on whole sequences; ``stream()``
-keeps the last W poses in a ring buffer and, until it holds W, estimates with a cubic Savitzky-Golay fit of
-the poses so far and says so (``warming_up``).
+keeps the last W poses in a ring buffer and, until it holds W, estimates with the filter's Savitzky-Golay
+fallback and says so (``warming_up``).
 """
 
 from __future__ import annotations
@@ -17,8 +17,7 @@ import numpy as np
 
 from stewart.core.channels import Motion
 from stewart.core.kinematics import NR_MAX_ITER, NR_TOL, PlatformSpec, forward_kinematics
-from stewart.core.sensors import causal_savgol
-from stewart.core.window_filter import FALLBACK_ORDER, FIRFilter
+from stewart.core.window_filter import FIRFilter
 from stewart.model.specs import NETWORKS
 from stewart.solvers.newton import NewtonFK
 from stewart.tracking.store import LoggerSpec, get_run, source_run
@@ -113,9 +112,8 @@ class FilterStepper:
         self.buffer[self.count % window] = self.pose
         self.count += 1
         if self.warming_up:
-            rate, accel = (
-                x[0, -1] for x in causal_savgol(self.buffer[None, : self.count], fk.dt, window, FALLBACK_ORDER)
-            )
+            recent = self.buffer[None, max(0, self.count - fk.filter.fallback_window) : self.count]  # all it reads
+            rate, accel = (x[0, -1] for x in fk.filter.fallback(recent))
         else:
             rate, accel = fk.filter.step(np.roll(self.buffer, -(self.count % window), axis=0))
         return self.pose.copy(), rate, accel

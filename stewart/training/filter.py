@@ -63,16 +63,16 @@ def train_filter(cfg: DictConfig, tags: Mapping[str, str] | None = None) -> dict
     dataset = build_dataset(spec.platform, spec.trajectory, spec.data, spec.seed)
     with tracked_run(spec.logger, params=run_params(cfg), tags=run_tags(spec.preset) | dict(tags or {})) as run:
         mlflow.log_text(OmegaConf.to_yaml(cfg, resolve=True), "config.yaml")
-        poses, truth = nr_poses(spec, dataset, "train", epoch=0)
-        fir = fit_fir(
-            poses, truth[..., channels.RATE], truth[..., channels.ACCELERATION], spec.model.window, spec.data.dt
-        )
-        estimator = LearnedFilterFK(spec.platform, fir)
         val_poses, val_truth = nr_poses(spec, dataset, "val", epoch=None)
         skip = spec.eval.first_step(channels.RATE.start, spec.data.dt)
         savgol = FilteredNewtonFK.tuned_on_poses(
             spec.platform, spec.data.dt, val_poses, val_truth, FILTER_WINDOWS, FILTER_ORDERS, skip
         )
+        poses, truth = nr_poses(spec, dataset, "train", epoch=0)
+        rates, accels = truth[..., channels.RATE], truth[..., channels.ACCELERATION]
+        fallback = (savgol.window, savgol.order)  # the tuned SG stands in until the window is full
+        fir = fit_fir(poses, rates, accels, spec.model.window, spec.data.dt, fallback)
+        estimator = LearnedFilterFK(spec.platform, fir)
         test_poses, test_truth = nr_poses(spec, dataset, "test", epoch=None)
         predictions = {
             "test": channels.join(test_poses, *fir.apply(test_poses)),

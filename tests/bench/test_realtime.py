@@ -6,8 +6,11 @@ import pytest
 from stewart.bench import realtime as benchmark
 from stewart.bench.realtime import HeldOutSplit, realtime_table
 from stewart.config.compose import compose
+from stewart.config.schemas import RunSpec
+from stewart.core.window_filter import FIRFilter
 from stewart.data.spec import split_indices
 from stewart.solvers.learned import LearnedFK
+from stewart.solvers.learned_filter import LearnedFilterFK
 from stewart.tracking.queries import latest_run
 from stewart.tracking.store import LoggerSpec
 from stewart.training.train import train
@@ -32,19 +35,31 @@ def test_the_realtime_benchmark_measures_every_method(tmp_path, monkeypatch):
     unseen = np.setdiff1d(split_indices(40, (0.7, 0.15, 0.15), 0)["test"], np.concatenate([seen["train"], seen["val"]]))
     assert 0 < len(unseen) < 6
     assert HeldOutSplit.held_out([*runs, best_lstm], logger).truth.shape[0] == len(unseen)
-    table = realtime_table(*runs, logger, best_lstm)
+    spec = RunSpec.from_config(compose(["experiment=smoke"]))
+    fir = FIRFilter(spec.data.dt, np.zeros((6, 9)), np.zeros((6, 9)), 5, 3)
+    saved = LearnedFilterFK(spec.platform, fir).save(tmp_path / "filter.npz")
+    table = realtime_table(*runs, logger, best_lstm, str(saved))
+    newton = table.loc[0, "position RMSE / Max after warm-up (mm)"]
+    filtered = table[table["method"].str.startswith("NR + learned filter (W = 9)")]
+    assert (filtered["position RMSE / Max after warm-up (mm)"] == newton).all()  # NR's pose
     if benchmark.onnx_export is None:  # without the onnx extra: no onnxruntime rows, and the table says so
-        assert len(table) == 6
+        assert len(table) == 7
         assert "not measured" in table.attrs["onnx"]
     else:
-        assert len(table) == 8
-        assert list(table["method"][6:]) == ["LSTM, onnxruntime step", "MLP (static), onnxruntime step"]
+        assert len(table) == 10
+        assert list(table["method"][6:8]) == ["LSTM, onnxruntime step", "MLP (static), onnxruntime step"]
+        assert list(filtered["method"]) == [
+            "NR + learned filter (W = 9), step",
+            "NR + learned filter (W = 9), onnxruntime filter step",
+        ]
         accuracy = table.set_index("method")["position RMSE / Max after warm-up (mm)"]
         assert accuracy["MLP (static), onnxruntime step"] == accuracy["MLP (static), compiled step"]  # 3 figures
     assert table.loc[4, "method"] == "best LSTM, compiled step"
     assert "a learned initial state" in table.loc[4, "cold start"]
     assert table.loc[0, "initial value"] == "yes"
-    assert (table["initial value"][1:] == "no").all()
+    learned = ~table["method"].str.startswith("NR + learned filter")
+    assert (table["initial value"][1:][learned[1:]] == "no").all()
+    assert (filtered["initial value"] == "yes").all()  # NR tracks from the previous pose
     assert all(float(v) > 0 for v in table["median step (µs)"])
     # with no logger given, a run id is looked up in the composed config's store ($MLFLOW_TRACKING_URI here)
     monkeypatch.setenv("MLFLOW_TRACKING_URI", logger.uri)

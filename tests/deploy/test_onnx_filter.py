@@ -18,7 +18,7 @@ WINDOW, STEPS, DT = 21, 60, 0.02
 
 
 def test_the_onnx_step_equals_the_streams_step_once_the_window_is_full(platform, rng, tmp_path):
-    fir = FIRFilter(DT, rng.normal(size=(6, WINDOW)) / DT, rng.normal(size=(6, WINDOW)) / DT**2)
+    fir = FIRFilter(DT, rng.normal(size=(6, WINDOW)) / DT, rng.normal(size=(6, WINDOW)) / DT**2, 9, 3)
     manifest = export_filter_onnx(fir, tmp_path / "f", "test")
     assert manifest.name == "filter.json"
     t = (np.arange(STEPS) * DT)[:, None]
@@ -35,7 +35,7 @@ def test_the_onnx_step_equals_the_streams_step_once_the_window_is_full(platform,
 
 
 def test_stewart_export_writes_a_saved_filters_step(platform, rng, tmp_path, monkeypatch, capsys):
-    fir = FIRFilter(DT, rng.normal(size=(6, WINDOW)), rng.normal(size=(6, WINDOW)))
+    fir = FIRFilter(DT, rng.normal(size=(6, WINDOW)), rng.normal(size=(6, WINDOW)), 9, 3)
     path = LearnedFilterFK(platform, fir).save(tmp_path / "filter.npz")
     monkeypatch.setattr(sys, "argv", ["stewart-export", f"run={path}", f"out={tmp_path / 'out'}"])
     try:
