@@ -8,6 +8,7 @@ import shutil
 import signal
 import socket
 import subprocess
+import sys
 import tempfile
 import time
 from collections.abc import Callable, Iterator
@@ -19,6 +20,7 @@ import pandas as pd
 import psycopg
 import pytest
 import torch
+from hydra.core.global_hydra import GlobalHydra
 from lightning.pytorch.callbacks import Callback
 
 from stewart.config.compose import compose
@@ -280,3 +282,12 @@ def renamed(path, name):
     target = path.with_name(name)
     target.write_bytes(path.read_bytes())
     return target
+
+
+def run_command(main, monkeypatch, *argv: str) -> None:
+    """Run a Hydra command's entry point in this process as ``<command> argv…``, leaving Hydra clear after."""
+    monkeypatch.setattr(sys, "argv", ["stewart", *argv])
+    try:
+        main()
+    finally:
+        GlobalHydra.instance().clear()

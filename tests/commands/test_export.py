@@ -1,13 +1,11 @@
 """`stewart-export`: a checkpoint's graphs written into the folder named."""
 
 import json
-import sys
 
 import pytest
-from hydra.core.global_hydra import GlobalHydra
 
 from stewart.commands import export as export_command
-from tests.conftest import untrained
+from tests.conftest import run_command, untrained
 
 pytest.importorskip("onnxruntime", reason="the onnx extra is not installed: pip install -e .[onnx]")
 
@@ -19,10 +17,6 @@ def test_stewart_export_writes_a_checkpoints_graphs(tmp_path, monkeypatch, capsy
 
     torch.save({"state_dict": model.state_dict(), "hyper_parameters": dict(model.hparams),
                 "pytorch-lightning_version": "2.6"}, checkpoint)  # fmt: skip
-    monkeypatch.setattr(sys, "argv", ["stewart-export", f"run={checkpoint}", f"out={tmp_path / 'out'}"])
-    try:
-        export_command.main()
-    finally:
-        GlobalHydra.instance().clear()
+    run_command(export_command.main, monkeypatch, f"run={checkpoint}", f"out={tmp_path / 'out'}")
     assert "channels.json, sequence.onnx, step.onnx" in capsys.readouterr().out
     assert json.loads((tmp_path / "out" / "channels.json").read_text())["source"] == str(checkpoint)

@@ -1,13 +1,10 @@
 """`stewart-fk` as a command: rows with missing values skipped, listed and left empty on request."""
 
-import sys
-
 import numpy as np
 import pandas as pd
-from hydra.core.global_hydra import GlobalHydra
 
 from stewart.commands import fk as fk_command
-from tests.conftest import POSE_ATOL, as_log
+from tests.conftest import POSE_ATOL, as_log, run_command
 
 
 def test_rows_with_missing_values_are_skipped_listed_and_left_empty_on_request(motion, tmp_path, monkeypatch, capsys):
@@ -16,11 +13,7 @@ def test_rows_with_missing_values_are_skipped_listed_and_left_empty_on_request(m
     log.loc[[3, 9], "dL1"] = np.nan
     log.to_parquet(tmp_path / "legs.parquet")
     argv = [f"input={tmp_path / 'legs.parquet'}", f"out={tmp_path / 'poses.parquet'}", "solver=newton", "nan=skip"]
-    monkeypatch.setattr(sys, "argv", ["stewart-fk", *argv])
-    try:
-        fk_command.main()
-    finally:
-        GlobalHydra.instance().clear()
+    run_command(fk_command.main, monkeypatch, *argv)
     assert "2 skipped (rows 3, 9)" in capsys.readouterr().out
     out = pd.read_parquet(tmp_path / "poses.parquet")
     assert len(out) == len(log)

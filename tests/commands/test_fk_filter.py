@@ -1,12 +1,9 @@
 """`stewart-fk run=<filter>`: NR's pose and the filter's rates over an encoder log, better than Savitzky-Golay on
 that log, as the exact rates of the trajectory that made it say."""
 
-import sys
-
 import numpy as np
 import pandas as pd
 import pytest
-from hydra.core.global_hydra import GlobalHydra
 
 from stewart.commands import fk as fk_command
 from stewart.config.compose import compose
@@ -19,6 +16,7 @@ from stewart.data.samples import samples
 from stewart.solvers.learned_filter import LearnedFilterFK
 from stewart.solvers.newton import NewtonFK
 from stewart.training.evaluate import FILTER_WINDOWS
+from tests.conftest import run_command
 
 ENCODER = ["sensor=encoder", "data.n_steps=600"]  # 10 µm, the paper's sine process at 0.02 s
 WINDOW, SKIP = 101, 150
@@ -33,14 +31,6 @@ def encoder_sines(spec: RunSpec, rows: np.ndarray, seed: int):
     return lengths, truth
 
 
-def stewart_fk(monkeypatch, *argv: str) -> None:
-    monkeypatch.setattr(sys, "argv", ["stewart-fk", *argv])
-    try:
-        fk_command.main()
-    finally:
-        GlobalHydra.instance().clear()
-
-
 def test_a_filter_gives_a_logs_rates_better_than_the_best_savgol_on_it(tmp_path, monkeypatch, capsys):
     spec = RunSpec.from_config(compose(ENCODER))
     lengths, truth = encoder_sines(spec, np.arange(30), seed=1)
@@ -51,7 +41,9 @@ def test_a_filter_gives_a_logs_rates_better_than_the_best_savgol_on_it(tmp_path,
     log = pd.DataFrame(log_lengths[0], columns=list(channels.INPUT_NAMES[channels.POSE]))
     log.insert(0, "t", np.arange(len(log)) * spec.data.dt)
     log.to_csv(tmp_path / "legs.csv", index=False)
-    stewart_fk(monkeypatch, f"input={tmp_path / 'legs.csv'}", f"out={tmp_path / 'poses.csv'}", f"run={path}")
+    run_command(
+        fk_command.main, monkeypatch, f"input={tmp_path / 'legs.csv'}", f"out={tmp_path / 'poses.csv'}", f"run={path}"
+    )
     assert "with solver=filter" in capsys.readouterr().out
     out = pd.read_csv(tmp_path / "poses.csv")
     accel_names = list(channels.TARGET_NAMES[channels.ACCELERATION])
@@ -73,7 +65,13 @@ def test_a_filter_fitted_at_another_rate_is_refused_naming_the_log_step(tmp_path
     log.insert(0, "t", np.arange(len(log)) * spec.data.dt)
     log.to_csv(tmp_path / "legs.csv", index=False)
     with pytest.raises(SystemExit) as stop:
-        stewart_fk(monkeypatch, f"input={tmp_path / 'legs.csv'}", f"out={tmp_path / 'poses.csv'}", f"run={path}")
+        run_command(
+            fk_command.main,
+            monkeypatch,
+            f"input={tmp_path / 'legs.csv'}",
+            f"out={tmp_path / 'poses.csv'}",
+            f"run={path}",
+        )
     assert stop.value.code == 2
     assert "the log's time step (t)=0.02 s, but the filter was fitted at 0.01 s" in capsys.readouterr().err
     assert not (tmp_path / "poses.csv").exists()

@@ -1,10 +1,7 @@
 """The ONNX filter step: equal to the stream's step once the window is full, the window carried as state."""
 
-import sys
-
 import numpy as np
 import pytest
-from hydra.core.global_hydra import GlobalHydra
 
 pytest.importorskip("onnxruntime", reason="the onnx extra is not installed: pip install -e .[onnx]")
 
@@ -13,6 +10,7 @@ from stewart.core.kinematics import inverse_kinematics
 from stewart.core.window_filter import FIRFilter
 from stewart.deploy.onnx_filter import OnnxFilterStepper, export_filter_onnx
 from stewart.solvers.learned_filter import LearnedFilterFK
+from tests.conftest import run_command
 
 WINDOW, STEPS, DT = 21, 60, 0.02
 
@@ -37,9 +35,5 @@ def test_the_onnx_step_equals_the_streams_step_once_the_window_is_full(platform,
 def test_stewart_export_writes_a_saved_filters_step(platform, rng, tmp_path, monkeypatch, capsys):
     fir = FIRFilter(DT, rng.normal(size=(6, WINDOW)), rng.normal(size=(6, WINDOW)), 9, 3)
     path = LearnedFilterFK(platform, fir).save(tmp_path / "filter.npz")
-    monkeypatch.setattr(sys, "argv", ["stewart-export", f"run={path}", f"out={tmp_path / 'out'}"])
-    try:
-        export_command.main()
-    finally:
-        GlobalHydra.instance().clear()
+    run_command(export_command.main, monkeypatch, f"run={path}", f"out={tmp_path / 'out'}")
     assert "wrote filter.json, filter_step.onnx" in capsys.readouterr().out

@@ -1,26 +1,20 @@
 """The registry: each version moves the alias, loads by its URI, and a missing model is named."""
 
-import sys
-
 import mlflow
 import numpy as np
 import pytest
-from hydra.core.global_hydra import GlobalHydra
 
 from stewart.commands import register as register_command
 from stewart.deploy import registry
 from stewart.solvers.learned import LearnedFK
 from stewart.tracking.store import source_run
+from tests.conftest import run_command
 
 
 def test_registering_moves_the_alias_to_each_new_version_and_loads_by_registry_uri(trained, capsys, monkeypatch):
     store, logger, run_id = trained
     first = registry.register(logger, run_id, "stewart-fk", "champion")
-    monkeypatch.setattr(sys, "argv", ["stewart-register", f"run={run_id}", "alias=candidate", *store[1:2]])
-    try:
-        register_command.main()
-    finally:
-        GlobalHydra.instance().clear()
+    run_command(register_command.main, monkeypatch, f"run={run_id}", "alias=candidate", *store[1:2])
     assert "version 2: models:/stewart-fk@candidate" in capsys.readouterr().out
     client = mlflow.MlflowClient(logger.uri)
     assert str(client.get_model_version_by_alias("stewart-fk", "champion").version) == str(first.version) == "1"
