@@ -23,7 +23,7 @@ def windows(poses: np.ndarray, window: int) -> np.ndarray:
     """Every full window of `poses` (N, T, 6), oldest sample first, as offsets from its newest:
     (N, T - window + 1, 6, window); window k ends at step k + window - 1."""
     if window > poses.shape[-2]:
-        raise ValueError(f"filter.window ({window}) is longer than the data ({poses.shape[-2]} steps)")
+        raise ValueError(f"model.window ({window}) is longer than the data ({poses.shape[-2]} steps)")
     view = np.lib.stride_tricks.sliding_window_view(poses, window, axis=-2)
     return view - view[..., -1:]
 

@@ -118,7 +118,7 @@ def solve_log(
     lengths = log.loc[kept, LENGTHS].to_numpy(dtype=np.float64)
     if has_rates:
         rates, accels = (log.loc[kept, cols].to_numpy(dtype=np.float64) for cols in (RATES, ACCELS))
-    else:
+    elif filtered is None:  # a filter takes its rates from NR's poses, not from the lengths
         rates, accels = measured_leg_rates(spec, lengths, dt, learned.sensor if learned else None)
     n = len(lengths)
     converged: np.ndarray | None = None  # where NR ran: newton and hybrid

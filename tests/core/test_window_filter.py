@@ -72,5 +72,5 @@ def test_a_saved_filter_reads_back_whole_and_another_file_is_named(tmp_path, rng
 
 
 def test_a_window_longer_than_the_data_names_the_key(rng):
-    with pytest.raises(ValueError, match=r"filter.window \(31\) is longer than the data \(20 steps\)"):
+    with pytest.raises(ValueError, match=r"model.window \(31\) is longer than the data \(20 steps\)"):
         fit_fir(*(x[:, :20] for x in cubics(2, rng)), WINDOW, DT)
