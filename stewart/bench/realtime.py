@@ -172,14 +172,16 @@ class NewtonOnnxFilter:
 
 def filter_methods(fk: LearnedFilterFK, test: HeldOutSplit, folder: Path | None) -> list[Method]:
     """NR + the learned filter, its step in numpy and, with the onnx extra (`folder` for the export), through
-    onnxruntime: NR's pose, so NR's accuracy; the filter's rates, which this table does not score."""
-    start, name = test.truth[0, 0], f"NR + learned filter (W = {fk.filter.window})"
+    onnxruntime (a window filter's; the pose LSTM has no window step to export): NR's pose, so NR's accuracy; the
+    filter's rates, which this table does not score."""
+    kind, window = fk.filter.kind, fk.filter.window
+    start, name = test.truth[0, 0], f"NR + learned filter ({kind}{f', W = {window}' if window else ''})"
 
     def batched() -> np.ndarray:
         return fk.track(test.legs[0], test.truth[:, 0])[0]
 
     methods = [Method(f"{name}, step", fk.stream(start), batched, "yes", "as NR's", rates=False)]
-    if folder is not None:
+    if folder is not None and window is not None:
         onnx_filter.export_filter_onnx(fk.filter, folder, name)
         stepper = NewtonOnnxFilter(fk, folder, start)
         methods.append(Method(f"{name}, onnxruntime filter step", stepper, batched, "yes", "as NR's", rates=False))

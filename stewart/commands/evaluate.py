@@ -2,6 +2,7 @@
 
     stewart-evaluate run=<mlflow run id or checkpoint path> [dataset=<export .npz>] [out=DIR]
     stewart-evaluate run=<run id> suite=generalization [out=DIR]
+    stewart-evaluate run=<filter run id> suite=generalization    # NR + its filter, beside NR + SG and an oracle
 
 Prints the tables; with ``out=DIR`` also writes them as CSV files into DIR.
 """
@@ -16,6 +17,7 @@ from stewart.commands.entry import hydra_command
 from stewart.config.schemas import EvaluateSpec, RunSpec
 from stewart.data.dataset import build_dataset
 from stewart.model.checkpoints import load_model
+from stewart.solvers.learned_filter import LearnedFilterFK, is_filter_run
 from stewart.tracking.store import stored_config
 from stewart.training.evaluate import (
     comparison_table,
@@ -32,11 +34,18 @@ from stewart.training.evaluate import (
 def main(cfg: DictConfig) -> None:
     """Print (and with out=DIR write as CSV) Tables 7-9 of a run or checkpoint, or its scores on a suite."""
     spec = EvaluateSpec.from_config(cfg)
-    model = load_model(spec.run, spec.logger)
+    if is_filter_run(spec.run, spec.logger):
+        if spec.suite is None:
+            raise ValueError(
+                f"run={spec.run} is a filter run, scored on its test split when it was fitted: give suite=<name>"
+            )
+        scored, estimator = LearnedFilterFK.load(spec.run, spec.logger), "newton_raphson_learned_filter"
+    else:
+        scored, estimator = load_model(spec.run, spec.logger), "model"
     if spec.suite is not None:
-        frame = score_suite(model, spec.suite, spec.eval)
+        frame = score_suite(scored, spec.suite, spec.eval)
         log_suite(spec, frame)
-        print(suite_summary(frame).to_string(float_format=lambda v: f"{v:.4g}"))
+        print(suite_summary(frame, estimator).to_string(float_format=lambda v: f"{v:.4g}"))
         if spec.out is not None:
             Path(spec.out).mkdir(parents=True, exist_ok=True)
             frame.to_csv(Path(spec.out) / "suite.csv", index=False)
@@ -45,10 +54,10 @@ def main(cfg: DictConfig) -> None:
     if spec.dataset is None:  # the test split of the run's own data
         stored = RunSpec.from_config(stored_config(spec.logger, spec.run))
         dataset = build_dataset(stored.platform, stored.trajectory, stored.data, stored.seed)
-        evaluation = evaluate_split(model, dataset, "test", spec.eval, stored.sensor)
+        evaluation = evaluate_split(scored, dataset, "test", spec.eval, stored.sensor)
     else:
         inputs, targets, dt = load_export(spec.dataset)
-        evaluation = evaluate_arrays(model, inputs, targets, dt, spec.eval)
+        evaluation = evaluate_arrays(scored, inputs, targets, dt, spec.eval)
     comparison = comparison_table(evaluation.table)
     print(comparison.to_string())
     if spec.out is not None:

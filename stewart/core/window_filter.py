@@ -8,15 +8,16 @@ sample, so a constant pose has no rate whatever its value.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import ClassVar
 
 import numpy as np
 
 from stewart.core.npz import read_npz, write_npz
 from stewart.core.sensors import causal_savgol
 
-FORMAT_VERSION = 2
+FORMAT_VERSION = 3  # 3: the filter's kind is in the meta, fir or a learned one
 
 
 def windows(poses: np.ndarray, window: int) -> np.ndarray:
@@ -29,28 +30,34 @@ def windows(poses: np.ndarray, window: int) -> np.ndarray:
 
 
 @dataclass(frozen=True, eq=False)
-class FIRFilter:
-    """A linear causal filter per DOF: rate = window · rate_weights[d], acceleration = window · accel_weights[d],
-    each (6, W), over offsets from the newest of the last W poses sampled every `dt` s. Until W poses exist, a
-    causal Savitzky-Golay filter of degree `fallback_order` over the last `fallback_window` stands in."""
+class WindowFilter:
+    """A causal filter over the last `window` poses sampled every `dt` s: :meth:`estimate` maps full windows of
+    offsets to rates and accelerations. Until W poses exist, a causal Savitzky-Golay filter of degree
+    `fallback_order` over the last `fallback_window` stands in. Subclasses give `window`, `estimate` and `arrays`."""
 
     dt: float
-    rate_weights: np.ndarray  # (6, W), 1/s
-    accel_weights: np.ndarray  # (6, W), 1/s²
     fallback_window: int
     fallback_order: int
 
+    kind: ClassVar[str] = ""
+
     @property
     def window(self) -> int:
-        return self.rate_weights.shape[-1]
+        raise NotImplementedError
+
+    def estimate(self, offsets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Windows of offsets from their newest pose (…, 6, W), oldest first -> rate, acceleration (…, 6)."""
+        raise NotImplementedError
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """What :meth:`save` writes beside the meta, and the subclass's ``from_arrays`` reads back."""
+        raise NotImplementedError
 
     def apply(self, poses: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Rate and acceleration (N, T, 6) of pose sequences (N, T, 6), causally: the filter from step W - 1 on,
         the Savitzky-Golay fallback before (:func:`warming_up` says where)."""
         rate, accel = self.fallback(poses)
-        full = windows(poses, self.window)
-        rate[..., self.window - 1 :, :] = np.einsum("...dw,dw->...d", full, self.rate_weights)
-        accel[..., self.window - 1 :, :] = np.einsum("...dw,dw->...d", full, self.accel_weights)
+        rate[..., self.window - 1 :, :], accel[..., self.window - 1 :, :] = self.estimate(windows(poses, self.window))
         return rate, accel
 
     def fallback(self, poses: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -59,29 +66,118 @@ class FIRFilter:
 
     def step(self, window: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Rate and acceleration (6,) at the newest of one full window of poses (W, 6), oldest first."""
-        offsets = (window - window[-1]).T
-        return np.einsum("dw,dw->d", offsets, self.rate_weights), np.einsum("dw,dw->d", offsets, self.accel_weights)
+        return self.estimate((window - window[-1]).T)
+
+    def stepper(self) -> WindowStepper:
+        """A stepper that keeps the last W poses in a ring buffer."""
+        return WindowStepper(self)
+
+    def meta(self) -> dict[str, object]:
+        """What identifies the filter beside its arrays: kind, sample interval, window, fallback."""
+        return {
+            "kind": self.kind,
+            "dt": self.dt,
+            "window": self.window,
+            "fallback_window": self.fallback_window,
+            "fallback_order": self.fallback_order,
+            "format_version": FORMAT_VERSION,
+        }
 
     def save(self, path: Path, **meta: object) -> Path:
         """Write the filter, and `meta` beside it, to `path` (.npz), atomically."""
-        meta = {**meta, "kind": "fir", "dt": self.dt, "window": self.window, "format_version": FORMAT_VERSION}
-        meta |= {"fallback_window": self.fallback_window, "fallback_order": self.fallback_order}
-        write_npz(path, {"rate_weights": self.rate_weights, "accel_weights": self.accel_weights}, meta)
+        write_npz(path, self.arrays(), {**meta, **self.meta()})
         return path
+
+
+@dataclass(frozen=True, eq=False)
+class FIRFilter(WindowFilter):
+    """A linear causal filter per DOF: rate = window · rate_weights[d], acceleration = window · accel_weights[d],
+    each (6, W), over offsets from the newest of the last W poses."""
+
+    rate_weights: np.ndarray = field(kw_only=True)  # (6, W), 1/s
+    accel_weights: np.ndarray = field(kw_only=True)  # (6, W), 1/s²
+
+    kind: ClassVar[str] = "fir"
+
+    @property
+    def window(self) -> int:
+        return self.rate_weights.shape[-1]
+
+    def estimate(self, offsets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return np.einsum("...dw,dw->...d", offsets, self.rate_weights), np.einsum(
+            "...dw,dw->...d", offsets, self.accel_weights
+        )
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        return {"rate_weights": self.rate_weights, "accel_weights": self.accel_weights}
 
     @classmethod
     def read(cls, path: Path) -> tuple[FIRFilter, dict]:
         """The filter :meth:`save` wrote, and its meta; ValueError if `path` holds something else."""
-        arrays, meta = read_npz(path)
-        if meta.get("kind") != "fir" or meta.get("format_version") != FORMAT_VERSION:
-            raise ValueError(f"{path} is not a saved window filter of this version (it holds {sorted(arrays)})")
-        weights = arrays["rate_weights"], arrays["accel_weights"]
-        return cls(float(meta["dt"]), *weights, int(meta["fallback_window"]), int(meta["fallback_order"])), meta
+        arrays, meta = read_filter_file(path)
+        if meta["kind"] != cls.kind:
+            raise ValueError(f"{path} holds a {meta['kind']} filter, not a {cls.kind}")
+        return cls(
+            *fallback_fields(meta), rate_weights=arrays["rate_weights"], accel_weights=arrays["accel_weights"]
+        ), meta
+
+
+def read_filter_file(path: Path) -> tuple[dict[str, np.ndarray], dict]:
+    """The arrays and meta of a filter file that :meth:`WindowFilter.save` (or a stream filter) wrote;
+    ValueError if `path` holds something else."""
+    arrays, meta = read_npz(path)
+    if "kind" not in meta or meta.get("format_version") != FORMAT_VERSION:
+        raise ValueError(f"{path} is not a saved pose filter of this version (it holds {sorted(arrays)})")
+    return arrays, meta
+
+
+def fallback_fields(meta: dict) -> tuple[float, int, int]:
+    """(dt, fallback_window, fallback_order) of a filter file's meta."""
+    return float(meta["dt"]), int(meta["fallback_window"]), int(meta["fallback_order"])
+
+
+@dataclass
+class WindowStepper:
+    """One pose at a time: the last W poses in a ring buffer, the fallback until W exist."""
+
+    filter: WindowFilter
+    count: int = 0
+    buffer: np.ndarray = field(init=False)
+
+    def __post_init__(self) -> None:
+        self.buffer = np.empty((self.filter.window, 6))
+
+    @property
+    def warming_up(self) -> bool:
+        """Whether the last estimate came from the Savitzky-Golay fallback: fewer than W poses so far."""
+        return self.count < self.filter.window
+
+    def push(self, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The newest pose (6,) -> rate, acceleration (6,) at it."""
+        window = self.filter.window
+        self.buffer[self.count % window] = pose
+        self.count += 1
+        if self.warming_up:
+            recent = self.buffer[None, max(0, self.count - self.filter.fallback_window) : self.count]  # all it reads
+            return tuple(x[0, -1] for x in self.filter.fallback(recent))
+        return self.filter.step(np.roll(self.buffer, -(self.count % window), axis=0))
 
 
 def warming_up(steps: int, window: int) -> np.ndarray:
     """Which of `steps` steps come before the first full window: where the SG fallback estimates, (steps,)."""
     return np.arange(steps) < window - 1
+
+
+def group_scale(targets: np.ndarray, groups: np.ndarray | None = None) -> np.ndarray:
+    """Each sequence's group's spread of each target channel: the root mean square over the group's sequences
+    (N, T, C) -> (N, C), a group per distinct value of `groups` (N,), one group if None. Errors divided by it
+    weigh each family of a mixture alike, slow or fast, as per-family ratios do."""
+    groups = np.zeros(len(targets)) if groups is None else np.asarray(groups)
+    scale = np.empty((len(targets), targets.shape[-1]))
+    for group in np.unique(groups):
+        rows = groups == group
+        scale[rows] = np.sqrt(np.mean(np.square(targets[rows]), axis=(0, 1))) + 1e-12
+    return scale
 
 
 def fit_fir(
@@ -91,25 +187,28 @@ def fit_fir(
     window: int,
     dt: float,
     fallback: tuple[int, int] = (21, 3),
-    ridge: float = 0.0,
+    scale: np.ndarray | None = None,
 ) -> FIRFilter:
     """The least-squares FIR of `window` samples from pose sequences (N, T, 6) to their exact rates and
     accelerations (N, T, 6) at each window's newest step, per DOF, in closed form; `fallback` (window, order)
-    is the Savitzky-Golay filter that stands in before a window is full (a tuned one, best).
+    is the Savitzky-Golay filter that stands in before a window is full (a tuned one, best). Each sequence's
+    errors are divided by its row of `scale` (N, 12), rates then accelerations (:func:`group_scale`), if given.
 
-    The normal equations are solved for the minimum-norm solution (windows of smooth motion span few
-    directions, and the newest offset is always 0); `ridge`, relative to the mean diagonal of each DOF's
-    normal matrix, shrinks the weights further where the targets are noisy.
+    The normal equations are solved for the minimum-norm solution: windows of smooth motion span few
+    directions, and the newest offset is always 0.
     """
     full = windows(np.asarray(poses, dtype=np.float64), window)  # (N, K, 6, W)
     end = slice(window - 1, None)
     dofs = full.shape[-2]
-    rate_weights, accel_weights = np.empty((dofs, window)), np.empty((dofs, window))
-    for dof in range(dofs):
-        x = full[..., dof, :].reshape(-1, window)
-        gram = x.T @ x
-        gram[np.diag_indices(window)] += ridge * float(np.trace(gram)) / window
-        targets = np.stack([rates[:, end, dof].ravel(), accels[:, end, dof].ravel()], axis=1)
-        solved = np.linalg.lstsq(gram, x.T @ targets, rcond=None)[0]
-        rate_weights[dof], accel_weights[dof] = solved[:, 0], solved[:, 1]
-    return FIRFilter(float(dt), rate_weights, accel_weights, *fallback)
+    weights = {}
+    scale = np.ones((len(full), 12)) if scale is None else scale
+    for k, (name, targets) in enumerate((("rate", rates), ("accel", accels))):
+        solved = np.empty((dofs, window))
+        for dof in range(dofs):
+            divisor = scale[:, 6 * k + dof]
+            x = full[..., dof, :] / divisor[:, None, None]
+            y = targets[:, end, dof] / divisor[:, None]
+            x, y = x.reshape(-1, window), y.ravel()
+            solved[dof] = np.linalg.lstsq(x.T @ x, x.T @ y, rcond=None)[0]
+        weights[name] = solved
+    return FIRFilter(float(dt), *fallback, rate_weights=weights["rate"], accel_weights=weights["accel"])

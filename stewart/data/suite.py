@@ -20,8 +20,9 @@ from stewart.core.streams import Stream, generator
 from stewart.core.trajectories import TrajectorySpec, draw
 from stewart.data.samples import samples
 
-# Trajectories of each family, after the scored ones, that a baseline filter is tuned on.
-VALIDATION_TRAJECTORIES = 10
+# Trajectories of each family, after the scored ones, that a baseline filter is tuned on, and after those, that
+# an oracle (a filter fitted to the family) is fitted on. No score uses either.
+PART_TRAJECTORIES = {"validation": 10, "oracle": 100}
 
 
 @dataclass
@@ -69,21 +70,25 @@ class SuiteSpec(Spec):
 
 
 def family_set(
-    platform: PlatformSpec, suite: SuiteSpec, family: str, validation: bool = False
+    platform: PlatformSpec, suite: SuiteSpec, family: str, part: str = "scored"
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Physical inputs and targets (N, T, 18) of one family's trajectories 0 … N-1 under its seed, or with
-    `validation` the next VALIDATION_TRAJECTORIES, which no score uses."""
+    """Physical inputs and targets (N, T, 18) of one family's trajectories 0 … N-1 under its seed (`part`
+    "scored"), or of the next PART_TRAJECTORIES["validation"] or, after those, PART_TRAJECTORIES["oracle"]."""
     entry = suite.families[family]
-    first, count = (entry.trajectories, VALIDATION_TRAJECTORIES) if validation else (0, entry.trajectories)
-    indices = np.arange(first, first + count)
+    sizes = {"scored": entry.trajectories, **PART_TRAJECTORIES}  # in the order the parts follow each other
+    if part not in sizes:
+        raise ValueError(f"part must be one of {list(sizes)}, got {part!r}")
+    parts = list(sizes)
+    first = sum(sizes[p] for p in parts[: parts.index(part)])
+    indices = np.arange(first, first + sizes[part])
     drawn = draw(platform, entry.process, suite.n_steps, suite.dt, entry.seed, indices)
     return samples(platform, entry.process, drawn.parameters, suite.n_steps, suite.dt)
 
 
-def measured(suite: SuiteSpec, family: str, sensor: str, inputs: np.ndarray, validation: bool = False) -> np.ndarray:
-    """Exact leg inputs (N, T, 18) of one family as `sensor` reads them, with noise fixed by the family's seed
-    (a stream of its own for the validation set)."""
-    key = zlib.crc32(f"{sensor}{'/validation' if validation else ''}".encode())
+def measured(suite: SuiteSpec, family: str, sensor: str, inputs: np.ndarray, part: str = "scored") -> np.ndarray:
+    """Exact leg inputs (N, T, 18) of one family's `part` as `sensor` reads them, with noise fixed by the
+    family's seed (a stream of its own for each part)."""
+    key = zlib.crc32(f"{sensor}{'' if part == 'scored' else '/' + part}".encode())
     stream = generator(suite.families[family].seed, Stream.SUITE_SENSOR, key)
     legs = suite.sensors[sensor].measure(channels.split(inputs), suite.dt, stream)
     return channels.join(*legs)

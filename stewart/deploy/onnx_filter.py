@@ -27,26 +27,48 @@ from stewart.core import channels
 from stewart.core.atomic import replaced_folder
 from stewart.core.window_filter import FIRFilter
 from stewart.deploy.onnx import OPSET, write_graph
+from stewart.model.pose_filters import GatedFIRFilter, PoseFilter
 
 
-class FilterStepGraph(nn.Module):
-    """(pose (N, 6), window (N, W - 1, 6)) -> (rate, accel, window_next), as :meth:`FIRFilter.step`."""
+class FIRGraph(nn.Module):
+    """Offsets (N, 6, W) -> rate and acceleration (N, 12), as :meth:`FIRFilter.estimate`."""
 
     def __init__(self, fir: FIRFilter) -> None:
         super().__init__()
-        self.register_buffer("rate_weights", torch.as_tensor(fir.rate_weights.T, dtype=torch.float64))  # (W, 6)
-        self.register_buffer("accel_weights", torch.as_tensor(fir.accel_weights.T, dtype=torch.float64))
+        weights = np.stack([fir.rate_weights, fir.accel_weights])  # (2, 6, W)
+        self.register_buffer("weights", torch.as_tensor(weights, dtype=torch.float64))
+
+    def forward(self, offsets: torch.Tensor) -> torch.Tensor:
+        return torch.einsum("ndw,rdw->nrd", offsets, self.weights).flatten(1)
+
+
+class FilterStepGraph(nn.Module):
+    """(pose (N, 6), window (N, W - 1, 6)) -> (rate, accel, window_next), as a window filter's ``step``;
+    `estimate` maps offsets (N, 6, W) to rates and accelerations (N, 12)."""
+
+    def __init__(self, estimate: nn.Module) -> None:
+        super().__init__()
+        self.estimate = estimate
 
     def forward(self, pose: torch.Tensor, window: torch.Tensor) -> tuple[torch.Tensor, ...]:
         full = torch.cat([window, pose[:, None]], dim=1)  # (N, W, 6), oldest first
-        offsets = full - pose[:, None]
-        rate = (offsets * self.rate_weights).sum(dim=1)
-        accel = (offsets * self.accel_weights).sum(dim=1)
-        return rate, accel, full[:, 1:]
+        out = self.estimate((full - pose[:, None]).transpose(1, 2))
+        return out[:, :6], out[:, 6:], full[:, 1:]
 
 
-def export_filter_onnx(fir: FIRFilter, out: Path, source: str) -> Path:
-    """Write filter_step.onnx and filter.json of `fir` into `out`, whole or not at all; returns the JSON's path."""
+def step_graph(pose_filter: PoseFilter) -> FilterStepGraph:
+    """The ONNX-exportable step of a window filter: the FIR's weights, or the gated bank's network."""
+    if isinstance(pose_filter, FIRFilter):
+        return FilterStepGraph(FIRGraph(pose_filter))
+    if isinstance(pose_filter, GatedFIRFilter):
+        return FilterStepGraph(pose_filter.net)
+    raise ValueError(f"a {pose_filter.kind} filter has no window to export as state: export fir or gated_fir runs")
+
+
+def export_filter_onnx(fir: PoseFilter, out: Path, source: str) -> Path:
+    """Write filter_step.onnx and filter.json of window filter `fir` into `out`, whole or not at all; returns the
+    JSON's path."""
+    graph = step_graph(fir)
     pose_names = list(channels.TARGET_NAMES[channels.POSE])
     manifest = {
         "source": source,
@@ -62,7 +84,7 @@ def export_filter_onnx(fir: FIRFilter, out: Path, source: str) -> Path:
     with replaced_folder(out) as staging:
         args = (torch.zeros(1, 6, dtype=torch.float64), torch.zeros(1, fir.window - 1, 6, dtype=torch.float64))
         write_graph(
-            FilterStepGraph(fir), args, staging / "filter_step.onnx", manifest["step"]["inputs"],
+            graph, args, staging / "filter_step.onnx", manifest["step"]["inputs"],
             manifest["step"]["outputs"], {"pose": [0], "window": [0]},
         )  # fmt: skip
         (staging / "filter.json").write_text(json.dumps(manifest, indent=2))

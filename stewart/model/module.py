@@ -31,6 +31,17 @@ def weighted_loss(prediction: torch.Tensor, target: torch.Tensor, weights: LossS
     return parts
 
 
+def scheduled_adam(module: L.LightningModule, optim: OptimSpec) -> dict[str, Any]:
+    """Lightning's optimiser config for `module`: Adam under `optim`'s step or cosine schedule."""
+    adam = torch.optim.Adam(module.parameters(), lr=optim.lr, weight_decay=optim.weight_decay)
+    if optim.schedule == "cosine":
+        steps = max(1, int(module.trainer.estimated_stepping_batches))
+        cosine = torch.optim.lr_scheduler.CosineAnnealingLR(adam, T_max=steps)
+        return {"optimizer": adam, "lr_scheduler": {"scheduler": cosine, "interval": "step"}}
+    step = torch.optim.lr_scheduler.StepLR(adam, step_size=optim.lr_decay_every, gamma=optim.lr_decay)
+    return {"optimizer": adam, "lr_scheduler": {"scheduler": step, "interval": "epoch"}}
+
+
 class ForwardKinematicsModel(L.LightningModule):
     """Trains a network on normalised sequences; its checkpoint alone predicts in physical units.
 
@@ -128,13 +139,7 @@ class ForwardKinematicsModel(L.LightningModule):
         self.log("lr", self._epoch_lr, on_epoch=True)
 
     def configure_optimizers(self) -> dict[str, Any]:
-        adam = torch.optim.Adam(self.parameters(), lr=self.optim.lr, weight_decay=self.optim.weight_decay)
-        if self.optim.schedule == "cosine":
-            steps = max(1, int(self.trainer.estimated_stepping_batches))
-            cosine = torch.optim.lr_scheduler.CosineAnnealingLR(adam, T_max=steps)
-            return {"optimizer": adam, "lr_scheduler": {"scheduler": cosine, "interval": "step"}}
-        step = torch.optim.lr_scheduler.StepLR(adam, step_size=self.optim.lr_decay_every, gamma=self.optim.lr_decay)
-        return {"optimizer": adam, "lr_scheduler": {"scheduler": step, "interval": "epoch"}}
+        return scheduled_adam(self, self.optim)
 
     @torch.no_grad()
     def predict_physical(self, inputs: np.ndarray) -> np.ndarray:

@@ -9,8 +9,9 @@ from torch import nn
 
 from stewart.core.spec import Spec, check_choice, check_integer, check_number
 
-MODELS = ("lstm", "mlp", "fir")
+MODELS = ("lstm", "mlp", "fir", "gated_fir", "pose_lstm")
 NETWORKS = ("lstm", "mlp")  # the pose networks; the others are causal filters on NR's poses (stewart.training.filter)
+WINDOWED = ("fir", "gated_fir")  # the filters over NR's last `window` poses; pose_lstm reads the stream
 
 
 INITIAL_STATES = ("zero", "learned")
@@ -24,9 +25,10 @@ ACTIVATIONS = {"tanh": nn.Tanh, "silu": nn.SiLU}
 
 @dataclass
 class ModelSpec(Spec):
-    """The learner (`model` config group, conf/model/): `name` lstm or mlp, a pose network, or fir, a causal
-    filter on NR's last `window` poses (null for the networks); `activation` is the mlp's choice,
-    `initial_state` the LSTM's: zero (the paper's) or learned from each sequence's first input."""
+    """The learner (`model` config group, conf/model/): `name` lstm or mlp, a pose network; or a causal filter
+    on NR's poses: fir or gated_fir over the last `window` poses, or pose_lstm on the whole stream (`window`
+    null but for fir and gated_fir); `activation` is the mlp's and the gate's choice, `initial_state` the
+    LSTM's: zero (the paper's) or learned from each sequence's first input."""
 
     group: ClassVar[str] = "model"
 
@@ -41,13 +43,15 @@ class ModelSpec(Spec):
 
     def check(self) -> None:
         check_choice("model.name", self.name, MODELS)
-        if self.name in NETWORKS and self.window is not None:
-            raise ValueError(f"model.window: a pose network reads no pose window, got {self.window!r} (fir only)")
-        if self.name not in NETWORKS:
+        if self.name not in WINDOWED and self.window is not None:
+            raise ValueError(
+                f"model.window: {self.name} reads no pose window, got {self.window!r} ({' and '.join(WINDOWED)} only)"
+            )
+        if self.name in WINDOWED:
             check_integer("model.window", self.window, 2)
         check_choice("model.activation", self.activation, tuple(ACTIVATIONS))
         check_choice("model.initial_state", self.initial_state, INITIAL_STATES)
-        if self.name == "lstm" and self.activation != "tanh":
+        if self.name in ("lstm", "pose_lstm") and self.activation != "tanh":
             raise ValueError(f"model.activation: the LSTM's cell uses tanh, got {self.activation!r} (mlp only)")
         if self.name == "mlp" and self.initial_state != "zero":
             raise ValueError(f"model.initial_state: the MLP has no state, got {self.initial_state!r} (lstm only)")

@@ -17,7 +17,8 @@ import numpy as np
 
 from stewart.core.channels import Motion
 from stewart.core.kinematics import NR_MAX_ITER, NR_TOL, PlatformSpec, forward_kinematics
-from stewart.core.window_filter import FIRFilter
+from stewart.core.window_filter import WindowStepper
+from stewart.model.pose_filters import LSTMStepper, PoseFilter, read_pose_filter
 from stewart.model.specs import NETWORKS
 from stewart.solvers.newton import NewtonFK
 from stewart.tracking.store import LoggerSpec, get_run, source_run
@@ -27,10 +28,11 @@ FILTER_ARTIFACT = "filter/filter.npz"  # where a filter run keeps its filter
 
 @dataclass
 class LearnedFilterFK:
-    """NR tracking of length sequences and `filter` on its poses; every estimate uses past samples only."""
+    """NR tracking of length sequences and `filter` (a window filter or a pose LSTM) on its poses; every
+    estimate uses past samples only."""
 
     platform: PlatformSpec
-    filter: FIRFilter
+    filter: PoseFilter
     tol: float = NR_TOL
     max_iter: int = NR_MAX_ITER
 
@@ -46,7 +48,7 @@ class LearnedFilterFK:
 
     def track(self, lengths: np.ndarray, initial_pose: np.ndarray) -> Motion:
         """Length sequences (N, T, 6), NR's first step from `initial_pose` (N, 6) -> pose, rate, acceleration
-        (N, T, 6) each, causally; the first W - 1 steps' rates from the Savitzky-Golay fallback."""
+        (N, T, 6) each, causally; a window filter's first W - 1 steps' rates from its Savitzky-Golay fallback."""
         pose = NewtonFK(self.platform, initial_pose=initial_pose, tol=self.tol, max_iter=self.max_iter).poses(lengths)
         return (pose, *self.filter.apply(pose))
 
@@ -62,8 +64,8 @@ class LearnedFilterFK:
     @classmethod
     def read(cls, path: Path) -> LearnedFilterFK:
         """What :meth:`save` wrote."""
-        fir, meta = FIRFilter.read(path)
-        return cls(PlatformSpec.from_config(meta["platform"]), fir)
+        pose_filter, meta = read_pose_filter(path)
+        return cls(PlatformSpec.from_config(meta["platform"]), pose_filter)
 
     @classmethod
     def load(cls, reference: str, logger: LoggerSpec) -> LearnedFilterFK:
@@ -87,36 +89,28 @@ class LearnedFilterFK:
 
 @dataclass
 class FilterStepper:
-    """One servo tick at a time: NR from the previous pose, the last W poses kept in a ring buffer."""
+    """One servo tick at a time: NR from the previous pose, then the filter's own stepper on NR's pose (a
+    ring buffer of the last W poses, or the LSTM's state)."""
 
     fk: LearnedFilterFK
     pose: np.ndarray
-    count: int = 0
     converged: bool = True
-    buffer: np.ndarray = field(init=False)
+    filter_stepper: WindowStepper | LSTMStepper = field(init=False)
 
     def __post_init__(self) -> None:
-        self.buffer = np.empty((self.fk.filter.window, self.pose.shape[-1]))
+        self.filter_stepper = self.fk.filter.stepper()
 
     @property
     def warming_up(self) -> bool:
         """Whether the last estimate came from the Savitzky-Golay fallback: fewer than W poses so far."""
-        return self.count < self.fk.filter.window
+        return self.filter_stepper.warming_up
 
     def step(self, lengths: np.ndarray) -> Motion:
         """Leg lengths (6,) -> pose, rate, acceleration (6,) each."""
         fk = self.fk
         result = forward_kinematics(fk.platform, lengths, self.pose, fk.tol, fk.max_iter)
         self.pose, self.converged = result.pose, bool(result.converged)  # a failed step keeps its last iterate
-        window = fk.filter.window
-        self.buffer[self.count % window] = self.pose
-        self.count += 1
-        if self.warming_up:
-            recent = self.buffer[None, max(0, self.count - fk.filter.fallback_window) : self.count]  # all it reads
-            rate, accel = (x[0, -1] for x in fk.filter.fallback(recent))
-        else:
-            rate, accel = fk.filter.step(np.roll(self.buffer, -(self.count % window), axis=0))
-        return self.pose.copy(), rate, accel
+        return (self.pose.copy(), *self.filter_stepper.push(self.pose))
 
 
 def is_filter_run(reference: str, logger: LoggerSpec) -> bool:

@@ -16,16 +16,19 @@ from omegaconf import OmegaConf
 from stewart.config.schemas import EvaluateSpec
 from stewart.core import channels
 from stewart.core.channels import INPUT_NAMES, TARGET_NAMES
+from stewart.core.kinematics import PlatformSpec
 from stewart.core.metrics import EvalSpec, accuracy_table, flat_metrics, group_mse
 from stewart.core.npz import read_npz
 from stewart.core.paper import TABLE_7_9
 from stewart.core.sensors import SensorSpec
+from stewart.core.window_filter import FIRFilter, fit_fir
 from stewart.data.dataset import Dataset
 from stewart.data.suite import SuiteSpec, family_set, measured
 from stewart.model.checkpoints import is_checkpoint
 from stewart.model.module import ForwardKinematicsModel
 from stewart.solvers.hybrid import HybridFK
 from stewart.solvers.learned import LearnedFK
+from stewart.solvers.learned_filter import LearnedFilterFK
 from stewart.solvers.newton import FilteredNewtonFK, NewtonFK
 
 
@@ -97,31 +100,82 @@ def predictions(
     }
 
 
+def filter_predictions(
+    fk: LearnedFilterFK, inputs: np.ndarray, truth: np.ndarray, filtered: FilteredNewtonFK, oracle: FIRFilter
+) -> dict[str, np.ndarray]:
+    """The estimators of a filter run, each (N, T, 18), from leg inputs (N, T, 18) as a sensor measured them, NR
+    tracking the measured lengths from the true first pose: NR with the sensor's own leg rates; NR + `filtered`
+    (SG tuned on the family); NR + the run's learned filter; NR + `oracle`, an FIR fitted on the family."""
+    legs = channels.split(inputs)
+    start = truth[:, 0, channels.POSE]
+    pose = NewtonFK(fk.platform, initial_pose=start).poses(legs[0])
+    return {
+        "newton_raphson": channels.join(*NewtonFK(fk.platform, initial_pose=start).track(*legs)),
+        "newton_raphson_filter": channels.join(pose, *filtered.rates_of(pose)),
+        "newton_raphson_learned_filter": channels.join(pose, *fk.filter.apply(pose)),
+        "newton_raphson_fir_oracle": channels.join(pose, *oracle.apply(pose)),
+    }
+
+
+ORACLE_WINDOW = 251  # samples of the per-family FIR beside a filter with no window (the pose LSTM)
+
+
+def family_poses(
+    platform: PlatformSpec, suite: SuiteSpec, family: str, sensor: str, part: str
+) -> tuple[np.ndarray, np.ndarray]:
+    """NR's poses (N, T, 6) of a family's validation or oracle trajectories as `sensor` reads them, from the true
+    first poses, and their exact targets (N, T, 18)."""
+    inputs, truth = family_set(platform, suite, family, part)
+    lengths = channels.split(measured(suite, family, sensor, inputs, part))[0]
+    return NewtonFK(platform, initial_pose=truth[:, 0, channels.POSE]).poses(lengths), truth
+
+
 def tuned_filter(
-    model: ForwardKinematicsModel, suite: SuiteSpec, family: str, sensor: str, protocol: EvalSpec
+    platform: PlatformSpec, dt: float, poses: np.ndarray, truth: np.ndarray, protocol: EvalSpec
 ) -> FilteredNewtonFK:
     """NR + causal Savitzky-Golay with the order and window (FILTER_ORDERS × FILTER_WINDOWS) that are best on
-    the family's validation trajectories as `sensor` reads them, after the rates' warm-up of `protocol`."""
-    inputs, truth = family_set(model.platform, suite, family, validation=True)
-    lengths = channels.split(measured(suite, family, sensor, inputs, validation=True))[0]
-    skip = protocol.first_step(channels.RATE.start, suite.dt)
-    return FilteredNewtonFK.tuned(model.platform, suite.dt, lengths, truth, FILTER_WINDOWS, FILTER_ORDERS, skip)
+    validation poses (N, T, 6) and targets (N, T, 18), after the rates' warm-up of `protocol`."""
+    skip = protocol.first_step(channels.RATE.start, dt)
+    return FilteredNewtonFK.tuned_on_poses(platform, dt, poses, truth, FILTER_WINDOWS, FILTER_ORDERS, skip)
 
 
-def score_suite(model: ForwardKinematicsModel, suite: SuiteSpec, protocol: EvalSpec) -> pd.DataFrame:
+def oracle_fir(poses: np.ndarray, truth: np.ndarray, window: int, dt: float, fallback: FilteredNewtonFK) -> FIRFilter:
+    """The least-squares FIR of `window` samples fitted on one family's oracle poses (N, T, 6) and targets
+    (N, T, 18), `fallback`'s filter standing in before the window is full."""
+    rates, accels = truth[..., channels.RATE], truth[..., channels.ACCELERATION]
+    fallback_choice = (fallback.window, fallback.order)
+    return fit_fir(poses, rates, accels, min(window, poses.shape[1]), dt, fallback_choice)
+
+
+def score_suite(
+    estimator: ForwardKinematicsModel | LearnedFilterFK, suite: SuiteSpec, protocol: EvalSpec
+) -> pd.DataFrame:
     """One row a (estimator, family, sensor, channel) of Tables 7-9's channels: RMSE (all steps), RMSE and
-    Max Error after the warm-up, in table units (m, deg, …)."""
+    Max Error after the warm-up, in table units (m, deg, …). A network is scored beside NR, NR + SG and the
+    hybrid (:func:`predictions`), a filter run beside NR, NR + SG and the per-family FIR
+    (:func:`filter_predictions`); the SG filter is tuned on each (family, sensor)'s validation set."""
+    platform = estimator.platform
+    if isinstance(estimator, LearnedFilterFK):
+        estimator.check_dt(suite.dt, "suite.dt")
     rows = []
     for family in suite.families:
-        inputs, truth = family_set(model.platform, suite, family)
+        inputs, truth = family_set(platform, suite, family)
         for sensor in suite.sensors:
-            filtered = tuned_filter(model, suite, family, sensor, protocol)
+            val_poses, val_truth = family_poses(platform, suite, family, sensor, "validation")
+            filtered = tuned_filter(platform, suite.dt, val_poses, val_truth, protocol)
             measurement = measured(suite, family, sensor, inputs)
-            exact = suite.sensors[sensor].exact
-            for estimator, prediction in predictions(model, measurement, truth, filtered, exact).items():
+            if isinstance(estimator, LearnedFilterFK):
+                window = estimator.filter.window or ORACLE_WINDOW
+                oracle = oracle_fir(
+                    *family_poses(platform, suite, family, sensor, "oracle"), window, suite.dt, filtered
+                )
+                found = filter_predictions(estimator, measurement, truth, filtered, oracle)
+            else:
+                found = predictions(estimator, measurement, truth, filtered, suite.sensors[sensor].exact)
+            for name, prediction in found.items():
                 table = accuracy_table(truth, prediction, suite.dt, protocol)
                 for channel, row in table.iterrows():
-                    rows.append((estimator, family, sensor, channel, row.rmse, row.rmse_after_warmup, row.max_error))
+                    rows.append((name, family, sensor, channel, row.rmse, row.rmse_after_warmup, row.max_error))
     return pd.DataFrame(rows, columns=list(SUITE_COLUMNS))
 
 
@@ -197,8 +251,8 @@ def log_suite(spec: EvaluateSpec, frame: pd.DataFrame) -> None:
     )
 
 
-def suite_summary(frame: pd.DataFrame) -> pd.DataFrame:
-    """The model's RMSE on each family (rows) for each row of Tables 7-9 (columns), in table units."""
-    rows = frame[(frame["estimator"] == "model") & frame["channel"].isin(list(TABLE_7_9))]
+def suite_summary(frame: pd.DataFrame, estimator: str = "model") -> pd.DataFrame:
+    """`estimator`'s RMSE on each (family, sensor) (rows) for each row of Tables 7-9 (columns), in table units."""
+    rows = frame[(frame["estimator"] == estimator) & frame["channel"].isin(list(TABLE_7_9))]
     table = rows.pivot_table(index=["family", "sensor"], columns="channel", values="rmse", sort=False)
     return table[list(TABLE_7_9)]

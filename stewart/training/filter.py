@@ -1,33 +1,53 @@
-"""Fitting a causal filter after NR (``stewart-train model=fir``) into an MLflow run, like every model.
+"""Fitting a causal filter after NR (``stewart-train model=fir|gated_fir|pose_lstm``) into an MLflow run, like
+every model.
 
 The training inputs are NR's poses of the training split's lengths as the run's `sensor` reads them, NR
-started from each trajectory's true first pose; the targets are the exact pose rates and accelerations. The
-FIR is fitted in closed form (:func:`stewart.core.window_filter.fit_fir`). It is scored on the test split (fixed
-noise) beside NR + a causal Savitzky-Golay filter whose order and window are tuned on the validation split:
-the classical bar it must clear.
+started from each trajectory's true first pose; the targets are the exact pose rates and accelerations
+(:mod:`stewart.training.filter_data`). The FIR is fitted in closed form over FIR_DRAWS noise draws
+(:func:`stewart.core.window_filter.fit_fir`); the gated FIR bank starts from least-squares FIRs and, like the
+pose LSTM, trains with Lightning, the noise fresh every epoch. Each is scored on the test split (fixed noise)
+beside NR + a causal Savitzky-Golay filter whose order and window are tuned on the validation split: the
+classical bar it must clear, and the fallback a windowed filter uses until its window is full.
 """
 
 from __future__ import annotations
 
 import json
 import tempfile
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
+import lightning as L
 import mlflow
 import numpy as np
+import torch
+from lightning.pytorch.callbacks import Callback
 from omegaconf import DictConfig, OmegaConf
 
 from stewart.config.schemas import RunSpec
 from stewart.core import channels
 from stewart.core.metrics import accuracy_table, flat_metrics, group_mse
-from stewart.core.window_filter import fit_fir
+from stewart.core.window_filter import FIRFilter, fit_fir
 from stewart.data.dataset import Dataset, build_dataset
+from stewart.model.filter_module import FilterLearner
+from stewart.model.pose_filters import (
+    GatedFIRBank,
+    GatedFIRFilter,
+    PoseFilter,
+    PoseLSTM,
+    PoseLSTMFilter,
+    bank_lengths,
+    increments,
+)
 from stewart.solvers.learned_filter import FILTER_ARTIFACT, LearnedFilterFK
-from stewart.solvers.newton import FilteredNewtonFK, NewtonFK
+from stewart.solvers.newton import FilteredNewtonFK
 from stewart.tracking.runs import tracked_run
 from stewart.tracking.store import run_tags, ui_link
 from stewart.training.evaluate import FILTER_ORDERS, FILTER_WINDOWS
+from stewart.training.figures import loss_curve, prediction_panels
+from stewart.training.filter_data import RATES, PoseFilterData, nr_poses, split_scale
+from stewart.training.fitting import fit
+from stewart.training.interrupts import StopOnInterrupt, deferred_interrupts
 from stewart.training.record import run_params
 
 # Rate groups whose RMSE after the warm-up the run reports against NR + SG (pooled over their three channels).
@@ -39,12 +59,10 @@ RATE_GROUPS = {
 }
 
 
-def nr_poses(spec: RunSpec, dataset: Dataset, split: str, epoch: int | None) -> tuple[np.ndarray, np.ndarray]:
-    """NR's poses (N, T, 6) of a split's lengths read through the run's sensor (the noise of `epoch`, or the
-    fixed noise with None), from the true first poses; and the exact targets (N, T, 18)."""
-    inputs, truth = dataset.read(dataset.splits[split], spec.sensor, epoch)
-    start = truth[:, 0, channels.POSE]
-    return NewtonFK(spec.platform, initial_pose=start).poses(inputs[..., channels.POSE]), truth
+FIR_DRAWS = 4  # sensor-noise draws (epochs 0 … 3) of the training split the closed-form FIR is fitted over
+
+
+BANK_SIZE = 4  # FIRs in a gated bank: W, W/2, W/4, W/8 samples
 
 
 def pooled_after_warmup(table: Mapping[str, float]) -> dict[str, float]:
@@ -52,49 +70,157 @@ def pooled_after_warmup(table: Mapping[str, float]) -> dict[str, float]:
     return {group: float(np.sqrt(np.mean([table[c] ** 2 for c in names]))) for group, names in RATE_GROUPS.items()}
 
 
-def train_filter(cfg: DictConfig, tags: Mapping[str, str] | None = None) -> dict[str, float]:
-    """Fit the run's filter, score it and NR + tuned SG on the test split, log both to one MLflow run; return the
-    test metrics (``test/…`` the filter's, ``test/savgol/…`` the SG bar's, ``test/savgol_over_filter/<group>``)."""
+def target_scale(truth: np.ndarray) -> np.ndarray:
+    """The spread (12,) of each exact rate and acceleration in `truth` (N, T, 18): what a learner's outputs and
+    loss are scaled by."""
+    return truth[..., RATES].reshape(-1, 12).std(axis=0) + 1e-12
+
+
+def closed_form_fir(spec: RunSpec, dataset: Dataset, window: int, fallback: tuple[int, int]) -> FIRFilter:
+    """The least-squares FIR of `window` samples on FIR_DRAWS noise draws of the training split, each family of a
+    mixture weighed alike (:func:`stewart.training.filter_data.split_scale`)."""
+    draws = [nr_poses(spec, dataset, "train", epoch) for epoch in range(FIR_DRAWS)]
+    poses = np.concatenate([p for p, _ in draws])
+    truth = np.concatenate([t for _, t in draws])
+    scale = np.concatenate([split_scale(dataset, "train", t) for _, t in draws])
+    rates, accels = truth[..., channels.RATE], truth[..., channels.ACCELERATION]
+    return fit_fir(poses, rates, accels, window, spec.data.dt, fallback, scale)
+
+
+def bank_members(spec: RunSpec, dataset: Dataset, poses: np.ndarray, truth: np.ndarray) -> list[np.ndarray]:
+    """The gated bank's members at the start, (2, 6, L) each: least-squares FIRs (each family weighed alike)
+    on all training trajectories over W, W/2, W/4 and W/8 samples, and, on a mixture, over W samples on each
+    member family's trajectories alone: experts the gate learns to tell apart."""
+    rates, accels, dt = truth[..., channels.RATE], truth[..., channels.ACCELERATION], spec.data.dt
+    groups = [(np.arange(len(poses)), length) for length in bank_lengths(spec.model.window, BANK_SIZE)]
+    member = dataset.parameters.arrays.get("member")
+    if member is not None:
+        ours = member[dataset.splits["train"]]
+        groups += [(np.flatnonzero(ours == k), spec.model.window) for k in np.unique(ours)]
+    members, scale = [], split_scale(dataset, "train", truth)
+    for rows, length in groups:
+        fir = fit_fir(poses[rows], rates[rows], accels[rows], length, dt, scale=scale[rows])
+        members.append(np.stack([fir.rate_weights, fir.accel_weights]))
+    return members
+
+
+def learner(spec: RunSpec, dataset: Dataset) -> tuple[FilterLearner, PoseFilterData]:
+    """The untrained Lightning module and its data: a gated FIR bank (:func:`bank_members`, on the first noise
+    draw), or a pose LSTM."""
+    torch.manual_seed(spec.seed)
+    poses, truth = nr_poses(spec, dataset, "train", epoch=0)
+    scale = target_scale(truth)
+    model = spec.model
+    if model.name == "gated_fir":
+        members = bank_members(spec, dataset, poses, truth)
+        lengths = [m.shape[-1] for m in members]
+        net = GatedFIRBank(lengths, scale, model.hidden_size, model.num_layers, model.activation, members)
+        return FilterLearner(net, spec.optim), PoseFilterData(spec, dataset, model.window, spec.data.batch_size)
+    input_scale = increments(poses).reshape(-1, 6).std(axis=0) + 1e-12
+    net = PoseLSTM(input_scale, scale, model.hidden_size, model.num_layers)
+    skip = spec.eval.first_step(channels.RATE.start, spec.data.dt)
+    return FilterLearner(net, spec.optim, skip), PoseFilterData(spec, dataset, None, spec.data.batch_size)
+
+
+def trained_filter(learned: FilterLearner, checkpoint: Path, spec: RunSpec, fallback: tuple[int, int]) -> PoseFilter:
+    """The best checkpoint's network as a float64 filter."""
+    state = torch.load(checkpoint, map_location="cpu", weights_only=True)["state_dict"]
+    learned.load_state_dict(state)
+    net = learned.net.double().eval()
+    model = spec.model
+    if isinstance(net, GatedFIRBank):
+        shape = {"hidden": model.hidden_size, "layers": model.num_layers, "activation": model.activation}
+        return GatedFIRFilter(spec.data.dt, *fallback, net=net, **shape)
+    return PoseLSTMFilter(spec.data.dt, net, model.hidden_size, model.num_layers)
+
+
+def train_filter(
+    cfg: DictConfig,
+    callbacks: Sequence[Callback] = (),
+    tags: Mapping[str, str] | None = None,
+    run_id: str | None = None,
+) -> dict[str, float]:
+    """Fit the run's filter (continuing run `run_id` from its last checkpoint if given), score it and NR + tuned
+    SG on the test split, log both to one MLflow run; return the test metrics (``test/…`` the filter's,
+    ``test/savgol/…`` the SG bar's, ``test/savgol_over_filter/<group>``)."""
     spec = RunSpec.from_config(cfg)
-    if spec.model.window > spec.data.n_steps:
-        raise ValueError(
-            f"model.window ({spec.model.window}) is longer than the data (data.n_steps={spec.data.n_steps})"
-        )
+    window = spec.model.window
+    if window is not None and window > spec.data.n_steps:
+        raise ValueError(f"model.window ({window}) is longer than the data (data.n_steps={spec.data.n_steps})")
+    if run_id and spec.model.name == "fir":
+        raise ValueError(f"run {run_id} fitted a filter in closed form: there is nothing to resume, fit it again")
+    L.seed_everything(spec.seed, workers=True, verbose=False)
     dataset = build_dataset(spec.platform, spec.trajectory, spec.data, spec.seed)
-    with tracked_run(spec.logger, params=run_params(cfg), tags=run_tags(spec.preset) | dict(tags or {})) as run:
-        mlflow.log_text(OmegaConf.to_yaml(cfg, resolve=True), "config.yaml")
+    params = None if run_id else run_params(cfg)
+    all_tags = run_tags(spec.preset) | dict(tags or {})
+    with tracked_run(spec.logger, params=params, tags=all_tags, run_id=run_id) as run, deferred_interrupts() as ctrl_c:
+        if not run_id:
+            mlflow.log_text(OmegaConf.to_yaml(cfg, resolve=True), "config.yaml")
         val_poses, val_truth = nr_poses(spec, dataset, "val", epoch=None)
         skip = spec.eval.first_step(channels.RATE.start, spec.data.dt)
         savgol = FilteredNewtonFK.tuned_on_poses(
             spec.platform, spec.data.dt, val_poses, val_truth, FILTER_WINDOWS, FILTER_ORDERS, skip
         )
-        poses, truth = nr_poses(spec, dataset, "train", epoch=0)
-        rates, accels = truth[..., channels.RATE], truth[..., channels.ACCELERATION]
         fallback = (savgol.window, savgol.order)  # the tuned SG stands in until the window is full
-        fir = fit_fir(poses, rates, accels, spec.model.window, spec.data.dt, fallback)
-        estimator = LearnedFilterFK(spec.platform, fir)
-        test_poses, test_truth = nr_poses(spec, dataset, "test", epoch=None)
-        predictions = {
-            "test": channels.join(test_poses, *fir.apply(test_poses)),
-            "test/savgol": channels.join(test_poses, *savgol.rates_of(test_poses)),
-        }
-        metrics: dict[str, float] = {}
-        pooled = {}
-        for prefix, prediction in predictions.items():
-            table = accuracy_table(test_truth, prediction, spec.data.dt, spec.eval)
-            metrics |= flat_metrics(table, group_mse(test_truth, prediction), prefix)
-            pooled[prefix] = pooled_after_warmup(table["rmse_after_warmup"])
-        metrics |= {f"test/savgol_over_filter/{g}": pooled["test/savgol"][g] / pooled["test"][g] for g in RATE_GROUPS}
-        metrics |= {"test/savgol/window": float(savgol.window), "test/savgol/order": float(savgol.order)}
-        mlflow.log_metrics(metrics)
-        with tempfile.TemporaryDirectory() as tmp:
-            estimator.save(Path(tmp) / Path(FILTER_ARTIFACT).name)
-            mlflow.log_artifact(str(Path(tmp) / Path(FILTER_ARTIFACT).name), str(Path(FILTER_ARTIFACT).parent))
-            (Path(tmp) / "metrics.json").write_text(json.dumps(metrics, indent=2, sort_keys=True))
-            mlflow.log_artifact(str(Path(tmp) / "metrics.json"))
+        if spec.model.name == "fir":
+            pose_filter: PoseFilter = closed_form_fir(spec, dataset, window, fallback)
+        else:
+            learned, data = learner(spec, dataset)
+            stop = StopOnInterrupt(ctrl_c)
+            fitted = fit(
+                spec, data, learned, run.info.run_id, [*callbacks, stop], bool(run_id), reload_every_epoch=True
+            )
+            ctrl_c.check()
+            pose_filter = trained_filter(learned, fitted.best_checkpoint, spec, fallback)
+        metrics = score_and_log(spec, dataset, LearnedFilterFK(spec.platform, pose_filter), savgol, run.info.run_id)
+        ctrl_c.check()
         print(
             f"\nMLflow run {run.info.run_id} ({spec.logger.uri}); browse the runs at {ui_link(run.info.experiment_id)}"
         )
         for group in RATE_GROUPS:
             print(f"{group}: NR + tuned SG / NR + filter = {metrics[f'test/savgol_over_filter/{group}']:.3g}")
         return metrics
+
+
+def parameter_count(pose_filter: PoseFilter) -> int:
+    """The filter's parameters: its weights, or its network's."""
+    if isinstance(pose_filter, FIRFilter):
+        return int(pose_filter.rate_weights.size + pose_filter.accel_weights.size)
+    return sum(p.numel() for p in pose_filter.net.parameters())
+
+
+def score_and_log(
+    spec: RunSpec, dataset: Dataset, estimator: LearnedFilterFK, savgol: FilteredNewtonFK, run_id: str
+) -> dict[str, float]:
+    """Score the filter and the SG bar on the test split; log the metrics, the filter, its figures."""
+    test_poses, test_truth = nr_poses(spec, dataset, "test", epoch=None)
+    predictions = {
+        "test": channels.join(test_poses, *estimator.filter.apply(test_poses)),
+        "test/savgol": channels.join(test_poses, *savgol.rates_of(test_poses)),
+    }
+    metrics: dict[str, float] = {}
+    pooled = {}
+    for prefix, prediction in predictions.items():
+        table = accuracy_table(test_truth, prediction, spec.data.dt, spec.eval)
+        metrics |= flat_metrics(table, group_mse(test_truth, prediction), prefix)
+        pooled[prefix] = pooled_after_warmup(table["rmse_after_warmup"])
+    metrics |= {f"test/savgol_over_filter/{g}": pooled["test/savgol"][g] / pooled["test"][g] for g in RATE_GROUPS}
+    metrics |= {"test/savgol/window": float(savgol.window), "test/savgol/order": float(savgol.order)}
+    metrics["model/parameters"] = float(parameter_count(estimator.filter))
+    mlflow.log_metrics(metrics)
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(tmp)
+        estimator.save(folder / Path(FILTER_ARTIFACT).name)
+        mlflow.log_artifact(str(folder / Path(FILTER_ARTIFACT).name), str(Path(FILTER_ARTIFACT).parent))
+        (folder / "metrics.json").write_text(json.dumps(metrics, indent=2, sort_keys=True))
+        if spec.model.name != "fir":
+            loss_curve(run_id, folder / "loss_curve.png")
+        k = min(max(spec.eval.figure_trajectory, 0), len(test_truth) - 1)
+        rates = range(channels.RATE.start, channels.ACCELERATION.stop)
+        title = f"Velocity and acceleration, test trajectory {k}: NR + {spec.model.name}"
+        prediction_panels(
+            test_truth[k], predictions["test"][k], spec.data.dt, rates, title, "NR + filter",
+            folder / "velocity_acceleration.png",
+        )  # fmt: skip
+        mlflow.log_artifacts(str(folder))
+    return metrics

@@ -5,7 +5,6 @@ from __future__ import annotations
 import json
 import math
 import tempfile
-from dataclasses import dataclass
 from pathlib import Path
 
 import mlflow
@@ -22,15 +21,7 @@ from stewart.tracking.datasets import log_input
 from stewart.tracking.store import flatten, ui_link
 from stewart.training.evaluate import comparison_table, evaluate_split
 from stewart.training.figures import save_figures
-
-
-@dataclass(frozen=True)
-class Fitted:
-    """What training left: the best checkpoint, the epochs run and the monitored validation loss of the best."""
-
-    best_checkpoint: Path
-    epochs: int
-    best_score: float  # val/loss (eq. 3-8, normalised); NaN if never validated
+from stewart.training.fitting import Fitted
 
 
 def log_dataset(dataset: Dataset) -> None:

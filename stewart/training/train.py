@@ -2,31 +2,24 @@
 
 from __future__ import annotations
 
-import math
-import tempfile
 from collections.abc import Mapping, Sequence
-from pathlib import Path
 
 import lightning as L
 import mlflow
 import torch
-from lightning.pytorch.callbacks import Callback, EarlyStopping, ModelCheckpoint
-from lightning.pytorch.loggers import MLFlowLogger
-from mlflow.exceptions import MlflowException
+from lightning.pytorch.callbacks import Callback
 from omegaconf import DictConfig, OmegaConf
 
 from stewart.config.schemas import RunSpec
-from stewart.core.paths import PROJECT_ROOT
 from stewart.data.loaders import TrajectoryDataModule
 from stewart.model.module import ForwardKinematicsModel
 from stewart.model.specs import NETWORKS
 from stewart.tracking.runs import tracked_run
 from stewart.tracking.store import LoggerSpec, run_tags, stored_config
 from stewart.training.filter import train_filter
+from stewart.training.fitting import fit
 from stewart.training.interrupts import StopOnInterrupt, deferred_interrupts
-from stewart.training.record import Fitted, evaluate_and_log, run_params
-
-RUNS_DIR = PROJECT_ROOT / ".cache" / "runs"  # local checkpoints, by MLflow run id, for resuming
+from stewart.training.record import evaluate_and_log, run_params
 
 
 def train(
@@ -46,9 +39,7 @@ def train(
         cfg = stored_config(LoggerSpec.from_config(cfg.logger), str(run_id))
     spec = RunSpec.from_config(cfg)
     if spec.model.name not in NETWORKS:
-        if run_id:
-            raise ValueError(f"run {run_id} fitted a filter in closed form: there is nothing to resume, fit it again")
-        return train_filter(cfg, tags)
+        return train_filter(cfg, callbacks, tags, run_id=str(run_id) if run_id else None)
     datamodule, model = build(spec)
     params = None if run_id else run_params(cfg)
     all_tags = run_tags(spec.preset) | dict(tags or {})
@@ -81,86 +72,3 @@ def build(spec: RunSpec) -> tuple[TrajectoryDataModule, ForwardKinematicsModel]:
         spec.sensor,
     )
     return datamodule, model
-
-
-def fit(
-    spec: RunSpec,
-    datamodule: TrajectoryDataModule,
-    model: ForwardKinematicsModel,
-    run_id: str,
-    callbacks: Sequence[Callback] = (),
-    resume: bool = False,
-) -> Fitted:
-    """Fit with Lightning into MLflow run `run_id` (from its last checkpoint if `resume`); log both checkpoints."""
-    run_dir = RUNS_DIR / run_id
-    last = run_dir / "last.ckpt"
-    if resume and not last.exists():
-        _fetch_last_checkpoint(run_id, run_dir)
-    checkpoints = MlflowCheckpoint(run_id, dirpath=run_dir, filename="best", monitor="val/loss", save_last=True)
-    stopping = EarlyStopping(monitor="val/loss", patience=spec.trainer.patience)
-    trainer = L.Trainer(
-        max_epochs=spec.trainer.max_epochs,
-        max_steps=-1 if spec.trainer.max_steps is None else spec.trainer.max_steps,  # -1: no step limit
-        gradient_clip_val=spec.trainer.gradient_clip_norm,
-        gradient_clip_algorithm="norm",
-        val_check_interval=spec.trainer.val_every_n_steps,
-        check_val_every_n_epoch=None,  # count validation steps across epochs, as MATLAB does
-        num_sanity_val_steps=0,
-        callbacks=[checkpoints, stopping, *callbacks],
-        logger=MLFlowLogger(tracking_uri=spec.logger.uri, run_id=run_id),
-        deterministic=spec.trainer.deterministic,
-        enable_progress_bar=spec.trainer.progress_bar,
-        enable_model_summary=False,
-        log_every_n_steps=1,
-        default_root_dir=run_dir,
-        accelerator=spec.trainer.accelerator,
-        devices=spec.trainer.device_count,
-        precision=spec.trainer.precision,
-    )
-    try:
-        trainer.fit(model, datamodule=datamodule, ckpt_path=str(last) if resume else None)
-    finally:
-        checkpoints.upload()  # whatever was written since the last validation, also when fit raised
-    best = checkpoints.best_model_path or str(last)
-    score = checkpoints.best_model_score
-    return Fitted(Path(best), trainer.current_epoch, float(score) if score is not None else math.nan)
-
-
-class MlflowCheckpoint(ModelCheckpoint):
-    """A ModelCheckpoint that copies each checkpoint into the MLflow run as soon as it is written (at every
-    validation), so a run killed on one host resumes from the store on any other."""
-
-    def __init__(self, run_id: str, **kwargs: object) -> None:
-        super().__init__(**kwargs)
-        self.run_id = run_id
-        self._sent: dict[str, int] = {}
-
-    def on_validation_end(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
-        super().on_validation_end(trainer, pl_module)
-        self.upload()
-
-    def on_train_epoch_end(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
-        super().on_train_epoch_end(trainer, pl_module)
-        self.upload()
-
-    def upload(self) -> None:
-        """Copy into the run every checkpoint file written or rewritten since the last upload."""
-        client = mlflow.MlflowClient()
-        for path in sorted(Path(str(self.dirpath)).glob("*.ckpt")):
-            stamp = path.stat().st_mtime_ns
-            if self._sent.get(path.name) != stamp:
-                client.log_artifact(self.run_id, str(path), "checkpoints")
-                self._sent[path.name] = stamp
-
-
-def _fetch_last_checkpoint(run_id: str, run_dir: Path) -> None:
-    """Bring the run's last checkpoint from MLflow when this machine has none."""
-    run_dir.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(dir=run_dir) as download:
-        try:
-            local = mlflow.artifacts.download_artifacts(
-                run_id=run_id, artifact_path="checkpoints/last.ckpt", dst_path=download
-            )
-        except (MlflowException, OSError) as error:
-            raise FileNotFoundError(f"run {run_id} has no last checkpoint to resume from") from error
-        Path(local).replace(run_dir / "last.ckpt")

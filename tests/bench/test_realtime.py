@@ -36,11 +36,11 @@ def test_the_realtime_benchmark_measures_every_method(tmp_path, monkeypatch):
     assert 0 < len(unseen) < 6
     assert HeldOutSplit.held_out([*runs, best_lstm], logger).truth.shape[0] == len(unseen)
     spec = RunSpec.from_config(compose(["experiment=smoke"]))
-    fir = FIRFilter(spec.data.dt, np.zeros((6, 9)), np.zeros((6, 9)), 5, 3)
+    fir = FIRFilter(spec.data.dt, 5, 3, rate_weights=np.zeros((6, 9)), accel_weights=np.zeros((6, 9)))
     saved = LearnedFilterFK(spec.platform, fir).save(tmp_path / "filter.npz")
     table = realtime_table(*runs, logger, best_lstm, str(saved))
     newton = table.loc[0, "position RMSE / Max after warm-up (mm)"]
-    filtered = table[table["method"].str.startswith("NR + learned filter (W = 9)")]
+    filtered = table[table["method"].str.startswith("NR + learned filter (fir, W = 9)")]
     assert (filtered["position RMSE / Max after warm-up (mm)"] == newton).all()  # NR's pose
     if benchmark.onnx_export is None:  # without the onnx extra: no onnxruntime rows, and the table says so
         assert len(table) == 7
@@ -49,8 +49,8 @@ def test_the_realtime_benchmark_measures_every_method(tmp_path, monkeypatch):
         assert len(table) == 10
         assert list(table["method"][6:8]) == ["LSTM, onnxruntime step", "MLP (static), onnxruntime step"]
         assert list(filtered["method"]) == [
-            "NR + learned filter (W = 9), step",
-            "NR + learned filter (W = 9), onnxruntime filter step",
+            "NR + learned filter (fir, W = 9), step",
+            "NR + learned filter (fir, W = 9), onnxruntime filter step",
         ]
         accuracy = table.set_index("method")["position RMSE / Max after warm-up (mm)"]
         assert accuracy["MLP (static), onnxruntime step"] == accuracy["MLP (static), compiled step"]  # 3 figures

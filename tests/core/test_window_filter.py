@@ -34,7 +34,7 @@ def test_before_a_full_window_the_cubic_savitzky_golay_fallback_is_exact_on_cubi
 
 
 def test_changing_one_sample_changes_no_estimate_before_it(rng):
-    fir = FIRFilter(DT, rng.normal(size=(6, WINDOW)), rng.normal(size=(6, WINDOW)), 9, 3)
+    fir = FIRFilter(DT, 9, 3, rate_weights=rng.normal(size=(6, WINDOW)), accel_weights=rng.normal(size=(6, WINDOW)))
     pose = rng.normal(size=(2, STEPS, 6))
     changed = pose.copy()
     changed[:, 120] += 1.0
@@ -44,7 +44,7 @@ def test_changing_one_sample_changes_no_estimate_before_it(rng):
 
 
 def test_one_step_over_a_window_is_the_sequence_filter_at_its_newest_sample(rng):
-    fir = FIRFilter(DT, rng.normal(size=(6, WINDOW)), rng.normal(size=(6, WINDOW)), 9, 3)
+    fir = FIRFilter(DT, 9, 3, rate_weights=rng.normal(size=(6, WINDOW)), accel_weights=rng.normal(size=(6, WINDOW)))
     pose = rng.normal(size=(1, STEPS, 6))
     rate, accel = fir.apply(pose)
     step_rate, step_accel = fir.step(pose[0, 100 - WINDOW + 1 : 101])
@@ -53,7 +53,7 @@ def test_one_step_over_a_window_is_the_sequence_filter_at_its_newest_sample(rng)
 
 
 def test_the_window_is_relative_to_its_newest_pose_so_an_offset_changes_nothing(rng):
-    fir = FIRFilter(DT, rng.normal(size=(6, WINDOW)), rng.normal(size=(6, WINDOW)), 9, 3)
+    fir = FIRFilter(DT, 9, 3, rate_weights=rng.normal(size=(6, WINDOW)), accel_weights=rng.normal(size=(6, WINDOW)))
     pose = rng.normal(size=(1, STEPS, 6))
     for shifted, plain in zip(fir.apply(pose + 3.0), fir.apply(pose), strict=True):
         np.testing.assert_allclose(shifted[:, WINDOW:], plain[:, WINDOW:], atol=1e-12)
@@ -67,7 +67,7 @@ def test_a_saved_filter_reads_back_whole_and_another_file_is_named(tmp_path, rng
     np.testing.assert_array_equal(back.accel_weights, fir.accel_weights)
     assert (back.dt, back.window, meta["note"]) == (DT, WINDOW, "x")
     np.savez(tmp_path / "other.npz", x=np.zeros(3))
-    with pytest.raises(ValueError, match="not a saved window filter"):
+    with pytest.raises(ValueError, match="not a saved pose filter"):
         FIRFilter.read(tmp_path / "other.npz")
 
 

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+import torch
 
 pytest.importorskip("onnxruntime", reason="the onnx extra is not installed: pip install -e .[onnx]")
 
@@ -9,14 +10,29 @@ from stewart.commands import export as export_command
 from stewart.core.kinematics import inverse_kinematics
 from stewart.core.window_filter import FIRFilter
 from stewart.deploy.onnx_filter import OnnxFilterStepper, export_filter_onnx
+from stewart.model.pose_filters import GatedFIRBank, GatedFIRFilter, PoseLSTM, PoseLSTMFilter, bank_lengths
 from stewart.solvers.learned_filter import LearnedFilterFK
 from tests.conftest import run_command
 
 WINDOW, STEPS, DT = 21, 60, 0.02
 
 
-def test_the_onnx_step_equals_the_streams_step_once_the_window_is_full(platform, rng, tmp_path):
-    fir = FIRFilter(DT, rng.normal(size=(6, WINDOW)) / DT, rng.normal(size=(6, WINDOW)) / DT**2, 9, 3)
+def fir(rng) -> FIRFilter:
+    weights = {"rate_weights": rng.normal(size=(6, WINDOW)) / DT, "accel_weights": rng.normal(size=(6, WINDOW)) / DT**2}
+    return FIRFilter(DT, 9, 3, **weights)
+
+
+def gated(rng) -> GatedFIRFilter:
+    lengths = bank_lengths(WINDOW, 2)
+    members = [rng.normal(size=(2, 6, n)) / DT**2 for n in lengths]
+    net = GatedFIRBank(lengths, rng.uniform(1.0, 10.0, 12), hidden=8, layers=1, weights=members)
+    torch.nn.init.normal_(net.gate[-1].weight)
+    return GatedFIRFilter(DT, 9, 3, net=net.double().eval(), hidden=8, layers=1, activation="silu")
+
+
+@pytest.mark.parametrize("make", [fir, gated])
+def test_the_onnx_step_equals_the_streams_step_once_the_window_is_full(make, platform, rng, tmp_path):
+    fir = make(rng)
     manifest = export_filter_onnx(fir, tmp_path / "f", "test")
     assert manifest.name == "filter.json"
     t = (np.arange(STEPS) * DT)[:, None]
@@ -33,7 +49,14 @@ def test_the_onnx_step_equals_the_streams_step_once_the_window_is_full(platform,
 
 
 def test_stewart_export_writes_a_saved_filters_step(platform, rng, tmp_path, monkeypatch, capsys):
-    fir = FIRFilter(DT, rng.normal(size=(6, WINDOW)), rng.normal(size=(6, WINDOW)), 9, 3)
+    fir = FIRFilter(DT, 9, 3, rate_weights=rng.normal(size=(6, WINDOW)), accel_weights=rng.normal(size=(6, WINDOW)))
     path = LearnedFilterFK(platform, fir).save(tmp_path / "filter.npz")
     run_command(export_command.main, monkeypatch, f"run={path}", f"out={tmp_path / 'out'}")
     assert "wrote filter.json, filter_step.onnx" in capsys.readouterr().out
+
+
+def test_a_filter_with_no_window_is_not_exported_as_a_window_step(rng, tmp_path):
+    lstm = PoseLSTMFilter(DT, PoseLSTM(np.ones(6), np.ones(12), hidden=4, layers=1).double(), hidden=4, layers=1)
+    with pytest.raises(ValueError, match="a pose_lstm filter has no window to export"):
+        export_filter_onnx(lstm, tmp_path / "f", "test")
+    assert not (tmp_path / "f").exists()

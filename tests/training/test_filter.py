@@ -9,9 +9,10 @@ from stewart.config.schemas import RunSpec
 from stewart.core import channels
 from stewart.data.dataset import build_dataset
 from stewart.model.checkpoints import load_model
+from stewart.model.pose_filters import GatedFIRFilter, PoseLSTMFilter
 from stewart.solvers.learned_filter import LearnedFilterFK
 from stewart.tracking.store import LoggerSpec
-from stewart.training.filter import nr_poses
+from stewart.training.filter_data import nr_poses, split_scale
 from stewart.training.train import train
 
 FIR = ["experiment=smoke", "model=fir", "model.window=9", "sensor=encoder", "sensor.window=9"]
@@ -57,9 +58,44 @@ def test_a_network_run_is_not_a_filter_run(store):
     [
         (["model.window=60"], r"model.window \(60\) is longer than the data"),
         (["model.window=1"], "model.window must be an integer ≥ 2"),
-        (["model=lstm", "model.window=9"], "model.window: a pose network reads no pose window"),
+        (["model=lstm", "model.window=9"], "model.window: lstm reads no pose window"),
+        (["model=pose_lstm", "model.window=9"], "model.window: pose_lstm reads no pose window"),
+        (["model.name=kalman"], "model.name must be one of"),
     ],
 )
 def test_a_bad_window_names_the_key(store, overrides, message):
     with pytest.raises(ValueError, match=message):
         train(compose([*FIR, *store, *overrides]))
+
+
+@pytest.mark.parametrize(
+    ("learner", "kind"),
+    [(["model=gated_fir", "model.window=20"], GatedFIRFilter), (["model=pose_lstm"], PoseLSTMFilter)],
+)
+def test_a_learned_filter_trains_with_lightning_into_a_run_with_its_checkpoint_and_figures(store, learner, kind):
+    cfg = compose(["experiment=smoke", *learner, "sensor=encoder", "sensor.window=9", *store])
+    metrics = train(cfg)
+    run = mlflow.search_runs(experiment_names=["stewart"]).iloc[0]
+    artifacts = {a.path for a in mlflow.MlflowClient().list_artifacts(run.run_id)}
+    assert {"checkpoints", "filter", "loss_curve.png", "velocity_acceleration.png", "metrics.json"} <= artifacts
+    assert len(mlflow.MlflowClient().get_metric_history(run.run_id, "val/loss")) >= 2
+    fk = LearnedFilterFK.load(str(run.run_id), LoggerSpec.from_config(cfg.logger))
+    assert isinstance(fk.filter, kind)
+    assert metrics["model/parameters"] == sum(p.numel() for p in fk.filter.net.parameters())
+    spec = RunSpec.from_config(cfg)
+    poses, truth = nr_poses(spec, build_dataset(spec.platform, spec.trajectory, spec.data, spec.seed), "test", None)
+    skip = spec.eval.first_step(channels.RATE.start, spec.data.dt)
+    error = fk.filter.apply(poses)[0][:, skip:, 0] - truth[:, skip:, channels.TARGET_NAMES.index("vx")]
+    assert np.sqrt(np.mean(error**2)) == pytest.approx(metrics["test/rmse_after_warmup/vx"], rel=1e-5)
+
+
+def test_each_family_of_a_mixture_weighs_alike_in_the_loss(store):
+    spec = RunSpec.from_config(compose(["experiment=smoke", "trajectory=mixture", "data.n_steps=400", *store]))
+    dataset = build_dataset(spec.platform, spec.trajectory, spec.data, spec.seed)
+    _, truth = nr_poses(spec, dataset, "train", epoch=0)
+    scale = split_scale(dataset, "train", truth)
+    member = dataset.parameters.arrays["member"][dataset.splits["train"]]
+    for family in np.unique(member):
+        rows = member == family
+        relative = truth[rows][..., 6:18] / scale[rows][:, None]
+        np.testing.assert_allclose(np.sqrt(np.mean(relative**2, axis=(0, 1))), 1.0, rtol=1e-6)

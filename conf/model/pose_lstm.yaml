@@ -1,0 +1,10 @@
+# The recurrent answer (docs/evaluation.md, "Where learning pays"): an LSTM on the stream of NR's pose
+# increments, with no window, its state carrying the history, to the pose rates and accelerations.
+name: pose_lstm
+window: null
+num_layers: 2
+hidden_size: 64
+dropout: 0.0
+activation: tanh
+skip: false
+initial_state: zero

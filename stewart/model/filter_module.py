@@ -1,0 +1,51 @@
+"""Training a learned pose filter with Lightning: the loss is the mean square of the rate and acceleration errors,
+each divided by its channel's spread over its own sequence, so the twelve channels, and slow and fast motion,
+weigh alike (as the per-family ratios the filter is judged by do)."""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import lightning as L
+import torch
+
+from stewart.model.module import scheduled_adam
+from stewart.model.pose_filters import GatedFIRBank, PoseLSTM
+from stewart.model.specs import OptimSpec
+
+
+class FilterLearner(L.LightningModule):
+    """`net` (a :class:`GatedFIRBank` on windows, or a :class:`PoseLSTM` on whole sequences, whose first `skip`
+    steps only warm its state up) fitted to exact rates and accelerations (…, 12) by Adam under `optim`."""
+
+    def __init__(self, net: GatedFIRBank | PoseLSTM, optim: OptimSpec, skip: int = 0) -> None:
+        super().__init__()
+        self.net, self.optim, self.skip = net, optim, skip
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.net(x)[0] if isinstance(self.net, PoseLSTM) else self.net(x)
+
+    def _step(self, batch: tuple[torch.Tensor, torch.Tensor, torch.Tensor], stage: str) -> torch.Tensor:
+        inputs, targets, scale = batch
+        error = (self(inputs) - targets) / scale
+        if isinstance(self.net, PoseLSTM):
+            error = error[:, self.skip :]
+        loss = error.square().mean()
+        self.log(f"{stage}/loss", loss, on_epoch=True, on_step=False, batch_size=len(inputs), prog_bar=True)
+        return loss
+
+    def training_step(self, batch: tuple[torch.Tensor, torch.Tensor, torch.Tensor], batch_idx: int) -> torch.Tensor:
+        return self._step(batch, "train")
+
+    def validation_step(self, batch: tuple[torch.Tensor, torch.Tensor, torch.Tensor], batch_idx: int) -> None:
+        self._step(batch, "val")
+
+    def on_train_epoch_start(self) -> None:
+        self._epoch_start = time.perf_counter()
+
+    def on_train_epoch_end(self) -> None:
+        self.log("epoch_time_s", time.perf_counter() - self._epoch_start, on_epoch=True)
+
+    def configure_optimizers(self) -> dict[str, Any]:
+        return scheduled_adam(self, self.optim)
