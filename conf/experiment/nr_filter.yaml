@@ -8,8 +8,6 @@ defaults:
   - override /sensor: encoder
   - override /model: gated_fir
 preset: nr_filter
-model:
-  window: 251
 data:
   batch_size: 512       # windows a batch
 optim:
