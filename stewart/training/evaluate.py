@@ -108,9 +108,10 @@ def filter_predictions(
     (SG tuned on the family); NR + the run's learned filter; NR + `oracle`, an FIR fitted on the family."""
     legs = channels.split(inputs)
     start = truth[:, 0, channels.POSE]
-    pose = NewtonFK(fk.platform, initial_pose=start).poses(legs[0])
+    newton = NewtonFK(fk.platform, initial_pose=start).track(*legs)
+    pose = newton[0]  # one NR tracking of the lengths serves every estimator
     return {
-        "newton_raphson": channels.join(*NewtonFK(fk.platform, initial_pose=start).track(*legs)),
+        "newton_raphson": channels.join(*newton),
         "newton_raphson_filter": channels.join(pose, *filtered.rates_of(pose)),
         "newton_raphson_learned_filter": channels.join(pose, *fk.filter.apply(pose)),
         "newton_raphson_fir_oracle": channels.join(pose, *oracle.apply(pose)),
