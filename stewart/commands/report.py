@@ -4,6 +4,7 @@
     stewart-report --best [RUN_ID] [--out reports/] [overrides …]
     stewart-report --generalization [--run RUN_ID …] [--out reports/] [overrides …]
     stewart-report --data-scale [--out reports/] [overrides …]
+    stewart-report --nr-filter [--out reports/] [overrides …]
 
 Reads the child runs of each study with ``mlflow.search_runs`` and writes
 ``ablations.md``, one CSV a table and the PNG figures. With ``--best`` it
@@ -11,7 +12,9 @@ writes ``best.md`` instead: the ``experiment=best`` and ``experiment=best_lstm``
 runs against their goal (every RMSE row of Tables 7-9 at least 3x better than
 the paper's), their cost, and the ``best_ablation`` and ``best_lstm_search``
 studies beside them. With ``--data-scale`` it writes ``data_scale.md``: test
-RMSE against trajectories from the ``data_scale`` studies, with slopes and cost. With ``--generalization`` it writes
+RMSE against trajectories from the ``data_scale`` studies, with slopes and cost. With ``--nr-filter`` it writes
+``nr_filter.md``: the learned causal filter after NR from the ``nr_filter`` studies, with goals G2 and G3.
+With ``--generalization`` it writes
 ``generalization.md``: the paper, best and mixture runs scored on every family
 of the generalization suite (``stewart-evaluate suite=generalization``), beside
 Newton-Raphson and the hybrid. The store is the composed config's
@@ -36,6 +39,7 @@ from stewart.reporting.ablations import STUDIES, build_report
 from stewart.reporting.best import build_best_report, latest_best_run
 from stewart.reporting.data_scale import build_data_scale_report
 from stewart.reporting.generalization import build_generalization_report
+from stewart.reporting.nr_filter import build_nr_filter_report
 from stewart.tracking.queries import find_run
 from stewart.tracking.store import LoggerSpec
 
@@ -73,6 +77,11 @@ def main(argv: Sequence[str] | None = None) -> None:
         help="write data_scale.md instead: RMSE against trajectories from the data_scale studies",
     )
     parser.add_argument(
+        "--nr-filter",
+        action="store_true",
+        help="write nr_filter.md instead: the learned causal filter after NR, from the nr_filter studies",
+    )
+    parser.add_argument(
         "--run",
         action="append",
         default=[],
@@ -91,6 +100,8 @@ def main(argv: Sequence[str] | None = None) -> None:
         path = build_generalization_report(args.out, logger, args.run)
     elif args.data_scale:
         path = build_data_scale_report(args.out, logger)
+    elif args.nr_filter:
+        path = build_nr_filter_report(args.out, logger)
     elif args.best:
         path = build_best_report(args.out, logger, None if args.best == "latest" else args.best, args.best_lstm)
         best = latest_best_run() if args.best == "latest" else find_run(args.best)  # the run the report is of

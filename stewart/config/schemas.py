@@ -142,11 +142,14 @@ class FKSpec(Spec):
     rates: str
     window: int
     order: int
+    pose_window: int
+    pose_order: int
 
     def check(self) -> None:
         check_choice("solver", self.solver, SOLVERS)
         check_choice("nan", self.nan, ("stop", "skip"))
         check_estimator("", self.rates, self.window, self.order)
+        check_estimator("pose_", self.rates, self.pose_window, self.pose_order)
 
 
 SCHEMAS = {

@@ -17,7 +17,18 @@ import numpy as np
 from stewart.core.npz import read_npz, write_npz
 from stewart.core.sensors import causal_savgol
 
-FORMAT_VERSION = 3  # 3: the filter's kind is in the meta, fir or a learned one
+FORMAT_VERSION = 4  # 3: the filter's kind is in the meta, fir or a learned one; 4: the warm-up ladder
+
+LADDER_MIN = 9  # samples: the shortest warm-up FIR, a cubic's fit with some averaging
+
+
+def ladder_lengths(window: int) -> tuple[int, ...]:
+    """The warm-up FIRs' lengths under `window`: W/2, W/4, …, none under LADDER_MIN, shortest first."""
+    lengths = []
+    while window // 2 >= LADDER_MIN:
+        window //= 2
+        lengths.append(window)
+    return tuple(reversed(lengths))
 
 
 def windows(poses: np.ndarray, window: int) -> np.ndarray:
@@ -32,12 +43,15 @@ def windows(poses: np.ndarray, window: int) -> np.ndarray:
 @dataclass(frozen=True, eq=False)
 class WindowFilter:
     """A causal filter over the last `window` poses sampled every `dt` s: :meth:`estimate` maps full windows of
-    offsets to rates and accelerations. Until W poses exist, a causal Savitzky-Golay filter of degree
-    `fallback_order` over the last `fallback_window` stands in. Subclasses give `window`, `estimate` and `arrays`."""
+    offsets to rates and accelerations. Until W poses exist, the longest FIR of the warm-up `ladder` (shorter
+    least-squares FIRs, shortest first) that the history fills stands in, and before the shortest, a causal
+    Savitzky-Golay filter of degree `fallback_order` over the last `fallback_window`. Subclasses give `window`,
+    `estimate` and `arrays`."""
 
     dt: float
     fallback_window: int
     fallback_order: int
+    ladder: tuple[FIRFilter, ...] = field(default=(), kw_only=True)
 
     kind: ClassVar[str] = ""
 
@@ -55,10 +69,23 @@ class WindowFilter:
 
     def apply(self, poses: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Rate and acceleration (N, T, 6) of pose sequences (N, T, 6), causally: the filter from step W - 1 on,
-        the Savitzky-Golay fallback before (:func:`warming_up` says where)."""
+        its warm-up before (:func:`warming_up` says where): each ladder FIR from its own length on, the
+        Savitzky-Golay fallback before the shortest."""
+        windows(poses[..., : self.window, :], self.window)  # a window longer than the data is named
         rate, accel = self.fallback(poses)
-        rate[..., self.window - 1 :, :], accel[..., self.window - 1 :, :] = self.estimate(windows(poses, self.window))
+        stages: tuple[WindowFilter, ...] = (*self.ladder, self)
+        for stage, after in zip(stages, [s.window for s in stages[1:]] + [None], strict=True):
+            head = poses if after is None else poses[..., : after - 1, :]  # the steps before the next stage's
+            if stage.window <= head.shape[-2]:
+                region = slice(stage.window - 1, head.shape[-2])
+                rate[..., region, :], accel[..., region, :] = stage.estimate(windows(head, stage.window))
         return rate, accel
+
+    def warmup_stage(self, count: int) -> FIRFilter | None:
+        """The ladder FIR that estimates once `count` (< W) poses exist: the longest they fill, None before the
+        shortest (the Savitzky-Golay fallback's turn)."""
+        filled = [stage for stage in self.ladder if stage.window <= count]
+        return filled[-1] if filled else None
 
     def fallback(self, poses: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The Savitzky-Golay fallback's rate and acceleration (…, T, 6) of poses (…, T, 6), causally."""
@@ -73,19 +100,21 @@ class WindowFilter:
         return WindowStepper(self)
 
     def meta(self) -> dict[str, object]:
-        """What identifies the filter beside its arrays: kind, sample interval, window, fallback."""
+        """What identifies the filter beside its arrays: kind, sample interval, window, warm-up."""
         return {
             "kind": self.kind,
             "dt": self.dt,
             "window": self.window,
             "fallback_window": self.fallback_window,
             "fallback_order": self.fallback_order,
+            "ladder": [stage.window for stage in self.ladder],
             "format_version": FORMAT_VERSION,
         }
 
     def save(self, path: Path, **meta: object) -> Path:
-        """Write the filter, and `meta` beside it, to `path` (.npz), atomically."""
-        write_npz(path, self.arrays(), {**meta, **self.meta()})
+        """Write the filter, its warm-up ladder, and `meta` beside them, to `path` (.npz), atomically."""
+        ladder = {f"ladder/{stage.window}/{k}": v for stage in self.ladder for k, v in stage.arrays().items()}
+        write_npz(path, self.arrays() | ladder, {**meta, **self.meta()})
         return path
 
 
@@ -117,9 +146,12 @@ class FIRFilter(WindowFilter):
         arrays, meta = read_filter_file(path)
         if meta["kind"] != cls.kind:
             raise ValueError(f"{path} holds a {meta['kind']} filter, not a {cls.kind}")
-        return cls(
-            *fallback_fields(meta), rate_weights=arrays["rate_weights"], accel_weights=arrays["accel_weights"]
-        ), meta
+        return cls(**warmup_fields(arrays, meta), **fir_weights(arrays)), meta
+
+
+def fir_weights(arrays: dict[str, np.ndarray], prefix: str = "") -> dict[str, np.ndarray]:
+    """An FIR's rate and acceleration weights among a filter file's arrays, under `prefix`."""
+    return {k: arrays[f"{prefix}{k}"] for k in ("rate_weights", "accel_weights")}
 
 
 def read_filter_file(path: Path) -> tuple[dict[str, np.ndarray], dict]:
@@ -131,9 +163,15 @@ def read_filter_file(path: Path) -> tuple[dict[str, np.ndarray], dict]:
     return arrays, meta
 
 
-def fallback_fields(meta: dict) -> tuple[float, int, int]:
-    """(dt, fallback_window, fallback_order) of a filter file's meta."""
-    return float(meta["dt"]), int(meta["fallback_window"]), int(meta["fallback_order"])
+def warmup_fields(arrays: dict[str, np.ndarray], meta: dict) -> dict[str, object]:
+    """A window filter's base fields (sample interval, fallback, warm-up ladder) from its file's arrays and meta."""
+    base: dict[str, object] = {
+        "dt": float(meta["dt"]),
+        "fallback_window": int(meta["fallback_window"]),
+        "fallback_order": int(meta["fallback_order"]),
+    }
+    ladder = tuple(FIRFilter(**base, **fir_weights(arrays, f"ladder/{n}/")) for n in meta["ladder"])
+    return base | {"ladder": ladder}
 
 
 @dataclass
@@ -149,7 +187,8 @@ class WindowStepper:
 
     @property
     def warming_up(self) -> bool:
-        """Whether the last estimate came from the Savitzky-Golay fallback: fewer than W poses so far."""
+        """Whether the last estimate came from the warm-up (a ladder FIR or the Savitzky-Golay fallback): fewer
+        than W poses so far."""
         return self.count < self.filter.window
 
     def push(self, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -157,14 +196,17 @@ class WindowStepper:
         window = self.filter.window
         self.buffer[self.count % window] = pose
         self.count += 1
-        if self.warming_up:
-            recent = self.buffer[None, max(0, self.count - self.filter.fallback_window) : self.count]  # all it reads
-            return tuple(x[0, -1] for x in self.filter.fallback(recent))
-        return self.filter.step(np.roll(self.buffer, -(self.count % window), axis=0))
+        if not self.warming_up:
+            return self.filter.step(np.roll(self.buffer, -(self.count % window), axis=0))
+        stage = self.filter.warmup_stage(self.count)
+        if stage is not None:
+            return stage.step(self.buffer[self.count - stage.window : self.count])
+        recent = self.buffer[None, max(0, self.count - self.filter.fallback_window) : self.count]  # all it reads
+        return tuple(x[0, -1] for x in self.filter.fallback(recent))
 
 
 def warming_up(steps: int, window: int) -> np.ndarray:
-    """Which of `steps` steps come before the first full window: where the SG fallback estimates, (steps,)."""
+    """Which of `steps` steps come before the first full window: where the warm-up estimates, (steps,)."""
     return np.arange(steps) < window - 1
 
 
@@ -188,11 +230,13 @@ def fit_fir(
     dt: float,
     fallback: tuple[int, int] = (21, 3),
     scale: np.ndarray | None = None,
+    ladder: bool = True,
 ) -> FIRFilter:
     """The least-squares FIR of `window` samples from pose sequences (N, T, 6) to their exact rates and
-    accelerations (N, T, 6) at each window's newest step, per DOF, in closed form; `fallback` (window, order)
-    is the Savitzky-Golay filter that stands in before a window is full (a tuned one, best). Each sequence's
-    errors are divided by its row of `scale` (N, 12), rates then accelerations (:func:`group_scale`), if given.
+    accelerations (N, T, 6) at each window's newest step, per DOF, in closed form, with its warm-up `ladder` of
+    least-squares FIRs over :func:`ladder_lengths` fitted alike (if True); `fallback` (window, order) is the
+    Savitzky-Golay filter that stands in before the shortest (a tuned one, best). Each sequence's errors are
+    divided by its row of `scale` (N, 12), rates then accelerations (:func:`group_scale`), if given.
 
     The normal equations are solved for the minimum-norm solution: windows of smooth motion span few
     directions, and the newest offset is always 0.
@@ -211,4 +255,7 @@ def fit_fir(
             x, y = x.reshape(-1, window), y.ravel()
             solved[dof] = np.linalg.lstsq(x.T @ x, x.T @ y, rcond=None)[0]
         weights[name] = solved
-    return FIRFilter(float(dt), *fallback, rate_weights=weights["rate"], accel_weights=weights["accel"])
+    stages = tuple(
+        fit_fir(poses, rates, accels, n, dt, fallback, scale, ladder=False) for n in ladder_lengths(window) if ladder
+    )
+    return FIRFilter(float(dt), *fallback, ladder=stages, rate_weights=weights["rate"], accel_weights=weights["accel"])

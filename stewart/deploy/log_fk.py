@@ -2,9 +2,10 @@
 
 The log (CSV or Parquet) has a time column ``t`` (s, increasing, evenly spaced) and the leg lengths
 ``L1``…``L6`` (m), optionally their rates ``dL1``…``dL6`` and accelerations ``ddL1``…``ddL6``. Without them,
-a causal estimator (``rates=savgol`` or ``backward``, conf/fk.yaml) gives them from the lengths; a model
-trained through a sensor model gets its own sensor's estimates. The output has, for every row, ``t``, the
-18 pose channels ``x``…``yaw_acc`` (SI units), and:
+a causal estimator (``rates=savgol`` or ``backward``, conf/fk.yaml) gives a network them from the lengths (a
+model trained through a sensor model gets its own sensor's estimates), and ``solver=newton`` its pose rates from
+NR's poses (``pose_window``, ``pose_order``): NR + a causal cubic, the suite's classical bar. The output has,
+for every row, ``t``, the 18 pose channels ``x``…``yaw_acc`` (SI units), and:
 
 - ``residual``: max over legs of |IK(pose) − L| (m), the trust signal that needs no ground truth;
 - ``converged``: whether Newton-Raphson converged there (empty for ``solver=learned``, which runs none);
@@ -118,7 +119,7 @@ def solve_log(
     lengths = log.loc[kept, LENGTHS].to_numpy(dtype=np.float64)
     if has_rates:
         rates, accels = (log.loc[kept, cols].to_numpy(dtype=np.float64) for cols in (RATES, ACCELS))
-    elif filtered is None:  # a filter takes its rates from NR's poses, not from the lengths
+    elif filtered is None and spec.solver != "newton":  # NR's rates come from its poses, not from the lengths
         rates, accels = measured_leg_rates(spec, lengths, dt, learned.sensor if learned else None)
     n = len(lengths)
     converged: np.ndarray | None = None  # where NR ran: newton and hybrid
@@ -129,7 +130,11 @@ def solve_log(
             converged, triple = ok[0], (pose[0], *(x[0] for x in filtered.filter.apply(pose)))
         elif spec.solver == "newton":
             pose, ok = NewtonFK(platform).solve(lengths[None], progress=bar.update)
-            converged, triple = ok[0], (pose[0], *pose_rates(platform, pose[0], rates, accels))
+            if has_rates:
+                derived = pose_rates(platform, pose[0], rates, accels)
+            else:
+                derived = estimate_rates(pose[0], dt, spec.rates, spec.pose_window, spec.pose_order)
+            converged, triple = ok[0], (pose[0], *derived)
         else:
             assert learned is not None
             given = (lengths, rates, accels) if learned.takes_rates else (lengths,)

@@ -25,24 +25,19 @@ from stewart.core.window_filter import (
     FORMAT_VERSION,
     FIRFilter,
     WindowFilter,
-    fallback_fields,
+    ladder_lengths,
     read_filter_file,
+    warmup_fields,
 )
 from stewart.model.specs import ACTIVATIONS
-
-BANK_MIN = 9  # samples: the shortest FIR of a bank, a cubic's fit with some averaging
-
 
 GATE_GAIN = 100.0  # the gate reads asinh(GATE_GAIN × estimate / spread) beside the estimate: log-like, so slow
 # motion's small rates and fast motion's large ones both reach it at order one
 
 
 def bank_lengths(window: int, size: int) -> tuple[int, ...]:
-    """`size` FIR lengths over `window` samples: W, W/2, W/4, …, none below BANK_MIN, longest first."""
-    lengths = [window]
-    while len(lengths) < size and lengths[-1] // 2 >= BANK_MIN:
-        lengths.append(lengths[-1] // 2)
-    return tuple(lengths)
+    """`size` FIR lengths over `window` samples, longest first: W, then the warm-up ladder's W/2, W/4, …"""
+    return (window, *reversed(ladder_lengths(window)))[:size]
 
 
 def compressed(x: torch.Tensor) -> torch.Tensor:
@@ -170,7 +165,7 @@ class GatedFIRFilter(WindowFilter):
         shape = {"hidden": int(meta["hidden"]), "layers": int(meta["layers"]), "activation": str(meta["activation"])}
         net = GatedFIRBank([int(n) for n in arrays["lengths"]], np.ones(12), **shape)
         load_arrays(net, arrays)
-        return cls(*fallback_fields(meta), net=net, **shape)
+        return cls(**warmup_fields(arrays, meta), net=net, **shape)
 
 
 @dataclass(frozen=True, eq=False)

@@ -21,6 +21,7 @@ from stewart.core.tables import markdown
 from stewart.data.suite import SuiteSpec, family_set
 from stewart.model.checkpoints import load_model
 from stewart.reporting.common import GOAL_FACTOR, formatted_cells, require, write_markdown
+from stewart.reporting.nr_filter import filter_study_runs, generalization_filter_sections, learned_filter_column
 from stewart.reporting.scores import (
     GENERALIZATION_PRESETS,
     LABELS,
@@ -64,10 +65,11 @@ def generalization_runs(run_ids: Sequence[str]) -> dict[str, pd.Series]:
     return found
 
 
-def sensor_tables(runs: dict[str, pd.Series], sensors: Sequence[str], family: str = "sine") -> dict[str, pd.DataFrame]:
-    """Per quantity: rows sensor model, columns estimator, pooled RMSE after the warm-up on one family, in table
-    units: a causal filter's start-up, like the LSTM's, is left out."""
-    columns = sensor_columns(runs)
+def sensor_tables(
+    columns: dict[str, tuple[pd.Series, str]], sensors: Sequence[str], family: str = "sine"
+) -> dict[str, pd.DataFrame]:
+    """Per quantity: rows sensor model, columns estimator (label -> run, estimator), pooled RMSE after the warm-up
+    on one family, in table units: a causal filter's start-up, like the LSTM's, is left out."""
     return {
         quantity: pd.DataFrame(
             {
@@ -80,14 +82,15 @@ def sensor_tables(runs: dict[str, pd.Series], sensors: Sequence[str], family: st
     }
 
 
-def plot_against_resolution(runs: dict[str, pd.Series], suite: SuiteSpec, path: Path, family: str = "sine") -> None:
+def plot_against_resolution(
+    columns: dict[str, tuple[pd.Series, str]], suite: SuiteSpec, path: Path, family: str = "sine"
+) -> None:
     """Velocity and acceleration RMSE after the warm-up on `family` against encoder resolution, one line an
-    estimator."""
+    estimator (label -> run, estimator)."""
     encoders = sorted(
         ((key, s.resolution_um) for key, s in suite.sensors.items() if hasattr(s, "resolution_um")), key=lambda e: e[1]
     )
     fig, axes = plt.subplots(1, 2, figsize=(12, 5.5))
-    columns = sensor_columns(runs)
     colours = plt.get_cmap("tab20")(np.linspace(0, 1, 20))
     for ax, quantity in zip(axes, ("velocity", "acceleration"), strict=True):
         for k, (label, (run, estimator)) in enumerate(columns.items()):
@@ -168,13 +171,15 @@ def plot_family_traces(runs: dict[str, pd.Series], suite: SuiteSpec, logger: Log
 
 
 def sensor_sections(runs: dict[str, pd.Series], suite: SuiteSpec, staging: Path) -> list[str]:
-    """The sine family through each sensor model: its tables, CSV and figure written into `staging`, and, when
-    the store has sensor-trained models, goals G2 and G3."""
+    """The sine family through each sensor model: its tables, CSV and figure written into `staging`, with the
+    learned causal filter after NR when the store has its studies; the encoder networks' goals when it has
+    sensor-trained models, and the filter's goals G2 and G3 when it has the filter studies."""
     sections = []
     sensors = list(suite.sensors)
-    by_sensor = sensor_tables(runs, sensors)
+    columns = sensor_columns(runs) | learned_filter_column(filter_study_runs())
+    by_sensor = sensor_tables(columns, sensors)
     pd.concat(by_sensor, names=["quantity"]).reset_index().to_csv(staging / "generalization_sensors.csv", index=False)
-    plot_against_resolution(runs, suite, staging / "generalization_resolution.png")
+    plot_against_resolution(columns, suite, staging / "generalization_resolution.png")
     sections.append(
         "## Sensors: the sine family read through each sensor model\n\nRMSE after the warm-up (0.25 s pose,"
         " 0.5 s rates), so the start-up of a causal filter is left out as the LSTM's is. The networks see the"
@@ -192,7 +197,7 @@ def sensor_sections(runs: dict[str, pd.Series], suite: SuiteSpec, staging: Path)
     )
     if any(p in SENSOR_PRESETS for p in runs) and encoder_sensors(suite):
         sections.append(sensor_goal_section(runs, suite))
-    return sections
+    return sections + generalization_filter_sections(staging)
 
 
 def build_generalization_report(out: Path, logger: LoggerSpec, run_ids: Sequence[str] = ()) -> Path:

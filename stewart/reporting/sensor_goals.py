@@ -1,4 +1,6 @@
-"""Goals G2 and G3 of the generalization report: learned rate estimators against NR + a tuned causal filter."""
+"""Goals G2 and G3 as first set in the generalization report: the encoder networks' rates against NR + a tuned
+causal filter. The learned causal filter after NR has its own, raised G2 and reframed G3
+(:mod:`stewart.reporting.nr_filter`)."""
 
 from __future__ import annotations
 
@@ -68,13 +70,13 @@ def sensor_goal_section(runs: dict[str, pd.Series], suite: SuiteSpec, home: str 
     table = sensor_goal_table(runs, suite, home)
     g2 = "met" if (table["G2"] == "met").all() else "NOT met"
     lines = [
-        "## Goals G2 and G3: learned rate estimators against NR + a tuned causal filter\n",
+        "## Goals G2 and G3 as first set: the encoder networks against NR + a tuned causal filter\n",
         f"G2, at every encoder resolution: the best learned estimator of velocity and of acceleration (a model, or"
         f" its hybrid: the same rates, NR's pose) at least {FILTER_GOAL:g}x better than NR + filter on the training"
         f" process ({home}), no worse on the other families, with a pose within {POSE_GOAL:g}x of NR's. RMSE after"
         " the warm-up, in table units.\n",
         markdown(table.map(lambda v: format(v, ".3g") if isinstance(v, float) else v)),
-        f"\nG2 is {g2}.\n",
+        f"\nG2 as first set is {g2}.\n",
     ]
     lengths_only = SENSOR_PRESETS["encoder_lstm_lengths"]
     columns = sensor_columns(runs)
@@ -89,7 +91,7 @@ def sensor_goal_section(runs: dict[str, pd.Series], suite: SuiteSpec, home: str 
             "met" if best == lengths_only else f"NOT met: it is {ratio:.3g}x the best, {best} ({scores[best]:.3g})"
         )
         lines.append(
-            f"G3, the {lengths_only} the best acceleration estimator at {G3_SENSOR} on {home}: its RMSE"
-            f" {scores[lengths_only]:.3g} m/s²; G3 is {verdict}.\n"
+            f"G3 as first set, the {lengths_only} the best acceleration estimator at {G3_SENSOR} on {home}: its RMSE"
+            f" {scores[lengths_only]:.3g} m/s²; G3 as first set is {verdict}.\n"
         )
     return "\n".join(lines)

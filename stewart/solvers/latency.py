@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import time
-from collections.abc import Mapping
-from typing import Protocol
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -19,20 +19,25 @@ class Stepper(Protocol):
     def step(self, lengths: np.ndarray, length_rates: np.ndarray, length_accels: np.ndarray) -> tuple: ...
 
 
+def call_latency_us(call: Callable[[Any], object], steps: Sequence[Any], repeats: int = 5) -> tuple[float, float]:
+    """Median and p99 µs of `call` on each of `steps` in turn, `repeats` times over, its state carried along."""
+    call(steps[0])  # compile before timing
+    times = []
+    for _ in range(repeats):
+        for step in steps:
+            t0 = time.perf_counter_ns()
+            call(step)
+            times.append(time.perf_counter_ns() - t0)
+    return float(np.median(times)) / 1e3, float(np.percentile(times, 99)) / 1e3
+
+
 def stepper_latency_us(
     stepper: Stepper, inputs: np.ndarray, repeats: int = 5, rates: bool = True
 ) -> tuple[float, float]:
     """Median and p99 µs of one step over a trajectory (T, 18), run `repeats` times, state carried along;
     without `rates`, each step is given the lengths alone."""
     steps = [channels.split(x) if rates else channels.split(x)[:1] for x in inputs]
-    stepper.step(*steps[0])  # compile before timing
-    times = []
-    for _ in range(repeats):
-        for legs in steps:
-            t0 = time.perf_counter_ns()
-            stepper.step(*legs)
-            times.append(time.perf_counter_ns() - t0)
-    return float(np.median(times)) / 1e3, float(np.percentile(times, 99)) / 1e3
+    return call_latency_us(lambda legs: stepper.step(*legs), steps, repeats)
 
 
 def step_latency_us(learned: LearnedFK, inputs: np.ndarray, repeats: int = 5) -> tuple[float, float]:

@@ -77,8 +77,8 @@ def target_scale(truth: np.ndarray) -> np.ndarray:
 
 
 def closed_form_fir(spec: RunSpec, dataset: Dataset, window: int, fallback: tuple[int, int]) -> FIRFilter:
-    """The least-squares FIR of `window` samples on FIR_DRAWS noise draws of the training split, each family of a
-    mixture weighed alike (:func:`stewart.training.filter_data.split_scale`)."""
+    """The least-squares FIR of `window` samples, and its warm-up ladder, on FIR_DRAWS noise draws of the
+    training split, each family of a mixture weighed alike (:func:`stewart.training.filter_data.split_scale`)."""
     draws = [nr_poses(spec, dataset, "train", epoch) for epoch in range(FIR_DRAWS)]
     poses = np.concatenate([p for p, _ in draws])
     truth = np.concatenate([t for _, t in draws])
@@ -99,7 +99,7 @@ def bank_members(spec: RunSpec, dataset: Dataset, poses: np.ndarray, truth: np.n
         groups += [(np.flatnonzero(ours == k), spec.model.window) for k in np.unique(ours)]
     members, scale = [], split_scale(dataset, "train", truth)
     for rows, length in groups:
-        fir = fit_fir(poses[rows], rates[rows], accels[rows], length, dt, scale=scale[rows])
+        fir = fit_fir(poses[rows], rates[rows], accels[rows], length, dt, scale=scale[rows], ladder=False)
         members.append(np.stack([fir.rate_weights, fir.accel_weights]))
     return members
 
@@ -122,15 +122,17 @@ def learner(spec: RunSpec, dataset: Dataset) -> tuple[FilterLearner, PoseFilterD
     return FilterLearner(net, spec.optim, skip), PoseFilterData(spec, dataset, None, spec.data.batch_size)
 
 
-def trained_filter(learned: FilterLearner, checkpoint: Path, spec: RunSpec, fallback: tuple[int, int]) -> PoseFilter:
-    """The best checkpoint's network as a float64 filter."""
+def trained_filter(
+    learned: FilterLearner, checkpoint: Path, spec: RunSpec, fallback: tuple[int, int], ladder: tuple[FIRFilter, ...]
+) -> PoseFilter:
+    """The best checkpoint's network as a float64 filter; a windowed one warms up on `ladder`, then `fallback`."""
     state = torch.load(checkpoint, map_location="cpu", weights_only=True)["state_dict"]
     learned.load_state_dict(state)
     net = learned.net.double().eval()
     model = spec.model
     if isinstance(net, GatedFIRBank):
         shape = {"hidden": model.hidden_size, "layers": model.num_layers, "activation": model.activation}
-        return GatedFIRFilter(spec.data.dt, *fallback, net=net, **shape)
+        return GatedFIRFilter(spec.data.dt, *fallback, ladder=ladder, net=net, **shape)
     return PoseLSTMFilter(spec.data.dt, net, model.hidden_size, model.num_layers)
 
 
@@ -142,7 +144,8 @@ def train_filter(
 ) -> dict[str, float]:
     """Fit the run's filter (continuing run `run_id` from its last checkpoint if given), score it and NR + tuned
     SG on the test split, log both to one MLflow run; return the test metrics (``test/…`` the filter's,
-    ``test/savgol/…`` the SG bar's, ``test/savgol_over_filter/<group>``)."""
+    ``test/savgol/…`` the SG bar's, ``…/rmse_after_warmup/<group>`` pooled over a rate group's channels,
+    ``test/savgol_over_filter/<group>``)."""
     spec = RunSpec.from_config(cfg)
     window = spec.model.window
     if window is not None and window > spec.data.n_steps:
@@ -161,9 +164,10 @@ def train_filter(
         savgol = FilteredNewtonFK.tuned_on_poses(
             spec.platform, spec.data.dt, val_poses, val_truth, FILTER_WINDOWS, FILTER_ORDERS, skip
         )
-        fallback = (savgol.window, savgol.order)  # the tuned SG stands in until the window is full
+        fallback = (savgol.window, savgol.order)  # the tuned SG stands in before the warm-up ladder's first FIR
+        closed = None if window is None else closed_form_fir(spec, dataset, window, fallback)
         if spec.model.name == "fir":
-            pose_filter: PoseFilter = closed_form_fir(spec, dataset, window, fallback)
+            pose_filter: PoseFilter = closed
         else:
             learned, data = learner(spec, dataset)
             stop = StopOnInterrupt(ctrl_c)
@@ -171,7 +175,8 @@ def train_filter(
                 spec, data, learned, run.info.run_id, [*callbacks, stop], bool(run_id), reload_every_epoch=True
             )
             ctrl_c.check()
-            pose_filter = trained_filter(learned, fitted.best_checkpoint, spec, fallback)
+            ladder = () if closed is None else closed.ladder  # the learned filter warms up on least squares'
+            pose_filter = trained_filter(learned, fitted.best_checkpoint, spec, fallback, ladder)
         metrics = score_and_log(spec, dataset, LearnedFilterFK(spec.platform, pose_filter), savgol, run.info.run_id)
         ctrl_c.check()
         print(
@@ -204,6 +209,7 @@ def score_and_log(
         table = accuracy_table(test_truth, prediction, spec.data.dt, spec.eval)
         metrics |= flat_metrics(table, group_mse(test_truth, prediction), prefix)
         pooled[prefix] = pooled_after_warmup(table["rmse_after_warmup"])
+        metrics |= {f"{prefix}/rmse_after_warmup/{group}": value for group, value in pooled[prefix].items()}
     metrics |= {f"test/savgol_over_filter/{g}": pooled["test/savgol"][g] / pooled["test"][g] for g in RATE_GROUPS}
     metrics |= {"test/savgol/window": float(savgol.window), "test/savgol/order": float(savgol.order)}
     metrics["model/parameters"] = float(parameter_count(estimator.filter))

@@ -1,5 +1,6 @@
 """`stewart-fk run=<filter>`: NR's pose and the filter's rates over an encoder log, better than Savitzky-Golay on
-that log, as the exact rates of the trajectory that made it say."""
+that log, as the exact rates of the trajectory that made it say; without a filter, NR's rates come from a causal
+cubic on its poses, better than the leg rates mapped through the kinematics."""
 
 import numpy as np
 import pandas as pd
@@ -9,7 +10,8 @@ from stewart.commands import fk as fk_command
 from stewart.config.compose import compose
 from stewart.config.schemas import RunSpec
 from stewart.core import channels
-from stewart.core.sensors import causal_savgol
+from stewart.core.kinematics import pose_rates
+from stewart.core.sensors import causal_savgol, estimate_rates
 from stewart.core.trajectories import draw
 from stewart.core.window_filter import fit_fir
 from stewart.data.samples import samples
@@ -75,3 +77,23 @@ def test_a_filter_fitted_at_another_rate_is_refused_naming_the_log_step(tmp_path
     assert stop.value.code == 2
     assert "the log's time step (t)=0.02 s, but the filter was fitted at 0.01 s" in capsys.readouterr().err
     assert not (tmp_path / "poses.csv").exists()
+
+
+def test_without_a_filter_nrs_rates_on_an_encoder_log_come_from_its_poses_better_than_from_the_lengths(
+    tmp_path, monkeypatch
+):
+    spec = RunSpec.from_config(compose(ENCODER))
+    lengths, truth = encoder_sines(spec, np.arange(3), seed=2)
+    for k in range(3):
+        log = pd.DataFrame(lengths[k], columns=list(channels.INPUT_NAMES[channels.POSE]))
+        log.insert(0, "t", np.arange(len(log)) * spec.data.dt)
+        log.to_csv(tmp_path / "legs.csv", index=False)
+        out_path = tmp_path / "poses.csv"
+        run_command(fk_command.main, monkeypatch, f"input={tmp_path / 'legs.csv'}", f"out={out_path}", "solver=newton")
+        out = pd.read_csv(out_path)
+        exact = truth[k, SKIP:, channels.ACCELERATION]
+        ours = out[list(channels.TARGET_NAMES[channels.ACCELERATION])].to_numpy()[SKIP:]
+        pose = out[list(channels.TARGET_NAMES[channels.POSE])].to_numpy()
+        leg_rates = estimate_rates(lengths[k], spec.data.dt, "savgol", 15, 2)  # the earlier default, on the legs
+        from_legs = pose_rates(spec.platform, pose, *leg_rates)[1][SKIP:]
+        assert np.sqrt(np.mean((ours - exact) ** 2)) < 0.5 * np.sqrt(np.mean((from_legs - exact) ** 2))

@@ -1,10 +1,11 @@
 """Causal window filters: a least-squares FIR fitted on noise-free cubic motion is exact on new cubics (an
-independent check of the window algebra: the truth is the polynomial's own derivatives), causal, and saved whole."""
+independent check of the window algebra: the truth is the polynomial's own derivatives), and so is its warm-up;
+each warm-up stage estimates from its own length to the next's; the filter is causal and saved whole."""
 
 import numpy as np
 import pytest
 
-from stewart.core.window_filter import FIRFilter, fit_fir, warming_up, windows
+from stewart.core.window_filter import FIRFilter, fit_fir, ladder_lengths, warming_up, windows
 
 DT, STEPS, WINDOW = 0.02, 200, 31
 
@@ -25,12 +26,32 @@ def test_a_fir_fitted_on_cubic_motion_gives_new_cubics_their_exact_rates_and_acc
     np.testing.assert_allclose(estimated_accel[:, full], accel[:, full], atol=1e-6)
 
 
-def test_before_a_full_window_the_cubic_savitzky_golay_fallback_is_exact_on_cubics_too(rng):
+def test_before_a_full_window_the_warm_up_ladder_and_the_cubic_fallback_are_exact_on_cubics_too(rng):
     fir = fit_fir(*cubics(20, rng), WINDOW, DT)
+    assert [stage.window for stage in fir.ladder] == [15]
     pose, _, accel = cubics(3, rng)
     warm = warming_up(STEPS, WINDOW)
     assert warm.sum() == WINDOW - 1
     np.testing.assert_allclose(fir.apply(pose)[1][:, 3:WINDOW], accel[:, 3:WINDOW], atol=1e-5)  # order 3 from 4 samples
+
+
+def test_the_ladder_halves_the_window_down_to_nine_samples():
+    assert ladder_lengths(251) == (15, 31, 62, 125)
+    assert ladder_lengths(17) == ()
+
+
+def test_each_warm_up_stage_estimates_from_its_own_length_until_the_next_stage_is_filled(rng):
+    def random_fir(window: int, ladder: tuple[FIRFilter, ...] = ()) -> FIRFilter:
+        weights = rng.normal(size=(2, 6, window))
+        return FIRFilter(DT, 9, 3, ladder=ladder, rate_weights=weights[0], accel_weights=weights[1])
+
+    short, middle = random_fir(10), random_fir(20)
+    pose = rng.normal(size=(2, STEPS, 6))
+    with_ladder = random_fir(WINDOW, (short, middle)).apply(pose)[0]
+    bare = FIRFilter(DT, 9, 3, rate_weights=np.zeros((6, WINDOW)), accel_weights=np.zeros((6, WINDOW))).apply(pose)[0]
+    np.testing.assert_array_equal(with_ladder[:, :9], bare[:, :9])  # the Savitzky-Golay fallback
+    np.testing.assert_allclose(with_ladder[:, 9:19], short.apply(pose)[0][:, 9:19])
+    np.testing.assert_allclose(with_ladder[:, 19 : WINDOW - 1], middle.apply(pose)[0][:, 19 : WINDOW - 1])
 
 
 def test_changing_one_sample_changes_no_estimate_before_it(rng):
@@ -65,7 +86,8 @@ def test_a_saved_filter_reads_back_whole_and_another_file_is_named(tmp_path, rng
     fir.save(tmp_path / "f.npz", note="x")
     back, meta = FIRFilter.read(tmp_path / "f.npz")
     np.testing.assert_array_equal(back.accel_weights, fir.accel_weights)
-    assert (back.dt, back.window, meta["note"]) == (DT, WINDOW, "x")
+    np.testing.assert_array_equal(back.ladder[0].rate_weights, fir.ladder[0].rate_weights)
+    assert (back.dt, back.window, meta["note"], meta["ladder"]) == (DT, WINDOW, "x", [15])
     np.savez(tmp_path / "other.npz", x=np.zeros(3))
     with pytest.raises(ValueError, match="not a saved pose filter"):
         FIRFilter.read(tmp_path / "other.npz")

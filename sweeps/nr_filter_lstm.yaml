@@ -1,0 +1,11 @@
+# The recurrent answer beside sweeps/nr_filter.yaml's windowed filters (goal G3): an LSTM on NR's pose
+# increments, no window, on each training process at the 10 µm encoder, 2 seeds. Whole sequences a batch
+# (8 of the training split's), validated every epoch.
+study: nr_filter_lstm
+sampler: grid
+metric: test/rmse_after_warmup/acceleration
+direction: minimize
+space:
+  experiment: [nr_filter_sine, nr_filter]
+seeds: [0, 1]
+overrides: [model=pose_lstm, data.batch_size=8, trainer.val_every_n_steps=9]
