@@ -111,6 +111,26 @@ def config_table(points: pd.DataFrame) -> pd.DataFrame:
     return table
 
 
+def conclusion(points: pd.DataFrame) -> str:
+    """Plain words from the numbers: per training process at the study's resolution, the configuration with the
+    lowest mean acceleration RMSE and how it compares with NR + tuned SG on its own test split."""
+    at = points[points["resolution_um"] == STUDY_RESOLUTION]
+    lines = []
+    for process, part in at.groupby("process", sort=False):
+        means = part.groupby(["learner", "window"], dropna=False)[["acceleration", "velocity"]].mean()
+        bars = part.groupby(["learner", "window"], dropna=False)[["savgol acceleration", "savgol velocity"]].mean()
+        best = means["acceleration"].idxmin()
+        accel = bars.loc[best, "savgol acceleration"] / means.loc[best, "acceleration"]
+        velocity = bars.loc[best, "savgol velocity"] / means.loc[best, "velocity"]
+        name = best[0] if pd.isna(best[1]) else f"{best[0]}, W = {int(best[1])}"
+        verdict = "the learned filter pays" if accel > 1 and velocity > 1 else "it does not beat NR + SG on both"
+        lines.append(
+            f"- trained and tested on {process}: the best is {name}, {accel:.2f}x better than NR + tuned SG on"
+            f" acceleration and {velocity:.2f}x on velocity (above 1: better); {verdict} here."
+        )
+    return "**Conclusion, in distribution.**\n\n" + "\n".join(lines) + "\n"
+
+
 def plot_against_window(points: pd.DataFrame, path: Path) -> None:
     """Acceleration RMSE against W for each windowed learner, a panel a training process, at the study's
     resolution; NR + tuned SG and the pose LSTM as lines."""
@@ -166,6 +186,20 @@ def step_costs(run_ids: dict[str, str], logger: LoggerSpec) -> pd.DataFrame:
                 }
             )
     return pd.DataFrame(rows)
+
+
+def cost_goal(points: pd.DataFrame, costs: pd.DataFrame) -> str:
+    """The cost goal: the chosen filter's step (experiment=nr_filter at the study's resolution, from
+    nr_filter_resolution) no dearer than NR's, as the cost table measured them side by side."""
+    chosen = points[(points["study"] == "nr_filter_resolution") & (points["resolution_um"] == STUDY_RESOLUTION)]
+    if chosen.empty:
+        return "The cost goal needs the nr_filter_resolution study: its 10 µm run is the chosen filter.\n"
+    row = costs.set_index("configuration").loc[label(chosen.iloc[0])]
+    verdict = "met" if float(row["filter / NR"]) <= 1.0 else "NOT met"
+    return (
+        f"Cost goal, the chosen filter ({label(chosen.iloc[0])}, {row['filter step']}) no dearer a step than NR:"
+        f" {row['median step (µs)']} µs against {row['NR step (µs)']} µs; {verdict}.\n"
+    )
 
 
 def label(row: pd.Series) -> str:
@@ -320,11 +354,14 @@ def nr_filter_sections(logger: LoggerSpec, staging: Path) -> tuple[list[str], pd
         + "".join(f"- `stewart-sweep sweeps/{s}.yaml`: {STUDIES[s]}.\n" for s in found)
         + f"\n{progress}\n\nTest split of each run's own process, through its sensor; RMSE after the 0.5 s"
         " warm-up, pooled over x, y and z, mean ± sd over seeds; NR + SG with its order and window tuned on the"
-        " validation split, the bar and the fallback before a windowed filter's warm-up ladder.\n\n" + markdown(table),
+        " validation split, the bar and the fallback before a windowed filter's warm-up ladder.\n\n"
+        + markdown(table)
+        + "\n"
+        + conclusion(points),
         "## Acceleration against the window\n\n![window](nr_filter_window.png)\n",
         "## Cost\n\nOne step of each configuration's filter (its first seed's run) and NR's step, the two measured"
         " one after the other when this report was written, over NR's poses of trajectory 0 of the first run's"
-        " process.\n\n" + markdown(costs),
+        " process.\n\n" + markdown(costs) + "\n" + cost_goal(points, costs),
         *goal_sections(found, points),
     ]
     return sections, pd.concat(found.values())

@@ -57,6 +57,8 @@ def test_a_smoke_run_of_the_filter_studies_writes_the_report_section(tmp_path, m
         "onnxruntime",
         "the pose LSTM's acceleration RMSE is",
         "G2 needs the nr_filter_resolution runs",
+        "The cost goal needs the nr_filter_resolution study",
+        "**Conclusion, in distribution.**",
     ):
         assert needle in text
     for run_id in points["run_id"]:

@@ -77,7 +77,10 @@ ARGPARSE = {
     "stewart-sweep": (sweep.main, [(sweep, "run_sweep")]),
     "stewart-report": (
         report.main,
-        [(report, name) for name in ("build_report", "build_best_report", "build_data_scale_report")]
+        [
+            (report, name)
+            for name in ("build_report", "build_best_report", "build_data_scale_report", "build_nr_filter_report")
+        ]
         + [(report, "build_generalization_report")],
     ),
     "stewart-runs": (runs.main, []),
