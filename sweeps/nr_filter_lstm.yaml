@@ -1,6 +1,7 @@
 # The recurrent answer beside sweeps/nr_filter.yaml's windowed filters (goal G3): an LSTM on NR's pose
-# increments, no window, on each training process at the 10 µm encoder, 2 seeds. Whole sequences a batch
-# (8 of the training split's), validated every epoch.
+# increments, no window, on each training process at the 10 µm encoder, 2 seeds. Whole sequences a batch (8 of
+# the training split's 42: 6 optimiser steps an epoch), so 300 epochs give it the optimiser steps of a gated
+# bank's 30 epochs of 512-window batches (about 1800).
 study: nr_filter_lstm
 sampler: grid
 metric: test/rmse_after_warmup/acceleration
@@ -8,4 +9,4 @@ direction: minimize
 space:
   experiment: [nr_filter_sine, nr_filter]
 seeds: [0, 1]
-overrides: [model=pose_lstm, data.batch_size=8, trainer.val_every_n_steps=9]
+overrides: [model=pose_lstm, data.batch_size=8, trainer.max_epochs=300, trainer.val_every_n_steps=60]
