@@ -1,6 +1,6 @@
 """``stewart-evaluate``: the paper's Tables 7-9 for any run or checkpoint, on any dataset, or its scores on a suite.
 
-    stewart-evaluate run=<mlflow run id or checkpoint path> [dataset=<export .npz>] [out=DIR]
+    stewart-evaluate run=<mlflow run id, models:/<name>@<alias> or checkpoint path> [dataset=<export .npz>] [out=DIR]
     stewart-evaluate run=<run id> suite=generalization [out=DIR]
     stewart-evaluate run=<filter run id> suite=generalization    # NR + its filter, beside NR + SG and an oracle
 
@@ -9,6 +9,7 @@ Prints the tables; with ``out=DIR`` also writes them as CSV files into DIR.
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 from omegaconf import DictConfig
@@ -16,9 +17,9 @@ from omegaconf import DictConfig
 from stewart.commands.entry import hydra_command
 from stewart.config.schemas import EvaluateSpec, RunSpec
 from stewart.data.dataset import build_dataset
-from stewart.model.checkpoints import load_model
+from stewart.model.checkpoints import is_checkpoint, load_model
 from stewart.solvers.learned_filter import LearnedFilterFK, is_filter_run
-from stewart.tracking.store import stored_config
+from stewart.tracking.store import source_run, stored_config
 from stewart.training.evaluate import (
     comparison_table,
     evaluate_arrays,
@@ -34,6 +35,8 @@ from stewart.training.evaluate import (
 def main(cfg: DictConfig) -> None:
     """Print (and with out=DIR write as CSV) Tables 7-9 of a run or checkpoint, or its scores on a suite."""
     spec = EvaluateSpec.from_config(cfg)
+    if not is_checkpoint(spec.run):  # a registered version is scored, and its suite logged, as its source run
+        spec = replace(spec, run=source_run(spec.logger, spec.run))
     if is_filter_run(spec.run, spec.logger):
         if spec.suite is None:
             raise ValueError(

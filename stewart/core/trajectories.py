@@ -331,7 +331,8 @@ class PointToPointSpec(SampledSpec):
     """Positioning moves (conf/trajectory/point_to_point.yaml): dwell at a pose, move to the next on a
     minimum-jerk profile (zero rate and acceleration at both ends, so the acceleration is continuous),
     dwell, and so on. Each waypoint is home ± `position_amplitude` (m) and ± `attitude_amplitude_deg`
-    (deg), uniform; move and dwell durations are uniform in `move_s` and `dwell_s`."""
+    (deg), uniform; move and dwell durations are uniform in `move_s` and `dwell_s`, both scaled down alike for a
+    trajectory shorter than the longest dwell and move (:meth:`fit`)."""
 
     kind: ClassVar[str] = "point_to_point"
 
@@ -349,16 +350,14 @@ class PointToPointSpec(SampledSpec):
         if self.move_s[0] <= 0:
             raise ValueError(f"trajectory.move_s must be positive durations, got {self.move_s}")
 
-    def check_duration(self, duration: float) -> None:
-        if self.dwell_s[1] > duration:
-            raise ValueError(
-                f"trajectory.dwell_s: a dwell of up to {self.dwell_s[1]} s is longer than the trajectory"
-                f" ({duration:g} s)"
-            )
+    def fit(self, duration: float) -> float:
+        """The factor on both duration ranges for a trajectory of `duration` s: 1, or less for one shorter than
+        the longest dwell and move together, so a short trajectory still moves."""
+        return min(1.0, duration / (self.dwell_s[1] + self.move_s[1]))
 
     def _moves(self, duration: float) -> int:
         """Moves enough to fill `duration` even when every move and dwell is as short as allowed."""
-        return math.ceil(duration / (self.move_s[0] + self.dwell_s[0])) + 1
+        return math.ceil(duration / (self.fit(duration) * (self.move_s[0] + self.dwell_s[0]))) + 1
 
     def unit_shape(self, duration: float) -> tuple[int, ...]:
         moves = self._moves(duration)
@@ -374,8 +373,8 @@ class PointToPointSpec(SampledSpec):
         return Parameters(
             {
                 "offset": (2 * points - 1) * half,  # waypoint - home
-                "move": self.move_s[0] + (self.move_s[1] - self.move_s[0]) * move,
-                "dwell": self.dwell_s[0] + (self.dwell_s[1] - self.dwell_s[0]) * dwell,
+                "move": self.fit(duration) * (self.move_s[0] + (self.move_s[1] - self.move_s[0]) * move),
+                "dwell": self.fit(duration) * (self.dwell_s[0] + (self.dwell_s[1] - self.dwell_s[0]) * dwell),
             }
         )
 

@@ -73,3 +73,25 @@ def test_evaluate_names_what_is_missing(store, tmp_path):
     )
     with pytest.raises(ValueError, match="expected"):
         load_export(bad)
+
+
+def test_evaluate_takes_a_registered_model_as_its_source_run(store, monkeypatch, capsys):
+    from stewart.commands import evaluate
+    from stewart.deploy.registry import register
+    from tests.conftest import run_command
+
+    cfg = smoke(store)
+    train(cfg)
+    run_id = str(logged_runs(cfg).iloc[-1].run_id)
+    register(LoggerSpec.from_config(cfg.logger), run_id, "stewart-fk", "champion")
+    logger = [a for a in store if a.startswith("logger.")]
+    capsys.readouterr()
+
+    def tables(run: str) -> str:
+        run_command(evaluate.main, monkeypatch, f"run={run}", *logger)
+        out = capsys.readouterr().out
+        return out[out.index("unit") :]
+
+    by_uri = tables("models:/stewart-fk@champion")
+    assert "paper_rmse" in by_uri
+    assert by_uri == tables(run_id)  # the same tables as its source run's

@@ -246,10 +246,14 @@ def test_mixture_weights_must_sum_to_a_positive_number():
         family("mixture", *zero)
 
 
-def test_a_dwell_longer_than_the_trajectory_is_an_error_naming_the_key(platform):
-    from stewart.config.schemas import RunSpec
-
-    with pytest.raises(ValueError, match=r"trajectory\.dwell_s.*longer than the trajectory"):
-        RunSpec.from_config(compose(["trajectory=point_to_point", "data=smoke"]))  # 50 steps: 0.98 s
-    with pytest.raises(ValueError, match=r"trajectory\.dwell_s"):
-        draw(platform, family("point_to_point"), 50, DT, seed=0, indices=np.arange(2))
+def test_a_point_to_point_trajectory_shorter_than_a_dwell_and_a_move_scales_both_down_and_still_moves(platform):
+    short = draw(platform, family("point_to_point"), 50, DT, seed=0, indices=np.arange(4))  # 0.98 s
+    spec = family("point_to_point")
+    factor = 0.98 / (spec.dwell_s[1] + spec.move_s[1])
+    assert short.parameters["dwell"].max() <= factor * spec.dwell_s[1] + 1e-12
+    assert short.parameters["move"].min() >= factor * spec.move_s[0] - 1e-12
+    t = np.arange(50) * DT
+    _, rate, _ = spec.motion(platform.home_pose, short.parameters, t)
+    assert (np.abs(rate).max(axis=(1, 2)) > 0).all()  # every trajectory moves within its 0.98 s
+    long = draw(platform, spec, 1000, DT, seed=0, indices=np.arange(4))
+    assert long.parameters["dwell"].max() > factor * spec.dwell_s[1]  # the full ranges at 20 s
