@@ -23,7 +23,7 @@ run: setup
 	@echo "Browse the runs: $(BIN)/mlflow ui --backend-store-uri sqlite:///$(CURDIR)/mlflow.db, then the link above"
 
 # Two test processes (pytest-xdist); FAST=1 leaves out the slow tests (real processes and signals), which CI runs.
-PYTEST_ARGS ?= -n auto --dist loadgroup $(if $(FAST),-m "not slow")
+PYTEST_ARGS ?= -n auto --dist loadgroup --durations 15 $(if $(FAST),-m "not slow")
 
 test: setup lint
 	$(BIN)/python -m pytest $(PYTEST_ARGS)

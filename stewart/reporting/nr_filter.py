@@ -42,7 +42,7 @@ except ImportError:
 # The studies (sweeps/<name>.yaml) and what each holds.
 STUDIES = {
     "nr_filter": "the window W, the learner and the training process at a 10 µm encoder, 2 seeds",
-    "nr_filter_lstm": "the LSTM on NR's pose stream on each training process, 2 seeds",
+    "nr_filter_lstm": "the LSTM on NR's pose stream on each training process",
     "nr_filter_resolution": "experiment=nr_filter at each encoder resolution of the generalization suite",
 }
 PROCESSES = {"nr_filter_sine": "sine", "nr_filter": "mixture"}  # preset -> the training process it names

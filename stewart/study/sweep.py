@@ -42,6 +42,7 @@ from stewart.core.provenance import usable_cores
 from stewart.core.spec import Spec, load_spec
 from stewart.tracking.heartbeat import heartbeat
 from stewart.tracking.store import LoggerSpec, run_tags
+from stewart.training.interrupts import terminate_as_interrupt
 from stewart.training.train import train
 
 log = logging.getLogger(__name__)
@@ -277,7 +278,15 @@ def work(
     heartbeat_s: int = TRIAL_HEARTBEAT_S,
 ) -> None:
     """One worker (number `worker` on this host): claim queued trials (grid) or ask new ones (TPE) until the
-    study is done; a grid worker whose queue runs dry takes over dead workers' points."""
+    study is done; a grid worker whose queue runs dry takes over dead workers' points. SIGTERM stops it as Ctrl-C
+    does: its trial fails, its run ends KILLED, and the point runs again on resume."""
+    with terminate_as_interrupt():
+        _work(spec, storage, extra, threads, worker, heartbeat_s)
+
+
+def _work(
+    spec: SweepSpec, storage: str, extra: Sequence[str], threads: int | None, worker: int, heartbeat_s: int
+) -> None:
     rdb = open_storage(storage, heartbeat_s, _on_dead_worker(spec, extra))
     study = optuna.load_study(study_name=spec.study, storage=rdb)
     # a sampler seeded alike in every worker, or again on resume, would draw the same trials as another:
@@ -442,8 +451,16 @@ def run_sweep(
             ]
             for process in processes:
                 process.start()
-            for process in processes:
-                process.join()
+            try:
+                with terminate_as_interrupt():
+                    for process in processes:
+                        process.join()
+            except KeyboardInterrupt:  # Ctrl-C or SIGTERM here: pass it on, so each worker ends its trial
+                for process in processes:
+                    process.terminate()
+                for process in processes:
+                    process.join()
+                raise
     study = optuna.load_study(study_name=spec.study, storage=open_storage(storage))
     mlflow.MlflowClient(logger.uri).set_terminated(parent, "FINISHED" if done(study, spec) else "FAILED")
     return study

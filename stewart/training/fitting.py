@@ -13,6 +13,7 @@ import lightning as L
 import mlflow
 from lightning.pytorch.callbacks import Callback, EarlyStopping, ModelCheckpoint
 from lightning.pytorch.loggers import MLFlowLogger
+from lightning.pytorch.utilities.exceptions import SIGTERMException
 from mlflow.exceptions import MlflowException
 
 from stewart.config.schemas import RunSpec
@@ -69,6 +70,8 @@ def fit(
     )
     try:
         trainer.fit(model, datamodule=datamodule, ckpt_path=str(last) if resume else None)
+    except SIGTERMException:  # Lightning's own answer to SIGTERM: taken as Ctrl-C is, the run ends KILLED
+        raise KeyboardInterrupt from None
     finally:
         checkpoints.upload()  # whatever was written since the last validation, also when fit raised
     best = checkpoints.best_model_path or str(last)

@@ -1,4 +1,6 @@
-"""Ctrl-C during training: deferred to the next step, so that a run always ends KILLED with its store intact."""
+"""Ctrl-C during training, and SIGTERM as Ctrl-C: deferred to the next step, so that a run always ends KILLED with
+its store intact. SLURM and most schedulers send SIGTERM before SIGKILL; :func:`terminate_as_interrupt` makes a
+command take it as it takes Ctrl-C."""
 
 from __future__ import annotations
 
@@ -11,18 +13,35 @@ from contextlib import contextmanager
 import lightning as L
 from lightning.pytorch.callbacks import Callback
 
+DEFERRED = (signal.SIGINT, signal.SIGTERM)  # the signals a command takes as Ctrl-C, where it opted in
+
+
+@contextmanager
+def terminate_as_interrupt() -> Iterator[None]:
+    """Take SIGTERM while the block runs as Ctrl-C (KeyboardInterrupt, deferred in training by
+    :func:`deferred_interrupts`) rather than dying at once; on the main thread only, elsewhere a no-op."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGTERM, signal.default_int_handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
 
 class Interrupt:
-    """Ctrl-C, deferred to the points that `check` it: the first SIGINT is noted, a second raises at once."""
+    """Ctrl-C (or SIGTERM), deferred to the points that `check` it: the first is noted, a second raises at once."""
 
     def __init__(self) -> None:
         self.requested = False
 
-    def handle(self, _signum: int, _frame: object) -> None:
+    def handle(self, signum: int, _frame: object) -> None:
         if self.requested:
             raise KeyboardInterrupt
         self.requested = True
-        print("\nCtrl-C: stopping after this step (again to stop at once)", file=sys.stderr, flush=True)
+        name = "Ctrl-C" if signum == signal.SIGINT else signal.Signals(signum).name
+        print(f"\n{name}: stopping after this step (again to stop at once)", file=sys.stderr, flush=True)
 
     def check(self) -> None:
         """Raise KeyboardInterrupt here if Ctrl-C was pressed."""
@@ -32,25 +51,29 @@ class Interrupt:
 
 @contextmanager
 def deferred_interrupts() -> Iterator[Interrupt]:
-    """Defer Ctrl-C while the block runs, on the main thread where Python takes it as KeyboardInterrupt.
+    """Defer Ctrl-C (and SIGTERM, where :func:`terminate_as_interrupt` made it one) while the block runs, on the
+    main thread where Python takes it as KeyboardInterrupt.
 
     A KeyboardInterrupt raised in the middle of a write to a sqlite MLflow store can leave the database
     locked, so that the run can no longer end KILLED; deferred, it is raised between steps instead.
     """
     interrupt = Interrupt()
-    takes_ctrl_c = signal.getsignal(signal.SIGINT) is signal.default_int_handler
-    if not takes_ctrl_c or threading.current_thread() is not threading.main_thread():
+    if threading.current_thread() is not threading.main_thread():
         yield interrupt
         return
-    previous = signal.signal(signal.SIGINT, interrupt.handle)
+    taken = [s for s in DEFERRED if signal.getsignal(s) is signal.default_int_handler]
+    previous = {s: signal.signal(s, interrupt.handle) for s in taken}
     try:
         yield interrupt
     finally:
-        signal.signal(signal.SIGINT, previous)
+        for s, handler in previous.items():
+            signal.signal(s, handler)
 
 
 class StopOnInterrupt(Callback):
-    """Ends training at the next batch once Ctrl-C was pressed; `train` then raises KeyboardInterrupt."""
+    """Ends training at the next batch once Ctrl-C was pressed; `train` then raises KeyboardInterrupt. (Lightning
+    adds its own SIGTERM handler beside the deferred one, and raises SIGTERMException, which `fit` turns into
+    KeyboardInterrupt.)"""
 
     def __init__(self, interrupt: Interrupt) -> None:
         self.interrupt = interrupt

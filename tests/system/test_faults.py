@@ -1,4 +1,4 @@
-"""Faults, for real: training and sweep processes stopped with SIGKILL or SIGINT, and what each leaves."""
+"""Faults, for real: training and sweep processes stopped with SIGKILL, SIGINT or SIGTERM, and what each leaves."""
 
 import collections
 import shutil
@@ -125,7 +125,8 @@ def test_a_run_killed_with_sigkill_resumes_from_its_mlflow_checkpoint_in_the_sam
     assert all(count == 1 for step, count in logged.items() if step <= checkpoint_step)
 
 
-def test_ctrl_c_fails_a_sweep_workers_trial_and_a_rerun_completes_every_point_once(tmp_path, store):
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["ctrl-c", "sigterm"])
+def test_ctrl_c_or_sigterm_fails_a_sweep_workers_trial_and_a_rerun_completes_every_point_once(tmp_path, store, signum):
     sweep = tmp_path / "grid.yaml"
     space = {"model.hidden_size": [4, 5]}
     raw = {"study": "grid", "sampler": "grid", "metric": "val/best_loss", "space": space, "seeds": [0]}
@@ -135,7 +136,7 @@ def test_ctrl_c_fails_a_sweep_workers_trial_and_a_rerun_completes_every_point_on
     storage = f"sqlite:///{tmp_path / 'optuna.db'}"
     process = start("stewart.commands.sweep", str(sweep), "--storage", storage, *store)
     child = wait_for(process, checkpointed_run)
-    assert stop(process, signal.SIGINT) != 0
+    assert stop(process, signum) != 0
     trials = optuna.load_study(study_name="grid", storage=storage).get_trials()
     assert [t.state for t in trials if t.state != TrialState.WAITING] == [TrialState.FAIL]
     assert mlflow.MlflowClient().get_run(child).info.status == "KILLED"
@@ -147,13 +148,16 @@ def test_ctrl_c_fails_a_sweep_workers_trial_and_a_rerun_completes_every_point_on
     assert sorted(t.params["model.hidden_size"] for t in done) == [4, 5]
 
 
-def test_ctrl_c_ends_a_training_process_and_its_run_killed(store):
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["ctrl-c", "sigterm"])
+def test_ctrl_c_or_sigterm_ends_a_training_process_and_its_run_killed_and_it_resumes(store, signum):
     process = start(
         "stewart.commands.train", "experiment=smoke", "trainer.max_epochs=400", "trainer.patience=1000", *store
     )
     run_id = wait_for(process, checkpointed_run)
-    assert stop(process, signal.SIGINT) != 0
+    assert stop(process, signum) != 0
     assert mlflow.MlflowClient().get_run(run_id).info.status == "KILLED"
+    train(compose([*store, f"resume={run_id}", "trainer.max_epochs=2"]))  # what a scheduler's requeue does
+    assert mlflow.MlflowClient().get_run(run_id).info.status == "FINISHED"
 
 
 def test_a_sweep_worker_killed_mid_trial_leaves_its_point_to_the_survivor_and_its_run_killed(tmp_path, store):
