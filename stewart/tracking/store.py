@@ -7,6 +7,7 @@ The default store is ``sqlite:///<project>/mlflow.db`` with artifacts under
 
 from __future__ import annotations
 
+import functools
 import logging
 import os
 import platform as host
@@ -17,6 +18,7 @@ from typing import Any, ClassVar
 
 import mlflow
 import torch
+from filelock import FileLock
 from mlflow.entities import Run
 from mlflow.exceptions import MlflowException
 from omegaconf import DictConfig, OmegaConf
@@ -65,7 +67,8 @@ class LoggerSpec(Spec):
         return Path(self.artifact_location or PROJECT_ROOT / "mlartifacts").resolve().as_uri()
 
     def experiment_id(self) -> str:
-        """The id of the experiment, created with the artifact root if it does not exist yet."""
+        """The id of the experiment, created with the artifact root if it does not exist yet (the store too)."""
+        store_ready(self.uri)
         mlflow.set_tracking_uri(self.uri)
         found = mlflow.get_experiment_by_name(self.experiment_name)
         if found is not None:
@@ -74,6 +77,20 @@ class LoggerSpec(Spec):
             return mlflow.create_experiment(self.experiment_name, artifact_location=self.artifacts, tags=UI_TAGS)
         except MlflowException:  # created meanwhile by another worker
             return mlflow.get_experiment_by_name(self.experiment_name).experiment_id
+
+
+@functools.cache
+def store_ready(uri: str) -> None:
+    """Create or migrate the store at `uri` once, whatever other processes do: MLflow builds a new sqlite store's
+    tables on first use with no lock, so two jobs starting on a fresh store collide ("duplicate column name").
+    For sqlite, a file lock beside the database makes one process build it while the others wait."""
+    if not uri.startswith("sqlite:///"):
+        mlflow.MlflowClient(uri).search_experiments(max_results=1)  # a server store migrates under its own lock
+        return
+    database = Path(uri.removeprefix("sqlite:///"))
+    database.parent.mkdir(parents=True, exist_ok=True)
+    with FileLock(f"{database}.lock"):
+        mlflow.MlflowClient(uri).search_experiments(max_results=1)
 
 
 def flatten(cfg: Mapping[str, Any], prefix: str = "") -> dict[str, str]:

@@ -34,7 +34,18 @@ def test_an_unknown_key_is_rejected_by_hydra(store):
         smoke(store, "model.hiden_size=4")
 
 
-def test_multirun_launches_one_mlflow_run_a_job(store, tmp_path):
+@pytest.mark.parametrize(
+    "launcher",
+    [
+        [],  # Hydra's basic launcher: one job after the other
+        pytest.param(["hydra/launcher=joblib", "hydra.launcher.n_jobs=2"], marks=pytest.mark.slow, id="joblib"),
+        pytest.param(  # SLURM's path, run locally
+            ["hydra/launcher=submitit_local", "hydra.launcher.timeout_min=10"], marks=pytest.mark.slow, id="submitit"
+        ),
+    ],
+    ids=["basic", "joblib", "submitit_local"],
+)
+def test_multirun_launches_one_mlflow_run_a_job(store, tmp_path, launcher):
     subprocess.run(
         [
             sys.executable,
@@ -45,9 +56,11 @@ def test_multirun_launches_one_mlflow_run_a_job(store, tmp_path):
             "model.hidden_size=4,6",
             *store,
             f"hydra.sweep.dir={tmp_path / 'multirun'}",
+            *launcher,
         ],
         check=True,
         capture_output=True,
+        timeout=600,
     )
     found = logged_runs(smoke(store))
     assert sorted(found["params.model.hidden_size"]) == ["4", "6"]
