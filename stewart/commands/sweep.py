@@ -1,6 +1,7 @@
 """``stewart-sweep``: Optuna studies over Hydra overrides, each trial one ``train(cfg)`` and one MLflow child run.
 
 stewart-sweep sweeps/ablation_arch.yaml [--storage URL] [--workers N] [Hydra overrides …]
+stewart-sweep sweeps/ablation_arch.yaml --storage postgresql://… --submit N [--cluster slurm|local] [--slurm K=V …]
 
 """
 
@@ -11,9 +12,12 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+import optuna
+
 from stewart.config.compose import compose
 from stewart.core.errors import user_errors
 from stewart.study import sweep
+from stewart.study.cluster import CLUSTERS, submit_workers
 from stewart.study.sweep import (
     DEFAULT_STORAGE,
     GRACE_BEATS,
@@ -21,6 +25,7 @@ from stewart.study.sweep import (
     TRIAL_HEARTBEAT_S,
     SweepSpec,
     done,
+    prepare,
     run_sweep,
     summary,
 )
@@ -47,6 +52,17 @@ def main(argv: Sequence[str] | None = None) -> None:
         metavar="S",
         help=f"trial heartbeat in seconds; a worker silent for {GRACE_BEATS} is dead (default {TRIAL_HEARTBEAT_S})",
     )
+    parser.add_argument(
+        "--submit", type=int, metavar="N", help="submit N workers as jobs through submitit instead (the cluster extra)"
+    )
+    parser.add_argument("--cluster", default="slurm", choices=CLUSTERS, help="with --submit: where (default slurm)")
+    parser.add_argument(
+        "--slurm",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="with --submit: a submitit executor parameter, e.g. slurm_partition=gpu or timeout_min=600",
+    )
     parser.add_argument("overrides", nargs="*", help="Hydra overrides for every trial, e.g. trainer.max_epochs=50")
     args = parser.parse_intermixed_args(argv)  # options may follow the overrides
     if args.workers < 1:
@@ -54,11 +70,34 @@ def main(argv: Sequence[str] | None = None) -> None:
     if args.heartbeat < 1:
         parser.error("--heartbeat must be at least 1 second")
     spec = SweepSpec.load(args.sweep)
+    if args.submit is not None:
+        submit(args, spec)
+        return
     study = run_sweep(spec, args.storage, args.workers, args.overrides, args.heartbeat)
     print(summary(study).to_string())
     logger = LoggerSpec.from_config(compose(args.overrides).logger)
     print(f"optuna-dashboard {args.storage}  # browse the study; MLflow parent run {study.user_attrs[PARENT_RUN_ATTR]}")
     print(f"browse its runs: {ui_link(logger.experiment_id())} (mlflow ui --backend-store-uri {logger.uri})")
+    if not done(study, spec):
+        sys.exit(1)
+
+
+def submit(args: argparse.Namespace, spec: SweepSpec) -> None:
+    """Create the study here, submit the workers, wait for them; exit 1 unless the study is then done."""
+    if args.submit < 1:
+        raise ValueError("--submit must be at least 1")
+    parameters = dict(item.split("=", 1) for item in args.slurm if "=" in item)
+    if len(parameters) != len(args.slurm):
+        raise ValueError(f"--slurm takes KEY=VALUE, got {[s for s in args.slurm if '=' not in s]}")
+    prepare(spec, args.storage, args.overrides, args.heartbeat)  # one host creates the study, then the workers share it
+    folder = Path("submitit") / spec.study
+    jobs = submit_workers(args.sweep, args.storage, args.submit, args.overrides, folder, args.cluster, parameters)
+    ids = ", ".join(str(job.job_id) for job in jobs)
+    print(f"submitted {len(jobs)} workers ({args.cluster}): jobs {ids}; logs in {folder}")
+    for job in jobs:
+        job.wait()
+    study = optuna.load_study(study_name=spec.study, storage=args.storage)
+    print(summary(study).to_string())
     if not done(study, spec):
         sys.exit(1)
 

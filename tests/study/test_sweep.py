@@ -274,3 +274,20 @@ def test_two_workers_share_one_study_on_postgresql_and_run_each_point_once(tmp_p
         assert all(t.state == TrialState.COMPLETE for t in found)
     finally:
         optuna.delete_study(study_name=spec.study, storage=url)
+
+
+@pytest.mark.slow
+def test_workers_submitted_through_submitit_share_one_study_on_postgresql(tmp_path, store, postgres_url, monkeypatch):
+    from stewart.commands import sweep as sweep_command
+
+    spec = tiny_grid(tmp_path, study=f"submit_{os.getpid()}_{tmp_path.name}", space={"model.hidden_size": [4, 5, 6]})
+    monkeypatch.chdir(tmp_path)  # the jobs' files go to ./submitit/<study>
+    try:
+        argv = [str(tmp_path / "tiny.yaml"), "--storage", postgres_url, "--submit", "2", "--cluster", "local", *store]
+        sweep_command.main(argv)
+        found = trials(postgres_url, spec.study)
+        assert sorted(t.params["model.hidden_size"] for t in found) == [4, 5, 6]  # each point once
+        assert all(t.state == TrialState.COMPLETE for t in found)
+        assert len(list((tmp_path / "submitit" / spec.study).glob("*_log.out"))) == 2  # two jobs ran
+    finally:
+        optuna.delete_study(study_name=spec.study, storage=postgres_url)

@@ -74,7 +74,7 @@ BENCHMARK_WORK = ("kinematics_rows", "filter_rows", "data_rows", "training_rows"
 
 # argparse commands, and the functions where their work begins
 ARGPARSE = {
-    "stewart-sweep": (sweep.main, [(sweep, "run_sweep")]),
+    "stewart-sweep": (sweep.main, [(sweep, "run_sweep"), (sweep, "submit")]),
     "stewart-report": (
         report.main,
         [
