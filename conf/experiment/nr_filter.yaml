@@ -1,12 +1,14 @@
 # @package _global_
 # Where learning pays (docs/evaluation.md): NR's pose from a 10 µm encoder's lengths, and its rates from a
-# learned causal filter over NR's last poses, trained on the mixture of trajectory families (the paper's data
-# budget: 100 trajectories × 1000 steps). The learner and window are a starting point, gated_fir over 5 s:
-# the study that is to choose them (sweeps/nr_filter.yaml) is not built yet (docs/evaluation.md).
+# causal filter over NR's last poses, trained on the mixture of trajectory families (the paper's data budget:
+# 100 trajectories × 1000 steps). The learner and window are the ones with the lowest mean test acceleration
+# RMSE on the mixture in sweeps/nr_filter.yaml (reports/nr_filter.md): the least-squares FIR, at
+# conf/model/fir.yaml's window. The keys below are the learned filters' (model=gated_fir or pose_lstm on top);
+# the study trained its gated banks with them.
 defaults:
   - override /trajectory: mixture
   - override /sensor: encoder
-  - override /model: gated_fir
+  - override /model: fir
 preset: nr_filter
 data:
   batch_size: 512       # windows a batch

@@ -273,9 +273,14 @@ def g2_section(runs: pd.DataFrame) -> str:
             "G2 needs the nr_filter_resolution runs scored on the suite: `stewart-evaluate run=<run id>"
             " suite=generalization` for each.\n"
         )
-    suite_yaml = mlflow.artifacts.load_text(f"runs:/{scored.run_id.iloc[0]}/suite/generalization/suite.yaml")
-    suite = SuiteSpec.from_config(OmegaConf.create(suite_yaml))
-    table = g2_table(scored, list(suite.families), encoder_sensors(suite))
+    suites = [  # each run scored through its own encoder at least: the sensors are theirs together
+        SuiteSpec.from_config(
+            OmegaConf.create(mlflow.artifacts.load_text(f"runs:/{run_id}/suite/generalization/suite.yaml"))
+        )
+        for run_id in scored.run_id
+    ]
+    sensors = sorted({entry for suite in suites for entry in encoder_sensors(suite)}, key=lambda entry: entry[1])
+    table = g2_table(scored, list(suites[0].families), sensors)
     verdict = "met" if (table["G2"] == "met").all() else "NOT met"
     return (
         "G2, raised: at each encoder resolution, experiment=nr_filter trained at it, against NR + SG tuned per"
