@@ -97,7 +97,8 @@ CONFIG = ["process", "learner", "window", "resolution_um"]
 def config_table(points: pd.DataFrame) -> pd.DataFrame:
     """Per configuration: seeds, mean ± sd of the velocity and acceleration RMSE, NR + tuned SG's acceleration
     RMSE and its ratio to the filter's (above 1: the filter wins), parameters and minutes a run."""
-    cells = points.groupby(CONFIG, dropna=False, sort=True)
+    once = points.drop_duplicates([*CONFIG, "seed"])  # a configuration and seed in two studies: one run's numbers
+    cells = once.groupby(CONFIG, dropna=False, sort=True)
     table = cells.agg(seeds=("seed", "count"), parameters=("parameters", "first"), minutes=("minutes", "mean"))
     for group in ("velocity", "acceleration"):
         table[f"{group} ({UNITS[group]})"] = cells[group].agg(mean_sd)
