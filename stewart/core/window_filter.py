@@ -31,11 +31,16 @@ def ladder_lengths(window: int) -> tuple[int, ...]:
     return tuple(reversed(lengths))
 
 
+def check_window(window: int, steps: int) -> None:
+    """ValueError naming model.window if a window of `window` samples is longer than `steps` steps of data."""
+    if window > steps:
+        raise ValueError(f"model.window ({window}) is longer than the data ({steps} steps)")
+
+
 def windows(poses: np.ndarray, window: int) -> np.ndarray:
     """Every full window of `poses` (N, T, 6), oldest sample first, as offsets from its newest:
     (N, T - window + 1, 6, window); window k ends at step k + window - 1."""
-    if window > poses.shape[-2]:
-        raise ValueError(f"model.window ({window}) is longer than the data ({poses.shape[-2]} steps)")
+    check_window(window, poses.shape[-2])
     view = np.lib.stride_tricks.sliding_window_view(poses, window, axis=-2)
     return view - view[..., -1:]
 
@@ -71,7 +76,7 @@ class WindowFilter:
         """Rate and acceleration (N, T, 6) of pose sequences (N, T, 6), causally: the filter from step W - 1 on,
         its warm-up before (:func:`warming_up` says where): each ladder FIR from its own length on, the
         Savitzky-Golay fallback before the shortest."""
-        windows(poses[..., : self.window, :], self.window)  # a window longer than the data is named
+        check_window(self.window, poses.shape[-2])
         rate, accel = self.fallback(poses)
         stages: tuple[WindowFilter, ...] = (*self.ladder, self)
         for stage, after in zip(stages, [s.window for s in stages[1:]] + [None], strict=True):

@@ -267,8 +267,8 @@ def g2_table(runs: pd.DataFrame, families: Sequence[str], sensors: Sequence[tupl
 
 def g2_section(runs: pd.DataFrame) -> str:
     """G2 from the nr_filter_resolution runs that carry generalization-suite scores; what to run if none do."""
-    marker = "metrics.suite_newton_raphson_learned_filter/sine/"
-    scored = runs[[any(str(k).startswith(marker) and pd.notna(v) for k, v in r.items()) for _, r in runs.iterrows()]]
+    scores = [c for c in runs.columns if c.startswith("metrics.suite_newton_raphson_learned_filter/")]
+    scored = runs[runs[scores].notna().any(axis=1)] if scores else runs.iloc[:0]
     if scored.empty:
         return (
             "G2 needs the nr_filter_resolution runs scored on the suite: `stewart-evaluate run=<run id>"

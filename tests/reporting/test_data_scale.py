@@ -6,21 +6,15 @@ import pytest
 
 from stewart.commands.report import main as report_main
 from stewart.tracking.queries import study_runs as find_runs
+from tests.reporting.conftest import assert_asks_for_its_study
 
 
-def test_the_data_scale_report_fits_each_models_curve_and_weighs_its_cost(tmp_path, monkeypatch):
+def test_the_data_scale_report_fits_each_models_curve_and_weighs_its_cost(tmp_path, report_store):
     from stewart.study.sweep import SweepSpec, run_sweep
 
-    monkeypatch.delenv("MLFLOW_TRACKING_URI", raising=False)
-    store = [
-        f"logger.tracking_uri=sqlite:///{tmp_path / 'mlflow.db'}",
-        f"logger.artifact_location={tmp_path / 'a'}",
-        f"data.cache_dir={tmp_path / 'cache'}",
-    ]
+    store = report_store
     out = tmp_path / "out"
-    with pytest.raises(SystemExit) as exit_info:
-        report_main(["--data-scale", "--out", str(out), *store])
-    assert exit_info.value.code == 2  # no study yet: says which sweep to run
+    assert_asks_for_its_study("--data-scale", out, store)  # no study yet
     smoke = ("experiment=smoke", "trainer.max_steps=6", "trainer.max_epochs=100", "trainer.val_every_n_steps=3")
     spec = SweepSpec(
         study="data_scale",

@@ -11,24 +11,18 @@ from stewart.reporting.nr_filter import G2_GOALS, g2_table
 from stewart.tracking.queries import study_runs
 from stewart.training.evaluate import metric_name
 from stewart.training.filter import RATE_GROUPS
+from tests.reporting.conftest import assert_asks_for_its_study
 
 SMOKE = ("experiment=smoke", "sensor=encoder", "sensor.window=9")
 
 
 @pytest.mark.slow
-def test_a_smoke_run_of_the_filter_studies_writes_the_report_section(tmp_path, monkeypatch):
+def test_a_smoke_run_of_the_filter_studies_writes_the_report_section(tmp_path, report_store):
     from stewart.study.sweep import SweepSpec, run_sweep
 
-    monkeypatch.delenv("MLFLOW_TRACKING_URI", raising=False)
-    store = [
-        f"logger.tracking_uri=sqlite:///{tmp_path / 'mlflow.db'}",
-        f"logger.artifact_location={tmp_path / 'a'}",
-        f"data.cache_dir={tmp_path / 'cache'}",
-    ]
+    store = report_store
     out = tmp_path / "out"
-    with pytest.raises(SystemExit) as exit_info:
-        report_main(["--nr-filter", "--out", str(out), *store])
-    assert exit_info.value.code == 2  # no study yet: says which sweep to run
+    assert_asks_for_its_study("--nr-filter", out, store)  # no study yet
     optuna = f"sqlite:///{tmp_path / 'optuna.db'}"
     metric = "test/rmse_after_warmup/acceleration"
     windows = SweepSpec(

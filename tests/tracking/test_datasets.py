@@ -1,6 +1,5 @@
 """Logging one dataset from several runs at once: every run gets its input, none fails on the race."""
 
-import multiprocessing
 import os
 import uuid
 
@@ -11,11 +10,12 @@ from mlflow.data.code_dataset_source import CodeDatasetSource
 from mlflow.data.meta_dataset import MetaDataset
 
 from stewart.tracking.datasets import log_input
+from tests.tracking.conftest import released_at_a_barrier
 
 WORKERS, ROUNDS = 4, 6
 
 
-def worker(uri: str, experiment_id: str, barrier, failures) -> None:
+def worker(uri: str, experiment_id: str, barrier, failures, _found) -> None:
     """One run; each round, at the barrier with the others, log that round's dataset to it."""
     mlflow.set_tracking_uri(uri)
     with mlflow.start_run(experiment_id=experiment_id):
@@ -42,16 +42,8 @@ def test_workers_released_at_once_all_log_the_same_dataset(store, tmp_path, requ
         uri = f"{url.replace('postgresql://', 'postgresql+psycopg://', 1)}?options=-csearch_path%3D{schema}"
     mlflow.set_tracking_uri(uri)
     experiment = mlflow.create_experiment(f"race-{tmp_path.name}", artifact_location=(tmp_path / "a").as_uri())
-    context = multiprocessing.get_context("spawn")
-    with context.Manager() as manager:
-        barrier, failures = manager.Barrier(WORKERS), manager.list()
-        processes = [context.Process(target=worker, args=(uri, experiment, barrier, failures)) for _ in range(WORKERS)]
-        for process in processes:
-            process.start()
-        for process in processes:
-            process.join(timeout=180)
-        assert [p.exitcode for p in processes] == [0] * WORKERS
-        assert list(failures) == []
+    failures, _ = released_at_a_barrier(worker, WORKERS, uri, experiment)
+    assert failures == []
     runs = mlflow.search_runs([experiment], output_format="list")
     assert len(runs) == WORKERS
     for run in runs:

@@ -1,17 +1,17 @@
 """Jobs that start at once on a fresh sqlite store (a --multirun on the joblib launcher, say): one builds the
 store and the experiment, the others wait and find them, and none fails on the race."""
 
-import multiprocessing
 import os
 
 import pytest
 
 from stewart.tracking.store import LoggerSpec
+from tests.tracking.conftest import released_at_a_barrier
 
 WORKERS, ROUNDS = 4, 3
 
 
-def worker(folder: str, barrier, ids, failures) -> None:
+def worker(folder: str, barrier, failures, ids) -> None:
     """Each round, at the barrier with the others, ask a fresh store of that round for the experiment."""
     for k in range(ROUNDS):
         spec = LoggerSpec(tracking_uri=f"sqlite:///{folder}/round{k}.db", artifact_location=folder, experiment_name="x")
@@ -24,17 +24,8 @@ def worker(folder: str, barrier, ids, failures) -> None:
 
 @pytest.mark.slow
 def test_workers_released_at_once_on_a_fresh_store_all_find_one_experiment(tmp_path):
-    context = multiprocessing.get_context("spawn")
-    with context.Manager() as manager:
-        barrier, ids, failures = manager.Barrier(WORKERS), manager.list(), manager.list()
-        args = (str(tmp_path), barrier, ids, failures)
-        processes = [context.Process(target=worker, args=args) for _ in range(WORKERS)]
-        for process in processes:
-            process.start()
-        for process in processes:
-            process.join(timeout=180)
-        assert [p.exitcode for p in processes] == [0] * WORKERS
-        assert list(failures) == []
-        for k in range(ROUNDS):
-            assert len({found for round_, found in ids if round_ == k}) == 1  # one experiment a store
-        assert len(ids) == WORKERS * ROUNDS
+    failures, ids = released_at_a_barrier(worker, WORKERS, str(tmp_path))
+    assert failures == []
+    for k in range(ROUNDS):
+        assert len({found for round_, found in ids if round_ == k}) == 1  # one experiment a store
+    assert len(ids) == WORKERS * ROUNDS

@@ -1,0 +1,23 @@
+"""What the report tests share: a scratch store, and a report that asks for its study while the store has none."""
+
+import pytest
+
+from stewart.commands.report import main as report_main
+
+
+@pytest.fixture
+def report_store(tmp_path, monkeypatch) -> list[str]:
+    """Overrides for a store, artifacts and data cache of the test's own (the environment's store set aside)."""
+    monkeypatch.delenv("MLFLOW_TRACKING_URI", raising=False)
+    return [
+        f"logger.tracking_uri=sqlite:///{tmp_path / 'mlflow.db'}",
+        f"logger.artifact_location={tmp_path / 'a'}",
+        f"data.cache_dir={tmp_path / 'cache'}",
+    ]
+
+
+def assert_asks_for_its_study(flag: str, out, store: list[str]) -> None:
+    """`stewart-report <flag>` on a store without its study exits 2 (its line says which sweep to run)."""
+    with pytest.raises(SystemExit) as exit_info:
+        report_main([flag, "--out", str(out), *store])
+    assert exit_info.value.code == 2
