@@ -7,7 +7,7 @@ TORCH_SPEC ?= torch==2.13.0
 TORCH_PIP_ARGS ?=
 BIN := $(VENV)/bin
 
-.PHONY: setup run test lint docs bench clean
+.PHONY: setup run test lint docs bench reports clean
 
 setup: $(VENV)/.installed
 
@@ -35,6 +35,12 @@ lint: setup
 # The documentation site (guides, architecture, API reference from the docstrings) into site/; CI builds it strict.
 docs: setup
 	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict --quiet
+
+# Every committed report rebuilt from nothing into one store (.reports/$(SCALE)) from one commit; resumable.
+# SCALE=smoke runs the same steps at smoke size in minutes, its reports into .reports/smoke/reports.
+SCALE ?= full
+reports: setup
+	$(BIN)/stewart-reports --scale $(SCALE)
 
 bench: setup
 	$(BIN)/stewart-benchmark kinematics --out reports/kinematics.md

@@ -6,9 +6,9 @@ study: data_scale
 sampler: grid
 metric: val/mse/pose
 direction: minimize
-space:
-  experiment: [best, best_lstm]
+space:                          # data size first: a study cut short has both models at its smallest sizes
   data.n_trajectories: [100, 300, 1000, 3000, 10000]
+  experiment: [best, best_lstm]
 seeds: [0, 1]
 overrides:
   - trainer.max_steps=2000

@@ -5,9 +5,9 @@ study: data_scale_encoder
 sampler: grid
 metric: val/mse/acceleration   # the quantity the encoder does not measure
 direction: minimize
-space:
-  experiment: [encoder_mlp, encoder_best_lstm]
+space:                          # data size first: a study cut short has both models at its smallest sizes
   data.n_trajectories: [100, 300, 1000, 3000, 10000]
+  experiment: [encoder_mlp, encoder_best_lstm]
 seeds: [0, 1]
 overrides:
   - trainer.max_steps=2000

@@ -25,6 +25,7 @@ from stewart.study.sweep import (
     TRIAL_HEARTBEAT_S,
     SweepSpec,
     done,
+    failed_trials,
     prepare,
     run_sweep,
     summary,
@@ -63,23 +64,34 @@ def main(argv: Sequence[str] | None = None) -> None:
         metavar="KEY=VALUE",
         help="with --submit: a submitit executor parameter, e.g. slurm_partition=gpu or timeout_min=600",
     )
+    parser.add_argument(
+        "--trials", type=int, metavar="N", help="run at most N trials now, the rest on a later run (default: all)"
+    )
     parser.add_argument("overrides", nargs="*", help="Hydra overrides for every trial, e.g. trainer.max_epochs=50")
     args = parser.parse_intermixed_args(argv)  # options may follow the overrides
     if args.workers < 1:
         parser.error("--workers must be at least 1")
     if args.heartbeat < 1:
         parser.error("--heartbeat must be at least 1 second")
+    if args.trials is not None and args.trials < 1:
+        parser.error("--trials must be at least 1")
+    if args.trials is not None and args.submit is not None:
+        parser.error("--trials caps the workers on this host: it does not go with --submit")
     spec = SweepSpec.load(args.sweep)
     if args.submit is not None:
         submit(args, spec)
         return
-    study = run_sweep(spec, args.storage, args.workers, args.overrides, args.heartbeat)
+    failed_before = failed_trials(spec, args.storage)
+    study = run_sweep(spec, args.storage, args.workers, args.overrides, args.heartbeat, args.trials)
     print(summary(study).to_string())
     logger = LoggerSpec.from_config(compose(args.overrides).logger)
     print(f"optuna-dashboard {args.storage}  # browse the study; MLflow parent run {study.user_attrs[PARENT_RUN_ATTR]}")
     print(f"browse its runs: {ui_link(logger.experiment_id())} (mlflow ui --backend-store-uri {logger.uri})")
-    if not done(study, spec):
+    if done(study, spec):
+        return
+    if args.trials is None or failed_trials(spec, args.storage) > failed_before:
         sys.exit(1)
+    print(f"stopped after --trials {args.trials}: rerun the command for the rest")
 
 
 def submit(args: argparse.Namespace, spec: SweepSpec) -> None:

@@ -67,6 +67,9 @@ def scale_slopes(summary: pd.DataFrame) -> pd.DataFrame:
         row = {"model": model}
         for quantity in QUANTITIES:
             cell = part[part["quantity"] == quantity]
+            if cell["trajectories"].nunique() < 2:  # a slope needs two sizes
+                row[quantity] = "—"
+                continue
             row[quantity] = f"{np.polyfit(np.log10(cell['trajectories']), np.log10(cell['mean']), 1)[0]:.2f}"
         rows.append(row)
     return pd.DataFrame(rows)

@@ -276,16 +276,23 @@ def work(
     threads: int | None = None,
     worker: int = 0,
     heartbeat_s: int = TRIAL_HEARTBEAT_S,
+    max_trials: int | None = None,
 ) -> None:
     """One worker (number `worker` on this host): claim queued trials (grid) or ask new ones (TPE) until the
-    study is done; a grid worker whose queue runs dry takes over dead workers' points. SIGTERM stops it as Ctrl-C
-    does: its trial fails, its run ends KILLED, and the point runs again on resume."""
+    study is done, or `max_trials` have run; a grid worker whose queue runs dry takes over dead workers' points.
+    SIGTERM stops it as Ctrl-C does: its trial fails, its run ends KILLED, and the point runs again on resume."""
     with terminate_as_interrupt():
-        _work(spec, storage, extra, threads, worker, heartbeat_s)
+        _work(spec, storage, extra, threads, worker, heartbeat_s, max_trials)
 
 
 def _work(
-    spec: SweepSpec, storage: str, extra: Sequence[str], threads: int | None, worker: int, heartbeat_s: int
+    spec: SweepSpec,
+    storage: str,
+    extra: Sequence[str],
+    threads: int | None,
+    worker: int,
+    heartbeat_s: int,
+    max_trials: int | None,
 ) -> None:
     rdb = open_storage(storage, heartbeat_s, _on_dead_worker(spec, extra))
     study = optuna.load_study(study_name=spec.study, storage=rdb)
@@ -298,6 +305,7 @@ def _work(
     if spec.sampler == "tpe":
         finished = (TrialState.COMPLETE, TrialState.PRUNED)
         remaining = spec.n_trials - len(study.get_trials(deepcopy=False, states=finished))
+        remaining = remaining if max_trials is None else min(remaining, max_trials)
         if remaining > 0:  # at most that many attempts, so repeated failures cannot loop forever
             study.optimize(
                 lambda t: objective(t, spec, extra, parent),
@@ -307,7 +315,9 @@ def _work(
                 gc_after_trial=True,
             )
         return
-    while (trial := _next_trial(study, rdb)) is not None:
+    ran = 0
+    while (max_trials is None or ran < max_trials) and (trial := _next_trial(study, rdb)) is not None:
+        ran += 1
         with _heartbeat(rdb, trial._trial_id):
             try:
                 value = objective(trial, spec, extra, parent)
@@ -433,21 +443,25 @@ def run_sweep(
     workers: int = 1,
     extra: Sequence[str] = (),
     heartbeat_s: int = TRIAL_HEARTBEAT_S,
+    max_trials: int | None = None,
 ) -> optuna.Study:
-    """Prepare the study, run `workers` processes on it, close its parent run (FINISHED once every point or
-    trial is done, FAILED otherwise); return the study."""
+    """Prepare the study, run `workers` processes on it (at most `max_trials` trials in all, if given), close its
+    parent run (FINISHED once every point or trial is done, FAILED otherwise); return the study."""
     study = prepare(spec, storage, extra, heartbeat_s)
     logger = LoggerSpec.from_config(compose(list(extra)).logger)
     parent = str(study.user_attrs[PARENT_RUN_ATTR])
     with heartbeat(logger.uri, parent):
         if workers == 1:
-            work(spec, storage, extra, heartbeat_s=heartbeat_s)
+            work(spec, storage, extra, heartbeat_s=heartbeat_s, max_trials=max_trials)
         else:
             threads = max(1, usable_cores() // workers)
             context = multiprocessing.get_context("spawn")
+            # with a cap, worker k takes every workers-th of the trials: a share of 0 starts no process
+            shares = [None if max_trials is None else len(range(k, max_trials, workers)) for k in range(workers)]
             processes = [
-                context.Process(target=work, args=(spec, storage, list(extra), threads, k, heartbeat_s))
-                for k in range(workers)
+                context.Process(target=work, args=(spec, storage, list(extra), threads, k, heartbeat_s, share))
+                for k, share in enumerate(shares)
+                if share != 0
             ]
             for process in processes:
                 process.start()
@@ -464,6 +478,15 @@ def run_sweep(
     study = optuna.load_study(study_name=spec.study, storage=open_storage(storage))
     mlflow.MlflowClient(logger.uri).set_terminated(parent, "FINISHED" if done(study, spec) else "FAILED")
     return study
+
+
+def failed_trials(spec: SweepSpec, storage: str) -> int:
+    """How many of the study's trials have failed so far (none before the study exists)."""
+    try:
+        study = optuna.load_study(study_name=spec.study, storage=storage)
+    except KeyError:
+        return 0
+    return len(study.get_trials(deepcopy=False, states=(TrialState.FAIL,)))
 
 
 def done(study: optuna.Study, spec: SweepSpec) -> bool:

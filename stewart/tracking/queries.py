@@ -45,6 +45,22 @@ def latest_preset_run(preset: str) -> pd.Series | None:
     return None if runs.empty else runs.iloc[0]
 
 
+def resumable_preset_run(preset: str) -> str | None:
+    """The newest ``experiment=<preset>`` run outside a sweep that ended KILLED or FAILED with its last
+    checkpoint stored (``stewart-train resume=<id>`` continues it), unless a finished one is newer; or None."""
+    runs = search(f"tags.experiment_preset = '{preset}'")
+    if "tags.study" in runs:
+        runs = runs[runs["tags.study"].isna()]
+    client = mlflow.MlflowClient()
+    for _, run in runs.iterrows():
+        if run["status"] == "FINISHED":
+            return None
+        stored = {a.path for a in client.list_artifacts(run.run_id, "checkpoints")}
+        if run["status"] in ("KILLED", "FAILED") and "checkpoints/last.ckpt" in stored:
+            return str(run.run_id)
+    return None
+
+
 def study_runs(study: str) -> pd.DataFrame:
     """The finished child runs of `study` (one a trial), oldest first."""
     runs = search(f"tags.study = '{study}' and {FINISHED}", newest_first=False)

@@ -147,6 +147,24 @@ def test_rerunning_resumes_and_failed_points_run_again(tmp_path, store):
     assert len(runs) == 1  # the invalid config never started a child run
 
 
+def test_trials_caps_a_run_which_exits_0_and_a_rerun_does_the_rest(tmp_path, store, capsys):
+    storage = f"sqlite:///{tmp_path / 'optuna.db'}"
+    tiny_grid(tmp_path, space={"model.hidden_size": [4, 5, 6]})
+    sweep_command.main([str(tmp_path / "tiny.yaml"), "--trials", "2", "--storage", storage, *store])  # no exit 1
+    assert "stopped after --trials 2" in capsys.readouterr().out
+    assert [t.params["model.hidden_size"] for t in trials(storage) if t.state == TrialState.COMPLETE] == [4, 5]
+    sweep_command.main([str(tmp_path / "tiny.yaml"), "--storage", storage, *store])
+    assert sorted(t.params["model.hidden_size"] for t in trials(storage) if t.state == TrialState.COMPLETE) == [4, 5, 6]
+
+
+def test_a_capped_run_whose_trial_fails_exits_1(tmp_path, store):
+    storage = f"sqlite:///{tmp_path / 'optuna.db'}"
+    tiny_grid(tmp_path, space={"model.hidden_size": [0, 4]})  # 0 is invalid: that trial fails
+    with pytest.raises(SystemExit) as exit_info:
+        sweep_command.main([str(tmp_path / "tiny.yaml"), "--trials", "1", "--storage", storage, *store])
+    assert exit_info.value.code == 1
+
+
 def test_a_study_whose_space_changed_is_refused_before_any_trial(tmp_path, store, capsys):
     storage = f"sqlite:///{tmp_path / 'optuna.db'}"
     study = optuna.create_study(study_name="tiny", storage=open_storage(storage))

@@ -8,11 +8,13 @@ import sys
 import time
 from collections.abc import Callable, Sequence
 
+import lightning as L
 import mlflow
 import optuna
 import pytest
 import torch
 import yaml
+from lightning.pytorch.callbacks import Callback
 from optuna.trial import TrialState
 
 from stewart.commands import runs
@@ -95,6 +97,14 @@ def stop(process: subprocess.Popen, sig: signal.Signals) -> int:
         process.kill()
 
 
+class StopAfterAnEpoch(Callback):
+    """Ends a resumed run after its next epoch, as early stopping would: a resume takes the run's stored config,
+    its 400 epochs included, and one epoch shows that it continues."""
+
+    def on_train_epoch_end(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
+        trainer.should_stop = True
+
+
 def test_a_run_killed_with_sigkill_resumes_from_its_mlflow_checkpoint_in_the_same_run(tmp_path, store, capsys):
     process = start(
         "stewart.commands.train", "experiment=smoke", "trainer.max_epochs=60", "trainer.patience=1000", *store
@@ -156,7 +166,7 @@ def test_ctrl_c_or_sigterm_ends_a_training_process_and_its_run_killed_and_it_res
     run_id = wait_for(process, checkpointed_run)
     assert stop(process, signum) != 0
     assert mlflow.MlflowClient().get_run(run_id).info.status == "KILLED"
-    train(compose([*store, f"resume={run_id}", "trainer.max_epochs=2"]))  # what a scheduler's requeue does
+    train(compose([*store, f"resume={run_id}"]), callbacks=[StopAfterAnEpoch()])  # what a scheduler's requeue does
     assert mlflow.MlflowClient().get_run(run_id).info.status == "FINISHED"
 
 

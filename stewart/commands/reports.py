@@ -1,0 +1,49 @@
+"""``stewart-reports`` (``make reports``): every committed report rebuilt from nothing, into one store, from one
+commit; resumable, one line a step.
+
+    stewart-reports [--scale full|smoke] [--store DIR] [--out DIR] [--list]
+
+A rerun skips the steps that finished and goes on from the one that did not. A step that fails stops the
+pipeline with its one-line error (exit status 1); its whole output is in ``<store>/logs/<step>.log``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from stewart.core.errors import user_errors
+from stewart.core.paths import PROJECT_ROOT
+from stewart.reporting.pipeline import SCALES, STEPS, Context, StepFailed, Store, run_pipeline
+
+
+@user_errors("stewart-reports")
+def main(argv: Sequence[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(
+        prog="stewart-reports", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("--scale", choices=SCALES, default="full", help="full (hours), or smoke (minutes)")
+    parser.add_argument("--store", type=Path, help="the pipeline's folder (default .reports/<scale>)")
+    parser.add_argument("--out", type=Path, help="where the reports go (default: reports/, at smoke <store>/reports)")
+    parser.add_argument("--list", action="store_true", help="print the steps and their estimated minutes, run none")
+    args = parser.parse_args(argv)
+    store = Store(args.store or PROJECT_ROOT / ".reports" / args.scale)
+    out = args.out or (store.folder / "reports" if args.scale == "smoke" else PROJECT_ROOT / "reports")
+    if args.list:
+        for k, step in enumerate(STEPS, 1):
+            print(f"[{k:2d}/{len(STEPS)}] {step.name:<22} {step.kind:<9} about {step.minutes:g} min at full scale")
+        print(f"about {sum(step.minutes for step in STEPS) / 60:.0f} h in all at full scale on 2 cores")
+        return
+    print(f"make reports: {args.scale} scale, store {store.folder}, reports into {out}")
+    try:
+        took = run_pipeline(Context(store, args.scale, out))
+    except StepFailed as failed:
+        print(f"stewart-reports: {failed}", file=sys.stderr)
+        sys.exit(1)
+    print(f"{len(took)} steps ran now, {sum(took.values()):.1f} min; all {len(STEPS)} steps are done")
+
+
+if __name__ == "__main__":
+    main()

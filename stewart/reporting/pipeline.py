@@ -1,0 +1,336 @@
+"""``make reports``: every committed report rebuilt from nothing, into one store, from one commit.
+
+The pipeline is the project's own commands in order (:data:`STEPS`): the studies and runs each report reads,
+the suite scores, then the reports and benchmarks. Each step is run as a user would run it, in a subprocess
+with the store's MLflow and Optuna URLs, its output kept in ``<store>/logs/<step>.log``. Finished steps are
+written to ``<store>/pipeline.json`` as they end, so a rerun skips them; an interrupted sweep resumes through
+its Optuna study and an interrupted training through ``resume=<run>``. A step that fails stops the pipeline
+with its one-line error; what finished stays.
+
+At ``smoke`` scale the same steps run with tiny data, a few optimiser steps and one trial of each study
+(:data:`SMOKE_TRAINING`, :data:`SMOKE_TRIALS`), in a few minutes: CI runs it, so the pipeline cannot rot.
+Its reports go into the store's folder, never over the committed ones.
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+import json
+import os
+import subprocess
+import sys
+import time
+from collections.abc import Callable, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Literal
+
+import mlflow
+from filelock import FileLock, Timeout
+
+from stewart.config.compose import compose
+from stewart.core.atomic import write_text
+from stewart.core.paths import PROJECT_ROOT
+from stewart.core.provenance import git_state
+from stewart.data.suite import SuiteSpec
+from stewart.reporting.nr_filter import STUDY_RESOLUTION
+from stewart.reporting.scores import GENERALIZATION_PRESETS, SENSOR_PRESETS, encoder_sensors
+from stewart.tracking.queries import latest_preset_run, resumable_preset_run, study_runs
+
+Scale = Literal["full", "smoke"]
+SCALES: tuple[Scale, ...] = ("full", "smoke")
+SUITE = "generalization"  # the suite every scored model runs on (conf/suite/)
+
+# What smoke scale adds to every training and trial: 20 trajectories, three optimiser steps validated after
+# each (a preset's own window, up to 501 steps, still fits the 1000-step trajectories).
+SMOKE_TRAINING = (
+    "data.n_trajectories=20",
+    "trainer.max_epochs=1",
+    "trainer.max_steps=3",
+    "trainer.val_every_n_steps=1",
+    "trainer.progress_bar=false",
+)
+# Trials a study runs at smoke scale: one, or as many as its report needs to compare (both models of a data
+# scale study, which its grid gives first at its smallest size).
+SMOKE_TRIALS = {"data_scale": 3, "data_scale_encoder": 3}
+SMOKE_SUITE_TRAJECTORIES = 2  # a family of the suite
+SMOKE_BENCHMARKS = {
+    "kinematics": ("--steps", "50", "--batch", "1000", "--repeats", "1"),
+    "data": ("data=smoke",),
+    "filters": ("--resolutions", "10"),
+}
+
+
+@dataclass(frozen=True)
+class Store:
+    """The one folder a pipeline writes into: MLflow's sqlite store and artifacts, the Optuna studies, the data
+    cache, each step's log and the pipeline's own record."""
+
+    folder: Path
+
+    @property
+    def tracking_uri(self) -> str:
+        return f"sqlite:///{self.folder.resolve() / 'mlflow.db'}"
+
+    @property
+    def optuna_url(self) -> str:
+        return f"sqlite:///{self.folder.resolve() / 'optuna.db'}"
+
+    @property
+    def training_overrides(self) -> tuple[str, ...]:
+        """Hydra overrides that put a training's run, artifacts and data cache into the store."""
+        root = self.folder.resolve()
+        return (
+            f"logger.tracking_uri={self.tracking_uri}",
+            f"logger.artifact_location={root / 'artifacts'}",
+            f"data.cache_dir={root / 'cache'}",
+        )
+
+    @property
+    def record(self) -> Path:
+        return self.folder / "pipeline.json"
+
+    def log(self, step: str) -> Path:
+        return self.folder / "logs" / f"{step}.log"
+
+
+@dataclass(frozen=True)
+class Context:
+    """What a step's commands are built from: the store, the scale and the folder the reports go to."""
+
+    store: Store
+    scale: Scale
+    out: Path
+
+    @property
+    def smoke(self) -> bool:
+        return self.scale == "smoke"
+
+
+Commands = Callable[[Context], list[list[str]]]
+
+
+@dataclass(frozen=True)
+class Step:
+    """One step: its name, what it is, its estimated minutes at full scale on 2 cores (from the runs behind the
+    committed reports; smoke steps take well under one), and its commands (each a ``python -m`` argv), built
+    when the step starts, so that they can name the runs earlier steps made."""
+
+    name: str
+    kind: str
+    minutes: float
+    commands: Commands = field(repr=False)
+
+
+def _module(command: str) -> list[str]:
+    return [sys.executable, "-m", f"stewart.commands.{command}"]
+
+
+def train(preset: str, minutes: float) -> Step:
+    """``stewart-train experiment=<preset>``, or ``resume=<run>`` of an earlier attempt that did not finish."""
+
+    def commands(ctx: Context) -> list[list[str]]:
+        mlflow.set_tracking_uri(ctx.store.tracking_uri)
+        unfinished = resumable_preset_run(preset)
+        if unfinished is not None:
+            return [[*_module("train"), f"resume={unfinished}", *ctx.store.training_overrides[:1]]]
+        smoke = SMOKE_TRAINING if ctx.smoke else ()
+        return [[*_module("train"), f"experiment={preset}", *ctx.store.training_overrides, *smoke]]
+
+    return Step(preset, "train", minutes, commands)
+
+
+def sweep(study: str, minutes: float) -> Step:
+    """``stewart-sweep sweeps/<study>.yaml``: a rerun resumes the study where it stopped."""
+
+    def commands(ctx: Context) -> list[list[str]]:
+        smoke = ["--trials", str(SMOKE_TRIALS.get(study, 1)), *SMOKE_TRAINING] if ctx.smoke else []
+        path = PROJECT_ROOT / "sweeps" / f"{study}.yaml"
+        storage = ["--storage", ctx.store.optuna_url]
+        return [[*_module("sweep"), str(path), *storage, *ctx.store.training_overrides, *smoke]]
+
+    return Step(study, "sweep", minutes, commands)
+
+
+def suite_overrides(ctx: Context, sensors: Sequence[str] = ()) -> list[str]:
+    """Overrides of ``stewart-evaluate suite=…``: the store, at smoke scale a few trajectories a family, and
+    with `sensors` every other sensor model of the suite left out."""
+    suite = SuiteSpec.from_config(compose([f"suite={SUITE}", "run=none"], "evaluate").suite)
+    found = [f"suite={SUITE}", f"logger.tracking_uri={ctx.store.tracking_uri}"]
+    if ctx.smoke:
+        found += [f"suite.families.{f}.trajectories={SMOKE_SUITE_TRAJECTORIES}" for f in suite.families]
+    return found + [f"~suite.sensors.{key}" for key in suite.sensors if sensors and key not in sensors]
+
+
+def score_presets(ctx: Context) -> list[list[str]]:
+    """Each model preset of the generalization report, its latest run scored on the suite."""
+    mlflow.set_tracking_uri(ctx.store.tracking_uri)
+    found = []
+    for preset in (*GENERALIZATION_PRESETS, *SENSOR_PRESETS):
+        run = latest_preset_run(preset)
+        if run is None:
+            raise LookupError(f"no finished experiment={preset} run in {ctx.store.tracking_uri} to score")
+        found.append([*_module("evaluate"), f"run={run.run_id}", *suite_overrides(ctx)])
+    return found
+
+
+def score_filters(ctx: Context) -> list[list[str]]:
+    """Each nr_filter_resolution run on the suite through its own encoder; the study's resolution on every
+    sensor model too (the generalization report's learned-filter column)."""
+    mlflow.set_tracking_uri(ctx.store.tracking_uri)
+    suite = SuiteSpec.from_config(compose([f"suite={SUITE}", "run=none"], "evaluate").suite)
+    by_resolution = {um: key for key, um in encoder_sensors(suite)}
+    found = []
+    for _, run in study_runs("nr_filter_resolution").iterrows():
+        resolution = float(run["params.sensor.resolution_um"])
+        sensors = () if resolution == STUDY_RESOLUTION else (by_resolution[resolution],)
+        found.append([*_module("evaluate"), f"run={run.run_id}", *suite_overrides(ctx, sensors)])
+    return found
+
+
+def report(flag: str | None, minutes: float = 1.0) -> Step:
+    """``stewart-report [--<flag>]`` into the reports folder."""
+
+    def commands(ctx: Context) -> list[list[str]]:
+        options = [f"--{flag}"] if flag else []
+        return [[*_module("report"), *options, "--out", str(ctx.out), "--tracking-uri", ctx.store.tracking_uri]]
+
+    return Step(f"report {flag or 'ablations'}", "report", minutes, commands)
+
+
+def benchmark(suite: str, minutes: float) -> Step:
+    """``stewart-benchmark <suite> --out <reports>/<suite>.md``."""
+
+    def commands(ctx: Context) -> list[list[str]]:
+        options = list(SMOKE_BENCHMARKS.get(suite, ())) if ctx.smoke else []
+        if suite == "realtime":
+            mlflow.set_tracking_uri(ctx.store.tracking_uri)
+            runs = study_runs("nr_filter_resolution")
+            chosen = runs[runs["params.sensor.resolution_um"].astype(float) == STUDY_RESOLUTION]
+            options += ["--filter", str(chosen.run_id.iloc[0])] if not chosen.empty else []
+            options += [f"logger.tracking_uri={ctx.store.tracking_uri}"]
+        return [[*_module("benchmark"), suite, "--out", str(ctx.out / f"{suite}.md"), *options]]
+
+    return Step(f"benchmark {suite}", "benchmark", minutes, commands)
+
+
+# Full-scale minutes: the runs behind the committed reports on this 2-core machine (their "minutes" columns).
+STEPS: tuple[Step, ...] = (
+    sweep("ablation_arch", 75),
+    sweep("ablation_loss", 30),
+    report(None),
+    train("best", 21),
+    sweep("best_lstm_search", 30),
+    train("best_lstm", 44),
+    sweep("best_ablation", 145),
+    report("best"),
+    train("paper", 4),
+    train("mixture", 21),
+    train("encoder_mlp", 21),
+    train("encoder_lstm", 44),
+    train("encoder_lstm_lengths", 44),
+    sweep("nr_filter", 500),
+    sweep("nr_filter_lstm", 80),
+    sweep("nr_filter_resolution", 40),
+    Step("score presets", "evaluate", 20, score_presets),
+    Step("score filters", "evaluate", 10, score_filters),
+    report("generalization", 3),
+    report("nr-filter", 3),
+    sweep("data_scale", 110),
+    sweep("data_scale_encoder", 110),
+    report("data-scale"),
+    benchmark("kinematics", 2),
+    benchmark("data", 10),
+    benchmark("filters", 2),
+    benchmark("realtime", 3),
+)
+
+
+class StepFailed(RuntimeError):
+    """A step's command exited non-zero; the message is its one line."""
+
+
+def run_pipeline(ctx: Context, steps: Sequence[Step] = STEPS, echo: Callable[[str], None] = print) -> dict[str, float]:
+    """Run every step not yet finished in `ctx`'s store, in order, one line each; the minutes of each step
+    this call ran. StepFailed (the pipeline's record keeps what finished) at the first that fails."""
+    ctx.store.folder.mkdir(parents=True, exist_ok=True)
+    with _only_pipeline(ctx.store):
+        record = _open_record(ctx)
+        took: dict[str, float] = {}
+        width = max(len(step.name) for step in steps)
+        for k, step in enumerate(steps, 1):
+            head = f"[{k:2d}/{len(steps)}] {step.name:<{width}}  {step.kind:<9}  estimated {_estimate(step, ctx)}"
+            if step.name in record["steps"]:
+                echo(f"{head}  done before: {record['steps'][step.name]['minutes']:.1f} min")
+                continue
+            start = time.monotonic()
+            try:
+                _run(step, ctx)
+            except StepFailed as failed:
+                minutes = (time.monotonic() - start) / 60
+                echo(f"{head}  FAILED after {minutes:.1f} min")
+                raise StepFailed(f"step {step.name!r} failed: {failed} (log: {ctx.store.log(step.name)})") from None
+            took[step.name] = (time.monotonic() - start) / 60
+            record["steps"][step.name] = {"minutes": round(took[step.name], 2), "finished": _now()}
+            write_text(ctx.store.record, json.dumps(record, indent=2))
+            echo(f"{head}  took {took[step.name]:.1f} min")
+        return took
+
+
+def _estimate(step: Step, ctx: Context) -> str:
+    return "<1 min" if ctx.smoke else f"{step.minutes:g} min"
+
+
+def _run(step: Step, ctx: Context) -> None:
+    """Each of the step's commands in turn, output to its log; StepFailed with the last line it wrote to
+    stderr if one exits non-zero."""
+    log = ctx.store.log(step.name)
+    log.parent.mkdir(parents=True, exist_ok=True)
+    env = os.environ | {"MLFLOW_TRACKING_URI": ctx.store.tracking_uri, "PYTHONUNBUFFERED": "1"}
+    with log.open("a") as sink:
+        try:
+            commands = step.commands(ctx)
+        except LookupError as error:
+            raise StepFailed(" ".join(str(error).split())) from None
+        for argv in commands:
+            sink.write(f"$ {' '.join(argv)}\n")
+            sink.flush()
+            done = subprocess.run(argv, stdout=sink, stderr=subprocess.PIPE, text=True, env=env, cwd=PROJECT_ROOT)
+            sink.write(done.stderr)
+            if done.returncode != 0:
+                lines = [line for line in done.stderr.splitlines() if line.strip()]
+                raise StepFailed(lines[-1] if lines else f"exit status {done.returncode}")
+
+
+def _open_record(ctx: Context) -> dict:
+    """The store's record of finished steps, or a new one; ValueError if the store was started at another
+    commit or scale, or (at full scale) the working tree has uncommitted changes."""
+    state = git_state()
+    if state.dirty and not ctx.smoke:
+        raise ValueError(f"the working tree differs from commit {state.commit}: commit first, reports come from one")
+    if not ctx.store.record.exists():
+        record = {"commit": state.commit, "scale": ctx.scale, "started": _now(), "steps": {}}
+        write_text(ctx.store.record, json.dumps(record, indent=2))
+        return record
+    record = json.loads(ctx.store.record.read_text())
+    if record["commit"] != state.commit or record["scale"] != ctx.scale:
+        raise ValueError(
+            f"store {ctx.store.folder} holds the {record['scale']} pipeline of commit {record['commit']}, not the"
+            f" {ctx.scale} one of {state.commit}: check that commit out, or give another store"
+        )
+    return record
+
+
+@contextmanager
+def _only_pipeline(store: Store):
+    """One pipeline a store at a time: a second would train the same runs twice."""
+    try:
+        with FileLock(store.folder / "pipeline.lock", timeout=0):
+            yield
+    except Timeout:
+        raise ValueError(f"another make reports is running on store {store.folder}") from None
+
+
+def _now() -> str:
+    return dt.datetime.now(dt.UTC).strftime("%Y-%m-%d %H:%M UTC")
