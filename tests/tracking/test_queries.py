@@ -4,7 +4,14 @@ import mlflow
 import pytest
 
 from stewart.config.compose import compose
-from stewart.tracking.queries import find_run, latest_preset_run, latest_run, study_parents, study_runs
+from stewart.tracking.queries import (
+    find_run,
+    latest_preset_run,
+    latest_run,
+    resumable_preset_run,
+    study_parents,
+    study_runs,
+)
 from stewart.tracking.store import LoggerSpec
 
 
@@ -41,3 +48,26 @@ def test_the_latest_preset_run_is_the_newest_finished_one_no_sweep_started(tmp_p
     assert latest_run(logger, "tags.experiment_preset = 'best'") in {newest} | set(study_runs("best_ablation").run_id)
     with pytest.raises(LookupError, match="train one with stewart-train"):
         latest_run(logger, "tags.experiment_preset = 'paper'")
+
+
+def test_a_preset_run_that_stopped_with_its_checkpoint_stored_is_resumable_until_one_finishes(tmp_path):
+    mlflow.set_tracking_uri(f"sqlite:///{tmp_path / 'm.db'}")
+    client = mlflow.MlflowClient()
+    experiment = client.create_experiment("stewart", artifact_location=str(tmp_path / "artifacts"))
+    checkpoint = tmp_path / "last.ckpt"
+    checkpoint.write_bytes(b"a checkpoint")
+
+    def run(status, stored=True, **tags):
+        rid = client.create_run(experiment, tags={"experiment_preset": "best", **tags}).info.run_id
+        if stored:
+            client.log_artifact(rid, str(checkpoint), "checkpoints")
+        client.set_terminated(rid, status)
+        return rid
+
+    assert resumable_preset_run("best") is None
+    killed = run("KILLED")
+    run("KILLED", study="best_ablation")  # a sweep's trial: its sweep resumes it
+    run("FAILED", stored=False)  # nothing to resume from
+    assert resumable_preset_run("best") == killed
+    run("FINISHED")
+    assert resumable_preset_run("best") is None  # a newer run finished: nothing is left to resume
