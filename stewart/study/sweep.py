@@ -41,7 +41,7 @@ from stewart.core.paths import PROJECT_ROOT
 from stewart.core.provenance import usable_cores
 from stewart.core.spec import Spec, load_spec
 from stewart.tracking.heartbeat import heartbeat
-from stewart.tracking.store import LoggerSpec, run_tags
+from stewart.tracking.store import LoggerSpec, database_lock, run_tags
 from stewart.training.interrupts import terminate_as_interrupt
 from stewart.training.train import train
 
@@ -214,10 +214,16 @@ def prepare(spec: SweepSpec, storage: str, extra: Sequence[str], heartbeat_s: in
     """
     example = {key: _first(dist) for key, dist in distributions(spec).items()}
     logger = LoggerSpec.from_config(compose(overrides_of(spec, example, extra)).logger)
+    rdb = open_storage(storage, heartbeat_s, _on_dead_worker(spec, extra))
+    with database_lock(storage, f"prepare-{spec.study}"):  # hosts starting at once: one parent, each point once
+        return _prepare(spec, rdb, logger)
+
+
+def _prepare(spec: SweepSpec, rdb: optuna.storages.RDBStorage, logger: LoggerSpec) -> optuna.Study:
     pruner = optuna.pruners.MedianPruner(n_warmup_steps=2) if spec.pruning else optuna.pruners.NopPruner()
     study = optuna.create_study(
         study_name=spec.study,
-        storage=open_storage(storage, heartbeat_s, _on_dead_worker(spec, extra)),
+        storage=rdb,
         sampler=_sampler(spec),
         pruner=pruner,
         direction=spec.direction,
@@ -227,10 +233,9 @@ def prepare(spec: SweepSpec, storage: str, extra: Sequence[str], heartbeat_s: in
     if study.metric_names != [spec.metric]:
         study.set_metric_names([spec.metric])  # optuna-dashboard shows it instead of "Objective 0"
     if PARENT_RUN_ATTR not in study.user_attrs:
+        experiment = logger.experiment_id()  # the store built first, under its lock
         client = mlflow.MlflowClient(logger.uri)
-        parent = client.create_run(
-            logger.experiment_id(), run_name=spec.study, tags={"study": spec.study, **run_tags("sweep")}
-        )
+        parent = client.create_run(experiment, run_name=spec.study, tags={"study": spec.study, **run_tags("sweep")})
         client.log_text(parent.info.run_id, json.dumps(asdict(spec), indent=2), "sweep.json")
         study.set_user_attr(PARENT_RUN_ATTR, parent.info.run_id)
     if spec.sampler == "grid":
@@ -390,12 +395,13 @@ def open_storage(
 ) -> optuna.storages.RDBStorage:
     """An Optuna RDB storage (sqlite, PostgreSQL, …) with heartbeats every `heartbeat_s` seconds, so dead
     workers' trials are reclaimed; `on_dead` is called with each trial failed for its stale heartbeat."""
-    storage = optuna.storages.RDBStorage(
-        url,
-        heartbeat_interval=heartbeat_s,
-        grace_period=GRACE_BEATS * heartbeat_s,
-        heartbeat_stale_trial_callback=on_dead,
-    )
+    with database_lock(url, "create"):  # the storage builds a fresh database's tables as it opens
+        storage = optuna.storages.RDBStorage(
+            url,
+            heartbeat_interval=heartbeat_s,
+            grace_period=GRACE_BEATS * heartbeat_s,
+            heartbeat_stale_trial_callback=on_dead,
+        )
     if storage.engine.name == "sqlite":
         _serialise_sqlite(storage.engine)
     return storage

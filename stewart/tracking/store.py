@@ -11,12 +11,15 @@ import functools
 import logging
 import os
 import platform as host
-from collections.abc import Mapping
+import zlib
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, ClassVar
 
 import mlflow
+import sqlalchemy
 import torch
 from filelock import FileLock
 from mlflow.entities import Run
@@ -79,17 +82,40 @@ class LoggerSpec(Spec):
             return mlflow.get_experiment_by_name(self.experiment_name).experiment_id
 
 
+@contextmanager
+def database_lock(url: str, name: str) -> Iterator[None]:
+    """Held by one process at a time, on any host, for the database at `url` and the purpose `name`: a file
+    lock beside a sqlite file (``<file>.<name>.lock``), a session advisory lock on PostgreSQL, none elsewhere.
+
+    MLflow and Optuna build a new database's tables on first use with no lock, so processes starting at once
+    on a fresh one collide ("duplicate column name", "table … already exists"); the sweep prepares a study
+    under one too."""
+    backend = url.split(":", 1)[0].split("+", 1)[0]
+    if backend == "sqlite":
+        database = Path(url.removeprefix("sqlite:///"))
+        database.parent.mkdir(parents=True, exist_ok=True)
+        with FileLock(f"{database}.{name}.lock"):
+            yield
+    elif backend == "postgresql":
+        key = zlib.crc32(f"stewart:{name}".encode())
+        engine = sqlalchemy.create_engine(url, poolclass=sqlalchemy.pool.NullPool)
+        try:
+            with engine.connect() as connection:
+                connection.execute(sqlalchemy.text("SELECT pg_advisory_lock(:key)"), {"key": key})
+                try:
+                    yield
+                finally:
+                    connection.execute(sqlalchemy.text("SELECT pg_advisory_unlock(:key)"), {"key": key})
+        finally:
+            engine.dispose()
+    else:
+        yield
+
+
 @functools.cache
 def store_ready(uri: str) -> None:
-    """Create or migrate the store at `uri` once, whatever other processes do: MLflow builds a new sqlite store's
-    tables on first use with no lock, so two jobs starting on a fresh store collide ("duplicate column name").
-    For sqlite, a file lock beside the database makes one process build it while the others wait."""
-    if not uri.startswith("sqlite:///"):
-        mlflow.MlflowClient(uri).search_experiments(max_results=1)  # a server store migrates under its own lock
-        return
-    database = Path(uri.removeprefix("sqlite:///"))
-    database.parent.mkdir(parents=True, exist_ok=True)
-    with FileLock(f"{database}.lock"):
+    """Create or migrate the MLflow store at `uri` once, whatever other processes do (:func:`database_lock`)."""
+    with database_lock(uri, "create"):
         mlflow.MlflowClient(uri).search_experiments(max_results=1)
 
 

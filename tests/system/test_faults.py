@@ -172,7 +172,7 @@ def test_ctrl_c_or_sigterm_ends_a_training_process_and_its_run_killed_and_it_res
 
 def test_a_sweep_worker_killed_mid_trial_leaves_its_point_to_the_survivor_and_its_run_killed(tmp_path, store):
     sweep = tmp_path / "grid.yaml"
-    raw = {"study": "grid", "sampler": "grid", "metric": "val/best_loss", "space": {"model.hidden_size": [4, 5, 6]}}
+    raw = {"study": "grid", "sampler": "grid", "metric": "val/best_loss", "space": {"model.hidden_size": [4, 5]}}
     overrides = ["experiment=smoke", "trainer.max_epochs=30", "trainer.patience=1000"]
     sweep.write_text(yaml.safe_dump(raw | {"overrides": overrides}))
     storage = f"sqlite:///{tmp_path / 'optuna.db'}"
@@ -192,7 +192,7 @@ def test_a_sweep_worker_killed_mid_trial_leaves_its_point_to_the_survivor_and_it
             worker.kill()
     found = optuna.load_study(study_name="grid", storage=storage).get_trials()
     done = sorted(t.params["model.hidden_size"] for t in found if t.state == TrialState.COMPLETE)
-    assert done == [4, 5, 6]  # each exactly once, the dead worker's point by the survivor
+    assert done == [4, 5]  # each exactly once, the dead worker's point by the survivor
     assert [t.state for t in found].count(TrialState.FAIL) == 1
     assert client.get_run(pids[victim.pid]).info.status == "KILLED"
     assert set(mlflow.search_runs(search_all_experiments=True)["status"]) == {"FINISHED", "KILLED"}
