@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import mlflow
 from mlflow.entities.model_registry import ModelVersion
+from mlflow.exceptions import MlflowException
 
 from stewart.config.compose import compose
 from stewart.deploy.pyfunc import MODEL_NAME
@@ -22,8 +23,18 @@ def register(logger: LoggerSpec, run_id: str, name: str, alias: str | None) -> M
         )
     version = mlflow.register_model(f"runs:/{run_id}/{MODEL_NAME}", name)
     if alias:
-        client.set_registered_model_alias(name, alias, version.version)
+        point_alias(client, name, alias, version.version)
     return version
+
+
+def point_alias(client: mlflow.MlflowClient, name: str, alias: str, version: str) -> None:
+    """Point `alias` of `name` at `version`. MLflow inserts a new alias after a select, with no lock, so two
+    registrations at once can collide on the insert; the one that lost finds the alias there and updates it."""
+    try:
+        client.set_registered_model_alias(name, alias, version)
+    except MlflowException:
+        client.get_model_version_by_alias(name, alias)  # raises if it is not there: the error was another
+        client.set_registered_model_alias(name, alias, version)
 
 
 def model_uri(name: str, alias: str | None, version: ModelVersion) -> str:
