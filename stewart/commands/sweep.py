@@ -18,11 +18,10 @@ from stewart.config.compose import compose
 from stewart.core.errors import user_errors
 from stewart.study import sweep
 from stewart.study.cluster import CLUSTERS, submit_workers
+from stewart.study.storage import GRACE_BEATS, TRIAL_HEARTBEAT_S
 from stewart.study.sweep import (
     DEFAULT_STORAGE,
-    GRACE_BEATS,
     PARENT_RUN_ATTR,
-    TRIAL_HEARTBEAT_S,
     SweepSpec,
     done,
     failed_trials,

@@ -30,7 +30,6 @@ import mlflow
 import numpy as np
 import optuna
 import pandas as pd
-import sqlalchemy
 import yaml
 from optuna.distributions import BaseDistribution, CategoricalDistribution, FloatDistribution, IntDistribution
 from optuna.trial import FrozenTrial, TrialState
@@ -40,6 +39,7 @@ from stewart.config.compose import compose
 from stewart.core.paths import PROJECT_ROOT
 from stewart.core.provenance import usable_cores
 from stewart.core.spec import Spec, load_spec
+from stewart.study.storage import TRIAL_HEARTBEAT_S, open_storage
 from stewart.tracking.heartbeat import heartbeat
 from stewart.tracking.store import LoggerSpec, database_lock, run_tags
 from stewart.training.interrupts import terminate_as_interrupt
@@ -62,12 +62,6 @@ PARENT_RUN_ATTR = "mlflow_parent_run_id"
 
 
 _RUN_ATTR = "mlflow_run_id"
-
-
-TRIAL_HEARTBEAT_S = 60  # Optuna trial heartbeat; a trial silent for GRACE_BEATS of them is a dead worker's
-
-
-GRACE_BEATS = 3
 
 
 @dataclass
@@ -386,46 +380,6 @@ def _sampler(spec: SweepSpec, seed: int = 0) -> optuna.samplers.BaseSampler:
     if spec.sampler == "tpe":
         return optuna.samplers.TPESampler(seed=seed)
     return optuna.samplers.RandomSampler(seed=seed)
-
-
-def open_storage(
-    url: str,
-    heartbeat_s: int = TRIAL_HEARTBEAT_S,
-    on_dead: Callable[[optuna.Study, FrozenTrial], None] | None = None,
-) -> optuna.storages.RDBStorage:
-    """An Optuna RDB storage (sqlite, PostgreSQL, …) with heartbeats every `heartbeat_s` seconds, so dead
-    workers' trials are reclaimed; `on_dead` is called with each trial failed for its stale heartbeat."""
-    with database_lock(url, "create"):  # the storage builds a fresh database's tables as it opens
-        storage = optuna.storages.RDBStorage(
-            url,
-            heartbeat_interval=heartbeat_s,
-            grace_period=GRACE_BEATS * heartbeat_s,
-            heartbeat_stale_trial_callback=on_dead,
-        )
-    if storage.engine.name == "sqlite":
-        _serialise_sqlite(storage.engine)
-    return storage
-
-
-def _serialise_sqlite(engine: sqlalchemy.engine.Engine) -> None:
-    """Make every sqlite transaction take the write lock when it begins.
-
-    pysqlite opens a transaction only at the first write and sqlite ignores SELECT … FOR UPDATE, so
-    two workers could both read a trial as WAITING and both claim it. BEGIN IMMEDIATE (SQLAlchemy's
-    pysqlite recipe) makes the read and the write one atomic step; the busy timeout lets the other
-    worker wait its turn instead of failing.
-    """
-
-    @sqlalchemy.event.listens_for(engine, "connect")
-    def _autocommit_driver(dbapi_connection: Any, _record: Any) -> None:
-        dbapi_connection.isolation_level = None  # SQLAlchemy, not the driver, emits BEGIN
-        dbapi_connection.execute("PRAGMA busy_timeout = 60000")
-
-    @sqlalchemy.event.listens_for(engine, "begin")
-    def _begin_immediate(connection: sqlalchemy.engine.Connection) -> None:
-        connection.exec_driver_sql("BEGIN IMMEDIATE")
-
-    engine.dispose()  # pooled connections were opened before the hooks
 
 
 def summary(study: optuna.Study) -> pd.DataFrame:

@@ -9,7 +9,8 @@ import optuna
 import pytest
 from optuna.trial import TrialState
 
-from stewart.study.sweep import PARENT_RUN_ATTR, SweepSpec, open_storage, prepare
+from stewart.study.storage import open_storage
+from stewart.study.sweep import PARENT_RUN_ATTR, SweepSpec, prepare
 from tests.tracking.conftest import released_at_a_barrier
 
 WORKERS, ROUNDS = 4, 3

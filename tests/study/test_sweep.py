@@ -19,7 +19,8 @@ from stewart.config.compose import compose
 from stewart.config.schemas import RunSpec
 from stewart.core.paths import PROJECT_ROOT
 from stewart.study import sweep as sweep_module
-from stewart.study.sweep import SweepSpec, open_storage, run_sweep
+from stewart.study.storage import open_storage
+from stewart.study.sweep import SweepSpec, run_sweep
 from stewart.tracking.runs import tracked_run
 from stewart.tracking.store import LoggerSpec
 
