@@ -80,7 +80,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     if args.submit is not None:
         submit(args, spec)
         return
-    failed_before = failed_trials(spec, args.storage)
+    failed_before = failed_trials(spec, args.storage) if args.trials else 0
     study = run_sweep(spec, args.storage, args.workers, args.overrides, args.heartbeat, args.trials)
     print(summary(study).to_string())
     logger = LoggerSpec.from_config(compose(args.overrides).logger)

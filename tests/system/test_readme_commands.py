@@ -26,7 +26,7 @@ import pandas as pd
 import pytest
 from hydra.core.global_hydra import GlobalHydra
 
-from stewart.commands import benchmark, evaluate, export, fk, register, report, runs, sweep, train
+from stewart.commands import benchmark, evaluate, export, fk, register, report, reports, runs, sweep, train
 from stewart.commands import data as generate
 from stewart.config.compose import compose
 from stewart.config.schemas import RunSpec
@@ -83,6 +83,7 @@ ARGPARSE = {
         ]
         + [(report, "build_generalization_report")],
     ),
+    "stewart-reports": (reports.main, [(reports, "run_pipeline")]),
     "stewart-runs": (runs.main, []),
     "stewart-benchmark": (
         benchmark.main,
@@ -178,7 +179,7 @@ def test_the_readme_command_works_as_written(command, workspace, monkeypatch, ca
         main, work = ARGPARSE[name]
         for module, function in work:
             monkeypatch.setattr(module, function, stop_here)
-        if work:
+        if work and "--list" not in argv:  # --list only prints
             with pytest.raises(Reached):
                 main(argv)
         else:
