@@ -15,6 +15,7 @@ Its reports go into the store's folder, never over the committed ones.
 from __future__ import annotations
 
 import datetime as dt
+import functools
 import json
 import os
 import subprocess
@@ -153,10 +154,16 @@ def sweep(study: str, minutes: float) -> Step:
     return Step(study, "sweep", minutes, commands)
 
 
+@functools.cache
+def the_suite() -> SuiteSpec:
+    """The suite every scored model runs on, as conf/suite/ composes it."""
+    return SuiteSpec.from_config(compose([f"suite={SUITE}", "run=none"], "evaluate").suite)
+
+
 def suite_overrides(ctx: Context, sensors: Sequence[str] = ()) -> list[str]:
     """Overrides of ``stewart-evaluate suite=…``: the store, at smoke scale a few trajectories a family, and
     with `sensors` every other sensor model of the suite left out."""
-    suite = SuiteSpec.from_config(compose([f"suite={SUITE}", "run=none"], "evaluate").suite)
+    suite = the_suite()
     found = [f"suite={SUITE}", f"logger.tracking_uri={ctx.store.tracking_uri}"]
     if ctx.smoke:
         found += [f"suite.families.{f}.trajectories={SMOKE_SUITE_TRAJECTORIES}" for f in suite.families]
@@ -179,7 +186,7 @@ def score_filters(ctx: Context) -> list[list[str]]:
     """Each nr_filter_resolution run on the suite through its own encoder; the study's resolution on every
     sensor model too (the generalization report's learned-filter column)."""
     mlflow.set_tracking_uri(ctx.store.tracking_uri)
-    suite = SuiteSpec.from_config(compose([f"suite={SUITE}", "run=none"], "evaluate").suite)
+    suite = the_suite()
     by_resolution = {um: key for key, um in encoder_sensors(suite)}
     found = []
     for _, run in study_runs("nr_filter_resolution").iterrows():
