@@ -1,5 +1,5 @@
-"""Shared fixtures: the paper's configuration, seeded randomness, an independent IK to check against, and a
-PostgreSQL server of the tests' own."""
+"""Shared fixtures: the paper's configuration, seeded randomness, an independent IK to check against, a blank
+MLflow store to start test stores from, and a PostgreSQL server of the tests' own."""
 
 import glob
 import os
@@ -154,6 +154,22 @@ def _wait_until_accepting(url: str, server: subprocess.Popen, timeout_s: float =
             time.sleep(0.2)
 
 
+@pytest.fixture(scope="session")
+def blank_store(tmp_path_factory) -> Path:
+    """An MLflow sqlite store with its tables and nothing in them. MLflow builds a new store's tables with its
+    migrations, a second or two each time, so the tests' stores start as copies of this one (:func:`copy_of`)."""
+    path = tmp_path_factory.mktemp("blank-store") / "mlflow.db"
+    mlflow.MlflowClient(f"sqlite:///{path}").search_experiments(max_results=1)
+    return path
+
+
+def copy_of(blank: Path, path: Path) -> str:
+    """`path` as a copy of the blank store (:func:`blank_store`), its folder made; its tracking URI."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    shutil.copyfile(blank, path)
+    return f"sqlite:///{path}"
+
+
 SMOKE_OVERRIDES = ["experiment=smoke", "data.cache_dir=null"]
 
 
@@ -166,10 +182,10 @@ def module(*overrides: str, base: tuple[str, ...] = tuple(ENCODER_OVERRIDES)) ->
 
 
 @pytest.fixture
-def store(tmp_path):
+def store(tmp_path, blank_store):
     """Overrides that send runs, artifacts and data caches to a temporary place."""
     return [
-        f"logger.tracking_uri=sqlite:///{tmp_path / 'mlflow.db'}",
+        f"logger.tracking_uri={copy_of(blank_store, tmp_path / 'mlflow.db')}",
         f"logger.artifact_location={tmp_path / 'artifacts'}",
         f"data.cache_dir={tmp_path / 'cache'}",
     ]
@@ -185,9 +201,9 @@ def logged_runs(cfg):
 
 
 @pytest.fixture
-def live_store(tmp_path):
-    mlflow.set_tracking_uri(f"sqlite:///{tmp_path / 'mlflow.db'}")
-    return [f"logger.tracking_uri=sqlite:///{tmp_path / 'mlflow.db'}", f"logger.artifact_location={tmp_path / 'a'}"]
+def live_store(tmp_path, blank_store):
+    mlflow.set_tracking_uri(uri := copy_of(blank_store, tmp_path / "mlflow.db"))
+    return [f"logger.tracking_uri={uri}", f"logger.artifact_location={tmp_path / 'a'}"]
 
 
 class Record(Callback):
@@ -233,9 +249,9 @@ def as_log(legs: np.ndarray, dt: float, rates: bool = True) -> pd.DataFrame:
 
 
 @pytest.fixture
-def sweep_store(tmp_path):
+def sweep_store(tmp_path, blank_store):
     """A store holding a parent and child runs as stewart-sweep leaves them, without training anything."""
-    mlflow.set_tracking_uri(f"sqlite:///{tmp_path / 'mlflow.db'}")
+    mlflow.set_tracking_uri(copy_of(blank_store, tmp_path / "mlflow.db"))
     experiment = mlflow.create_experiment("stewart", artifact_location=(tmp_path / "art").as_uri())
     client = mlflow.MlflowClient()
     figure = tmp_path / "figure.png"

@@ -16,14 +16,13 @@ from stewart.tracking.store import LoggerSpec
 from stewart.training.train import train
 
 
-def test_the_realtime_benchmark_measures_every_method(tmp_path, monkeypatch):
-    store = [f"logger.tracking_uri=sqlite:///{tmp_path / 'mlflow.db'}", f"logger.artifact_location={tmp_path / 'a'}"]
+def test_the_realtime_benchmark_measures_every_method(tmp_path, monkeypatch, live_store):
     cache = f"data.cache_dir={tmp_path / 'cache'}"
     for model in ("lstm", "mlp"):
-        train(compose(["experiment=smoke", f"model={model}", *store, cache]))
+        train(compose(["experiment=smoke", f"model={model}", *live_store, cache]))
     best = ["experiment=smoke", "preset=best_lstm", "model.initial_state=learned", "data.n_trajectories=40"]
-    train(compose([*best, *store, cache]))
-    logger = LoggerSpec.from_config(compose(store).logger)
+    train(compose([*best, *live_store, cache]))
+    logger = LoggerSpec.from_config(compose(live_store).logger)
     with pytest.raises(LookupError, match="no finished run"):
         latest_run(logger, "params.model.name = 'gru'")
     runs = [

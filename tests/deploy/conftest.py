@@ -6,15 +6,16 @@ import pytest
 from stewart.config.compose import compose
 from stewart.tracking.store import LoggerSpec
 from stewart.training.train import train
+from tests.conftest import copy_of
 
 
 @pytest.fixture(scope="module")
-def trained(tmp_path_factory):
+def trained(tmp_path_factory, blank_store):
     """A smoke run in a fresh store: (overrides, logger, run id)."""
     root = tmp_path_factory.mktemp("registry")
     store = [
         "experiment=smoke",
-        f"logger.tracking_uri=sqlite:///{root / 'mlflow.db'}",
+        f"logger.tracking_uri={copy_of(blank_store, root / 'mlflow.db')}",
         f"logger.artifact_location={root / 'artifacts'}",
         f"data.cache_dir={root / 'cache'}",
     ]

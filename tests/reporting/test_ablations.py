@@ -6,6 +6,7 @@ import pytest
 from stewart.commands.report import main as report_main
 from stewart.reporting.ablations import build_report, table_3
 from stewart.tracking.queries import study_runs as find_runs
+from tests.conftest import copy_of
 
 
 def test_table_3_aggregates_seeds_and_sets_the_paper_beside(sweep_store):
@@ -46,8 +47,8 @@ def test_report_has_provenance_tables_figures_and_is_reproducible(sweep_store):
         assert a == b, name
 
 
-def test_a_store_without_the_studies_says_so(tmp_path):
-    mlflow.set_tracking_uri(f"sqlite:///{tmp_path / 'empty.db'}")
+def test_a_store_without_the_studies_says_so(tmp_path, blank_store):
+    mlflow.set_tracking_uri(copy_of(blank_store, tmp_path / "empty.db"))
     text = build_report(["ablation_arch"], tmp_path / "out").read_text()
     assert "No finished runs" in text
 

@@ -8,7 +8,7 @@ from stewart.core.paper import TABLE_7_9
 from stewart.deploy.registry import register_champion
 from stewart.reporting.best import build_best_report
 from stewart.tracking.store import LoggerSpec
-from tests.conftest import renamed
+from tests.conftest import copy_of, renamed
 
 
 def log_best_run(client, experiment, figure, roll_rmse, study=None, activation="silu"):
@@ -48,7 +48,7 @@ def test_best_report_checks_every_row_against_a_third_of_the_paper(sweep_store, 
     assert f"not registered: run {best} has no MLflow model" in capsys.readouterr().out  # made by hand, not train()
 
 
-def test_best_report_without_a_best_run_says_how_to_make_one(tmp_path):
-    mlflow.set_tracking_uri(f"sqlite:///{tmp_path / 'empty.db'}")
+def test_best_report_without_a_best_run_says_how_to_make_one(tmp_path, blank_store):
+    mlflow.set_tracking_uri(copy_of(blank_store, tmp_path / "empty.db"))
     with pytest.raises(LookupError, match="stewart-train experiment=best"):
         build_best_report(tmp_path / "out", LoggerSpec.from_config(compose().logger))

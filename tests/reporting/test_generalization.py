@@ -10,9 +10,10 @@ from stewart.config.compose import compose
 from stewart.core.paper import TABLE_7_9
 from stewart.reporting.nr_filter import G2_GOALS
 from stewart.tracking.store import LoggerSpec
+from tests.conftest import copy_of
 
 
-def test_the_generalization_report_sets_every_model_beside_nr_on_every_family(tmp_path, monkeypatch):
+def test_the_generalization_report_sets_every_model_beside_nr_on_every_family(tmp_path, monkeypatch, blank_store):
     from stewart.config.schemas import EvaluateSpec
     from stewart.model.checkpoints import load_model
     from stewart.training.evaluate import log_suite, score_suite
@@ -20,7 +21,7 @@ def test_the_generalization_report_sets_every_model_beside_nr_on_every_family(tm
 
     monkeypatch.delenv("MLFLOW_TRACKING_URI", raising=False)
     store = [
-        f"logger.tracking_uri=sqlite:///{tmp_path / 'mlflow.db'}",
+        f"logger.tracking_uri={copy_of(blank_store, tmp_path / 'mlflow.db')}",
         f"logger.artifact_location={tmp_path / 'a'}",
     ]
     tiny = [

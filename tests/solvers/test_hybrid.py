@@ -13,9 +13,8 @@ from stewart.training.train import train
 from tests.solvers.conftest import untrained
 
 
-def test_the_hybrid_is_exact_from_the_learned_estimate(tmp_path, smoke_dataset):
-    store = [f"logger.tracking_uri=sqlite:///{tmp_path / 'mlflow.db'}", f"logger.artifact_location={tmp_path / 'a'}"]
-    cfg = compose(["experiment=smoke", *store, f"data.cache_dir={tmp_path / 'cache'}"])
+def test_the_hybrid_is_exact_from_the_learned_estimate(tmp_path, smoke_dataset, live_store):
+    cfg = compose(["experiment=smoke", *live_store, f"data.cache_dir={tmp_path / 'cache'}"])
     train(cfg)
     run_id = mlflow.last_active_run().info.run_id
     learned = LearnedFK.load(run_id, LoggerSpec.from_config(cfg.logger))

@@ -61,9 +61,8 @@ def test_a_learned_initial_state_is_a_function_of_the_first_input_and_restarts_o
     np.testing.assert_allclose(np.concatenate(stepper.step(*legs[0])), run[0], rtol=1e-12)
 
 
-def test_the_mlp_baseline_trains_on_the_smoke_experiment(tmp_path):
-    store = [f"logger.tracking_uri=sqlite:///{tmp_path / 'mlflow.db'}", f"logger.artifact_location={tmp_path / 'a'}"]
-    metrics = train(compose(["experiment=smoke", "model=mlp", *store, f"data.cache_dir={tmp_path / 'cache'}"]))
+def test_the_mlp_baseline_trains_on_the_smoke_experiment(tmp_path, live_store):
+    metrics = train(compose(["experiment=smoke", "model=mlp", *live_store, f"data.cache_dir={tmp_path / 'cache'}"]))
     assert np.isfinite(metrics["test/rmse/x"])
 
 

@@ -23,15 +23,16 @@ from stewart.study.storage import open_storage
 from stewart.study.sweep import SweepSpec, run_sweep
 from stewart.tracking.runs import tracked_run
 from stewart.tracking.store import LoggerSpec
+from tests.conftest import copy_of
 
 SWEEPS = PROJECT_ROOT / "sweeps"
 
 
 @pytest.fixture
-def store(tmp_path):
+def store(tmp_path, blank_store):
     return [
         "experiment=smoke",
-        f"logger.tracking_uri=sqlite:///{tmp_path / 'mlflow.db'}",
+        f"logger.tracking_uri={copy_of(blank_store, tmp_path / 'mlflow.db')}",
         f"logger.artifact_location={tmp_path / 'artifacts'}",
         f"data.cache_dir={tmp_path / 'cache'}",
     ]
@@ -182,12 +183,13 @@ def test_a_study_whose_space_changed_is_refused_before_any_trial(tmp_path, store
 
 
 @pytest.mark.parametrize("bad", [{"overrides": ["model.hiden_size=3"]}, {"space": {"model.hiden_size": [3, 4]}}])
-def test_a_bad_override_or_space_key_stops_the_sweep_before_it_writes_anything(tmp_path, store, bad):
-    storage = tmp_path / "optuna.db"
+def test_a_bad_override_or_space_key_stops_the_sweep_before_it_writes_anything(tmp_path, bad):
+    storage, runs = tmp_path / "optuna.db", tmp_path / "mlflow.db"
+    store = ["experiment=smoke", f"logger.tracking_uri=sqlite:///{runs}", f"data.cache_dir={tmp_path / 'cache'}"]
     with pytest.raises(HydraException, match=r"model\.hiden_size"):
         run_sweep(tiny_grid(tmp_path, **bad), f"sqlite:///{storage}", extra=store)
     assert not storage.exists()
-    assert not (tmp_path / "mlflow.db").exists()
+    assert not runs.exists()
 
 
 def test_a_trial_that_raises_in_training_is_failed_in_optuna_and_mlflow(tmp_path, store):

@@ -10,6 +10,7 @@ import torch
 from stewart.config.compose import compose
 from stewart.config.schemas import RunSpec
 from stewart.training.train import build
+from tests.conftest import copy_of
 
 TIMEOUT_S = 120
 
@@ -44,8 +45,8 @@ def checkpoint(tmp_path_factory):
     return path
 
 
-def test_a_missing_run_is_named_by_evaluate_and_the_benchmark(tmp_path):
-    store = f"logger.tracking_uri=sqlite:///{tmp_path / 'mlflow.db'}"
+def test_a_missing_run_is_named_by_evaluate_and_the_benchmark(tmp_path, blank_store):
+    store = f"logger.tracking_uri={copy_of(blank_store, tmp_path / 'mlflow.db')}"
     assert_one_line(
         run("-m", "stewart.commands.evaluate", "run=nope", store), "stewart-evaluate", "no MLflow run 'nope'"
     )
@@ -125,12 +126,13 @@ def test_a_bad_override_is_named_by_the_benchmark(tmp_path):
         "register",
     ],
 )
-def test_a_bad_override_or_argument_is_named_by_every_command(tmp_path, argv, command, message):
+def test_a_bad_override_or_argument_is_named_by_every_command(tmp_path, blank_store, argv, command, message):
+    copy_of(blank_store, tmp_path / "m.db")  # the store some of them name
     assert_one_line(run("-m", *(a.format(tmp=tmp_path) for a in argv)), command, message)
 
 
-def test_the_whole_trace_is_still_there_on_request(tmp_path):
-    result = run("-m", "stewart.commands.evaluate", "run=nope", f"logger.tracking_uri=sqlite:///{tmp_path / 'm.db'}",
-                 env={"HYDRA_FULL_ERROR": "1"})  # fmt: skip
+def test_the_whole_trace_is_still_there_on_request(tmp_path, blank_store):
+    store = f"logger.tracking_uri={copy_of(blank_store, tmp_path / 'm.db')}"
+    result = run("-m", "stewart.commands.evaluate", "run=nope", store, env={"HYDRA_FULL_ERROR": "1"})
     assert result.returncode != 0
     assert "Traceback" in result.stderr

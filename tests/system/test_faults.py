@@ -23,6 +23,7 @@ from stewart.study.sweep import SweepSpec, prepare, run_sweep
 from stewart.tracking.heartbeat import PROCESS_TAG, Process, stale
 from stewart.training.fitting import RUNS_DIR
 from stewart.training.train import train
+from tests.conftest import copy_of
 
 DEADLINE_S = 120
 
@@ -31,10 +32,10 @@ pytestmark = pytest.mark.slow  # real processes, tens of seconds each: `make tes
 
 
 @pytest.fixture
-def store(tmp_path):
-    mlflow.set_tracking_uri(f"sqlite:///{tmp_path / 'mlflow.db'}")
+def store(tmp_path, blank_store):
+    mlflow.set_tracking_uri(uri := copy_of(blank_store, tmp_path / "mlflow.db"))
     return [
-        f"logger.tracking_uri=sqlite:///{tmp_path / 'mlflow.db'}",
+        f"logger.tracking_uri={uri}",
         f"logger.artifact_location={tmp_path / 'artifacts'}",
         f"data.cache_dir={tmp_path / 'cache'}",
     ]

@@ -13,6 +13,7 @@ from stewart.tracking.queries import (
     study_runs,
 )
 from stewart.tracking.store import LoggerSpec
+from tests.conftest import copy_of
 
 
 def test_a_study_has_its_finished_children_oldest_first_and_its_parent_apart(sweep_store):
@@ -25,8 +26,8 @@ def test_a_study_has_its_finished_children_oldest_first_and_its_parent_apart(swe
     assert parent not in set(arch.run_id)
 
 
-def test_the_latest_preset_run_is_the_newest_finished_one_no_sweep_started(tmp_path):
-    mlflow.set_tracking_uri(f"sqlite:///{tmp_path / 'm.db'}")
+def test_the_latest_preset_run_is_the_newest_finished_one_no_sweep_started(tmp_path, blank_store):
+    mlflow.set_tracking_uri(copy_of(blank_store, tmp_path / "m.db"))
     client = mlflow.MlflowClient()
     experiment = client.create_experiment("stewart")
 
@@ -50,8 +51,8 @@ def test_the_latest_preset_run_is_the_newest_finished_one_no_sweep_started(tmp_p
         latest_run(logger, "tags.experiment_preset = 'paper'")
 
 
-def test_a_preset_run_that_stopped_with_its_checkpoint_stored_is_resumable_until_one_finishes(tmp_path):
-    mlflow.set_tracking_uri(f"sqlite:///{tmp_path / 'm.db'}")
+def test_a_preset_run_that_stopped_with_its_checkpoint_stored_is_resumable_until_one_finishes(tmp_path, blank_store):
+    mlflow.set_tracking_uri(copy_of(blank_store, tmp_path / "m.db"))
     client = mlflow.MlflowClient()
     experiment = client.create_experiment("stewart", artifact_location=str(tmp_path / "artifacts"))
     checkpoint = tmp_path / "last.ckpt"

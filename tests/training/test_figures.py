@@ -5,10 +5,11 @@ import numpy as np
 
 from stewart.core.channels import POSE
 from stewart.training.figures import loss_curve, prediction_panels
+from tests.conftest import copy_of
 
 
-def test_the_loss_curve_draws_a_runs_training_and_validation_history(tmp_path):
-    mlflow.set_tracking_uri(f"sqlite:///{tmp_path / 'm.db'}")
+def test_the_loss_curve_draws_a_runs_training_and_validation_history(tmp_path, blank_store):
+    mlflow.set_tracking_uri(copy_of(blank_store, tmp_path / "m.db"))
     with mlflow.start_run() as run:
         for step in range(5):
             mlflow.log_metrics({"train/loss": 1.0 / (step + 1), "val/loss": 2.0 / (step + 1)}, step=step)

@@ -159,9 +159,8 @@ def test_a_bad_sensor_or_inputs_value_names_the_key(overrides, key):
         RunSpec.from_config(compose([*ENCODER_OVERRIDES, *overrides]))
 
 
-def test_a_lengths_only_encoder_run_carries_its_sensor_and_inputs(tmp_path):
-    store = [f"logger.tracking_uri=sqlite:///{tmp_path / 'mlflow.db'}", f"logger.artifact_location={tmp_path / 'a'}"]
-    cfg = compose([*ENCODER_OVERRIDES, *store, "data.inputs=lengths"])
+def test_a_lengths_only_encoder_run_carries_its_sensor_and_inputs(tmp_path, live_store):
+    cfg = compose([*ENCODER_OVERRIDES, *live_store, "data.inputs=lengths"])
     first, second = train(cfg), train(cfg)
     assert first["test/rmse/x"] == second["test/rmse/x"]  # fixed test noise: reproducible metrics
     mlflow.set_tracking_uri(LoggerSpec.from_config(cfg.logger).uri)
