@@ -4,7 +4,7 @@
 # 100 trajectories × 1000 steps). The learner and window: the gated FIR bank at conf/model/gated_fir.yaml's
 # window, the lowest mean test acceleration RMSE on the mixture among the points of sweeps/nr_filter.yaml run on
 # 2026-12-16 (every point but the gated bank's at W = 251 and 501 on the mixture, which had not finished).
-# Revisit it when the study is complete: reports/nr_filter.md's conclusion names the best. The keys below are
+# reports/nr_filter.md's conclusion says whether it is the complete study's best. The keys below are
 # the learned filters' (model=pose_lstm on top, too).
 defaults:
   - override /trajectory: mixture

@@ -16,6 +16,7 @@ import numpy as np
 import pandas as pd
 from omegaconf import OmegaConf
 
+from stewart.config.compose import compose
 from stewart.config.schemas import RunSpec
 from stewart.core import channels
 from stewart.core.atomic import staged
@@ -129,7 +130,26 @@ def conclusion(points: pd.DataFrame) -> str:
             f"- trained and tested on {process}: the best is {name}, {accel:.2f}x better than NR + tuned SG on"
             f" acceleration and {velocity:.2f}x on velocity (above 1: better); {verdict} here."
         )
-    return "**Conclusion, in distribution.**\n\n" + "\n".join(lines) + "\n"
+    return "**Conclusion, in distribution.**\n\n" + "\n".join(lines) + "\n\n" + preset_check(points)
+
+
+def preset_check(points: pd.DataFrame) -> str:
+    """Whether `experiment=nr_filter` (conf/experiment/nr_filter.yaml) trains the window study's best windowed
+    configuration on the mixture, the one the resolution study and G2 should use."""
+    model = compose(["experiment=nr_filter"]).model
+    chosen = f"{model.name}, W = {model.window}"
+    study = points[(points["study"] == "nr_filter") & (points["process"] == PROCESSES["nr_filter"])]
+    study = study[study["resolution_um"] == STUDY_RESOLUTION].dropna(subset=["window"])
+    if study.empty:
+        return f"`experiment=nr_filter` trains {chosen}; the window study has no mixture run to check it against.\n"
+    learner, window = study.groupby(["learner", "window"])["acceleration"].mean().idxmin()
+    best = f"{learner}, W = {int(window)}"
+    verdict = (
+        "the study's best"
+        if best == chosen
+        else f"not the study's best ({best}): set it in conf/experiment/nr_filter.yaml and rerun the resolution study"
+    )
+    return f"`experiment=nr_filter` trains {chosen}: {verdict}.\n"
 
 
 def plot_against_window(points: pd.DataFrame, path: Path) -> None:

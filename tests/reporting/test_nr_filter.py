@@ -7,7 +7,8 @@ import pandas as pd
 import pytest
 
 from stewart.commands.report import main as report_main
-from stewart.reporting.nr_filter import G2_GOALS, g2_table
+from stewart.config.compose import compose
+from stewart.reporting.nr_filter import G2_GOALS, g2_table, preset_check
 from stewart.tracking.queries import study_runs
 from stewart.training.evaluate import metric_name
 from stewart.training.filter import RATE_GROUPS
@@ -81,3 +82,17 @@ def test_g2_holds_a_family_to_its_own_goal_and_names_the_oracle_beside_it():
     assert table.loc["acceleration", "G2"] == "NOT met"  # chirp misses its 1.5
     assert table.loc["velocity", "G2"] == "met"  # 3.1 ≥ 2 on sine, 1.4 ≥ 1 on chirp
     assert not math.isnan(table["resolution_um"].iloc[0])
+
+
+def test_the_conclusion_says_whether_the_preset_trains_the_window_studys_best_on_the_mixture():
+    model = compose(["experiment=nr_filter"]).model
+    point = {"study": "nr_filter", "process": "mixture", "resolution_um": 10.0}
+    rows = [
+        point | {"learner": model.name, "window": float(model.window), "acceleration": 1.0},
+        point | {"learner": "fir", "window": 501.0, "acceleration": 2.0},
+        point | {"learner": "pose_lstm", "window": math.nan, "acceleration": 0.1, "study": "nr_filter_lstm"},
+    ]
+    assert preset_check(pd.DataFrame(rows)).endswith(f"trains {model.name}, W = {model.window}: the study's best.\n")
+    rows[1]["acceleration"] = 0.5
+    assert "not the study's best (fir, W = 501)" in preset_check(pd.DataFrame(rows))
+    assert "no mixture run" in preset_check(pd.DataFrame(rows).assign(process="sine"))
