@@ -11,14 +11,16 @@ from __future__ import annotations
 from omegaconf import DictConfig
 
 from stewart.commands.entry import hydra_command
-from stewart.training.interrupts import terminate_as_interrupt
-from stewart.training.train import train
 
 
 @hydra_command("stewart-train", config_name="config")
 def main(cfg: DictConfig) -> float:
     """Hydra entry point; returns the test position RMSE so Hydra sweepers can read an objective. SIGTERM (a
     scheduler's) stops it as Ctrl-C does: the run ends KILLED, and resumes."""
+    # Lightning and torch load here, once the overrides are checked: a mistyped one is answered in a second or two.
+    from stewart.training.interrupts import terminate_as_interrupt
+    from stewart.training.train import train
+
     with terminate_as_interrupt():
         return train(cfg)["test/rmse/position"]
 

@@ -48,7 +48,7 @@ class MLPRegressor(nn.Module):
         layers: list[nn.Module] = []
         width = n_inputs
         for _ in range(spec.num_layers):
-            layers += [nn.Linear(width, spec.hidden_size), ACTIVATIONS[spec.activation]()]
+            layers += [nn.Linear(width, spec.hidden_size), getattr(nn, ACTIVATIONS[spec.activation])()]
             if spec.dropout:
                 layers.append(nn.Dropout(spec.dropout))
             width = spec.hidden_size

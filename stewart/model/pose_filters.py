@@ -70,7 +70,7 @@ class GatedFIRBank(nn.Module):
         width = 12 * len(self.lengths)
         blocks: list[nn.Module] = []
         for k in range(layers):
-            blocks += [nn.Linear(2 * width if k == 0 else hidden, hidden), ACTIVATIONS[activation]()]
+            blocks += [nn.Linear(2 * width if k == 0 else hidden, hidden), getattr(nn, ACTIVATIONS[activation])()]
         self.gate = nn.Sequential(*blocks, nn.Linear(hidden if layers else 2 * width, width))
         nn.init.zeros_(self.gate[-1].weight)  # an even blend of the members to start with
         nn.init.zeros_(self.gate[-1].bias)

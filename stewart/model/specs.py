@@ -5,8 +5,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import ClassVar
 
-from torch import nn
-
 from stewart.core.spec import Spec, check_choice, check_integer, check_number
 
 MODELS = ("lstm", "mlp", "fir", "gated_fir", "pose_lstm")
@@ -20,7 +18,7 @@ INITIAL_STATES = ("zero", "learned")
 SCHEDULES = ("step", "cosine")
 
 
-ACTIVATIONS = {"tanh": nn.Tanh, "silu": nn.SiLU}
+ACTIVATIONS = {"tanh": "Tanh", "silu": "SiLU"}  # the config's name -> its torch.nn layer (networks build them)
 
 
 @dataclass

@@ -15,12 +15,12 @@ import zlib
 from collections.abc import Iterator, Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass
+from importlib.metadata import version
 from pathlib import Path
 from typing import Any, ClassVar
 
 import mlflow
 import sqlalchemy
-import torch
 from filelock import FileLock
 from mlflow.entities import Run
 from mlflow.exceptions import MlflowException
@@ -139,7 +139,7 @@ def run_tags(preset: str) -> dict[str, str]:
         "git_dirty": str(state.dirty),
         "experiment_preset": preset,
         "host": host.node(),
-        "torch_version": torch.__version__,
+        "torch_version": version("torch"),
     }
 
 

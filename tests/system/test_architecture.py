@@ -30,11 +30,20 @@ def test_the_errors_module_is_a_leaf():
     assert House().imports["stewart.core.errors"] == set()
 
 
-def test_the_core_imports_without_torch_or_lightning():
-    core = [m for m in House().modules if House().layer(m) == "core"]
+def torch_loaded_by(modules: list[str]) -> str:
+    """The torch and Lightning modules a fresh interpreter has loaded after importing `modules`, as printed."""
     code = (
-        f"import sys; import {', '.join(core)}; "
+        f"import sys; import {', '.join(modules)}; "
         "print(sorted(m for m in sys.modules if m.split('.')[0] in ('torch', 'lightning', 'pytorch_lightning')))"
     )
     loaded = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=120)
-    assert loaded.stdout.strip() == "[]"
+    return loaded.stdout.strip()
+
+
+def test_the_core_imports_without_torch_or_lightning():
+    assert torch_loaded_by([m for m in House().modules if House().layer(m) == "core"]) == "[]"
+
+
+def test_the_configs_and_the_train_command_load_without_torch_so_a_bad_override_is_answered_before_it():
+    config = [m for m in House().modules if House().layer(m) == "config"]
+    assert torch_loaded_by([*config, "stewart.commands.train", "stewart.commands.data"]) == "[]"
