@@ -3,6 +3,8 @@
 Hydra reports a bad override over several lines and exits 1. So :func:`hydra_command` reads the
 command line's overrides first, composes them (each value of a ``--multirun`` sweep) and exits 2 with
 one line if one is bad; then Hydra's own ``main`` runs the task, inside :func:`~stewart.core.errors.user_errors`.
+A command imports its work's layers (torch, Lightning, the trainer) inside its task, so that the check, which
+needs only the configs, answers a mistyped override in a second or two rather than after torch has loaded.
 """
 
 from __future__ import annotations

@@ -16,25 +16,27 @@ from omegaconf import DictConfig
 
 from stewart.commands.entry import hydra_command
 from stewart.config.schemas import EvaluateSpec, RunSpec
-from stewart.data.dataset import build_dataset
-from stewart.model.checkpoints import is_checkpoint, load_model
-from stewart.solvers.learned_filter import LearnedFilterFK, is_filter_run
-from stewart.tracking.store import source_run, stored_config
-from stewart.training.evaluate import (
-    comparison_table,
-    evaluate_arrays,
-    evaluate_split,
-    load_export,
-    log_suite,
-    score_suite,
-    suite_summary,
-)
 
 
 @hydra_command("stewart-evaluate", config_name="evaluate")
 def main(cfg: DictConfig) -> None:
     """Print (and with out=DIR write as CSV) Tables 7-9 of a run or checkpoint, or its scores on a suite."""
     spec = EvaluateSpec.from_config(cfg)
+    # the work's layers (torch, Lightning) load here, once the overrides and the spec are checked: see commands.entry
+    from stewart.data.dataset import build_dataset
+    from stewart.model.checkpoints import is_checkpoint, load_model
+    from stewart.solvers.learned_filter import LearnedFilterFK, is_filter_run
+    from stewart.tracking.store import source_run, stored_config
+    from stewart.training.evaluate import (
+        comparison_table,
+        evaluate_arrays,
+        evaluate_split,
+        load_export,
+        log_suite,
+        score_suite,
+        suite_summary,
+    )
+
     if not is_checkpoint(spec.run):  # a registered version is scored, and its suite logged, as its source run
         spec = replace(spec, run=source_run(spec.logger, spec.run))
     if is_filter_run(spec.run, spec.logger):

@@ -15,16 +15,18 @@ from omegaconf import DictConfig
 
 from stewart.commands.entry import hydra_command
 from stewart.config.schemas import ExportSpec
-from stewart.deploy.onnx import export_onnx
-from stewart.deploy.onnx_filter import export_filter_onnx
-from stewart.model.checkpoints import load_model
-from stewart.solvers.learned_filter import LearnedFilterFK, is_filter_run
 
 
 @hydra_command("stewart-export", config_name="export")
 def main(cfg: DictConfig) -> None:
     """Export a network, or a filter's step, to ONNX."""
     spec = ExportSpec.from_config(cfg)
+    # the work's layers (torch, Lightning) load here, once the overrides and the spec are checked: see commands.entry
+    from stewart.deploy.onnx import export_onnx
+    from stewart.deploy.onnx_filter import export_filter_onnx
+    from stewart.model.checkpoints import load_model
+    from stewart.solvers.learned_filter import LearnedFilterFK, is_filter_run
+
     if is_filter_run(spec.run, spec.logger):
         path = export_filter_onnx(LearnedFilterFK.load(spec.run, spec.logger).filter, Path(spec.out), spec.run)
     else:

@@ -18,16 +18,18 @@ from omegaconf import DictConfig
 from stewart.commands.entry import hydra_command
 from stewart.config.schemas import FKSpec
 from stewart.core.atomic import write_table
-from stewart.deploy.log_fk import read_log, solve_log
-from stewart.model.checkpoints import load_model
-from stewart.solvers.learned import LearnedFK
-from stewart.solvers.learned_filter import LearnedFilterFK, is_filter_run
 
 
 @hydra_command("stewart-fk", config_name="fk")
 def main(cfg: DictConfig) -> None:
     """Solve FK over a log; write the table and print a throughput line."""
     spec = FKSpec.from_config(cfg)
+    # the work's layers (torch, Lightning) load here, once the overrides and the spec are checked: see commands.entry
+    from stewart.deploy.log_fk import read_log, solve_log
+    from stewart.model.checkpoints import load_model
+    from stewart.solvers.learned import LearnedFK
+    from stewart.solvers.learned_filter import LearnedFilterFK, is_filter_run
+
     started = time.perf_counter()
     log = read_log(Path(spec.input))
     learned = filtered = None

@@ -17,7 +17,7 @@ from stewart.commands.entry import hydra_command
 def main(cfg: DictConfig) -> float:
     """Hydra entry point; returns the test position RMSE so Hydra sweepers can read an objective. SIGTERM (a
     scheduler's) stops it as Ctrl-C does: the run ends KILLED, and resumes."""
-    # Lightning and torch load here, once the overrides are checked: a mistyped one is answered in a second or two.
+    # the work's layers (torch, Lightning) load here, once the overrides are checked: see commands.entry
     from stewart.training.interrupts import terminate_as_interrupt
     from stewart.training.train import train
 
