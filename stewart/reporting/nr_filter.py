@@ -143,11 +143,11 @@ def preset_check(points: pd.DataFrame) -> str:
     if study.empty:
         return f"`experiment=nr_filter` trains {chosen}; the window study has no mixture run to check it against.\n"
     learner, window = study.groupby(["learner", "window"])["acceleration"].mean().idxmin()
-    best = f"{learner}, W = {int(window)}"
     verdict = (
         "the study's best"
-        if best == chosen
-        else f"not the study's best ({best}): set it in conf/experiment/nr_filter.yaml and rerun the resolution study"
+        if (learner, int(window)) == (model.name, model.window)
+        else f"not the study's best ({learner}, W = {int(window)}): set it in conf/experiment/nr_filter.yaml and"
+        " rerun the resolution study"
     )
     return f"`experiment=nr_filter` trains {chosen}: {verdict}.\n"
 

@@ -44,6 +44,6 @@ def test_the_core_imports_without_torch_or_lightning():
     assert torch_loaded_by([m for m in House().modules if House().layer(m) == "core"]) == "[]"
 
 
-def test_the_configs_and_the_train_command_load_without_torch_so_a_bad_override_is_answered_before_it():
+def test_the_configs_and_the_train_and_data_commands_load_without_torch_so_a_bad_override_is_answered_first():
     config = [m for m in House().modules if House().layer(m) == "config"]
     assert torch_loaded_by([*config, "stewart.commands.train", "stewart.commands.data"]) == "[]"
