@@ -8,6 +8,7 @@ import tempfile
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import lightning as L
 import mlflow
@@ -20,6 +21,7 @@ from stewart.config.schemas import RunSpec
 from stewart.core.paths import PROJECT_ROOT
 
 RUNS_DIR = PROJECT_ROOT / ".cache" / "runs"  # local checkpoints, by MLflow run id, for resuming
+LAST, BEST = "last.ckpt", "best.ckpt"  # a run's checkpoint files, here and under its artifacts' checkpoints/
 
 
 @dataclass(frozen=True)
@@ -43,10 +45,12 @@ def fit(
     """Fit with Lightning into MLflow run `run_id` (from its last checkpoint if `resume`); log both checkpoints.
     With `reload_every_epoch` the training loader is asked for again each epoch (fresh noise, say)."""
     run_dir = RUNS_DIR / run_id
-    last = run_dir / "last.ckpt"
-    if resume and not last.exists():
-        _fetch_last_checkpoint(run_id, run_dir)
-    checkpoints = MlflowCheckpoint(run_id, dirpath=run_dir, filename="best", monitor="val/loss", save_last=True)
+    last = run_dir / LAST
+    if resume:
+        _fetch_checkpoints(run_id, run_dir)
+    checkpoints = MlflowCheckpoint(
+        run_id, dirpath=run_dir, filename=Path(BEST).stem, monitor="val/loss", save_last=True
+    )
     stopping = EarlyStopping(monitor="val/loss", patience=spec.trainer.patience)
     trainer = L.Trainer(
         max_epochs=spec.trainer.max_epochs,
@@ -96,6 +100,26 @@ class MlflowCheckpoint(ModelCheckpoint):
         super().on_train_epoch_end(trainer, pl_module)
         self.upload()
 
+    def load_state_dict(self, state_dict: dict[str, Any]) -> None:
+        """The state a checkpoint saved, its files' paths moved into this callback's folder. A run resumed on
+        another host, or after its local folder was lost, finds them there (fit fetches them); Lightning would
+        otherwise keep the old host's best path, or drop the rest of the state when the folder differs."""
+        here = Path(str(self.dirpath))
+
+        def moved(path: str) -> str:
+            return str(here / Path(path).name) if path else path
+
+        super().load_state_dict(
+            state_dict
+            | {
+                "dirpath": self.dirpath,
+                "best_model_path": moved(state_dict["best_model_path"]),
+                "kth_best_model_path": moved(state_dict.get("kth_best_model_path", "")),
+                "last_model_path": moved(state_dict.get("last_model_path", "")),
+                "best_k_models": {moved(path): score for path, score in state_dict.get("best_k_models", {}).items()},
+            }
+        )
+
     def upload(self) -> None:
         """Copy into the run every checkpoint file written or rewritten since the last upload."""
         client = mlflow.MlflowClient()
@@ -106,14 +130,19 @@ class MlflowCheckpoint(ModelCheckpoint):
                 self._sent[path.name] = stamp
 
 
-def _fetch_last_checkpoint(run_id: str, run_dir: Path) -> None:
-    """Bring the run's last checkpoint from MLflow when this machine has none."""
+def _fetch_checkpoints(run_id: str, run_dir: Path) -> None:
+    """Bring from MLflow the run's last checkpoint, and its best, where this machine has none of its own."""
     run_dir.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(dir=run_dir) as download:
-        try:
-            local = mlflow.artifacts.download_artifacts(
-                run_id=run_id, artifact_path="checkpoints/last.ckpt", dst_path=download
-            )
-        except (MlflowException, OSError) as error:
-            raise FileNotFoundError(f"run {run_id} has no last checkpoint to resume from") from error
-        Path(local).replace(run_dir / "last.ckpt")
+    for name, required in ((LAST, True), (BEST, False)):
+        if (run_dir / name).exists():
+            continue
+        with tempfile.TemporaryDirectory(dir=run_dir) as download:
+            try:
+                local = mlflow.artifacts.download_artifacts(
+                    run_id=run_id, artifact_path=f"checkpoints/{name}", dst_path=download
+                )
+            except (MlflowException, OSError) as error:
+                if required:
+                    raise FileNotFoundError(f"run {run_id} has no last checkpoint to resume from") from error
+                continue  # never validated: no best yet
+            Path(local).replace(run_dir / name)

@@ -1,11 +1,13 @@
 """Training end to end on the smoke experiment: what MLflow holds, clipping, determinism, interruption, resume."""
 
 import math
+import shutil
 import signal
 
 import mlflow
 import numpy as np
 import pytest
+import torch
 from lightning.pytorch.callbacks import Callback
 from omegaconf import OmegaConf
 
@@ -13,6 +15,7 @@ from stewart.config.compose import compose
 from stewart.config.schemas import RunSpec
 from stewart.solvers.learned import LearnedFK
 from stewart.tracking.store import LoggerSpec, stored_config
+from stewart.training import fitting
 from stewart.training.train import train
 from tests.conftest import ENCODER_OVERRIDES, Record, logged_runs, smoke
 
@@ -123,6 +126,41 @@ def test_an_interrupted_run_ends_killed_and_resumes_in_the_same_run(store):
     assert max(epochs) == 3  # the smoke experiment's 4 epochs, finished
     assert max(m.step for m in client.get_metric_history(killed.run_id, "train/loss")) > steps_before
     assert math.isfinite(metrics["test/rmse/x"])
+
+
+class Frozen(Callback):
+    """No optimiser step changes a weight, so no validation after it beats the best before."""
+
+    def on_before_optimizer_step(self, trainer, pl_module, optimizer):
+        optimizer.zero_grad(set_to_none=True)  # Adam leaves a parameter without a gradient as it is
+
+
+def best_step(run_id: str, tmp_path) -> int:
+    """The optimiser step of the best checkpoint the run holds in the store."""
+    path = mlflow.artifacts.download_artifacts(run_id=run_id, artifact_path="checkpoints/best.ckpt", dst_path=tmp_path)
+    return torch.load(path, map_location="cpu", weights_only=False)["global_step"]
+
+
+@pytest.mark.parametrize("host_runs", ["same folder", "another folder"])
+def test_a_run_resumed_without_its_local_files_keeps_the_best_checkpoint_it_had(
+    store, tmp_path, monkeypatch, host_runs
+):
+    cfg = smoke(store)
+    try:
+        with pytest.raises(SystemExit):
+            train(cfg, callbacks=[Record(stop_at_epoch=2)])
+    finally:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+    run_id = logged_runs(cfg).iloc[-1].run_id
+    best_before = min(m.value for m in mlflow.MlflowClient().get_metric_history(run_id, "val/loss"))
+    step_before = best_step(run_id, tmp_path / "before")
+    shutil.rmtree(fitting.RUNS_DIR / run_id)  # the host that trained it is gone
+    if host_runs == "another folder":
+        monkeypatch.setattr(fitting, "RUNS_DIR", tmp_path / "another-host")
+    metrics = train(compose([*store, f"resume={run_id}"]), callbacks=[Frozen()])
+    assert logged_runs(cfg).iloc[-1].status == "FINISHED"
+    assert metrics["val/best_loss"] == pytest.approx(best_before)
+    assert best_step(run_id, tmp_path / "after") == step_before  # not replaced by a no better one
 
 
 def test_a_run_logged_before_later_config_keys_reads_back_as_it_was_trained(store):
