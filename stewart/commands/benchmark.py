@@ -12,19 +12,13 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from stewart.bench.data import data_rows
-from stewart.bench.filters import filter_rows
-from stewart.bench.house import house_rows
-from stewart.bench.kinematics import kinematics_rows
-from stewart.bench.realtime import realtime_markdown, realtime_runs, realtime_table
 from stewart.bench.table import markdown_table
-from stewart.bench.training import training_rows
 from stewart.config.compose import compose
 from stewart.config.schemas import RunSpec
 from stewart.core.atomic import write_table, write_text
 from stewart.core.errors import user_errors
 from stewart.core.provenance import report_header
-from stewart.tracking.store import LoggerSpec
+from stewart.tracking.store import LoggerSpec, resolve_reference
 
 
 @user_errors("stewart-benchmark")
@@ -52,25 +46,40 @@ def main(argv: Sequence[str] | None = None) -> None:
     args = parser.parse_args(argv)
 
     extra: dict[str, str] = {}
+    # each suite imports its own work once the arguments are read (see commands.entry)
     if args.suite == "kinematics":
+        from stewart.bench.kinematics import kinematics_rows
+
         run = RunSpec.from_config(compose(args.overrides))
         table = markdown_table(kinematics_rows(run, args.steps, args.batch, args.repeats))
         title, packages = "Kinematics benchmark", ("numpy", "numba")
     elif args.suite == "filters":
+        from stewart.bench.filters import filter_rows
+
         run = RunSpec.from_config(compose(["sensor=encoder", *args.overrides]))
         table = markdown_table(filter_rows(run, args.resolutions))
         title, packages = "NR and causal filters on encoder lengths", ("numpy", "numba", "scipy")
     elif args.suite == "training":
+        from stewart.bench.training import training_rows
+
         table = markdown_table(training_rows(args.overrides or ["experiment=best"], args.epochs))
         title, packages = "Training benchmark", ("torch", "lightning")
     elif args.suite == "house":
+        from stewart.bench.house import house_rows
+
         table = markdown_table(house_rows())
         title, packages = "The shape of the code", ()
     elif args.suite == "data":
+        from stewart.bench.data import data_rows
+
         table = markdown_table(data_rows(args.overrides or ["data=paper_100k"]))
         title, packages = "Data generation benchmark", ("numpy", "numba", "torch")
     else:
         logger = LoggerSpec.from_config(compose(args.overrides).logger)
+        for named in filter(None, (args.lstm, args.mlp, args.best_lstm, args.filter)):
+            resolve_reference(logger, named)
+        from stewart.bench.realtime import realtime_markdown, realtime_runs, realtime_table
+
         lstm, mlp, best_lstm = realtime_runs(logger, args.lstm, args.mlp, args.best_lstm)
         frame = realtime_table(lstm, mlp, logger, best_lstm, args.filter)
         if args.out:

@@ -27,7 +27,7 @@ def channel_table(low: np.ndarray, high: np.ndarray) -> pd.DataFrame:
     )
 
 
-@hydra_command("stewart-data", config_name="config")
+@hydra_command("stewart-data", config_name="config", spec=RunSpec)
 def main(cfg: DictConfig) -> None:
     run = RunSpec.from_config(cfg)
     spec = run.data

@@ -1,10 +1,11 @@
 """The Hydra entry point of a command: a bad override exits 2 with one line, as every command's user errors do.
 
 Hydra reports a bad override over several lines and exits 1. So :func:`hydra_command` reads the
-command line's overrides first, composes them (each value of a ``--multirun`` sweep) and exits 2 with
-one line if one is bad; then Hydra's own ``main`` runs the task, inside :func:`~stewart.core.errors.user_errors`.
-A command imports its work's layers (torch, Lightning, the trainer) inside its task, so that the check, which
-needs only the configs, answers a mistyped override in a second or two rather than after torch has loaded.
+command line's overrides first, composes them (each value of a ``--multirun`` sweep), checks each against the
+command's spec, and exits 2 with one line if one is bad; then Hydra's own ``main`` runs the task, inside
+:func:`~stewart.core.errors.user_errors`. A command imports its work's layers (torch, Lightning, the trainer)
+inside its task, after what it can check without them (the runs and files it names), so that the check, which
+needs only the configs, answers a mistake in a second or two rather than after torch has loaded.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ import hydra
 from stewart.config.compose import check_overrides
 from stewart.core.errors import user_errors
 from stewart.core.paths import CONF_DIR
+from stewart.core.spec import Spec
 
 # Hydra answers these itself, without composing the task's config.
 HYDRA_ANSWERS = ("help", "hydra_help", "version", "info", "shell_completion")
@@ -41,8 +43,11 @@ def hydra_arguments(argv: Sequence[str]) -> tuple[argparse.Namespace, list[str]]
     return parser.parse_known_intermixed_args(list(argv))
 
 
-def hydra_command(command: str, config_name: str) -> Callable[[Callable[..., object]], Callable[[], object]]:
-    """Make `task(cfg)` the Hydra entry point `command` over ``conf/<config_name>.yaml``."""
+def hydra_command(
+    command: str, config_name: str, spec: type[Spec] | None = None
+) -> Callable[[Callable[..., object]], Callable[[], object]]:
+    """Make `task(cfg)` the Hydra entry point `command` over ``conf/<config_name>.yaml``, whose composed configs
+    are checked against `spec` first."""
 
     def decorate(task: Callable[..., object]) -> Callable[[], object]:
         hydra_main = hydra.main(config_path=str(CONF_DIR), config_name=config_name, version_base="1.3")(
@@ -53,7 +58,10 @@ def hydra_command(command: str, config_name: str) -> Callable[[Callable[..., obj
         def entry() -> object:
             args, unknown = hydra_arguments(sys.argv[1:])
             if not unknown and not any(getattr(args, name) for name in HYDRA_ANSWERS):
-                user_errors(command)(check_overrides)(args.overrides, args.config_name or config_name, args.multirun)
+                check = None if spec is None else spec.from_config
+                user_errors(command)(check_overrides)(
+                    args.overrides, args.config_name or config_name, args.multirun, check
+                )
             return hydra_main()
 
         return entry

@@ -16,29 +16,29 @@ from omegaconf import DictConfig
 
 from stewart.commands.entry import hydra_command
 from stewart.config.schemas import EvaluateSpec, RunSpec
+from stewart.data.dataset import build_dataset, load_export
+from stewart.tracking.store import resolve_reference, stored_config
 
 
-@hydra_command("stewart-evaluate", config_name="evaluate")
+@hydra_command("stewart-evaluate", config_name="evaluate", spec=EvaluateSpec)
 def main(cfg: DictConfig) -> None:
     """Print (and with out=DIR write as CSV) Tables 7-9 of a run or checkpoint, or its scores on a suite."""
     spec = EvaluateSpec.from_config(cfg)
-    # the work's layers (torch, Lightning) load here, once the overrides and the spec are checked: see commands.entry
-    from stewart.data.dataset import build_dataset
-    from stewart.model.checkpoints import is_checkpoint, load_model
+    # a registered version is scored, and its suite logged, as its source run
+    spec = replace(spec, run=resolve_reference(spec.logger, spec.run))
+    export = None if spec.dataset is None else load_export(spec.dataset)
+    # the work's layers (torch, Lightning) load here, once what it names is checked: see commands.entry
+    from stewart.model.checkpoints import load_model
     from stewart.solvers.learned_filter import LearnedFilterFK, is_filter_run
-    from stewart.tracking.store import source_run, stored_config
     from stewart.training.evaluate import (
         comparison_table,
         evaluate_arrays,
         evaluate_split,
-        load_export,
         log_suite,
         score_suite,
         suite_summary,
     )
 
-    if not is_checkpoint(spec.run):  # a registered version is scored, and its suite logged, as its source run
-        spec = replace(spec, run=source_run(spec.logger, spec.run))
     if is_filter_run(spec.run, spec.logger):
         if spec.suite is None:
             raise ValueError(
@@ -56,12 +56,12 @@ def main(cfg: DictConfig) -> None:
             frame.to_csv(Path(spec.out) / "suite.csv", index=False)
             print(f"wrote {Path(spec.out) / 'suite.csv'}")
         return
-    if spec.dataset is None:  # the test split of the run's own data
+    if export is None:  # the test split of the run's own data
         stored = RunSpec.from_config(stored_config(spec.logger, spec.run))
         dataset = build_dataset(stored.platform, stored.trajectory, stored.data, stored.seed)
         evaluation = evaluate_split(scored, dataset, "test", spec.eval, stored.sensor)
     else:
-        inputs, targets, dt = load_export(spec.dataset)
+        inputs, targets, dt = export
         evaluation = evaluate_arrays(scored, inputs, targets, dt, spec.eval)
     comparison = comparison_table(evaluation.table)
     print(comparison.to_string())

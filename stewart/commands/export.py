@@ -15,13 +15,15 @@ from omegaconf import DictConfig
 
 from stewart.commands.entry import hydra_command
 from stewart.config.schemas import ExportSpec
+from stewart.tracking.store import resolve_reference
 
 
-@hydra_command("stewart-export", config_name="export")
+@hydra_command("stewart-export", config_name="export", spec=ExportSpec)
 def main(cfg: DictConfig) -> None:
     """Export a network, or a filter's step, to ONNX."""
     spec = ExportSpec.from_config(cfg)
-    # the work's layers (torch, Lightning) load here, once the overrides and the spec are checked: see commands.entry
+    resolve_reference(spec.logger, spec.run)
+    # the work's layers (torch, Lightning) load here, once the run it names is found: see commands.entry
     from stewart.deploy.onnx import export_onnx
     from stewart.deploy.onnx_filter import export_filter_onnx
     from stewart.model.checkpoints import load_model

@@ -20,7 +20,7 @@ from stewart.config.schemas import FKSpec
 from stewart.core.atomic import write_table
 
 
-@hydra_command("stewart-fk", config_name="fk")
+@hydra_command("stewart-fk", config_name="fk", spec=FKSpec)
 def main(cfg: DictConfig) -> None:
     """Solve FK over a log; write the table and print a throughput line."""
     spec = FKSpec.from_config(cfg)

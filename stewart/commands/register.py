@@ -10,14 +10,13 @@ from omegaconf import DictConfig
 
 from stewart.commands.entry import hydra_command
 from stewart.config.schemas import RegisterSpec
+from stewart.deploy.registry import model_uri, register
 
 
-@hydra_command("stewart-register", config_name="register")
+@hydra_command("stewart-register", config_name="register", spec=RegisterSpec)
 def main(cfg: DictConfig) -> None:
     """Register a run's model; print the version and the URI to load it by."""
     spec = RegisterSpec.from_config(cfg)
-    # the work's layers (torch, Lightning) load here, once the overrides and the spec are checked: see commands.entry
-    from stewart.deploy.registry import model_uri, register
 
     version = register(spec.logger, spec.run, spec.name, spec.alias)
     uri = model_uri(spec.name, spec.alias, version)

@@ -34,12 +34,6 @@ import mlflow
 
 from stewart.config.compose import compose
 from stewart.core.errors import user_errors
-from stewart.deploy.registry import register_champion
-from stewart.reporting.ablations import STUDIES, build_report
-from stewart.reporting.best import build_best_report, latest_best_run
-from stewart.reporting.data_scale import build_data_scale_report
-from stewart.reporting.generalization import build_generalization_report
-from stewart.reporting.nr_filter import build_nr_filter_report
 from stewart.tracking.queries import find_run
 from stewart.tracking.store import LoggerSpec
 
@@ -49,7 +43,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     parser = argparse.ArgumentParser(
         prog="stewart-report", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    parser.add_argument("--study", action="append", help=f"study names (default: {', '.join(STUDIES)})")
+    parser.add_argument("--study", action="append", help="study names (default: both ablation studies)")
     parser.add_argument("--out", type=Path, default=Path("reports"), help="output folder (default reports/)")
     parser.add_argument(
         "--reference", help="MLflow run id for Tables 7-9 (default: 3 × 32, B, seed 0 of ablation_arch)"
@@ -96,6 +90,15 @@ def main(argv: Sequence[str] | None = None) -> None:
     logger = LoggerSpec.from_config(compose(args.overrides).logger)
     logger = replace(logger, tracking_uri=args.tracking_uri) if args.tracking_uri else logger
     mlflow.set_tracking_uri(logger.uri)
+    if args.best not in (None, "latest"):
+        find_run(args.best)  # named before the reports' layers (torch) load: see commands.entry
+    from stewart.deploy.registry import register_champion
+    from stewart.reporting.ablations import STUDIES, build_report
+    from stewart.reporting.best import build_best_report, latest_best_run
+    from stewart.reporting.data_scale import build_data_scale_report
+    from stewart.reporting.generalization import build_generalization_report
+    from stewart.reporting.nr_filter import build_nr_filter_report
+
     if args.generalization:
         path = build_generalization_report(args.out, logger, args.run)
     elif args.data_scale:

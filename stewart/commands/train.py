@@ -11,9 +11,10 @@ from __future__ import annotations
 from omegaconf import DictConfig
 
 from stewart.commands.entry import hydra_command
+from stewart.config.schemas import RunSpec
 
 
-@hydra_command("stewart-train", config_name="config")
+@hydra_command("stewart-train", config_name="config", spec=RunSpec)
 def main(cfg: DictConfig) -> float:
     """Hydra entry point; returns the test position RMSE so Hydra sweepers can read an objective. SIGTERM (a
     scheduler's) stops it as Ctrl-C does: the run ends KILLED, and resumes."""

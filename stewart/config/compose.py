@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 from hydra import compose as hydra_compose
 from hydra import initialize_config_dir
@@ -15,13 +15,21 @@ from stewart.config import schemas  # noqa: F401 - registers the schemas that co
 from stewart.core.paths import CONF_DIR
 
 
-def check_overrides(overrides: Sequence[str], config_name: str, multirun: bool) -> None:
-    """Compose `overrides` as Hydra would (with ``--multirun``, each sweep value with the others at their first);
-    Hydra's or the schema's error if one is bad. ``hydra.*`` overrides are Hydra's own, left to it."""
+def check_overrides(
+    overrides: Sequence[str],
+    config_name: str,
+    multirun: bool,
+    check: Callable[[DictConfig], object] | None = None,
+) -> None:
+    """Compose `overrides` as Hydra would (with ``--multirun``, each sweep value with the others at their first),
+    and pass each composed config to `check` (a spec's ``from_config``, say); Hydra's, the schema's or `check`'s
+    error if one is bad. ``hydra.*`` overrides are Hydra's own, left to it."""
 
     parsed = [o for o in OverridesParser.create().parse_overrides(list(overrides)) if not o.is_hydra_override()]
     if not multirun:
-        compose([o.input_line for o in parsed], config_name)
+        cfg = compose([o.input_line for o in parsed], config_name)
+        if check is not None:
+            check(cfg)
         return
     choices = [
         [f"{o.get_key_element()}={v}" for v in o.sweep_string_iterator()] if o.is_sweep_override() else [o.input_line]
@@ -30,7 +38,9 @@ def check_overrides(overrides: Sequence[str], config_name: str, multirun: bool) 
     first = [values[0] for values in choices]
     variants = {(*first[:k], value, *first[k + 1 :]) for k, values in enumerate(choices) for value in values}
     for variant in sorted(variants) or [()]:
-        compose(list(variant), config_name)
+        cfg = compose(list(variant), config_name)
+        if check is not None:
+            check(cfg)
 
 
 def compose(overrides: Sequence[str] = (), config_name: str = "config") -> DictConfig:

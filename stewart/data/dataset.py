@@ -283,3 +283,23 @@ def write_splits(dataset: Dataset, directory: str | Path) -> list[Path]:
         )
         written.append(path)
     return written
+
+
+def load_export(path: str | Path) -> tuple[np.ndarray, np.ndarray, float]:
+    """Inputs, targets (N, T, 18) and Δt from an export file of ``stewart-data``; checks its channels."""
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"no dataset file {path}")
+    archive, _ = read_npz(path)
+    missing = {"inputs", "targets", "t", "input_names", "target_names"} - set(archive)
+    if missing:
+        raise ValueError(f"{path} lacks {sorted(missing)}: not an export of stewart-data")
+    if tuple(archive["input_names"]) != INPUT_NAMES or tuple(archive["target_names"]) != TARGET_NAMES:
+        raise ValueError(
+            f"{path} has channels {tuple(archive['input_names'])} -> {tuple(archive['target_names'])}, "
+            f"expected {INPUT_NAMES} -> {TARGET_NAMES}"
+        )
+    inputs, targets, t = archive["inputs"], archive["targets"], archive["t"]
+    if inputs.ndim != 3 or inputs.shape != targets.shape or inputs.shape[1] != len(t) or len(t) < 2:
+        raise ValueError(f"{path}: inputs {inputs.shape}, targets {targets.shape} and t {t.shape} do not fit")
+    return inputs, targets, float(t[1] - t[0])

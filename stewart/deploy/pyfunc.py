@@ -24,8 +24,8 @@ from stewart.data.dataset import Dataset
 from stewart.model.checkpoints import load_checkpoint
 from stewart.model.module import ForwardKinematicsModel
 from stewart.solvers.learned import LearnedFK
+from stewart.tracking.store import MODEL_NAME
 
-MODEL_NAME = "model"  # the logged model's name in its run: runs:/<run id>/model
 MODEL_CODE = Path(__file__).with_name("pyfunc_model.py")  # what MLflow runs to build the pyfunc
 
 

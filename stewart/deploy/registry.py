@@ -7,8 +7,7 @@ from mlflow.entities.model_registry import ModelVersion
 from mlflow.exceptions import MlflowException
 
 from stewart.config.compose import compose
-from stewart.deploy.pyfunc import MODEL_NAME
-from stewart.tracking.store import LoggerSpec, get_run
+from stewart.tracking.store import MODEL_NAME, LoggerSpec, get_run
 
 
 def register(logger: LoggerSpec, run_id: str, name: str, alias: str | None) -> ModelVersion:

@@ -11,12 +11,7 @@ import torch
 from stewart.core.errors import CorruptFileError, one_line
 from stewart.model.module import ForwardKinematicsModel
 from stewart.model.specs import NETWORKS
-from stewart.tracking.store import LEGACY_VALUES, LoggerSpec, get_run, source_run
-
-
-def is_checkpoint(reference: str) -> bool:
-    """Whether `reference` names a checkpoint file (a .ckpt path, or any existing path) rather than a run id."""
-    return Path(reference).suffix == ".ckpt" or Path(reference).exists()
+from stewart.tracking.store import LEGACY_VALUES, LoggerSpec, get_run, is_checkpoint, resolve_reference
 
 
 def load_checkpoint(path: str | Path) -> ForwardKinematicsModel:
@@ -35,12 +30,10 @@ def load_checkpoint(path: str | Path) -> ForwardKinematicsModel:
 def load_model(reference: str, logger: LoggerSpec) -> ForwardKinematicsModel:
     """A model from a checkpoint path, or from the best checkpoint of an MLflow run id or of the source run of a
     registered model (``models:/stewart-fk@champion``, ``models:/stewart-fk/3``)."""
-    path = Path(reference)
-    if is_checkpoint(reference):
-        if not path.is_file():
-            raise FileNotFoundError(f"no checkpoint file {path}")
-        return load_checkpoint(path)
-    run_id = source_run(logger, reference)
+    resolved = resolve_reference(logger, reference)
+    if is_checkpoint(resolved):
+        return load_checkpoint(resolved)
+    run_id = resolved
     learner = get_run(logger, run_id).data.params.get("model.name", "lstm")
     if learner not in NETWORKS:
         raise ValueError(

@@ -48,6 +48,8 @@ LEGACY_VALUES: dict[str, dict[str, Any]] = {
 UI_TAGS = {"mlflow.experimentKind": "custom_model_development"}
 UI_URL = "http://127.0.0.1:5000"  # where `mlflow ui` serves by default
 
+MODEL_NAME = "model"  # a run's logged MLflow model, by name: runs:/<run id>/model
+
 
 @dataclass
 class LoggerSpec(Spec):
@@ -150,6 +152,23 @@ def get_run(spec: LoggerSpec, run_id: str) -> Run:
         return mlflow.get_run(run_id)
     except MlflowException as error:
         raise LookupError(f"no MLflow run {run_id!r} in {spec.uri}") from error
+
+
+def is_checkpoint(reference: str) -> bool:
+    """Whether `reference` names a checkpoint file (a .ckpt path, or any existing path) rather than a run id."""
+    return Path(reference).suffix == ".ckpt" or Path(reference).exists()
+
+
+def resolve_reference(spec: LoggerSpec, reference: str) -> str:
+    """What `reference` names, checked before anything loads it: a checkpoint path as it is, or the id of the run
+    behind a run id or a registered model's URI. FileNotFoundError or LookupError, naming it, if there is none."""
+    if is_checkpoint(reference):
+        if not Path(reference).is_file():
+            raise FileNotFoundError(f"no checkpoint file {reference}")
+        return reference
+    run_id = source_run(spec, reference)
+    get_run(spec, run_id)
+    return run_id
 
 
 def source_run(spec: LoggerSpec, reference: str) -> str:

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
-from pathlib import Path
 
 import mlflow
 import numpy as np
@@ -15,21 +14,19 @@ from omegaconf import OmegaConf
 
 from stewart.config.schemas import EvaluateSpec
 from stewart.core import channels
-from stewart.core.channels import INPUT_NAMES, TARGET_NAMES
 from stewart.core.kinematics import PlatformSpec
 from stewart.core.metrics import EvalSpec, accuracy_table, flat_metrics, group_mse
-from stewart.core.npz import read_npz
 from stewart.core.paper import TABLE_7_9
 from stewart.core.sensors import SensorSpec
 from stewart.core.window_filter import FIRFilter, fit_fir
 from stewart.data.dataset import Dataset
 from stewart.data.suite import SuiteSpec, family_set, measured
-from stewart.model.checkpoints import is_checkpoint
 from stewart.model.module import ForwardKinematicsModel
 from stewart.solvers.hybrid import HybridFK
 from stewart.solvers.learned import LearnedFK
 from stewart.solvers.learned_filter import LearnedFilterFK
 from stewart.solvers.newton import FilteredNewtonFK, NewtonFK
+from stewart.tracking.store import is_checkpoint
 
 
 @dataclass(frozen=True, eq=False)
@@ -214,26 +211,6 @@ def comparison_table(table: pd.DataFrame) -> pd.DataFrame:
             "grade": ours["grade"],
         }
     return pd.DataFrame.from_dict(rows, orient="index")
-
-
-def load_export(path: str | Path) -> tuple[np.ndarray, np.ndarray, float]:
-    """Inputs, targets (N, T, 18) and Δt from an export file of ``stewart-data``; checks its channels."""
-    path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"no dataset file {path}")
-    archive, _ = read_npz(path)
-    missing = {"inputs", "targets", "t", "input_names", "target_names"} - set(archive)
-    if missing:
-        raise ValueError(f"{path} lacks {sorted(missing)}: not an export of stewart-data")
-    if tuple(archive["input_names"]) != INPUT_NAMES or tuple(archive["target_names"]) != TARGET_NAMES:
-        raise ValueError(
-            f"{path} has channels {tuple(archive['input_names'])} -> {tuple(archive['target_names'])}, "
-            f"expected {INPUT_NAMES} -> {TARGET_NAMES}"
-        )
-    inputs, targets, t = archive["inputs"], archive["targets"], archive["t"]
-    if inputs.ndim != 3 or inputs.shape != targets.shape or inputs.shape[1] != len(t) or len(t) < 2:
-        raise ValueError(f"{path}: inputs {inputs.shape}, targets {targets.shape} and t {t.shape} do not fit")
-    return inputs, targets, float(t[1] - t[0])
 
 
 def log_suite(spec: EvaluateSpec, frame: pd.DataFrame) -> None:

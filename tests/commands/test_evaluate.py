@@ -6,9 +6,9 @@ import sys
 import pytest
 
 from stewart.config.compose import compose
+from stewart.data.dataset import load_export
 from stewart.model.checkpoints import load_model
 from stewart.tracking.store import LoggerSpec
-from stewart.training.evaluate import load_export
 from stewart.training.train import train
 from tests.conftest import logged_runs, smoke
 

@@ -7,9 +7,8 @@ import mlflow
 import mlflow.pyfunc
 import pytest
 
-from stewart.deploy.pyfunc import MODEL_NAME
 from stewart.deploy.registry import register
-from stewart.tracking.store import LoggerSpec
+from stewart.tracking.store import MODEL_NAME, LoggerSpec
 from tests.tracking.conftest import released_at_a_barrier
 
 WORKERS, ROUNDS = 4, 3

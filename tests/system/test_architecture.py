@@ -5,6 +5,7 @@ import subprocess
 import sys
 
 from stewart.bench.house import LEGACY_ALIASES, MAX_LINES, RANK, House
+from tests.conftest import copy_of
 
 
 def test_every_subpackage_has_a_rank_and_every_module_lives_in_one():
@@ -47,3 +48,32 @@ def test_the_core_imports_without_torch_or_lightning():
 def test_the_configs_and_the_train_and_data_commands_load_without_torch_so_a_bad_override_is_answered_first():
     config = [m for m in House().modules if House().layer(m) == "config"]
     assert torch_loaded_by([*config, "stewart.commands.train", "stewart.commands.data"]) == "[]"
+
+
+# A mistake each command can tell from its arguments and the store, with the store its arguments name.
+MISTAKES = {
+    "train": ["experiment=smoke", "model.hidden_size=0"],
+    "evaluate": ["run=nope", "{store}"],
+    "export": ["run=nope", "out={tmp}/x", "{store}"],
+    "register": ["run=nope", "{store}"],
+    "report": ["--best", "nope", "{store}"],
+    "benchmark": ["realtime", "--lstm", "nope", "{store}"],
+}
+
+
+def test_a_commands_mistake_is_answered_before_torch_loads(tmp_path, blank_store):
+    store = f"logger.tracking_uri={copy_of(blank_store, tmp_path / 'm.db')}"
+    calls = {name: [a.format(store=store, tmp=tmp_path) for a in argv] for name, argv in MISTAKES.items()}
+    code = f"""
+import importlib, sys
+for name, argv in {calls!r}.items():
+    sys.argv = [name, *argv]
+    command = importlib.import_module(f"stewart.commands.{{name}}")
+    try:
+        command.main() if name in ("train", "evaluate", "export", "register") else command.main(argv)
+    except SystemExit as exit:
+        print(name, exit.code)
+print(sorted(m for m in sys.modules if m.split('.')[0] in ('torch', 'lightning')))
+"""
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=120)
+    assert done.stdout.splitlines() == [f"{name} 2" for name in MISTAKES] + ["[]"], done.stderr
