@@ -14,25 +14,16 @@ from pathlib import Path
 
 import optuna
 
+import stewart.study
 from stewart.config.compose import compose
 from stewart.core.errors import user_errors
-from stewart.study import sweep
 from stewart.study.cluster import CLUSTERS, submit_workers
+from stewart.study.spec import DEFAULT_STORAGE, PARENT_RUN_ATTR, SweepSpec, first_point, overrides_of
 from stewart.study.storage import GRACE_BEATS, TRIAL_HEARTBEAT_S
-from stewart.study.sweep import (
-    DEFAULT_STORAGE,
-    PARENT_RUN_ATTR,
-    SweepSpec,
-    done,
-    failed_trials,
-    prepare,
-    run_sweep,
-    summary,
-)
 from stewart.tracking.store import LoggerSpec, ui_link
 
-# --help says how a study runs, from the module that runs it
-HOW_IT_RUNS = "\n" + (sweep.__doc__ or "").split("\n\n", 1)[-1]
+# --help says how a study runs, from the package that runs it
+HOW_IT_RUNS = "\n" + (stewart.study.__doc__ or "").split("\n\n", 1)[-1]
 
 
 @user_errors("stewart-sweep")
@@ -77,6 +68,10 @@ def main(argv: Sequence[str] | None = None) -> None:
     if args.trials is not None and args.submit is not None:
         parser.error("--trials caps the workers on this host: it does not go with --submit")
     spec = SweepSpec.load(args.sweep)
+    compose(overrides_of(spec, first_point(spec), args.overrides))  # a bad override or space key, as prepare would
+    # the trials' layers (torch, Lightning, the trainer) load here, once the sweep is checked: see commands.entry
+    from stewart.study.sweep import done, failed_trials, run_sweep, summary
+
     if args.submit is not None:
         submit(args, spec)
         return
@@ -95,6 +90,8 @@ def main(argv: Sequence[str] | None = None) -> None:
 
 def submit(args: argparse.Namespace, spec: SweepSpec) -> None:
     """Create the study here, submit the workers, wait for them; exit 1 unless the study is then done."""
+    from stewart.study.sweep import done, prepare, summary
+
     if args.submit < 1:
         raise ValueError("--submit must be at least 1")
     parameters = dict(item.split("=", 1) for item in args.slurm if "=" in item)

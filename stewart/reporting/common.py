@@ -20,7 +20,7 @@ from stewart.config.schemas import RunSpec
 from stewart.core.provenance import report_header
 from stewart.solvers.latency import step_latencies
 from stewart.solvers.learned import LearnedFK
-from stewart.study.sweep import SweepSpec
+from stewart.study.spec import SweepSpec
 from stewart.tracking.queries import study_parents
 from stewart.tracking.store import LoggerSpec, stored_config
 from stewart.training.record import run_params

@@ -1,20 +1,10 @@
-"""Optuna studies over Hydra overrides, each trial one ``train(cfg)`` and one MLflow child run.
-
-A grid study puts every grid point (× seed) that has not completed into the
-study's queue, and workers claim queued trials one at a time through the
-storage, so each point runs exactly once however many workers or hosts share
-it. Rerunning the command resumes: completed points are skipped, failed and
-interrupted ones run again. A TPE study runs until it has `n_trials` complete.
-
-Each worker beats its trial's heartbeat every ``--heartbeat`` seconds; a trial
-silent for three beats belongs to a dead worker. A worker whose queue runs dry
-fails such trials, ends their MLflow runs KILLED and runs their points again.
+"""Running a study (how, in :mod:`stewart.study`): its preparation, its parent run and queue, and the workers, each
+trial one ``train(cfg)`` and one MLflow child run.
 """
 
 from __future__ import annotations
 
 import gc
-import itertools
 import json
 import logging
 import multiprocessing
@@ -22,23 +12,20 @@ import threading
 import warnings
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
-from dataclasses import asdict, dataclass, field
-from pathlib import Path
+from dataclasses import asdict
 from typing import Any
 
 import mlflow
 import numpy as np
 import optuna
 import pandas as pd
-import yaml
-from optuna.distributions import BaseDistribution, CategoricalDistribution, FloatDistribution, IntDistribution
+from optuna.distributions import CategoricalDistribution, IntDistribution
 from optuna.trial import FrozenTrial, TrialState
 from optuna_integration import PyTorchLightningPruningCallback
 
 from stewart.config.compose import compose
-from stewart.core.paths import PROJECT_ROOT
 from stewart.core.provenance import usable_cores
-from stewart.core.spec import Spec, load_spec
+from stewart.study.spec import DEFAULT_STORAGE, PARENT_RUN_ATTR, SweepSpec, distributions, first_point, overrides_of
 from stewart.study.storage import TRIAL_HEARTBEAT_S, open_storage
 from stewart.tracking.heartbeat import heartbeat
 from stewart.tracking.store import LoggerSpec, database_lock, run_tags
@@ -47,99 +34,11 @@ from stewart.training.train import train
 
 log = logging.getLogger(__name__)
 
+_RUN_ATTR = "mlflow_run_id"  # a trial's MLflow run, among its user attributes
+
 
 # Heartbeats and stale-trial recovery are marked experimental in Optuna; the sweep relies on them knowingly.
 warnings.filterwarnings("ignore", category=optuna.exceptions.ExperimentalWarning)
-
-
-SAMPLERS = ("grid", "tpe")
-
-
-DEFAULT_STORAGE = f"sqlite:///{PROJECT_ROOT / 'optuna.db'}"
-
-
-PARENT_RUN_ATTR = "mlflow_parent_run_id"
-
-
-_RUN_ATTR = "mlflow_run_id"
-
-
-@dataclass
-class SweepSpec(Spec):
-    """One sweep file of sweeps/: what to vary, what to optimise, on top of which overrides.
-
-    `space` maps an override key to a list of values (grid) or to {low, high,
-    log, int} (TPE). The defaults below are the sweep file format's: a file may
-    leave those keys out.
-    """
-
-    study: str
-    sampler: str
-    metric: str
-    direction: str = "minimize"
-    space: dict[str, Any] = field(default_factory=dict)
-    overrides: tuple[str, ...] = ()
-    seeds: tuple[int, ...] = (0,)
-    n_trials: int | None = None  # TPE only
-    pruning: bool = False  # TPE only: median pruner on the metric monitored by Lightning
-    prune_monitor: str = "val/loss_pose"  # normalised pose MSE: comparable across loss weights
-
-    def check(self) -> None:
-        if self.sampler not in SAMPLERS:
-            raise ValueError(f"sweep sampler must be one of {SAMPLERS}, got {self.sampler!r}")
-        if self.direction not in ("minimize", "maximize"):
-            raise ValueError(f"sweep direction must be minimize or maximize, got {self.direction!r}")
-        if not self.space:
-            raise ValueError("sweep space is empty: name at least one override to vary")
-        if self.sampler == "grid":
-            for key, values in self.space.items():
-                if not isinstance(values, list | tuple) or not values:
-                    raise ValueError(f"grid sweep space {key!r} must be a non-empty list of values, got {values!r}")
-        elif not isinstance(self.n_trials, int) or self.n_trials < 1:
-            raise ValueError(f"a tpe sweep needs n_trials ≥ 1, got {self.n_trials!r}")
-
-    @classmethod
-    def load(cls, path: str | Path) -> SweepSpec:
-        """Read a sweep YAML file; an unknown key, a missing one or a bad value is an error naming it."""
-        path = Path(path)
-        if not path.is_file():
-            raise FileNotFoundError(f"no sweep file {path}")
-        raw = yaml.safe_load(path.read_text())
-        if not isinstance(raw, dict):
-            raise ValueError(f"{path} must hold a mapping")
-        try:
-            return load_spec(cls, raw, what="sweep")
-        except ValueError as error:
-            raise ValueError(f"{path}: {error}") from None
-
-    def grid(self) -> list[dict[str, Any]]:
-        """Every grid point, seed included, in a fixed order."""
-        keys = list(self.space)
-        points = itertools.product(*(self.space[k] for k in keys), self.seeds)
-        return [dict(zip([*keys, "seed"], values, strict=True)) for values in points]
-
-
-def overrides_of(spec: SweepSpec, params: Mapping[str, Any], extra: Sequence[str]) -> list[str]:
-    """Hydra overrides of one trial: the sweep's base, the command line's, then the trial's own values."""
-    return [*spec.overrides, *extra, *(f"{key}={value}" for key, value in params.items())]
-
-
-def distributions(spec: SweepSpec) -> dict[str, BaseDistribution]:
-    """The Optuna distribution of every parameter the sweep varies, the seed included."""
-    space: dict[str, BaseDistribution] = {}
-    for key, dist in spec.space.items():
-        if isinstance(dist, list | tuple):
-            space[key] = CategoricalDistribution(list(dist))
-        elif dist.get("int"):
-            space[key] = IntDistribution(dist["low"], dist["high"], log=dist.get("log", False))
-        else:
-            space[key] = FloatDistribution(dist["low"], dist["high"], log=dist.get("log", False))
-    return space | {"seed": CategoricalDistribution(list(spec.seeds))}
-
-
-def _first(dist: BaseDistribution) -> Any:
-    """A value the distribution can draw: its first choice, or its low end."""
-    return dist.choices[0] if isinstance(dist, CategoricalDistribution) else dist.low
 
 
 def _suggest(trial: optuna.Trial, spec: SweepSpec) -> dict[str, Any]:
@@ -206,8 +105,7 @@ def prepare(spec: SweepSpec, storage: str, extra: Sequence[str], heartbeat_s: in
 
     A trial's config is composed first, so a bad override or space key stops the sweep before it writes anything.
     """
-    example = {key: _first(dist) for key, dist in distributions(spec).items()}
-    logger = LoggerSpec.from_config(compose(overrides_of(spec, example, extra)).logger)
+    logger = LoggerSpec.from_config(compose(overrides_of(spec, first_point(spec), extra)).logger)
     rdb = open_storage(storage, heartbeat_s, _on_dead_worker(spec, extra))
     with database_lock(storage, f"prepare-{spec.study}"):  # hosts starting at once: one parent, each point once
         return _prepare(spec, rdb, logger)

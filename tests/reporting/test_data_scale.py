@@ -10,7 +10,8 @@ from tests.reporting.conftest import assert_asks_for_its_study
 
 
 def test_the_data_scale_report_fits_each_models_curve_and_weighs_its_cost(tmp_path, report_store):
-    from stewart.study.sweep import SweepSpec, run_sweep
+    from stewart.study.spec import SweepSpec
+    from stewart.study.sweep import run_sweep
 
     store = report_store
     out = tmp_path / "out"

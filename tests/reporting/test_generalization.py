@@ -40,7 +40,8 @@ def test_the_generalization_report_sets_every_model_beside_nr_on_every_family(tm
         )
         log_suite(spec, score_suite(load_model(run_id, logger), spec.suite, spec.eval))
     from stewart.solvers.learned_filter import LearnedFilterFK
-    from stewart.study.sweep import SweepSpec, run_sweep
+    from stewart.study.spec import SweepSpec
+    from stewart.study.sweep import run_sweep
 
     fir = ("experiment=smoke", "preset=nr_filter", "sensor=encoder", "sensor.window=9", "model=fir", "model.window=9")
     studies = {"nr_filter": {"model.window": [9]}, "nr_filter_resolution": {"sensor.resolution_um": [10]}}

@@ -19,7 +19,8 @@ SMOKE = ("experiment=smoke", "sensor=encoder", "sensor.window=9")
 
 @pytest.mark.slow
 def test_a_smoke_run_of_the_filter_studies_writes_the_report_section(tmp_path, report_store):
-    from stewart.study.sweep import SweepSpec, run_sweep
+    from stewart.study.spec import SweepSpec
+    from stewart.study.sweep import run_sweep
 
     store = report_store
     out = tmp_path / "out"

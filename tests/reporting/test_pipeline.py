@@ -14,7 +14,7 @@ from stewart.core.paths import CONF_DIR, PROJECT_ROOT
 from stewart.core.provenance import git_state
 from stewart.reporting import pipeline
 from stewart.reporting.pipeline import Context, Step, StepFailed, Store, run_pipeline
-from stewart.study.sweep import SweepSpec
+from stewart.study.spec import SweepSpec
 
 
 def python_step(name: str, code: str) -> Step:

@@ -19,8 +19,9 @@ from stewart.config.compose import compose
 from stewart.config.schemas import RunSpec
 from stewart.core.paths import PROJECT_ROOT
 from stewart.study import sweep as sweep_module
+from stewart.study.spec import SweepSpec, distributions
 from stewart.study.storage import open_storage
-from stewart.study.sweep import SweepSpec, run_sweep
+from stewart.study.sweep import run_sweep
 from stewart.tracking.runs import tracked_run
 from stewart.tracking.store import LoggerSpec
 from tests.conftest import copy_of
@@ -250,7 +251,7 @@ def test_a_trial_worse_than_the_median_is_pruned_and_its_run_says_so(tmp_path, s
     for _ in range(5):  # the median pruner's start-up trials, far better than a smoke run can be
         good = optuna.trial.create_trial(
             params={"optim.lr": 0.005, "seed": 0},
-            distributions=sweep_module.distributions(spec),
+            distributions=distributions(spec),
             value=1e-12,
             intermediate_values=dict.fromkeys(range(10), 1e-12),
         )

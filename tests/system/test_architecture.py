@@ -58,6 +58,7 @@ MISTAKES = {
     "register": ["run=nope", "{store}"],
     "report": ["--best", "nope", "{store}"],
     "benchmark": ["realtime", "--lstm", "nope", "{store}"],
+    "sweep": ["sweeps/search.yaml", "model.hiden_size=3"],
 }
 
 

@@ -18,7 +18,8 @@ import yaml
 
 from stewart.core.paper import TABLE_7_9
 from stewart.reporting.common import MSE_COLUMNS
-from stewart.study.sweep import SweepSpec, run_sweep
+from stewart.study.spec import SweepSpec
+from stewart.study.sweep import run_sweep
 
 DEADLINE_S = 90
 
