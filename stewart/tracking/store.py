@@ -154,17 +154,22 @@ def get_run(spec: LoggerSpec, run_id: str) -> Run:
         raise LookupError(f"no MLflow run {run_id!r} in {spec.uri}") from error
 
 
+FILE_KINDS = {".ckpt": "checkpoint", ".npz": "filter"}  # what a file given in place of a run holds, by suffix
+
+
 def is_checkpoint(reference: str) -> bool:
     """Whether `reference` names a checkpoint file (a .ckpt path, or any existing path) rather than a run id."""
     return Path(reference).suffix == ".ckpt" or Path(reference).exists()
 
 
 def resolve_reference(spec: LoggerSpec, reference: str) -> str:
-    """What `reference` names, checked before anything loads it: a checkpoint path as it is, or the id of the run
-    behind a run id or a registered model's URI. FileNotFoundError or LookupError, naming it, if there is none."""
-    if is_checkpoint(reference):
-        if not Path(reference).is_file():
-            raise FileNotFoundError(f"no checkpoint file {reference}")
+    """What `reference` names, checked before anything loads it: a file (a checkpoint, a saved filter) as it is,
+    or the id of the run behind a run id or a registered model's URI. FileNotFoundError or LookupError, naming
+    it, if there is none."""
+    path = Path(reference)
+    if path.suffix in FILE_KINDS or path.exists():
+        if not path.is_file():
+            raise FileNotFoundError(f"no {FILE_KINDS.get(path.suffix, 'checkpoint')} file {reference}")
         return reference
     run_id = source_run(spec, reference)
     get_run(spec, run_id)

@@ -26,6 +26,12 @@ import pandas as pd
 import pytest
 from hydra.core.global_hydra import GlobalHydra
 
+from stewart.bench import data as bench_data
+from stewart.bench import filters as bench_filters
+from stewart.bench import house as bench_house
+from stewart.bench import kinematics as bench_kinematics
+from stewart.bench import realtime as bench_realtime
+from stewart.bench import training as bench_training
 from stewart.commands import benchmark, evaluate, export, fk, register, report, reports, runs, sweep, train
 from stewart.commands import data as generate
 from stewart.config.compose import compose
@@ -33,8 +39,12 @@ from stewart.config.schemas import RunSpec
 from stewart.core.channels import INPUT_NAMES
 from stewart.core.paths import PROJECT_ROOT
 from stewart.core.trajectories import draw
+from stewart.core.window_filter import FIRFilter
 from stewart.data.samples import samples
 from stewart.deploy.registry import register as register_model
+from stewart.reporting import ablations, best, data_scale, generalization, nr_filter
+from stewart.solvers.learned_filter import LearnedFilterFK
+from stewart.study import sweep as study_sweep
 from stewart.tracking import store
 from stewart.training.train import train as train_run
 
@@ -69,25 +79,31 @@ HYDRA = {
 QUICK = ("stewart-data", "stewart-register", "stewart-export", "stewart-fk")  # run as they are
 
 
-BENCHMARK_WORK = ("kinematics_rows", "filter_rows", "data_rows", "training_rows", "realtime_table", "house_rows")
-
-
-# argparse commands, and the functions where their work begins
+# argparse commands, and the functions where their work begins (where the command imports them from)
 ARGPARSE = {
-    "stewart-sweep": (sweep.main, [(sweep, "run_sweep"), (sweep, "submit")]),
+    "stewart-sweep": (sweep.main, [(study_sweep, "run_sweep"), (sweep, "submit")]),
     "stewart-report": (
         report.main,
         [
-            (report, name)
-            for name in ("build_report", "build_best_report", "build_data_scale_report", "build_nr_filter_report")
-        ]
-        + [(report, "build_generalization_report")],
+            (ablations, "build_report"),
+            (best, "build_best_report"),
+            (data_scale, "build_data_scale_report"),
+            (nr_filter, "build_nr_filter_report"),
+            (generalization, "build_generalization_report"),
+        ],
     ),
     "stewart-reports": (reports.main, [(reports, "run_pipeline")]),
     "stewart-runs": (runs.main, []),
     "stewart-benchmark": (
         benchmark.main,
-        [(benchmark, name) for name in BENCHMARK_WORK],
+        [
+            (bench_kinematics, "kinematics_rows"),
+            (bench_filters, "filter_rows"),
+            (bench_data, "data_rows"),
+            (bench_training, "training_rows"),
+            (bench_realtime, "realtime_table"),
+            (bench_house, "house_rows"),
+        ],
     ),
 }
 
@@ -123,7 +139,8 @@ def test_the_readme_has_commands_and_this_file_knows_each_program():
 def workspace(tmp_path_factory):
     """A scratch folder (the working directory) with the repo's sweeps/, a default store holding a smoke LSTM
     ('paper' preset, registered as models:/stewart-fk@champion) and MLP run, the smoke dataset exported to
-    exported/, and a smoke trajectory's legs as legs.csv and legs.parquet; the LSTM's run id."""
+    exported/, a smoke trajectory's legs as legs.csv and legs.parquet, and a saved (all-zero) FIR filter as
+    filter.npz; the LSTM's run id."""
     root = tmp_path_factory.mktemp("readme")
     (root / "sweeps").symlink_to(ROOT / "sweeps")
     patch = pytest.MonkeyPatch()
@@ -141,6 +158,8 @@ def workspace(tmp_path_factory):
     log = pd.DataFrame(legs, columns=list(INPUT_NAMES)).assign(t=smoke.data.dt * np.arange(len(legs)))
     log.to_csv(root / "legs.csv", index=False)
     log.to_parquet(root / "legs.parquet")
+    untrained = FIRFilter(smoke.data.dt, 5, 3, rate_weights=np.zeros((6, 9)), accel_weights=np.zeros((6, 9)))
+    LearnedFilterFK(smoke.platform, untrained).save(root / "filter.npz")
     yield lstm
     patch.undo()
 
