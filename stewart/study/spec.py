@@ -19,6 +19,7 @@ from stewart.core.spec import Spec, load_spec
 SAMPLERS = ("grid", "tpe")
 DEFAULT_STORAGE = f"sqlite:///{PROJECT_ROOT / 'optuna.db'}"
 PARENT_RUN_ATTR = "mlflow_parent_run_id"  # the study's MLflow parent run, among its user attributes
+TRIAL_RUN_ATTR = "mlflow_run_id"  # a trial's MLflow run, among its user attributes
 
 
 @dataclass

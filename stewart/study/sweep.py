@@ -19,38 +19,29 @@ import mlflow
 import numpy as np
 import optuna
 import pandas as pd
-from optuna.distributions import CategoricalDistribution, IntDistribution
 from optuna.trial import FrozenTrial, TrialState
-from optuna_integration import PyTorchLightningPruningCallback
 
 from stewart.config.compose import compose
 from stewart.core.provenance import usable_cores
-from stewart.study.spec import DEFAULT_STORAGE, PARENT_RUN_ATTR, SweepSpec, distributions, first_point, overrides_of
+from stewart.study.spec import (
+    DEFAULT_STORAGE,
+    PARENT_RUN_ATTR,
+    TRIAL_RUN_ATTR,
+    SweepSpec,
+    distributions,
+    first_point,
+    overrides_of,
+)
 from stewart.study.storage import TRIAL_HEARTBEAT_S, open_storage
 from stewart.tracking.heartbeat import heartbeat
 from stewart.tracking.store import LoggerSpec, database_lock, run_tags
 from stewart.training.interrupts import terminate_as_interrupt
-from stewart.training.train import train
 
 log = logging.getLogger(__name__)
-
-_RUN_ATTR = "mlflow_run_id"  # a trial's MLflow run, among its user attributes
 
 
 # Heartbeats and stale-trial recovery are marked experimental in Optuna; the sweep relies on them knowingly.
 warnings.filterwarnings("ignore", category=optuna.exceptions.ExperimentalWarning)
-
-
-def _suggest(trial: optuna.Trial, spec: SweepSpec) -> dict[str, Any]:
-    params: dict[str, Any] = {}
-    for key, dist in distributions(spec).items():
-        if isinstance(dist, CategoricalDistribution):
-            params[key] = trial.suggest_categorical(key, dist.choices)
-        elif isinstance(dist, IntDistribution):
-            params[key] = trial.suggest_int(key, dist.low, dist.high, log=dist.log)
-        else:
-            params[key] = trial.suggest_float(key, dist.low, dist.high, log=dist.log)
-    return params
 
 
 def check_space(study: optuna.Study, spec: SweepSpec) -> None:
@@ -68,36 +59,6 @@ def check_space(study: optuna.Study, spec: SweepSpec) -> None:
                     " a study's space is fixed by its first trial. Give the sweep a new study name, or delete the"
                     f" study (optuna delete-study --study-name {spec.study} --storage URL) to start it afresh."
                 )
-
-
-def objective(trial: optuna.Trial, spec: SweepSpec, extra: Sequence[str], parent_run_id: str) -> float:
-    """Compose the trial's config, train it as a child run of the study's parent run, return the metric."""
-    params = _suggest(trial, spec)
-    cfg = compose(overrides_of(spec, params, extra))
-    callbacks = [PyTorchLightningPruningCallback(trial, monitor=spec.prune_monitor)] if spec.pruning else []
-    tags = {"mlflow.parentRunId": parent_run_id, "study": spec.study, "trial": str(trial.number)}
-    try:
-        metrics = train(cfg, callbacks=callbacks, tags=tags)
-    except optuna.TrialPruned:
-        if (run_id := _trial_run(trial, spec)) is not None:  # stopped on purpose, not failed: MLflow says so
-            client = mlflow.MlflowClient()
-            client.set_tag(run_id, "pruned", "true")
-            client.set_terminated(run_id, "KILLED")
-        raise
-    finally:
-        if (run_id := _trial_run(trial, spec)) is not None:
-            trial.set_user_attr(_RUN_ATTR, run_id)
-    if spec.metric not in metrics:
-        raise KeyError(f"metric {spec.metric!r} is not among the run's metrics: {sorted(metrics)}")
-    return metrics[spec.metric]
-
-
-def _trial_run(trial: optuna.Trial, spec: SweepSpec) -> str | None:
-    """The MLflow run of `trial`, if its training got as far as starting one."""
-    last = mlflow.last_active_run()
-    if last is None or (last.data.tags.get("study"), last.data.tags.get("trial")) != (spec.study, str(trial.number)):
-        return None
-    return last.info.run_id
 
 
 def prepare(spec: SweepSpec, storage: str, extra: Sequence[str], heartbeat_s: int = TRIAL_HEARTBEAT_S) -> optuna.Study:
@@ -191,6 +152,8 @@ def _work(
     heartbeat_s: int,
     max_trials: int | None,
 ) -> None:
+    from stewart.study.trial import objective  # the trainer loads in a worker; preparing a study needs none
+
     rdb = open_storage(storage, heartbeat_s, _on_dead_worker(spec, extra))
     study = optuna.load_study(study_name=spec.study, storage=rdb)
     # a sampler seeded alike in every worker, or again on resume, would draw the same trials as another:
@@ -288,7 +251,7 @@ def summary(study: optuna.Study) -> pd.DataFrame:
             "state": t.state.name,
             "value": t.value,
             **t.params,
-            "mlflow_run": t.user_attrs.get(_RUN_ATTR),
+            "mlflow_run": t.user_attrs.get(TRIAL_RUN_ATTR),
         }
         for t in study.get_trials(deepcopy=False)
     ]

@@ -46,8 +46,8 @@ from stewart.tracking.store import run_tags, ui_link
 from stewart.training.evaluate import FILTER_ORDERS, FILTER_WINDOWS
 from stewart.training.figures import loss_curve, prediction_panels
 from stewart.training.filter_data import RATES, PoseFilterData, nr_poses, split_scale
-from stewart.training.fitting import fit
-from stewart.training.interrupts import StopOnInterrupt, deferred_interrupts
+from stewart.training.fitting import StopOnInterrupt, fit
+from stewart.training.interrupts import deferred_interrupts
 from stewart.training.record import run_params
 
 # Rate groups whose RMSE after the warm-up the run reports against NR + SG (pooled over their three channels).

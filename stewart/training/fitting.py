@@ -19,6 +19,7 @@ from mlflow.exceptions import MlflowException
 
 from stewart.config.schemas import RunSpec
 from stewart.core.paths import PROJECT_ROOT
+from stewart.training.interrupts import Interrupt
 
 RUNS_DIR = PROJECT_ROOT / ".cache" / "runs"  # local checkpoints, by MLflow run id, for resuming
 LAST, BEST = "last.ckpt", "best.ckpt"  # a run's checkpoint files, here and under its artifacts' checkpoints/
@@ -146,3 +147,16 @@ def _fetch_checkpoints(run_id: str, run_dir: Path) -> None:
                     raise FileNotFoundError(f"run {run_id} has no last checkpoint to resume from") from error
                 continue  # never validated: no best yet
             Path(local).replace(run_dir / name)
+
+
+class StopOnInterrupt(Callback):
+    """Ends training at the next batch once Ctrl-C was pressed; `train` then raises KeyboardInterrupt. (Lightning
+    adds its own SIGTERM handler beside the deferred one, and raises SIGTERMException, which `fit` turns into
+    KeyboardInterrupt.)"""
+
+    def __init__(self, interrupt: Interrupt) -> None:
+        self.interrupt = interrupt
+
+    def on_train_batch_end(self, trainer: L.Trainer, *_args: object) -> None:
+        if self.interrupt.requested:
+            trainer.should_stop = True

@@ -1,6 +1,8 @@
 """Ctrl-C during training, and SIGTERM as Ctrl-C: deferred to the next step, so that a run always ends KILLED with
 its store intact. SLURM and most schedulers send SIGTERM before SIGKILL; :func:`terminate_as_interrupt` makes a
-command take it as it takes Ctrl-C."""
+command take it as it takes Ctrl-C. Lightning's side, a callback that ends training at the next batch, is
+:class:`stewart.training.fitting.StopOnInterrupt`; this module loads without torch, so sweep workers and
+commands take signals before the trainer loads."""
 
 from __future__ import annotations
 
@@ -9,9 +11,6 @@ import sys
 import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
-
-import lightning as L
-from lightning.pytorch.callbacks import Callback
 
 DEFERRED = (signal.SIGINT, signal.SIGTERM)  # the signals a command takes as Ctrl-C, where it opted in
 
@@ -68,16 +67,3 @@ def deferred_interrupts() -> Iterator[Interrupt]:
     finally:
         for s, handler in previous.items():
             signal.signal(s, handler)
-
-
-class StopOnInterrupt(Callback):
-    """Ends training at the next batch once Ctrl-C was pressed; `train` then raises KeyboardInterrupt. (Lightning
-    adds its own SIGTERM handler beside the deferred one, and raises SIGTERMException, which `fit` turns into
-    KeyboardInterrupt.)"""
-
-    def __init__(self, interrupt: Interrupt) -> None:
-        self.interrupt = interrupt
-
-    def on_train_batch_end(self, trainer: L.Trainer, *_args: object) -> None:
-        if self.interrupt.requested:
-            trainer.should_stop = True

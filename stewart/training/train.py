@@ -17,8 +17,8 @@ from stewart.model.specs import NETWORKS
 from stewart.tracking.runs import tracked_run
 from stewart.tracking.store import LoggerSpec, run_tags, stored_config
 from stewart.training.filter import train_filter
-from stewart.training.fitting import fit
-from stewart.training.interrupts import StopOnInterrupt, deferred_interrupts
+from stewart.training.fitting import StopOnInterrupt, fit
+from stewart.training.interrupts import deferred_interrupts
 from stewart.training.record import evaluate_and_log, run_params
 
 

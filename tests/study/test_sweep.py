@@ -19,12 +19,14 @@ from stewart.config.compose import compose
 from stewart.config.schemas import RunSpec
 from stewart.core.paths import PROJECT_ROOT
 from stewart.study import sweep as sweep_module
+from stewart.study import trial as trial_module
 from stewart.study.spec import SweepSpec, distributions
 from stewart.study.storage import open_storage
 from stewart.study.sweep import run_sweep
 from stewart.tracking.runs import tracked_run
 from stewart.tracking.store import LoggerSpec
 from tests.conftest import copy_of
+from tests.study.claims import claim_all
 
 SWEEPS = PROJECT_ROOT / "sweeps"
 
@@ -54,15 +56,6 @@ def tiny_grid(tmp_path, **changes):
 
 def trials(storage, name="tiny"):
     return optuna.load_study(study_name=name, storage=open_storage(storage)).get_trials()
-
-
-def claim_all(url, name, claimed):
-    storage = open_storage(url)
-    study = optuna.load_study(study_name=name, storage=storage)
-    numbers = []
-    while (trial := sweep_module._claim(study, storage)) is not None:
-        numbers.append(trial.number)
-    claimed.put(numbers)
 
 
 def test_racing_workers_never_claim_one_queued_trial_twice(tmp_path):
@@ -208,9 +201,9 @@ def test_a_trial_whose_training_raises_is_failed_in_optuna_and_mlflow(tmp_path, 
         def on_train_epoch_start(self, trainer, pl_module):
             raise RuntimeError("boom")
 
-    real_train = sweep_module.train
+    real_train = trial_module.train
     monkeypatch.setattr(
-        sweep_module, "train", lambda cfg, callbacks, tags: real_train(cfg, [*callbacks, Explode()], tags)
+        trial_module, "train", lambda cfg, callbacks, tags: real_train(cfg, [*callbacks, Explode()], tags)
     )
     storage = f"sqlite:///{tmp_path / 'optuna.db'}"
     run_sweep(tiny_grid(tmp_path, space={"model.hidden_size": [4, 5]}), storage, extra=store)
@@ -271,7 +264,7 @@ def test_tpe_workers_and_resumed_studies_draw_new_trials_not_anothers_again(tmp_
         with tracked_run(LoggerSpec.from_config(cfg.logger), tags=tags):
             return {"val/mse/pose": cfg.optim.lr}
 
-    monkeypatch.setattr(sweep_module, "train", instant_train)
+    monkeypatch.setattr(trial_module, "train", instant_train)
     storage = f"sqlite:///{tmp_path / 'optuna.db'}"
     space = {"optim.lr": {"low": 1e-3, "high": 1e-2, "log": True}, "model.hidden_size": [4, 5, 6, 7, 8, 9]}
     spec = SweepSpec(study="tpe", sampler="tpe", metric="val/mse/pose", n_trials=2, space=space)

@@ -50,6 +50,10 @@ def test_the_configs_and_the_train_and_data_commands_load_without_torch_so_a_bad
     assert torch_loaded_by([*config, "stewart.commands.train", "stewart.commands.data"]) == "[]"
 
 
+def test_preparing_and_running_a_study_load_the_trainer_only_in_the_worker_that_trains():
+    assert torch_loaded_by(["stewart.study.sweep", "stewart.training.interrupts"]) == "[]"
+
+
 # A mistake each command can tell from its arguments and the store, with the store its arguments name.
 MISTAKES = {
     "train": ["experiment=smoke", "model.hidden_size=0"],
