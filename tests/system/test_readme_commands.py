@@ -145,6 +145,7 @@ def workspace(tmp_path_factory):
     (root / "sweeps").symlink_to(ROOT / "sweeps")
     patch = pytest.MonkeyPatch()
     patch.chdir(root)
+    patch.delenv("MLFLOW_TRACKING_URI", raising=False)  # an earlier test's mlflow.set_tracking_uri sets it
     patch.setattr(store, "PROJECT_ROOT", root)  # the default store and artifacts: sqlite:///<root>/mlflow.db
     patch.setattr(sweep, "DEFAULT_STORAGE", f"sqlite:///{root / 'optuna.db'}")
     train_run(compose(["experiment=smoke", "preset=paper"]))
