@@ -181,13 +181,17 @@ def module(*overrides: str, base: tuple[str, ...] = tuple(ENCODER_OVERRIDES)) ->
     return TrajectoryDataModule(spec.platform, spec.trajectory, spec.data, spec.sensor, spec.seed)
 
 
+NO_FIGURES = "eval.figures=false"  # a run's figures are half a smoke training's time: drawn where a test looks
+
+
 @pytest.fixture
 def store(tmp_path, blank_store):
-    """Overrides that send runs, artifacts and data caches to a temporary place."""
+    """Overrides that send runs, artifacts and data caches to a temporary place, and draw no run figures."""
     return [
         f"logger.tracking_uri={copy_of(blank_store, tmp_path / 'mlflow.db')}",
         f"logger.artifact_location={tmp_path / 'artifacts'}",
         f"data.cache_dir={tmp_path / 'cache'}",
+        NO_FIGURES,
     ]
 
 

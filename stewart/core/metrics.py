@@ -50,6 +50,7 @@ class EvalSpec(Spec):
     warmup_rates_s: float
     max_lag_s: float
     figure_trajectory: int
+    figures: bool  # whether a training draws its Figures 5-7 into its run
 
     def check(self) -> None:
         for key in ("warmup_pose_s", "warmup_rates_s", "max_lag_s"):

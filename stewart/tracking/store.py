@@ -40,6 +40,7 @@ LEGACY_VALUES: dict[str, dict[str, Any]] = {
     "sensor": {"name": "ideal"},
     "trainer": {"max_steps": None, "accelerator": "cpu", "devices": "auto", "precision": None},
     "model": {"initial_state": "zero", "window": None},
+    "eval": {"figures": True},
 }
 
 

@@ -219,14 +219,15 @@ def score_and_log(
         estimator.save(folder / Path(FILTER_ARTIFACT).name)
         mlflow.log_artifact(str(folder / Path(FILTER_ARTIFACT).name), str(Path(FILTER_ARTIFACT).parent))
         (folder / "metrics.json").write_text(json.dumps(metrics, indent=2, sort_keys=True))
-        if spec.model.name != "fir":
-            loss_curve(run_id, folder / "loss_curve.png")
-        k = min(max(spec.eval.figure_trajectory, 0), len(test_truth) - 1)
-        rates = range(channels.RATE.start, channels.ACCELERATION.stop)
-        title = f"Velocity and acceleration, test trajectory {k}: NR + {spec.model.name}"
-        prediction_panels(
-            test_truth[k], predictions["test"][k], spec.data.dt, rates, title, "NR + filter",
-            folder / "velocity_acceleration.png",
-        )  # fmt: skip
+        if spec.eval.figures:
+            if spec.model.name != "fir":
+                loss_curve(run_id, folder / "loss_curve.png")
+            k = min(max(spec.eval.figure_trajectory, 0), len(test_truth) - 1)
+            rates = range(channels.RATE.start, channels.ACCELERATION.stop)
+            title = f"Velocity and acceleration, test trajectory {k}: NR + {spec.model.name}"
+            prediction_panels(
+                test_truth[k], predictions["test"][k], spec.data.dt, rates, title, "NR + filter",
+                folder / "velocity_acceleration.png",
+            )  # fmt: skip
         mlflow.log_artifacts(str(folder))
     return metrics

@@ -63,7 +63,8 @@ def evaluate_and_log(spec: RunSpec, dataset: Dataset, fitted: Fitted, run_id: st
         folder = Path(tmp)
         (folder / "metrics.json").write_text(json.dumps(metrics, indent=2, sort_keys=True))
         evaluation.table.to_csv(folder / "accuracy.csv")
-        save_figures(folder, run_id, evaluation, spec.data.dt)
+        if spec.eval.figures:
+            save_figures(folder, run_id, evaluation, spec.data.dt)
         mlflow.log_artifacts(str(folder))
     experiment = mlflow.get_run(run_id).info.experiment_id
     print(f"\nMLflow run {run_id} ({spec.logger.uri}); browse the runs at {ui_link(experiment)}")

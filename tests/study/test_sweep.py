@@ -25,7 +25,7 @@ from stewart.study.storage import open_storage
 from stewart.study.sweep import run_sweep
 from stewart.tracking.runs import tracked_run
 from stewart.tracking.store import LoggerSpec
-from tests.conftest import copy_of
+from tests.conftest import NO_FIGURES, copy_of
 from tests.study.claims import claim_all
 
 SWEEPS = PROJECT_ROOT / "sweeps"
@@ -38,6 +38,7 @@ def store(tmp_path, blank_store):
         f"logger.tracking_uri={copy_of(blank_store, tmp_path / 'mlflow.db')}",
         f"logger.artifact_location={tmp_path / 'artifacts'}",
         f"data.cache_dir={tmp_path / 'cache'}",
+        NO_FIGURES,
     ]
 
 

@@ -24,7 +24,7 @@ from stewart.study.sweep import prepare, run_sweep
 from stewart.tracking.heartbeat import PROCESS_TAG, Process, stale
 from stewart.training.fitting import RUNS_DIR
 from stewart.training.train import train
-from tests.conftest import copy_of
+from tests.conftest import NO_FIGURES, copy_of
 
 DEADLINE_S = 120
 
@@ -39,6 +39,7 @@ def store(tmp_path, blank_store):
         f"logger.tracking_uri={uri}",
         f"logger.artifact_location={tmp_path / 'artifacts'}",
         f"data.cache_dir={tmp_path / 'cache'}",
+        NO_FIGURES,
     ]
 
 

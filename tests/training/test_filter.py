@@ -73,7 +73,7 @@ def test_a_bad_window_names_the_key(store, overrides, message):
     [(["model=gated_fir", "model.window=20"], GatedFIRFilter), (["model=pose_lstm"], PoseLSTMFilter)],
 )
 def test_a_learned_filter_trains_with_lightning_into_a_run_with_its_checkpoint_and_figures(store, learner, kind):
-    cfg = compose(["experiment=smoke", *learner, "sensor=encoder", "sensor.window=9", *store])
+    cfg = compose(["experiment=smoke", *learner, "sensor=encoder", "sensor.window=9", *store, "eval.figures=true"])
     metrics = train(cfg)
     run = mlflow.search_runs(experiment_names=["stewart"]).iloc[0]
     artifacts = {a.path for a in mlflow.MlflowClient().list_artifacts(run.run_id)}

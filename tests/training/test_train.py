@@ -21,7 +21,7 @@ from tests.conftest import ENCODER_OVERRIDES, Record, logged_runs, smoke
 
 
 def test_a_smoke_run_logs_everything_to_mlflow(store):
-    cfg = smoke(store)
+    cfg = smoke(store, "eval.figures=true")
     metrics = train(cfg)
     run = logged_runs(cfg).iloc[-1]
     client = mlflow.MlflowClient()
@@ -53,6 +53,14 @@ def test_a_smoke_run_logs_everything_to_mlflow(store):
         "checkpoints/best.ckpt",
         "checkpoints/last.ckpt",
     } <= artifacts
+
+
+def test_a_run_without_figures_logs_the_rest(store):
+    cfg = smoke(store)  # the store's eval.figures=false
+    train(cfg)
+    artifacts = {a.path for a in mlflow.MlflowClient().list_artifacts(logged_runs(cfg).iloc[-1].run_id)}
+    assert {"config.yaml", "metrics.json", "accuracy.csv"} <= artifacts
+    assert not {path for path in artifacts if path.endswith(".png")}
 
 
 def test_the_best_preset_trains_an_mlp_on_single_steps_end_to_end(store):
