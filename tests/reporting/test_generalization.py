@@ -10,7 +10,7 @@ from stewart.config.compose import compose
 from stewart.core.paper import TABLE_7_9
 from stewart.reporting.nr_filter import G2_GOALS
 from stewart.tracking.store import LoggerSpec
-from tests.conftest import copy_of
+from tests.conftest import NO_FIGURES, copy_of
 
 
 def test_the_generalization_report_sets_every_model_beside_nr_on_every_family(tmp_path, monkeypatch, blank_store):
@@ -23,6 +23,7 @@ def test_the_generalization_report_sets_every_model_beside_nr_on_every_family(tm
     store = [
         f"logger.tracking_uri={copy_of(blank_store, tmp_path / 'mlflow.db')}",
         f"logger.artifact_location={tmp_path / 'a'}",
+        NO_FIGURES,
     ]
     tiny = [
         f"suite.families.{f}.trajectories=2" for f in ("sine", "multisine", "chirp", "point_to_point", "smooth_random")
