@@ -22,6 +22,7 @@ import pytest
 import torch
 from hydra.core.global_hydra import GlobalHydra
 from lightning.pytorch.callbacks import Callback
+from mlflow.entities import Metric, Param
 
 from stewart.config.compose import compose
 from stewart.config.schemas import RunSpec
@@ -274,8 +275,6 @@ def sweep_store(tmp_path, blank_store):
                     weights = compose([f"loss={scheme}"]).loss
                     params = {"model.num_layers": layers, "model.hidden_size": units, "seed": seed}
                     params |= {f"loss.{key}": value for key, value in weights.items()}
-                    for key, value in params.items():
-                        client.log_param(rid, key, value)
                     scale = layers * (1 + seed)
                     metrics = {
                         "val/best_loss": 1e-3 * scale,
@@ -286,11 +285,15 @@ def sweep_store(tmp_path, blank_store):
                         **{f"test/rmse/{c}": 0.001 for c in (*TARGET_NAMES, "position")},
                         **{f"test/max_error/{c}": 0.002 for c in (*TARGET_NAMES, "position")},
                     }
-                    for step in range(3):
-                        client.log_metric(rid, "val/loss", 1e-2 / (step + 1), step=20 * step)
-                        client.log_metric(rid, "epoch", 6 * step, step=20 * step)
-                    for key, value in metrics.items():
-                        client.log_metric(rid, key, value)
+                    now = int(time.time() * 1000)
+                    history = [
+                        Metric(key, value, now, 20 * step)
+                        for step in range(3)
+                        for key, value in (("val/loss", 1e-2 / (step + 1)), ("epoch", 6 * step))
+                    ]
+                    final = [Metric(key, value, now, 0) for key, value in metrics.items()]
+                    given = [Param(key, str(value)) for key, value in params.items()]
+                    client.log_batch(rid, metrics=history + final, params=given)  # one transaction a run
                     for name in ("loss_curve.png", "pose.png", "velocity_acceleration.png"):
                         client.log_artifact(rid, str(figure))
                         client.log_artifact(rid, str(renamed(figure, name)))
