@@ -47,6 +47,7 @@ from stewart.solvers.learned_filter import LearnedFilterFK
 from stewart.study import sweep as study_sweep
 from stewart.tracking import store
 from stewart.training.train import train as train_run
+from tests.conftest import NO_FIGURES
 
 ROOT = PROJECT_ROOT
 
@@ -111,7 +112,7 @@ ARGPARSE = {
 HELP = ("mlflow", "optuna-dashboard")
 
 
-SMOKE = ("experiment=smoke", "trainer.max_epochs=1")
+SMOKE = ("experiment=smoke", "trainer.max_epochs=1", NO_FIGURES)
 
 
 class Reached(Exception):
@@ -148,9 +149,9 @@ def workspace(tmp_path_factory):
     patch.delenv("MLFLOW_TRACKING_URI", raising=False)  # an earlier test's mlflow.set_tracking_uri sets it
     patch.setattr(store, "PROJECT_ROOT", root)  # the default store and artifacts: sqlite:///<root>/mlflow.db
     patch.setattr(sweep, "DEFAULT_STORAGE", f"sqlite:///{root / 'optuna.db'}")
-    train_run(compose(["experiment=smoke", "preset=paper"]))
+    train_run(compose(["experiment=smoke", "preset=paper", NO_FIGURES]))
     lstm = mlflow.last_active_run().info.run_id
-    train_run(compose(["experiment=smoke", "model=mlp", "data.window=1"]))
+    train_run(compose(["experiment=smoke", "model=mlp", "data.window=1", NO_FIGURES]))
     run_hydra(generate.main, ["data=smoke", "data.export_dir=exported/"], patch)
     register_model(store.LoggerSpec.from_config(compose().logger), lstm, "stewart-fk", "champion")
     smoke = RunSpec.from_config(compose(["experiment=smoke"]))
