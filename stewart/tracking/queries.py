@@ -9,6 +9,7 @@ from __future__ import annotations
 import mlflow
 import pandas as pd
 
+from stewart.tracking.heartbeat import stale
 from stewart.tracking.store import LoggerSpec
 
 FINISHED = "attributes.status = 'FINISHED'"
@@ -46,7 +47,8 @@ def latest_preset_run(preset: str) -> pd.Series | None:
 
 
 def resumable_preset_run(preset: str) -> str | None:
-    """The newest ``experiment=<preset>`` run outside a sweep that ended KILLED or FAILED with its last
+    """The newest ``experiment=<preset>`` run outside a sweep that ended KILLED or FAILED, or says RUNNING with
+    nothing running it (a SIGKILL, a lost machine: :func:`~stewart.tracking.heartbeat.stale`), with its last
     checkpoint stored (``stewart-train resume=<id>`` continues it), unless a finished one is newer; or None."""
     runs = search(f"tags.experiment_preset = '{preset}'")
     if "tags.study" in runs:
@@ -55,8 +57,8 @@ def resumable_preset_run(preset: str) -> str | None:
     for _, run in runs.iterrows():
         if run["status"] == "FINISHED":
             return None
-        stored = {a.path for a in client.list_artifacts(run.run_id, "checkpoints")}
-        if run["status"] in ("KILLED", "FAILED") and "checkpoints/last.ckpt" in stored:
+        stopped = run["status"] in ("KILLED", "FAILED") or stale(client.get_run(run.run_id))
+        if stopped and "checkpoints/last.ckpt" in {a.path for a in client.list_artifacts(run.run_id, "checkpoints")}:
             return str(run.run_id)
     return None
 

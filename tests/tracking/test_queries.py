@@ -4,6 +4,7 @@ import mlflow
 import pytest
 
 from stewart.config.compose import compose
+from stewart.tracking.heartbeat import PROCESS_TAG, Process
 from stewart.tracking.queries import (
     find_run,
     latest_preset_run,
@@ -33,7 +34,8 @@ def test_the_latest_preset_run_is_the_newest_finished_one_no_sweep_started(tmp_p
 
     def run(status="FINISHED", **tags):
         rid = client.create_run(experiment, tags={"experiment_preset": "best", **tags}).info.run_id
-        client.set_terminated(rid, status)
+        if status != "RUNNING":
+            client.set_terminated(rid, status)
         return rid
 
     older = run()
@@ -62,7 +64,8 @@ def test_a_preset_run_that_stopped_with_its_checkpoint_stored_is_resumable_until
         rid = client.create_run(experiment, tags={"experiment_preset": "best", **tags}).info.run_id
         if stored:
             client.log_artifact(rid, str(checkpoint), "checkpoints")
-        client.set_terminated(rid, status)
+        if status != "RUNNING":
+            client.set_terminated(rid, status)
         return rid
 
     assert resumable_preset_run("best") is None
@@ -70,5 +73,9 @@ def test_a_preset_run_that_stopped_with_its_checkpoint_stored_is_resumable_until
     run("KILLED", study="best_ablation")  # a sweep's trial: its sweep resumes it
     run("FAILED", stored=False)  # nothing to resume from
     assert resumable_preset_run("best") == killed
+    gone = Process.current().tag().rsplit("/", 1)[0] + "/0.0"  # this pid, but a process that started in 1970
+    orphan = run("RUNNING", **{PROCESS_TAG: gone})
+    run("RUNNING", **{PROCESS_TAG: Process.current().tag()})  # this process runs it: not to resume
+    assert resumable_preset_run("best") == orphan  # killed with SIGKILL: it says RUNNING, nothing runs it
     run("FINISHED")
     assert resumable_preset_run("best") is None  # a newer run finished: nothing is left to resume
