@@ -26,18 +26,18 @@ def check_overrides(
     error if one is bad. ``hydra.*`` overrides are Hydra's own, left to it."""
 
     parsed = [o for o in OverridesParser.create().parse_overrides(list(overrides)) if not o.is_hydra_override()]
-    if not multirun:
-        cfg = compose([o.input_line for o in parsed], config_name)
-        if check is not None:
-            check(cfg)
-        return
-    choices = [
-        [f"{o.get_key_element()}={v}" for v in o.sweep_string_iterator()] if o.is_sweep_override() else [o.input_line]
-        for o in parsed
-    ]
-    first = [values[0] for values in choices]
-    variants = {(*first[:k], value, *first[k + 1 :]) for k, values in enumerate(choices) for value in values}
-    for variant in sorted(variants) or [()]:
+    variants = [tuple(o.input_line for o in parsed)]
+    if multirun:
+        choices = [
+            [f"{o.get_key_element()}={v}" for v in o.sweep_string_iterator()]
+            if o.is_sweep_override()
+            else [o.input_line]
+            for o in parsed
+        ]
+        first = [values[0] for values in choices]
+        spread = {(*first[:k], v, *first[k + 1 :]) for k, values in enumerate(choices) for v in values}
+        variants = sorted(spread) or [()]
+    for variant in variants:
         cfg = compose(list(variant), config_name)
         if check is not None:
             check(cfg)

@@ -11,7 +11,15 @@ import torch
 from stewart.core.errors import CorruptFileError, one_line
 from stewart.model.module import ForwardKinematicsModel
 from stewart.model.specs import NETWORKS
-from stewart.tracking.store import LEGACY_VALUES, LoggerSpec, get_run, is_checkpoint, resolve_reference
+from stewart.tracking.store import (
+    BEST,
+    CHECKPOINTS,
+    LEGACY_VALUES,
+    LoggerSpec,
+    get_run,
+    is_checkpoint,
+    resolve_reference,
+)
 
 
 def load_checkpoint(path: str | Path) -> ForwardKinematicsModel:
@@ -39,4 +47,4 @@ def load_model(reference: str, logger: LoggerSpec) -> ForwardKinematicsModel:
         raise ValueError(
             f"run {run_id} fitted a causal filter (model={learner}), not a pose network: give it as a filter run"
         )
-    return load_checkpoint(mlflow.artifacts.download_artifacts(run_id=run_id, artifact_path="checkpoints/best.ckpt"))
+    return load_checkpoint(mlflow.artifacts.download_artifacts(run_id=run_id, artifact_path=f"{CHECKPOINTS}/{BEST}"))

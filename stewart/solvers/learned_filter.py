@@ -21,7 +21,7 @@ from stewart.core.window_filter import WindowStepper
 from stewart.model.pose_filters import LSTMStepper, PoseFilter, read_pose_filter
 from stewart.model.specs import NETWORKS
 from stewart.solvers.newton import NewtonFK
-from stewart.tracking.store import LoggerSpec, get_run, source_run
+from stewart.tracking.store import LoggerSpec, get_run, is_checkpoint, source_run
 
 FILTER_ARTIFACT = "filter/filter.npz"  # where a filter run keeps its filter
 
@@ -117,6 +117,6 @@ def is_filter_run(reference: str, logger: LoggerSpec) -> bool:
     """Whether `reference` names a causal filter (a saved .npz, or a run that fitted one) rather than a network."""
     if reference.endswith(".npz"):
         return True
-    if reference.endswith(".ckpt") or Path(reference).exists():
+    if is_checkpoint(reference):
         return False
     return get_run(logger, source_run(logger, reference)).data.params.get("model.name") not in NETWORKS

@@ -10,7 +10,7 @@ import mlflow
 import pandas as pd
 
 from stewart.tracking.heartbeat import stale
-from stewart.tracking.store import LoggerSpec
+from stewart.tracking.store import CHECKPOINTS, LAST, LoggerSpec
 
 FINISHED = "attributes.status = 'FINISHED'"
 SWEEP_PARENT = "sweep"  # the experiment_preset tag of a sweep's parent run
@@ -58,7 +58,8 @@ def resumable_preset_run(preset: str) -> str | None:
         if run["status"] == "FINISHED":
             return None
         stopped = run["status"] in ("KILLED", "FAILED") or stale(client.get_run(run.run_id))
-        if stopped and "checkpoints/last.ckpt" in {a.path for a in client.list_artifacts(run.run_id, "checkpoints")}:
+        stored = {a.path for a in client.list_artifacts(run.run_id, CHECKPOINTS)}
+        if stopped and f"{CHECKPOINTS}/{LAST}" in stored:
             return str(run.run_id)
     return None
 

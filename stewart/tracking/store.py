@@ -50,6 +50,8 @@ UI_TAGS = {"mlflow.experimentKind": "custom_model_development"}
 UI_URL = "http://127.0.0.1:5000"  # where `mlflow ui` serves by default
 
 MODEL_NAME = "model"  # a run's logged MLflow model, by name: runs:/<run id>/model
+CHECKPOINTS = "checkpoints"  # a run's checkpoint files, under its artifacts (and in its local folder)
+LAST, BEST = "last.ckpt", "best.ckpt"
 
 
 @dataclass
@@ -168,7 +170,7 @@ def resolve_reference(spec: LoggerSpec, reference: str) -> str:
     or the id of the run behind a run id or a registered model's URI. FileNotFoundError or LookupError, naming
     it, if there is none."""
     path = Path(reference)
-    if path.suffix in FILE_KINDS or path.exists():
+    if is_checkpoint(reference) or path.suffix in FILE_KINDS:
         if not path.is_file():
             raise FileNotFoundError(f"no {FILE_KINDS.get(path.suffix, 'checkpoint')} file {reference}")
         return reference

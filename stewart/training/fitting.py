@@ -19,10 +19,10 @@ from mlflow.exceptions import MlflowException
 
 from stewart.config.schemas import RunSpec
 from stewart.core.paths import PROJECT_ROOT
+from stewart.tracking.store import BEST, CHECKPOINTS, LAST
 from stewart.training.interrupts import Interrupt
 
 RUNS_DIR = PROJECT_ROOT / ".cache" / "runs"  # local checkpoints, by MLflow run id, for resuming
-LAST, BEST = "last.ckpt", "best.ckpt"  # a run's checkpoint files, here and under its artifacts' checkpoints/
 
 
 @dataclass(frozen=True)
@@ -127,7 +127,7 @@ class MlflowCheckpoint(ModelCheckpoint):
         for path in sorted(Path(str(self.dirpath)).glob("*.ckpt")):
             stamp = path.stat().st_mtime_ns
             if self._sent.get(path.name) != stamp:
-                client.log_artifact(self.run_id, str(path), "checkpoints")
+                client.log_artifact(self.run_id, str(path), CHECKPOINTS)
                 self._sent[path.name] = stamp
 
 
@@ -140,7 +140,7 @@ def _fetch_checkpoints(run_id: str, run_dir: Path) -> None:
         with tempfile.TemporaryDirectory(dir=run_dir) as download:
             try:
                 local = mlflow.artifacts.download_artifacts(
-                    run_id=run_id, artifact_path=f"checkpoints/{name}", dst_path=download
+                    run_id=run_id, artifact_path=f"{CHECKPOINTS}/{name}", dst_path=download
                 )
             except (MlflowException, OSError) as error:
                 if required:
