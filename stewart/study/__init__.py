@@ -8,5 +8,6 @@ interrupted ones run again. A TPE study runs until it has `n_trials` complete.
 
 Each worker beats its trial's heartbeat every ``--heartbeat`` seconds; a trial
 silent for three beats belongs to a dead worker. A worker whose queue runs dry
-fails such trials, ends their MLflow runs KILLED and runs their points again.
+waits while other workers' trials run; it fails those that go stale, ends their
+MLflow runs KILLED and runs their points again.
 """

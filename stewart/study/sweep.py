@@ -9,6 +9,7 @@ import json
 import logging
 import multiprocessing
 import threading
+import time
 import warnings
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
@@ -196,18 +197,35 @@ def _work(
 
 
 def _next_trial(study: optuna.Study, storage: optuna.storages.RDBStorage) -> optuna.Trial | None:
-    """The next queued trial; once the queue is empty, the points of dead workers' trials, queued again."""
-    if (trial := _claim(study, storage)) is not None:
-        return trial
-    optuna.storages.fail_stale_trials(study)  # the storage's callback queues their points
-    return _claim(study, storage)
+    """The next queued trial; once the queue is empty, the point of a dead worker's trial, queued again.
+
+    While other workers' trials run, this worker waits for them (a heartbeat apart): each ends, or goes stale
+    and is queued again, so no worker's death leaves its point undone while another worker lives.
+    """
+    said = 0
+    while True:
+        optuna.storages.fail_stale_trials(study)  # the storage's callback queues their points
+        if (trial := _claim(study, storage)) is not None:
+            return trial
+        running = len(study.get_trials(deepcopy=False, states=(TrialState.RUNNING,)))
+        if not running:
+            return None
+        if running != said:
+            log.info("[%s] queue empty: waiting for %d running trial(s) of other workers", study.study_name, running)
+            said = running
+        time.sleep(storage.get_heartbeat_interval() or TRIAL_HEARTBEAT_S)
 
 
 def _claim(study: optuna.Study, storage: optuna.storages.RDBStorage) -> optuna.Trial | None:
-    """Take one queued trial; the storage lets only one worker move it from WAITING to RUNNING."""
+    """Take one queued trial; the storage lets only one worker move it from WAITING to RUNNING.
+
+    Its first heartbeat is recorded at once, so a worker that dies at any moment after leaves a trial that
+    goes stale (one without a heartbeat never would, and the others would wait for it forever).
+    """
     for waiting in study.get_trials(deepcopy=False, states=(TrialState.WAITING,)):
         # FrozenTrial keeps the storage's id private; study.ask() would create a trial when it loses a race
         if storage.set_trial_state_values(waiting._trial_id, TrialState.RUNNING):
+            storage.record_heartbeat(waiting._trial_id)
             return optuna.Trial(study, waiting._trial_id)
     return None
 

@@ -127,6 +127,27 @@ def test_two_workers_run_every_grid_point_exactly_once_as_mlflow_children(tmp_pa
     assert mlflow.get_run(parent).info.status == "FINISHED"
 
 
+def test_a_worker_with_nothing_queued_waits_for_a_dead_workers_trial_and_runs_its_point(tmp_path, store, monkeypatch):
+    # A worker used to look for stale trials once, when its queue ran dry, and leave: a point whose worker had
+    # died less than the grace period before was left undone (a flake of the SIGKILL fault test).
+    storage = f"sqlite:///{tmp_path / 'optuna.db'}"
+    spec = tiny_grid(tmp_path, space={"model.hidden_size": [4, 5]})
+    sweep_module.prepare(spec, storage, store, heartbeat_s=1)
+    rdb = open_storage(storage, heartbeat_s=1)
+    dead = sweep_module._claim(optuna.load_study(study_name="tiny", storage=rdb), rdb)  # it claims 4, never beats
+    ran = []
+
+    def objective(trial, *_):
+        ran.append(trial.suggest_int("model.hidden_size", 4, 6))
+        return 0.0
+
+    monkeypatch.setattr(trial_module, "objective", objective)
+    sweep_module.work(spec, storage, store, heartbeat_s=1)
+    assert ran == [5, 4]
+    assert [t.state for t in trials(storage)] == [TrialState.FAIL, TrialState.COMPLETE, TrialState.COMPLETE]
+    assert trials(storage)[dead.number].state == TrialState.FAIL
+
+
 def test_rerunning_resumes_and_failed_points_run_again(tmp_path, store):
     storage = f"sqlite:///{tmp_path / 'optuna.db'}"
     spec = tiny_grid(tmp_path, space={"model.hidden_size": [4, 0]})  # 0 is invalid: that trial fails
