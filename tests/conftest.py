@@ -33,7 +33,7 @@ from stewart.core.metrics import EvalSpec
 from stewart.core.trajectories import TrajectorySpec, draw
 from stewart.data.loaders import TrajectoryDataModule
 from stewart.data.samples import samples
-from stewart.deploy import log_fk as logs
+from stewart.deploy import leg_log
 from stewart.tracking.store import LoggerSpec
 from stewart.training.train import build
 
@@ -250,7 +250,7 @@ def motion():
 def as_log(legs: np.ndarray, dt: float, rates: bool = True) -> pd.DataFrame:
     frame = pd.DataFrame(legs, columns=list(channels.INPUT_NAMES))
     frame.insert(0, "t", 10.0 + dt * np.arange(len(legs)))
-    return frame if rates else frame[["t", *logs.LENGTHS]]
+    return frame if rates else frame[["t", *leg_log.LENGTHS]]
 
 
 @pytest.fixture

@@ -4,7 +4,7 @@
     stewart-fk input=legs.parquet out=poses.parquet solver=learned run=<…>
     stewart-fk input=legs.csv out=poses.csv solver=newton platform=paper                         # no model
 
-The log's columns and the output's: :mod:`stewart.deploy.log_fk`.
+The log's columns: :mod:`stewart.deploy.leg_log`; the output's: :mod:`stewart.deploy.log_fk`.
 """
 
 from __future__ import annotations
@@ -18,20 +18,22 @@ from omegaconf import DictConfig
 from stewart.commands.entry import hydra_command
 from stewart.config.schemas import FKSpec
 from stewart.core.atomic import write_table
+from stewart.deploy.leg_log import check_log, read_log
 
 
 @hydra_command("stewart-fk", config_name="fk", spec=FKSpec)
 def main(cfg: DictConfig) -> None:
     """Solve FK over a log; write the table and print a throughput line."""
     spec = FKSpec.from_config(cfg)
-    # the work's layers (torch, Lightning) load here, once the overrides and the spec are checked: see commands.entry
-    from stewart.deploy.log_fk import read_log, solve_log
+    started = time.perf_counter()
+    log = read_log(Path(spec.input))
+    check_log(log, spec.nan)
+    # the work's layers (torch, Lightning) load here, once the overrides, the spec and the log are checked
+    from stewart.deploy.log_fk import solve_log
     from stewart.model.checkpoints import load_model
     from stewart.solvers.learned import LearnedFK
     from stewart.solvers.learned_filter import LearnedFilterFK, is_filter_run
 
-    started = time.perf_counter()
-    log = read_log(Path(spec.input))
     learned = filtered = None
     if spec.run is not None and is_filter_run(spec.run, spec.logger):  # NR's pose, the filter's rates
         filtered = LearnedFilterFK.load(spec.run, spec.logger)

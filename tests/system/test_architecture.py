@@ -63,6 +63,7 @@ MISTAKES = {
     "report": ["--best", "nope", "{store}"],
     "benchmark": ["realtime", "--lstm", "nope", "{store}"],
     "sweep": ["sweeps/search.yaml", "model.hiden_size=3"],
+    "fk": ["input={tmp}/no_such_log.csv", "out={tmp}/poses.csv", "solver=newton"],
 }
 
 
@@ -75,7 +76,7 @@ for name, argv in {calls!r}.items():
     sys.argv = [name, *argv]
     command = importlib.import_module(f"stewart.commands.{{name}}")
     try:
-        command.main() if name in ("train", "evaluate", "export", "register") else command.main(argv)
+        command.main() if name in ("train", "evaluate", "export", "register", "fk") else command.main(argv)
     except SystemExit as exit:
         print(name, exit.code)
 print(sorted(m for m in sys.modules if m.split('.')[0] in ('torch', 'lightning')))
