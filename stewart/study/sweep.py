@@ -40,6 +40,9 @@ from stewart.training.interrupts import terminate_as_interrupt
 
 log = logging.getLogger(__name__)
 
+IDLE_POLL_S = 1.0  # s; a worker with nothing queued looks again this often: a cheap query, and it leaves
+# within a second of the study's last trial (a heartbeat, 60 s, would keep it a minute)
+
 
 # Heartbeats and stale-trial recovery are marked experimental in Optuna; the sweep relies on them knowingly.
 warnings.filterwarnings("ignore", category=optuna.exceptions.ExperimentalWarning)
@@ -199,8 +202,8 @@ def _work(
 def _next_trial(study: optuna.Study, storage: optuna.storages.RDBStorage) -> optuna.Trial | None:
     """The next queued trial; once the queue is empty, the point of a dead worker's trial, queued again.
 
-    While other workers' trials run, this worker waits for them (a heartbeat apart): each ends, or goes stale
-    and is queued again, so no worker's death leaves its point undone while another worker lives.
+    While other workers' trials run, this worker waits for them, looking every IDLE_POLL_S: each ends, or goes
+    stale and is queued again, so no worker's death leaves its point undone while another worker lives.
     """
     said = 0
     while True:
@@ -213,7 +216,7 @@ def _next_trial(study: optuna.Study, storage: optuna.storages.RDBStorage) -> opt
         if running != said:
             log.info("[%s] queue empty: waiting for %d running trial(s) of other workers", study.study_name, running)
             said = running
-        time.sleep(storage.get_heartbeat_interval() or TRIAL_HEARTBEAT_S)
+        time.sleep(IDLE_POLL_S)
 
 
 def _claim(study: optuna.Study, storage: optuna.storages.RDBStorage) -> optuna.Trial | None:
