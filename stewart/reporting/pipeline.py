@@ -20,8 +20,9 @@ import json
 import os
 import subprocess
 import sys
+import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -56,6 +57,7 @@ SMOKE_TRAINING = (
 # scale study, which its grid gives first at its smallest size).
 SMOKE_TRIALS = {"data_scale": 3, "data_scale_encoder": 3}
 SMOKE_SUITE_TRAJECTORIES = 2  # a family of the suite
+TALLY_S = 60.0  # s; how often a running step's minutes go into the record: an interruption loses at most this
 SMOKE_BENCHMARKS = {
     "kinematics": ("--steps", "50", "--batch", "1000", "--repeats", "1"),
     "data": ("data=smoke",),
@@ -260,7 +262,8 @@ class StepFailed(RuntimeError):
 
 def run_pipeline(ctx: Context, steps: Sequence[Step] = STEPS, echo: Callable[[str], None] = print) -> dict[str, float]:
     """Run every step not yet finished in `ctx`'s store, in order, one line each; the minutes of each step
-    this call ran. StepFailed (the pipeline's record keeps what finished) at the first that fails."""
+    this call finished, its interrupted attempts' minutes included. StepFailed (the pipeline's record keeps
+    what finished, and the minutes of what did not) at the first that fails."""
     ctx.store.folder.mkdir(parents=True, exist_ok=True)
     with _only_pipeline(ctx.store):
         record = _open_record(ctx)
@@ -271,18 +274,47 @@ def run_pipeline(ctx: Context, steps: Sequence[Step] = STEPS, echo: Callable[[st
             if step.name in record["steps"]:
                 echo(f"{head}  done before: {record['steps'][step.name]['minutes']:.1f} min")
                 continue
-            start = time.monotonic()
+            unfinished = record.setdefault("unfinished", {})
+            before = unfinished.get(step.name, 0.0)  # the minutes of its attempts that were interrupted
             try:
-                _run(step, ctx)
+                with _tally(ctx.store.record, record, step.name) as so_far:
+                    _run(step, ctx)
             except StepFailed as failed:
-                minutes = (time.monotonic() - start) / 60
-                echo(f"{head}  FAILED after {minutes:.1f} min")
+                echo(f"{head}  FAILED after {so_far() - before:.1f} min")
                 raise StepFailed(f"step {step.name!r} failed: {failed} (log: {ctx.store.log(step.name)})") from None
-            took[step.name] = (time.monotonic() - start) / 60
+            took[step.name] = unfinished.pop(step.name)
             record["steps"][step.name] = {"minutes": round(took[step.name], 2), "finished": _now()}
             write_text(ctx.store.record, json.dumps(record, indent=2))
-            echo(f"{head}  took {took[step.name]:.1f} min")
+            earlier = f" ({before:.1f} of them in attempts interrupted before)" if before else ""
+            echo(f"{head}  took {took[step.name]:.1f} min{earlier}")
         return took
+
+
+@contextmanager
+def _tally(path: Path, record: dict, step: str) -> Iterator[Callable[[], float]]:
+    """Keep ``record["unfinished"][step]``, the step's minutes over all its attempts, in the record at `path`
+    every TALLY_S while the step runs, and once more as it ends however it ends; yields the minutes so far."""
+    before, start, stop = record["unfinished"].get(step, 0.0), time.monotonic(), threading.Event()
+
+    def so_far() -> float:
+        return before + (time.monotonic() - start) / 60
+
+    def write() -> None:
+        record["unfinished"][step] = round(so_far(), 2)
+        write_text(path, json.dumps(record, indent=2))
+
+    def beat() -> None:
+        while not stop.wait(TALLY_S):
+            write()
+
+    thread = threading.Thread(target=beat, daemon=True)
+    thread.start()
+    try:
+        yield so_far
+    finally:
+        stop.set()
+        thread.join()
+        write()
 
 
 def _estimate(step: Step, ctx: Context) -> str:

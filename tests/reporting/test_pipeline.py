@@ -2,7 +2,11 @@
 the pipeline with its one line and runs again on the next, and one store holds one commit's pipeline."""
 
 import json
+import os
+import signal
+import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -51,6 +55,7 @@ def test_a_failed_step_stops_with_its_one_line_keeps_what_finished_and_a_rerun_g
     assert lines[-1].startswith("[ 2/3] two")
     assert "FAILED" in lines[-1]
     assert "no gate" in ctx.store.log("two").read_text()
+    assert list(json.loads(ctx.store.record.read_text())["unfinished"]) == ["two"]  # its minutes are kept
 
     gate.touch()
     lines.clear()
@@ -62,6 +67,39 @@ def test_a_failed_step_stops_with_its_one_line_keeps_what_finished_and_a_rerun_g
     assert len(lines) == len(steps)  # one line a step
 
     assert run_pipeline(ctx, steps, lines.append) == {}  # all done: nothing runs again
+    assert json.loads(ctx.store.record.read_text())["unfinished"] == {}
+
+
+def unfinished_minutes(ctx: Context, step: str) -> float:
+    record = ctx.store.record
+    return json.loads(record.read_text()).get("unfinished", {}).get(step, 0.0) if record.exists() else 0.0
+
+
+@pytest.mark.slow
+def test_a_step_killed_outright_keeps_its_minutes_and_its_line_counts_them_when_it_finishes(ctx):
+    pipeline_process = f"""
+import sys
+from pathlib import Path
+from stewart.reporting import pipeline
+pipeline.TALLY_S = 0.2
+step = pipeline.Step("slow", "test", 1.0, lambda ctx: [[sys.executable, "-c", "import time; time.sleep(120)"]])
+pipeline.run_pipeline(pipeline.Context(pipeline.Store(Path({str(ctx.store.folder)!r})), "smoke", Path("out")), [step])
+"""
+    process = subprocess.Popen([sys.executable, "-c", pipeline_process], cwd=PROJECT_ROOT, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 60
+        while unfinished_minutes(ctx, "slow") < 0.05:  # 3 s of the step, tallied
+            assert process.poll() is None
+            assert time.monotonic() < deadline
+            time.sleep(0.1)
+    finally:
+        os.killpg(process.pid, signal.SIGKILL)  # the pipeline and its step's command, as a lost session does
+        process.wait(timeout=20)
+    before = unfinished_minutes(ctx, "slow")
+    lines: list[str] = []
+    took = run_pipeline(ctx, [python_step("slow", "pass")], lines.append)
+    assert took["slow"] >= before
+    assert lines[0].endswith(f"took {took['slow']:.1f} min ({before:.1f} of them in attempts interrupted before)")
 
 
 def test_each_line_gives_the_step_its_kind_and_its_estimated_and_actual_minutes(tmp_path, ctx):
