@@ -57,12 +57,12 @@ SMOKE_TRAINING = (
 # scale study, which its grid gives first at its smallest size).
 SMOKE_TRIALS = {"data_scale": 3, "data_scale_encoder": 3}
 SMOKE_SUITE_TRAJECTORIES = 2  # a family of the suite
-TALLY_S = 60.0  # s; how often a running step's minutes go into the record: an interruption loses at most this
 SMOKE_BENCHMARKS = {
     "kinematics": ("--steps", "50", "--batch", "1000", "--repeats", "1"),
     "data": ("data=smoke",),
     "filters": ("--resolutions", "10"),
 }
+TALLY_S = 60.0  # s; how often a running step's minutes go into the record: an interruption loses at most this
 
 
 @dataclass(frozen=True)
@@ -274,15 +274,14 @@ def run_pipeline(ctx: Context, steps: Sequence[Step] = STEPS, echo: Callable[[st
             if step.name in record["steps"]:
                 echo(f"{head}  done before: {record['steps'][step.name]['minutes']:.1f} min")
                 continue
-            unfinished = record.setdefault("unfinished", {})
-            before = unfinished.get(step.name, 0.0)  # the minutes of its attempts that were interrupted
+            before = record["unfinished"].get(step.name, 0.0)  # the minutes of its attempts that were interrupted
             try:
                 with _tally(ctx.store.record, record, step.name) as so_far:
                     _run(step, ctx)
             except StepFailed as failed:
                 echo(f"{head}  FAILED after {so_far() - before:.1f} min")
                 raise StepFailed(f"step {step.name!r} failed: {failed} (log: {ctx.store.log(step.name)})") from None
-            took[step.name] = unfinished.pop(step.name)
+            took[step.name] = record["unfinished"].pop(step.name)
             record["steps"][step.name] = {"minutes": round(took[step.name], 2), "finished": _now()}
             write_text(ctx.store.record, json.dumps(record, indent=2))
             earlier = f" ({before:.1f} of them in attempts interrupted before)" if before else ""
@@ -349,10 +348,11 @@ def _open_record(ctx: Context) -> dict:
     if state.dirty and not ctx.smoke:
         raise ValueError(f"the working tree differs from commit {state.commit}: commit first, reports come from one")
     if not ctx.store.record.exists():
-        record = {"commit": state.commit, "scale": ctx.scale, "started": _now(), "steps": {}}
+        record = {"commit": state.commit, "scale": ctx.scale, "started": _now(), "steps": {}, "unfinished": {}}
         write_text(ctx.store.record, json.dumps(record, indent=2))
         return record
     record = json.loads(ctx.store.record.read_text())
+    record.setdefault("unfinished", {})  # a record written before attempts' minutes were kept
     if record["commit"] != state.commit or record["scale"] != ctx.scale:
         raise ValueError(
             f"store {ctx.store.folder} holds the {record['scale']} pipeline of commit {record['commit']}, not the"

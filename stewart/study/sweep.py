@@ -235,14 +235,14 @@ def _claim(study: optuna.Study, storage: optuna.storages.RDBStorage) -> optuna.T
 
 @contextmanager
 def _heartbeat(storage: optuna.storages.RDBStorage, trial_id: int) -> Iterator[None]:
-    """Record the trial's heartbeat while it runs, so a host that dies leaves a trial others can reclaim."""
+    """Record the trial's heartbeat while it runs, so a host that dies leaves a trial others can reclaim (its
+    first beat was recorded when it was claimed: :func:`_claim`)."""
     stop = threading.Event()
 
     def beat() -> None:
         while not stop.wait(storage.get_heartbeat_interval() or 60):
             storage.record_heartbeat(trial_id)
 
-    storage.record_heartbeat(trial_id)
     thread = threading.Thread(target=beat, daemon=True)
     thread.start()
     try:
