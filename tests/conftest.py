@@ -34,7 +34,7 @@ from stewart.core.trajectories import TrajectorySpec, draw
 from stewart.data.loaders import TrajectoryDataModule
 from stewart.data.samples import samples
 from stewart.deploy import leg_log
-from stewart.tracking.store import LoggerSpec
+from stewart.tracking.spec import LoggerSpec
 from stewart.training.train import build
 
 PAPER = RunSpec.from_config(compose())  # the composed defaults: the paper's configuration, from conf/

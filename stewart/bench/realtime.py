@@ -31,7 +31,8 @@ from stewart.solvers.learned import LearnedFK
 from stewart.solvers.learned_filter import LearnedFilterFK
 from stewart.solvers.newton import NewtonFK, cold_start
 from stewart.tracking.queries import latest_run
-from stewart.tracking.store import LoggerSpec, source_run, stored_config
+from stewart.tracking.spec import LoggerSpec
+from stewart.tracking.store import source_run, stored_config
 
 try:  # the onnx extra: without it, the realtime table has no onnxruntime rows and says so
     from stewart.deploy import onnx as onnx_export

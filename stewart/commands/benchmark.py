@@ -18,7 +18,8 @@ from stewart.config.schemas import RunSpec
 from stewart.core.atomic import write_table, write_text
 from stewart.core.errors import user_errors
 from stewart.core.provenance import report_header
-from stewart.tracking.store import LoggerSpec, resolve_reference
+from stewart.tracking.spec import LoggerSpec
+from stewart.tracking.store import resolve_reference
 
 
 @user_errors("stewart-benchmark")

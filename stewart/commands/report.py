@@ -35,7 +35,7 @@ import mlflow
 from stewart.config.compose import compose
 from stewart.core.errors import user_errors
 from stewart.tracking.queries import find_run
-from stewart.tracking.store import LoggerSpec
+from stewart.tracking.spec import LoggerSpec
 
 
 @user_errors("stewart-report")

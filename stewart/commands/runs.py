@@ -23,7 +23,8 @@ from mlflow.entities import Run
 from stewart.config.compose import compose
 from stewart.core.errors import user_errors
 from stewart.tracking.heartbeat import PROCESS_TAG, STALE_AFTER_S, Process, last_heartbeat, stale, stale_runs
-from stewart.tracking.store import LoggerSpec
+from stewart.tracking.spec import LoggerSpec
+from stewart.tracking.store import experiment_id
 
 
 def table(runs: Sequence[Run], grace_s: float) -> pd.DataFrame:
@@ -74,7 +75,7 @@ def main(argv: Sequence[str] | None = None) -> None:
         runs = stale_runs(logger, args.grace)
     else:
         runs = mlflow.MlflowClient(logger.uri).search_runs(
-            [logger.experiment_id()], order_by=["attributes.start_time DESC"]
+            [experiment_id(logger)], order_by=["attributes.start_time DESC"]
         )
     found = table(runs, args.grace)
     print(found.to_string(index=False) if len(found) else f"no {'stale ' if args.stale else ''}runs in {logger.uri}")

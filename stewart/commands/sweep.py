@@ -20,7 +20,8 @@ from stewart.core.errors import user_errors
 from stewart.study.cluster import CLUSTERS, submit_workers
 from stewart.study.spec import DEFAULT_STORAGE, PARENT_RUN_ATTR, SweepSpec, first_point, overrides_of
 from stewart.study.storage import GRACE_BEATS, TRIAL_HEARTBEAT_S
-from stewart.tracking.store import LoggerSpec, ui_link
+from stewart.tracking.spec import LoggerSpec
+from stewart.tracking.store import experiment_id, ui_link
 
 # --help says how a study runs, from the package that runs it
 HOW_IT_RUNS = "\n" + (stewart.study.__doc__ or "").split("\n\n", 1)[-1]
@@ -80,7 +81,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     print(summary(study).to_string())
     logger = LoggerSpec.from_config(compose(args.overrides).logger)
     print(f"optuna-dashboard {args.storage}  # browse the study; MLflow parent run {study.user_attrs[PARENT_RUN_ATTR]}")
-    print(f"browse its runs: {ui_link(logger.experiment_id())} (mlflow ui --backend-store-uri {logger.uri})")
+    print(f"browse its runs: {ui_link(experiment_id(logger))} (mlflow ui --backend-store-uri {logger.uri})")
     if done(study, spec):
         return
     if args.trials is None or failed_trials(spec, args.storage) > failed_before:

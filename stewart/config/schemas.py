@@ -24,7 +24,7 @@ from stewart.core.trajectories import FAMILIES, TrajectorySpec
 from stewart.data.spec import DataSpec
 from stewart.data.suite import SuiteSpec
 from stewart.model.specs import LossSpec, ModelSpec, OptimSpec
-from stewart.tracking.store import LoggerSpec
+from stewart.tracking.spec import LoggerSpec
 
 ACCELERATORS = ("auto", "cpu", "gpu", "cuda", "mps")
 

@@ -19,7 +19,6 @@ from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy as np
-from scipy.signal import savgol_coeffs
 
 from stewart.core import channels
 from stewart.core.channels import Motion
@@ -179,6 +178,8 @@ def _fit(span: np.ndarray, width: int, order: int, deriv: int, dt: float) -> np.
 def _newest(width: int, order: int, deriv: int, dt: float) -> np.ndarray:
     """Savitzky-Golay weights of derivative `deriv` at the newest of `width` samples (cached: filters are
     tuned over many windows, each with its start-up fits)."""
+    from scipy.signal import savgol_coeffs  # here, not above: configs load this module, scipy.signal takes ~0.6 s
+
     coeffs = savgol_coeffs(width, order, deriv, dt, pos=width - 1, use="dot")
     coeffs.flags.writeable = False
     return coeffs

@@ -7,7 +7,8 @@ from mlflow.entities.model_registry import ModelVersion
 from mlflow.exceptions import MlflowException
 
 from stewart.config.compose import compose
-from stewart.tracking.store import MODEL_NAME, LoggerSpec, get_run
+from stewart.tracking.spec import LoggerSpec
+from stewart.tracking.store import MODEL_NAME, get_run
 
 
 def register(logger: LoggerSpec, run_id: str, name: str, alias: str | None) -> ModelVersion:

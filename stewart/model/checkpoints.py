@@ -11,11 +11,11 @@ import torch
 from stewart.core.errors import CorruptFileError, one_line
 from stewart.model.module import ForwardKinematicsModel
 from stewart.model.specs import NETWORKS
+from stewart.tracking.spec import LoggerSpec
 from stewart.tracking.store import (
     BEST,
     CHECKPOINTS,
     LEGACY_VALUES,
-    LoggerSpec,
     get_run,
     is_checkpoint,
     resolve_reference,

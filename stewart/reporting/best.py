@@ -23,7 +23,7 @@ from stewart.reporting.common import (
     write_markdown,
 )
 from stewart.tracking.queries import find_run, latest_preset_run, study_runs
-from stewart.tracking.store import LoggerSpec
+from stewart.tracking.spec import LoggerSpec
 
 BEST_STUDY = "best_ablation"
 

@@ -22,7 +22,8 @@ from stewart.solvers.latency import step_latencies
 from stewart.solvers.learned import LearnedFK
 from stewart.study.spec import SweepSpec
 from stewart.tracking.queries import study_parents
-from stewart.tracking.store import LoggerSpec, stored_config
+from stewart.tracking.spec import LoggerSpec
+from stewart.tracking.store import stored_config
 from stewart.training.record import run_params
 
 MSE_COLUMNS = {

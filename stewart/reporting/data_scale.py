@@ -17,7 +17,7 @@ from stewart.core.tables import markdown
 from stewart.reporting.common import cost_table, grid_progress, mean_sd, minutes, require, write_markdown
 from stewart.reporting.scores import QUANTITIES, pooled_rmse
 from stewart.tracking.queries import study_runs
-from stewart.tracking.store import LoggerSpec
+from stewart.tracking.spec import LoggerSpec
 
 # The data-scale studies (sweeps/data_scale*.yaml) and what sets each apart.
 DATA_SCALE_STUDIES = {

@@ -35,7 +35,7 @@ from stewart.reporting.scores import (
 )
 from stewart.reporting.sensor_goals import sensor_goal_section
 from stewart.tracking.queries import find_run, preset_runs
-from stewart.tracking.store import LoggerSpec
+from stewart.tracking.spec import LoggerSpec
 from stewart.training.evaluate import metric_name
 
 GENERALIZATION_SUITE = "generalization"

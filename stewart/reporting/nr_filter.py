@@ -31,7 +31,8 @@ from stewart.solvers.latency import call_latency_us, stepper_latency_us
 from stewart.solvers.learned_filter import LearnedFilterFK
 from stewart.solvers.newton import NewtonFK
 from stewart.tracking.queries import study_runs
-from stewart.tracking.store import LoggerSpec, stored_config
+from stewart.tracking.spec import LoggerSpec
+from stewart.tracking.store import stored_config
 from stewart.training.evaluate import metric_name
 from stewart.training.filter import RATE_GROUPS
 

@@ -25,7 +25,7 @@ from stewart.core.sensors import SensorSpec
 from stewart.model.checkpoints import load_model
 from stewart.model.module import ForwardKinematicsModel
 from stewart.model.networks import LSTMRegressor, MLPRegressor, split_skip
-from stewart.tracking.store import LoggerSpec
+from stewart.tracking.spec import LoggerSpec
 
 
 def leg_inputs(lengths: np.ndarray, rates: np.ndarray, accels: np.ndarray) -> np.ndarray:

@@ -21,7 +21,8 @@ from stewart.core.window_filter import WindowStepper
 from stewart.model.pose_filters import LSTMStepper, PoseFilter, read_pose_filter
 from stewart.model.specs import NETWORKS
 from stewart.solvers.newton import NewtonFK
-from stewart.tracking.store import LoggerSpec, get_run, is_checkpoint, source_run
+from stewart.tracking.spec import LoggerSpec
+from stewart.tracking.store import get_run, is_checkpoint, source_run
 
 FILTER_ARTIFACT = "filter/filter.npz"  # where a filter run keeps its filter
 

@@ -35,7 +35,8 @@ from stewart.study.spec import (
 )
 from stewart.study.storage import TRIAL_HEARTBEAT_S, open_storage
 from stewart.tracking.heartbeat import heartbeat
-from stewart.tracking.store import LoggerSpec, database_lock, run_tags
+from stewart.tracking.spec import LoggerSpec
+from stewart.tracking.store import database_lock, experiment_id, run_tags
 from stewart.training.interrupts import terminate_as_interrupt
 
 log = logging.getLogger(__name__)
@@ -90,7 +91,7 @@ def _prepare(spec: SweepSpec, rdb: optuna.storages.RDBStorage, logger: LoggerSpe
     if study.metric_names != [spec.metric]:
         study.set_metric_names([spec.metric])  # optuna-dashboard shows it instead of "Objective 0"
     if PARENT_RUN_ATTR not in study.user_attrs:
-        experiment = logger.experiment_id()  # the store built first, under its lock
+        experiment = experiment_id(logger)  # the store built first, under its lock
         client = mlflow.MlflowClient(logger.uri)
         parent = client.create_run(experiment, run_name=spec.study, tags={"study": spec.study, **run_tags("sweep")})
         client.log_text(parent.info.run_id, json.dumps(asdict(spec), indent=2), "sweep.json")
@@ -110,7 +111,7 @@ def _on_dead_worker(spec: SweepSpec, extra: Sequence[str]) -> Callable[[optuna.S
         logger = LoggerSpec.from_config(compose(list(extra)).logger)
         client = mlflow.MlflowClient(logger.uri)
         query = f"tags.study = '{spec.study}' AND tags.trial = '{trial.number}' AND attributes.status = 'RUNNING'"
-        for run in client.search_runs([logger.experiment_id()], query):
+        for run in client.search_runs([experiment_id(logger)], query):
             client.set_terminated(run.info.run_id, "KILLED")
         if spec.sampler == "grid":
             study.enqueue_trial(trial.params or trial.system_attrs["fixed_params"])

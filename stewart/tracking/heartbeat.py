@@ -21,7 +21,8 @@ import psutil
 from mlflow.entities import Run
 from mlflow.exceptions import MlflowException
 
-from stewart.tracking.store import LoggerSpec
+from stewart.tracking.spec import LoggerSpec
+from stewart.tracking.store import experiment_id
 
 log = logging.getLogger(__name__)
 PROCESS_TAG = "stewart.process"  # "<host>/<pid>/<process start time>" of the process that has the run open
@@ -90,7 +91,7 @@ def stale_runs(spec: LoggerSpec, grace_s: float = STALE_AFTER_S) -> list[Run]:
     """The stale runs of the logger's experiment, oldest first."""
     client = mlflow.MlflowClient(spec.uri)
     running = client.search_runs(
-        [spec.experiment_id()], "attributes.status = 'RUNNING'", order_by=["attributes.start_time ASC"]
+        [experiment_id(spec)], "attributes.status = 'RUNNING'", order_by=["attributes.start_time ASC"]
     )
     now = time.time()
     return [run for run in running if stale(run, grace_s, now)]

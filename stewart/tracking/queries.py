@@ -10,7 +10,8 @@ import mlflow
 import pandas as pd
 
 from stewart.tracking.heartbeat import stale
-from stewart.tracking.store import CHECKPOINTS, LAST, LoggerSpec
+from stewart.tracking.spec import LoggerSpec
+from stewart.tracking.store import CHECKPOINTS, LAST
 
 FINISHED = "attributes.status = 'FINISHED'"
 SWEEP_PARENT = "sweep"  # the experiment_preset tag of a sweep's parent run

@@ -9,7 +9,8 @@ from contextlib import contextmanager
 import mlflow
 
 from stewart.tracking.heartbeat import PROCESS_TAG, Process, heartbeat, last_heartbeat, stale
-from stewart.tracking.store import LoggerSpec, get_run
+from stewart.tracking.spec import LoggerSpec
+from stewart.tracking.store import experiment_id, get_run
 
 
 def reopen(spec: LoggerSpec, run_id: str) -> None:
@@ -43,7 +44,7 @@ def tracked_run(
     Ctrl-C arrives as KeyboardInterrupt (or, from inside Lightning, SystemExit): any non-Exception counts as killed.
     While open, the run names its process and beats its heartbeat (see :func:`stale`).
     """
-    experiment = spec.experiment_id()
+    experiment = experiment_id(spec)
     if run_id is not None:
         reopen(spec, run_id)
     with mlflow.start_run(run_id=run_id, experiment_id=None if run_id else experiment, run_name=run_name) as run:

@@ -1,23 +1,17 @@
-"""Where runs are stored, the provenance tags every run carries, and reading a run back.
-
-The default store is ``sqlite:///<project>/mlflow.db`` with artifacts under
-``<project>/mlartifacts`` (MLflow 3 refuses the plain file store). The
-``logger`` config group, or ``MLFLOW_TRACKING_URI``, points elsewhere.
-"""
+"""The store (its experiment and the locks that build it), the provenance tags every run carries, and reading a
+run back. Where the store is: `stewart.tracking.spec`."""
 
 from __future__ import annotations
 
 import functools
 import logging
-import os
 import platform as host
 import zlib
 from collections.abc import Iterator, Mapping
 from contextlib import contextmanager
-from dataclasses import dataclass
 from importlib.metadata import version
 from pathlib import Path
-from typing import Any, ClassVar
+from typing import Any
 
 import mlflow
 import sqlalchemy
@@ -26,9 +20,8 @@ from mlflow.entities import Run
 from mlflow.exceptions import MlflowException
 from omegaconf import DictConfig, OmegaConf
 
-from stewart.core.paths import PROJECT_ROOT
 from stewart.core.provenance import git_state
-from stewart.core.spec import Spec
+from stewart.tracking.spec import LoggerSpec
 
 log = logging.getLogger(__name__)
 
@@ -54,37 +47,17 @@ CHECKPOINTS = "checkpoints"  # a run's checkpoint files, under its artifacts (an
 LAST, BEST = "last.ckpt", "best.ckpt"
 
 
-@dataclass
-class LoggerSpec(Spec):
-    """Where runs go (`logger` config group, conf/logger/mlflow.yaml); None picks the defaults below."""
-
-    group: ClassVar[str] = "logger"
-
-    tracking_uri: str | None
-    artifact_location: str | None
-    experiment_name: str
-
-    @property
-    def uri(self) -> str:
-        """The tracking URI in force: the config key, then the environment, then the project's sqlite file."""
-        return self.tracking_uri or os.environ.get("MLFLOW_TRACKING_URI") or f"sqlite:///{PROJECT_ROOT / 'mlflow.db'}"
-
-    @property
-    def artifacts(self) -> str:
-        """Artifact root URI for experiments this creates."""
-        return Path(self.artifact_location or PROJECT_ROOT / "mlartifacts").resolve().as_uri()
-
-    def experiment_id(self) -> str:
-        """The id of the experiment, created with the artifact root if it does not exist yet (the store too)."""
-        store_ready(self.uri)
-        mlflow.set_tracking_uri(self.uri)
-        found = mlflow.get_experiment_by_name(self.experiment_name)
-        if found is not None:
-            return found.experiment_id
-        try:
-            return mlflow.create_experiment(self.experiment_name, artifact_location=self.artifacts, tags=UI_TAGS)
-        except MlflowException:  # created meanwhile by another worker
-            return mlflow.get_experiment_by_name(self.experiment_name).experiment_id
+def experiment_id(logger: LoggerSpec) -> str:
+    """The id of `logger`'s experiment, created with its artifact root if it does not exist yet (the store too)."""
+    store_ready(logger.uri)
+    mlflow.set_tracking_uri(logger.uri)
+    found = mlflow.get_experiment_by_name(logger.experiment_name)
+    if found is not None:
+        return found.experiment_id
+    try:
+        return mlflow.create_experiment(logger.experiment_name, artifact_location=logger.artifacts, tags=UI_TAGS)
+    except MlflowException:  # created meanwhile by another worker
+        return mlflow.get_experiment_by_name(logger.experiment_name).experiment_id
 
 
 @contextmanager

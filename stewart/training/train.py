@@ -15,7 +15,8 @@ from stewart.data.loaders import TrajectoryDataModule
 from stewart.model.module import ForwardKinematicsModel
 from stewart.model.specs import NETWORKS
 from stewart.tracking.runs import tracked_run
-from stewart.tracking.store import LoggerSpec, run_tags, stored_config
+from stewart.tracking.spec import LoggerSpec
+from stewart.tracking.store import run_tags, stored_config
 from stewart.training.filter import train_filter
 from stewart.training.fitting import StopOnInterrupt, fit
 from stewart.training.interrupts import deferred_interrupts

@@ -12,7 +12,7 @@ from stewart.data.spec import split_indices
 from stewart.solvers.learned import LearnedFK
 from stewart.solvers.learned_filter import LearnedFilterFK
 from stewart.tracking.queries import latest_run
-from stewart.tracking.store import LoggerSpec
+from stewart.tracking.spec import LoggerSpec
 from stewart.training.train import train
 
 

@@ -8,7 +8,7 @@ import pytest
 from stewart.config.compose import compose
 from stewart.data.dataset import load_export
 from stewart.model.checkpoints import load_model
-from stewart.tracking.store import LoggerSpec
+from stewart.tracking.spec import LoggerSpec
 from stewart.training.train import train
 from tests.conftest import logged_runs, smoke
 

@@ -8,7 +8,8 @@ import psutil
 from stewart.commands import runs
 from stewart.config.compose import compose
 from stewart.tracking.heartbeat import PROCESS_TAG, Process
-from stewart.tracking.store import LoggerSpec
+from stewart.tracking.spec import LoggerSpec
+from stewart.tracking.store import experiment_id
 
 
 def test_stewart_runs_lists_and_ends_a_run_whose_process_is_gone_but_not_a_live_one(live_store, capsys):
@@ -16,7 +17,7 @@ def test_stewart_runs_lists_and_ends_a_run_whose_process_is_gone_but_not_a_live_
     dead = Process(Process.current().host, gone.pid, psutil.Process(gone.pid).create_time())
     gone.wait()
     client = mlflow.MlflowClient()
-    experiment = LoggerSpec.from_config(compose(live_store).logger).experiment_id()
+    experiment = experiment_id(LoggerSpec.from_config(compose(live_store).logger))
     orphan = client.create_run(experiment, tags={PROCESS_TAG: dead.tag()}).info.run_id
     live = client.create_run(experiment, tags={PROCESS_TAG: Process.current().tag()}).info.run_id
     silent = client.create_run(experiment, tags={PROCESS_TAG: "elsewhere/1/0.0"}).info.run_id  # another host

@@ -4,7 +4,7 @@ import mlflow
 import pytest
 
 from stewart.config.compose import compose
-from stewart.tracking.store import LoggerSpec
+from stewart.tracking.spec import LoggerSpec
 from stewart.training.train import train
 from tests.conftest import copy_of
 

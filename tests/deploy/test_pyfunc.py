@@ -18,12 +18,13 @@ from stewart.data.dataset import build_dataset
 from stewart.deploy.pyfunc import MODEL_CODE, predict_frame
 from stewart.model.checkpoints import load_checkpoint
 from stewart.solvers.learned import LearnedFK
+from stewart.tracking.store import experiment_id
 
 
 def test_a_run_logs_its_model_with_a_signature_and_its_dataset_with_fingerprint_and_splits(trained):
     store, logger, run_id = trained
     (model,) = mlflow.search_logged_models(
-        experiment_ids=[logger.experiment_id()], filter_string=f"source_run_id = '{run_id}'", output_format="list"
+        experiment_ids=[experiment_id(logger)], filter_string=f"source_run_id = '{run_id}'", output_format="list"
     )
     assert model.name == "model"
     info = mlflow.models.get_model_info(f"runs:/{run_id}/model")

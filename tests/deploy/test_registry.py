@@ -7,7 +7,7 @@ import pytest
 from stewart.commands import register as register_command
 from stewart.deploy import registry
 from stewart.solvers.learned import LearnedFK
-from stewart.tracking.store import source_run
+from stewart.tracking.store import experiment_id, source_run
 from tests.conftest import run_command
 
 
@@ -28,6 +28,6 @@ def test_a_missing_registered_model_or_a_run_without_a_model_is_named(trained):
     _, logger, _ = trained
     with pytest.raises(LookupError, match="no registered model models:/nowhere@champion"):
         source_run(logger, "models:/nowhere@champion")
-    bare = mlflow.MlflowClient(logger.uri).create_run(logger.experiment_id()).info.run_id
+    bare = mlflow.MlflowClient(logger.uri).create_run(experiment_id(logger)).info.run_id
     with pytest.raises(LookupError, match=f"run {bare} has no MLflow model"):
         registry.register(logger, bare, "stewart-fk", None)

@@ -8,7 +8,8 @@ import mlflow.pyfunc
 import pytest
 
 from stewart.deploy.registry import register
-from stewart.tracking.store import MODEL_NAME, LoggerSpec
+from stewart.tracking.spec import LoggerSpec
+from stewart.tracking.store import MODEL_NAME
 from tests.tracking.conftest import released_at_a_barrier
 
 WORKERS, ROUNDS = 4, 3

@@ -9,7 +9,7 @@ from stewart.config.schemas import RunSpec
 from stewart.data.dataset import build_dataset
 from stewart.model.checkpoints import load_model
 from stewart.model.module import ForwardKinematicsModel
-from stewart.tracking.store import LoggerSpec
+from stewart.tracking.spec import LoggerSpec
 from stewart.training.train import build, train
 from tests.conftest import SMOKE_OVERRIDES, logged_runs, smoke
 

@@ -7,7 +7,7 @@ from stewart.config.compose import compose
 from stewart.core.paper import TABLE_7_9
 from stewart.deploy.registry import register_champion
 from stewart.reporting.best import build_best_report
-from stewart.tracking.store import LoggerSpec
+from stewart.tracking.spec import LoggerSpec
 from tests.conftest import copy_of, renamed
 
 

@@ -9,7 +9,7 @@ from stewart.commands.report import main as report_main
 from stewart.config.compose import compose
 from stewart.core.paper import TABLE_7_9
 from stewart.reporting.nr_filter import G2_GOALS
-from stewart.tracking.store import LoggerSpec
+from stewart.tracking.spec import LoggerSpec
 from tests.conftest import NO_FIGURES, copy_of
 
 

@@ -8,7 +8,7 @@ from stewart.core import channels
 from stewart.core.kinematics import inverse_kinematics
 from stewart.solvers.hybrid import HybridFK
 from stewart.solvers.learned import LearnedFK
-from stewart.tracking.store import LoggerSpec
+from stewart.tracking.spec import LoggerSpec
 from stewart.training.train import train
 from tests.solvers.conftest import untrained
 

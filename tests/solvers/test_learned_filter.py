@@ -8,7 +8,7 @@ from stewart.core.kinematics import inverse_kinematics
 from stewart.core.window_filter import fit_fir
 from stewart.solvers.learned_filter import LearnedFilterFK
 from stewart.solvers.newton import NewtonFK
-from stewart.tracking.store import LoggerSpec
+from stewart.tracking.spec import LoggerSpec
 
 DT, STEPS, WINDOW = 0.02, 120, 25
 

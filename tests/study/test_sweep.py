@@ -24,7 +24,7 @@ from stewart.study.spec import SweepSpec, distributions
 from stewart.study.storage import open_storage
 from stewart.study.sweep import run_sweep
 from stewart.tracking.runs import tracked_run
-from stewart.tracking.store import LoggerSpec
+from stewart.tracking.spec import LoggerSpec
 from tests.conftest import NO_FIGURES, copy_of
 from tests.study.claims import claim_all
 

@@ -31,11 +31,15 @@ def test_the_errors_module_is_a_leaf():
     assert House().imports["stewart.core.errors"] == set()
 
 
-def torch_loaded_by(modules: list[str]) -> str:
-    """The torch and Lightning modules a fresh interpreter has loaded after importing `modules`, as printed."""
+TORCH = ("torch", "lightning", "pytorch_lightning")
+
+
+def torch_loaded_by(modules: list[str], packages: tuple[str, ...] = TORCH) -> str:
+    """The modules in `packages` (torch and Lightning; ``scipy.signal`` names a subpackage) a fresh interpreter
+    has loaded after importing `modules`, as printed."""
     code = (
         f"import sys; import {', '.join(modules)}; "
-        "print(sorted(m for m in sys.modules if m.split('.')[0] in ('torch', 'lightning', 'pytorch_lightning')))"
+        f"print(sorted(m for m in sys.modules if any(f'{{m}}.'.startswith(f'{{p}}.') for p in {packages!r})))"
     )
     loaded = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=120)
     return loaded.stdout.strip()
@@ -48,6 +52,12 @@ def test_the_core_imports_without_torch_or_lightning():
 def test_the_configs_and_the_train_and_data_commands_load_without_torch_so_a_bad_override_is_answered_first():
     config = [m for m in House().modules if House().layer(m) == "config"]
     assert torch_loaded_by([*config, "stewart.commands.train", "stewart.commands.data"]) == "[]"
+
+
+def test_the_configs_and_the_train_data_and_fk_commands_load_without_mlflow_or_scipy_either():
+    config = [m for m in House().modules if House().layer(m) == "config"]
+    commands = ["stewart.commands.train", "stewart.commands.data", "stewart.commands.fk"]
+    assert torch_loaded_by([*config, *commands], (*TORCH, "mlflow", "scipy.signal")) == "[]"  # ~2 s of start-up
 
 
 def test_preparing_and_running_a_study_load_the_trainer_only_in_the_worker_that_trains():

@@ -13,7 +13,7 @@ from stewart.tracking.queries import (
     study_parents,
     study_runs,
 )
-from stewart.tracking.store import LoggerSpec
+from stewart.tracking.spec import LoggerSpec
 from tests.conftest import copy_of
 
 

@@ -9,7 +9,8 @@ import pytest
 from stewart.config.compose import compose
 from stewart.tracking.heartbeat import PROCESS_TAG, Process
 from stewart.tracking.runs import reopen
-from stewart.tracking.store import LoggerSpec
+from stewart.tracking.spec import LoggerSpec
+from stewart.tracking.store import experiment_id
 from stewart.training.train import train
 from tests.conftest import Record, logged_runs, smoke
 
@@ -20,13 +21,13 @@ def test_reopening_a_stale_run_ends_it_killed_first_and_a_live_or_recent_one_is_
     gone.wait()
     client = mlflow.MlflowClient()
     logger = LoggerSpec.from_config(compose(live_store).logger)
-    orphan = client.create_run(logger.experiment_id(), tags={PROCESS_TAG: dead.tag()}).info.run_id
+    orphan = client.create_run(experiment_id(logger), tags={PROCESS_TAG: dead.tag()}).info.run_id
     reopen(logger, orphan)
     assert client.get_run(orphan).info.status == "KILLED"  # so it says so even if the resume fails before starting
-    live = client.create_run(logger.experiment_id(), tags={PROCESS_TAG: Process.current().tag()}).info.run_id
+    live = client.create_run(experiment_id(logger), tags={PROCESS_TAG: Process.current().tag()}).info.run_id
     with pytest.raises(ValueError, match=f"still running, in process {Process.current().pid}"):
         reopen(logger, live)
-    elsewhere = client.create_run(logger.experiment_id(), tags={PROCESS_TAG: "elsewhere/1/0.0"}).info.run_id
+    elsewhere = client.create_run(experiment_id(logger), tags={PROCESS_TAG: "elsewhere/1/0.0"}).info.run_id
     with pytest.raises(ValueError, match="RUNNING on elsewhere"):
         reopen(logger, elsewhere)  # it beat (started) just now: maybe alive on its host
 

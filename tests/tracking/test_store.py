@@ -2,7 +2,8 @@
 
 from stewart.config.compose import compose
 from stewart.core.paths import PROJECT_ROOT
-from stewart.tracking.store import LoggerSpec, flatten, ui_link
+from stewart.tracking.spec import LoggerSpec
+from stewart.tracking.store import flatten, ui_link
 
 
 def test_the_default_store_is_the_sqlite_file_in_the_checkout(monkeypatch):

@@ -5,7 +5,8 @@ import os
 
 import pytest
 
-from stewart.tracking.store import LoggerSpec
+from stewart.tracking.spec import LoggerSpec
+from stewart.tracking.store import experiment_id
 from tests.tracking.conftest import released_at_a_barrier
 
 WORKERS, ROUNDS = 4, 3
@@ -17,7 +18,7 @@ def worker(folder: str, barrier, failures, ids) -> None:
         spec = LoggerSpec(tracking_uri=f"sqlite:///{folder}/round{k}.db", artifact_location=folder, experiment_name="x")
         barrier.wait(timeout=60)
         try:
-            ids.append((k, spec.experiment_id()))
+            ids.append((k, experiment_id(spec)))
         except Exception as error:
             failures.append(f"{os.getpid()} round {k}: {type(error).__name__}: {error}")
 

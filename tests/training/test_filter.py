@@ -11,7 +11,7 @@ from stewart.data.dataset import build_dataset
 from stewart.model.checkpoints import load_model
 from stewart.model.pose_filters import GatedFIRFilter, PoseLSTMFilter
 from stewart.solvers.learned_filter import LearnedFilterFK
-from stewart.tracking.store import LoggerSpec
+from stewart.tracking.spec import LoggerSpec
 from stewart.training.filter_data import nr_poses, split_scale
 from stewart.training.train import train
 

@@ -14,7 +14,8 @@ from omegaconf import OmegaConf
 from stewart.config.compose import compose
 from stewart.config.schemas import RunSpec
 from stewart.solvers.learned import LearnedFK
-from stewart.tracking.store import LoggerSpec, stored_config
+from stewart.tracking.spec import LoggerSpec
+from stewart.tracking.store import stored_config
 from stewart.training import fitting
 from stewart.training.train import train
 from tests.conftest import ENCODER_OVERRIDES, Record, logged_runs, smoke
