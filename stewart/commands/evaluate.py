@@ -16,14 +16,16 @@ from omegaconf import DictConfig
 
 from stewart.commands.entry import hydra_command
 from stewart.config.schemas import EvaluateSpec, RunSpec
-from stewart.data.dataset import build_dataset, load_export
-from stewart.tracking.store import resolve_reference, stored_config
 
 
 @hydra_command("stewart-evaluate", config_name="evaluate", spec=EvaluateSpec)
 def main(cfg: DictConfig) -> None:
     """Print (and with out=DIR write as CSV) Tables 7-9 of a run or checkpoint, or its scores on a suite."""
     spec = EvaluateSpec.from_config(cfg)
+    # the store and the data load here, once the overrides are checked: see commands.entry
+    from stewart.data.dataset import build_dataset, load_export
+    from stewart.tracking.store import resolve_reference, stored_config
+
     # a registered version is scored, and its suite logged, as its source run
     spec = replace(spec, run=resolve_reference(spec.logger, spec.run))
     export = None if spec.dataset is None else load_export(spec.dataset)

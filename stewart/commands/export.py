@@ -15,13 +15,14 @@ from omegaconf import DictConfig
 
 from stewart.commands.entry import hydra_command
 from stewart.config.schemas import ExportSpec
-from stewart.tracking.store import resolve_reference
 
 
 @hydra_command("stewart-export", config_name="export", spec=ExportSpec)
 def main(cfg: DictConfig) -> None:
     """Export a network, or a filter's step, to ONNX."""
     spec = ExportSpec.from_config(cfg)
+    from stewart.tracking.store import resolve_reference  # the store loads here, once the overrides are checked
+
     resolve_reference(spec.logger, spec.run)
     # the work's layers (torch, Lightning) load here, once the run it names is found: see commands.entry
     from stewart.deploy.onnx import export_onnx

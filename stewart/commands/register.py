@@ -10,13 +10,13 @@ from omegaconf import DictConfig
 
 from stewart.commands.entry import hydra_command
 from stewart.config.schemas import RegisterSpec
-from stewart.deploy.registry import model_uri, register
 
 
 @hydra_command("stewart-register", config_name="register", spec=RegisterSpec)
 def main(cfg: DictConfig) -> None:
     """Register a run's model; print the version and the URI to load it by."""
     spec = RegisterSpec.from_config(cfg)
+    from stewart.deploy.registry import model_uri, register  # the store loads here, once the overrides are checked
 
     version = register(spec.logger, spec.run, spec.name, spec.alias)
     uri = model_uri(spec.name, spec.alias, version)
