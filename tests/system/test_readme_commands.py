@@ -45,7 +45,7 @@ from stewart.deploy.registry import register as register_model
 from stewart.reporting import ablations, best, data_scale, generalization, nr_filter
 from stewart.solvers.learned_filter import LearnedFilterFK
 from stewart.study import sweep as study_sweep
-from stewart.tracking import store
+from stewart.tracking import spec as tracking_spec
 from stewart.training.train import train as train_run
 from tests.conftest import NO_FIGURES
 
@@ -147,13 +147,13 @@ def workspace(tmp_path_factory):
     patch = pytest.MonkeyPatch()
     patch.chdir(root)
     patch.delenv("MLFLOW_TRACKING_URI", raising=False)  # an earlier test's mlflow.set_tracking_uri sets it
-    patch.setattr(store, "PROJECT_ROOT", root)  # the default store and artifacts: sqlite:///<root>/mlflow.db
+    patch.setattr(tracking_spec, "PROJECT_ROOT", root)  # the default store and artifacts: sqlite:///<root>/mlflow.db
     patch.setattr(sweep, "DEFAULT_STORAGE", f"sqlite:///{root / 'optuna.db'}")
     train_run(compose(["experiment=smoke", "preset=paper", NO_FIGURES]))
     lstm = mlflow.last_active_run().info.run_id
     train_run(compose(["experiment=smoke", "model=mlp", "data.window=1", NO_FIGURES]))
     run_hydra(generate.main, ["data=smoke", "data.export_dir=exported/"], patch)
-    register_model(store.LoggerSpec.from_config(compose().logger), lstm, "stewart-fk", "champion")
+    register_model(tracking_spec.LoggerSpec.from_config(compose().logger), lstm, "stewart-fk", "champion")
     smoke = RunSpec.from_config(compose(["experiment=smoke"]))
     params = draw(smoke.platform, smoke.trajectory, smoke.data.n_steps, smoke.data.dt, 0, np.arange(1)).parameters
     legs = samples(smoke.platform, smoke.trajectory, params, smoke.data.n_steps, smoke.data.dt)[0][0]
