@@ -178,7 +178,7 @@ def _fit(span: np.ndarray, width: int, order: int, deriv: int, dt: float) -> np.
 def _newest(width: int, order: int, deriv: int, dt: float) -> np.ndarray:
     """Savitzky-Golay weights of derivative `deriv` at the newest of `width` samples (cached: filters are
     tuned over many windows, each with its start-up fits)."""
-    from scipy.signal import savgol_coeffs  # here, not above: configs load this module, scipy.signal takes ~0.6 s
+    from scipy.signal import savgol_coeffs  # here: configs load this module, and scipy.signal is slow to import
 
     coeffs = savgol_coeffs(width, order, deriv, dt, pos=width - 1, use="dot")
     coeffs.flags.writeable = False
