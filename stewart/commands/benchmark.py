@@ -19,7 +19,6 @@ from stewart.core.atomic import write_table, write_text
 from stewart.core.errors import user_errors
 from stewart.core.provenance import report_header
 from stewart.tracking.spec import LoggerSpec
-from stewart.tracking.store import resolve_reference
 
 
 @user_errors("stewart-benchmark")
@@ -77,6 +76,8 @@ def main(argv: Sequence[str] | None = None) -> None:
         title, packages = "Data generation benchmark", ("numpy", "numba", "torch")
     else:
         logger = LoggerSpec.from_config(compose(args.overrides).logger)
+        from stewart.tracking.store import resolve_reference
+
         for named in filter(None, (args.lstm, args.mlp, args.best_lstm, args.filter)):
             resolve_reference(logger, named)
         from stewart.bench.realtime import realtime_markdown, realtime_runs, realtime_table

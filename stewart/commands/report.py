@@ -30,11 +30,8 @@ from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
 
-import mlflow
-
 from stewart.config.compose import compose
 from stewart.core.errors import user_errors
-from stewart.tracking.queries import find_run
 from stewart.tracking.spec import LoggerSpec
 
 
@@ -89,6 +86,11 @@ def main(argv: Sequence[str] | None = None) -> None:
     args = parser.parse_args(argv)
     logger = LoggerSpec.from_config(compose(args.overrides).logger)
     logger = replace(logger, tracking_uri=args.tracking_uri) if args.tracking_uri else logger
+    # the store loads here, once the arguments and overrides are checked: see commands.entry
+    import mlflow
+
+    from stewart.tracking.queries import find_run
+
     mlflow.set_tracking_uri(logger.uri)
     if args.best not in (None, "latest"):
         find_run(args.best)  # named before the reports' layers (torch) load: see commands.entry

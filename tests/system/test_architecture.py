@@ -54,9 +54,10 @@ def test_the_configs_and_the_train_and_data_commands_load_without_torch_so_a_bad
     assert torch_loaded_by([*config, "stewart.commands.train", "stewart.commands.data"]) == "[]"
 
 
-def test_the_configs_and_the_hydra_commands_load_without_mlflow_or_scipy_either():
+def test_the_configs_and_the_commands_load_without_mlflow_or_scipy_either():
     config = [m for m in House().modules if House().layer(m) == "config"]
-    commands = [f"stewart.commands.{name}" for name in ("train", "data", "evaluate", "export", "register", "fk")]
+    names = ("train", "data", "evaluate", "export", "register", "fk", "report", "benchmark")
+    commands = [f"stewart.commands.{name}" for name in names]
     assert torch_loaded_by([*config, *commands], (*TORCH, "mlflow", "scipy.signal")) == "[]"  # ~2 s of start-up
 
 
