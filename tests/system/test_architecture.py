@@ -34,9 +34,9 @@ def test_the_errors_module_is_a_leaf():
 TORCH = ("torch", "lightning", "pytorch_lightning")
 
 
-def torch_loaded_by(modules: list[str], packages: tuple[str, ...] = TORCH) -> str:
-    """The modules in `packages` (torch and Lightning; ``scipy.signal`` names a subpackage) a fresh interpreter
-    has loaded after importing `modules`, as printed."""
+def loaded_by(modules: list[str], packages: tuple[str, ...] = TORCH) -> str:
+    """The modules in `packages` (by default torch and Lightning; ``scipy.signal`` names a subpackage) that a fresh
+    interpreter has loaded after importing `modules`, as printed."""
     code = (
         f"import sys; import {', '.join(modules)}; "
         f"print(sorted(m for m in sys.modules if any(f'{{m}}.'.startswith(f'{{p}}.') for p in {packages!r})))"
@@ -46,23 +46,23 @@ def torch_loaded_by(modules: list[str], packages: tuple[str, ...] = TORCH) -> st
 
 
 def test_the_core_imports_without_torch_or_lightning():
-    assert torch_loaded_by([m for m in House().modules if House().layer(m) == "core"]) == "[]"
+    assert loaded_by([m for m in House().modules if House().layer(m) == "core"]) == "[]"
 
 
 def test_the_configs_and_the_train_and_data_commands_load_without_torch_so_a_bad_override_is_answered_first():
     config = [m for m in House().modules if House().layer(m) == "config"]
-    assert torch_loaded_by([*config, "stewart.commands.train", "stewart.commands.data"]) == "[]"
+    assert loaded_by([*config, "stewart.commands.train", "stewart.commands.data"]) == "[]"
 
 
 def test_the_configs_and_the_commands_load_without_mlflow_or_scipy_either():
     config = [m for m in House().modules if House().layer(m) == "config"]
     names = ("train", "data", "evaluate", "export", "register", "fk", "report", "benchmark")
     commands = [f"stewart.commands.{name}" for name in names]
-    assert torch_loaded_by([*config, *commands], (*TORCH, "mlflow", "scipy.signal")) == "[]"  # ~2 s of start-up
+    assert loaded_by([*config, *commands], (*TORCH, "mlflow", "scipy.signal")) == "[]"  # slow imports, all three
 
 
 def test_preparing_and_running_a_study_load_the_trainer_only_in_the_worker_that_trains():
-    assert torch_loaded_by(["stewart.study.sweep", "stewart.training.interrupts"]) == "[]"
+    assert loaded_by(["stewart.study.sweep", "stewart.training.interrupts"]) == "[]"
 
 
 # A mistake each command can tell from its arguments and the store, with the store its arguments name.
