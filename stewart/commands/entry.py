@@ -3,9 +3,9 @@
 Hydra reports a bad override over several lines and exits 1. So :func:`hydra_command` reads the
 command line's overrides first, composes them (each value of a ``--multirun`` sweep), checks each against the
 command's spec, and exits 2 with one line if one is bad; then Hydra's own ``main`` runs the task, inside
-:func:`~stewart.core.errors.user_errors`. A command imports its work's layers (torch, Lightning, the trainer)
-inside its task, after what it can check without them (the runs and files it names), so that the check, which
-needs only the configs, answers a mistake in a second or two rather than after torch has loaded.
+:func:`~stewart.core.errors.user_errors`. A command imports the store (MLflow) inside its task, and its work's
+layers (torch, Lightning, the trainer) after what it can check without them (the runs and files it names), so
+that the check, which needs only the configs, answers a mistake before those slow imports.
 """
 
 from __future__ import annotations

@@ -49,16 +49,11 @@ def test_the_core_imports_without_torch_or_lightning():
     assert loaded_by([m for m in House().modules if House().layer(m) == "core"]) == "[]"
 
 
-def test_the_configs_and_the_train_and_data_commands_load_without_torch_so_a_bad_override_is_answered_first():
-    config = [m for m in House().modules if House().layer(m) == "config"]
-    assert loaded_by([*config, "stewart.commands.train", "stewart.commands.data"]) == "[]"
-
-
-def test_the_configs_and_the_commands_load_without_mlflow_or_scipy_either():
+def test_the_configs_and_the_commands_load_without_torch_mlflow_or_scipy_signal_so_a_bad_override_is_answered_first():
     config = [m for m in House().modules if House().layer(m) == "config"]
     names = ("train", "data", "evaluate", "export", "register", "fk", "report", "benchmark")
     commands = [f"stewart.commands.{name}" for name in names]
-    assert loaded_by([*config, *commands], (*TORCH, "mlflow", "scipy.signal")) == "[]"  # slow imports, all three
+    assert loaded_by([*config, *commands], (*TORCH, "mlflow", "scipy.signal")) == "[]"
 
 
 def test_preparing_and_running_a_study_load_the_trainer_only_in_the_worker_that_trains():
