@@ -288,39 +288,77 @@ def run_sweep(
     heartbeat_s: int = TRIAL_HEARTBEAT_S,
     max_trials: int | None = None,
 ) -> optuna.Study:
-    """Prepare the study, run `workers` processes on it (at most `max_trials` trials in all, if given), close its
-    parent run (FINISHED once every point or trial is done, FAILED otherwise); return the study."""
+    """Prepare the study, run `workers` processes on it (at most `max_trials` trials in all, if given), end its
+    parent run as :func:`close_parent` says; return the study.
+
+    The parent run is RUNNING while they work: a resumed sweep reopens it, as resuming a training reopens its run.
+    """
     study = prepare(spec, storage, extra, heartbeat_s)
     logger = LoggerSpec.from_config(compose(list(extra)).logger)
     parent = str(study.user_attrs[PARENT_RUN_ATTR])
-    with heartbeat(logger.uri, parent):
-        if workers == 1:
-            work(spec, storage, extra, heartbeat_s=heartbeat_s, max_trials=max_trials)
-        else:
-            threads = max(1, usable_cores() // workers)
-            context = multiprocessing.get_context("spawn")
-            # with a cap, worker k takes every workers-th of the trials: a share of 0 starts no process
-            shares = [None if max_trials is None else len(range(k, max_trials, workers)) for k in range(workers)]
-            processes = [
-                context.Process(target=work, args=(spec, storage, list(extra), threads, k, heartbeat_s, share))
-                for k, share in enumerate(shares)
-                if share != 0
-            ]
-            for process in processes:
-                process.start()
-            try:
-                with terminate_as_interrupt():
-                    for process in processes:
-                        process.join()
-            except KeyboardInterrupt:  # Ctrl-C or SIGTERM here: pass it on, so each worker ends its trial
-                for process in processes:
-                    process.terminate()
-                for process in processes:
-                    process.join()
-                raise
-    study = optuna.load_study(study_name=spec.study, storage=open_storage(storage))
-    mlflow.MlflowClient(logger.uri).set_terminated(parent, "FINISHED" if done(study, spec) else "FAILED")
+    client = mlflow.MlflowClient(logger.uri)
+    if client.get_run(parent).info.status != "RUNNING":
+        client.update_run(parent, status="RUNNING")
+    failed_before = failed_trials(spec, storage)
+    crashed = interrupted = False
+    try:
+        with heartbeat(logger.uri, parent):
+            _run_workers(spec, storage, workers, extra, heartbeat_s, max_trials)
+    except Exception:
+        crashed = True
+        raise
+    except BaseException:  # Ctrl-C or SIGTERM (SystemExit, from inside Lightning)
+        interrupted = True
+        raise
+    finally:
+        study = optuna.load_study(study_name=spec.study, storage=open_storage(storage))
+        failed = crashed or failed_trials(spec, storage) > failed_before
+        status = close_parent(study, spec, interrupted=interrupted, failed=failed)
+        if status is not None:
+            client.set_terminated(parent, status)
     return study
+
+
+def close_parent(study: optuna.Study, spec: SweepSpec, interrupted: bool, failed: bool) -> str | None:
+    """The status a host's sweep ends its study's parent run with as its workers stop: FINISHED once the sweep is
+    done; None (it stays RUNNING, for the host that runs it to end) while another host's trial runs; KILLED if
+    stopped before it was done (Ctrl-C, SIGTERM, ``--trials``: a rerun does the rest); FAILED if a trial failed.
+    """
+    if done(study, spec):
+        return "FINISHED"
+    if study.get_trials(deepcopy=False, states=(TrialState.RUNNING,)):
+        return None
+    return "FAILED" if failed and not interrupted else "KILLED"
+
+
+def _run_workers(
+    spec: SweepSpec, storage: str, workers: int, extra: Sequence[str], heartbeat_s: int, max_trials: int | None
+) -> None:
+    """:func:`work` here, or in `workers` processes that share the cores; Ctrl-C or SIGTERM is passed on to each."""
+    if workers == 1:
+        work(spec, storage, extra, heartbeat_s=heartbeat_s, max_trials=max_trials)
+        return
+    threads = max(1, usable_cores() // workers)
+    context = multiprocessing.get_context("spawn")
+    # with a cap, worker k takes every workers-th of the trials: a share of 0 starts no process
+    shares = [None if max_trials is None else len(range(k, max_trials, workers)) for k in range(workers)]
+    processes = [
+        context.Process(target=work, args=(spec, storage, list(extra), threads, k, heartbeat_s, share))
+        for k, share in enumerate(shares)
+        if share != 0
+    ]
+    for process in processes:
+        process.start()
+    try:
+        with terminate_as_interrupt():
+            for process in processes:
+                process.join()
+    except KeyboardInterrupt:  # Ctrl-C or SIGTERM here: pass it on, so each worker ends its trial
+        for process in processes:
+            process.terminate()
+        for process in processes:
+            process.join()
+        raise
 
 
 def failed_trials(spec: SweepSpec, storage: str) -> int:

@@ -1,5 +1,6 @@
 """Sweeps: sweep files, exactly-once grid points with several workers, resume, failures, MLflow nesting, TPE."""
 
+import contextlib
 import json
 import multiprocessing
 import os
@@ -146,6 +147,59 @@ def test_a_worker_with_nothing_queued_waits_for_a_dead_workers_trial_and_runs_it
     assert ran == [5, 4]
     assert [t.state for t in trials(storage)] == [TrialState.FAIL, TrialState.COMPLETE, TrialState.COMPLETE]
     assert trials(storage)[dead.number].state == TrialState.FAIL
+
+
+def parent_status(tmp_path, storage):
+    parent = optuna.load_study(study_name="tiny", storage=storage).user_attrs["mlflow_parent_run_id"]
+    return mlflow.MlflowClient(f"sqlite:///{tmp_path / 'mlflow.db'}").get_run(parent).info.status
+
+
+@pytest.mark.parametrize(
+    ("stop", "status"),
+    [("cap", "KILLED"), (KeyboardInterrupt, "KILLED"), (ValueError, "FAILED")],
+    ids=["--trials", "ctrl-c", "a trial raises"],
+)
+def test_the_parent_run_is_running_while_its_sweep_works_and_ends_saying_how_it_stopped(
+    tmp_path, store, monkeypatch, stop, status
+):
+    storage = f"sqlite:///{tmp_path / 'optuna.db'}"
+    spec = tiny_grid(tmp_path, space={"model.hidden_size": [4, 5, 6]})
+    seen, stopping = [], [stop]
+
+    def objective(trial, spec, extra, parent):
+        point = trial_module._suggest(trial, spec)["model.hidden_size"]
+        seen.append((point, mlflow.MlflowClient(f"sqlite:///{tmp_path / 'mlflow.db'}").get_run(parent).info.status))
+        if point == 5 and stopping[0] not in ("cap", None):
+            raise stopping[0]("stopped")
+        return 0.0
+
+    monkeypatch.setattr(trial_module, "objective", objective)
+    with pytest.raises(KeyboardInterrupt) if stop is KeyboardInterrupt else contextlib.nullcontext():
+        run_sweep(spec, storage, extra=store, max_trials=2)
+    assert parent_status(tmp_path, storage) == status
+    stopping[0] = None
+    run_sweep(spec, storage, extra=store)  # a rerun reopens the parent and does the rest
+    assert parent_status(tmp_path, storage) == "FINISHED"
+    assert {status for _, status in seen} == {"RUNNING"}
+    assert sorted({point for point, _ in seen}) == [4, 5, 6]
+
+
+def test_a_host_that_stops_while_another_hosts_trial_runs_leaves_the_parent_running_for_that_host(
+    tmp_path, store, monkeypatch
+):
+    storage = f"sqlite:///{tmp_path / 'optuna.db'}"
+    spec = tiny_grid(tmp_path, space={"model.hidden_size": [4, 5, 6]})
+    sweep_module.prepare(spec, storage, store)
+    rdb = open_storage(storage)
+    study = optuna.load_study(study_name="tiny", storage=rdb)
+    other = sweep_module._claim(study, rdb)  # another host's trial, its heartbeat fresh
+    monkeypatch.setattr(trial_module, "objective", lambda trial, spec, *_: trial_module._suggest(trial, spec) and 0.0)
+    run_sweep(spec, storage, extra=store, max_trials=1)
+    assert parent_status(tmp_path, storage) == "RUNNING"
+    trial_module._suggest(other, spec)
+    study.tell(other, 0.0)  # the other host is done: the last host to stop ends the parent
+    run_sweep(spec, storage, extra=store)
+    assert parent_status(tmp_path, storage) == "FINISHED"
 
 
 def test_rerunning_resumes_and_failed_points_run_again(tmp_path, store):

@@ -150,15 +150,18 @@ def test_ctrl_c_or_sigterm_fails_a_sweep_workers_trial_and_a_rerun_completes_eve
     process = start("stewart.commands.sweep", str(sweep), "--storage", storage, *store)
     child = wait_for(process, checkpointed_run)
     assert stop(process, signum) != 0
-    trials = optuna.load_study(study_name="grid", storage=storage).get_trials()
-    assert [t.state for t in trials if t.state != TrialState.WAITING] == [TrialState.FAIL]
-    assert mlflow.MlflowClient().get_run(child).info.status == "KILLED"
+    study = optuna.load_study(study_name="grid", storage=storage)
+    assert [t.state for t in study.get_trials() if t.state != TrialState.WAITING] == [TrialState.FAIL]
+    client = mlflow.MlflowClient()
+    assert client.get_run(child).info.status == "KILLED"
+    assert client.get_run(study.user_attrs["mlflow_parent_run_id"]).info.status == "KILLED"  # and the study's
     rerun = raw | {"overrides": ("experiment=smoke",)}  # the same points at the smoke budget, to keep the test short
     run_sweep(SweepSpec(**rerun), storage, extra=store)
     done = [
         t for t in optuna.load_study(study_name="grid", storage=storage).get_trials() if t.state == TrialState.COMPLETE
     ]
     assert sorted(t.params["model.hidden_size"] for t in done) == [4, 5]
+    assert client.get_run(study.user_attrs["mlflow_parent_run_id"]).info.status == "FINISHED"
 
 
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["ctrl-c", "sigterm"])
