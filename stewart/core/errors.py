@@ -13,7 +13,7 @@ import sys
 from collections.abc import Callable
 from typing import TypeVar
 
-from hydra.errors import HydraException
+from hydra.errors import HydraException, MissingConfigException
 
 
 class CorruptFileError(Exception):
@@ -35,8 +35,12 @@ F = TypeVar("F", bound=Callable[..., object])
 
 
 def one_line(error: BaseException) -> str:
-    """The error's message on one line."""
-    return " ".join(str(error).split()) or type(error).__name__
+    """The error's message on one line; a missing config option's without Hydra's search path, which says only
+    where Hydra looked (the message names the options there are)."""
+    message = str(error)
+    if isinstance(error, MissingConfigException):
+        message = message.split("Config search path", 1)[0]
+    return " ".join(message.split()) or type(error).__name__
 
 
 def user_errors(command: str) -> Callable[[F], F]:

@@ -32,6 +32,7 @@ def assert_one_line(result: subprocess.CompletedProcess, command: str, message: 
     assert "Traceback" not in result.stderr
     assert lines[-1].startswith(f"{command}: "), lines
     assert message in lines[-1]
+    assert "search path" not in lines[-1]  # where Hydra looked for a missing option: noise beside the options
     assert sum(line.startswith(f"{command}: ") for line in lines) == 1
 
 
@@ -88,7 +89,7 @@ def test_a_bad_override_is_named_by_the_benchmark(tmp_path):
     [
         (("stewart.commands.train", "model.hiden_size=3"), "stewart-train", "model.hiden_size"),
         (("stewart.commands.train", "--multirun", "model.num_layers=1,x"), "stewart-train", "model.num_layers"),
-        (("stewart.commands.data", "data=nowhere"), "stewart-data", "data/nowhere"),
+        (("stewart.commands.data", "data=nowhere"), "stewart-data", "Could not find 'data/nowhere' Available options"),
         (("stewart.commands.evaluate", "run=x", "suite=nowhere"), "stewart-evaluate", "suite/nowhere"),
         (("stewart.commands.sweep", "sweeps/none.yaml"), "stewart-sweep", "no sweep file sweeps/none.yaml"),
         (("stewart.commands.sweep", "sweeps/search.yaml", "model.hiden_size=3"), "stewart-sweep", "model.hiden_size"),
