@@ -13,6 +13,7 @@ classical bar it must clear, and the fallback a windowed filter uses until its w
 from __future__ import annotations
 
 import json
+import math
 import tempfile
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -48,7 +49,7 @@ from stewart.training.figures import loss_curve, prediction_panels
 from stewart.training.filter_data import RATES, PoseFilterData, nr_poses, split_scale
 from stewart.training.fitting import StopOnInterrupt, fit
 from stewart.training.interrupts import deferred_interrupts
-from stewart.training.record import run_params
+from stewart.training.record import median_epoch_time_s, run_params
 
 # Rate groups whose RMSE after the warm-up the run reports against NR + SG (pooled over their three channels).
 RATE_GROUPS = {
@@ -213,6 +214,8 @@ def score_and_log(
     metrics |= {f"test/savgol_over_filter/{g}": pooled["test/savgol"][g] / pooled["test"][g] for g in RATE_GROUPS}
     metrics |= {"test/savgol/window": float(savgol.window), "test/savgol/order": float(savgol.order)}
     metrics["model/parameters"] = float(parameter_count(estimator.filter))
+    if math.isfinite(epoch_s := median_epoch_time_s(run_id)):  # a filter fitted in closed form has no epochs
+        metrics["test/median_epoch_time_s"] = epoch_s
     mlflow.log_metrics(metrics)
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)

@@ -42,19 +42,24 @@ def run_params(cfg: DictConfig) -> dict[str, str]:
     return flatten({k: v for k, v in resolved.items() if k != "resume"})
 
 
+def median_epoch_time_s(run_id: str) -> float:
+    """The median of the run's logged ``epoch_time_s`` (s); NaN for a run with no epochs."""
+    epoch_times = [m.value for m in mlflow.MlflowClient().get_metric_history(run_id, "epoch_time_s")]
+    return float(np.median(epoch_times)) if epoch_times else math.nan
+
+
 def evaluate_and_log(spec: RunSpec, dataset: Dataset, fitted: Fitted, run_id: str) -> dict[str, float]:
     """Score the best checkpoint on test and validation, read through the run's sensor model with fixed noise;
     log the metrics, tables, figures, the dataset and the MLflow model; return the metrics."""
     best = load_checkpoint(fitted.best_checkpoint)
     evaluation = evaluate_split(best, dataset, "test", spec.eval, spec.sensor)
     validation = evaluate_split(best, dataset, "val", spec.eval, spec.sensor)
-    epoch_times = [m.value for m in mlflow.MlflowClient().get_metric_history(run_id, "epoch_time_s")]
     metrics = {
         **evaluation.metrics,
         "val/best_loss": fitted.best_score,
         **{f"val/mse/{group}": value for group, value in validation.mse.items()},
         "test/epochs": float(fitted.epochs),
-        "test/median_epoch_time_s": float(np.median(epoch_times)) if epoch_times else math.nan,
+        "test/median_epoch_time_s": median_epoch_time_s(run_id),
     }
     mlflow.log_metrics({k: v for k, v in metrics.items() if math.isfinite(v)})
     log_dataset(dataset)

@@ -31,6 +31,7 @@ def test_a_filter_run_logs_its_filter_and_the_savgol_bar_beside_it(store):
     ):
         assert key in metrics
         assert run[f"metrics.{key}"] == pytest.approx(metrics[key])
+    assert "test/median_epoch_time_s" not in metrics  # fitted in closed form: no epochs
     fk = LearnedFilterFK.load(str(run.run_id), logger)
     assert fk.filter.window == 9
     spec = RunSpec.from_config(cfg)
@@ -82,6 +83,8 @@ def test_a_learned_filter_trains_with_lightning_into_a_run_with_its_checkpoint_a
     fk = LearnedFilterFK.load(str(run.run_id), LoggerSpec.from_config(cfg.logger))
     assert isinstance(fk.filter, kind)
     assert metrics["model/parameters"] == sum(p.numel() for p in fk.filter.net.parameters())
+    epochs = mlflow.MlflowClient().get_metric_history(run.run_id, "epoch_time_s")
+    assert metrics["test/median_epoch_time_s"] == pytest.approx(np.median([m.value for m in epochs]))
     spec = RunSpec.from_config(cfg)
     poses, truth = nr_poses(spec, build_dataset(spec.platform, spec.trajectory, spec.data, spec.seed), "test", None)
     skip = spec.eval.first_step(channels.RATE.start, spec.data.dt)
