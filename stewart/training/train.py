@@ -39,11 +39,15 @@ def train(
     if run_id:
         cfg = stored_config(LoggerSpec.from_config(cfg.logger), str(run_id))
     spec = RunSpec.from_config(cfg)
+    if spec.trainer.threads is not None:
+        torch.set_num_threads(spec.trainer.threads)
+    # a run's minutes depend on its threads, and a null trainer.threads leaves them to torch (OMP_NUM_THREADS)
+    tags = {"torch_threads": str(torch.get_num_threads()), **(tags or {})}
     if spec.model.name not in NETWORKS:
         return train_filter(cfg, callbacks, tags, run_id=str(run_id) if run_id else None)
     datamodule, model = build(spec)
     params = None if run_id else run_params(cfg)
-    all_tags = run_tags(spec.preset) | dict(tags or {})
+    all_tags = run_tags(spec.preset) | tags
     with tracked_run(spec.logger, params=params, tags=all_tags, run_id=run_id) as run, deferred_interrupts() as ctrl_c:
         if not run_id:
             mlflow.log_text(OmegaConf.to_yaml(cfg, resolve=True), "config.yaml")
@@ -57,8 +61,6 @@ def train(
 
 def build(spec: RunSpec) -> tuple[TrajectoryDataModule, ForwardKinematicsModel]:
     """Seed everything, then the data (built or loaded from the cache) and the untrained model on its normalisers."""
-    if spec.trainer.threads is not None:
-        torch.set_num_threads(spec.trainer.threads)
     L.seed_everything(spec.seed, workers=True, verbose=False)
     datamodule = TrajectoryDataModule(spec.platform, spec.trajectory, spec.data, spec.sensor, spec.seed)
     dataset = datamodule.dataset

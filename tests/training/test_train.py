@@ -103,6 +103,22 @@ def test_the_accelerator_devices_and_precision_come_from_the_trainer_config(stor
     assert (default.accelerator, default.device_count, default.precision) == ("auto", "auto", None)
 
 
+@pytest.mark.parametrize(
+    "learner",
+    [[], ["model=fir", "model.window=9", "sensor=encoder", "sensor.window=9"]],
+    ids=["network", "filter"],
+)
+def test_trainer_threads_set_torchs_threads_and_the_run_records_them(store, learner):
+    before = torch.get_num_threads()
+    threads = 1 if before > 1 else 2  # not what torch has already, so that the test sees the setting take
+    try:
+        train(smoke(store, *learner, f"trainer.threads={threads}"))
+        assert torch.get_num_threads() == threads
+    finally:
+        torch.set_num_threads(before)
+    assert list(logged_runs(smoke(store))["tags.torch_threads"]) == [str(threads)]
+
+
 def test_gradients_are_clipped_to_the_configured_norm(store):
     record = Record()
     train(smoke(store, "trainer.gradient_clip_norm=0.001"), callbacks=[record])
