@@ -37,10 +37,12 @@ docs: setup
 	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict --quiet
 
 # Every committed report rebuilt from nothing into one store (.reports/$(SCALE)) from one commit; resumable.
-# SCALE=smoke runs the same steps at smoke size in minutes, its reports into .reports/smoke/reports.
+# SCALE=smoke runs the same steps at smoke size in minutes, its reports into .reports/smoke/reports;
+# WORKERS=N runs N workers side by side in each sweep step (docs/sweeps.md says when that pays).
 SCALE ?= full
+WORKERS ?= 1
 reports: setup
-	$(BIN)/stewart-reports --scale $(SCALE)
+	$(BIN)/stewart-reports --scale $(SCALE) --workers $(WORKERS)
 
 bench: setup
 	$(BIN)/stewart-benchmark kinematics --out reports/kinematics.md

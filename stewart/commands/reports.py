@@ -1,7 +1,7 @@
 """``stewart-reports`` (``make reports``): every committed report rebuilt from nothing, into one store, from one
 commit; resumable, one line a step.
 
-    stewart-reports [--scale full|smoke] [--store DIR] [--out DIR] [--list]
+    stewart-reports [--scale full|smoke] [--store DIR] [--out DIR] [--workers N] [--list]
 
 A rerun skips the steps that finished and goes on from the one that did not. A step that fails stops the
 pipeline with its one-line error (exit status 1); its whole output is in ``<store>/logs/<step>.log``.
@@ -28,7 +28,16 @@ def main(argv: Sequence[str] | None = None) -> None:
     parser.add_argument("--store", type=Path, help="the pipeline's folder (default .reports/<scale>)")
     parser.add_argument("--out", type=Path, help="where the reports go (default: reports/, at smoke <store>/reports)")
     parser.add_argument("--list", action="store_true", help="print the steps and their estimated minutes, run none")
+    parser.add_argument(
+        "--workers",
+        type=int,
+        default=1,
+        help="workers a sweep step runs side by side, the cores split among them: more trials an hour where a"
+        " training gains little from more threads (stewart-benchmark training says); default 1",
+    )
     args = parser.parse_args(argv)
+    if args.workers < 1:
+        parser.error("--workers must be at least 1")
     store = Store(args.store or PROJECT_ROOT / ".reports" / args.scale)
     out = args.out or (store.folder / "reports" if args.scale == "smoke" else PROJECT_ROOT / "reports")
     if args.list:
@@ -38,7 +47,7 @@ def main(argv: Sequence[str] | None = None) -> None:
         return
     print(f"make reports: {args.scale} scale, store {store.folder}, reports into {out}")
     try:
-        took = run_pipeline(Context(store, args.scale, out))
+        took = run_pipeline(Context(store, args.scale, out, args.workers))
     except StepFailed as failed:
         print(f"stewart-reports: {failed}", file=sys.stderr)
         sys.exit(1)

@@ -100,11 +100,13 @@ class Store:
 
 @dataclass(frozen=True)
 class Context:
-    """What a step's commands are built from: the store, the scale and the folder the reports go to."""
+    """What a step's commands are built from: the store, the scale, the folder the reports go to, and the
+    workers each sweep step runs (``stewart-sweep --workers``: the cores split among them)."""
 
     store: Store
     scale: Scale
     out: Path
+    workers: int = 1
 
     @property
     def smoke(self) -> bool:
@@ -150,7 +152,7 @@ def sweep(study: str, minutes: float) -> Step:
     def commands(ctx: Context) -> list[list[str]]:
         smoke = ["--trials", str(SMOKE_TRIALS.get(study, 1)), *SMOKE_TRAINING] if ctx.smoke else []
         path = PROJECT_ROOT / "sweeps" / f"{study}.yaml"
-        storage = ["--storage", ctx.store.optuna_url]
+        storage = ["--storage", ctx.store.optuna_url, "--workers", str(ctx.workers)]
         return [[*_module("sweep"), str(path), *storage, *ctx.store.training_overrides, *smoke]]
 
     return Step(study, "sweep", minutes, commands)

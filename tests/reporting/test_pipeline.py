@@ -160,3 +160,12 @@ def test_smoke_scale_shrinks_the_suite_and_keeps_the_store(ctx):
     assert set(composed.suite.sensors) == {"encoder_10um"}
     assert {f.trajectories for f in composed.suite.families.values()} == {pipeline.SMOKE_SUITE_TRAJECTORIES}
     assert composed.logger.tracking_uri == ctx.store.tracking_uri
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_a_sweep_step_runs_the_workers_the_pipeline_is_given(tmp_path, workers):
+    ctx = Context(Store(tmp_path / "store"), "full", tmp_path / "reports", workers)
+    for step in pipeline.STEPS:
+        if step.kind == "sweep":
+            (argv,) = step.commands(ctx)
+            assert argv[argv.index("--workers") + 1] == str(workers), step.name
