@@ -26,7 +26,7 @@ from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Literal
+from typing import Literal, TextIO
 
 import mlflow
 from filelock import FileLock, Timeout
@@ -63,6 +63,7 @@ SMOKE_BENCHMARKS = {
     "filters": ("--resolutions", "10"),
 }
 TALLY_S = 60.0  # s; how often a running step's minutes go into the record: an interruption loses at most this
+STOP_GRACE_S = 120.0  # s; how long a stopped pipeline waits for its step's command to end its run (a training step)
 
 
 @dataclass(frozen=True)
@@ -336,11 +337,28 @@ def _run(step: Step, ctx: Context) -> None:
         for argv in commands:
             sink.write(f"$ {' '.join(argv)}\n")
             sink.flush()
-            done = subprocess.run(argv, stdout=sink, stderr=subprocess.PIPE, text=True, env=env, cwd=PROJECT_ROOT)
-            sink.write(done.stderr)
-            if done.returncode != 0:
-                lines = [line for line in done.stderr.splitlines() if line.strip()]
-                raise StepFailed(lines[-1] if lines else f"exit status {done.returncode}")
+            process = subprocess.Popen(argv, stdout=sink, stderr=subprocess.PIPE, text=True, env=env, cwd=PROJECT_ROOT)
+            try:
+                _, stderr = process.communicate()
+            except KeyboardInterrupt:
+                _let_it_end(process, sink)
+                raise
+            sink.write(stderr)
+            if process.returncode != 0:
+                lines = [line for line in stderr.splitlines() if line.strip()]
+                raise StepFailed(lines[-1] if lines else f"exit status {process.returncode}")
+
+
+def _let_it_end(process: subprocess.Popen, sink: TextIO) -> None:
+    """The pipeline was stopped with Ctrl-C. Its step's command, in the same process group, had the Ctrl-C too and
+    ends as a command does (a training after its current step, its run KILLED and resumable): wait for that, its
+    last words into the log, for at most STOP_GRACE_S; then, or at a second Ctrl-C, kill it."""
+    try:
+        _, rest = process.communicate(timeout=STOP_GRACE_S)
+    except (subprocess.TimeoutExpired, KeyboardInterrupt):
+        process.kill()
+        _, rest = process.communicate()
+    sink.write(rest or "")
 
 
 def _open_record(ctx: Context) -> dict:

@@ -102,6 +102,43 @@ pipeline.run_pipeline(pipeline.Context(pipeline.Store(Path({str(ctx.store.folder
     assert lines[0].endswith(f"took {took['slow']:.1f} min ({before:.1f} of them in attempts interrupted before)")
 
 
+@pytest.mark.slow
+def test_ctrl_c_lets_the_steps_command_end_as_ctrl_c_ends_it_before_the_pipeline_stops(ctx, tmp_path):
+    started, ended = tmp_path / "started", tmp_path / "ended"
+    command = f"""
+import signal, sys, time
+def stop(*_):
+    time.sleep(1)  # a training ends its step, then its run KILLED
+    open({str(ended)!r}, "w").write("run KILLED")
+    sys.exit(130)
+signal.signal(signal.SIGINT, stop)
+open({str(started)!r}, "w").close()
+time.sleep(60)
+"""
+    pipeline_process = f"""
+import sys
+from pathlib import Path
+from stewart.reporting import pipeline
+step = pipeline.Step("step", "test", 1.0, lambda ctx: [[sys.executable, "-c", {command!r}]])
+pipeline.run_pipeline(pipeline.Context(pipeline.Store(Path({str(ctx.store.folder)!r})), "smoke", Path("out")), [step])
+"""
+    process = subprocess.Popen([sys.executable, "-c", pipeline_process], cwd=PROJECT_ROOT, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 60
+        while not started.exists():
+            assert process.poll() is None
+            assert time.monotonic() < deadline
+            time.sleep(0.1)
+        os.killpg(process.pid, signal.SIGINT)  # Ctrl-C at the terminal: the pipeline and its step's command
+        assert process.wait(timeout=60) != 0
+    finally:
+        if process.poll() is None:
+            os.killpg(process.pid, signal.SIGKILL)
+            process.wait()
+    assert ended.read_text() == "run KILLED"  # not killed mid-way by the pipeline as it stopped
+    assert "step" not in json.loads(ctx.store.record.read_text())["steps"]
+
+
 def test_each_line_gives_the_step_its_kind_and_its_estimated_and_actual_minutes(tmp_path, ctx):
     lines: list[str] = []
     run_pipeline(ctx, [python_step("only", "pass")], lines.append)
