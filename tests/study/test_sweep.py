@@ -180,7 +180,7 @@ def test_the_parent_run_is_running_while_its_sweep_works_and_ends_saying_how_it_
     stopping[0] = None
     run_sweep(spec, storage, extra=store)  # a rerun reopens the parent and does the rest
     assert parent_status(tmp_path, storage) == "FINISHED"
-    assert {status for _, status in seen} == {"RUNNING"}
+    assert {during for _, during in seen} == {"RUNNING"}  # the parent, while each trial ran
     assert sorted({point for point, _ in seen}) == [4, 5, 6]
 
 
