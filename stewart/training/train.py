@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
+from contextlib import contextmanager
 
 import lightning as L
 import mlflow
@@ -39,15 +40,33 @@ def train(
     if run_id:
         cfg = stored_config(LoggerSpec.from_config(cfg.logger), str(run_id))
     spec = RunSpec.from_config(cfg)
-    if spec.trainer.threads is not None:
-        torch.set_num_threads(spec.trainer.threads)
-    # a run's minutes depend on its threads, and a null trainer.threads leaves them to torch (OMP_NUM_THREADS)
-    tags = {"torch_threads": str(torch.get_num_threads()), **(tags or {})}
-    if spec.model.name not in NETWORKS:
-        return train_filter(cfg, callbacks, tags, run_id=str(run_id) if run_id else None)
+    with torch_threads(spec.trainer.threads) as threads:
+        # a run's minutes depend on its threads, and a null trainer.threads leaves them to torch (OMP_NUM_THREADS)
+        tags = {"torch_threads": str(threads), **(tags or {})}
+        if spec.model.name not in NETWORKS:
+            return train_filter(cfg, callbacks, tags, run_id=str(run_id) if run_id else None)
+        return _train_network(cfg, spec, callbacks, tags, run_id=str(run_id) if run_id else None)
+
+
+@contextmanager
+def torch_threads(threads: int | None) -> Iterator[int]:
+    """torch's intra-op threads set to `threads` (None: left as they are) for the block, and put back after it, so
+    that a training leaves its process as it found it; yields the number the block runs with."""
+    before = torch.get_num_threads()
+    if threads is not None:
+        torch.set_num_threads(threads)
+    try:
+        yield torch.get_num_threads()
+    finally:
+        torch.set_num_threads(before)
+
+
+def _train_network(
+    cfg: DictConfig, spec: RunSpec, callbacks: Sequence[Callback], tags: Mapping[str, str], run_id: str | None
+) -> dict[str, float]:
     datamodule, model = build(spec)
     params = None if run_id else run_params(cfg)
-    all_tags = run_tags(spec.preset) | tags
+    all_tags = run_tags(spec.preset) | dict(tags)
     with tracked_run(spec.logger, params=params, tags=all_tags, run_id=run_id) as run, deferred_interrupts() as ctrl_c:
         if not run_id:
             mlflow.log_text(OmegaConf.to_yaml(cfg, resolve=True), "config.yaml")

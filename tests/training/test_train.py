@@ -17,6 +17,7 @@ from stewart.solvers.learned import LearnedFK
 from stewart.tracking.spec import LoggerSpec
 from stewart.tracking.store import stored_config
 from stewart.training import fitting
+from stewart.training import train as train_module
 from stewart.training.train import train
 from tests.conftest import ENCODER_OVERRIDES, Record, logged_runs, smoke
 
@@ -108,14 +109,18 @@ def test_the_accelerator_devices_and_precision_come_from_the_trainer_config(stor
     [[], ["model=fir", "model.window=9", "sensor=encoder", "sensor.window=9"]],
     ids=["network", "filter"],
 )
-def test_trainer_threads_set_torchs_threads_and_the_run_records_them(store, learner):
+def test_trainer_threads_set_torchs_threads_for_the_training_and_the_run_records_them(store, learner, monkeypatch):
     before = torch.get_num_threads()
     threads = 1 if before > 1 else 2  # not what torch has already, so that the test sees the setting take
-    try:
-        train(smoke(store, *learner, f"trainer.threads={threads}"))
-        assert torch.get_num_threads() == threads
-    finally:
-        torch.set_num_threads(before)
+    seen = []
+    for name in ("train_filter", "_train_network"):  # where the network or the filter is trained
+        trains = getattr(train_module, name)
+        monkeypatch.setattr(
+            train_module, name, lambda *a, _t=trains, **k: seen.append(torch.get_num_threads()) or _t(*a, **k)
+        )
+    train(smoke(store, *learner, f"trainer.threads={threads}"))
+    assert seen == [threads]
+    assert torch.get_num_threads() == before  # put back: the tests or runs after it in the process get torch's own
     assert list(logged_runs(smoke(store))["tags.torch_threads"]) == [str(threads)]
 
 
