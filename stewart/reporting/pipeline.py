@@ -227,35 +227,37 @@ def benchmark(suite: str, minutes: float) -> Step:
     return Step(f"benchmark {suite}", "benchmark", minutes, commands)
 
 
-# Full-scale minutes: the runs behind the committed reports on this 2-core machine (their "minutes" columns).
+# Full-scale minutes on this 2-core machine: each step's wall time in the regeneration behind the committed
+# reports (2026-12-16/17, at 53db60e: its attempts and pauses are in the closing note of issue 22), rounded up.
+# Steps 14-16 and 21-22 ran as two one-thread workers (`--workers 2`); with one worker they take longer.
 STEPS: tuple[Step, ...] = (
-    sweep("ablation_arch", 75),
-    sweep("ablation_loss", 30),
+    sweep("ablation_arch", 32),
+    sweep("ablation_loss", 13),
     report(None),
-    train("best", 21),
-    sweep("best_lstm_search", 30),
-    train("best_lstm", 44),
-    sweep("best_ablation", 145),
+    train("best", 45),
+    sweep("best_lstm_search", 180),
+    train("best_lstm", 105),
+    sweep("best_ablation", 125),
     report("best"),
-    train("paper", 4),
-    train("mixture", 21),
-    train("encoder_mlp", 21),
-    train("encoder_lstm", 44),
-    train("encoder_lstm_lengths", 44),
-    sweep("nr_filter", 500),
-    sweep("nr_filter_lstm", 80),
-    sweep("nr_filter_resolution", 40),
-    Step("score presets", "evaluate", 20, score_presets),
-    Step("score filters", "evaluate", 10, score_filters),
-    report("generalization", 3),
-    report("nr-filter", 3),
-    sweep("data_scale", 110),
-    sweep("data_scale_encoder", 110),
+    train("paper", 2),
+    train("mixture", 12),
+    train("encoder_mlp", 14),
+    train("encoder_lstm", 26),
+    train("encoder_lstm_lengths", 50),
+    sweep("nr_filter", 20),
+    sweep("nr_filter_lstm", 2),
+    sweep("nr_filter_resolution", 3),
+    Step("score presets", "evaluate", 3, score_presets),
+    Step("score filters", "evaluate", 4, score_filters),
+    report("generalization"),
+    report("nr-filter"),
+    sweep("data_scale", 28),
+    sweep("data_scale_encoder", 52),
     report("data-scale"),
-    benchmark("kinematics", 2),
-    benchmark("data", 10),
-    benchmark("filters", 2),
-    benchmark("realtime", 3),
+    benchmark("kinematics", 1),
+    benchmark("data", 1),
+    benchmark("filters", 1),
+    benchmark("realtime", 7),
 )
 
 
