@@ -1,49 +1,28 @@
 """`stewart-evaluate`: Tables 7-9 of a run or an export, and what is missing named."""
 
-import subprocess
-import sys
-
 import pytest
 
+from stewart.commands import data as data_command
+from stewart.commands import evaluate as evaluate_command
 from stewart.config.compose import compose
 from stewart.data.dataset import load_export
 from stewart.model.checkpoints import load_model
 from stewart.tracking.spec import LoggerSpec
 from stewart.training.train import train
-from tests.conftest import logged_runs, smoke
+from tests.conftest import logged_runs, run_command, smoke
 
 
-def test_evaluate_cli_prints_tables_7_to_9_for_a_run_and_an_export(store, tmp_path):
+def test_evaluate_cli_prints_tables_7_to_9_for_a_run_and_an_export(store, tmp_path, monkeypatch, capsys):
     cfg = smoke(store, f"data.export_dir={tmp_path / 'export'}")
     train(cfg)
     run_id = logged_runs(cfg).iloc[-1].run_id
-    subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "stewart.commands.data",
-            "experiment=smoke",
-            *store,
-            f"data.export_dir={tmp_path / 'export'}",
-        ],
-        check=True,
-        capture_output=True,
-    )
+    run_command(data_command.main, monkeypatch, "experiment=smoke", *store, f"data.export_dir={tmp_path / 'export'}")
     logger = [a for a in store if a.startswith("logger.")]
-    out = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "stewart.commands.evaluate",
-            f"run={run_id}",
-            f"dataset={tmp_path / 'export' / 'test.npz'}",
-            f"out={tmp_path / 'tables'}",
-            *logger,
-        ],
-        check=True,
-        capture_output=True,
-        text=True,
-    ).stdout
+    capsys.readouterr()
+    export = tmp_path / "export" / "test.npz"
+    run_command(evaluate_command.main, monkeypatch, f"run={run_id}", f"dataset={export}", f"out={tmp_path / 'tables'}",
+                *logger)  # fmt: skip
+    out = capsys.readouterr().out
     assert "paper_rmse" in out
     assert "yaw" in out
     assert (tmp_path / "tables" / "tables_7_9.csv").is_file()
@@ -76,9 +55,7 @@ def test_evaluate_names_what_is_missing(store, tmp_path):
 
 
 def test_evaluate_takes_a_registered_model_as_its_source_run(store, monkeypatch, capsys):
-    from stewart.commands import evaluate
     from stewart.deploy.registry import register
-    from tests.conftest import run_command
 
     cfg = smoke(store)
     train(cfg)
@@ -88,7 +65,7 @@ def test_evaluate_takes_a_registered_model_as_its_source_run(store, monkeypatch,
     capsys.readouterr()
 
     def tables(run: str) -> str:
-        run_command(evaluate.main, monkeypatch, f"run={run}", *logger)
+        run_command(evaluate_command.main, monkeypatch, f"run={run}", *logger)
         out = capsys.readouterr().out
         return out[out.index("unit") :]
 

@@ -2,7 +2,6 @@
 
 import contextlib
 import json
-import multiprocessing
 import os
 from dataclasses import replace
 
@@ -28,6 +27,7 @@ from stewart.tracking.runs import tracked_run
 from stewart.tracking.spec import LoggerSpec
 from tests.conftest import NO_FIGURES, copy_of
 from tests.study.claims import claim_all
+from tests.tracking.conftest import racing_context
 
 SWEEPS = PROJECT_ROOT / "sweeps"
 
@@ -66,7 +66,7 @@ def test_racing_workers_never_claim_one_queued_trial_twice(tmp_path):
     study = optuna.create_study(study_name="race", storage=open_storage(url))
     for x in range(200):
         study.enqueue_trial({"x": x})
-    context = multiprocessing.get_context("spawn")
+    context = racing_context()
     claimed = context.Queue()
     workers = [context.Process(target=claim_all, args=(url, "race", claimed)) for _ in range(2)]
     for worker in workers:

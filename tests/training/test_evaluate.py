@@ -1,8 +1,6 @@
 """A run scored on a suite: every family × sensor, with NR and the hybrid, in a CSV and in MLflow."""
 
 import io
-import subprocess
-import sys
 
 import mlflow
 import numpy as np
@@ -16,15 +14,14 @@ from stewart.training.train import train
 from tests.conftest import run_command
 
 
-def test_a_smoke_run_of_the_suite_writes_the_csv_and_logs_to_the_run(tmp_path, live_store):
+def test_a_smoke_run_of_the_suite_writes_the_csv_and_logs_to_the_run(tmp_path, live_store, monkeypatch):
     train(compose(["experiment=smoke", *live_store, f"data.cache_dir={tmp_path / 'cache'}"]))
     run_id = mlflow.search_runs(experiment_names=["stewart"]).run_id.iloc[0]
     tiny = [
         f"suite.families.{f}.trajectories=2" for f in ("sine", "multisine", "chirp", "point_to_point", "smooth_random")
     ]
-    command = ["-m", "stewart.commands.evaluate", f"run={run_id}", "suite=generalization", f"out={tmp_path / 'out'}"]
-    command += ["suite.n_steps=150", *tiny, *live_store]
-    subprocess.run([sys.executable, *command], check=True, capture_output=True, timeout=300)
+    run_command(evaluate_command.main, monkeypatch, f"run={run_id}", "suite=generalization", f"out={tmp_path / 'out'}",
+                "suite.n_steps=150", *tiny, *live_store)  # fmt: skip
     frame = pd.read_csv(tmp_path / "out" / "suite.csv")
     assert tuple(frame.columns) == SUITE_COLUMNS
     assert len(frame) == 4 * 5 * 4 * 19  # estimators × families × sensors × (18 channels + position)
