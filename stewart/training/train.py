@@ -36,16 +36,16 @@ def train(
     ``val/best_loss``, the monitored validation loss of the best checkpoint, and
     ``val/mse/<group>``, its physical validation MSE (comparable across loss weights).
     """
-    run_id = cfg.get("resume")
+    run_id = str(cfg.resume) if cfg.get("resume") else None
     if run_id:
-        cfg = stored_config(LoggerSpec.from_config(cfg.logger), str(run_id))
+        cfg = stored_config(LoggerSpec.from_config(cfg.logger), run_id)
     spec = RunSpec.from_config(cfg)
     with torch_threads(spec.trainer.threads) as threads:
         # a run's minutes depend on its threads, and a null trainer.threads leaves them to torch (OMP_NUM_THREADS)
         tags = {"torch_threads": str(threads), **(tags or {})}
         if spec.model.name not in NETWORKS:
-            return train_filter(cfg, callbacks, tags, run_id=str(run_id) if run_id else None)
-        return _train_network(cfg, spec, callbacks, tags, run_id=str(run_id) if run_id else None)
+            return train_filter(cfg, callbacks, tags, run_id=run_id)
+        return _train_network(cfg, spec, callbacks, tags, run_id=run_id)
 
 
 @contextmanager
