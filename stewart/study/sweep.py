@@ -14,6 +14,8 @@ import warnings
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import asdict
+from multiprocessing.context import BaseContext
+from multiprocessing.process import BaseProcess
 from typing import Any
 
 import mlflow
@@ -40,6 +42,13 @@ from stewart.tracking.store import database_lock, experiment_id, run_tags
 from stewart.training.interrupts import terminate_as_interrupt
 
 log = logging.getLogger(__name__)
+
+# What a worker runs, loaded once in multiprocessing's fork server: each worker is a fork of that server, started
+# in milliseconds instead of the seconds a spawned interpreter spends importing torch, Lightning and MLflow
+# again. The server only imports, so no worker inherits a thread, a connection or a store from it.
+WORKER_PRELOAD = ["stewart.study.trial", "mlflow.store.tracking.sqlalchemy_store"]
+
+STOP_GRACE_S = 10.0  # s; a worker that took the signal itself ends its trial within a training step or so
 
 IDLE_POLL_S = 1.0  # s; a worker with nothing queued looks again this often: a cheap query, and it leaves
 # within a second of the study's last trial (a heartbeat, 60 s, would keep it a minute)
@@ -339,7 +348,7 @@ def _run_workers(
         work(spec, storage, extra, heartbeat_s=heartbeat_s, max_trials=max_trials)
         return
     threads = max(1, usable_cores() // workers)
-    context = multiprocessing.get_context("spawn")
+    context = _worker_context()
     # with a cap, worker k takes every workers-th of the trials: a share of 0 starts no process
     shares = [None if max_trials is None else len(range(k, max_trials, workers)) for k in range(workers)]
     processes = [
@@ -353,12 +362,34 @@ def _run_workers(
         with terminate_as_interrupt():
             for process in processes:
                 process.join()
-    except KeyboardInterrupt:  # Ctrl-C or SIGTERM here: pass it on, so each worker ends its trial
-        for process in processes:
-            process.terminate()
-        for process in processes:
-            process.join()
+    except KeyboardInterrupt:  # Ctrl-C or SIGTERM here: each worker ends its trial, then the host stops
+        _stop(processes)
         raise
+
+
+def _stop(processes: Sequence[BaseProcess]) -> None:
+    """Stop the workers once this process took Ctrl-C or SIGTERM. A terminal's Ctrl-C and a scheduler's SIGTERM
+    reach the workers too, and a second signal would stop a worker at once, in the middle of a write to the store:
+    so a worker is sent SIGTERM only if it is still running :data:`STOP_GRACE_S` later (the signal was this
+    process's alone: ``kill <pid>``)."""
+    deadline = time.monotonic() + STOP_GRACE_S
+    for process in processes:
+        process.join(max(0.0, deadline - time.monotonic()))
+    for process in processes:
+        if process.is_alive():
+            process.terminate()
+    for process in processes:
+        process.join()
+
+
+def _worker_context() -> BaseContext:
+    """Where workers start: forks of a fork server with :data:`WORKER_PRELOAD` loaded; spawned interpreters where
+    the platform has no fork server (Windows)."""
+    if "forkserver" not in multiprocessing.get_all_start_methods():
+        return multiprocessing.get_context("spawn")
+    context = multiprocessing.get_context("forkserver")
+    context.set_forkserver_preload(WORKER_PRELOAD)
+    return context
 
 
 def failed_trials(spec: SweepSpec, storage: str) -> int:

@@ -6,8 +6,9 @@ import sys
 import pytest
 from hydra.errors import ConfigCompositionException
 
+from stewart.commands import train
 from stewart.config.schemas import RunSpec
-from tests.conftest import logged_runs, smoke
+from tests.conftest import logged_runs, run_command, smoke
 
 
 @pytest.mark.parametrize(
@@ -34,34 +35,35 @@ def test_an_unknown_key_is_rejected_by_hydra(store):
         smoke(store, "model.hiden_size=4")
 
 
-@pytest.mark.parametrize(
-    "launcher",
-    [
-        [],  # Hydra's basic launcher: one job after the other
-        pytest.param(["hydra/launcher=joblib", "hydra.launcher.n_jobs=2"], marks=pytest.mark.slow, id="joblib"),
-        pytest.param(  # SLURM's path, run locally
-            ["hydra/launcher=submitit_local", "hydra.launcher.timeout_min=10"], marks=pytest.mark.slow, id="submitit"
-        ),
-    ],
-    ids=["basic", "joblib", "submitit_local"],
-)
-def test_multirun_launches_one_mlflow_run_a_job(store, tmp_path, launcher):
-    subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "stewart.commands.train",
-            "--multirun",
-            "experiment=smoke",
-            "model.hidden_size=4,6",
-            *store,
-            f"hydra.sweep.dir={tmp_path / 'multirun'}",
-            *launcher,
-        ],
-        check=True,
-        capture_output=True,
-        timeout=600,
-    )
+def multirun(store, tmp_path, *launcher: str) -> list[str]:
+    """stewart-train's arguments for a two-job multirun of smoke trainings into `store`."""
+    sweep_dir = f"hydra.sweep.dir={tmp_path / 'multirun'}"
+    return ["--multirun", "experiment=smoke", "model.hidden_size=4,6", *store, sweep_dir, *launcher]
+
+
+def assert_one_finished_run_a_job(store) -> None:
     found = logged_runs(smoke(store))
     assert sorted(found["params.model.hidden_size"]) == ["4", "6"]
     assert set(found.status) == {"FINISHED"}
+
+
+def test_a_multirun_on_hydras_basic_launcher_runs_one_job_after_the_other_one_mlflow_run_each(
+    store, tmp_path, monkeypatch
+):
+    run_command(train.main, monkeypatch, *multirun(store, tmp_path))
+    assert_one_finished_run_a_job(store)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    "launcher",
+    [
+        ["hydra/launcher=joblib", "hydra.launcher.n_jobs=2"],  # local processes side by side
+        ["hydra/launcher=submitit_local", "hydra.launcher.timeout_min=10"],  # SLURM's path, run locally
+    ],
+    ids=["joblib", "submitit_local"],
+)
+def test_a_multirun_on_a_parallel_launcher_runs_one_mlflow_run_a_job(store, tmp_path, launcher):
+    command = [sys.executable, "-m", "stewart.commands.train", *multirun(store, tmp_path, *launcher)]
+    subprocess.run(command, check=True, capture_output=True, timeout=600)
+    assert_one_finished_run_a_job(store)

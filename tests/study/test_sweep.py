@@ -2,7 +2,10 @@
 
 import contextlib
 import json
+import multiprocessing
 import os
+import signal
+import time
 from dataclasses import replace
 
 import mlflow
@@ -126,6 +129,20 @@ def test_two_workers_run_every_grid_point_exactly_once_as_mlflow_children(tmp_pa
     assert set(children["tags.study"]) == {"tiny"}
     assert {t.user_attrs["mlflow_run_id"] for t in done} == set(children.run_id)
     assert mlflow.get_run(parent).info.status == "FINISHED"
+
+
+def test_a_stopping_host_sends_sigterm_only_to_the_workers_still_running_after_the_grace(monkeypatch):
+    # A terminal's Ctrl-C reaches the workers too; a SIGTERM from the host on top of it was a second signal, which
+    # stops a worker at once, in the middle of a write to the store (runs left RUNNING, "database is locked").
+    monkeypatch.setattr(sweep_module, "STOP_GRACE_S", 2.0)
+    context = multiprocessing.get_context("spawn")
+    stopping = context.Process(target=time.sleep, args=(0.5,))  # took the signal itself: it ends its trial
+    deaf = context.Process(target=time.sleep, args=(60,))  # the signal was the host's alone (kill <pid>)
+    for worker in (stopping, deaf):
+        worker.start()
+    sweep_module._stop([stopping, deaf])
+    assert stopping.exitcode == 0
+    assert deaf.exitcode == -signal.SIGTERM
 
 
 def test_a_worker_with_nothing_queued_waits_for_a_dead_workers_trial_and_runs_its_point(tmp_path, store, monkeypatch):

@@ -1,6 +1,8 @@
 """Faults, for real: training and sweep processes stopped with SIGKILL, SIGINT or SIGTERM, and what each leaves."""
 
 import collections
+import contextlib
+import os
 import shutil
 import signal
 import subprocess
@@ -45,12 +47,14 @@ def store(tmp_path, blank_store):
 
 def start(*argv: str) -> subprocess.Popen:
     """A command in a fresh interpreter that takes Ctrl-C as a terminal would give it, even where this test runs
-    in the background (which would leave SIGINT ignored in the child)."""
+    in the background (which would leave SIGINT ignored in the child); it leads a process group of its own, as a
+    terminal's foreground job does."""
     return subprocess.Popen(
         [sys.executable, "-m", *argv],
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+        process_group=0,
     )
 
 
@@ -84,20 +88,22 @@ def checkpointed_run() -> str | None:
     return next(iter(checkpointed_runs()), None)
 
 
-def stop(process: subprocess.Popen, sig: signal.Signals) -> int:
-    """Send `sig` until the process ends, again every 20 s as a user presses Ctrl-C again (training stops at
-    the next step, so one is enough unless the machine is very slow); its exit status."""
+def stop(process: subprocess.Popen, sig: signal.Signals, group: bool = False) -> int:
+    """Send `sig` to the process (or, with `group`, to its process group, as a terminal sends Ctrl-C) until it
+    ends, again every 20 s as a user presses Ctrl-C again (training stops at the next step, so one is enough
+    unless the machine is very slow); its exit status."""
     try:
         deadline = time.monotonic() + DEADLINE_S
         while time.monotonic() < deadline:
-            process.send_signal(sig)
+            os.killpg(process.pid, sig) if group else process.send_signal(sig)
             try:
                 return process.wait(timeout=20)
             except subprocess.TimeoutExpired:
                 continue
         raise TimeoutError(f"the process outlived {sig.name} for {DEADLINE_S} s")
     finally:
-        process.kill()
+        with contextlib.suppress(ProcessLookupError):  # the process, and any worker or server it left
+            os.killpg(process.pid, signal.SIGKILL)
 
 
 class StopAfterAnEpoch(Callback):
@@ -138,8 +144,14 @@ def test_a_run_killed_with_sigkill_resumes_from_its_mlflow_checkpoint_in_the_sam
     assert all(count == 1 for step, count in logged.items() if step <= checkpoint_step)
 
 
-@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["ctrl-c", "sigterm"])
-def test_ctrl_c_or_sigterm_fails_a_sweep_workers_trial_and_a_rerun_completes_every_point_once(tmp_path, store, signum):
+@pytest.mark.parametrize(
+    ("signum", "workers"),
+    [(signal.SIGINT, 2), (signal.SIGTERM, 1)],
+    ids=["ctrl-c-two-workers", "sigterm-one-worker"],
+)
+def test_ctrl_c_or_sigterm_fails_each_sweep_workers_trial_and_a_rerun_completes_every_point_once(
+    tmp_path, store, signum, workers
+):
     sweep = tmp_path / "grid.yaml"
     space = {"model.hidden_size": [4, 5]}
     raw = {"study": "grid", "sampler": "grid", "metric": "val/best_loss", "space": space, "seeds": [0]}
@@ -147,13 +159,14 @@ def test_ctrl_c_or_sigterm_fails_a_sweep_workers_trial_and_a_rerun_completes_eve
         yaml.safe_dump(raw | {"overrides": ["experiment=smoke", "trainer.max_epochs=400", "trainer.patience=1000"]})
     )
     storage = f"sqlite:///{tmp_path / 'optuna.db'}"
-    process = start("stewart.commands.sweep", str(sweep), "--storage", storage, *store)
-    child = wait_for(process, checkpointed_run)
-    assert stop(process, signum) != 0
+    process = start("stewart.commands.sweep", str(sweep), "--storage", storage, "--workers", str(workers), *store)
+    children = wait_for(process, lambda: found if len(found := checkpointed_runs("RUNNING")) == workers else None)
+    # a terminal's Ctrl-C reaches every process of its foreground group: the host and its workers
+    assert stop(process, signum, group=workers > 1) != 0
     study = optuna.load_study(study_name="grid", storage=storage)
-    assert [t.state for t in study.get_trials() if t.state != TrialState.WAITING] == [TrialState.FAIL]
+    assert [t.state for t in study.get_trials() if t.state != TrialState.WAITING] == [TrialState.FAIL] * workers
     client = mlflow.MlflowClient()
-    assert client.get_run(child).info.status == "KILLED"
+    assert {client.get_run(child).info.status for child in children} == {"KILLED"}
     assert client.get_run(study.user_attrs["mlflow_parent_run_id"]).info.status == "KILLED"  # and the study's
     rerun = raw | {"overrides": ("experiment=smoke",)}  # the same points at the smoke budget, to keep the test short
     run_sweep(SweepSpec(**rerun), storage, extra=store)
