@@ -1,7 +1,9 @@
 """Shared fixtures: the paper's configuration, seeded randomness, an independent IK to check against, a blank
-MLflow store to start test stores from, and a PostgreSQL server of the tests' own."""
+MLflow store to start test stores from, a PostgreSQL server of the tests' own, and the fork server that the
+tests' racing and faulting processes start from."""
 
 import glob
+import multiprocessing
 import os
 import pwd
 import shutil
@@ -12,6 +14,7 @@ import sys
 import tempfile
 import time
 from collections.abc import Callable, Iterator
+from multiprocessing.context import BaseContext
 from pathlib import Path
 
 import mlflow
@@ -37,7 +40,23 @@ from stewart.deploy import leg_log
 from stewart.tracking.spec import LoggerSpec
 from stewart.training.train import build
 
-PAPER = RunSpec.from_config(compose())  # the composed defaults: the paper's configuration, from conf/
+PAPER = RunSpec.from_config(compose())
+
+# What the tests' racing and faulting processes import, loaded once in multiprocessing's fork server: each such
+# process is a fork of that server (a process of its own, racing on a real store or taking a real signal),
+# started in milliseconds instead of the seconds a fresh interpreter takes to import MLflow, Optuna, torch and
+# Lightning again. The server only imports, so no process inherits a store, a connection or a thread from another.
+FORK_SERVER_PRELOAD = ["mlflow", "mlflow.store.tracking.sqlalchemy_store", "optuna", "stewart.tracking.store",
+                       "stewart.tracking.datasets", "stewart.deploy.registry", "stewart.study.sweep",
+                       "stewart.study.trial", "stewart.commands.train", "stewart.commands.sweep"]  # fmt: skip
+
+
+def forked_context() -> BaseContext:
+    """The multiprocessing context whose processes are forks of a fork server with :data:`FORK_SERVER_PRELOAD`
+    loaded (one server a pytest process, whichever test starts it first)."""
+    context = multiprocessing.get_context("forkserver")
+    context.set_forkserver_preload(FORK_SERVER_PRELOAD)
+    return context  # the composed defaults: the paper's configuration, from conf/
 
 
 @pytest.fixture(scope="session")

@@ -28,9 +28,8 @@ from stewart.study.storage import open_storage
 from stewart.study.sweep import run_sweep
 from stewart.tracking.runs import tracked_run
 from stewart.tracking.spec import LoggerSpec
-from tests.conftest import NO_FIGURES, copy_of
+from tests.conftest import NO_FIGURES, copy_of, forked_context
 from tests.study.claims import claim_all
-from tests.tracking.conftest import racing_context
 
 SWEEPS = PROJECT_ROOT / "sweeps"
 
@@ -69,7 +68,7 @@ def test_racing_workers_never_claim_one_queued_trial_twice(tmp_path):
     study = optuna.create_study(study_name="race", storage=open_storage(url))
     for x in range(200):
         study.enqueue_trial({"x": x})
-    context = racing_context()
+    context = forked_context()
     claimed = context.Queue()
     workers = [context.Process(target=claim_all, args=(url, "race", claimed)) for _ in range(2)]
     for worker in workers:

@@ -3,6 +3,7 @@
 import collections
 import contextlib
 import os
+import runpy
 import shutil
 import signal
 import subprocess
@@ -26,9 +27,10 @@ from stewart.study.sweep import prepare, run_sweep
 from stewart.tracking.heartbeat import PROCESS_TAG, Process, stale
 from stewart.training.fitting import RUNS_DIR
 from stewart.training.train import train
-from tests.conftest import NO_FIGURES, copy_of
+from tests.conftest import NO_FIGURES, copy_of, forked_context
 
 DEADLINE_S = 120
+POLL_S = 0.25  # s; each look at the store is a query, and the test's process shares the cores with the command's
 
 
 pytestmark = pytest.mark.slow  # real processes, tens of seconds each: `make test FAST=1` leaves them out
@@ -45,29 +47,58 @@ def store(tmp_path, blank_store):
     ]
 
 
-def start(*argv: str) -> subprocess.Popen:
-    """A command in a fresh interpreter that takes Ctrl-C as a terminal would give it, even where this test runs
-    in the background (which would leave SIGINT ignored in the child); it leads a process group of its own, as a
-    terminal's foreground job does."""
-    return subprocess.Popen(
-        [sys.executable, "-m", *argv],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
-        process_group=0,
-    )
+class Command:
+    """A command running in a process of its own: a fork of the tests' fork server (:func:`forked_context`), which
+    has the trainer loaded, running ``python -m <module> argv…`` as a terminal's foreground job would, and read
+    through the part of :class:`subprocess.Popen` the tests use. A real process, taking real signals; only the
+    imports are not done again."""
+
+    def __init__(self, module: str, *argv: str) -> None:
+        self.process = forked_context().Process(target=run_as_a_terminals_job, args=(os.getcwd(), module, argv))
+        self.process.start()
+        self.pid = self.process.pid
+
+    def poll(self) -> int | None:
+        return self.process.exitcode
+
+    def wait(self, timeout: float | None = None) -> int:
+        self.process.join(timeout)
+        if self.process.exitcode is None:
+            raise subprocess.TimeoutExpired(str(self.process), timeout)
+        return self.process.exitcode
+
+    def send_signal(self, sig: signal.Signals) -> None:
+        os.kill(self.pid, sig)
+
+    def kill(self) -> None:
+        self.process.kill()
+        self.process.join()
 
 
-def wait_for(process: subprocess.Popen | Sequence[subprocess.Popen], found: Callable[[], object]) -> object:
+def run_as_a_terminals_job(cwd: str, module: str, argv: Sequence[str]) -> None:
+    """What a :class:`Command`'s process runs: the command, leading a process group of its own as a terminal's
+    foreground job does, taking Ctrl-C as a terminal gives it even where the tests run in the background (which
+    leaves SIGINT ignored), its output discarded."""
+    os.setpgid(0, 0)
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    os.chdir(cwd)
+    quiet = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(quiet, 1)
+    os.dup2(quiet, 2)
+    sys.argv = [module, *argv]
+    runpy.run_module(module, run_name="__main__")
+
+
+def wait_for(process: Command | Sequence[Command], found: Callable[[], object]) -> object:
     """Poll `found` until it returns a value while every process still runs; fail after DEADLINE_S."""
-    processes = [process] if isinstance(process, subprocess.Popen) else process
+    processes = [process] if isinstance(process, Command) else process
     deadline = time.monotonic() + DEADLINE_S
     while time.monotonic() < deadline:
         assert all(p.poll() is None for p in processes), "a process ended before the fault could be injected"
         value = found()
         if value is not None:
             return value
-        time.sleep(0.1)
+        time.sleep(POLL_S)
     raise TimeoutError(f"nothing found in {DEADLINE_S} s")
 
 
@@ -88,7 +119,7 @@ def checkpointed_run() -> str | None:
     return next(iter(checkpointed_runs()), None)
 
 
-def stop(process: subprocess.Popen, sig: signal.Signals, group: bool = False) -> int:
+def stop(process: Command, sig: signal.Signals, group: bool = False) -> int:
     """Send `sig` to the process (or, with `group`, to its process group, as a terminal sends Ctrl-C) until it
     ends, again every 20 s as a user presses Ctrl-C again (training stops at the next step, so one is enough
     unless the machine is very slow); its exit status."""
@@ -104,6 +135,7 @@ def stop(process: subprocess.Popen, sig: signal.Signals, group: bool = False) ->
     finally:
         with contextlib.suppress(ProcessLookupError):  # the process, and any worker or server it left
             os.killpg(process.pid, signal.SIGKILL)
+        process.wait()
 
 
 class StopAfterAnEpoch(Callback):
@@ -115,7 +147,7 @@ class StopAfterAnEpoch(Callback):
 
 
 def test_a_run_killed_with_sigkill_resumes_from_its_mlflow_checkpoint_in_the_same_run(tmp_path, store, capsys):
-    process = start(
+    process = Command(
         "stewart.commands.train", "experiment=smoke", "trainer.max_epochs=60", "trainer.patience=1000", *store
     )
     run_id = wait_for(process, checkpointed_run)
@@ -159,7 +191,7 @@ def test_ctrl_c_or_sigterm_fails_each_sweep_workers_trial_and_a_rerun_completes_
         yaml.safe_dump(raw | {"overrides": ["experiment=smoke", "trainer.max_epochs=400", "trainer.patience=1000"]})
     )
     storage = f"sqlite:///{tmp_path / 'optuna.db'}"
-    process = start("stewart.commands.sweep", str(sweep), "--storage", storage, "--workers", str(workers), *store)
+    process = Command("stewart.commands.sweep", str(sweep), "--storage", storage, "--workers", str(workers), *store)
     children = wait_for(process, lambda: found if len(found := checkpointed_runs("RUNNING")) == workers else None)
     # a terminal's Ctrl-C reaches every process of its foreground group: the host and its workers
     assert stop(process, signum, group=workers > 1) != 0
@@ -179,7 +211,7 @@ def test_ctrl_c_or_sigterm_fails_each_sweep_workers_trial_and_a_rerun_completes_
 
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["ctrl-c", "sigterm"])
 def test_ctrl_c_or_sigterm_ends_a_training_process_and_its_run_killed_and_it_resumes(store, signum):
-    process = start(
+    process = Command(
         "stewart.commands.train", "experiment=smoke", "trainer.max_epochs=400", "trainer.patience=1000", *store
     )
     run_id = wait_for(process, checkpointed_run)
@@ -197,7 +229,7 @@ def test_a_sweep_worker_killed_mid_trial_leaves_its_point_to_the_survivor_and_it
     storage = f"sqlite:///{tmp_path / 'optuna.db'}"
     prepare(SweepSpec.load(sweep), storage, store)  # the first host creates the study (README)
     workers = [
-        start("stewart.commands.sweep", str(sweep), "--storage", storage, "--heartbeat", "1", *store) for _ in "ab"
+        Command("stewart.commands.sweep", str(sweep), "--storage", storage, "--heartbeat", "1", *store) for _ in "ab"
     ]
     try:
         both = wait_for(workers, lambda: found if len(found := checkpointed_runs("RUNNING")) == 2 else None)
