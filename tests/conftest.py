@@ -46,9 +46,11 @@ PAPER = RunSpec.from_config(compose())
 # process is a fork of that server (a process of its own, racing on a real store or taking a real signal),
 # started in milliseconds instead of the seconds a fresh interpreter takes to import MLflow, Optuna, torch and
 # Lightning again. The server only imports, so no process inherits a store, a connection or a thread from another.
+# A process's target lives in a test module, which imports this one: the server has it loaded too.
 FORK_SERVER_PRELOAD = ["mlflow", "mlflow.store.tracking.sqlalchemy_store", "optuna", "stewart.tracking.store",
                        "stewart.tracking.datasets", "stewart.deploy.registry", "stewart.study.sweep",
-                       "stewart.study.trial", "stewart.commands.train", "stewart.commands.sweep"]  # fmt: skip
+                       "stewart.study.trial", "stewart.commands.train", "stewart.commands.sweep",
+                       "tests.conftest"]  # fmt: skip
 
 
 def forked_context() -> BaseContext:

@@ -39,7 +39,8 @@ def test_registrations_at_once_each_get_a_version_and_the_alias_points_at_one(tm
     mlflow.set_tracking_uri(uri)
     experiment = mlflow.create_experiment("stewart", artifact_location=str(tmp_path / "a"))
     with mlflow.start_run(experiment_id=experiment) as run:
-        mlflow.pyfunc.log_model(name=MODEL_NAME, python_model=Echo())
+        # requirements given, so that MLflow does not load the model in a fresh interpreter to infer them
+        mlflow.pyfunc.log_model(name=MODEL_NAME, python_model=Echo(), pip_requirements=[])
     failures, versions = released_at_a_barrier(worker, WORKERS, uri, str(tmp_path / "a"), run.info.run_id)
     assert failures == []
     client = mlflow.MlflowClient()
