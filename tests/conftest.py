@@ -37,20 +37,19 @@ from stewart.core.trajectories import TrajectorySpec, draw
 from stewart.data.loaders import TrajectoryDataModule
 from stewart.data.samples import samples
 from stewart.deploy import leg_log
+from stewart.study.sweep import WORKER_PRELOAD
 from stewart.tracking.spec import LoggerSpec
 from stewart.training.train import build
 
-PAPER = RunSpec.from_config(compose())
+PAPER = RunSpec.from_config(compose())  # the composed defaults: the paper's configuration, from conf/
 
 # What the tests' racing and faulting processes import, loaded once in multiprocessing's fork server: each such
 # process is a fork of that server (a process of its own, racing on a real store or taking a real signal),
 # started in milliseconds instead of the seconds a fresh interpreter takes to import MLflow, Optuna, torch and
 # Lightning again. The server only imports, so no process inherits a store, a connection or a thread from another.
 # A process's target lives in a test module, which imports this one: the server has it loaded too.
-FORK_SERVER_PRELOAD = ["mlflow", "mlflow.store.tracking.sqlalchemy_store", "optuna", "stewart.tracking.store",
-                       "stewart.tracking.datasets", "stewart.deploy.registry", "stewart.study.sweep",
-                       "stewart.study.trial", "stewart.commands.train", "stewart.commands.sweep",
-                       "tests.conftest"]  # fmt: skip
+FORK_SERVER_PRELOAD = [*WORKER_PRELOAD, "stewart.study.sweep", "stewart.tracking.datasets", "stewart.deploy.registry",
+                       "stewart.commands.train", "stewart.commands.sweep", "tests.conftest"]  # fmt: skip
 
 
 def forked_context() -> BaseContext:
@@ -58,7 +57,7 @@ def forked_context() -> BaseContext:
     loaded (one server a pytest process, whichever test starts it first)."""
     context = multiprocessing.get_context("forkserver")
     context.set_forkserver_preload(FORK_SERVER_PRELOAD)
-    return context  # the composed defaults: the paper's configuration, from conf/
+    return context
 
 
 @pytest.fixture(scope="session")

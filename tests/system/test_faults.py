@@ -126,7 +126,10 @@ def stop(process: Command, sig: signal.Signals, group: bool = False) -> int:
     try:
         deadline = time.monotonic() + DEADLINE_S
         while time.monotonic() < deadline:
-            os.killpg(process.pid, sig) if group else process.send_signal(sig)
+            if group:
+                os.killpg(process.pid, sig)
+            else:
+                process.send_signal(sig)
             try:
                 return process.wait(timeout=20)
             except subprocess.TimeoutExpired:
