@@ -1,4 +1,4 @@
-# stewart-fk input=<log .csv|.parquet> out=<.csv|.parquet> [solver=hybrid|learned|newton] [run=<model>]
+# stewart-fk input=<log .csv|.parquet> out=<.csv|.parquet> [resolution_um=<µm>] [run=<model>] [solver=…]
 # Typed by stewart.config.schemas.FKSpec.
 defaults:
   - fk_schema
@@ -9,13 +9,17 @@ defaults:
 
 input: ???          # required: t and L1..L6, optionally dL1..dL6 and ddL1..ddL6
 out: ???            # required
-solver: hybrid      # hybrid (learned estimate, then NR), learned, or newton (NR from home, then each last pose)
-run: null           # the trained model (run id, models:/<name>@<alias>, or .ckpt): learned and hybrid
+solver: auto        # auto: hybrid with a network's run=, NR without; hybrid (learned estimate, then NR), learned,
+                    # or newton (NR from home, then each last pose)
+run: null           # a trained network (run id, models:/<name>@<alias>, or .ckpt), or a filter run or .npz
 nan: stop           # a row with a missing value: stop, or skip (left out, listed, flagged in the output)
 rates: savgol       # a log without rates: causal savgol or backward differences
 window: 15          # a network's leg rates: savgol's samples over the lengths
 order: 2            # … and its polynomial degree
-pose_window: 51     # solver=newton: the pose rates, savgol's samples over NR's poses (1 s at 50 Hz)
+pose_rates: estimator  # NR's pose rates from a log without rates: the shipped rate estimator for resolution_um
+                       # (stewart/deploy/estimators/), or savgol over NR's poses
+resolution_um: 10.0 # µm a count of your encoder: picks the shipped estimator (1, 10 and 100 are shipped)
+pose_window: 51     # savgol's samples over NR's poses (1 s at 50 Hz), and the estimator's fallback
 pose_order: 3       # … and its degree: the suite's classical bar, NR + a causal cubic on its poses
 
 hydra:

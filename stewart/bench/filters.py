@@ -14,8 +14,7 @@ from stewart.core import channels
 from stewart.core.sensors import EncoderSpec, backward_differences
 from stewart.core.trajectories import draw
 from stewart.data.samples import samples
-from stewart.solvers.newton import FilteredNewtonFK
-from stewart.training.evaluate import FILTER_ORDERS, FILTER_WINDOWS
+from stewart.solvers.newton import FILTER_ORDERS, FILTER_WINDOWS, FilteredNewtonFK
 
 
 def filter_rows(run: RunSpec, resolutions_um: Sequence[float], n: int = 20) -> list[Row]:

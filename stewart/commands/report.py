@@ -5,6 +5,7 @@
     stewart-report --generalization [--run RUN_ID …] [--out reports/] [overrides …]
     stewart-report --data-scale [--out reports/] [overrides …]
     stewart-report --nr-filter [--out reports/] [overrides …]
+    stewart-report --rate-gate [--out reports/] [overrides …]
 
 Reads the child runs of each study with ``mlflow.search_runs`` and writes
 ``ablations.md``, one CSV a table and the PNG figures. With ``--best`` it
@@ -14,7 +15,8 @@ the paper's), their cost, and the ``best_ablation`` and ``best_lstm_search``
 studies beside them. With ``--data-scale`` it writes ``data_scale.md``: test
 RMSE against trajectories from the ``data_scale`` studies, with slopes and cost. With ``--nr-filter`` it writes
 ``nr_filter.md``: the learned causal filter after NR from the ``nr_filter`` studies, with goals G2 and G3.
-With ``--generalization`` it writes
+With ``--rate-gate`` it writes ``rate_gate.md``: the rate estimator after NR from the ``rate_gate`` study, with
+its goals at every resolution, its cost beside NR's and ``stewart-fk``'s wall time. With ``--generalization`` it writes
 ``generalization.md``: the paper, best and mixture runs scored on every family
 of the generalization suite (``stewart-evaluate suite=generalization``), beside
 Newton-Raphson and the hybrid. The store is the composed config's
@@ -73,6 +75,11 @@ def main(argv: Sequence[str] | None = None) -> None:
         help="write nr_filter.md instead: the learned causal filter after NR, from the nr_filter studies",
     )
     parser.add_argument(
+        "--rate-gate",
+        action="store_true",
+        help="write rate_gate.md instead: the rate estimator after NR whose gate remembers, from the rate_gate study",
+    )
+    parser.add_argument(
         "--run",
         action="append",
         default=[],
@@ -100,6 +107,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     from stewart.reporting.data_scale import build_data_scale_report
     from stewart.reporting.generalization import build_generalization_report
     from stewart.reporting.nr_filter import build_nr_filter_report
+    from stewart.reporting.rate_gate import build_rate_gate_report
 
     if args.generalization:
         path = build_generalization_report(args.out, logger, args.run)
@@ -107,6 +115,8 @@ def main(argv: Sequence[str] | None = None) -> None:
         path = build_data_scale_report(args.out, logger)
     elif args.nr_filter:
         path = build_nr_filter_report(args.out, logger)
+    elif args.rate_gate:
+        path = build_rate_gate_report(args.out)
     elif args.best:
         path = build_best_report(args.out, logger, None if args.best == "latest" else args.best, args.best_lstm)
         best = latest_best_run() if args.best == "latest" else find_run(args.best)  # the run the report is of

@@ -16,14 +16,15 @@ from stewart.config.schemas import RunSpec
 
 @hydra_command("stewart-train", config_name="config", spec=RunSpec)
 def main(cfg: DictConfig) -> float:
-    """Hydra entry point; returns the test position RMSE so Hydra sweepers can read an objective. SIGTERM (a
-    scheduler's) stops it as Ctrl-C does: the run ends KILLED, and resumes."""
+    """Hydra entry point; returns the test position RMSE so Hydra sweepers can read an objective (NaN for the rate
+    estimator, whose pose is NR's). SIGTERM (a scheduler's) stops it as Ctrl-C does: the run ends KILLED, and
+    resumes."""
     # the work's layers (torch, Lightning) load here, once the overrides are checked: see commands.entry
     from stewart.training.interrupts import terminate_as_interrupt
     from stewart.training.train import train
 
     with terminate_as_interrupt():
-        return train(cfg)["test/rmse/position"]
+        return train(cfg).get("test/rmse/position", float("nan"))
 
 
 if __name__ == "__main__":

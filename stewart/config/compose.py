@@ -6,6 +6,7 @@ from collections.abc import Callable, Sequence
 
 from hydra import compose as hydra_compose
 from hydra import initialize_config_dir
+from hydra.core.global_hydra import GlobalHydra
 from hydra.core.override_parser.overrides_parser import OverridesParser
 from hydra.errors import ConfigCompositionException
 from omegaconf import DictConfig
@@ -49,11 +50,17 @@ def compose(overrides: Sequence[str] = (), config_name: str = "config") -> DictC
     A value of the wrong type for its key is a ValueError naming the key; an
     unknown key or config option is Hydra's own error.
     """
+    if GlobalHydra.instance().is_initialized():  # inside a command, whose Hydra already searches conf/
+        return _compose(overrides, config_name)
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3", job_name="stewart"):
-        try:
-            return hydra_compose(config_name=config_name, overrides=list(overrides))
-        except ConfigCompositionException as error:
-            cause = error.__cause__
-            if isinstance(cause, ValidationError):
-                raise ValueError(f"{cause.full_key}: {cause.msg.splitlines()[0]}") from error
-            raise
+        return _compose(overrides, config_name)
+
+
+def _compose(overrides: Sequence[str], config_name: str) -> DictConfig:
+    try:
+        return hydra_compose(config_name=config_name, overrides=list(overrides))
+    except ConfigCompositionException as error:
+        cause = error.__cause__
+        if isinstance(cause, ValidationError):
+            raise ValueError(f"{cause.full_key}: {cause.msg.splitlines()[0]}") from error
+        raise

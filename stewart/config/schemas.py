@@ -125,7 +125,8 @@ class ExportSpec(Spec):
     out: str
 
 
-SOLVERS = ("hybrid", "learned", "newton")
+SOLVERS = ("auto", "hybrid", "learned", "newton")
+POSE_RATES = ("estimator", "savgol")
 
 
 @dataclass
@@ -144,9 +145,13 @@ class FKSpec(Spec):
     order: int
     pose_window: int
     pose_order: int
+    pose_rates: str
+    resolution_um: float
 
     def check(self) -> None:
         check_choice("solver", self.solver, SOLVERS)
+        check_choice("pose_rates", self.pose_rates, POSE_RATES)
+        check_number("resolution_um", self.resolution_um, 0.0, strict=True)
         check_choice("nan", self.nan, ("stop", "skip"))
         check_estimator("", self.rates, self.window, self.order)
         check_estimator("pose_", self.rates, self.pose_window, self.pose_order)

@@ -18,6 +18,7 @@ from typing import ClassVar
 
 import numpy as np
 
+from stewart.core import channels
 from stewart.core._jit import kinematics as jit
 from stewart.core.parallel import run_rows
 from stewart.core.spec import Spec, check_number, is_number
@@ -271,3 +272,9 @@ def as_rows(*named: tuple[str, np.ndarray]) -> tuple[list[np.ndarray], tuple[int
         np.ascontiguousarray(np.broadcast_to(flat.reshape(*s, 6), (*lead, 6)).reshape(-1, 6)) for flat, s in checked
     ]
     return rows, lead
+
+
+def leg_inputs(lengths: np.ndarray, rates: np.ndarray, accels: np.ndarray) -> np.ndarray:
+    """The 18 input channels (…, 18) from three (…, 6) leg arrays, validated as the kinematics functions do."""
+    rows, lead = as_rows(("lengths", lengths), ("length_rates", rates), ("length_accels", accels))
+    return channels.join(*rows).reshape(*lead, channels.N_CHANNELS)

@@ -164,20 +164,20 @@ def causal_savgol(lengths: np.ndarray, dt: float, window: int, order: int) -> tu
         accel[..., k, :] = _fit(span, k + 1, order, 2, dt)
     if steps >= window:
         windows = np.lib.stride_tricks.sliding_window_view(lengths, window, axis=-2)  # (…, T - W + 1, 6, W)
-        rate[..., window - 1 :, :] = windows @ _newest(window, order, 1, dt)
-        accel[..., window - 1 :, :] = windows @ _newest(window, order, 2, dt)
+        rate[..., window - 1 :, :] = windows @ savgol_weights(window, order, 1, dt)
+        accel[..., window - 1 :, :] = windows @ savgol_weights(window, order, 2, dt)
     return rate, accel
 
 
 def _fit(span: np.ndarray, width: int, order: int, deriv: int, dt: float) -> np.ndarray:
     """Derivative `deriv` at the newest sample of a degree-`order` fit to `span` (…, width, 6)."""
-    return np.einsum("...tj,t->...j", span, _newest(width, min(order, width - 1), deriv, dt))
+    return np.einsum("...tj,t->...j", span, savgol_weights(width, min(order, width - 1), deriv, dt))
 
 
 @functools.cache
-def _newest(width: int, order: int, deriv: int, dt: float) -> np.ndarray:
-    """Savitzky-Golay weights of derivative `deriv` at the newest of `width` samples (cached: filters are
-    tuned over many windows, each with its start-up fits)."""
+def savgol_weights(width: int, order: int, deriv: int, dt: float) -> np.ndarray:
+    """Savitzky-Golay weights (width,) of derivative `deriv` at the newest of `width` samples, oldest first, units
+    1/s^deriv (cached: filters are tuned over many windows, each with its start-up fits)."""
     from scipy.signal import savgol_coeffs  # here: configs load this module, and scipy.signal is slow to import
 
     coeffs = savgol_coeffs(width, order, deriv, dt, pos=width - 1, use="dot")

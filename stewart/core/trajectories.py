@@ -11,6 +11,7 @@ whatever the total count, batch or chunk it is generated in.
 - ``chirp``: one sinusoid per DOF whose frequency sweeps linearly from start_hz to end_hz;
 - ``point_to_point``: minimum-jerk moves between random poses, with dwells in between;
 - ``smooth_random``: band-limited random motion, many random-phase sinusoids spread over a band;
+- ``continuum``: sines log-uniform over a wide band, the fast ones' amplitudes capped, between and beyond the rest;
 - ``mixture``: each trajectory drawn from one member family, picked by weight.
 """
 
@@ -240,6 +241,31 @@ class SineSpec(SinesFamily):
                 "omega": 2 * np.pi * (f_lo + (f_hi - f_lo) * unit[..., 1, :, :]),
                 "phase": p_lo + (p_hi - p_lo) * unit[..., 2, :, :],
             }
+        )
+
+
+@dataclass
+class ContinuumSpec(SineSpec):
+    """Sines between and beyond the families (conf/trajectory/continuum.yaml): as ``sine``, but each frequency
+    log-uniform over `frequency_hz` and each amplitude's range scaled by min(1, (knee_hz / f)²) above `knee_hz`,
+    so a fast sine accelerates no harder than one at the knee: for an estimator that must interpolate across
+    bands, not classify families."""
+
+    kind: ClassVar[str] = "continuum"
+
+    knee_hz: float
+
+    def check(self) -> None:
+        super().check()
+        check_number("trajectory.knee_hz", self.knee_hz, 0.0, strict=True)
+
+    def scale(self, unit: np.ndarray, duration: float) -> Parameters:
+        linear = super().scale(unit, duration)
+        f_lo, f_hi = self.frequency_hz
+        frequency = f_lo * (f_hi / f_lo) ** unit[..., 1, :, :]
+        cap = np.minimum(1.0, (self.knee_hz / frequency) ** 2)
+        return Parameters(
+            {"amplitude": linear["amplitude"] * cap, "omega": 2 * np.pi * frequency, "phase": linear["phase"]}
         )
 
 

@@ -236,18 +236,21 @@ def fit_fir(
     fallback: tuple[int, int] = (21, 3),
     scale: np.ndarray | None = None,
     ladder: bool = True,
+    stride: int = 1,
 ) -> FIRFilter:
     """The least-squares FIR of `window` samples from pose sequences (N, T, 6) to their exact rates and
     accelerations (N, T, 6) at each window's newest step, per DOF, in closed form, with its warm-up `ladder` of
     least-squares FIRs over :func:`ladder_lengths` fitted alike (if True); `fallback` (window, order) is the
     Savitzky-Golay filter that stands in before the shortest (a tuned one, best). Each sequence's errors are
-    divided by its row of `scale` (N, 12), rates then accelerations (:func:`group_scale`), if given.
+    divided by its row of `scale` (N, 12), rates then accelerations (:func:`group_scale`), if given. Only every
+    `stride`-th window enters the fit: neighbouring windows of smooth motion add little, and a long window's
+    normal equations cost its length squared a window.
 
     The normal equations are solved for the minimum-norm solution: windows of smooth motion span few
     directions, and the newest offset is always 0.
     """
-    full = windows(np.asarray(poses, dtype=np.float64), window)  # (N, K, 6, W)
-    end = slice(window - 1, None)
+    full = windows(np.asarray(poses, dtype=np.float64), window)[:, ::stride]  # (N, K, 6, W)
+    end = slice(window - 1, None, stride)
     dofs = full.shape[-2]
     weights = {}
     scale = np.ones((len(full), 12)) if scale is None else scale
@@ -261,6 +264,8 @@ def fit_fir(
             solved[dof] = np.linalg.lstsq(x.T @ x, x.T @ y, rcond=None)[0]
         weights[name] = solved
     stages = tuple(
-        fit_fir(poses, rates, accels, n, dt, fallback, scale, ladder=False) for n in ladder_lengths(window) if ladder
+        fit_fir(poses, rates, accels, n, dt, fallback, scale, ladder=False, stride=stride)
+        for n in ladder_lengths(window)
+        if ladder
     )
     return FIRFilter(float(dt), *fallback, ladder=stages, rate_weights=weights["rate"], accel_weights=weights["accel"])

@@ -2,18 +2,27 @@
 
 The log's columns: :mod:`stewart.deploy.leg_log`. Without rates and accelerations in the log,
 a causal estimator (``rates=savgol`` or ``backward``, conf/fk.yaml) gives a network them from the lengths (a
-model trained through a sensor model gets its own sensor's estimates), and ``solver=newton`` its pose rates from
-NR's poses (``pose_window``, ``pose_order``): NR + a causal cubic, the suite's classical bar. The output has,
+model trained through a sensor model gets its own sensor's estimates), and NR its pose rates from its poses: the
+rate estimator after NR that the package ships for the encoder's resolution (``pose_rates=estimator``, the
+default), or a causal Savitzky-Golay fit (``pose_rates=savgol``: ``pose_window``, ``pose_order``, the suite's
+classical bar). The output has,
 for every row, ``t``, the 18 pose channels ``x``…``yaw_acc`` (SI units), and:
 
 - ``residual``: max over legs of |IK(pose) − L| (m), the trust signal that needs no ground truth;
 - ``converged``: whether Newton-Raphson converged there (empty for ``solver=learned``, which runs none);
 - ``fallback``: the hybrid kept the learned estimate, NR having failed;
+- ``warming_up``: NR's rates at this row came before their filter's window was full (the rate estimator's longest,
+  or savgol's), counted from the log's start or its last skipped row, where the window and memory start again;
 - ``out_of_stroke``: a measured length lies outside nominal_leg ± stroke (flagged, never clipped);
 - ``skipped``: a row with a missing value, left out (``nan=skip``; ``nan=stop`` refuses the log).
 """
 
 from __future__ import annotations
+
+import functools
+import itertools
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 import pandas as pd
@@ -24,10 +33,18 @@ from stewart.core import channels
 from stewart.core.kinematics import PlatformSpec, inverse_kinematics, pose_rates
 from stewart.core.sensors import EncoderSpec, SensorSpec, estimate_rates
 from stewart.deploy.leg_log import ACCELS, LENGTHS, RATES, check_log
-from stewart.solvers.hybrid import HybridFK
-from stewart.solvers.learned import LearnedFK
-from stewart.solvers.learned_filter import LearnedFilterFK
 from stewart.solvers.newton import NewtonFK
+
+if TYPE_CHECKING:
+    from stewart.solvers.learned import LearnedFK
+
+
+class PoseFilter(Protocol):
+    """A causal filter of NR's poses: a window filter, the rate estimator after NR, or the pose LSTM."""
+
+    dt: float
+
+    def apply(self, poses: np.ndarray) -> tuple[np.ndarray, np.ndarray]: ...
 
 
 def measured_leg_rates(
@@ -40,41 +57,71 @@ def measured_leg_rates(
     return estimate_rates(lengths, dt, spec.rates, spec.window, spec.order)
 
 
+def segments(kept: np.ndarray) -> list[slice]:
+    """The runs of consecutive kept rows (a mask (n,)), as slices into the kept rows alone."""
+    bounds = np.flatnonzero(np.diff(np.flatnonzero(kept)) != 1) + 1
+    edges = [0, *bounds.tolist(), int(kept.sum())]
+    return [slice(a, b) for a, b in itertools.pairwise(edges) if b > a]
+
+
+def filtered_rates(
+    pose: np.ndarray, kept: np.ndarray, rates_of: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]], window: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Rate and acceleration (n, 6) of NR's poses (n, 6) of the `kept` rows (a mask over the log's rows),
+    `rates_of` (sequences (1, T, 6) -> two (1, T, 6)) run afresh on each run of consecutive rows, so that a
+    skipped row restarts the window and the memory; and which rows came before their run's window of `window`
+    samples was full (n,)."""
+    rate, accel = np.empty_like(pose), np.empty_like(pose)
+    warming = np.zeros(len(pose), dtype=bool)
+    for part in segments(kept):
+        rate[part], accel[part] = (x[0] for x in rates_of(pose[None, part]))
+        warming[part] = np.arange(part.stop - part.start) < window - 1
+    return rate, accel, warming
+
+
 def solve_log(
     spec: FKSpec,
     log: pd.DataFrame,
     platform: PlatformSpec,
-    learned: LearnedFK | None,
-    filtered: LearnedFilterFK | None = None,
+    learned: LearnedFK | None = None,
+    pose_filter: PoseFilter | None = None,
 ) -> pd.DataFrame:
-    """FK at every row of a checked log: the output table of the module docstring. With `filtered`, NR gives
-    the pose and the filter its rates from NR's poses, whatever `spec.solver` says."""
+    """FK at every row of a checked log: the output table of the module docstring. With `pose_filter`, NR gives
+    the pose and the filter its rates from NR's poses, whatever `spec.solver` says (its `dt` must be the log's);
+    without it or a `learned` model, NR's rates come from savgol over its poses, or from the log's leg rates."""
     kept, dt, has_rates = check_log(log, spec.nan)
-    if filtered is not None:
-        filtered.check_dt(dt, key="the log's time step (t)")
+    if pose_filter is not None and not np.isclose(dt, pose_filter.dt, rtol=1e-9, atol=0.0):
+        fitted = f"the filter was fitted at {pose_filter.dt:g} s"
+        raise ValueError(f"the log's time step (t)={dt:g} s, but {fitted}: refit it at this rate")
     lengths = log.loc[kept, LENGTHS].to_numpy(dtype=np.float64)
     if has_rates:
         rates, accels = (log.loc[kept, cols].to_numpy(dtype=np.float64) for cols in (RATES, ACCELS))
-    elif filtered is None and spec.solver != "newton":  # NR's rates come from its poses, not from the lengths
-        rates, accels = measured_leg_rates(spec, lengths, dt, learned.sensor if learned else None)
+    elif learned is not None:  # NR's rates come from its poses, not from the lengths
+        rates, accels = measured_leg_rates(spec, lengths, dt, learned.sensor)
     n = len(lengths)
     converged: np.ndarray | None = None  # where NR ran: newton and hybrid
     fallback = np.zeros(n, dtype=bool)
+    warming = np.zeros(n, dtype=bool)
     with tqdm(total=n, desc=f"stewart-fk {spec.solver}", unit="row", disable=n < 10_000) as bar:
-        if filtered is not None:
+        if learned is None:
             pose, ok = NewtonFK(platform).solve(lengths[None], progress=bar.update)
-            converged, triple = ok[0], (pose[0], *(x[0] for x in filtered.filter.apply(pose)))
-        elif spec.solver == "newton":
-            pose, ok = NewtonFK(platform).solve(lengths[None], progress=bar.update)
-            if has_rates:
-                derived = pose_rates(platform, pose[0], rates, accels)
+            converged, pose = ok[0], pose[0]
+            if pose_filter is not None:
+                window = getattr(pose_filter, "window", None) or 1
+                *derived, warming = filtered_rates(pose, kept, pose_filter.apply, window)
+            elif has_rates:
+                derived = pose_rates(platform, pose, rates, accels)
             else:
-                derived = estimate_rates(pose[0], dt, spec.rates, spec.pose_window, spec.pose_order)
-            converged, triple = ok[0], (pose[0], *derived)
+                savgol = functools.partial(
+                    estimate_rates, dt=dt, rates=spec.rates, window=spec.pose_window, order=spec.pose_order
+                )
+                *derived, warming = filtered_rates(pose, kept, savgol, spec.pose_window)
+            triple = (pose, *derived)
         else:
-            assert learned is not None
+            from stewart.solvers.hybrid import HybridFK  # here: the default path, NR alone, loads no torch
+
             given = (lengths, rates, accels) if learned.takes_rates else (lengths,)
-            if spec.solver == "hybrid":
+            if spec.solver in ("hybrid", "auto"):
                 result, ok = HybridFK(learned).solve(*(a[None] for a in given))
                 converged, fallback = ok[0], ~ok[0]
             else:
@@ -91,6 +138,8 @@ def solve_log(
         out.loc[kept, "converged"] = converged
     out["fallback"] = False
     out.loc[kept, "fallback"] = fallback
+    out["warming_up"] = False
+    out.loc[kept, "warming_up"] = warming
     out["out_of_stroke"] = False
     out.loc[kept, "out_of_stroke"] = platform.check_stroke(lengths).any(axis=1)
     out["skipped"] = ~kept

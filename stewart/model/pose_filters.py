@@ -20,7 +20,8 @@ import numpy as np
 import torch
 from torch import nn
 
-from stewart.core.npz import write_npz
+from stewart.core.npz import read_npz, write_npz
+from stewart.core.rate_gate import RateGate
 from stewart.core.window_filter import (
     FORMAT_VERSION,
     FIRFilter,
@@ -225,8 +226,11 @@ PoseFilter = FIRFilter | GatedFIRFilter | PoseLSTMFilter
 FILTER_KINDS = {FIRFilter.kind: FIRFilter, GatedFIRFilter.kind: GatedFIRFilter, PoseLSTMFilter.kind: PoseLSTMFilter}
 
 
-def read_pose_filter(path: Path) -> tuple[PoseFilter, dict]:
+def read_pose_filter(path: Path) -> tuple[PoseFilter | RateGate, dict]:
     """Any filter a filter run saved (its kind in the file), and its meta."""
+    if read_npz(path)[1].get("kind") == RateGate.kind:
+        estimator = RateGate.read(path)
+        return estimator, estimator.meta
     arrays, meta = read_filter_file(path)
     if meta["kind"] == FIRFilter.kind:
         return FIRFilter.read(path)

@@ -36,6 +36,7 @@ from stewart.core.atomic import write_text
 from stewart.core.paths import PROJECT_ROOT
 from stewart.core.provenance import git_state
 from stewart.data.suite import SuiteSpec
+from stewart.deploy.shipped import ESTIMATORS
 from stewart.reporting.nr_filter import STUDY_RESOLUTION
 from stewart.reporting.scores import GENERALIZATION_PRESETS, SENSOR_PRESETS, encoder_sensors
 from stewart.tracking.queries import latest_preset_run, resumable_preset_run, study_runs
@@ -57,6 +58,8 @@ SMOKE_TRAINING = (
 # scale study, which its grid gives first at its smallest size).
 SMOKE_TRIALS = {"data_scale": 3, "data_scale_encoder": 3}
 SMOKE_SUITE_TRAJECTORIES = 2  # a family of the suite
+# What a study needs beyond SMOKE_TRAINING at smoke scale: the rate estimator trains on each of six families.
+SMOKE_DATA = {"rate_gate": ("data.n_trajectories=60",)}
 SMOKE_BENCHMARKS = {
     "kinematics": ("--steps", "50", "--batch", "1000", "--repeats", "1"),
     "data": ("data=smoke",),
@@ -151,7 +154,8 @@ def sweep(study: str, minutes: float) -> Step:
     """``stewart-sweep sweeps/<study>.yaml``: a rerun resumes the study where it stopped."""
 
     def commands(ctx: Context) -> list[list[str]]:
-        smoke = ["--trials", str(SMOKE_TRIALS.get(study, 1)), *SMOKE_TRAINING] if ctx.smoke else []
+        trials = ["--trials", str(SMOKE_TRIALS.get(study, 1))]
+        smoke = [*trials, *SMOKE_TRAINING, *SMOKE_DATA.get(study, ())] if ctx.smoke else []
         path = PROJECT_ROOT / "sweeps" / f"{study}.yaml"
         storage = ["--storage", ctx.store.optuna_url, "--workers", str(ctx.workers)]
         return [[*_module("sweep"), str(path), *storage, *ctx.store.training_overrides, *smoke]]
@@ -211,6 +215,13 @@ def report(flag: str | None, minutes: float = 1.0) -> Step:
     return Step(f"report {flag or 'ablations'}", "report", minutes, commands)
 
 
+def ship_estimators(ctx: Context) -> list[list[str]]:
+    """``stewart-ship``: the rate_gate study's estimators into the package when the reports go to reports/, else
+    beside the reports."""
+    into = ESTIMATORS if ctx.out.resolve() == (PROJECT_ROOT / "reports").resolve() else ctx.out / "estimators"
+    return [[*_module("ship"), "--out", str(into), "--tracking-uri", ctx.store.tracking_uri]]
+
+
 def benchmark(suite: str, minutes: float) -> Step:
     """``stewart-benchmark <suite> --out <reports>/<suite>.md``."""
 
@@ -257,6 +268,9 @@ STEPS: tuple[Step, ...] = (
     benchmark("kinematics", 1),
     benchmark("data", 1),
     benchmark("filters", 1),
+    sweep("rate_gate", 30),
+    Step("ship rate estimators", "ship", 1, ship_estimators),
+    report("rate-gate"),
     benchmark("realtime", 7),
 )
 

@@ -17,21 +17,12 @@ from stewart.config.compose import compose
 from stewart.core import channels
 from stewart.core._jit import fk as jit
 from stewart.core.channels import Motion
-from stewart.core.kinematics import (
-    PlatformSpec,
-    as_rows,
-)
+from stewart.core.kinematics import PlatformSpec, as_rows, leg_inputs
 from stewart.core.sensors import SensorSpec
 from stewart.model.checkpoints import load_model
 from stewart.model.module import ForwardKinematicsModel
 from stewart.model.networks import LSTMRegressor, MLPRegressor, split_skip
 from stewart.tracking.spec import LoggerSpec
-
-
-def leg_inputs(lengths: np.ndarray, rates: np.ndarray, accels: np.ndarray) -> np.ndarray:
-    """The 18 input channels (…, 18) from three (…, 6) leg arrays, validated as the kinematics functions do."""
-    rows, lead = as_rows(("lengths", lengths), ("length_rates", rates), ("length_accels", accels))
-    return channels.join(*rows).reshape(*lead, channels.N_CHANNELS)
 
 
 def _model_inputs(

@@ -17,10 +17,10 @@ from stewart.core.kinematics import (
     PlatformSpec,
     forward_kinematics,
     inverse_kinematics,
+    leg_inputs,
     pose_rates,
 )
 from stewart.core.sensors import causal_savgol
-from stewart.solvers.learned import leg_inputs
 
 
 @dataclass
@@ -74,6 +74,14 @@ class NewtonFK:
             if progress is not None:
                 progress(1)
         return pose, converged
+
+
+# Polynomial orders and windows (samples) NR + a causal Savitzky-Golay filter is tuned over, per (family, sensor):
+# the classical bar every learned rate estimate is measured against.
+FILTER_ORDERS = (2, 3)
+
+
+FILTER_WINDOWS = (5, 7, 9, 11, 15, 21, 25, 31, 41, 51, 61, 81, 101, 121)
 
 
 @dataclass

@@ -25,7 +25,7 @@ from stewart.model.module import ForwardKinematicsModel
 from stewart.solvers.hybrid import HybridFK
 from stewart.solvers.learned import LearnedFK
 from stewart.solvers.learned_filter import LearnedFilterFK
-from stewart.solvers.newton import FilteredNewtonFK, NewtonFK
+from stewart.solvers.newton import FILTER_ORDERS, FILTER_WINDOWS, FilteredNewtonFK, NewtonFK
 from stewart.tracking.store import is_checkpoint
 
 
@@ -66,11 +66,6 @@ def evaluate_split(
 
 # A suite scores the run's network ("model"), Newton-Raphson tracking (with the sensor's rates, and with a
 # causal filter on its poses) and the hybrid of both.
-# Polynomial orders and windows (samples) the NR + filter baseline is tuned over, per (family, sensor).
-FILTER_ORDERS = (2, 3)
-
-
-FILTER_WINDOWS = (5, 7, 9, 11, 15, 21, 25, 31, 41, 51, 61, 81, 101, 121)
 
 
 SUITE_COLUMNS = ("estimator", "family", "sensor", "channel", "rmse", "rmse_after_warmup", "max_error")

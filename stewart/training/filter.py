@@ -41,10 +41,9 @@ from stewart.model.pose_filters import (
     increments,
 )
 from stewart.solvers.learned_filter import FILTER_ARTIFACT, LearnedFilterFK
-from stewart.solvers.newton import FilteredNewtonFK
+from stewart.solvers.newton import FILTER_ORDERS, FILTER_WINDOWS, FilteredNewtonFK
 from stewart.tracking.runs import tracked_run
 from stewart.tracking.store import run_tags, ui_link
-from stewart.training.evaluate import FILTER_ORDERS, FILTER_WINDOWS
 from stewart.training.figures import loss_curve, prediction_panels
 from stewart.training.filter_data import RATES, PoseFilterData, nr_poses, split_scale
 from stewart.training.fitting import StopOnInterrupt, fit

@@ -21,6 +21,7 @@ from stewart.tracking.store import run_tags, stored_config
 from stewart.training.filter import train_filter
 from stewart.training.fitting import StopOnInterrupt, fit
 from stewart.training.interrupts import deferred_interrupts
+from stewart.training.rate_gate import train_rate_gate
 from stewart.training.record import evaluate_and_log, run_params
 
 
@@ -43,6 +44,8 @@ def train(
     with torch_threads(spec.trainer.threads) as threads:
         # a run's minutes depend on its threads, and a null trainer.threads leaves them to torch (OMP_NUM_THREADS)
         tags = {"torch_threads": str(threads), **(tags or {})}
+        if spec.model.name == "rate_gate":
+            return train_rate_gate(cfg, callbacks, tags, run_id=run_id)
         if spec.model.name not in NETWORKS:
             return train_filter(cfg, callbacks, tags, run_id=run_id)
         return _train_network(cfg, spec, callbacks, tags, run_id=run_id)

@@ -16,8 +16,7 @@ from stewart.core.trajectories import draw
 from stewart.core.window_filter import fit_fir
 from stewart.data.samples import samples
 from stewart.solvers.learned_filter import LearnedFilterFK
-from stewart.solvers.newton import NewtonFK
-from stewart.training.evaluate import FILTER_WINDOWS
+from stewart.solvers.newton import FILTER_WINDOWS, NewtonFK
 from tests.conftest import run_command
 
 ENCODER = ["sensor=encoder", "data.n_steps=600"]  # 10 µm, the paper's sine process at 0.02 s

@@ -136,7 +136,7 @@ def test_a_preset_or_derived_option_sets_only_what_differs_from_its_base(path):
     for key, value in leaves(yaml.safe_load(path.read_text())).items():
         node = base
         for part in f"{prefix}{key}".split("."):
-            node = node[part]
+            node = node.get(part, KeyError) if isinstance(node, dict) else KeyError  # a key its base lacks is new
         if node == value:
             restated.append(key)
     assert not restated, f"{path.relative_to(CONF_DIR)} restates {restated} unchanged"

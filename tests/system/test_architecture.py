@@ -89,3 +89,25 @@ print(sorted(m for m in sys.modules if m.split('.')[0] in ('torch', 'lightning')
 """
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=120)
     assert done.stdout.splitlines() == [f"{name} 2" for name in MISTAKES] + ["[]"], done.stderr
+
+
+def test_stewart_fks_default_path_nr_and_the_shipped_estimator_loads_neither_torch_nor_lightning(tmp_path):
+    code = f"""
+import sys
+import numpy as np, pandas as pd
+from stewart.config.compose import compose
+from stewart.core.kinematics import PlatformSpec, inverse_kinematics
+platform = PlatformSpec.from_config(compose(["platform=paper"]).platform)
+t = np.arange(600) * 0.02
+pose = platform.home_pose + 0.02 * np.sin(0.3 * t)[:, None] * np.ones(6)
+log = pd.DataFrame(np.round(inverse_kinematics(platform, pose) / 1e-5) * 1e-5, columns=[f"L{{k}}" for k in range(1, 7)])
+log.insert(0, "t", t)
+log.to_csv("{tmp_path / "legs.csv"}", index=False)
+sys.argv = ["stewart-fk", "input={tmp_path / "legs.csv"}", "out={tmp_path / "poses.csv"}"]
+from stewart.commands import fk
+fk.main()
+print(sorted(m for m in sys.modules if m.split('.')[0] in ('torch', 'lightning')))
+"""
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=120)
+    assert "with solver=newton + rate estimator (10 µm)" in done.stdout, done.stderr
+    assert done.stdout.splitlines()[-1] == "[]"

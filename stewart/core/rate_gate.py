@@ -1,0 +1,283 @@
+"""The rate estimator after NR whose gate remembers (docs/evaluation.md, "Where learning pays"): a bank of
+least-squares FIRs over NR's last poses, a fixed memory of each member's behaviour, and a gate that weighs the
+members from that memory.
+
+- **The bank.** Member k is a per-DOF FIR over the last L_k poses (offsets from the newest) giving rate and
+  acceleration, fitted in closed form to one training family at one window (:func:`stewart.core.window_filter.
+  fit_fir`). Its one-step prediction of the next pose is constant acceleration from its own estimates.
+- **The memory.** Per member and DOF, bias-corrected exponentially weighted means of its squared acceleration
+  estimate (time constants `tau_accel`, s) and of its squared one-step prediction residual (`tau_residual`), read
+  as logarithms: slow motion's members differ in how much acceleration they report over seconds, which a
+  window alone cannot see.
+- **The gate.** Per DOF, an MLP over the standardised memory and the DOF's one-hot gives softmax weights over
+  the full members, one set for rates and one for accelerations. A member whose window is not yet full has weight
+  0; before the shortest is full a causal Savitzky-Golay fit over every pose so far stands in.
+
+State is O(1): a ring of the longest member's window and the memories. :meth:`RateGate.apply` runs the same
+compiled step as :meth:`RateGate.stepper` over every sample. Torch-free: the gate is trained elsewhere
+(:mod:`stewart.training.rate_gate`) and stored here as arrays.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import ClassVar
+
+import numpy as np
+
+from stewart.core._jit import rate_gate as jit
+from stewart.core.errors import CorruptFileError
+from stewart.core.npz import read_npz, write_npz
+from stewart.core.parallel import run_rows
+from stewart.core.sensors import savgol_weights
+
+FORMAT = "rate_gate/1"
+STARTUP_ORDER = 2  # the Savitzky-Golay fit before the shortest member is full
+
+GATE_ARRAYS = ("mean", "std", "w1", "b1", "w2", "b2", "w3", "b3")
+OWN_META = ("format", "kind", "dt", "window", "tau_accel", "tau_residual", "members", "gate_every", "growing")
+
+
+def decays(taus: Sequence[float], dt: float) -> np.ndarray:
+    """Per-step decay exp(-dt / τ) (A,) of exponentially weighted means with time constants `taus` (s)."""
+    return np.exp(-dt / np.asarray(taus, dtype=np.float64))
+
+
+def savgol_growth(window: int, order: int, dt: float, ready: int) -> tuple[np.ndarray, np.ndarray]:
+    """A growing Savitzky-Golay member of degree `order` over `window` samples: its taps (2, 6, W) and its growth
+    table (W, 2, 6, W), row c - 1 the fit over the first c poses from `ready` poses on (zero before)."""
+    taps = np.stack([np.tile(savgol_weights(window, order, deriv, dt), (6, 1)) for deriv in (1, 2)])
+    growth = np.zeros((window, 2, 6, window))
+    for c in range(ready, window):
+        for o, deriv in enumerate((1, 2)):
+            growth[c - 1, o, :, :c] = savgol_weights(c, order, deriv, dt)
+    return taps, growth
+
+
+def startup_weights(width: int, dt: float) -> np.ndarray:
+    """(width, 2, width): row c, the rate and acceleration weights at the newest of the first c + 1 poses (a
+    degree-STARTUP_ORDER Savitzky-Golay fit, zero until it has STARTUP_ORDER + 1 poses), oldest first."""
+    table = np.zeros((width, 2, width))
+    for c in range(STARTUP_ORDER, width):
+        for o, deriv in enumerate((1, 2)):
+            table[c, o, : c + 1] = savgol_weights(c + 1, STARTUP_ORDER, deriv, dt)
+    return table
+
+
+@dataclass(frozen=True, eq=False)
+class RateGate:
+    """The bank, its memory and the gate (module docstring), at sample interval `dt` s.
+
+    lengths (K,) each member's window; taps (2, 6, sum L) its rate then acceleration weights, members one after
+    another, oldest sample first; `members` their names (``family/L``). The gate: `mean`, `std` (6, K·S) standardise
+    each DOF's features, S = len(tau_accel) + len(tau_residual); w1 (H, K·S + 6), b1 (H,), w2 (H, H), b2 (H,),
+    w3 (2K, H), b3 (2K,) its SiLU layers and its rate then acceleration logits. A `growing` member (its index)
+    estimates before it is full too, over every pose so far: with c poses, from `growth`[g, c - 1, :, :, :c]
+    (G, L_g, 2, 6, L_g), from the first c whose row is not zero."""
+
+    dt: float
+    lengths: np.ndarray
+    taps: np.ndarray
+    tau_accel: tuple[float, ...]
+    tau_residual: tuple[float, ...]
+    members: tuple[str, ...]
+    gate: dict[str, np.ndarray] = field(repr=False)
+    gate_every: int = 1
+    growing: tuple[int, ...] = ()
+    growth: np.ndarray = field(default_factory=lambda: np.zeros((0, 1, 2, 6, 1)), repr=False)
+    meta: dict[str, object] = field(default_factory=dict, repr=False)
+
+    kind: ClassVar[str] = "rate_gate"
+
+    def __post_init__(self) -> None:
+        check_gate(self)
+
+    @property
+    def window(self) -> int:
+        """The longest member's window (samples): the estimate is at steady state from this many poses on."""
+        return int(self.lengths.max())
+
+    @property
+    def starts(self) -> np.ndarray:
+        return np.concatenate([[0], np.cumsum(self.lengths)[:-1]]).astype(np.int64)
+
+    @property
+    def grow(self) -> np.ndarray:
+        """Each member's growth table (its position in `growing`), -1 for a member that waits to be full (K,)."""
+        index = np.full(len(self.lengths), -1, dtype=np.int64)
+        index[list(self.growing)] = np.arange(len(self.growing))
+        return index
+
+    @property
+    def ready(self) -> np.ndarray:
+        """The pose count from which each member estimates (K,): its window, or a growing one's first row."""
+        ready = self.lengths.copy()
+        for g, k in enumerate(self.growing):
+            ready[k] = 1 + int(np.flatnonzero(np.abs(self.growth[g]).reshape(self.growth.shape[1], -1).sum(axis=1))[0])
+        return ready
+
+    @property
+    def tap_sums(self) -> np.ndarray:
+        """Each member's taps summed (K, 2, 6)."""
+        return np.stack(
+            [self.taps[..., a : a + n].sum(axis=-1) for a, n in zip(self.starts, self.lengths, strict=True)]
+        )
+
+    @property
+    def n_stats(self) -> int:
+        return len(self.tau_accel) + len(self.tau_residual)
+
+    def bank_features(self, poses: np.ndarray, every: int = 1, first: int = 0) -> tuple[np.ndarray, np.ndarray]:
+        """The members' estimates (N, S, K, 2, 6) and raw memory features (N, S, 6, K, stats) of pose sequences
+        (N, T, 6) at every `every`-th pose from step `first` on: what the gate reads, for training it."""
+        poses = np.ascontiguousarray(poses, dtype=np.float64)
+        slots = sum(1 for t in range(first, poses.shape[1]) if (t + 1) % every == 0)
+        k = len(self.lengths)
+        estimates = np.empty((len(poses), slots, k, 2, 6))
+        features = np.empty((len(poses), slots, 6, k, self.n_stats))
+        run_rows(jit.bank_features, (poses, estimates, features), *self.bank_arrays(),
+                 decays(self.tau_accel, self.dt), decays(self.tau_residual, self.dt), every, first,
+                 min_rows=8)  # fmt: skip
+        return estimates, features
+
+    def bank_arrays(self) -> tuple[object, ...]:
+        """What the compiled step reads of the bank: dt, lengths, ready, grow, growth, starts, taps, tap sums."""
+        return (self.dt, self.lengths, self.ready, self.grow, self.growth, self.starts, self.taps, self.tap_sums)
+
+    def apply(self, poses: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Rate and acceleration (…, T, 6) of pose sequences (…, T, 6), causally, each from a fresh state."""
+        flat = np.ascontiguousarray(poses, dtype=np.float64).reshape(-1, *poses.shape[-2:])
+        out = np.empty((*flat.shape[:2], 2, 6))
+        for row, sequence in enumerate(flat):
+            self.stepper().run(sequence, out[row])
+        out = out.reshape(*poses.shape[:-1], 2, 6)
+        return out[..., 0, :], out[..., 1, :]
+
+    def stepper(self) -> RateGateStepper:
+        """A stepper from a fresh state: one pose at a time."""
+        return RateGateStepper(self)
+
+    def save(self, path: Path, **meta: object) -> Path:
+        """Write the estimator, and `meta` beside its own, to `path` (.npz), atomically."""
+        own = {
+            "format": FORMAT,
+            "kind": self.kind,
+            "dt": self.dt,
+            "window": self.window,
+            "tau_accel": list(self.tau_accel),
+            "tau_residual": list(self.tau_residual),
+            "members": list(self.members),
+            "gate_every": self.gate_every,
+            "growing": list(self.growing),
+        }
+        # float32 on disk: a tap's rounding moves an estimate by about 1e-7 of its value, and the file is a quarter
+        arrays = {"lengths": self.lengths, "taps": self.taps.astype(np.float32), "growth": self.growth}
+        arrays |= {f"gate/{k}": v.astype(np.float32) for k, v in self.gate.items()}
+        write_npz(path, arrays, {**self.meta, **meta, **own})
+        return path
+
+    @classmethod
+    def read(cls, path: Path) -> RateGate:
+        """What :meth:`save` wrote; CorruptFileError naming `path` if it holds something else or is damaged."""
+        arrays, meta = read_npz(path)
+        if meta.get("format") != FORMAT:
+            raise CorruptFileError(f"{path} is not a saved rate estimator ({FORMAT})")
+        try:
+            return cls(
+                dt=float(meta["dt"]),
+                lengths=arrays["lengths"].astype(np.int64),
+                taps=arrays["taps"].astype(np.float64),
+                tau_accel=tuple(meta["tau_accel"]),
+                tau_residual=tuple(meta["tau_residual"]),
+                members=tuple(meta["members"]),
+                gate={k: arrays[f"gate/{k}"].astype(np.float64) for k in GATE_ARRAYS},
+                gate_every=int(meta["gate_every"]),
+                growing=tuple(int(k) for k in meta["growing"]),
+                growth=arrays["growth"].astype(np.float64),
+                meta={k: v for k, v in meta.items() if k not in OWN_META},
+            )
+        except (KeyError, ValueError) as error:
+            raise CorruptFileError(f"{path}: {type(error).__name__}: {error}") from error
+
+
+def check_gate(estimator: RateGate) -> None:
+    """ValueError naming the array whose shape does not fit the bank."""
+    k, stats = len(estimator.lengths), estimator.n_stats
+    hidden = estimator.gate["b1"].shape[0]
+    expected = {
+        "taps": (2, 6, int(estimator.lengths.sum())),
+        "mean": (6, k * stats),
+        "std": (6, k * stats),
+        "w1": (hidden, k * stats + 6),
+        "w2": (hidden, hidden),
+        "b2": (hidden,),
+        "w3": (2 * k, hidden),
+        "b3": (2 * k,),
+    }
+    arrays = {"taps": estimator.taps, **estimator.gate}
+    for name, shape in expected.items():
+        if arrays[name].shape != shape:
+            raise ValueError(f"rate estimator: {name} has shape {arrays[name].shape}, expected {shape}")
+    if len(estimator.members) != k:
+        raise ValueError(f"rate estimator: {len(estimator.members)} member names for {k} members")
+    growth = estimator.growth
+    if growth.ndim != 5 or len(growth) != len(estimator.growing) or growth.shape[2:4] != (2, 6):
+        raise ValueError(
+            f"rate estimator: growth has shape {growth.shape} for {len(estimator.growing)} growing members"
+        )
+    for g, member in enumerate(estimator.growing):
+        if growth.shape[1] < estimator.lengths[member] - 1 or not np.abs(growth[g]).any():
+            raise ValueError(f"rate estimator: growing member {member} has no rows up to its window")
+
+
+@dataclass
+class RateGateStepper:
+    """The estimator's state: the ring of the last poses, each member's memories and last estimates, and the
+    gate's last weights."""
+
+    estimator: RateGate
+    state: tuple[np.ndarray, ...] = field(init=False)
+
+    def __post_init__(self) -> None:
+        e = self.estimator
+        k, a, r = len(e.lengths), len(e.tau_accel), len(e.tau_residual)
+        self.state = (
+            np.zeros((6, 2 * e.window)),
+            np.zeros(2, np.int64),
+            np.zeros((k, 6, a)),
+            np.zeros((k, a)),
+            np.zeros((k, 6, r)),
+            np.zeros((k, r)),
+            np.zeros((k, 3, 6)),
+            np.zeros((2, 6, k)),
+        )
+        self._constants = (
+            *e.bank_arrays(),
+            decays(e.tau_accel, e.dt),
+            decays(e.tau_residual, e.dt),
+            e.gate_every,
+            startup_weights(int(e.ready.min()), e.dt),
+            *(e.gate[name] for name in GATE_ARRAYS),
+        )
+        self._out = np.empty((1, 2, 6))
+
+    @property
+    def count(self) -> int:
+        """Poses pushed so far."""
+        return int(self.state[1][0])
+
+    @property
+    def warming_up(self) -> bool:
+        """Whether the last estimate came before the longest member was full (fewer than W poses so far)."""
+        return self.count < self.estimator.window
+
+    def run(self, poses: np.ndarray, out: np.ndarray) -> None:
+        """Push consecutive poses (T, 6); rate and acceleration (T, 2, 6) into `out`."""
+        jit.run(poses, *self._constants, *self.state, out)
+
+    def push(self, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The newest pose (6,) -> rate, acceleration (6,) at it."""
+        self.run(np.ascontiguousarray(pose, dtype=np.float64).reshape(1, 6), self._out)
+        return self._out[0, 0].copy(), self._out[0, 1].copy()

@@ -1,0 +1,266 @@
+"""``rate_gate.md``: the rate estimator after NR whose gate remembers (docs/evaluation.md, "Where learning
+pays"), from the rate_gate study: goal G2 at steady state and from 0.5 s at every resolution against NR + SG
+tuned per family (the per-family oracle beside it), motion beyond the families, the estimator's step beside
+NR's, ``stewart-fk``'s wall time on a 1,000-row log, training time, and what the study has not yet run."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import matplotlib.pyplot as plt
+import mlflow
+import numpy as np
+import pandas as pd
+
+from stewart.config.compose import compose
+from stewart.core import channels
+from stewart.core.atomic import staged
+from stewart.core.kinematics import PlatformSpec, inverse_kinematics
+from stewart.core.plots import save_figure
+from stewart.core.rate_gate import RateGate
+from stewart.core.tables import markdown
+from stewart.data.suite import family_set, measured
+from stewart.deploy.ship import FILTER_FILE
+from stewart.reporting.common import minutes, write_markdown
+from stewart.solvers.latency import call_latency_us
+from stewart.solvers.newton import NewtonFK
+from stewart.solvers.rate_scores import nr_part, suite_spec
+from stewart.tracking.queries import study_runs
+
+STUDY = "rate_gate"
+HOME = ("sine", "multisine")  # G2's families with the higher bar
+# G2, raised (issue 35): SG tuned per family over the estimator, at least (sine and multisine, every other
+# family), per rate group; the attitude's alike; point_to_point's acceleration 1.5 beyond the linear ceiling.
+G2_GOALS = {
+    "velocity": (2.0, 1.0),
+    "acceleration": (5.0, 2.0),
+    "attitude_rate": (2.0, 1.0),
+    "attitude_acceleration": (5.0, 2.0),
+}
+P2P_ACCELERATION = 1.5
+STRETCH = 1.5  # the stretch goal: within this factor of the per-family oracle
+BEYOND = (2.0, 5.0)  # motion unlike the families: acceleration at least this, and on slow sine-like motion this
+SLOW_SINE_LIKE = ("sine_between", "sine_slow")
+TRAINING_MINUTES = 30.0
+FK_ROWS, FK_SECONDS = 1000, 2.0  # stewart-fk's goal: this many rows in at most this wall time
+
+
+def goal(family: str, group: str) -> float:
+    """G2's bar for one family and rate group."""
+    if family == "point_to_point" and group in ("acceleration", "attitude_acceleration"):
+        return P2P_ACCELERATION
+    home, other = G2_GOALS[group]
+    return home if family in HOME else other
+
+
+def study_scores(runs: pd.DataFrame) -> pd.DataFrame:
+    """Every run's suite table (its ``suite_scores.csv``), with its resolution and run id."""
+    frames = []
+    for _, run in runs.iterrows():
+        table = pd.read_csv(mlflow.artifacts.download_artifacts(run_id=run.run_id, artifact_path="suite_scores.csv"))
+        frames.append(table.assign(resolution_um=float(run["params.sensor.resolution_um"]), run_id=run.run_id))
+    return pd.concat(frames, ignore_index=True)
+
+
+def g2_table(scores: pd.DataFrame, scoring: str) -> pd.DataFrame:
+    """Per resolution and rate group on the generalization suite: SG / estimator per family, with its goal and
+    the oracle's ratio, and whether every family meets it."""
+    part = scores[(scores["suite"] == "generalization") & (scores["scoring"] == scoring)]
+    rows = []
+    for (resolution, group), cell in part.groupby(["resolution_um", "group"], sort=True):
+        row: dict[str, object] = {"resolution_um": resolution, "quantity": group}
+        met = True
+        for _, entry in cell.iterrows():
+            bar = goal(entry["family"], group)
+            met &= entry["savgol / estimator"] >= bar
+            oracle = "" if np.isnan(entry["savgol / oracle"]) else f"; oracle {entry['savgol / oracle']:.2f}"
+            row[entry["family"]] = f"{entry['savgol / estimator']:.2f} (≥ {bar:g}{oracle})"
+        row["G2"] = "met" if met else "NOT met"
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def stretch_text(scores: pd.DataFrame) -> str:
+    """The stretch goal at steady state: the estimator's RMSE within STRETCH of the oracle's on every family."""
+    part = scores[(scores["suite"] == "generalization") & (scores["scoring"] == "steady")]
+    factor = part["estimator rmse"] / part["oracle rmse"]
+    worst = part.loc[factor.idxmax()]
+    verdict = "met" if (factor <= STRETCH).all() else "NOT met"
+    return (
+        f"Stretch, within {STRETCH:g}x of the per-family oracle on every family, group and resolution: {verdict}"
+        f" (the furthest: {worst['family']}, {worst['group']}, {worst['resolution_um']:g} µm, at"
+        f" {factor.max():.2f}x the oracle's RMSE).\n"
+    )
+
+
+def beyond_table(scores: pd.DataFrame) -> tuple[pd.DataFrame, str]:
+    """Motion unlike the families (the unseen suite) at steady state: the acceleration ratio per family and
+    resolution, and the goal's verdict."""
+    part = scores[(scores["suite"] == "unseen") & (scores["scoring"] == "steady") & (scores["group"] == "acceleration")]
+    table = part.pivot(index="family", columns="resolution_um", values="savgol / estimator")
+    bars = pd.Series([BEYOND[1] if f in SLOW_SINE_LIKE else BEYOND[0] for f in table.index], index=table.index)
+    met = table.ge(bars, axis=0).all().all()
+    shown = table.map(lambda v: f"{v:.2f}")
+    shown.insert(0, "goal", bars.map(lambda b: f"≥ {b:g}"))
+    shown.columns = [str(c) if c == "goal" else f"{c:g} µm" for c in shown.columns]
+    verdict = (
+        f"Beyond the families (acceleration ≥ {BEYOND[0]:g}x SG tuned for it, ≥ {BEYOND[1]:g}x on the slow sine-like"
+        f" {' and '.join(SLOW_SINE_LIKE)}): {'met' if met else 'NOT met'}.\n"
+    )
+    return shown.reset_index(), verdict
+
+
+def plot_ratios(scores: pd.DataFrame, path: Path) -> None:
+    """Acceleration, steady state: SG / estimator and SG / oracle per family, a panel a resolution."""
+    part = scores[(scores["scoring"] == "steady") & (scores["group"] == "acceleration")]
+    resolutions = sorted(part["resolution_um"].unique())
+    fig, axes = plt.subplots(1, len(resolutions), figsize=(6 * len(resolutions), 4.5), squeeze=False)
+    for ax, resolution in zip(axes[0], resolutions, strict=True):
+        mine = part[part["resolution_um"] == resolution]
+        x = np.arange(len(mine))
+        ax.bar(x - 0.2, mine["savgol / estimator"], 0.4, label="rate estimator")
+        ax.bar(x + 0.2, mine["savgol / oracle"], 0.4, label="per-family FIR oracle", alpha=0.6)
+        ax.axhline(1.0, color="grey", linestyle="--", linewidth=1)
+        ax.set_xticks(x, mine["family"], rotation=60, ha="right", fontsize=8)
+        ax.set(yscale="log", ylabel="NR + tuned SG RMSE / RMSE", title=f"acceleration, steady state, {resolution:g} µm")
+        ax.legend(fontsize=8)
+        ax.grid(True, axis="y", which="both", alpha=0.3)
+    fig.tight_layout()
+    save_figure(fig, path, dpi=100)
+
+
+def step_cost(estimator: RateGate, platform: PlatformSpec) -> pd.DataFrame:
+    """The estimator's compiled step and NR's step, median and p99 µs, measured one after the other now over
+    NR's poses of the first sine trajectory of the generalization suite."""
+    suite = suite_spec("generalization")
+    poses, _ = nr_part(platform, suite, "sine", "encoder_10um", "scored")
+    lengths = inverse_kinematics(platform, poses[0])
+    nr = NewtonFK(platform, initial_pose=poses[0, 0]).stream()
+    zeros = np.zeros(6)
+    rows = []
+    for name, call, steps in (
+        ("Newton-Raphson (previous pose)", lambda legs: nr.step(legs, zeros, zeros), list(lengths)),
+        ("rate estimator (bank + memory + gate)", estimator.stepper().push, list(poses[0])),
+    ):
+        median, p99 = call_latency_us(call, steps)
+        rows.append({"step": name, "median (µs)": median, "p99 (µs)": p99})
+    table = pd.DataFrame(rows)
+    table["/ NR"] = table["median (µs)"] / table["median (µs)"].iloc[0]
+    return table
+
+
+def fk_wall_seconds(folder: Path, repeats: int = 3) -> float:
+    """Median wall seconds of ``stewart-fk`` on a FK_ROWS-row 10 µm log in a fresh interpreter, as a user runs
+    it: NR plus the shipped estimator, imports included."""
+    platform = PlatformSpec.from_config(compose(["platform=paper"]).platform)
+    suite = suite_spec("generalization")
+    inputs = family_set(platform, suite, "sine", "scored")[0][0, :FK_ROWS]
+    lengths = measured(suite, "sine", "encoder_10um", inputs[None])[0, :, channels.POSE]
+    log = pd.DataFrame(lengths, columns=list(channels.INPUT_NAMES[channels.POSE]))
+    log.insert(0, "t", np.arange(len(log)) * suite.dt)
+    log.to_csv(folder / "legs.csv", index=False)
+    command = [sys.executable, "-m", "stewart.commands.fk", f"input={folder / 'legs.csv'}", f"out={folder / 'o.csv'}"]
+    times = []
+    for _ in range(repeats):
+        started = time.perf_counter()
+        subprocess.run(command, check=True, capture_output=True, timeout=300)
+        times.append(time.perf_counter() - started)
+    return float(np.median(times))
+
+
+def rate_gate_sections(staging: Path) -> tuple[list[str], pd.DataFrame]:
+    """The report's sections and figure (into `staging`), and the study's runs; LookupError without any."""
+    runs = study_runs(STUDY)
+    if runs.empty:
+        raise LookupError(
+            f"no finished runs of study {STUDY} in {mlflow.get_tracking_uri()}: run `stewart-sweep sweeps/{STUDY}.yaml`"
+        )
+    scores = study_scores(runs)
+    scores.to_csv(staging / "rate_gate.csv", index=False, float_format="%.6g")
+    plot_ratios(scores, staging / "rate_gate_ratios.png")
+    at_10 = runs[runs["params.sensor.resolution_um"].astype(float) == 10.0]
+    chosen = at_10.iloc[-1] if not at_10.empty else runs.iloc[-1]
+    estimator = RateGate.read(
+        Path(mlflow.artifacts.download_artifacts(run_id=chosen.run_id, artifact_path=FILTER_FILE))
+    )
+    platform = PlatformSpec.from_config(estimator.meta["platform"])
+    cost = step_cost(estimator, platform)
+    with tempfile.TemporaryDirectory() as folder:
+        wall = fk_wall_seconds(Path(folder))
+    training = pd.DataFrame(
+        {
+            "resolution_um": runs["params.sensor.resolution_um"].astype(float),
+            "run": runs["run_id"],
+            "trajectories": runs["params.data.n_trajectories"],
+            "epochs": runs["params.trainer.max_epochs"],
+            "minutes": [minutes(run) for _, run in runs.iterrows()],
+        }
+    )
+    slowest = training["minutes"].max()
+    members = ", ".join(estimator.members)
+    g2 = {scoring: g2_table(scores, scoring) for scoring in ("steady", "from_0.5s")}
+    beyond, beyond_verdict = beyond_table(scores)
+    sections = [
+        "## The estimator\n\n"
+        f"A bank of {len(estimator.members)} least-squares FIRs over NR's poses ({members}: family/window in"
+        f" samples at {estimator.dt:g} s), each member's exponentially weighted memory of its squared acceleration"
+        f" ({', '.join(f'{t:g}' for t in estimator.tau_accel)} s) and of its squared one-step residual"
+        f" ({', '.join(f'{t:g}' for t in estimator.tau_residual)} s), and a gate over that memory that weighs the"
+        f" members per DOF every {estimator.gate_every} steps (`stewart/core/rate_gate.py`). One estimator a"
+        " resolution, trained by `stewart-sweep sweeps/rate_gate.yaml` and shipped by `stewart-ship` into"
+        " `stewart/deploy/estimators/`, which `stewart-fk` uses by default.\n\n"
+        "Scored on the generalization suite's families (and the unseen suite's) through the encoder of the run's"
+        " resolution, NR from the true first pose; SG's order and window tuned per family on its validation"
+        " trajectories; the oracle a least-squares FIR of 251 samples fitted per family. Ratios are SG's RMSE over"
+        " the estimator's (pooled over x, y, z, or roll, pitch, yaw): above 1 the estimator wins.\n",
+        "## Goal G2 at steady state (from the longest window on), the headline\n\n"
+        + markdown(g2["steady"])
+        + f"\nG2 at steady state is {'met' if (g2['steady']['G2'] == 'met').all() else 'NOT met'}. "
+        + stretch_text(scores),
+        "## Goal G2 from 0.5 s, the warm-up included\n\n"
+        + markdown(g2["from_0.5s"])
+        + f"\nG2 from 0.5 s is {'met' if (g2['from_0.5s']['G2'] == 'met').all() else 'NOT met'}.\n",
+        "## Acceleration against the oracle\n\n![ratios](rate_gate_ratios.png)\n",
+        "## Beyond the families (conf/suite/unseen.yaml), steady state, acceleration\n\n"
+        + markdown(beyond)
+        + "\n"
+        + beyond_verdict,
+        "## Cost\n\n"
+        f"One step of the estimator of run {chosen.run_id} and NR's step, measured one after the other when this"
+        " report was written, over the generalization suite's first sine trajectory through its 10 µm encoder.\n\n"
+        + markdown(cost.round(2))
+        + f"\nCost goal, the step no dearer than NR's: {'met' if cost['/ NR'].iloc[1] <= 1.0 else 'NOT met'}"
+        f" ({cost['/ NR'].iloc[1]:.2f}x NR's median).\n\n"
+        f"`stewart-fk input=<{FK_ROWS}-row 10 µm log> out=…` with no model, in a fresh interpreter, imports"
+        f" included: {wall:.2f} s wall (median of 3); goal ≤ {FK_SECONDS:g} s:"
+        f" {'met' if wall <= FK_SECONDS else 'NOT met'}.\n",
+        "## Training\n\n"
+        + markdown(training.round(1))
+        + f"\nTraining-time goal, ≤ {TRAINING_MINUTES:g} min on 2 cores each (data, fit, gate and suite scores"
+        f" included): {'met' if slowest <= TRAINING_MINUTES else 'NOT met'} (the slowest {slowest:.1f} min).\n",
+        "## Not yet run\n\n"
+        "Goal G3 (a recurrent, learned gate against this fixed-memory gate), the nonlinear correction for"
+        " point-to-point's dwells and move starts, and the learning curve over trajectories per family have no runs"
+        " in this store: the rate_gate study is the fixed-memory gate alone.\n",
+    ]
+    return sections, runs
+
+
+def build_rate_gate_report(out: Path) -> Path:
+    """Write rate_gate.md, rate_gate.csv and its figure into `out`; returns the Markdown path."""
+    with staged(out) as staging:
+        sections, runs = rate_gate_sections(staging)
+        write_markdown(
+            staging / "rate_gate.md",
+            "Memory where it pays: the rate estimator after NR whose gate remembers, from MLflow",
+            sections,
+            runs,
+            trained_at_commits=", ".join(sorted({str(c) for c in runs["tags.git_commit"]})),
+            tracking_uri=mlflow.get_tracking_uri(),
+            MLflow_run_ids=", ".join(sorted(runs["run_id"])),
+        )
+    return out / "rate_gate.md"

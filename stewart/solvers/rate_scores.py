@@ -1,0 +1,145 @@
+"""Scoring a rate estimator after NR on a suite's families through one encoder, against NR + SG tuned per
+family, with the per-family oracle beside it (docs/evaluation.md, "Where learning pays").
+
+Two scorings of each rate group (velocity, acceleration, attitude rate, attitude acceleration: RMSE pooled over
+their three channels):
+
+- ``steady``: from the step where the estimator's longest window is full, the headline;
+- ``from_0.5s``: from the rates' warm-up on (conf/eval/), the estimator's warm-up included.
+
+NR runs from each trajectory's true first pose on the encoder's lengths. SG's order and window are tuned on the
+family's validation trajectories (BAR_WINDOWS × FILTER_ORDERS, lowest acceleration error from 0.5 s); the
+oracle is a least-squares FIR of ORACLE_WINDOW samples fitted on the family's oracle trajectories: both know the
+family, as the estimator does not. A ratio is SG's RMSE over the estimator's: above 1 the estimator wins.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from stewart.config.compose import compose
+from stewart.config.schemas import RunSpec
+from stewart.core import channels
+from stewart.core.kinematics import PlatformSpec
+from stewart.core.rate_gate import RateGate
+from stewart.core.sensors import EncoderSpec
+from stewart.core.window_filter import fit_fir
+from stewart.data.suite import SuiteSpec, family_set, measured
+from stewart.solvers.newton import FILTER_ORDERS, FILTER_WINDOWS, FilteredNewtonFK, NewtonFK
+
+BAR_WINDOWS = (*FILTER_WINDOWS, 151, 201)  # samples: the bar's windows, up to 4 s, a stronger SG than the suite's
+ORACLE_WINDOW = 251  # samples
+GROUPS = {  # rate group -> its 3 channels among the 12 (pose rates, then accelerations)
+    "velocity": slice(0, 3),
+    "acceleration": slice(6, 9),
+    "attitude_rate": slice(3, 6),
+    "attitude_acceleration": slice(9, 12),
+}
+SUITES = ("generalization", "unseen")  # conf/suite/: the project's families, and motion unlike any of them
+CHECK_TRAJECTORIES = 2  # of each generalization family: what a shipped estimator's check metrics are scored on
+
+
+def suite_spec(name: str) -> SuiteSpec:
+    """The suite conf/suite/<name>.yaml names."""
+    return SuiteSpec.from_config(compose([f"suite={name}", "run=none"], config_name="evaluate").suite)
+
+
+def encoder_key(suite: SuiteSpec, resolution_um: float) -> str:
+    """The suite's encoder of `resolution_um`; ValueError naming the resolutions it has if none."""
+    found = {k: s.resolution_um for k, s in suite.sensors.items() if isinstance(s, EncoderSpec)}
+    for key, resolution in found.items():
+        if np.isclose(resolution, resolution_um):
+            return key
+    raise ValueError(f"suite {suite.name} has no {resolution_um:g} µm encoder (it has {sorted(found.values())} µm)")
+
+
+def nr_part(
+    platform: PlatformSpec, suite: SuiteSpec, family: str, sensor: str, part: str
+) -> tuple[np.ndarray, np.ndarray]:
+    """NR's poses (N, T, 6) of one part of a family through `sensor`, and the exact rates and accelerations
+    (N, T, 12)."""
+    inputs, truth = family_set(platform, suite, family, part)
+    lengths = measured(suite, family, sensor, inputs, part)[..., channels.POSE]
+    poses = NewtonFK(platform, initial_pose=truth[:, 0, channels.POSE]).poses(lengths)
+    return poses, truth[..., channels.RATE.start : channels.ACCELERATION.stop]
+
+
+def pooled(estimate: np.ndarray, exact: np.ndarray, first: int) -> dict[str, float]:
+    """Each group's RMSE pooled over its channels from step `first` on, of estimates (N, T, 12)."""
+    error = (estimate - exact)[:, first:]
+    return {group: float(np.sqrt(np.mean(error[..., rows] ** 2))) for group, rows in GROUPS.items()}
+
+
+def family_scores(spec: RunSpec, estimator: RateGate, suite: SuiteSpec, family: str, sensor: str) -> list[dict]:
+    """One row a (scoring, group) on one family: the estimator's, tuned SG's and the oracle's RMSE."""
+    dt = spec.data.dt
+    warm = spec.eval.first_step(channels.RATE.start, dt)
+    val_poses, val_exact = nr_part(spec.platform, suite, family, sensor, "validation")
+    val_truth = np.concatenate([np.zeros_like(val_exact[..., :6]), val_exact], axis=-1)
+    bar = FilteredNewtonFK.tuned_on_poses(spec.platform, dt, val_poses, val_truth, BAR_WINDOWS, FILTER_ORDERS, warm)
+    oracle_poses, oracle_exact = nr_part(spec.platform, suite, family, sensor, "oracle")
+    oracle = fit_fir(oracle_poses, oracle_exact[..., :6], oracle_exact[..., 6:], ORACLE_WINDOW, dt, ladder=False,
+                     stride=2)  # fmt: skip
+    poses, exact = nr_part(spec.platform, suite, family, sensor, "scored")
+    estimates = {
+        "estimator": np.concatenate(estimator.apply(poses), axis=-1),
+        "savgol": np.concatenate(bar.rates_of(poses), axis=-1),
+        "oracle": np.concatenate(oracle.apply(poses), axis=-1),
+    }
+    rows = []
+    for scoring, first in (("steady", max(estimator.window, ORACLE_WINDOW) - 1), ("from_0.5s", warm)):
+        scores = {name: pooled(value, exact, first) for name, value in estimates.items()}
+        if scoring == "from_0.5s":  # the oracle has no warm-up of its own: from 0.5 s it is not comparable
+            scores["oracle"] = dict.fromkeys(GROUPS, np.nan)
+        for group in GROUPS:
+            rows.append(
+                {
+                    "suite": suite.name,
+                    "family": family,
+                    "scoring": scoring,
+                    "group": group,
+                    **{f"{name} rmse": scores[name][group] for name in estimates},
+                    "savgol window": bar.window,
+                    "savgol order": bar.order,
+                }
+            )
+    return rows
+
+
+def score_suite(spec: RunSpec, estimator: RateGate, suites: tuple[str, ...] = SUITES) -> tuple[dict, pd.DataFrame]:
+    """Every family of each suite through its encoder of the run's resolution: MLflow metrics
+    (``suite/<suite>/<family>/<scoring>/<group>/savgol_over_estimator`` and ``…/savgol_over_oracle``) and the
+    table of RMSEs and ratios."""
+    resolution = float(spec.sensor.resolution_um) if isinstance(spec.sensor, EncoderSpec) else 10.0
+    rows = []
+    for name in suites:
+        suite = suite_spec(name)
+        sensor = encoder_key(suite, resolution)
+        for family in suite.families:
+            rows += family_scores(spec, estimator, suite, family, sensor)
+    table = pd.DataFrame(rows)
+    table["savgol / estimator"] = table["savgol rmse"] / table["estimator rmse"]
+    table["savgol / oracle"] = table["savgol rmse"] / table["oracle rmse"]
+    metrics = {}
+    for _, row in table.iterrows():
+        key = f"suite/{row['suite']}/{row['family']}/{row['scoring']}/{row['group']}"
+        metrics[f"{key}/savgol_over_estimator"] = float(row["savgol / estimator"])
+        if np.isfinite(row["savgol / oracle"]):
+            metrics[f"{key}/savgol_over_oracle"] = float(row["savgol / oracle"])
+    return metrics, table
+
+
+def check_scores(platform: PlatformSpec, estimator: RateGate, resolution_um: float) -> dict[str, float]:
+    """The estimator's steady-state acceleration RMSE (m/s², pooled over x, y, z) on the first
+    CHECK_TRAJECTORIES of each generalization family through its encoder of `resolution_um`: cheap to recompute,
+    so a shipped file's metadata can be checked against the file itself."""
+    suite = suite_spec("generalization")
+    sensor = encoder_key(suite, resolution_um)
+    scores = {}
+    for family in suite.families:
+        poses, exact = nr_part(platform, suite, family, sensor, "scored")
+        rows = slice(0, CHECK_TRAJECTORIES)
+        estimate = np.concatenate(estimator.apply(poses[rows]), axis=-1)
+        scores[family] = pooled(estimate, exact[rows], estimator.window - 1)["acceleration"]
+    return scores

@@ -1,0 +1,220 @@
+"""Training the rate estimator after NR whose gate remembers (``stewart-train experiment=rate_gate``) into an
+MLflow run (docs/evaluation.md, "Where learning pays").
+
+1. **The bank**, in closed form: least-squares FIRs over NR's poses of the training split (first noise draw),
+   one per member family of the mixture and window in BANK_WINDOWS (:func:`stewart.core.window_filter.fit_fir`),
+   and the growing Savitzky-Golay members of GROWING_SG, which estimate from their first poses on: the bar itself
+   is in the bank, and the first seconds have a long fit before the long FIRs are full.
+2. **The gate**, with Lightning: at every GATE_EVERY-th step from the rates' warm-up on, the members' estimates
+   and memories (:meth:`stewart.core.rate_gate.RateGate.bank_features`) and the exact rates; the noise fresh
+   every epoch, each error divided by NR + SG's RMSE of its channel on the trajectory's own family (SG tuned on
+   that family's validation trajectories), so every family weighs as its ratio to SG does.
+3. **The scores**: the generalization suite through the run's encoder, against SG tuned per family
+   (:mod:`stewart.training.rate_scores`).
+"""
+
+from __future__ import annotations
+
+import json
+import tempfile
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import lightning as L
+import mlflow
+import numpy as np
+import torch
+from lightning.pytorch.callbacks import Callback
+from omegaconf import DictConfig, OmegaConf
+from torch.utils.data import DataLoader, TensorDataset
+
+from stewart.config.schemas import RunSpec
+from stewart.core import channels
+from stewart.core.rate_gate import RateGate, savgol_growth
+from stewart.core.trajectories import MixtureSpec
+from stewart.core.window_filter import fit_fir
+from stewart.data.dataset import Dataset, build_dataset
+from stewart.model.filter_module import FilterLearner
+from stewart.model.rate_gate import MemoryGate
+from stewart.solvers.learned_filter import FILTER_ARTIFACT, LearnedFilterFK
+from stewart.solvers.newton import FILTER_ORDERS, FILTER_WINDOWS, FilteredNewtonFK
+from stewart.solvers.rate_scores import score_suite
+from stewart.tracking.runs import tracked_run
+from stewart.tracking.store import run_tags, ui_link
+from stewart.training.filter_data import RATES, nr_poses
+from stewart.training.fitting import StopOnInterrupt, fit
+from stewart.training.interrupts import deferred_interrupts
+from stewart.training.record import run_params
+
+BANK_WINDOWS = (11, 25, 51, 101, 251, 501)  # samples: 0.2 … 10 s at 0.02 s, one member a family each
+GROWING_SG = ((51, 2, 5), (51, 3, 6))  # Savitzky-Golay members: window, degree, and the pose count they start at
+TAU_ACCEL = (1.0, 5.0, 20.0)  # s: the memories of each member's squared acceleration
+TAU_RESIDUAL = (2.0, 8.0)  # s: and of its squared one-step residual
+GATE_EVERY = 5  # steps: the gate runs at 10 Hz at 0.02 s, its weights held between; its memory spans seconds
+FIT_STRIDE = 5  # every 5th window enters a member's least-squares fit
+FIT_TRAJECTORIES = 300  # trajectories of each family a member is fitted on, at most
+CHUNK_TRAJECTORIES = 256  # sequences whose gate steps are packed at once
+SCALE_TRAJECTORIES = 50  # and SG is tuned on, to scale the family's errors
+
+
+def families(spec: RunSpec, dataset: Dataset, split: str) -> tuple[list[str], np.ndarray]:
+    """The training process's member families, and each `split` trajectory's family (position in that list)."""
+    if not isinstance(spec.trajectory, MixtureSpec):
+        raise ValueError(f"model=rate_gate trains on a mixture of families, got trajectory={spec.trajectory.name}")
+    member = dataset.parameters.arrays["member"][dataset.splits[split]].astype(int)
+    return list(spec.trajectory.members), member
+
+
+def fit_bank(spec: RunSpec, poses: np.ndarray, truth: np.ndarray, member: np.ndarray, names: Sequence[str]):
+    """The bank's fields of :class:`RateGate` (lengths, taps, members, growing, growth): BANK_WINDOWS on each
+    family, from NR's poses (N, T, 6) and the exact targets (N, T, 18), then GROWING_SG."""
+    rates, accels, dt = truth[..., channels.RATE], truth[..., channels.ACCELERATION], spec.data.dt
+    lengths, taps, labels = [], [], []
+    for k, name in enumerate(names):
+        rows = np.flatnonzero(member == k)[:FIT_TRAJECTORIES]
+        for n in BANK_WINDOWS:
+            fir = fit_fir(poses[rows], rates[rows], accels[rows], n, dt, ladder=False, stride=FIT_STRIDE)
+            lengths.append(n)
+            taps.append(np.stack([fir.rate_weights, fir.accel_weights]))
+            labels.append(f"{name}/{n}")
+    growth = []
+    for n, order, ready in GROWING_SG:
+        sg_taps, table = savgol_growth(n, order, dt, ready)
+        lengths.append(n)
+        taps.append(sg_taps)
+        labels.append(f"savgol{order}/{n}")
+        growth.append(table)
+    stored = np.concatenate(taps, axis=-1).astype(np.float32).astype(np.float64)  # what the file keeps: scored as such
+    growing = tuple(range(len(lengths) - len(growth), len(lengths)))
+    bank = {"lengths": np.array(lengths, dtype=np.int64), "taps": stored, "members": tuple(labels)}
+    return bank | {"growing": growing, "growth": np.stack(growth)}
+
+
+def savgol_scale(spec: RunSpec, poses: np.ndarray, truth: np.ndarray, member: np.ndarray, n_families: int):
+    """(n_families, 12): NR + SG's RMSE of each rate and acceleration channel on each family's first
+    SCALE_TRAJECTORIES, SG tuned on them (order and window with the lowest acceleration error after the
+    warm-up): what the gate's errors divide by."""
+    skip = spec.eval.first_step(channels.RATE.start, spec.data.dt)
+    out = np.empty((n_families, 12))
+    for k in range(n_families):
+        rows = np.flatnonzero(member == k)[:SCALE_TRAJECTORIES]
+        if not len(rows):
+            raise ValueError(f"the training split has no trajectory of family {k}: raise data.n_trajectories")
+        tuned = FilteredNewtonFK.tuned_on_poses(spec.platform, spec.data.dt, poses[rows], truth[rows], FILTER_WINDOWS,
+                                                FILTER_ORDERS, skip)  # fmt: skip
+        estimate = np.concatenate(tuned.rates_of(poses[rows]), axis=-1)[:, skip:]
+        out[k] = np.sqrt(np.mean((estimate - truth[rows][:, skip:, RATES]) ** 2, axis=(0, 1))) + 1e-12
+    return out
+
+
+def gate_steps(bank: RateGate, poses: np.ndarray, truth: np.ndarray, first: int) -> tuple[np.ndarray, np.ndarray]:
+    """Packed gate steps (N·S, D) float32 of pose sequences (N, T, 6) (:class:`MemoryGate`'s input) and their
+    exact rates and accelerations (N·S, 12), N·S in sequence order; a chunk of sequences at a time in float64."""
+    steps = np.array([t for t in range(first, poses.shape[1]) if (t + 1) % GATE_EVERY == 0])
+    full = steps[:, None] + 1 >= bank.ready  # (S, K)
+    packed = []
+    for rows in np.array_split(np.arange(len(poses)), max(1, len(poses) // CHUNK_TRAJECTORIES)):
+        estimates, features = bank.bank_features(poses[rows], GATE_EVERY, first)
+        flags = np.broadcast_to(full, (len(rows), *full.shape))
+        parts = [features.reshape(*features.shape[:2], -1), estimates.reshape(*estimates.shape[:2], -1), flags]
+        packed.append(np.concatenate(parts, axis=-1, dtype=np.float32).reshape(-1, sum(p.shape[-1] for p in parts)))
+    return np.concatenate(packed), truth[:, steps][..., RATES].reshape(-1, 12)
+
+
+class GateData(L.LightningDataModule):
+    """Gate steps of the training split under fresh noise each epoch, and of validation under fixed noise, each
+    with its target and its family's SG scale."""
+
+    def __init__(self, spec: RunSpec, dataset: Dataset, bank: RateGate, scale: np.ndarray, first: int) -> None:
+        super().__init__()
+        self.spec, self.dataset, self.bank, self.scale, self.first = spec, dataset, bank, scale, first
+        self._validation: DataLoader | None = None
+
+    def _loader(self, split: str, epoch: int | None) -> DataLoader:
+        poses, truth = nr_poses(self.spec, self.dataset, split, epoch)
+        _, member = families(self.spec, self.dataset, split)
+        packed, targets = gate_steps(self.bank, poses, truth, self.first)
+        scale = np.repeat(self.scale[member], len(targets) // len(member), axis=0)
+        tensors = (torch.from_numpy(packed), torch.from_numpy(targets).float(), torch.from_numpy(scale).float())
+        return DataLoader(TensorDataset(*tensors), batch_size=self.spec.data.batch_size, shuffle=epoch is not None)
+
+    def train_dataloader(self) -> DataLoader:
+        return self._loader("train", self.trainer.current_epoch if self.trainer else 0)
+
+    def val_dataloader(self) -> DataLoader:
+        if self._validation is None:
+            self._validation = self._loader("val", None)
+        return self._validation
+
+
+def feature_moments(bank: RateGate, poses: np.ndarray, first: int) -> tuple[np.ndarray, np.ndarray]:
+    """Mean and spread (6, K·S) of each DOF's raw memory features over the ready members' gate steps: the gate's
+    standardisation."""
+    features = bank.bank_features(poses, GATE_EVERY, first)[1]
+    flat = features.reshape(-1, 6, len(bank.lengths), bank.n_stats)
+    steps = np.array([t for t in range(first, poses.shape[1]) if (t + 1) % GATE_EVERY == 0])
+    full = np.tile(steps[:, None] + 1 >= bank.ready, (len(poses), 1))  # (N·S, K)
+    mean, std = np.zeros((6, len(bank.lengths), bank.n_stats)), np.ones((6, len(bank.lengths), bank.n_stats))
+    for k in range(len(bank.lengths)):
+        values = flat[full[:, k], :, k]  # (rows, 6, S)
+        mean[:, k], std[:, k] = values.mean(axis=0), values.std(axis=0) + 1e-6
+    return mean.reshape(6, -1), std.reshape(6, -1)
+
+
+def train_rate_gate(
+    cfg: DictConfig,
+    callbacks: Sequence[Callback] = (),
+    tags: Mapping[str, str] | None = None,
+    run_id: str | None = None,
+) -> dict[str, float]:
+    """Fit the bank, train the gate (continuing run `run_id` if given), score the estimator on the
+    generalization suite through the run's encoder; log it all to one MLflow run; return the metrics."""
+    spec = RunSpec.from_config(cfg)
+    L.seed_everything(spec.seed, workers=True, verbose=False)
+    dataset = build_dataset(spec.platform, spec.trajectory, spec.data, spec.seed)
+    names, member = families(spec, dataset, "train")
+    first = spec.eval.first_step(channels.RATE.start, spec.data.dt)
+    all_tags = run_tags(spec.preset) | dict(tags or {})
+    with (
+        tracked_run(spec.logger, params=None if run_id else run_params(cfg), tags=all_tags, run_id=run_id) as run,
+        deferred_interrupts() as ctrl_c,
+    ):
+        if not run_id:
+            mlflow.log_text(OmegaConf.to_yaml(cfg, resolve=True), "config.yaml")
+        poses, truth = nr_poses(spec, dataset, "train", epoch=0)
+        fitted_bank = fit_bank(spec, poses, truth, member, names)
+        scale = savgol_scale(spec, poses, truth, member, len(names))
+        hidden = spec.model.hidden_size
+        k, stats = len(fitted_bank["lengths"]), len(TAU_ACCEL) + len(TAU_RESIDUAL)
+        blank = {"mean": np.zeros((6, k * stats)), "std": np.ones((6, k * stats))} | MemoryGate(
+            k, stats, hidden, np.zeros((6, k * stats)), np.ones((6, k * stats))
+        ).arrays()
+        memory = {"tau_accel": TAU_ACCEL, "tau_residual": TAU_RESIDUAL, "gate_every": GATE_EVERY}
+        bank = RateGate(spec.data.dt, **fitted_bank, **memory, gate=blank)
+        mean, std = feature_moments(bank, poses[::4], first)
+        torch.manual_seed(spec.seed)
+        learner = FilterLearner(MemoryGate(k, stats, hidden, mean, std), spec.optim)
+        fitted = fit(spec, GateData(spec, dataset, bank, scale, first), learner, run.info.run_id,
+                     [*callbacks, StopOnInterrupt(ctrl_c)], bool(run_id), reload_every_epoch=True)  # fmt: skip
+        ctrl_c.check()
+        state = torch.load(fitted.best_checkpoint, map_location="cpu", weights_only=True)["state_dict"]
+        learner.load_state_dict(state)
+        meta = {"resolution_um": getattr(spec.sensor, "resolution_um", None), "run_id": run.info.run_id}
+        estimator = RateGate(spec.data.dt, **fitted_bank, **memory, gate=learner.net.arrays(), meta=meta)
+        metrics, table = score_suite(spec, estimator)
+        ctrl_c.check()
+        gate_size = sum(p.numel() for p in learner.net.parameters())
+        metrics["model/parameters"] = float(fitted_bank["taps"].size + gate_size)
+        mlflow.log_metrics(metrics)
+        with tempfile.TemporaryDirectory() as tmp:
+            folder = Path(tmp)
+            LearnedFilterFK(spec.platform, estimator).save(folder / Path(FILTER_ARTIFACT).name)
+            mlflow.log_artifact(str(folder / Path(FILTER_ARTIFACT).name), str(Path(FILTER_ARTIFACT).parent))
+            table.to_csv(folder / "suite_scores.csv", index=False, float_format="%.6g")
+            (folder / "metrics.json").write_text(json.dumps(metrics, indent=2, sort_keys=True))
+            mlflow.log_artifacts(str(folder))
+        print(
+            f"\nMLflow run {run.info.run_id} ({spec.logger.uri}); browse the runs at {ui_link(run.info.experiment_id)}"
+        )
+        print(table.to_string(index=False))
+        return metrics

@@ -1,0 +1,130 @@
+"""`stewart-fk` with no model: NR's pose and the rate estimator the package ships for the encoder's resolution,
+better than Savitzky-Golay tuned on the very log; tuned-SG rates instead, with one line on stderr, where no shipped
+estimator applies; a skipped row restarts the estimator; a damaged shipped file is named."""
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from stewart.commands import fk as fk_command
+from stewart.config.compose import compose
+from stewart.config.schemas import RunSpec
+from stewart.core import channels
+from stewart.core.sensors import causal_savgol
+from stewart.deploy import shipped
+from stewart.deploy.shipped import shipped_estimator, shipped_resolutions
+from stewart.solvers.newton import FILTER_ORDERS, FILTER_WINDOWS
+from tests.commands.test_fk_filter import encoder_sines
+from tests.conftest import run_command
+
+ACCELS = list(channels.TARGET_NAMES[channels.ACCELERATION])
+POSES = list(channels.TARGET_NAMES[channels.POSE])
+
+
+def encoder_log(tmp_path, resolution_um=10.0, dt=0.02, steps=1000, seed=3):
+    """A log of one sine trajectory through an encoder of `resolution_um`, and its exact targets (T, 18)."""
+    overrides = ["sensor=encoder", f"sensor.resolution_um={resolution_um}", f"data.n_steps={steps}", f"data.dt={dt}"]
+    spec = RunSpec.from_config(compose(overrides))
+    lengths, truth = encoder_sines(spec, np.arange(40, 41), seed=seed)
+    log = pd.DataFrame(lengths[0], columns=list(channels.INPUT_NAMES[channels.POSE]))
+    log.insert(0, "t", np.arange(len(log)) * dt)
+    log.to_csv(tmp_path / "legs.csv", index=False)
+    return tmp_path / "legs.csv", truth[0]
+
+
+def solve(monkeypatch, log_path, *overrides) -> pd.DataFrame:
+    out = log_path.parent / "poses.csv"
+    run_command(fk_command.main, monkeypatch, f"input={log_path}", f"out={out}", *overrides)
+    return pd.read_csv(out)
+
+
+def rmse(estimate: np.ndarray, exact: np.ndarray) -> float:
+    return float(np.sqrt(np.mean((estimate - exact) ** 2)))
+
+
+def test_the_package_ships_an_estimator_for_each_resolution_of_the_suite_at_its_time_step():
+    assert shipped_resolutions() == [1.0, 10.0, 100.0]
+    for resolution in shipped_resolutions():
+        estimator, reason = shipped_estimator(resolution, 0.02)
+        assert estimator is not None, reason
+        assert estimator.meta["resolution_um"] == resolution
+
+
+def test_with_no_model_a_10um_logs_rates_beat_savgol_tuned_on_that_very_log(tmp_path, monkeypatch, capsys):
+    log_path, truth = encoder_log(tmp_path)
+    out = solve(monkeypatch, log_path)
+    assert "solver=newton + rate estimator (10 µm)" in capsys.readouterr().out
+    steady = shipped_estimator(10.0, 0.02)[0].window - 1
+    exact = truth[steady:, channels.ACCELERATION]
+    ours = rmse(out[ACCELS].to_numpy()[steady:], exact)
+    nr_pose = out[POSES].to_numpy()
+    best_savgol = min(
+        rmse(causal_savgol(nr_pose, 0.02, w, o)[1][steady:], exact)
+        for w in FILTER_WINDOWS
+        for o in FILTER_ORDERS
+        if w > o
+    )  # tuned on the log itself, against its exact accelerations: the strongest SG there is
+    assert ours < best_savgol
+    assert out["warming_up"].to_numpy()[: steady - 1].all()
+    assert not out["warming_up"].to_numpy()[steady:].any()
+
+
+@pytest.mark.parametrize(
+    ("overrides", "log", "reason"),
+    [
+        (["resolution_um=5"], {}, "no shipped rate estimator for a 5 µm encoder (shipped: 1, 10, 100 µm)"),
+        ([], {"dt": 0.01}, "the log's time step is 0.01 s, but the shipped rate estimator's is 0.02 s"),
+    ],
+)
+def test_where_no_shipped_estimator_applies_savgol_gives_the_rates_and_one_line_says_why(
+    tmp_path, monkeypatch, capsys, overrides, log, reason
+):
+    log_path, _ = encoder_log(tmp_path, steps=300, **log)
+    out = solve(monkeypatch, log_path, *overrides)
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [f"stewart-fk: {reason}: pose rates from causal Savitzky-Golay over NR's poses (pose_window=51,"
+                   " pose_order=3)"]  # fmt: skip
+    expected = causal_savgol(out[POSES].to_numpy(), log.get("dt", 0.02), 51, 3)[1]
+    np.testing.assert_allclose(out[ACCELS].to_numpy(), expected, rtol=1e-9, atol=1e-12)
+
+
+def test_a_skipped_row_starts_the_estimators_window_and_memory_again(tmp_path, monkeypatch):
+    log_path, _ = encoder_log(tmp_path, steps=700)
+    log = pd.read_csv(log_path)
+    log.loc[100, "L3"] = np.nan
+    log.to_csv(log_path, index=False)
+    out = solve(monkeypatch, log_path, "nan=skip")
+    estimator = shipped_estimator(10.0, 0.02)[0]
+    after = out.iloc[101:]
+    alone = estimator.apply(after[POSES].to_numpy()[None])[1][0]  # the estimator from a fresh state there
+    np.testing.assert_allclose(after[ACCELS].to_numpy(), alone, rtol=1e-9, atol=1e-12)
+    warming = out["warming_up"].to_numpy()
+    assert warming[:100].all()
+    assert warming[101 : 101 + estimator.window - 1].all()
+    assert not warming[101 + estimator.window - 1 :].any()
+
+
+def test_a_damaged_shipped_estimator_exits_2_naming_the_file(tmp_path, monkeypatch, capsys):
+    folder = tmp_path / "estimators"
+    folder.mkdir()
+    (folder / "rate_gate_10um.npz").write_bytes(b"not a zip")
+    monkeypatch.setattr(shipped, "ESTIMATORS", folder)
+    log_path, _ = encoder_log(tmp_path, steps=300)
+    with pytest.raises(SystemExit) as stop:
+        solve(monkeypatch, log_path)
+    assert stop.value.code == 2
+    assert "rate_gate_10um.npz" in capsys.readouterr().err
+    assert not (tmp_path / "poses.csv").exists()
+
+
+def test_the_shipped_estimators_reproduce_the_check_scores_their_metadata_records():
+    from stewart.core.kinematics import PlatformSpec
+    from stewart.solvers.rate_scores import check_scores
+
+    for resolution in shipped_resolutions():
+        estimator = shipped_estimator(resolution, 0.02)[0]
+        platform = PlatformSpec.from_config(estimator.meta["platform"])
+        recorded = estimator.meta["check"]
+        assert check_scores(platform, estimator, resolution) == pytest.approx(recorded, rel=1e-6)
+        assert estimator.meta["git_commit"]
+        assert estimator.meta["run_id"]

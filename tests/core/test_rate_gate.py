@@ -1,0 +1,162 @@
+"""The rate estimator after NR whose gate remembers: a stream is the batch, nothing reads the future, the memory is
+the exponentially weighted mean it claims, the gate's weights are a softmax over the full members, and the bank
+is the FIRs it holds."""
+
+import numpy as np
+import pytest
+
+from stewart.core.errors import CorruptFileError
+from stewart.core.rate_gate import GATE_ARRAYS, RateGate, decays, savgol_growth
+from stewart.core.sensors import causal_savgol
+from stewart.core.window_filter import FIRFilter
+
+DT = 0.02
+LENGTHS = (5, 9, 17)
+
+
+def random_gate(rng, lengths=LENGTHS, hidden=8, every=3, logits=1.0) -> RateGate:
+    """A bank of random FIRs and a random gate (its last layer scaled by `logits`)."""
+    k = len(lengths)
+    taps = rng.normal(size=(2, 6, sum(lengths)))
+    stats = 5
+    gate = {
+        "mean": rng.normal(size=(6, k * stats)),
+        "std": rng.uniform(0.5, 2.0, size=(6, k * stats)),
+        "w1": rng.normal(size=(hidden, k * stats + 6)) * 0.3,
+        "b1": rng.normal(size=hidden),
+        "w2": rng.normal(size=(hidden, hidden)) * 0.3,
+        "b2": rng.normal(size=hidden),
+        "w3": rng.normal(size=(2 * k, hidden)) * logits,
+        "b3": rng.normal(size=2 * k) * logits,
+    }
+    names = tuple(f"m/{n}" for n in lengths)
+    return RateGate(DT, np.array(lengths), taps, (0.1, 0.5, 2.0), (0.2, 1.0), names, gate, every)
+
+
+def motion(rng, n=2, steps=120) -> np.ndarray:
+    t = np.arange(steps) * DT
+    return 0.05 * np.sin(2 * np.pi * rng.uniform(0.2, 2.0, (n, 1, 6)) * t[:, None]) + rng.normal(0, 1e-5, (n, steps, 6))
+
+
+def test_one_pose_at_a_time_gives_the_batch_to_1e_9(rng):
+    gate = random_gate(rng)
+    poses = motion(rng)
+    rate, accel = gate.apply(poses)
+    stepper = gate.stepper()
+    streamed = np.array([np.concatenate(stepper.push(p)) for p in poses[1]])
+    np.testing.assert_allclose(streamed, np.concatenate([rate[1], accel[1]], axis=-1), rtol=0, atol=1e-9)
+
+
+def test_no_estimate_reads_a_later_pose(rng):
+    gate = random_gate(rng)
+    poses = motion(rng, n=1)
+    changed = poses.copy()
+    changed[0, 70:] += rng.normal(0, 1e-2, (50, 6))
+    for before, after in zip(gate.apply(poses), gate.apply(changed), strict=True):
+        np.testing.assert_array_equal(before[0, :70], after[0, :70])
+        assert not np.allclose(before[0, 70:], after[0, 70:])
+
+
+def test_the_memory_is_the_bias_corrected_exponentially_weighted_mean_of_each_members_squares(rng):
+    gate = random_gate(rng)
+    poses = motion(rng, n=1)
+    estimates, features = gate.bank_features(poses)  # every step
+    k, n = 1, LENGTHS[1]  # member 1, full from step n - 1 on
+    accel = estimates[0, n - 1 :, k, 1]  # (T', 6)
+    for s, beta in enumerate(decays(gate.tau_accel, DT)):
+        weights = beta ** np.arange(len(accel))[::-1]
+        direct = (weights[:, None] * accel**2).sum(axis=0) / weights.sum()  # at the last step
+        np.testing.assert_allclose(np.exp(features[0, -1, :, k, s]) - 1e-12, direct, rtol=1e-9)
+    pose, rate = poses[0, n - 1 :], estimates[0, n - 1 :, k, 0]
+    residual = pose[1:] - (pose[:-1] + DT * rate[:-1] + 0.5 * DT**2 * accel[:-1])  # constant acceleration
+    for s, beta in enumerate(decays(gate.tau_residual, DT)):
+        weights = beta ** np.arange(len(residual))[::-1]
+        direct = (weights[:, None] * residual**2).sum(axis=0) / weights.sum()
+        np.testing.assert_allclose(np.exp(features[0, -1, :, k, 3 + s]) - 1e-18, direct, rtol=1e-7)
+    assert (features[0, : n - 1, :, k] == 0).all()  # nothing before the member is full
+
+
+def test_each_member_is_the_fir_it_holds(rng):
+    gate = random_gate(rng)
+    poses = motion(rng)
+    estimates = gate.bank_features(poses)[0]
+    for k, (start, n) in enumerate(zip(gate.starts, gate.lengths, strict=True)):
+        taps = gate.taps[..., start : start + n]
+        fir = FIRFilter(DT, 5, 2, rate_weights=taps[0], accel_weights=taps[1])
+        rate, accel = fir.apply(poses)
+        np.testing.assert_allclose(estimates[:, n - 1 :, k, 0], rate[:, n - 1 :], rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(estimates[:, n - 1 :, k, 1], accel[:, n - 1 :], rtol=1e-9, atol=1e-12)
+
+
+def test_the_gates_weights_are_a_softmax_over_the_full_members_only(rng):
+    gate = random_gate(rng, every=1)
+    stepper = gate.stepper()
+    for count, pose in enumerate(motion(rng, n=1)[0, :30], start=1):
+        stepper.push(pose)
+        weights = stepper.state[-1]  # (2, 6, K)
+        if count >= LENGTHS[0]:
+            np.testing.assert_allclose(weights.sum(axis=-1), 1.0, rtol=1e-12)
+            assert (weights[..., np.array(LENGTHS) > count] == 0).all()
+            assert (weights[..., np.array(LENGTHS) <= count] > 0).all()
+
+
+def test_identical_members_give_the_member_whatever_the_gate_says(rng):
+    gate = random_gate(rng, lengths=(9, 9), logits=5.0)
+    same = np.concatenate([gate.taps[..., :9]] * 2, axis=-1)
+    twins = RateGate(DT, gate.lengths, same, gate.tau_accel, gate.tau_residual, gate.members, gate.gate, 1)
+    poses = motion(rng)
+    fir = FIRFilter(DT, 5, 2, rate_weights=same[0, :, :9], accel_weights=same[1, :, :9])
+    for ours, theirs in zip(twins.apply(poses), fir.apply(poses), strict=True):
+        np.testing.assert_allclose(ours[:, 8:], theirs[:, 8:], rtol=1e-9, atol=1e-12)
+
+
+def test_before_the_shortest_member_is_full_a_quadratic_fit_over_every_pose_so_far_stands_in(rng):
+    gate = random_gate(rng)
+    poses = motion(rng)
+    ours = gate.apply(poses)
+    theirs = causal_savgol(poses, DT, LENGTHS[0], 2)  # its start-up is a fit over every sample so far
+    for a, b in zip(ours, theirs, strict=True):
+        np.testing.assert_allclose(a[:, : LENGTHS[0] - 1], b[:, : LENGTHS[0] - 1], rtol=1e-9, atol=1e-12)
+
+
+def test_a_saved_estimator_reads_back_and_estimates_alike(rng, tmp_path):
+    gate = random_gate(rng)
+    path = gate.save(tmp_path / "gate.npz", resolution_um=10.0)
+    back = RateGate.read(path)
+    assert back.meta["resolution_um"] == 10.0
+    assert back.members == gate.members
+    assert back.gate_every == gate.gate_every
+    poses = motion(rng)
+    for a, b in zip(gate.apply(poses), back.apply(poses), strict=True):
+        np.testing.assert_allclose(a, b, rtol=1e-5, atol=1e-6)  # float32 on disk
+
+
+def test_a_file_that_is_no_estimator_is_refused_naming_it(tmp_path):
+    path = tmp_path / "gate.npz"
+    path.write_bytes(b"not a zip")
+    with pytest.raises(CorruptFileError, match=r"gate\.npz"):
+        RateGate.read(path)
+
+
+def test_a_gate_that_does_not_fit_its_bank_is_refused_naming_the_array(rng):
+    gate = random_gate(rng)
+    wrong = dict(gate.gate) | {"w3": np.zeros((1, 8))}
+    with pytest.raises(ValueError, match="w3 has shape"):
+        RateGate(DT, gate.lengths, gate.taps, gate.tau_accel, gate.tau_residual, gate.members, wrong, 1)
+    assert set(GATE_ARRAYS) == set(gate.gate)
+
+
+def test_a_growing_savgol_member_is_the_causal_savgol_fit_from_its_first_ready_pose_on(rng):
+    gate = random_gate(rng, lengths=(9, 15))
+    taps, growth = savgol_growth(15, 3, DT, ready=6)
+    grown = RateGate(
+        DT, gate.lengths, np.concatenate([gate.taps[..., :9], taps], axis=-1), gate.tau_accel, gate.tau_residual,
+        gate.members, gate.gate, 1, growing=(1,), growth=growth[None],
+    )  # fmt: skip
+    assert list(grown.ready) == [9, 6]
+    poses = motion(rng)
+    estimates = grown.bank_features(poses)[0][:, :, 1]  # (N, T, 2, 6)
+    rate, accel = causal_savgol(poses, DT, 15, 3)  # over every sample so far until 15 exist
+    np.testing.assert_allclose(estimates[:, 5:, 0], rate[:, 5:], rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(estimates[:, 5:, 1], accel[:, 5:], rtol=1e-9, atol=1e-12)
+    assert (estimates[:, :5] == 0).all()
