@@ -22,9 +22,11 @@ from stewart.core.kinematics import (
     pose_rates,
 )
 from stewart.core.paper import TABLE_10_MS
+from stewart.core.rate_gate import RateGate
 from stewart.core.tables import markdown
 from stewart.data.dataset import build_dataset
 from stewart.data.spec import split_indices
+from stewart.deploy.shipped import shipped_estimator
 from stewart.solvers.hybrid import HybridFK
 from stewart.solvers.latency import Stepper, stepper_latency_us
 from stewart.solvers.learned import LearnedFK
@@ -36,9 +38,11 @@ from stewart.tracking.store import source_run, stored_config
 
 try:  # the onnx extra: without it, the realtime table has no onnxruntime rows and says so
     from stewart.deploy import onnx as onnx_export
-    from stewart.deploy import onnx_filter
+    from stewart.deploy import onnx_filter, onnx_rate_gate
 except ImportError:
-    onnx_export = onnx_filter = None
+    onnx_export = onnx_filter = onnx_rate_gate = None
+
+SHIPPED_RESOLUTION = 10.0  # µm: the shipped rate estimator the table times, stewart-fk's default resolution
 
 
 def _pose_errors(truth: np.ndarray, pose: np.ndarray) -> tuple[float, float, float, float]:
@@ -69,6 +73,7 @@ class HeldOutSplit:
     truth: np.ndarray
     first_trajectory: np.ndarray  # (T, 18) inputs, streamed one step at a time for latency
     warm: int  # first step after the pose warm-up, as Table 7
+    dt: float  # s between steps
 
     @classmethod
     def held_out(cls, run_ids: Sequence[str], logger: LoggerSpec) -> HeldOutSplit:
@@ -84,7 +89,7 @@ class HeldOutSplit:
                 test = np.setdiff1d(test, np.concatenate([seen["train"], seen["val"]]))
         inputs, targets = dataset.fetch(test)
         warm = run.eval.first_step(channels.POSE.start, run.data.dt)
-        return cls(run.platform, channels.split(inputs), channels.split(targets)[0], inputs[0], warm)
+        return cls(run.platform, channels.split(inputs), channels.split(targets)[0], inputs[0], warm, run.data.dt)
 
     @property
     def steps(self) -> int:
@@ -164,19 +169,23 @@ class NewtonOnnxFilter:
 
     def __init__(self, fk: LearnedFilterFK, folder: Path, initial_pose: np.ndarray) -> None:
         self.fk, self.pose = fk, initial_pose.copy()
-        self.onnx = onnx_filter.OnnxFilterStepper(folder)
+        exported = (
+            onnx_rate_gate.OnnxRateGateStepper if isinstance(fk.filter, RateGate) else onnx_filter.OnnxFilterStepper
+        )
+        self.onnx = exported(folder)
 
     def step(self, lengths: np.ndarray) -> Motion:
         self.pose = forward_kinematics(self.fk.platform, lengths, self.pose, self.fk.tol, self.fk.max_iter).pose
         return (self.pose.copy(), *self.onnx.step(self.pose))
 
 
-def filter_methods(fk: LearnedFilterFK, test: HeldOutSplit, folder: Path | None) -> list[Method]:
-    """NR + the learned filter, its step in numpy and, with the onnx extra (`folder` for the export), through
-    onnxruntime (a window filter's; the pose LSTM has no window step to export): NR's pose, so NR's accuracy; the
-    filter's rates, which this table does not score."""
+def filter_methods(fk: LearnedFilterFK, test: HeldOutSplit, folder: Path | None, name: str = "") -> list[Method]:
+    """NR + the learned filter (`name`, or one from its kind and window), its step in numpy and, with the onnx
+    extra (`folder` for the export), through onnxruntime (a window filter's; the pose LSTM has no window step to
+    export): NR's pose, so NR's accuracy; the filter's rates, which this table does not score."""
     kind, window = fk.filter.kind, fk.filter.window
-    start, name = test.truth[0, 0], f"NR + learned filter ({kind}{f', W = {window}' if window else ''})"
+    start = test.truth[0, 0]
+    name = name or f"NR + learned filter ({kind}{f', W = {window}' if window else ''})"
 
     def batched() -> np.ndarray:
         return fk.track(test.legs[0], test.truth[:, 0])[0]
@@ -218,7 +227,8 @@ def realtime_table(
 
     The paper's LSTM, an MLP and, if given, the best LSTM, measured on trajectories none of them saw
     (:meth:`HeldOutSplit.held_out`); with the onnx extra, the LSTM and MLP through onnxruntime; with a
-    `filter_run` (a filter run or a saved filter), NR + that filter; with CUDA, the eager LSTM on the GPU too.
+    `filter_run` (a filter run or a saved filter), NR + that filter; NR + the rate estimator the package ships
+    (stewart-fk's default) for a SHIPPED_RESOLUTION encoder; with CUDA, the eager LSTM on the GPU too.
     """
     lstm, mlp = LearnedFK.load(lstm_run, logger), LearnedFK.load(mlp_run, logger)
     test = HeldOutSplit.held_out([lstm_run, mlp_run, *([best_lstm_run] if best_lstm_run else [])], logger)
@@ -243,6 +253,11 @@ def realtime_table(
         if filter_run is not None:
             fk = LearnedFilterFK.load(filter_run, logger)
             methods += filter_methods(fk, test, Path(exported) / "filter" if onnx_export is not None else None)
+        shipped, _ = shipped_estimator(SHIPPED_RESOLUTION, test.dt)
+        if shipped is not None:
+            fk = LearnedFilterFK(test.platform, shipped)
+            folder = Path(exported) / "rate_gate" if onnx_export is not None else None
+            methods += filter_methods(fk, test, folder, f"NR + shipped rate estimator ({SHIPPED_RESOLUTION:g} µm)")
         rows = [measure(method, test) for method in methods]
     if torch.cuda.is_available():
         on_gpu = LearnedFK(LearnedFK.load(lstm_run, logger).model.to("cuda"))

@@ -3,8 +3,10 @@ run's (or a saved filter's) step.
 
     stewart-export run=<run id | models:/stewart-fk@champion | .ckpt> out=DIR
     stewart-export run=<filter run id | filter.npz> out=DIR
+    stewart-export run=<rate_gate run id | rate_gate_10um.npz> out=DIR   # the rate estimator, its memory as state
 
-What DIR holds: :mod:`stewart.deploy.onnx` for a network, :mod:`stewart.deploy.onnx_filter` for a filter.
+What DIR holds: :mod:`stewart.deploy.onnx` for a network, :mod:`stewart.deploy.onnx_filter` for a filter,
+:mod:`stewart.deploy.onnx_rate_gate` for the rate estimator after NR.
 """
 
 from __future__ import annotations

@@ -246,10 +246,9 @@ class SineSpec(SinesFamily):
 
 @dataclass
 class ContinuumSpec(SineSpec):
-    """Sines between and beyond the families (conf/trajectory/continuum.yaml): as ``sine``, but each frequency
-    log-uniform over `frequency_hz` and each amplitude's range scaled by min(1, (knee_hz / f)²) above `knee_hz`,
-    so a fast sine accelerates no harder than one at the knee: for an estimator that must interpolate across
-    bands, not classify families."""
+    """Sines between and beyond the families (conf/trajectory/continuum.yaml): as ``sine``, each frequency
+    log-uniform over `frequency_hz`, each amplitude's range scaled by min(1, (knee_hz / f)²), so a fast sine
+    accelerates no harder than one at the knee: for an estimator that interpolates across bands."""
 
     kind: ClassVar[str] = "continuum"
 

@@ -25,8 +25,10 @@ from torch import nn
 
 from stewart.core import channels
 from stewart.core.atomic import replaced_folder
+from stewart.core.rate_gate import RateGate
 from stewart.core.window_filter import FIRFilter
 from stewart.deploy.onnx import OPSET, write_graph
+from stewart.deploy.onnx_rate_gate import export_rate_gate_onnx
 from stewart.model.pose_filters import GatedFIRFilter, PoseFilter
 
 
@@ -65,9 +67,12 @@ def step_graph(pose_filter: PoseFilter) -> FilterStepGraph:
     raise ValueError(f"a {pose_filter.kind} filter has no window to export as state: export fir or gated_fir runs")
 
 
-def export_filter_onnx(fir: PoseFilter, out: Path, source: str) -> Path:
+def export_filter_onnx(fir: PoseFilter | RateGate, out: Path, source: str) -> Path:
     """Write filter_step.onnx and filter.json of window filter `fir` into `out`, whole or not at all; returns the
-    JSON's path."""
+    JSON's path. The rate estimator after NR writes its own step, its memory as state
+    (:mod:`stewart.deploy.onnx_rate_gate`)."""
+    if isinstance(fir, RateGate):
+        return export_rate_gate_onnx(fir, out, source)
     graph = step_graph(fir)
     pose_names = list(channels.TARGET_NAMES[channels.POSE])
     manifest = {

@@ -71,6 +71,10 @@ def pooled(estimate: np.ndarray, exact: np.ndarray, first: int) -> dict[str, flo
     return {group: float(np.sqrt(np.mean(error[..., rows] ** 2))) for group, rows in GROUPS.items()}
 
 
+TABLE_COLUMNS = ("suite", "family", "scoring", "group", "estimator rmse", "savgol rmse", "oracle rmse",
+                 "savgol window", "savgol order")  # fmt: skip
+
+
 def family_scores(spec: RunSpec, estimator: RateGate, suite: SuiteSpec, family: str, sensor: str) -> list[dict]:
     """One row a (scoring, group) on one family: the estimator's, tuned SG's and the oracle's RMSE."""
     dt = spec.data.dt
@@ -107,18 +111,20 @@ def family_scores(spec: RunSpec, estimator: RateGate, suite: SuiteSpec, family: 
     return rows
 
 
-def score_suite(spec: RunSpec, estimator: RateGate, suites: tuple[str, ...] = SUITES) -> tuple[dict, pd.DataFrame]:
-    """Every family of each suite through its encoder of the run's resolution: MLflow metrics
-    (``suite/<suite>/<family>/<scoring>/<group>/savgol_over_estimator`` and ``…/savgol_over_oracle``) and the
-    table of RMSEs and ratios."""
+def score_suite(
+    spec: RunSpec, estimator: RateGate, suites: tuple[str, ...] | None = None
+) -> tuple[dict, pd.DataFrame]:
+    """Every family of each of `suites` (default SUITES) through its encoder of the run's resolution: MLflow
+    metrics (``suite/<suite>/<family>/<scoring>/<group>/savgol_over_estimator`` and ``…/savgol_over_oracle``) and
+    the table of RMSEs and ratios."""
     resolution = float(spec.sensor.resolution_um) if isinstance(spec.sensor, EncoderSpec) else 10.0
     rows = []
-    for name in suites:
+    for name in SUITES if suites is None else suites:
         suite = suite_spec(name)
         sensor = encoder_key(suite, resolution)
         for family in suite.families:
             rows += family_scores(spec, estimator, suite, family, sensor)
-    table = pd.DataFrame(rows)
+    table = pd.DataFrame(rows, columns=TABLE_COLUMNS)
     table["savgol / estimator"] = table["savgol rmse"] / table["estimator rmse"]
     table["savgol / oracle"] = table["savgol rmse"] / table["oracle rmse"]
     metrics = {}

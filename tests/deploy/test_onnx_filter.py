@@ -60,3 +60,31 @@ def test_a_filter_with_no_window_is_not_exported_as_a_window_step(rng, tmp_path)
     with pytest.raises(ValueError, match="a pose_lstm filter has no window to export"):
         export_filter_onnx(lstm, tmp_path / "f", "test")
     assert not (tmp_path / "f").exists()
+
+
+def test_the_rate_estimators_onnx_step_equals_its_stream_step_from_the_first_pose_on(rng, tmp_path):
+    from stewart.core.rate_gate import RateGate, savgol_growth
+    from stewart.deploy.onnx_rate_gate import OnnxRateGateStepper, export_rate_gate_onnx
+    from tests.core.test_rate_gate import motion, random_gate
+
+    gate = random_gate(rng, lengths=(9, 15, 21), every=3)
+    sg_taps, growth = savgol_growth(15, 3, DT, ready=6)
+    taps = np.concatenate([gate.taps[..., :9], sg_taps, gate.taps[..., 24:]], axis=-1)
+    grown = RateGate(DT, gate.lengths, taps, gate.tau_accel, gate.tau_residual, gate.members, gate.gate, 3,
+                     growing=(1,), growth=growth[None])  # fmt: skip
+    manifest = export_rate_gate_onnx(grown, tmp_path / "g", "test")
+    assert manifest.name == "rate_gate.json"
+    stream, onnx = grown.stepper(), OnnxRateGateStepper(tmp_path / "g")
+    for k, pose in enumerate(motion(rng, n=1, steps=80)[0]):
+        for ours, theirs in zip(onnx.step(pose), stream.push(pose), strict=True):
+            np.testing.assert_allclose(ours, theirs, rtol=1e-9, atol=1e-9, err_msg=f"step {k}")
+
+
+def test_stewart_export_writes_a_saved_rate_estimators_step_with_its_memory_as_state(
+    platform, rng, tmp_path, monkeypatch, capsys
+):
+    from tests.core.test_rate_gate import random_gate
+
+    path = LearnedFilterFK(platform, random_gate(rng)).save(tmp_path / "rate_gate.npz")
+    run_command(export_command.main, monkeypatch, f"run={path}", f"out={tmp_path / 'out'}")
+    assert "wrote rate_gate.json, rate_gate_step.onnx" in capsys.readouterr().out

@@ -1,0 +1,189 @@
+"""ONNX export of the rate estimator's step (:mod:`stewart.core.rate_gate`), its ring of poses and its memory as
+explicit state (``stewart-export`` with a rate_gate run).
+
+writes into DIR:
+
+- ``rate_gate_step.onnx``: one servo tick after NR. Inputs ``pose`` (N, 6), NR's newest pose, and the state
+  :data:`STATE` names (zeros before the first tick) → ``rate``, ``accel`` (N, 6) and the state for the next tick
+  (each name with ``_next``);
+- ``rate_gate.json``: the state's names and shapes, the sample interval, the channel names and units, the source.
+
+The graph computes the compiled step's recurrence branch-free, in float64: every member every tick, masked by
+how many poses it has seen, and the gate every tick, its weights kept only on the gate's own ticks.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import onnxruntime
+import torch
+from torch import nn
+
+from stewart.core import channels
+from stewart.core._jit.rate_gate import ACCEL_FLOOR, RESIDUAL_FLOOR
+from stewart.core.atomic import replaced_folder
+from stewart.core.rate_gate import RateGate, decays, startup_weights
+from stewart.deploy.onnx import OPSET, write_graph
+
+STATE = ("ring", "count", "ew_accel", "norm_accel", "ew_residual", "norm_residual", "last", "weights")
+
+
+def state_shapes(estimator: RateGate) -> dict[str, list[int]]:
+    """Each state tensor's shape, batch first (N): the last W poses oldest first, the poses so far, each
+    member's memories and last pose, rate and acceleration, and the gate's weights."""
+    k, a, r = len(estimator.lengths), len(estimator.tau_accel), len(estimator.tau_residual)
+    shapes = [[estimator.window, 6], [1], [k, 6, a], [k, a], [k, 6, r], [k, r], [k, 3, 6], [2, 6, k]]
+    return dict(zip(STATE, shapes, strict=True))
+
+
+def _right_aligned(table: np.ndarray, width: int) -> np.ndarray:
+    """`table` (…, L) zero-padded on the left to (…, width): weights whose newest sample is the ring's newest."""
+    padded = np.zeros((*table.shape[:-1], width))
+    padded[..., width - table.shape[-1] :] = table
+    return padded
+
+
+def _rows_right_aligned(table: np.ndarray, width: int) -> np.ndarray:
+    """A table by pose count (C, …, L), row c's weights over the first c + 1 poses (oldest first, in [:c + 1]),
+    each row right-aligned to (…, width) as :func:`_right_aligned`."""
+    return np.stack([_right_aligned(row[..., : c + 1], width) for c, row in enumerate(table)])
+
+
+class RateGateStep(nn.Module):
+    """(pose, *state) -> (rate, accel, *state_next): :class:`RateGate`'s compiled step as tensors."""
+
+    def __init__(self, estimator: RateGate) -> None:
+        super().__init__()
+        e, width = estimator, estimator.window
+        k = len(e.lengths)
+        members = [_right_aligned(e.taps[..., a : a + n], width) for a, n in zip(e.starts, e.lengths, strict=True)]
+        growth = np.zeros((k, width, 2, 6, width))  # per member, row c - 1: its weights over c poses
+        for g, member in enumerate(e.growing):
+            rows = e.growth[g].shape[0]
+            growth[member, :rows] = _rows_right_aligned(e.growth[g], width)
+        startup = _rows_right_aligned(startup_weights(int(e.ready.min()), e.dt), width)  # (Ls, 2, M)
+        tensors = {
+            "taps": np.stack(members),  # (K, 2, 6, M)
+            "growth": growth,
+            "startup": startup,
+            "lengths": e.lengths.astype(np.float64),
+            "ready": e.ready.astype(np.float64),
+            "growing": (e.grow >= 0).astype(np.float64),
+            "decay_a": decays(e.tau_accel, e.dt),
+            "decay_r": decays(e.tau_residual, e.dt),
+            "dofs": np.eye(6),
+            **{name: e.gate[name] for name in ("mean", "std", "w1", "b1", "w2", "b2", "w3", "b3")},
+        }
+        for name, value in tensors.items():
+            self.register_buffer(name, torch.as_tensor(np.ascontiguousarray(value), dtype=torch.float64))
+        self.dt, self.every, self.shortest = float(e.dt), float(e.gate_every), float(e.ready.min())
+        self.n_members, self.n_stats = k, len(e.tau_accel) + len(e.tau_residual)
+
+    def forward(self, pose: torch.Tensor, *state: torch.Tensor) -> tuple[torch.Tensor, ...]:
+        ring, count, ew_a, norm_a, ew_r, norm_r, last, weights = state
+        ring = torch.cat([ring[:, 1:], pose[:, None]], dim=1)  # (N, M, 6)
+        count = count + 1.0  # (N, 1)
+        offsets = ring - pose[:, None]
+        full = (count >= self.lengths)[:, :, None, None]  # (N, K, 1, 1)
+        ready = count >= self.ready  # (N, K)
+        fir = torch.einsum("nmd,kodm->nkod", offsets, self.taps)
+        row = torch.clamp(count - 1.0, 0.0, float(self.growth.shape[1] - 1)).long()[:, 0]  # (N,)
+        grown = torch.einsum("nmd,nkodm->nkod", offsets, self.growth[:, row].transpose(0, 1))
+        growing = (self.growing > 0.5)[None, :, None, None] & ready[:, :, None, None]
+        estimates = torch.where(full, fir, torch.where(growing, grown, torch.zeros_like(fir)))  # (N, K, 2, 6)
+        mask = ready[:, :, None]
+        accel = estimates[:, :, 1]
+        norm_a = torch.where(ready[:, :, None], self.decay_a * norm_a + (1 - self.decay_a), norm_a)
+        ew_a = torch.where(mask[..., None], self.decay_a * ew_a + (1 - self.decay_a) * accel[..., None] ** 2, ew_a)
+        predicted = (count > self.ready)[:, :, None]
+        guess = last[:, :, 0] + self.dt * last[:, :, 1] + 0.5 * self.dt**2 * last[:, :, 2]
+        residual = pose[:, None] - guess  # (N, K, 6)
+        norm_r = torch.where(predicted, self.decay_r * norm_r + (1 - self.decay_r), norm_r)
+        ew_r = torch.where(
+            predicted[..., None], self.decay_r * ew_r + (1 - self.decay_r) * residual[..., None] ** 2, ew_r
+        )
+        now = torch.stack([pose[:, None].expand_as(accel), estimates[:, :, 0], accel], dim=2)
+        last = torch.where(mask[..., None], now, last)
+        weights = self._gate(ew_a, norm_a, ew_r, norm_r, ready, count, weights)
+        blend = torch.einsum("nodk,nkod->nod", weights, estimates)
+        start = self.startup[torch.clamp(count - 1.0, 0.0, float(self.startup.shape[0] - 1)).long()[:, 0]]
+        early = torch.einsum("nmd,nom->nod", offsets, start)
+        out = torch.where(count[:, :, None] >= self.shortest, blend, early)
+        return out[:, 0], out[:, 1], ring, count, ew_a, norm_a, ew_r, norm_r, last, weights
+
+    def _gate(self, *memory: torch.Tensor) -> torch.Tensor:
+        """The gate's weights (N, 2, 6, K) from the memories, which members are ready, the count and the last
+        weights: new on its ticks, else the last."""
+        ew_a, norm_a, ew_r, norm_r, ready, count, weights = memory
+        k, stats = self.n_members, self.n_stats
+        mean_a = ew_a / torch.clamp(norm_a, min=1e-300)[:, :, None]
+        mean_r = torch.where(norm_r[:, :, None] > 0, ew_r / torch.clamp(norm_r, min=1e-300)[:, :, None], 0.0)
+        raw = torch.cat([torch.log(mean_a + ACCEL_FLOOR), torch.log(mean_r + RESIDUAL_FLOOR)], dim=-1)  # (N, K, 6, S)
+        raw = raw.permute(0, 2, 1, 3).reshape(-1, 6, k * stats)
+        flags = ready.repeat_interleave(stats, dim=1)[:, None, :]
+        x = torch.where(flags, (raw - self.mean) / self.std, 0.0)
+        x = torch.cat([x, self.dofs.expand(x.shape[0], 6, 6)], dim=-1)
+        hidden = nn.functional.silu(nn.functional.linear(x, self.w1, self.b1))
+        hidden = nn.functional.silu(nn.functional.linear(hidden, self.w2, self.b2))
+        logits = nn.functional.linear(hidden, self.w3, self.b3).view(-1, 6, 2, k).transpose(1, 2)  # (N, 2, 6, K)
+        logits = torch.where(ready[:, None, None, :], logits, -1e30)
+        fresh = torch.softmax(logits, dim=-1) * ready[:, None, None, :]
+        tick = ((torch.fmod(count, self.every) == 0) | (count == self.shortest)) & (count >= self.shortest)
+        return torch.where(tick[:, :, None, None], fresh, weights)
+
+
+def export_rate_gate_onnx(estimator: RateGate, out: Path, source: str) -> Path:
+    """Write rate_gate_step.onnx and rate_gate.json of `estimator` into `out`, whole or not at all; returns the
+    JSON's path."""
+    shapes = state_shapes(estimator)
+    pose_names = list(channels.TARGET_NAMES[channels.POSE])
+    manifest = {
+        "source": source,
+        "kind": estimator.kind,
+        "window": estimator.window,
+        "dt_s": estimator.dt,
+        "step": {
+            "file": "rate_gate_step.onnx",
+            "inputs": ["pose", *STATE],
+            "outputs": ["rate", "accel", *(f"{name}_next" for name in STATE)],
+        },
+        "state": {name: ["N", *shape] for name, shape in shapes.items()},
+        "initial_state": "zeros",
+        "pose": [{"name": n, "unit": u} for n, u in zip(pose_names, channels.TARGET_UNITS[:6], strict=True)],
+        "rates": list(channels.TARGET_NAMES[channels.RATE]),
+        "accels": list(channels.TARGET_NAMES[channels.ACCELERATION]),
+        "opset": OPSET,
+    }
+    with replaced_folder(out) as staging:
+        args = (
+            torch.zeros(1, 6, dtype=torch.float64),
+            *(torch.zeros(1, *s, dtype=torch.float64) for s in shapes.values()),
+        )
+        names = manifest["step"]
+        batch = {name: [0] for name in names["inputs"]}
+        write_graph(RateGateStep(estimator), args, staging / names["file"], names["inputs"], names["outputs"], batch)
+        (staging / "rate_gate.json").write_text(json.dumps(manifest, indent=2))
+    return out / "rate_gate.json"
+
+
+class OnnxRateGateStepper:
+    """The exported step with onnxruntime, its state carried as a controller carries it, from zeros."""
+
+    def __init__(self, folder: Path) -> None:
+        self.manifest = json.loads((folder / "rate_gate.json").read_text())
+        options = onnxruntime.SessionOptions()
+        options.intra_op_num_threads = 1
+        self.session = onnxruntime.InferenceSession(
+            str(folder / self.manifest["step"]["file"]), sess_options=options, providers=["CPUExecutionProvider"]
+        )
+        self.state = {name: np.zeros([1, *shape[1:]]) for name, shape in self.manifest["state"].items()}
+
+    def step(self, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """NR's newest pose (6,) -> rate, acceleration (6,)."""
+        inputs = {"pose": np.asarray(pose, dtype=np.float64).reshape(1, 6), **self.state}
+        rate, accel, *state = self.session.run(None, inputs)
+        self.state = dict(zip(STATE, state, strict=True))
+        return rate[0], accel[0]

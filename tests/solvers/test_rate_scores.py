@@ -1,0 +1,43 @@
+"""Scoring a rate estimator on a suite family: RMSE pooled over a group's channels, at steady state (from the
+longest window on) and from 0.5 s, beside SG tuned on the family's validation part and the per-family oracle."""
+
+import numpy as np
+import pytest
+
+from stewart.config.compose import compose
+from stewart.config.schemas import RunSpec
+from stewart.core.rate_gate import RateGate, savgol_growth
+from stewart.core.sensors import causal_savgol
+from stewart.solvers.rate_scores import GROUPS, encoder_key, family_scores, nr_part, suite_spec
+
+DT = 0.02
+
+
+def savgol_estimator(window=51, order=3) -> RateGate:
+    """A rate estimator whose one member is a growing Savitzky-Golay fit: it is that fit from 6 poses on."""
+    taps, growth = savgol_growth(window, order, DT, ready=6)
+    gate = {"mean": np.zeros((6, 5)), "std": np.ones((6, 5)), "w1": np.zeros((2, 11)), "b1": np.zeros(2),
+            "w2": np.zeros((2, 2)), "b2": np.zeros(2), "w3": np.zeros((2, 2)), "b3": np.zeros(2)}  # fmt: skip
+    return RateGate(DT, np.array([window]), taps, (1.0, 5.0, 20.0), (2.0, 8.0), ("savgol/51",), gate, 5,
+                    growing=(0,), growth=growth[None])  # fmt: skip
+
+
+def test_an_estimators_scores_are_its_rmse_pooled_over_each_groups_channels_from_its_steady_state_on():
+    spec = RunSpec.from_config(compose(["sensor=encoder"]))
+    suite = suite_spec("unseen")
+    estimator = savgol_estimator()
+    rows = {(r["scoring"], r["group"]): r for r in family_scores(spec, estimator, suite, "sine_slow", "encoder_10um")}
+    poses, exact = nr_part(spec.platform, suite, "sine_slow", "encoder_10um", "scored")
+    rate, accel = causal_savgol(poses, DT, 51, 3)
+    estimate = np.concatenate([rate, accel], axis=-1)
+    for scoring, first in (("steady", 250), ("from_0.5s", 25)):  # the oracle's 251 samples outlast the member's
+        for group, channels in GROUPS.items():
+            direct = np.sqrt(np.mean((estimate - exact)[:, first:, channels] ** 2))
+            assert rows[scoring, group]["estimator rmse"] == pytest.approx(direct, rel=1e-9)
+    assert np.isnan(rows["from_0.5s", "acceleration"]["oracle rmse"])
+    assert rows["steady", "acceleration"]["oracle rmse"] > 0
+
+
+def test_a_suite_without_the_encoder_named_says_which_it_has():
+    with pytest.raises(ValueError, match=r"suite unseen has no 5 µm encoder \(it has \[1.0, 10.0, 100.0\] µm\)"):
+        encoder_key(suite_spec("unseen"), 5.0)
