@@ -111,9 +111,7 @@ def family_scores(spec: RunSpec, estimator: RateGate, suite: SuiteSpec, family: 
     return rows
 
 
-def score_suite(
-    spec: RunSpec, estimator: RateGate, suites: tuple[str, ...] | None = None
-) -> tuple[dict, pd.DataFrame]:
+def score_suite(spec: RunSpec, estimator: RateGate, suites: tuple[str, ...] | None = None) -> tuple[dict, pd.DataFrame]:
     """Every family of each of `suites` (default SUITES) through its encoder of the run's resolution: MLflow
     metrics (``suite/<suite>/<family>/<scoring>/<group>/savgol_over_estimator`` and ``…/savgol_over_oracle``) and
     the table of RMSEs and ratios."""
