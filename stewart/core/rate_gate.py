@@ -22,6 +22,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 from typing import ClassVar
 
@@ -45,15 +46,20 @@ def decays(taus: Sequence[float], dt: float) -> np.ndarray:
     return np.exp(-dt / np.asarray(taus, dtype=np.float64))
 
 
-def savgol_growth(window: int, order: int, dt: float, ready: int) -> tuple[np.ndarray, np.ndarray]:
-    """A growing Savitzky-Golay member of degree `order` over `window` samples: its taps (2, 6, W) and its growth
-    table (W, 2, 6, W), row c - 1 the fit over the first c poses from `ready` poses on (zero before)."""
-    taps = np.stack([np.tile(savgol_weights(window, order, deriv, dt), (6, 1)) for deriv in (1, 2)])
-    growth = np.zeros((window, 2, 6, window))
-    for c in range(ready, window):
+def savgol_taps(window: int, order: int, dt: float) -> np.ndarray:
+    """A Savitzky-Golay member's taps (2, 6, W): the degree-`order` fit's rate and acceleration at the newest of
+    `window` samples, every DOF alike."""
+    return np.stack([np.tile(savgol_weights(window, order, deriv, dt), (6, 1)) for deriv in (1, 2)])
+
+
+def savgol_growth(width: int, order: int, dt: float, ready: int) -> np.ndarray:
+    """A growing Savitzky-Golay member's table (width, 2, 6, width): row c - 1 the degree-`order` fit over the
+    first c poses, from `ready` poses on (zero before)."""
+    growth = np.zeros((width, 2, 6, width))
+    for c in range(ready, width):
         for o, deriv in enumerate((1, 2)):
             growth[c - 1, o, :, :c] = savgol_weights(c, order, deriv, dt)
-    return taps, growth
+    return growth
 
 
 def startup_weights(width: int, dt: float) -> np.ndarray:
@@ -73,9 +79,9 @@ class RateGate:
     lengths (K,) each member's window; taps (2, 6, sum L) its rate then acceleration weights, members one after
     another, oldest sample first; `members` their names (``family/L``). The gate: `mean`, `std` (6, K·S) standardise
     each DOF's features, S = len(tau_accel) + len(tau_residual); w1 (H, K·S + 6), b1 (H,), w2 (H, H), b2 (H,),
-    w3 (2K, H), b3 (2K,) its SiLU layers and its rate then acceleration logits. A `growing` member (its index)
-    estimates before it is full too, over every pose so far: with c poses, from `growth`[g, c - 1, :, :, :c]
-    (G, L_g, 2, 6, L_g), from the first c whose row is not zero."""
+    w3 (2K, H), b3 (2K,) its SiLU layers and its rate then acceleration logits. Each of `growing` (member,
+    degree, ready) names a Savitzky-Golay member that estimates before it is full too, from `ready` poses on,
+    by the fit of that degree over every pose so far (:attr:`growth`)."""
 
     dt: float
     lengths: np.ndarray
@@ -85,8 +91,7 @@ class RateGate:
     members: tuple[str, ...]
     gate: dict[str, np.ndarray] = field(repr=False)
     gate_every: int = 1
-    growing: tuple[int, ...] = ()
-    growth: np.ndarray = field(default_factory=lambda: np.zeros((0, 1, 2, 6, 1)), repr=False)
+    growing: tuple[tuple[int, int, int], ...] = ()
     meta: dict[str, object] = field(default_factory=dict, repr=False)
 
     kind: ClassVar[str] = "rate_gate"
@@ -107,15 +112,23 @@ class RateGate:
     def grow(self) -> np.ndarray:
         """Each member's growth table (its position in `growing`), -1 for a member that waits to be full (K,)."""
         index = np.full(len(self.lengths), -1, dtype=np.int64)
-        index[list(self.growing)] = np.arange(len(self.growing))
+        index[[member for member, _, _ in self.growing]] = np.arange(len(self.growing))
         return index
+
+    @cached_property
+    def growth(self) -> np.ndarray:
+        """The growing members' tables (G, L, 2, 6, L), L their longest window: row c - 1 the weights over the
+        first c poses (:func:`savgol_growth`); (0, 1, 2, 6, 1) with none."""
+        width = max((int(self.lengths[m]) for m, _, _ in self.growing), default=1)
+        tables = [savgol_growth(width, order, self.dt, ready) for _, order, ready in self.growing]
+        return np.stack(tables) if tables else np.zeros((0, 1, 2, 6, 1))
 
     @property
     def ready(self) -> np.ndarray:
-        """The pose count from which each member estimates (K,): its window, or a growing one's first row."""
+        """The pose count from which each member estimates (K,): its window, or a growing one's `ready`."""
         ready = self.lengths.copy()
-        for g, k in enumerate(self.growing):
-            ready[k] = 1 + int(np.flatnonzero(np.abs(self.growth[g]).reshape(self.growth.shape[1], -1).sum(axis=1))[0])
+        for member, _, start in self.growing:
+            ready[member] = start
         return ready
 
     @property
@@ -170,10 +183,10 @@ class RateGate:
             "tau_residual": list(self.tau_residual),
             "members": list(self.members),
             "gate_every": self.gate_every,
-            "growing": list(self.growing),
+            "growing": [list(entry) for entry in self.growing],
         }
         # float32 on disk: a tap's rounding moves an estimate by about 1e-7 of its value, and the file is a quarter
-        arrays = {"lengths": self.lengths, "taps": self.taps.astype(np.float32), "growth": self.growth}
+        arrays = {"lengths": self.lengths, "taps": self.taps.astype(np.float32)}
         arrays |= {f"gate/{k}": v.astype(np.float32) for k, v in self.gate.items()}
         write_npz(path, arrays, {**self.meta, **meta, **own})
         return path
@@ -194,8 +207,7 @@ class RateGate:
                 members=tuple(meta["members"]),
                 gate={k: arrays[f"gate/{k}"].astype(np.float64) for k in GATE_ARRAYS},
                 gate_every=int(meta["gate_every"]),
-                growing=tuple(int(k) for k in meta["growing"]),
-                growth=arrays["growth"].astype(np.float64),
+                growing=tuple(tuple(int(v) for v in entry) for entry in meta["growing"]),
                 meta={k: v for k, v in meta.items() if k not in OWN_META},
             )
         except (KeyError, ValueError) as error:
@@ -222,14 +234,12 @@ def check_gate(estimator: RateGate) -> None:
             raise ValueError(f"rate estimator: {name} has shape {arrays[name].shape}, expected {shape}")
     if len(estimator.members) != k:
         raise ValueError(f"rate estimator: {len(estimator.members)} member names for {k} members")
-    growth = estimator.growth
-    if growth.ndim != 5 or len(growth) != len(estimator.growing) or growth.shape[2:4] != (2, 6):
-        raise ValueError(
-            f"rate estimator: growth has shape {growth.shape} for {len(estimator.growing)} growing members"
-        )
-    for g, member in enumerate(estimator.growing):
-        if growth.shape[1] < estimator.lengths[member] - 1 or not np.abs(growth[g]).any():
-            raise ValueError(f"rate estimator: growing member {member} has no rows up to its window")
+    for member, order, ready in estimator.growing:
+        if not (0 <= member < k and order + 1 < ready < estimator.lengths[member]):
+            raise ValueError(
+                f"rate estimator: growing member {member} (degree {order}, from {ready} poses) must be one of the"
+                f" {k} members, start after degree + 1 poses and before its window is full"
+            )
 
 
 @dataclass

@@ -61,7 +61,7 @@ class RateGateStep(nn.Module):
         k = len(e.lengths)
         members = [_right_aligned(e.taps[..., a : a + n], width) for a, n in zip(e.starts, e.lengths, strict=True)]
         growth = np.zeros((k, width, 2, 6, width))  # per member, row c - 1: its weights over c poses
-        for g, member in enumerate(e.growing):
+        for g, (member, _, _) in enumerate(e.growing):
             rows = e.growth[g].shape[0]
             growth[member, :rows] = _rows_right_aligned(e.growth[g], width)
         startup = _rows_right_aligned(startup_weights(int(e.ready.min()), e.dt), width)  # (Ls, 2, M)

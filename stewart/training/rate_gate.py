@@ -30,7 +30,7 @@ from torch.utils.data import DataLoader, TensorDataset
 
 from stewart.config.schemas import RunSpec
 from stewart.core import channels
-from stewart.core.rate_gate import RateGate, savgol_growth
+from stewart.core.rate_gate import RateGate, savgol_taps
 from stewart.core.trajectories import MixtureSpec
 from stewart.core.window_filter import fit_fir
 from stewart.data.dataset import Dataset, build_dataset
@@ -66,7 +66,7 @@ def families(spec: RunSpec, dataset: Dataset, split: str) -> tuple[list[str], np
 
 
 def fit_bank(spec: RunSpec, poses: np.ndarray, truth: np.ndarray, member: np.ndarray, names: Sequence[str]):
-    """The bank's fields of :class:`RateGate` (lengths, taps, members, growing, growth): BANK_WINDOWS on each
+    """The bank's fields of :class:`RateGate` (lengths, taps, members, growing): BANK_WINDOWS on each
     family, from NR's poses (N, T, 6) and the exact targets (N, T, 18), then GROWING_SG."""
     rates, accels, dt = truth[..., channels.RATE], truth[..., channels.ACCELERATION], spec.data.dt
     lengths, taps, labels = [], [], []
@@ -77,17 +77,15 @@ def fit_bank(spec: RunSpec, poses: np.ndarray, truth: np.ndarray, member: np.nda
             lengths.append(n)
             taps.append(np.stack([fir.rate_weights, fir.accel_weights]))
             labels.append(f"{name}/{n}")
-    growth = []
+    growing = []
     for n, order, ready in GROWING_SG:
-        sg_taps, table = savgol_growth(n, order, dt, ready)
+        growing.append((len(lengths), order, ready))
         lengths.append(n)
-        taps.append(sg_taps)
+        taps.append(savgol_taps(n, order, dt))
         labels.append(f"savgol{order}/{n}")
-        growth.append(table)
     stored = np.concatenate(taps, axis=-1).astype(np.float32).astype(np.float64)  # what the file keeps: scored as such
-    growing = tuple(range(len(lengths) - len(growth), len(lengths)))
     bank = {"lengths": np.array(lengths, dtype=np.int64), "taps": stored, "members": tuple(labels)}
-    return bank | {"growing": growing, "growth": np.stack(growth)}
+    return bank | {"growing": tuple(growing)}
 
 
 def savgol_scale(spec: RunSpec, poses: np.ndarray, truth: np.ndarray, member: np.ndarray, n_families: int):

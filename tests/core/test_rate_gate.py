@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from stewart.core.errors import CorruptFileError
-from stewart.core.rate_gate import GATE_ARRAYS, RateGate, decays, savgol_growth
+from stewart.core.rate_gate import GATE_ARRAYS, RateGate, decays, savgol_taps
 from stewart.core.sensors import causal_savgol
 from stewart.core.window_filter import FIRFilter
 
@@ -148,10 +148,10 @@ def test_a_gate_that_does_not_fit_its_bank_is_refused_naming_the_array(rng):
 
 def test_a_growing_savgol_member_is_the_causal_savgol_fit_from_its_first_ready_pose_on(rng):
     gate = random_gate(rng, lengths=(9, 15))
-    taps, growth = savgol_growth(15, 3, DT, ready=6)
+    taps = savgol_taps(15, 3, DT)
     grown = RateGate(
         DT, gate.lengths, np.concatenate([gate.taps[..., :9], taps], axis=-1), gate.tau_accel, gate.tau_residual,
-        gate.members, gate.gate, 1, growing=(1,), growth=growth[None],
+        gate.members, gate.gate, 1, growing=((1, 3, 6),),
     )  # fmt: skip
     assert list(grown.ready) == [9, 6]
     poses = motion(rng)

@@ -6,7 +6,7 @@ import pytest
 
 from stewart.config.compose import compose
 from stewart.config.schemas import RunSpec
-from stewart.core.rate_gate import RateGate, savgol_growth
+from stewart.core.rate_gate import RateGate, savgol_taps
 from stewart.core.sensors import causal_savgol
 from stewart.solvers.rate_scores import GROUPS, encoder_key, family_scores, nr_part, suite_spec
 
@@ -15,11 +15,11 @@ DT = 0.02
 
 def savgol_estimator(window=51, order=3) -> RateGate:
     """A rate estimator whose one member is a growing Savitzky-Golay fit: it is that fit from 6 poses on."""
-    taps, growth = savgol_growth(window, order, DT, ready=6)
+    taps = savgol_taps(window, order, DT)
     gate = {"mean": np.zeros((6, 5)), "std": np.ones((6, 5)), "w1": np.zeros((2, 11)), "b1": np.zeros(2),
             "w2": np.zeros((2, 2)), "b2": np.zeros(2), "w3": np.zeros((2, 2)), "b3": np.zeros(2)}  # fmt: skip
     return RateGate(DT, np.array([window]), taps, (1.0, 5.0, 20.0), (2.0, 8.0), ("savgol/51",), gate, 5,
-                    growing=(0,), growth=growth[None])  # fmt: skip
+                    growing=((0, order, 6),))  # fmt: skip
 
 
 def test_an_estimators_scores_are_its_rmse_pooled_over_each_groups_channels_from_its_steady_state_on():
