@@ -13,6 +13,7 @@ Every estimator is causal: the estimate at step k uses samples 0 … k only.
 from __future__ import annotations
 
 import functools
+import math
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -177,10 +178,18 @@ def _fit(span: np.ndarray, width: int, order: int, deriv: int, dt: float) -> np.
 @functools.cache
 def savgol_weights(width: int, order: int, deriv: int, dt: float) -> np.ndarray:
     """Savitzky-Golay weights (width,) of derivative `deriv` at the newest of `width` samples, oldest first, units
-    1/s^deriv (cached: filters are tuned over many windows, each with its start-up fits)."""
-    from scipy.signal import savgol_coeffs  # here: configs load this module, and scipy.signal is slow to import
+    1/s^deriv: the least-squares polynomial of degree `order` through the samples, differentiated at the newest
+    (cached: filters are tuned over many windows, each with its start-up fits).
 
-    coeffs = savgol_coeffs(width, order, deriv, dt, pos=width - 1, use="dot")
+    scipy.signal.savgol_coeffs(width, order, deriv, dt, pos=width - 1, use="dot") gives the same weights
+    (tests/core/test_sensors.py holds one to the other), but importing scipy.signal costs a command over a
+    second, and ``stewart-fk``'s default path fits these."""
+    if deriv > order:
+        coeffs = np.zeros(width)
+    else:
+        samples = np.arange(1 - width, 1, dtype=np.float64)  # before the newest, oldest first
+        fit = np.linalg.pinv(samples[:, None] ** np.arange(order + 1))  # (order + 1, width): samples -> coefficients
+        coeffs = fit[deriv] * math.factorial(deriv) / dt**deriv
     coeffs.flags.writeable = False
     return coeffs
 

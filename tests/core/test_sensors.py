@@ -7,7 +7,7 @@ import pytest
 
 from stewart.config.compose import compose
 from stewart.config.schemas import EvaluateSpec
-from stewart.core.sensors import MICRON, SensorSpec, backward_differences, causal_savgol
+from stewart.core.sensors import MICRON, SensorSpec, backward_differences, causal_savgol, savgol_weights
 
 DT = 0.02
 
@@ -106,3 +106,11 @@ def test_a_filter_window_longer_than_the_data_names_the_key():
     encoder = replace(sensor("encoder"), window=500)
     with pytest.raises(ValueError, match=r"sensor\.window \(500\) is longer than the data \(400 steps\)"):
         encoder.measure(legs(), DT, np.random.default_rng(0))
+
+
+@pytest.mark.parametrize(("width", "order", "deriv"), [(5, 2, 1), (9, 3, 2), (51, 3, 1), (201, 2, 2), (7, 2, 3)])
+def test_the_savitzky_golay_weights_are_scipys(width, order, deriv):
+    from scipy.signal import savgol_coeffs
+
+    expected = savgol_coeffs(width, order, deriv, DT, pos=width - 1, use="dot")
+    np.testing.assert_allclose(savgol_weights(width, order, deriv, DT), expected, rtol=1e-8, atol=1e-8 / DT**deriv)

@@ -32,7 +32,7 @@ from stewart.bench import house as bench_house
 from stewart.bench import kinematics as bench_kinematics
 from stewart.bench import realtime as bench_realtime
 from stewart.bench import training as bench_training
-from stewart.commands import benchmark, evaluate, export, fk, register, report, reports, runs, sweep, train
+from stewart.commands import benchmark, evaluate, export, fk, register, report, reports, runs, ship, sweep, train
 from stewart.commands import data as generate
 from stewart.config.compose import compose
 from stewart.config.schemas import RunSpec
@@ -41,8 +41,9 @@ from stewart.core.paths import PROJECT_ROOT
 from stewart.core.trajectories import draw
 from stewart.core.window_filter import FIRFilter
 from stewart.data.samples import samples
+from stewart.deploy import ship as deploy_ship
 from stewart.deploy.registry import register as register_model
-from stewart.reporting import ablations, best, data_scale, generalization, nr_filter
+from stewart.reporting import ablations, best, data_scale, generalization, nr_filter, rate_gate
 from stewart.solvers.learned_filter import LearnedFilterFK
 from stewart.study import sweep as study_sweep
 from stewart.tracking import spec as tracking_spec
@@ -91,8 +92,10 @@ ARGPARSE = {
             (data_scale, "build_data_scale_report"),
             (nr_filter, "build_nr_filter_report"),
             (generalization, "build_generalization_report"),
+            (rate_gate, "build_rate_gate_report"),
         ],
     ),
+    "stewart-ship": (ship.main, [(deploy_ship, "ship")]),
     "stewart-reports": (reports.main, [(reports, "run_pipeline")]),
     "stewart-runs": (runs.main, []),
     "stewart-benchmark": (
