@@ -32,6 +32,8 @@ from stewart.solvers.rate_scores import nr_part, suite_spec
 from stewart.tracking.queries import study_runs
 
 STUDY = "rate_gate"
+SCALE_STUDY = "rate_gate_scale"  # the learning curve's study (sweeps/rate_gate_scale.yaml)
+SCALE_SHARE, SCALE_FAMILIES = 0.84, 6  # experiment=rate_gate's training share (data.split) and its families
 HOME = ("sine", "multisine")  # G2's families with the higher bar
 # G2, raised (issue 35): SG tuned per family over the estimator, at least (sine and multisine, every other
 # family), per rate group; the attitude's alike; point_to_point's acceleration 1.5 beyond the linear ceiling.
@@ -131,6 +133,29 @@ def plot_ratios(scores: pd.DataFrame, path: Path) -> None:
         ax.grid(True, axis="y", which="both", alpha=0.3)
     fig.tight_layout()
     save_figure(fig, path, dpi=100)
+
+
+def learning_curve(scores: pd.DataFrame, runs: pd.DataFrame, path: Path) -> pd.DataFrame:
+    """Steady-state acceleration SG / estimator per generalization family against the training trajectories a
+    family (about: the split's training share of data.n_trajectories over the six families), at 10 µm; the
+    figure into `path`."""
+    part = scores[(scores["suite"] == "generalization") & (scores["scoring"] == "steady")]
+    part = part[(part["group"] == "acceleration") & (part["resolution_um"] == 10.0)]
+    size = runs.set_index("run_id")["params.data.n_trajectories"].astype(int)
+    part = part.assign(per_family=part["run_id"].map(size) * SCALE_SHARE / SCALE_FAMILIES)
+    table = part.pivot_table(index="per_family", columns="family", values="savgol / estimator")
+    fig, ax = plt.subplots(figsize=(6.5, 4.2))
+    for family in table.columns:
+        ax.plot(table.index, table[family], marker="o", label=family)
+    ax.axhline(1.0, color="grey", linestyle="--", linewidth=1)
+    ax.set(xscale="log", yscale="log", xlabel="training trajectories a family (about)")
+    ax.set(ylabel="NR + tuned SG / estimator, acceleration", title="steady state, 10 µm")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    save_figure(fig, path, dpi=100)
+    table.index = [f"{v:.0f}" for v in table.index]
+    return table.map(lambda v: f"{v:.2f}").rename_axis("trajectories a family").reset_index()
 
 
 def step_cost(estimator: RateGate, platform: PlatformSpec) -> pd.DataFrame:
@@ -242,12 +267,31 @@ def rate_gate_sections(staging: Path) -> tuple[list[str], pd.DataFrame]:
         + markdown(training.round(1))
         + f"\nTraining-time goal, ≤ {TRAINING_MINUTES:g} min on 2 cores each (data, fit, gate and suite scores"
         f" included): {'met' if slowest <= TRAINING_MINUTES else 'NOT met'} (the slowest {slowest:.1f} min).\n",
+        curve_section(scores, runs, staging),
         "## Not yet run\n\n"
-        "Goal G3 (a recurrent, learned gate against this fixed-memory gate), the nonlinear correction for"
-        " point-to-point's dwells and move starts, and the learning curve over trajectories per family have no runs"
-        " in this store: the rate_gate study is the fixed-memory gate alone.\n",
+        "Goal G3 (a recurrent, learned gate against this fixed-memory gate) and the nonlinear correction for"
+        " point-to-point's dwells and move starts have no runs in this store: the rate_gate study is the"
+        " fixed-memory gate alone.\n",
     ]
     return sections, runs
+
+
+def curve_section(scores: pd.DataFrame, runs: pd.DataFrame, staging: Path) -> str:
+    """The learning curve from the rate_gate_scale study and the rate_gate study's 10 µm run (what to run
+    without the former)."""
+    scale = study_runs(SCALE_STUDY)
+    if scale.empty:
+        return f"## Learning curve\n\nNo finished runs of `stewart-sweep sweeps/{SCALE_STUDY}.yaml` in this store.\n"
+    both = pd.concat([runs, scale], ignore_index=True)
+    table = learning_curve(
+        pd.concat([scores, study_scores(scale)], ignore_index=True), both, staging / "rate_gate_curve.png"
+    )
+    return (
+        "## Learning curve\n\nSteady-state acceleration, SG tuned per family over the estimator, at 10 µm, against"
+        f" the training trajectories a family (`sweeps/{SCALE_STUDY}.yaml` and the 10 µm run above).\n\n"
+        + markdown(table)
+        + "\n![learning curve](rate_gate_curve.png)\n"
+    )
 
 
 def build_rate_gate_report(out: Path) -> Path:

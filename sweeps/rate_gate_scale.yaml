@@ -1,0 +1,11 @@
+# The rate estimator after NR against its training data (docs/evaluation.md, "Where learning pays"): about 10, 30,
+# 100 and 300 trajectories of each of its six families in training (data.split's 84 %), at 10 µm; the
+# rate_gate study's 10 µm run is the point at about 600. stewart-report --rate-gate draws the learning curve.
+study: rate_gate_scale
+sampler: grid
+metric: suite/generalization/sine/steady/acceleration/savgol_over_estimator
+direction: maximize
+space:
+  data.n_trajectories: [72, 215, 715, 2143]
+seeds: [0]
+overrides: [experiment=rate_gate]
