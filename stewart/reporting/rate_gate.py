@@ -32,7 +32,7 @@ from stewart.solvers.rate_scores import nr_part, suite_spec
 from stewart.tracking.queries import study_runs
 
 STUDY = "rate_gate"
-SCALE_STUDY = "rate_gate_scale"  # the learning curve's study (sweeps/rate_gate_scale.yaml)
+SCALE_STUDY = "rate_gate_curve"  # the learning curve's study (sweeps/rate_gate_curve.yaml)
 SCALE_SHARE, SCALE_FAMILIES = 0.84, 6  # experiment=rate_gate's training share (data.split) and its families
 HOME = ("sine", "multisine")  # G2's families with the higher bar
 # G2, raised (issue 35): SG tuned per family over the estimator, at least (sine and multisine, every other

@@ -1,0 +1,50 @@
+"""rate_gate.md's goals from a suite table: G2's bar per family and group, met only where every family meets it;
+motion beyond the families against its own bar; the stretch goal against the oracle."""
+
+import pandas as pd
+
+from stewart.reporting.rate_gate import beyond_table, g2_table, goal, stretch_text
+
+FAMILIES = ("sine", "multisine", "chirp", "point_to_point", "smooth_random")
+
+
+def scores(ratio: dict[str, float], suite="generalization", scoring="steady") -> pd.DataFrame:
+    """A suite table whose acceleration ratio per family is `ratio` (SG RMSE 1, the oracle twice as good)."""
+    rows = [
+        {"suite": suite, "family": family, "scoring": scoring, "group": "acceleration", "resolution_um": 10.0,
+         "savgol rmse": 1.0, "estimator rmse": 1 / value, "oracle rmse": 0.5, "savgol / estimator": value,
+         "savgol / oracle": 2.0}
+        for family, value in ratio.items()
+    ]  # fmt: skip
+    return pd.DataFrame(rows)
+
+
+def test_g2s_bar_is_5_on_sine_and_multisine_2_elsewhere_and_1_5_on_point_to_points_accelerations():
+    assert [goal(f, "acceleration") for f in FAMILIES] == [5.0, 5.0, 2.0, 1.5, 2.0]
+    assert [goal(f, "velocity") for f in FAMILIES] == [2.0, 2.0, 1.0, 1.0, 1.0]
+    assert goal("point_to_point", "attitude_acceleration") == 1.5
+
+
+def test_g2_is_met_only_where_every_family_meets_its_bar():
+    met = g2_table(scores(dict(zip(FAMILIES, (5.0, 6.0, 2.5, 1.5, 3.0), strict=True))), "steady")
+    assert list(met["G2"]) == ["met"]
+    assert met["sine"].iloc[0] == "5.00 (≥ 5; oracle 2.00)"
+    missed = g2_table(scores(dict(zip(FAMILIES, (5.0, 6.0, 2.5, 1.49, 3.0), strict=True))), "steady")
+    assert list(missed["G2"]) == ["NOT met"]
+
+
+def test_motion_beyond_the_families_has_a_bar_of_5_where_it_is_slow_and_sine_like_and_2_elsewhere():
+    table, verdict = beyond_table(scores({"sine_slow": 5.1, "sine_between": 6.0, "chirp_slow": 2.0}, "unseen"))
+    assert dict(zip(table["family"], table["goal"], strict=True)) == {
+        "chirp_slow": "≥ 2", "sine_between": "≥ 5", "sine_slow": "≥ 5"
+    }  # fmt: skip
+    assert verdict.endswith(": met.\n")
+    _, missed = beyond_table(scores({"sine_slow": 4.9, "chirp_slow": 2.0}, "unseen"))
+    assert missed.endswith(": NOT met.\n")
+
+
+def test_the_stretch_goal_names_the_family_furthest_from_its_oracle():
+    within = stretch_text(scores(dict(zip(FAMILIES, (5.0, 6.0, 2.5, 1.5, 3.0), strict=True))))
+    assert "resolution: met (the furthest: point_to_point, acceleration, 10 µm, at 1.33x the oracle's RMSE)" in within
+    beyond = stretch_text(scores(dict(zip(FAMILIES, (5.0, 6.0, 2.5, 1.2, 3.0), strict=True))))
+    assert "resolution: NOT met (the furthest: point_to_point, acceleration, 10 µm, at 1.67x" in beyond
