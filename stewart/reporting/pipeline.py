@@ -130,6 +130,7 @@ class Step:
     kind: str
     minutes: float
     commands: Commands = field(repr=False)
+    smoke: bool = True  # whether smoke scale runs it too (CI's minutes are few)
 
 
 def _module(command: str) -> list[str]:
@@ -150,8 +151,9 @@ def train(preset: str, minutes: float) -> Step:
     return Step(preset, "train", minutes, commands)
 
 
-def sweep(study: str, minutes: float) -> Step:
-    """``stewart-sweep sweeps/<study>.yaml``: a rerun resumes the study where it stopped."""
+def sweep(study: str, minutes: float, smoke: bool = True) -> Step:
+    """``stewart-sweep sweeps/<study>.yaml``: a rerun resumes the study where it stopped; `smoke`: at smoke scale
+    too."""
 
     def commands(ctx: Context) -> list[list[str]]:
         trials = ["--trials", str(SMOKE_TRIALS.get(study, 1))]
@@ -160,7 +162,7 @@ def sweep(study: str, minutes: float) -> Step:
         storage = ["--storage", ctx.store.optuna_url, "--workers", str(ctx.workers)]
         return [[*_module("sweep"), str(path), *storage, *ctx.store.training_overrides, *smoke]]
 
-    return Step(study, "sweep", minutes, commands)
+    return Step(study, "sweep", minutes, commands, smoke)
 
 
 @functools.cache
@@ -269,6 +271,7 @@ STEPS: tuple[Step, ...] = (
     benchmark("data", 1),
     benchmark("filters", 1),
     sweep("rate_gate", 30),
+    sweep("rate_gate_curve", 20, smoke=False),  # its report section says so when it has not run
     Step("ship rate estimators", "ship", 1, ship_estimators),
     report("rate-gate"),
     benchmark("realtime", 7),
@@ -292,6 +295,9 @@ def run_pipeline(ctx: Context, steps: Sequence[Step] = STEPS, echo: Callable[[st
             head = f"[{k:2d}/{len(steps)}] {step.name:<{width}}  {step.kind:<9}  estimated {_estimate(step, ctx)}"
             if step.name in record["steps"]:
                 echo(f"{head}  done before: {record['steps'][step.name]['minutes']:.1f} min")
+                continue
+            if ctx.smoke and not step.smoke:
+                echo(f"{head}  skipped at smoke scale")
                 continue
             before = record["unfinished"].get(step.name, 0.0)  # the minutes of its attempts that were interrupted
             try:

@@ -148,6 +148,15 @@ def test_each_line_gives_the_step_its_kind_and_its_estimated_and_actual_minutes(
     assert "took" in took
 
 
+def test_a_full_scale_step_is_skipped_at_smoke_scale_and_says_so(tmp_path, ctx):
+    done = tmp_path / "done.txt"
+    lines: list[str] = []
+    steps = [Step("long", "test", 1.0, lambda c: [[sys.executable, "-c", appending(done, "long")]], smoke=False)]
+    run_pipeline(ctx, [*steps, python_step("short", appending(done, "short"))], lines.append)
+    assert done.read_text() == "short "
+    assert lines[0].endswith("skipped at smoke scale")
+
+
 def test_a_store_holds_one_commits_pipeline(ctx):
     ctx.store.folder.mkdir(parents=True)
     other = {"commit": "0" * 40, "scale": "smoke", "started": "then", "steps": {}}
