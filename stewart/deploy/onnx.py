@@ -174,14 +174,11 @@ class OnnxStepper:
 
     def __init__(self, folder: Path) -> None:
         self.manifest = json.loads((folder / "channels.json").read_text())
-        options = onnxruntime.SessionOptions()
-        options.intra_op_num_threads = 1  # one tick is far too small to split across threads
-        session = {"sess_options": options, "providers": ["CPUExecutionProvider"]}
-        self.step_session = onnxruntime.InferenceSession(str(folder / "step.onnx"), **session)
+        self.step_session = tick_session(folder / "step.onnx")
         state = self.manifest.get("state")
         self.shape = None if state is None else (state["shape"][0], 1, state["shape"][2])
         start = folder / "start.onnx"
-        self.start_session = onnxruntime.InferenceSession(str(start), **session) if start.exists() else None
+        self.start_session = tick_session(start) if start.exists() else None
         self.width = len(self.manifest["inputs"])
         self.reset()
 
@@ -207,6 +204,14 @@ class OnnxStepper:
                     self.h = self.c = np.zeros(self.shape, dtype=np.float32)
             y, self.h, self.c = self.step_session.run(None, {"inputs": x, "h": self.h, "c": self.c})
         return channels.split(y[0].astype(np.float64))
+
+
+def tick_session(path: Path) -> onnxruntime.InferenceSession:
+    """An onnxruntime session on the CPU for a step graph at `path`, on one thread: one tick is far too small to
+    split across threads."""
+    options = onnxruntime.SessionOptions()
+    options.intra_op_num_threads = 1
+    return onnxruntime.InferenceSession(str(path), sess_options=options, providers=["CPUExecutionProvider"])
 
 
 def run_sequences(folder: Path, inputs: np.ndarray) -> np.ndarray:

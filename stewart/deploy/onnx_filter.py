@@ -19,7 +19,6 @@ import json
 from pathlib import Path
 
 import numpy as np
-import onnxruntime
 import torch
 from torch import nn
 
@@ -27,7 +26,7 @@ from stewart.core import channels
 from stewart.core.atomic import replaced_folder
 from stewart.core.rate_gate import RateGate
 from stewart.core.window_filter import FIRFilter
-from stewart.deploy.onnx import OPSET, write_graph
+from stewart.deploy.onnx import OPSET, tick_session, write_graph
 from stewart.deploy.onnx_rate_gate import export_rate_gate_onnx
 from stewart.model.pose_filters import GatedFIRFilter, PoseFilter
 
@@ -101,11 +100,7 @@ class OnnxFilterStepper:
 
     def __init__(self, folder: Path) -> None:
         self.manifest = json.loads((folder / "filter.json").read_text())
-        options = onnxruntime.SessionOptions()
-        options.intra_op_num_threads = 1
-        self.session = onnxruntime.InferenceSession(
-            str(folder / "filter_step.onnx"), sess_options=options, providers=["CPUExecutionProvider"]
-        )
+        self.session = tick_session(folder / "filter_step.onnx")
         self.window: np.ndarray | None = None
 
     def step(self, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -18,7 +18,6 @@ import json
 from pathlib import Path
 
 import numpy as np
-import onnxruntime
 import torch
 from torch import nn
 
@@ -26,7 +25,7 @@ from stewart.core import channels
 from stewart.core._jit.rate_gate import ACCEL_FLOOR, RESIDUAL_FLOOR
 from stewart.core.atomic import replaced_folder
 from stewart.core.rate_gate import RateGate, decays, startup_weights
-from stewart.deploy.onnx import OPSET, write_graph
+from stewart.deploy.onnx import OPSET, tick_session, write_graph
 
 STATE = ("ring", "count", "ew_accel", "norm_accel", "ew_residual", "norm_residual", "last", "weights")
 
@@ -174,11 +173,7 @@ class OnnxRateGateStepper:
 
     def __init__(self, folder: Path) -> None:
         self.manifest = json.loads((folder / "rate_gate.json").read_text())
-        options = onnxruntime.SessionOptions()
-        options.intra_op_num_threads = 1
-        self.session = onnxruntime.InferenceSession(
-            str(folder / self.manifest["step"]["file"]), sess_options=options, providers=["CPUExecutionProvider"]
-        )
+        self.session = tick_session(folder / self.manifest["step"]["file"])
         self.state = {name: np.zeros([1, *shape[1:]]) for name, shape in self.manifest["state"].items()}
 
     def step(self, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
