@@ -121,6 +121,7 @@ def test_the_shipped_estimators_reproduce_the_check_scores_their_metadata_record
     from stewart.core.kinematics import PlatformSpec
     from stewart.solvers.rate_scores import check_scores
 
+    assert shipped_resolutions()
     for resolution in shipped_resolutions():
         estimator = shipped_estimator(resolution, 0.02)[0]
         platform = PlatformSpec.from_config(estimator.meta["platform"])
