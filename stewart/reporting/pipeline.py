@@ -270,8 +270,8 @@ STEPS: tuple[Step, ...] = (
     benchmark("kinematics", 1),
     benchmark("data", 1),
     benchmark("filters", 1),
-    sweep("rate_gate", 30),
-    sweep("rate_gate_curve", 20, smoke=False),  # its report section says so when it has not run
+    sweep("rate_gate", 42),  # its three runs at ec67779 (2026-12-17), a 13-15 min training each
+    sweep("rate_gate_curve", 20, smoke=False),  # not yet run: a guess; its report section says so when it has not
     Step("ship rate estimators", "ship", 1, ship_estimators),
     report("rate-gate"),
     benchmark("realtime", 7),
