@@ -41,11 +41,18 @@ def test_the_realtime_benchmark_measures_every_method(tmp_path, monkeypatch, liv
     newton = table.loc[0, "position RMSE / Max after warm-up (mm)"]
     filtered = table[table["method"].str.startswith("NR + learned filter (fir, W = 9)")]
     assert (filtered["position RMSE / Max after warm-up (mm)"] == newton).all()  # NR's pose
+    shipped = table[table["method"].str.startswith("NR + shipped rate estimator (10 µm)")]
+    assert (shipped["position RMSE / Max after warm-up (mm)"] == newton).all()  # NR's pose too
     if benchmark.onnx_export is None:  # without the onnx extra: no onnxruntime rows, and the table says so
-        assert len(table) == 7
+        assert len(table) == 8
+        assert len(shipped) == 1
         assert "not measured" in table.attrs["onnx"]
     else:
-        assert len(table) == 10
+        assert len(table) == 12
+        assert list(shipped["method"]) == [
+            "NR + shipped rate estimator (10 µm), step",
+            "NR + shipped rate estimator (10 µm), onnxruntime filter step",
+        ]
         assert list(table["method"][6:8]) == ["LSTM, onnxruntime step", "MLP (static), onnxruntime step"]
         assert list(filtered["method"]) == [
             "NR + learned filter (fir, W = 9), step",
@@ -56,9 +63,10 @@ def test_the_realtime_benchmark_measures_every_method(tmp_path, monkeypatch, liv
     assert table.loc[4, "method"] == "best LSTM, compiled step"
     assert "a learned initial state" in table.loc[4, "cold start"]
     assert table.loc[0, "initial value"] == "yes"
-    learned = ~table["method"].str.startswith("NR + learned filter")
+    learned = ~table["method"].str.startswith(("NR + learned filter", "NR + shipped rate estimator"))
     assert (table["initial value"][1:][learned[1:]] == "no").all()
     assert (filtered["initial value"] == "yes").all()  # NR tracks from the previous pose
+    assert (shipped["initial value"] == "yes").all()
     assert all(float(v) > 0 for v in table["median step (µs)"])
     # with no logger given, a run id is looked up in the composed config's store ($MLFLOW_TRACKING_URI here)
     monkeypatch.setenv("MLFLOW_TRACKING_URI", logger.uri)
