@@ -206,6 +206,16 @@ class OnnxStepper:
         return channels.split(y[0].astype(np.float64))
 
 
+def pose_channels() -> dict[str, list]:
+    """A filter step's manifest entries for its channels: NR's pose (names and units), the rates, the accelerations."""
+    names = list(channels.TARGET_NAMES[channels.POSE])
+    return {
+        "pose": [{"name": n, "unit": u} for n, u in zip(names, channels.TARGET_UNITS[:6], strict=True)],
+        "rates": list(channels.TARGET_NAMES[channels.RATE]),
+        "accels": list(channels.TARGET_NAMES[channels.ACCELERATION]),
+    }
+
+
 def tick_session(path: Path) -> onnxruntime.InferenceSession:
     """An onnxruntime session on the CPU for a step graph at `path`, on one thread: one tick is far too small to
     split across threads."""

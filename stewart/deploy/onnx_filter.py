@@ -22,11 +22,10 @@ import numpy as np
 import torch
 from torch import nn
 
-from stewart.core import channels
 from stewart.core.atomic import replaced_folder
 from stewart.core.rate_gate import RateGate
 from stewart.core.window_filter import FIRFilter
-from stewart.deploy.onnx import OPSET, tick_session, write_graph
+from stewart.deploy.onnx import OPSET, pose_channels, tick_session, write_graph
 from stewart.deploy.onnx_rate_gate import export_rate_gate_onnx
 from stewart.model.pose_filters import GatedFIRFilter, PoseFilter
 
@@ -73,15 +72,12 @@ def export_filter_onnx(fir: PoseFilter | RateGate, out: Path, source: str) -> Pa
     if isinstance(fir, RateGate):
         return export_rate_gate_onnx(fir, out, source)
     graph = step_graph(fir)
-    pose_names = list(channels.TARGET_NAMES[channels.POSE])
     manifest = {
         "source": source,
         "window": fir.window,
         "dt_s": fir.dt,
         "step": {"file": "filter_step.onnx", "inputs": ["pose", "window"], "outputs": ["rate", "accel", "window_next"]},
-        "pose": [{"name": n, "unit": u} for n, u in zip(pose_names, channels.TARGET_UNITS[:6], strict=True)],
-        "rates": list(channels.TARGET_NAMES[channels.RATE]),
-        "accels": list(channels.TARGET_NAMES[channels.ACCELERATION]),
+        **pose_channels(),
         "state": {"window": ["N", fir.window - 1, 6], "initial": "W - 1 copies of the first pose"},
         "opset": OPSET,
     }

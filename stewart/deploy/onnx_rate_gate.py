@@ -21,11 +21,10 @@ import numpy as np
 import torch
 from torch import nn
 
-from stewart.core import channels
 from stewart.core._jit.rate_gate import ACCEL_FLOOR, RESIDUAL_FLOOR
 from stewart.core.atomic import replaced_folder
 from stewart.core.rate_gate import RateGate, decays, startup_weights
-from stewart.deploy.onnx import OPSET, tick_session, write_graph
+from stewart.deploy.onnx import OPSET, pose_channels, tick_session, write_graph
 
 STATE = ("ring", "count", "ew_accel", "norm_accel", "ew_residual", "norm_residual", "last", "weights")
 
@@ -138,7 +137,6 @@ def export_rate_gate_onnx(estimator: RateGate, out: Path, source: str) -> Path:
     """Write rate_gate_step.onnx and rate_gate.json of `estimator` into `out`, whole or not at all; returns the
     JSON's path."""
     shapes = state_shapes(estimator)
-    pose_names = list(channels.TARGET_NAMES[channels.POSE])
     manifest = {
         "source": source,
         "kind": estimator.kind,
@@ -151,9 +149,7 @@ def export_rate_gate_onnx(estimator: RateGate, out: Path, source: str) -> Path:
         },
         "state": {name: ["N", *shape] for name, shape in shapes.items()},
         "initial_state": "zeros",
-        "pose": [{"name": n, "unit": u} for n, u in zip(pose_names, channels.TARGET_UNITS[:6], strict=True)],
-        "rates": list(channels.TARGET_NAMES[channels.RATE]),
-        "accels": list(channels.TARGET_NAMES[channels.ACCELERATION]),
+        **pose_channels(),
         "opset": OPSET,
     }
     with replaced_folder(out) as staging:
