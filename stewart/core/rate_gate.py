@@ -10,8 +10,10 @@ members from that memory.
   as logarithms: slow motion's members differ in how much acceleration they report over seconds, which a
   window alone cannot see.
 - **The gate.** Per DOF, an MLP over the standardised memory and the DOF's one-hot gives softmax weights over
-  the full members, one set for rates and one for accelerations. A member whose window is not yet full has weight
-  0; before the shortest is full a causal Savitzky-Golay fit over every pose so far stands in.
+  the full members, one set for rates and one for accelerations. The recurrent gate (kind ``recurrent``) puts a
+  GRU in the MLP's place, over a memory as short as the gate's own step: what it remembers, it learned. A member
+  whose window is not yet full has weight 0; before the shortest is full a causal Savitzky-Golay fit over every
+  pose so far stands in.
 
 State is O(1): a ring of the longest member's window and the memories. :meth:`RateGate.apply` runs the same
 compiled step as :meth:`RateGate.stepper` over every sample. Torch-free: the gate is trained elsewhere
@@ -37,7 +39,11 @@ from stewart.core.sensors import savgol_weights
 FORMAT = "rate_gate/1"
 STARTUP_ORDER = 2  # the Savitzky-Golay fit before the shortest member is full
 
-GATE_ARRAYS = ("mean", "std", "w1", "b1", "w2", "b2", "w3", "b3")
+GATES = {
+    "memory": ("mean", "std", "w1", "b1", "w2", "b2", "w3", "b3"),  # an MLP over the fixed memory
+    "recurrent": ("mean", "std", "wi", "wh", "bi", "bh", "w3", "b3"),  # a GRU over the short one
+}
+BODY = ("w1", "b1", "w2", "b2", "wi", "wh", "bi", "bh")  # the compiled gate's body arrays: a kind's others empty
 OWN_META = ("format", "kind", "dt", "window", "tau_accel", "tau_residual", "members", "gate_every", "growing")
 
 
@@ -79,9 +85,10 @@ class RateGate:
     lengths (K,) each member's window; taps (2, 6, sum L) its rate then acceleration weights, members one after
     another, oldest sample first; `members` their names (``family/L``). The gate: `mean`, `std` (6, K·S) standardise
     each DOF's features, S = len(tau_accel) + len(tau_residual); w1 (H, K·S + 6), b1 (H,), w2 (H, H), b2 (H,),
-    w3 (2K, H), b3 (2K,) its SiLU layers and its rate then acceleration logits. Each of `growing` (member,
-    degree, ready) names a Savitzky-Golay member that estimates before it is full too, from `ready` poses on,
-    by the fit of that degree over every pose so far (:attr:`growth`)."""
+    w3 (2K, H), b3 (2K,) its SiLU layers and its rate then acceleration logits; or, for a recurrent gate, wi
+    (3H, K·S + 6), wh (3H, H), bi, bh (3H,) a GRU cell (torch.nn.GRU's layout) in the SiLU layers' place.
+    Each of `growing` (member, degree, ready) names a Savitzky-Golay member that estimates before it is full
+    too, from `ready` poses on, by the fit of that degree over every pose so far (:attr:`growth`)."""
 
     dt: float
     lengths: np.ndarray
@@ -139,6 +146,11 @@ class RateGate:
         )
 
     @property
+    def gate_kind(self) -> str:
+        """``recurrent`` for a GRU gate, ``memory`` for the MLP over the fixed memory (:data:`GATES`)."""
+        return "recurrent" if "wh" in self.gate else "memory"
+
+    @property
     def n_stats(self) -> int:
         return len(self.tau_accel) + len(self.tau_residual)
 
@@ -187,7 +199,7 @@ class RateGate:
         }
         # float32 on disk: a tap's rounding moves an estimate by about 1e-7 of its value, and the file is a quarter
         arrays = {"lengths": self.lengths, "taps": self.taps.astype(np.float32)}
-        arrays |= {f"gate/{k}": v.astype(np.float32) for k, v in self.gate.items()}
+        arrays |= {f"gate/{k}": self.gate[k].astype(np.float32) for k in GATES[self.gate_kind]}
         write_npz(path, arrays, {**self.meta, **meta, **own})
         return path
 
@@ -205,7 +217,9 @@ class RateGate:
                 tau_accel=tuple(meta["tau_accel"]),
                 tau_residual=tuple(meta["tau_residual"]),
                 members=tuple(meta["members"]),
-                gate={k: arrays[f"gate/{k}"].astype(np.float64) for k in GATE_ARRAYS},
+                gate={
+                    k.removeprefix("gate/"): v.astype(np.float64) for k, v in arrays.items() if k.startswith("gate/")
+                },
                 gate_every=int(meta["gate_every"]),
                 growing=tuple(tuple(int(v) for v in entry) for entry in meta["growing"]),
                 meta={k: v for k, v in meta.items() if k not in OWN_META},
@@ -215,25 +229,31 @@ class RateGate:
 
 
 def check_gate(estimator: RateGate) -> None:
-    """ValueError naming the array whose shape does not fit the bank."""
-    k, stats = len(estimator.lengths), estimator.n_stats
-    hidden = estimator.gate["b1"].shape[0]
-    expected = {
-        "taps": (2, 6, int(estimator.lengths.sum())),
-        "mean": (6, k * stats),
-        "std": (6, k * stats),
-        "w1": (hidden, k * stats + 6),
-        "w2": (hidden, hidden),
-        "b2": (hidden,),
-        "w3": (2 * k, hidden),
-        "b3": (2 * k,),
-    }
+    """ValueError naming the array that is missing or whose shape does not fit the bank."""
+    k, stats, kind = len(estimator.lengths), estimator.n_stats, estimator.gate_kind
+    missing = [name for name in GATES[kind] if name not in estimator.gate]
+    if missing:
+        raise ValueError(f"rate estimator: the {kind} gate has no {', '.join(missing)}")
+    recurrent = kind == "recurrent"
+    hidden = estimator.gate["bh"].shape[0] // 3 if recurrent else estimator.gate["b1"].shape[0]
+    inputs = k * stats + 6
+    expected = {"taps": (2, 6, int(estimator.lengths.sum())), "mean": (6, k * stats), "std": (6, k * stats)}
+    if recurrent:
+        expected |= {"wi": (3 * hidden, inputs), "wh": (3 * hidden, hidden), "bi": (3 * hidden,)}
+    else:
+        expected |= {"w1": (hidden, inputs), "w2": (hidden, hidden), "b2": (hidden,)}
+    expected |= {"w3": (2 * k, hidden), "b3": (2 * k,)}
     arrays = {"taps": estimator.taps, **estimator.gate}
     for name, shape in expected.items():
         if arrays[name].shape != shape:
             raise ValueError(f"rate estimator: {name} has shape {arrays[name].shape}, expected {shape}")
     if len(estimator.members) != k:
         raise ValueError(f"rate estimator: {len(estimator.members)} member names for {k} members")
+    if recurrent and estimator.ready.min() % estimator.gate_every:
+        raise ValueError(  # the gate's first step must be a regular one, as its training sequences begin there
+            f"rate estimator: a recurrent gate steps every {estimator.gate_every} poses, so its first member must be"
+            f" ready at a multiple of that, not at {estimator.ready.min()}"
+        )
     for member, order, ready in estimator.growing:
         if not (0 <= member < k and order + 1 < ready < estimator.lengths[member]):
             raise ValueError(
@@ -244,8 +264,8 @@ def check_gate(estimator: RateGate) -> None:
 
 @dataclass
 class RateGateStepper:
-    """The estimator's state: the ring of the last poses, each member's memories and last estimates, and the
-    gate's last weights."""
+    """The estimator's state: the ring of the last poses, each member's memories and last estimates, a recurrent
+    gate's hidden state per DOF, and the gate's last weights."""
 
     estimator: RateGate
     state: tuple[np.ndarray, ...] = field(init=False)
@@ -261,15 +281,21 @@ class RateGateStepper:
             np.zeros((k, 6, r)),
             np.zeros((k, r)),
             np.zeros((k, 3, 6)),
+            np.zeros((6, e.gate["wh"].shape[1] if e.gate_kind == "recurrent" else 0)),
             np.zeros((2, 6, k)),
         )
+        body = {name: e.gate.get(name, np.zeros((0, 0) if name.startswith("w") else 0)) for name in BODY}
         self._constants = (
             *e.bank_arrays(),
             decays(e.tau_accel, e.dt),
             decays(e.tau_residual, e.dt),
             e.gate_every,
             startup_weights(int(e.ready.min()), e.dt),
-            *(e.gate[name] for name in GATE_ARRAYS),
+            e.gate["mean"],
+            e.gate["std"],
+            *body.values(),
+            e.gate["w3"],
+            e.gate["b3"],
         )
         self._out = np.empty((1, 2, 6))
 

@@ -4,8 +4,8 @@ explicit state (``stewart-export`` with a rate_gate run).
 writes into DIR:
 
 - ``rate_gate_step.onnx``: one servo tick after NR. Inputs ``pose`` (N, 6), NR's newest pose, and the state
-  :data:`STATE` names (zeros before the first tick) → ``rate``, ``accel`` (N, 6) and the state for the next tick
-  (each name with ``_next``);
+  :func:`state_shapes` names (zeros before the first tick; ``hidden`` only for a recurrent gate) → ``rate``,
+  ``accel`` (N, 6) and the state for the next tick (each name with ``_next``);
 - ``rate_gate.json``: the state's names and shapes, the sample interval, the channel names and units, the source.
 
 The graph computes the compiled step's recurrence branch-free, in float64: every member every tick, masked by
@@ -23,18 +23,20 @@ from torch import nn
 
 from stewart.core._jit.rate_gate import ACCEL_FLOOR, RESIDUAL_FLOOR
 from stewart.core.atomic import replaced_folder
-from stewart.core.rate_gate import RateGate, decays, startup_weights
+from stewart.core.rate_gate import GATES, RateGate, decays, startup_weights
 from stewart.deploy.onnx import OPSET, pose_channels, tick_session, write_graph
-
-STATE = ("ring", "count", "ew_accel", "norm_accel", "ew_residual", "norm_residual", "last", "weights")
 
 
 def state_shapes(estimator: RateGate) -> dict[str, list[int]]:
-    """Each state tensor's shape, batch first (N): the last W poses oldest first, the poses so far, each
-    member's memories and last pose, rate and acceleration, and the gate's weights."""
+    """Each state tensor's name and shape, less the batch (N) in front, in the step's order: the last W poses
+    oldest first, the poses so far, each member's memories and last pose, rate and acceleration, a recurrent
+    gate's hidden state per DOF, and the gate's weights."""
     k, a, r = len(estimator.lengths), len(estimator.tau_accel), len(estimator.tau_residual)
-    shapes = [[estimator.window, 6], [1], [k, 6, a], [k, a], [k, 6, r], [k, r], [k, 3, 6], [2, 6, k]]
-    return dict(zip(STATE, shapes, strict=True))
+    shapes = {"ring": [estimator.window, 6], "count": [1], "ew_accel": [k, 6, a], "norm_accel": [k, a]}
+    shapes |= {"ew_residual": [k, 6, r], "norm_residual": [k, r], "last": [k, 3, 6]}
+    if estimator.gate_kind == "recurrent":
+        shapes["hidden"] = [6, estimator.gate["wh"].shape[1]]
+    return shapes | {"weights": [2, 6, k]}
 
 
 def _right_aligned(table: np.ndarray, width: int) -> np.ndarray:
@@ -73,15 +75,16 @@ class RateGateStep(nn.Module):
             "decay_a": decays(e.tau_accel, e.dt),
             "decay_r": decays(e.tau_residual, e.dt),
             "dofs": np.eye(6),
-            **{name: e.gate[name] for name in ("mean", "std", "w1", "b1", "w2", "b2", "w3", "b3")},
+            **{name: e.gate[name] for name in GATES[e.gate_kind]},
         }
         for name, value in tensors.items():
             self.register_buffer(name, torch.as_tensor(np.ascontiguousarray(value), dtype=torch.float64))
         self.dt, self.every, self.shortest = float(e.dt), float(e.gate_every), float(e.ready.min())
         self.n_members, self.n_stats = k, len(e.tau_accel) + len(e.tau_residual)
+        self.recurrent = e.gate_kind == "recurrent"
 
     def forward(self, pose: torch.Tensor, *state: torch.Tensor) -> tuple[torch.Tensor, ...]:
-        ring, count, ew_a, norm_a, ew_r, norm_r, last, weights = state
+        ring, count, ew_a, norm_a, ew_r, norm_r, last, *hidden, weights = state
         ring = torch.cat([ring[:, 1:], pose[:, None]], dim=1)  # (N, M, 6)
         count = count + 1.0  # (N, 1)
         offsets = ring - pose[:, None]
@@ -105,17 +108,18 @@ class RateGateStep(nn.Module):
         )
         now = torch.stack([pose[:, None].expand_as(accel), estimates[:, :, 0], accel], dim=2)
         last = torch.where(mask[..., None], now, last)
-        weights = self._gate(ew_a, norm_a, ew_r, norm_r, ready, count, weights)
+        weights, hidden = self._gate(ew_a, norm_a, ew_r, norm_r, ready, count, weights, hidden)
         blend = torch.einsum("nodk,nkod->nod", weights, estimates)
         start = self.startup[torch.clamp(count - 1.0, 0.0, float(self.startup.shape[0] - 1)).long()[:, 0]]
         early = torch.einsum("nmd,nom->nod", offsets, start)
         out = torch.where(count[:, :, None] >= self.shortest, blend, early)
-        return out[:, 0], out[:, 1], ring, count, ew_a, norm_a, ew_r, norm_r, last, weights
+        return out[:, 0], out[:, 1], ring, count, ew_a, norm_a, ew_r, norm_r, last, *hidden, weights
 
-    def _gate(self, *memory: torch.Tensor) -> torch.Tensor:
+    def _gate(self, *memory: torch.Tensor) -> tuple[torch.Tensor, list[torch.Tensor]]:
         """The gate's weights (N, 2, 6, K) from the memories, which members are ready, the count and the last
-        weights: new on its ticks, else the last."""
-        ew_a, norm_a, ew_r, norm_r, ready, count, weights = memory
+        weights: new on its ticks, else the last; and a recurrent gate's hidden state [(N, 6, H)], stepped on
+        its ticks ([] for the memory gate)."""
+        ew_a, norm_a, ew_r, norm_r, ready, count, weights, hidden = memory
         k, stats = self.n_members, self.n_stats
         mean_a = ew_a / torch.clamp(norm_a, min=1e-300)[:, :, None]
         mean_r = torch.where(norm_r[:, :, None] > 0, ew_r / torch.clamp(norm_r, min=1e-300)[:, :, None], 0.0)
@@ -124,19 +128,31 @@ class RateGateStep(nn.Module):
         flags = ready.repeat_interleave(stats, dim=1)[:, None, :]
         x = torch.where(flags, (raw - self.mean) / self.std, 0.0)
         x = torch.cat([x, self.dofs.expand(x.shape[0], 6, 6)], dim=-1)
-        hidden = nn.functional.silu(nn.functional.linear(x, self.w1, self.b1))
-        hidden = nn.functional.silu(nn.functional.linear(hidden, self.w2, self.b2))
-        logits = nn.functional.linear(hidden, self.w3, self.b3).view(-1, 6, 2, k).transpose(1, 2)  # (N, 2, 6, K)
+        tick = ((torch.fmod(count, self.every) == 0) | (count == self.shortest)) & (count >= self.shortest)
+        if self.recurrent:
+            body = self._gru(x, hidden[0])
+            hidden = [torch.where(tick[:, :, None], body, hidden[0])]
+        else:
+            body = nn.functional.silu(nn.functional.linear(x, self.w1, self.b1))
+            body = nn.functional.silu(nn.functional.linear(body, self.w2, self.b2))
+        logits = nn.functional.linear(body, self.w3, self.b3).view(-1, 6, 2, k).transpose(1, 2)  # (N, 2, 6, K)
         logits = torch.where(ready[:, None, None, :], logits, -1e30)
         fresh = torch.softmax(logits, dim=-1) * ready[:, None, None, :]
-        tick = ((torch.fmod(count, self.every) == 0) | (count == self.shortest)) & (count >= self.shortest)
-        return torch.where(tick[:, :, None, None], fresh, weights)
+        return torch.where(tick[:, :, None, None], fresh, weights), hidden
+
+    def _gru(self, x: torch.Tensor, h: torch.Tensor) -> torch.Tensor:
+        """torch.nn.GRU's cell (reset, update, new) on inputs (N, 6, ·) and state (N, 6, H): the next state."""
+        i_r, i_z, i_n = nn.functional.linear(x, self.wi, self.bi).chunk(3, dim=-1)
+        h_r, h_z, h_n = nn.functional.linear(h, self.wh, self.bh).chunk(3, dim=-1)
+        reset, update = torch.sigmoid(i_r + h_r), torch.sigmoid(i_z + h_z)
+        return (1 - update) * torch.tanh(i_n + reset * h_n) + update * h
 
 
 def export_rate_gate_onnx(estimator: RateGate, out: Path, source: str) -> Path:
     """Write rate_gate_step.onnx and rate_gate.json of `estimator` into `out`, whole or not at all; returns the
     JSON's path."""
     shapes = state_shapes(estimator)
+    state = list(shapes)
     manifest = {
         "source": source,
         "kind": estimator.kind,
@@ -144,8 +160,8 @@ def export_rate_gate_onnx(estimator: RateGate, out: Path, source: str) -> Path:
         "dt_s": estimator.dt,
         "step": {
             "file": "rate_gate_step.onnx",
-            "inputs": ["pose", *STATE],
-            "outputs": ["rate", "accel", *(f"{name}_next" for name in STATE)],
+            "inputs": ["pose", *state],
+            "outputs": ["rate", "accel", *(f"{name}_next" for name in state)],
         },
         "state": {name: ["N", *shape] for name, shape in shapes.items()},
         "initial_state": "zeros",
@@ -176,5 +192,5 @@ class OnnxRateGateStepper:
         """NR's newest pose (6,) -> rate, acceleration (6,)."""
         inputs = {"pose": np.asarray(pose, dtype=np.float64).reshape(1, 6), **self.state}
         rate, accel, *state = self.session.run(None, inputs)
-        self.state = dict(zip(STATE, state, strict=True))
+        self.state = dict(zip(self.state, state, strict=True))
         return rate[0], accel[0]

@@ -12,14 +12,18 @@ import torch
 
 from stewart.model.module import scheduled_adam
 from stewart.model.pose_filters import GatedFIRBank, PoseLSTM
+from stewart.model.rate_gate import MemoryGate, RecurrentGate
 from stewart.model.specs import OptimSpec
 
 
 class FilterLearner(L.LightningModule):
-    """`net` (a :class:`GatedFIRBank` on windows, or a :class:`PoseLSTM` on whole sequences, whose first `skip`
-    steps only warm its state up) fitted to exact rates and accelerations (…, 12) by Adam under `optim`."""
+    """`net` (a :class:`GatedFIRBank` on windows, or a :class:`PoseLSTM` or a recurrent rate gate on whole
+    sequences, whose first `skip` steps only warm its state up) fitted to exact rates and accelerations (…, 12)
+    by Adam under `optim`."""
 
-    def __init__(self, net: GatedFIRBank | PoseLSTM, optim: OptimSpec, skip: int = 0) -> None:
+    def __init__(
+        self, net: GatedFIRBank | PoseLSTM | MemoryGate | RecurrentGate, optim: OptimSpec, skip: int = 0
+    ) -> None:
         super().__init__()
         self.net, self.optim, self.skip = net, optim, skip
 
@@ -29,7 +33,7 @@ class FilterLearner(L.LightningModule):
     def _step(self, batch: tuple[torch.Tensor, torch.Tensor, torch.Tensor], stage: str) -> torch.Tensor:
         inputs, targets, scale = batch
         error = (self(inputs) - targets) / scale
-        if isinstance(self.net, PoseLSTM):
+        if error.dim() == 3:  # sequences: their first `skip` steps only warm the state up
             error = error[:, self.skip :]
         loss = error.square().mean()
         self.log(f"{stage}/loss", loss, on_epoch=True, on_step=False, batch_size=len(inputs), prog_bar=True)

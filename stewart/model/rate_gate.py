@@ -1,5 +1,11 @@
-"""The rate estimator's gate in torch, for training it (:mod:`stewart.training.rate_gate`): the same function
-as the compiled gate of :mod:`stewart.core.rate_gate`, over batches of gate steps, exported to its arrays."""
+"""The rate estimator's gates in torch, for training them (:mod:`stewart.training.rate_gate`): the same functions
+as the compiled gate of :mod:`stewart.core.rate_gate`, over batches of gate steps, exported to its arrays.
+
+A packed gate step (D = 6·K·S + K·2·6 + K) holds each DOF's raw memory features (6, K, S), the members'
+estimates (K, 2, 6) and which members are full (K,). Per DOF, the features are standardised by `mean`, `std`
+(6, K·S) (0 for a member not full) and joined by the DOF's one-hot; the gate's body turns them into rate and
+acceleration logits over the members, softmax over the full ones.
+"""
 
 from __future__ import annotations
 
@@ -8,48 +14,81 @@ import torch
 from torch import nn
 
 
-class MemoryGate(nn.Module):
-    """A packed gate step (B, 6·K·S + K·2·6 + K): each DOF's raw memory features (6, K, S), the members'
-    estimates (K, 2, 6) and which members are full (K,) -> the gated rate and acceleration (B, 12), rates first.
-
-    Per DOF: features standardised by `mean`, `std` (6, K·S) (0 for a member not full), with the DOF's one-hot,
-    through two SiLU layers of `hidden` units to rate and acceleration logits over the members; softmax over the
-    full members."""
+class _Gate(nn.Module):
+    """What both gates share: the packed step's parts, the standardised inputs, and the blend of the members."""
 
     def __init__(self, n_members: int, n_stats: int, hidden: int, mean: np.ndarray, std: np.ndarray) -> None:
         super().__init__()
         self.n_members, self.n_stats = n_members, n_stats
-        width = n_members * n_stats
         self.register_buffer("mean", torch.as_tensor(mean, dtype=torch.float32))
         self.register_buffer("std", torch.as_tensor(std, dtype=torch.float32))
         self.register_buffer("dofs", torch.eye(6))
-        self.l1, self.l2, self.l3 = (
-            nn.Linear(width + 6, hidden),
-            nn.Linear(hidden, hidden),
-            nn.Linear(hidden, 2 * n_members),
-        )
+        self.l3 = nn.Linear(hidden, 2 * n_members)
         nn.init.zeros_(self.l3.weight)  # an even blend of the full members to start with
         nn.init.zeros_(self.l3.bias)
 
-    def forward(self, packed: torch.Tensor) -> torch.Tensor:
+    @property
+    def inputs(self) -> int:
+        return self.n_members * self.n_stats + 6
+
+    def unpack(self, packed: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """Packed steps (B, D) -> each DOF's gate input (B, 6, K·S + 6), the estimates (B, K, 2, 6), full (B, K)."""
         k, width = self.n_members, self.n_members * self.n_stats
         batch = packed.shape[0]
-        features = packed[:, : 6 * width].view(batch, 6, k, self.n_stats)
-        estimates = packed[:, 6 * width : 6 * width + 12 * k].view(batch, k, 2, 6)
-        full = packed[:, -k:] > 0.5  # (B, K)
-        standard = (features.reshape(batch, 6, width) - self.mean) / self.std
-        standard = standard * full.repeat_interleave(self.n_stats, dim=1)[:, None, :]
-        x = torch.cat([standard, self.dofs.expand(batch, 6, 6)], dim=-1)
-        logits = self.l3(nn.functional.silu(self.l2(nn.functional.silu(self.l1(x))))).view(batch, 6, 2, k)
-        logits = logits.masked_fill(~full[:, None, None, :], float("-inf"))
-        weights = torch.softmax(logits, dim=-1)
-        out = torch.einsum("bdok,bkod->bod", weights, estimates)  # (B, 2, 6)
-        return out.reshape(batch, 12)
+        features = packed[:, : 6 * width].reshape(batch, 6, width)
+        estimates = packed[:, 6 * width : 6 * width + 12 * k].reshape(batch, k, 2, 6)
+        full = packed[:, -k:] > 0.5
+        standard = (features - self.mean) / self.std * full.repeat_interleave(self.n_stats, dim=1)[:, None, :]
+        return torch.cat([standard, self.dofs.expand(batch, 6, 6)], dim=-1), estimates, full
+
+    def blend(self, body: torch.Tensor, estimates: torch.Tensor, full: torch.Tensor) -> torch.Tensor:
+        """The body's output (B, 6, H) -> the gated rate and acceleration (B, 12), rates first."""
+        batch = body.shape[0]
+        logits = self.l3(body).view(batch, 6, 2, self.n_members)
+        weights = torch.softmax(logits.masked_fill(~full[:, None, None, :], float("-inf")), dim=-1)
+        return torch.einsum("bdok,bkod->bod", weights, estimates).reshape(batch, 12)
+
+    def _arrays(self, body: dict[str, torch.Tensor]) -> dict[str, np.ndarray]:
+        as_numpy = {"mean": self.mean, "std": self.std, **body, "w3": self.l3.weight, "b3": self.l3.bias}
+        return {k: v.detach().cpu().double().numpy().copy() for k, v in as_numpy.items()}
+
+
+class MemoryGate(_Gate):
+    """Packed gate steps (B, D) -> the gated rate and acceleration (B, 12): per DOF, two SiLU layers of `hidden`
+    units over the fixed memory (kind ``memory``)."""
+
+    def __init__(self, n_members: int, n_stats: int, hidden: int, mean: np.ndarray, std: np.ndarray) -> None:
+        super().__init__(n_members, n_stats, hidden, mean, std)
+        self.l1, self.l2 = nn.Linear(self.inputs, hidden), nn.Linear(hidden, hidden)
+
+    def forward(self, packed: torch.Tensor) -> torch.Tensor:
+        x, estimates, full = self.unpack(packed)
+        return self.blend(nn.functional.silu(self.l2(nn.functional.silu(self.l1(x)))), estimates, full)
 
     def arrays(self) -> dict[str, np.ndarray]:
-        """The gate as the compiled step reads it (:data:`stewart.core.rate_gate.GATE_ARRAYS`), float64."""
-        as_numpy = {
-            "mean": self.mean, "std": self.std, "w1": self.l1.weight, "b1": self.l1.bias,
-            "w2": self.l2.weight, "b2": self.l2.bias, "w3": self.l3.weight, "b3": self.l3.bias,
-        }  # fmt: skip
-        return {k: v.detach().cpu().double().numpy().copy() for k, v in as_numpy.items()}
+        """The gate as the compiled step reads it (:data:`stewart.core.rate_gate.GATES`), float64."""
+        body = {"w1": self.l1.weight, "b1": self.l1.bias, "w2": self.l2.weight, "b2": self.l2.bias}
+        return self._arrays(body)
+
+
+class RecurrentGate(_Gate):
+    """Sequences of packed gate steps (B, S, D), each from a fresh state -> the gated rate and acceleration
+    (B, S, 12): per DOF, a GRU of `hidden` units carried from step to step (kind ``recurrent``)."""
+
+    def __init__(self, n_members: int, n_stats: int, hidden: int, mean: np.ndarray, std: np.ndarray) -> None:
+        super().__init__(n_members, n_stats, hidden, mean, std)
+        self.gru = nn.GRU(self.inputs, hidden, batch_first=True)
+
+    def forward(self, packed: torch.Tensor) -> torch.Tensor:
+        batch, steps = packed.shape[:2]
+        x, estimates, full = self.unpack(packed.reshape(batch * steps, -1))
+        sequences = x.view(batch, steps, 6, -1).transpose(1, 2).reshape(batch * 6, steps, -1)
+        body, _ = self.gru(sequences)  # (B·6, S, H)
+        body = body.view(batch, 6, steps, -1).transpose(1, 2).reshape(batch * steps, 6, -1)
+        return self.blend(body, estimates, full).view(batch, steps, 12)
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The gate as the compiled step reads it (:data:`stewart.core.rate_gate.GATES`), float64."""
+        gru = self.gru
+        body = {"wi": gru.weight_ih_l0, "wh": gru.weight_hh_l0, "bi": gru.bias_ih_l0, "bh": gru.bias_hh_l0}
+        return self._arrays(body)

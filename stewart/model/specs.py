@@ -7,7 +7,8 @@ from typing import ClassVar
 
 from stewart.core.spec import Spec, check_choice, check_integer, check_number
 
-MODELS = ("lstm", "mlp", "fir", "gated_fir", "pose_lstm", "rate_gate")
+RATE_GATES = ("rate_gate", "rate_gate_gru")  # the rate estimator after NR, its memory fixed or recurrent
+MODELS = ("lstm", "mlp", "fir", "gated_fir", "pose_lstm", *RATE_GATES)
 NETWORKS = ("lstm", "mlp")  # the pose networks; the others are causal filters on NR's poses (stewart.training.filter)
 WINDOWED = ("fir", "gated_fir")  # the filters over NR's last `window` poses; pose_lstm reads the stream
 

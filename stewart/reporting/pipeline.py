@@ -59,7 +59,7 @@ SMOKE_TRAINING = (
 SMOKE_TRIALS = {"data_scale": 3, "data_scale_encoder": 3}
 SMOKE_SUITE_TRAJECTORIES = 2  # a family of the suite
 # What a study needs beyond SMOKE_TRAINING at smoke scale: the rate estimator trains on each of six families.
-SMOKE_DATA = {"rate_gate": ("data.n_trajectories=60",)}
+SMOKE_DATA = {"rate_gate": ("data.n_trajectories=60",), "rate_gate_gru": ("data.n_trajectories=60",)}
 SMOKE_BENCHMARKS = {
     "kinematics": ("--steps", "50", "--batch", "1000", "--repeats", "1"),
     "data": ("data=smoke",),
@@ -272,6 +272,7 @@ STEPS: tuple[Step, ...] = (
     benchmark("filters", 1),
     sweep("rate_gate", 42),  # its three runs at ec67779 (2026-12-17), a 13-15 min training each
     sweep("rate_gate_curve", 20, smoke=False),  # not yet run: a guess; its report section says so when it has not
+    sweep("rate_gate_gru", 16),  # not yet run: a guess, a rate_gate run's 14 minutes and the GRU's
     Step("ship rate estimators", "ship", 1, ship_estimators),
     report("rate-gate"),
     benchmark("realtime", 7),

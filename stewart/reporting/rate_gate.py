@@ -33,6 +33,7 @@ from stewart.tracking.queries import study_runs
 
 STUDY = "rate_gate"
 SCALE_STUDY = "rate_gate_curve"  # the learning curve's study (sweeps/rate_gate_curve.yaml)
+RECURRENT_STUDY = "rate_gate_gru"  # G3's recurrent gate (sweeps/rate_gate_gru.yaml)
 SCALE_SHARE, SCALE_FAMILIES = 0.84, 6  # experiment=rate_gate's training share (data.split) and its families
 HOME = ("sine", "multisine")  # G2's families with the higher bar
 # G2, raised (issue 35): SG tuned per family over the estimator, at least (sine and multisine, every other
@@ -205,6 +206,7 @@ def rate_gate_sections(staging: Path) -> tuple[list[str], pd.DataFrame]:
             f"no finished runs of study {STUDY} in {mlflow.get_tracking_uri()}: run `stewart-sweep sweeps/{STUDY}.yaml`"
         )
     scores = study_scores(runs)
+    scale, recurrent = study_runs(SCALE_STUDY), study_runs(RECURRENT_STUDY)
     scores.to_csv(staging / "rate_gate.csv", index=False, float_format="%.6g")
     plot_ratios(scores, staging / "rate_gate_ratios.png")
     at_10 = runs[runs["params.sensor.resolution_um"].astype(float) == 10.0]
@@ -267,19 +269,61 @@ def rate_gate_sections(staging: Path) -> tuple[list[str], pd.DataFrame]:
         + markdown(training.round(1))
         + f"\nTraining-time goal, ≤ {TRAINING_MINUTES:g} min on 2 cores each (data, fit, gate and suite scores"
         f" included): {'met' if slowest <= TRAINING_MINUTES else 'NOT met'} (the slowest {slowest:.1f} min).\n",
-        curve_section(scores, runs, staging),
-        "## Not yet run\n\n"
-        "Goal G3 (a recurrent, learned gate against this fixed-memory gate) and the nonlinear correction for"
-        " point-to-point's dwells and move starts have no runs in this store: the rate_gate study is the"
-        " fixed-memory gate alone.\n",
+        curve_section(scores, scale, runs, staging),
+        g3_section(scores, recurrent),
+        "## Not yet built\n\n"
+        "The nonlinear correction for point-to-point's dwells and move starts: no estimator in this store has one.\n",
     ]
-    return sections, runs
+    return sections, pd.concat([runs, scale, recurrent], ignore_index=True)
 
 
-def curve_section(scores: pd.DataFrame, runs: pd.DataFrame, staging: Path) -> str:
-    """The learning curve from the rate_gate_scale study and the rate_gate study's 10 µm run (what to run
-    without the former)."""
-    scale = study_runs(SCALE_STUDY)
+def g3_table(fixed: pd.DataFrame, recurrent: pd.DataFrame, scoring: str) -> pd.DataFrame:
+    """Per suite and family: the fixed-memory gate's RMSE over the recurrent gate's per rate group (above 1
+    the recurrent gate wins), at one resolution and `scoring`."""
+    keys = ["suite", "family", "group"]
+    pick = lambda t: t[t["scoring"] == scoring].set_index(keys)["estimator rmse"]  # noqa: E731
+    ratio = (pick(fixed) / pick(recurrent)).dropna().rename("ratio").reset_index()
+    return ratio.pivot_table(index=["suite", "family"], columns="group", values="ratio").reset_index()
+
+
+def g3_section(scores: pd.DataFrame, recurrent_runs: pd.DataFrame) -> str:
+    """G3: the recurrent gate's run against the fixed-memory gate's at the same resolution."""
+    if recurrent_runs.empty:
+        missing = f"No finished runs of `stewart-sweep sweeps/{RECURRENT_STUDY}.yaml` in this store."
+        return f"## Goal G3: is learned memory worth it?\n\n{missing}\n"
+    recurrent = study_scores(recurrent_runs)
+    resolution = float(recurrent["resolution_um"].iloc[0])
+    fixed = scores[scores["resolution_um"] == resolution]
+    parts = []
+    for scoring in ("steady", "from_0.5s"):
+        table = g3_table(fixed, recurrent, scoring)
+        home = table[table["suite"] == "generalization"].drop(columns="suite")
+        numbers = home.drop(columns="family")
+        verdict = "met" if (numbers >= 1.0).all().all() else "NOT met"
+        shown = table.copy()
+        shown[numbers.columns] = shown[numbers.columns].map(lambda v: f"{v:.2f}")
+        name = scoring.replace("_", " ")
+        spread = f"worst {numbers.min().min():.2f}, best {numbers.max().max():.2f}"
+        parts.append(
+            f"### {name}\n\n"
+            + markdown(shown)
+            + f"\nG3 on the generalization families, {name}: {verdict} ({spread}).\n"
+        )
+    run = recurrent_runs.iloc[-1]
+    return (
+        "## Goal G3: is learned memory worth it?\n\n"
+        f"The recurrent gate (run {run.run_id}, `sweeps/{RECURRENT_STUDY}.yaml`): the same bank, data, epochs,"
+        " optimiser steps and schedule, its fixed memory one gate step long and a GRU per DOF in the MLP's place,"
+        f" against the fixed-memory gate above at {resolution:g} µm. Each cell is the fixed-memory gate's RMSE over"
+        " the recurrent gate's: at least 1 on every family is the goal. The pose LSTM on NR's raw poses, the old"
+        " G3, is `reports/nr_filter.md`'s negative result, trained on fewer optimiser steps than this gate.\n\n"
+        + "\n".join(parts)
+    )
+
+
+def curve_section(scores: pd.DataFrame, scale: pd.DataFrame, runs: pd.DataFrame, staging: Path) -> str:
+    """The learning curve from the rate_gate_curve study's runs `scale` and the rate_gate study's 10 µm run
+    (what to run without the former)."""
     if scale.empty:
         return f"## Learning curve\n\nNo finished runs of `stewart-sweep sweeps/{SCALE_STUDY}.yaml` in this store.\n"
     both = pd.concat([runs, scale], ignore_index=True)

@@ -9,6 +9,9 @@ MLflow run (docs/evaluation.md, "Where learning pays").
    and memories (:meth:`stewart.core.rate_gate.RateGate.bank_features`) and the exact rates; the noise fresh
    every epoch, each error divided by NR + SG's RMSE of its channel on the trajectory's own family (SG tuned on
    that family's validation trajectories), so every family weighs as its ratio to SG does.
+   ``model=rate_gate`` is the MLP over the fixed memory (TAU_ACCEL, TAU_RESIDUAL); ``model=rate_gate_gru`` the
+   recurrent gate over a memory one gate step long, trained on whole sequences of gate steps from the first,
+   its loss from the warm-up on (``experiment=rate_gate_gru``).
 3. **The scores**: the generalization suite through the run's encoder, against SG tuned per family
    (:mod:`stewart.training.rate_scores`).
 """
@@ -35,7 +38,7 @@ from stewart.core.trajectories import MixtureSpec
 from stewart.core.window_filter import fit_fir
 from stewart.data.dataset import Dataset, build_dataset
 from stewart.model.filter_module import FilterLearner
-from stewart.model.rate_gate import MemoryGate
+from stewart.model.rate_gate import MemoryGate, RecurrentGate
 from stewart.solvers.learned_filter import FILTER_ARTIFACT, LearnedFilterFK
 from stewart.solvers.newton import FILTER_ORDERS, FILTER_WINDOWS, FilteredNewtonFK
 from stewart.solvers.rate_scores import score_suite
@@ -51,6 +54,7 @@ GROWING_SG = ((51, 2, 5), (51, 3, 6))  # Savitzky-Golay members: window, degree,
 TAU_ACCEL = (1.0, 5.0, 20.0)  # s: the memories of each member's squared acceleration
 TAU_RESIDUAL = (2.0, 8.0)  # s: and of its squared one-step residual
 GATE_EVERY = 5  # steps: the gate runs at 10 Hz at 0.02 s, its weights held between; its memory spans seconds
+GATES = {"rate_gate": MemoryGate, "rate_gate_gru": RecurrentGate}  # model.name -> the gate it trains
 FIT_STRIDE = 5  # every 5th window enters a member's least-squares fit
 FIT_TRAJECTORIES = 300  # trajectories of each family a member is fitted on, at most
 CHUNK_TRAJECTORIES = 256  # sequences whose gate steps are packed at once
@@ -121,11 +125,13 @@ def gate_steps(bank: RateGate, poses: np.ndarray, truth: np.ndarray, first: int)
 
 class GateData(L.LightningDataModule):
     """Gate steps of the training split under fresh noise each epoch, and of validation under fixed noise, each
-    with its target and its family's SG scale."""
+    with its target and its family's SG scale; with `sequences`, a trajectory's steps are one sample (N, S, ·)."""
 
-    def __init__(self, spec: RunSpec, dataset: Dataset, bank: RateGate, scale: np.ndarray, first: int) -> None:
+    def __init__(self, spec: RunSpec, dataset: Dataset, bank: RateGate, scale: np.ndarray, first: int,
+                 sequences: bool = False) -> None:  # fmt: skip
         super().__init__()
         self.spec, self.dataset, self.bank, self.scale, self.first = spec, dataset, bank, scale, first
+        self.sequences = sequences
         self._validation: DataLoader | None = None
 
     def _loader(self, split: str, epoch: int | None) -> DataLoader:
@@ -133,6 +139,8 @@ class GateData(L.LightningDataModule):
         _, member = families(self.spec, self.dataset, split)
         packed, targets = gate_steps(self.bank, poses, truth, self.first)
         scale = np.repeat(self.scale[member], len(targets) // len(member), axis=0)
+        if self.sequences:
+            packed, targets, scale = (a.reshape(len(member), -1, a.shape[-1]) for a in (packed, targets, scale))
         tensors = (torch.from_numpy(packed), torch.from_numpy(targets).float(), torch.from_numpy(scale).float())
         return DataLoader(TensorDataset(*tensors), batch_size=self.spec.data.batch_size, shuffle=epoch is not None)
 
@@ -159,6 +167,14 @@ def feature_moments(bank: RateGate, poses: np.ndarray, first: int) -> tuple[np.n
     return mean.reshape(6, -1), std.reshape(6, -1)
 
 
+def gate_memory(dt: float, recurrent: bool) -> dict[str, object]:
+    """The fixed memory's time constants (s) and the gate's step: TAU_ACCEL and TAU_RESIDUAL for the memory
+    gate; for the recurrent one, one gate step's worth of each (GATE_EVERY · `dt`), all it may not learn."""
+    short = (GATE_EVERY * dt,)
+    taus = (short, short) if recurrent else (TAU_ACCEL, TAU_RESIDUAL)
+    return {"tau_accel": taus[0], "tau_residual": taus[1], "gate_every": GATE_EVERY}
+
+
 def train_rate_gate(
     cfg: DictConfig,
     callbacks: Sequence[Callback] = (),
@@ -182,18 +198,20 @@ def train_rate_gate(
         poses, truth = nr_poses(spec, dataset, "train", epoch=0)
         fitted_bank = fit_bank(spec, poses, truth, member, names)
         scale = savgol_scale(spec, poses, truth, member, len(names))
-        hidden = spec.model.hidden_size
-        k, stats = len(fitted_bank["lengths"]), len(TAU_ACCEL) + len(TAU_RESIDUAL)
-        blank = {"mean": np.zeros((6, k * stats)), "std": np.ones((6, k * stats))} | MemoryGate(
-            k, stats, hidden, np.zeros((6, k * stats)), np.ones((6, k * stats))
-        ).arrays()
-        memory = {"tau_accel": TAU_ACCEL, "tau_residual": TAU_RESIDUAL, "gate_every": GATE_EVERY}
+        gate, hidden = GATES[spec.model.name], spec.model.hidden_size
+        recurrent = gate is RecurrentGate
+        memory = gate_memory(spec.data.dt, recurrent)
+        k, stats = len(fitted_bank["lengths"]), len(memory["tau_accel"]) + len(memory["tau_residual"])
+        blank = gate(k, stats, hidden, np.zeros((6, k * stats)), np.ones((6, k * stats))).arrays()
         bank = RateGate(spec.data.dt, **fitted_bank, **memory, gate=blank)
+        start = int(bank.ready.min()) - 1 if recurrent else first  # a sequence starts at the gate's first step
         mean, std = feature_moments(bank, poses[::4], first)
         torch.manual_seed(spec.seed)
-        learner = FilterLearner(MemoryGate(k, stats, hidden, mean, std), spec.optim)
-        fitted = fit(spec, GateData(spec, dataset, bank, scale, first), learner, run.info.run_id,
-                     [*callbacks, StopOnInterrupt(ctrl_c)], bool(run_id), reload_every_epoch=True)  # fmt: skip
+        warm_up = sum(1 for t in range(start, first) if (t + 1) % GATE_EVERY == 0)  # its steps out of the loss
+        learner = FilterLearner(gate(k, stats, hidden, mean, std), spec.optim, skip=warm_up)
+        fitted = fit(spec, GateData(spec, dataset, bank, scale, start, sequences=recurrent), learner,
+                     run.info.run_id, [*callbacks, StopOnInterrupt(ctrl_c)], bool(run_id),
+                     reload_every_epoch=True)  # fmt: skip
         ctrl_c.check()
         state = torch.load(fitted.best_checkpoint, map_location="cpu", weights_only=True)["state_dict"]
         learner.load_state_dict(state)

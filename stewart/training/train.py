@@ -14,7 +14,7 @@ from omegaconf import DictConfig, OmegaConf
 from stewart.config.schemas import RunSpec
 from stewart.data.loaders import TrajectoryDataModule
 from stewart.model.module import ForwardKinematicsModel
-from stewart.model.specs import NETWORKS
+from stewart.model.specs import NETWORKS, RATE_GATES
 from stewart.tracking.runs import tracked_run
 from stewart.tracking.spec import LoggerSpec
 from stewart.tracking.store import run_tags, stored_config
@@ -44,7 +44,7 @@ def train(
     with torch_threads(spec.trainer.threads) as threads:
         # a run's minutes depend on its threads, and a null trainer.threads leaves them to torch (OMP_NUM_THREADS)
         tags = {"torch_threads": str(threads), **(tags or {})}
-        if spec.model.name == "rate_gate":
+        if spec.model.name in RATE_GATES:
             return train_rate_gate(cfg, callbacks, tags, run_id=run_id)
         if spec.model.name not in NETWORKS:
             return train_filter(cfg, callbacks, tags, run_id=run_id)

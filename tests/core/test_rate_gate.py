@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from stewart.core.errors import CorruptFileError
-from stewart.core.rate_gate import GATE_ARRAYS, RateGate, decays, savgol_taps
+from stewart.core.rate_gate import GATES, RateGate, decays, savgol_taps
 from stewart.core.sensors import causal_savgol
 from stewart.core.window_filter import FIRFilter
 
@@ -14,23 +14,26 @@ DT = 0.02
 LENGTHS = (5, 9, 17)
 
 
-def random_gate(rng, lengths=LENGTHS, hidden=8, every=3, logits=1.0) -> RateGate:
-    """A bank of random FIRs and a random gate (its last layer scaled by `logits`)."""
+def random_gate(rng, lengths=LENGTHS, hidden=8, every=3, logits=1.0, recurrent=False) -> RateGate:
+    """A bank of random FIRs and a random gate, an MLP or a GRU (its last layer scaled by `logits`)."""
     k = len(lengths)
     taps = rng.normal(size=(2, 6, sum(lengths)))
     stats = 5
-    gate = {
-        "mean": rng.normal(size=(6, k * stats)),
-        "std": rng.uniform(0.5, 2.0, size=(6, k * stats)),
-        "w1": rng.normal(size=(hidden, k * stats + 6)) * 0.3,
-        "b1": rng.normal(size=hidden),
-        "w2": rng.normal(size=(hidden, hidden)) * 0.3,
-        "b2": rng.normal(size=hidden),
-        "w3": rng.normal(size=(2 * k, hidden)) * logits,
-        "b3": rng.normal(size=2 * k) * logits,
-    }
+    gate = {"mean": rng.normal(size=(6, k * stats)), "std": rng.uniform(0.5, 2.0, size=(6, k * stats))}
+    if recurrent:
+        gate |= {"wi": rng.normal(size=(3 * hidden, k * stats + 6)) * 0.3, "bi": rng.normal(size=3 * hidden)}
+        gate |= {"wh": rng.normal(size=(3 * hidden, hidden)) * 0.3, "bh": rng.normal(size=3 * hidden)}
+    else:
+        gate |= {"w1": rng.normal(size=(hidden, k * stats + 6)) * 0.3, "b1": rng.normal(size=hidden)}
+        gate |= {"w2": rng.normal(size=(hidden, hidden)) * 0.3, "b2": rng.normal(size=hidden)}
+    gate |= {"w3": rng.normal(size=(2 * k, hidden)) * logits, "b3": rng.normal(size=2 * k) * logits}
     names = tuple(f"m/{n}" for n in lengths)
     return RateGate(DT, np.array(lengths), taps, (0.1, 0.5, 2.0), (0.2, 1.0), names, gate, every)
+
+
+KINDS = pytest.mark.parametrize(
+    "kind", [{}, {"recurrent": True, "every": 5}], ids=["memory", "recurrent"]
+)  # the gate's two kinds; a recurrent gate's first step is a regular one
 
 
 def motion(rng, n=2, steps=120) -> np.ndarray:
@@ -38,8 +41,9 @@ def motion(rng, n=2, steps=120) -> np.ndarray:
     return 0.05 * np.sin(2 * np.pi * rng.uniform(0.2, 2.0, (n, 1, 6)) * t[:, None]) + rng.normal(0, 1e-5, (n, steps, 6))
 
 
-def test_one_pose_at_a_time_gives_the_batch_to_1e_9(rng):
-    gate = random_gate(rng)
+@KINDS
+def test_one_pose_at_a_time_gives_the_batch_to_1e_9(kind, rng):
+    gate = random_gate(rng, **kind)
     poses = motion(rng)
     rate, accel = gate.apply(poses)
     stepper = gate.stepper()
@@ -47,8 +51,9 @@ def test_one_pose_at_a_time_gives_the_batch_to_1e_9(rng):
     np.testing.assert_allclose(streamed, np.concatenate([rate[1], accel[1]], axis=-1), rtol=0, atol=1e-9)
 
 
-def test_no_estimate_reads_a_later_pose(rng):
-    gate = random_gate(rng)
+@KINDS
+def test_no_estimate_reads_a_later_pose(kind, rng):
+    gate = random_gate(rng, **kind)
     poses = motion(rng, n=1)
     changed = poses.copy()
     changed[0, 70:] += rng.normal(0, 1e-2, (50, 6))
@@ -119,13 +124,15 @@ def test_before_the_shortest_member_is_full_a_quadratic_fit_over_every_pose_so_f
         np.testing.assert_allclose(a[:, : LENGTHS[0] - 1], b[:, : LENGTHS[0] - 1], rtol=1e-9, atol=1e-12)
 
 
-def test_a_saved_estimator_reads_back_and_estimates_alike(rng, tmp_path):
-    gate = random_gate(rng)
+@KINDS
+def test_a_saved_estimator_reads_back_and_estimates_alike(kind, rng, tmp_path):
+    gate = random_gate(rng, **kind)
     path = gate.save(tmp_path / "gate.npz", resolution_um=10.0)
     back = RateGate.read(path)
     assert back.meta["resolution_um"] == 10.0
     assert back.members == gate.members
     assert back.gate_every == gate.gate_every
+    assert back.gate_kind == gate.gate_kind
     poses = motion(rng)
     for a, b in zip(gate.apply(poses), back.apply(poses), strict=True):
         np.testing.assert_allclose(a, b, rtol=1e-5, atol=1e-6)  # float32 on disk
@@ -143,7 +150,16 @@ def test_a_gate_that_does_not_fit_its_bank_is_refused_naming_the_array(rng):
     wrong = dict(gate.gate) | {"w3": np.zeros((1, 8))}
     with pytest.raises(ValueError, match="w3 has shape"):
         RateGate(DT, gate.lengths, gate.taps, gate.tau_accel, gate.tau_residual, gate.members, wrong, 1)
-    assert set(GATE_ARRAYS) == set(gate.gate)
+    assert set(GATES["memory"]) == set(gate.gate)
+
+
+def test_a_recurrent_gate_that_would_step_off_its_training_grid_is_refused(rng):
+    gate = random_gate(rng, recurrent=True, every=5)
+    with pytest.raises(ValueError, match="ready at a multiple of that, not at 5"):
+        RateGate(DT, gate.lengths, gate.taps, gate.tau_accel, gate.tau_residual, gate.members, gate.gate, 3)
+    incomplete = {k: v for k, v in gate.gate.items() if k != "bh"}
+    with pytest.raises(ValueError, match="the recurrent gate has no bh"):
+        RateGate(DT, gate.lengths, gate.taps, gate.tau_accel, gate.tau_residual, gate.members, incomplete, 5)
 
 
 def test_a_growing_savgol_member_is_the_causal_savgol_fit_from_its_first_ready_pose_on(rng):

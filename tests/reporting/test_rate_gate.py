@@ -1,9 +1,10 @@
 """rate_gate.md's goals from a suite table: G2's bar per family and group, met only where every family meets it;
-motion beyond the families against its own bar; the stretch goal against the oracle."""
+motion beyond the families against its own bar; the stretch goal against the oracle; G3 as the fixed-memory gate's
+error over the recurrent gate's."""
 
 import pandas as pd
 
-from stewart.reporting.rate_gate import beyond_table, g2_table, goal, stretch_text
+from stewart.reporting.rate_gate import beyond_table, g2_table, g3_table, goal, stretch_text
 
 FAMILIES = ("sine", "multisine", "chirp", "point_to_point", "smooth_random")
 
@@ -48,3 +49,11 @@ def test_the_stretch_goal_names_the_family_furthest_from_its_oracle():
     assert "resolution: met (the furthest: point_to_point, acceleration, 10 µm, at 1.33x the oracle's RMSE)" in within
     beyond = stretch_text(scores(dict(zip(FAMILIES, (5.0, 6.0, 2.5, 1.2, 3.0), strict=True))))
     assert "resolution: NOT met (the furthest: point_to_point, acceleration, 10 µm, at 1.67x" in beyond
+
+
+def test_g3_is_the_fixed_memory_gates_error_over_the_recurrent_gates_per_family_and_group():
+    fixed = scores({"sine": 5.0, "chirp": 2.0})
+    recurrent = scores({"sine": 10.0, "chirp": 1.0, "multisine": 3.0})  # a family the fixed gate lacks: left out
+    table = g3_table(fixed, recurrent, "steady")
+    assert dict(zip(table["family"], table["acceleration"], strict=True)) == {"chirp": 0.5, "sine": 2.0}
+    assert g3_table(fixed, recurrent, "from_0.5s").empty

@@ -4,9 +4,11 @@ the estimator logged to its MLflow run, where stewart-fk and the solvers find it
 import mlflow
 import numpy as np
 import pytest
+import torch
 
 from stewart.config.compose import compose
 from stewart.core.rate_gate import RateGate
+from stewart.model.rate_gate import MemoryGate, RecurrentGate
 from stewart.solvers import rate_scores
 from stewart.solvers.learned_filter import LearnedFilterFK
 from stewart.tracking.spec import LoggerSpec
@@ -51,3 +53,45 @@ def test_a_rate_gate_run_logs_an_estimator_with_a_member_a_family_and_window_and
 def test_a_rate_gate_needs_a_mixture_of_families(store, tiny_bank):
     with pytest.raises(ValueError, match="model=rate_gate trains on a mixture of families, got trajectory=sine"):
         train(compose([*TINY, "trajectory=sine", *store]))
+
+
+def _trained_twin(gate_class, rng, recurrent: bool):
+    """A random bank with `gate_class`'s random gate in torch, and the same gate as the compiled estimator."""
+    torch.manual_seed(0)
+    lengths = np.array([5, 9, 17])
+    memory = training.gate_memory(0.02, recurrent)
+    k, stats = len(lengths), len(memory["tau_accel"]) + len(memory["tau_residual"])
+    net = gate_class(k, stats, 8, rng.normal(size=(6, k * stats)), rng.uniform(0.5, 2, (6, k * stats)))
+    for parameter in net.parameters():
+        torch.nn.init.normal_(parameter, std=0.5)
+    taps = rng.normal(size=(2, 6, lengths.sum())) * 0.1
+    names = tuple(f"m/{n}" for n in lengths)
+    return net, RateGate(0.02, lengths, taps, **memory, members=names, gate=net.arrays(), growing=())
+
+
+@pytest.mark.parametrize("recurrent", [False, True], ids=["memory", "recurrent"])
+def test_the_gate_trained_in_torch_is_the_gate_the_stream_runs(rng, recurrent):
+    net, estimator = _trained_twin(RecurrentGate if recurrent else MemoryGate, rng, recurrent)
+    t = np.arange(200) * 0.02
+    poses = 0.05 * np.sin(2 * np.pi * rng.uniform(0.2, 2.0, (3, 1, 6)) * t[:, None]) + rng.normal(0, 1e-5, (3, 200, 6))
+    truth = np.zeros((*poses.shape[:2], 18))
+    first = int(estimator.ready.min()) - 1  # the gate's first step
+    packed, _ = training.gate_steps(estimator, poses, truth, first)
+    with torch.no_grad():
+        x = torch.from_numpy(packed)
+        ours = (net(x.view(3, -1, x.shape[-1])) if recurrent else net(x)).double().numpy().reshape(3, -1, 12)
+    rate, accel = estimator.apply(poses)
+    steps = np.arange(first, 200)[(np.arange(first, 200) + 1) % training.GATE_EVERY == 0]
+    stream = np.concatenate([rate, accel], axis=-1)[:, steps]
+    np.testing.assert_allclose(ours, stream, rtol=2e-4, atol=1e-5 * np.abs(stream).max())
+
+
+def test_a_recurrent_rate_gate_run_logs_a_gru_gate_that_the_stream_runs(store, tiny_bank):
+    cfg = compose([*TINY, "experiment=rate_gate_gru", "data.batch_size=4", *store])
+    train(cfg)
+    run = mlflow.search_runs(experiment_names=["stewart"]).iloc[0]
+    estimator = LearnedFilterFK.load(str(run.run_id), LoggerSpec.from_config(cfg.logger)).filter
+    assert estimator.gate_kind == "recurrent"
+    assert estimator.tau_accel == estimator.tau_residual == (training.GATE_EVERY * 0.02,)
+    assert np.abs(estimator.gate["w3"]).max() > 0
+    assert run["params.model.name"] == "rate_gate_gru"

@@ -8,7 +8,7 @@ sample, so a stream and a batch agree to rounding.
 
 from __future__ import annotations
 
-from math import exp, log
+from math import exp, log, tanh
 
 import numpy as np
 
@@ -107,13 +107,54 @@ def _silu(x):
 
 
 @fast_inline
-def _gate(features, ready, count, mean, std, w1, b1, w2, b2, w3, b3, x, h1, h2, weights):
-    """The gate: per DOF, a 2-layer SiLU MLP over that DOF's standardised memory features (6, K, S) and its
-    one-hot gives softmax weights (2, 6, K) over the ready members (0 for the others), one set for the rate and
-    one for the acceleration. x, h1, h2: scratch."""
+def _sigmoid(x):
+    return 1.0 / (1.0 + exp(-x))
+
+
+@fast_inline
+def _mlp(x, w1, b1, w2, b2, h1, h2):
+    """The memory gate's body: two SiLU layers of x into h2 (h1 scratch)."""
+    for u in range(b1.shape[0]):
+        total = b1[u]
+        for i in range(x.shape[0]):
+            total += w1[u, i] * x[i]
+        h1[u] = _silu(total)
+    for u in range(b2.shape[0]):
+        total = b2[u]
+        for i in range(h1.shape[0]):
+            total += w2[u, i] * h1[i]
+        h2[u] = _silu(total)
+
+
+@fast_inline
+def _gru(x, wi, wh, bi, bh, h, gates):
+    """The recurrent gate's body: one GRU step of x on h (H,) in place, as torch.nn.GRU's cell (rows of wi (3H,
+    ·), wh (3H, H), bi, bh: reset, update, new). gates (2, 3H): scratch for the input and hidden products."""
+    n = h.shape[0]
+    for u in range(3 * n):
+        total_i, total_h = bi[u], bh[u]
+        for i in range(x.shape[0]):
+            total_i += wi[u, i] * x[i]
+        for i in range(n):
+            total_h += wh[u, i] * h[i]
+        gates[0, u], gates[1, u] = total_i, total_h
+    for u in range(n):
+        reset = _sigmoid(gates[0, u] + gates[1, u])
+        update = _sigmoid(gates[0, n + u] + gates[1, n + u])
+        new = tanh(gates[0, 2 * n + u] + reset * gates[1, 2 * n + u])
+        h[u] = (1.0 - update) * new + update * h[u]
+
+
+@fast_inline
+def _gate(features, ready, count, mean, std, w1, b1, w2, b2, wi, wh, bi, bh, w3, b3, hidden, x, h1, h2, gates,
+          weights):  # fmt: skip
+    """The gate: per DOF, its body over that DOF's standardised memory features (6, K, S) and its one-hot, then
+    softmax weights (2, 6, K) over the ready members (0 for the others), one set for the rate and one for the
+    acceleration. The body is the two-layer SiLU MLP w1 … b2, or, where wh has rows, a GRU step on that DOF's
+    hidden state hidden[d] (its output the new state). x, h1, h2, gates: scratch."""
     n_members, n_stats = features.shape[1], features.shape[2]
     width = n_members * n_stats
-    hidden = b1.shape[0]
+    recurrent = wh.shape[0] > 0
     for d in range(6):
         for k in range(n_members):
             full = count >= ready[k]
@@ -122,25 +163,19 @@ def _gate(features, ready, count, mean, std, w1, b1, w2, b2, w3, b3, x, h1, h2, 
                 x[i] = (features[d, k, s] - mean[d, i]) / std[d, i] if full else 0.0
         for i in range(6):
             x[width + i] = 1.0 if i == d else 0.0
-        for u in range(hidden):
-            row = w1[u]
-            total = b1[u]
-            for i in range(x.shape[0]):
-                total += row[i] * x[i]
-            h1[u] = _silu(total)
-        for u in range(hidden):
-            row = w2[u]
-            total = b2[u]
-            for i in range(hidden):
-                total += row[i] * h1[i]
-            h2[u] = _silu(total)
+        if recurrent:
+            _gru(x, wi, wh, bi, bh, hidden[d], gates)
+            for u in range(h2.shape[0]):
+                h2[u] = hidden[d, u]
+        else:
+            _mlp(x, w1, b1, w2, b2, h1, h2)
         for o in range(2):
             top = -1e300
             for k in range(n_members):
                 if count >= ready[k]:
                     row = w3[o * n_members + k]
                     total = b3[o * n_members + k]
-                    for i in range(hidden):
+                    for i in range(h2.shape[0]):
                         total += row[i] * h2[i]
                     weights[o, d, k] = total
                     top = max(top, total)
@@ -182,17 +217,19 @@ def bank_features(poses, estimates_out, features_out, dt, lengths, ready, grow, 
 
 @fast_kernel
 def run(poses, dt, lengths, ready, grow, grow_taps, starts, taps, tap_sums, decay_a, decay_r, every, startup, mean,
-        std, w1, b1, w2, b2, w3, b3, buffer, counters, ew_a, norm_a, ew_r, norm_r, last, weights,
-        rates_out):  # fmt: skip
+        std, w1, b1, w2, b2, wi, wh, bi, bh, w3, b3, buffer, counters, ew_a, norm_a, ew_r, norm_r, last, hidden,
+        weights, rates_out):  # fmt: skip
     """The estimator over consecutive poses (T, 6) from the state it is given (buffer … weights, updated in
     place): rate and acceleration (T, 2, 6) into rates_out. The gate runs at every `every`-th pose and when the
-    first member is ready, its weights (2, 6, K) held in between. Until the first member is ready, `startup`
+    first member is ready, its weights (2, 6, K) held in between (a recurrent gate's state `hidden` (6, H) steps
+    then too; an MLP gate's is (6, 0)). Until the first member is ready, `startup`
     (L, 2, L) gives them: row c holds the newest-sample weights over the first c + 1 poses."""
     n_members, n_stats = lengths.shape[0], decay_a.shape[0] + decay_r.shape[0]
     estimates = np.zeros((n_members, 2, 6))
     features = np.zeros((6, n_members, n_stats))
-    hidden = b1.shape[0]
-    x, h1, h2 = np.zeros(n_members * n_stats + 6), np.zeros(hidden), np.zeros(hidden)
+    width = hidden.shape[1] if wh.shape[0] > 0 else b2.shape[0]
+    x, h1, h2 = np.zeros(n_members * n_stats + 6), np.zeros(b1.shape[0]), np.zeros(width)
+    gates = np.zeros((2, bi.shape[0]))
     shortest = np.min(ready)
     span = buffer.shape[1] // 2
     for t in range(poses.shape[0]):
@@ -202,7 +239,8 @@ def run(poses, dt, lengths, ready, grow, grow_taps, starts, taps, tap_sums, deca
         if count >= shortest:
             if count % every == 0 or count == shortest:
                 _features(count, ready, ew_a, norm_a, ew_r, norm_r, features)
-                _gate(features, ready, count, mean, std, w1, b1, w2, b2, w3, b3, x, h1, h2, weights)
+                _gate(features, ready, count, mean, std, w1, b1, w2, b2, wi, wh, bi, bh, w3, b3, hidden, x, h1, h2,
+                      gates, weights)  # fmt: skip
             for o in range(2):
                 for d in range(6):
                     total = 0.0
