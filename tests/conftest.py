@@ -40,6 +40,7 @@ from stewart.deploy import leg_log
 from stewart.study.sweep import WORKER_PRELOAD
 from stewart.tracking.spec import LoggerSpec
 from stewart.training.train import build
+from tests.stores import changed, snapshot, user_stores
 
 PAPER = RunSpec.from_config(compose())  # the composed defaults: the paper's configuration, from conf/
 
@@ -334,3 +335,33 @@ def run_command(main, monkeypatch, *argv: str) -> None:
         main()
     finally:
         GlobalHydra.instance().clear()
+
+
+_STORES = pytest.StashKey[tuple]()
+
+
+def pytest_sessionstart(session: pytest.Session) -> None:
+    """Note the checkout's own stores before the run (in the controller, not in each xdist worker), before any
+    test points MLFLOW_TRACKING_URI elsewhere."""
+    if not hasattr(session.config, "workerinput"):
+        paths = user_stores()
+        session.config.stash[_STORES] = (paths, snapshot(paths))
+
+
+def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:
+    """Fail the run if a test wrote into, created or removed one of the checkout's own stores."""
+    if hasattr(session.config, "workerinput") or _STORES not in session.config.stash:
+        return
+    paths, before = session.config.stash[_STORES]
+    touched = changed(before, snapshot(paths))
+    if touched:
+        session.exitstatus = pytest.ExitCode.TESTS_FAILED
+        reporter = session.config.pluginmanager.get_plugin("terminalreporter")
+        message = (
+            f"the tests changed the checkout's own stores: {', '.join(touched)} (give each test a store of its own)"
+        )
+        if reporter:
+            reporter.ensure_newline()
+            reporter.write_line(message, red=True)
+        else:
+            print(message, file=sys.stderr)

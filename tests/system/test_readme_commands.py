@@ -194,8 +194,10 @@ def test_the_readme_command_works_as_written(command, workspace, monkeypatch, ca
     elif name in HYDRA:
         quick = any(a in ("experiment=smoke", "data=smoke") for a in argv) or name in QUICK
         quick |= name == "stewart-evaluate" and not any(a.startswith("suite=") for a in argv)
-        if "--multirun" in argv:
-            argv = [*argv, *SMOKE]
+        if "--multirun" in argv:  # its jobs may run in processes of their own (joblib), out of this module's patch
+            root = tracking_spec.PROJECT_ROOT
+            store = [f"logger.tracking_uri=sqlite:///{root / 'mlflow.db'}", f"logger.artifact_location={root / 'a'}"]
+            argv = [*argv, *SMOKE, *store]
         elif not quick:
             argv = [*argv, "--cfg", "job"]
         run_hydra(HYDRA[name], argv, monkeypatch)
