@@ -28,7 +28,7 @@ from stewart.tracking.store import experiment_id
 
 
 def table(runs: Sequence[Run], grace_s: float) -> pd.DataFrame:
-    """One row a run: id, status, preset, study and trial, host and pid, seconds since its heartbeat, stale."""
+    """One row a run: id, name, status, preset, study and trial, host and pid, seconds since its heartbeat, stale."""
     now = time.time()
     rows = []
     for run in runs:
@@ -37,6 +37,7 @@ def table(runs: Sequence[Run], grace_s: float) -> pd.DataFrame:
         rows.append(
             {
                 "run": run.info.run_id,
+                "name": run.info.run_name,
                 "status": run.info.status,
                 "preset": tags.get("experiment_preset", ""),
                 "study": tags.get("study", ""),

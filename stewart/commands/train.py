@@ -8,6 +8,7 @@ stewart-train resume=<run id>                    # continue an interrupted run
 
 from __future__ import annotations
 
+from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
 from stewart.commands.entry import hydra_command
@@ -21,10 +22,12 @@ def main(cfg: DictConfig) -> float:
     resumes."""
     # the work's layers (torch, Lightning) load here, once the overrides are checked: see commands.entry
     from stewart.training.interrupts import terminate_as_interrupt
+    from stewart.training.names import run_name
     from stewart.training.train import train
 
+    name = run_name(cfg.preset, cfg.model.name, cfg.seed, HydraConfig.get().overrides.task)
     with terminate_as_interrupt():
-        return train(cfg).get("test/rmse/position", float("nan"))
+        return train(cfg, name=name).get("test/rmse/position", float("nan"))
 
 
 if __name__ == "__main__":

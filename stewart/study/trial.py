@@ -35,7 +35,7 @@ def objective(trial: optuna.Trial, spec: SweepSpec, extra: Sequence[str], parent
     callbacks = [PyTorchLightningPruningCallback(trial, monitor=spec.prune_monitor)] if spec.pruning else []
     tags = {"mlflow.parentRunId": parent_run_id, "study": spec.study, "trial": str(trial.number)}
     try:
-        metrics = train(cfg, callbacks=callbacks, tags=tags)
+        metrics = train(cfg, callbacks=callbacks, tags=tags, name=trial_name(spec, trial.number, params))
     except optuna.TrialPruned:
         if (run_id := _trial_run(trial, spec)) is not None:  # stopped on purpose, not failed: MLflow says so
             client = mlflow.MlflowClient()
@@ -48,6 +48,11 @@ def objective(trial: optuna.Trial, spec: SweepSpec, extra: Sequence[str], parent
     if spec.metric not in metrics:
         raise KeyError(f"metric {spec.metric!r} is not among the run's metrics: {sorted(metrics)}")
     return metrics[spec.metric]
+
+
+def trial_name(spec: SweepSpec, number: int, params: dict[str, Any]) -> str:
+    """A trial's run name: ``<study> #<trial>: <its params>`` (``ablation_loss #3: loss=D seed=1``)."""
+    return f"{spec.study} #{number}: " + " ".join(f"{key}={value}" for key, value in params.items())
 
 
 def _trial_run(trial: optuna.Trial, spec: SweepSpec) -> str | None:

@@ -47,7 +47,9 @@ def tracked_run(
     experiment = experiment_id(spec)
     if run_id is not None:
         reopen(spec, run_id)
-    with mlflow.start_run(run_id=run_id, experiment_id=None if run_id else experiment, run_name=run_name) as run:
+    # a reopened run keeps its name; a new one is named here, or MLflow draws one from Python's seeded `random`
+    name = None if run_id else run_name
+    with mlflow.start_run(run_id=run_id, experiment_id=None if run_id else experiment, run_name=name) as run:
         if params:
             mlflow.log_params(dict(params))
         mlflow.set_tags({**(tags or {}), PROCESS_TAG: Process.current().tag()})

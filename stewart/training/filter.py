@@ -141,6 +141,7 @@ def train_filter(
     callbacks: Sequence[Callback] = (),
     tags: Mapping[str, str] | None = None,
     run_id: str | None = None,
+    name: str | None = None,
 ) -> dict[str, float]:
     """Fit the run's filter (continuing run `run_id` from its last checkpoint if given), score it and NR + tuned
     SG on the test split, log both to one MLflow run; return the test metrics (``test/…`` the filter's,
@@ -156,7 +157,10 @@ def train_filter(
     dataset = build_dataset(spec.platform, spec.trajectory, spec.data, spec.seed)
     params = None if run_id else run_params(cfg)
     all_tags = run_tags(spec.preset) | dict(tags or {})
-    with tracked_run(spec.logger, params=params, tags=all_tags, run_id=run_id) as run, deferred_interrupts() as ctrl_c:
+    with (
+        tracked_run(spec.logger, name, params=params, tags=all_tags, run_id=run_id) as run,
+        deferred_interrupts() as ctrl_c,
+    ):
         if not run_id:
             mlflow.log_text(OmegaConf.to_yaml(cfg, resolve=True), "config.yaml")
         val_poses, val_truth = nr_poses(spec, dataset, "val", epoch=None)

@@ -180,6 +180,7 @@ def train_rate_gate(
     callbacks: Sequence[Callback] = (),
     tags: Mapping[str, str] | None = None,
     run_id: str | None = None,
+    name: str | None = None,
 ) -> dict[str, float]:
     """Fit the bank, train the gate (continuing run `run_id` if given), score the estimator on the
     generalization suite through the run's encoder; log it all to one MLflow run; return the metrics."""
@@ -190,7 +191,7 @@ def train_rate_gate(
     first = spec.eval.first_step(channels.RATE.start, spec.data.dt)
     all_tags = run_tags(spec.preset) | dict(tags or {})
     with (
-        tracked_run(spec.logger, params=None if run_id else run_params(cfg), tags=all_tags, run_id=run_id) as run,
+        tracked_run(spec.logger, name, params=None if run_id else run_params(cfg), tags=all_tags, run_id=run_id) as run,
         deferred_interrupts() as ctrl_c,
     ):
         if not run_id:

@@ -21,19 +21,24 @@ from stewart.tracking.store import run_tags, stored_config
 from stewart.training.filter import train_filter
 from stewart.training.fitting import StopOnInterrupt, fit
 from stewart.training.interrupts import deferred_interrupts
+from stewart.training.names import run_name
 from stewart.training.rate_gate import train_rate_gate
 from stewart.training.record import evaluate_and_log, run_params
 
 
 def train(
-    cfg: DictConfig, callbacks: Sequence[Callback] = (), tags: Mapping[str, str] | None = None
+    cfg: DictConfig,
+    callbacks: Sequence[Callback] = (),
+    tags: Mapping[str, str] | None = None,
+    name: str | None = None,
 ) -> dict[str, float]:
     """Train, evaluate the best checkpoint on the test split, log everything to MLflow; return the test metrics.
 
     With ``cfg.resume`` set to a run id, the config stored with that run is used
     and training continues from its last checkpoint, in the same run. Extra
     Lightning `callbacks` (a pruner, say) join the trainer's own, and extra
-    `tags` (a parent run, say) join the run's. The returned dict also holds
+    `tags` (a parent run, say) join the run's. A new run is called `name`, by default
+    ``<preset>·<model> s<seed>`` (:func:`stewart.training.names.run_name`). The returned dict also holds
     ``val/best_loss``, the monitored validation loss of the best checkpoint, and
     ``val/mse/<group>``, its physical validation MSE (comparable across loss weights).
     """
@@ -44,11 +49,12 @@ def train(
     with torch_threads(spec.trainer.threads) as threads:
         # a run's minutes depend on its threads, and a null trainer.threads leaves them to torch (OMP_NUM_THREADS)
         tags = {"torch_threads": str(threads), **(tags or {})}
+        name = name or run_name(spec.preset, spec.model.name, spec.seed)
         if spec.model.name in RATE_GATES:
-            return train_rate_gate(cfg, callbacks, tags, run_id=run_id)
+            return train_rate_gate(cfg, callbacks, tags, run_id=run_id, name=name)
         if spec.model.name not in NETWORKS:
-            return train_filter(cfg, callbacks, tags, run_id=run_id)
-        return _train_network(cfg, spec, callbacks, tags, run_id=run_id)
+            return train_filter(cfg, callbacks, tags, run_id=run_id, name=name)
+        return _train_network(cfg, spec, callbacks, tags, run_id=run_id, name=name)
 
 
 @contextmanager
@@ -65,12 +71,20 @@ def torch_threads(threads: int | None) -> Iterator[int]:
 
 
 def _train_network(
-    cfg: DictConfig, spec: RunSpec, callbacks: Sequence[Callback], tags: Mapping[str, str], run_id: str | None
+    cfg: DictConfig,
+    spec: RunSpec,
+    callbacks: Sequence[Callback],
+    tags: Mapping[str, str],
+    run_id: str | None,
+    name: str | None = None,
 ) -> dict[str, float]:
     datamodule, model = build(spec)
     params = None if run_id else run_params(cfg)
     all_tags = run_tags(spec.preset) | dict(tags)
-    with tracked_run(spec.logger, params=params, tags=all_tags, run_id=run_id) as run, deferred_interrupts() as ctrl_c:
+    with (
+        tracked_run(spec.logger, name, params=params, tags=all_tags, run_id=run_id) as run,
+        deferred_interrupts() as ctrl_c,
+    ):
         if not run_id:
             mlflow.log_text(OmegaConf.to_yaml(cfg, resolve=True), "config.yaml")
         stop = StopOnInterrupt(ctrl_c)

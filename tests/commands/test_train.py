@@ -1,4 +1,5 @@
-"""`stewart-train`: a mistyped value or an unknown key named, and one MLflow run a multirun job."""
+"""`stewart-train`: a mistyped value or an unknown key named, one MLflow run a multirun job, and each run named
+for what it is."""
 
 import subprocess
 import sys
@@ -45,6 +46,11 @@ def assert_one_finished_run_a_job(store) -> None:
     found = logged_runs(smoke(store))
     assert sorted(found["params.model.hidden_size"]) == ["4", "6"]
     assert set(found.status) == {"FINISHED"}
+    # named by what the job overrides, not by a name drawn from the seeded `random` (the same for both)
+    assert sorted(found["tags.mlflow.runName"]) == [
+        "smoke·lstm model.hidden_size=4 s0",
+        "smoke·lstm model.hidden_size=6 s0",
+    ]
 
 
 def test_a_multirun_on_hydras_basic_launcher_runs_one_job_after_the_other_one_mlflow_run_each(

@@ -127,7 +127,12 @@ def test_two_workers_run_every_grid_point_exactly_once_as_mlflow_children(tmp_pa
     assert sorted(children["tags.trial"].astype(int)) == [t.number for t in done]
     assert set(children["tags.study"]) == {"tiny"}
     assert {t.user_attrs["mlflow_run_id"] for t in done} == set(children.run_id)
+    names = dict(zip(children["tags.trial"].astype(int), children["tags.mlflow.runName"], strict=True))
+    assert names == {
+        t.number: f"tiny #{t.number}: model.hidden_size={t.params['model.hidden_size']} seed=0" for t in done
+    }
     assert mlflow.get_run(parent).info.status == "FINISHED"
+    assert mlflow.get_run(parent).info.run_name == "tiny"
 
 
 def test_a_stopping_host_sends_sigterm_only_to_the_workers_still_running_after_the_grace(monkeypatch):
