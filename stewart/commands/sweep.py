@@ -71,13 +71,15 @@ def main(argv: Sequence[str] | None = None) -> None:
     spec = SweepSpec.load(args.sweep)
     compose(overrides_of(spec, first_point(spec), args.overrides))  # a bad override or space key, as prepare would
     # the trials' layers (torch, Lightning, the trainer) load here, once the sweep is checked: see commands.entry
-    from stewart.study.sweep import done, failed_trials, run_sweep, summary
+    from stewart.reporting.study_tables import study_table
+    from stewart.study.parent import summary
+    from stewart.study.sweep import done, failed_trials, run_sweep
 
     if args.submit is not None:
         submit(args, spec)
         return
     failed_before = failed_trials(spec, args.storage) if args.trials else 0
-    study = run_sweep(spec, args.storage, args.workers, args.overrides, args.heartbeat, args.trials)
+    study = run_sweep(spec, args.storage, args.workers, args.overrides, args.heartbeat, args.trials, study_table)
     print(summary(study).to_string())
     logger = LoggerSpec.from_config(compose(args.overrides).logger)
     print(f"optuna-dashboard {args.storage}  # browse the study; MLflow parent run {study.user_attrs[PARENT_RUN_ATTR]}")
@@ -91,7 +93,8 @@ def main(argv: Sequence[str] | None = None) -> None:
 
 def submit(args: argparse.Namespace, spec: SweepSpec) -> None:
     """Create the study here, submit the workers, wait for them; exit 1 unless the study is then done."""
-    from stewart.study.sweep import done, prepare, summary
+    from stewart.study.parent import summary
+    from stewart.study.sweep import done, prepare
 
     if args.submit < 1:
         raise ValueError("--submit must be at least 1")

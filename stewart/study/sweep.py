@@ -21,15 +21,15 @@ from typing import Any
 import mlflow
 import numpy as np
 import optuna
-import pandas as pd
+from mlflow.entities import Param
 from optuna.trial import FrozenTrial, TrialState
 
 from stewart.config.compose import compose
 from stewart.core.provenance import usable_cores
+from stewart.study.parent import StudyTable, record, space_params
 from stewart.study.spec import (
     DEFAULT_STORAGE,
     PARENT_RUN_ATTR,
-    TRIAL_RUN_ATTR,
     SweepSpec,
     distributions,
     first_point,
@@ -80,10 +80,16 @@ def prepare(spec: SweepSpec, storage: str, extra: Sequence[str], heartbeat_s: in
 
     A trial's config is composed first, so a bad override or space key stops the sweep before it writes anything.
     """
-    logger = LoggerSpec.from_config(compose(overrides_of(spec, first_point(spec), extra)).logger)
+    logger = study_logger(spec, extra)
     rdb = open_storage(storage, heartbeat_s, _on_dead_worker(spec, extra))
     with database_lock(storage, f"prepare-{spec.study}"):  # hosts starting at once: one parent, each point once
         return _prepare(spec, rdb, logger)
+
+
+def study_logger(spec: SweepSpec, extra: Sequence[str]) -> LoggerSpec:
+    """The store of the study's runs, parent and trials alike: the logger of a trial's config (the sweep file's
+    overrides, then the command line's), worked out here alone."""
+    return LoggerSpec.from_config(compose(overrides_of(spec, first_point(spec), extra)).logger)
 
 
 def _prepare(spec: SweepSpec, rdb: optuna.storages.RDBStorage, logger: LoggerSpec) -> optuna.Study:
@@ -104,6 +110,7 @@ def _prepare(spec: SweepSpec, rdb: optuna.storages.RDBStorage, logger: LoggerSpe
         client = mlflow.MlflowClient(logger.uri)
         parent = client.create_run(experiment, run_name=spec.study, tags={"study": spec.study, **run_tags("sweep")})
         client.log_text(parent.info.run_id, json.dumps(asdict(spec), indent=2), "sweep.json")
+        client.log_batch(parent.info.run_id, params=[Param(k, v) for k, v in space_params(spec).items()])
         study.set_user_attr(PARENT_RUN_ATTR, parent.info.run_id)
     if spec.sampler == "grid":
         optuna.storages.fail_stale_trials(study)
@@ -117,7 +124,7 @@ def _on_dead_worker(spec: SweepSpec, extra: Sequence[str]) -> Callable[[optuna.S
 
     def end_run(study: optuna.Study, trial: FrozenTrial) -> None:
         log.warning("[%s] trial %d: its worker died, the trial is FAIL", study.study_name, trial.number)
-        logger = LoggerSpec.from_config(compose(list(extra)).logger)
+        logger = study_logger(spec, extra)
         client = mlflow.MlflowClient(logger.uri)
         query = f"tags.study = '{spec.study}' AND tags.trial = '{trial.number}' AND attributes.status = 'RUNNING'"
         for run in client.search_runs([experiment_id(logger)], query):
@@ -149,12 +156,15 @@ def work(
     worker: int = 0,
     heartbeat_s: int = TRIAL_HEARTBEAT_S,
     max_trials: int | None = None,
+    table: StudyTable | None = None,
 ) -> None:
     """One worker (number `worker` on this host): claim queued trials (grid) or ask new ones (TPE) until the
     study is done, or `max_trials` have run; a grid worker whose queue runs dry takes over dead workers' points.
-    SIGTERM stops it as Ctrl-C does: its trial fails, its run ends KILLED, and the point runs again on resume."""
+    After each trial the study's parent run is brought up to date (:func:`stewart.study.parent.record`, with
+    `table`). SIGTERM stops it as Ctrl-C does: its trial fails, its run ends KILLED, and the point runs again on
+    resume."""
     with terminate_as_interrupt():
-        _work(spec, storage, extra, threads, worker, heartbeat_s, max_trials)
+        _work(spec, storage, extra, threads, worker, heartbeat_s, max_trials, table)
 
 
 def _work(
@@ -165,6 +175,7 @@ def _work(
     worker: int,
     heartbeat_s: int,
     max_trials: int | None,
+    table: StudyTable | None,
 ) -> None:
     from stewart.study.trial import objective  # the trainer loads in a worker; preparing a study needs none
 
@@ -175,6 +186,7 @@ def _work(
     started = len(study.get_trials(deepcopy=False))
     study.sampler = _sampler(spec, seed=int(np.random.SeedSequence([started, worker]).generate_state(1)[0]))
     parent = str(study.user_attrs[PARENT_RUN_ATTR])
+    report = _reporter(mlflow.MlflowClient(study_logger(spec, extra).uri), parent, table)
     extra = [*extra, f"trainer.threads={threads}"] if threads else list(extra)
     if spec.sampler == "tpe":
         finished = (TrialState.COMPLETE, TrialState.PRUNED)
@@ -184,7 +196,7 @@ def _work(
             study.optimize(
                 lambda t: objective(t, spec, extra, parent),
                 n_trials=remaining,
-                callbacks=[optuna.study.MaxTrialsCallback(spec.n_trials, states=finished), _report],
+                callbacks=[optuna.study.MaxTrialsCallback(spec.n_trials, states=finished), report],
                 catch=(Exception,),
                 gc_after_trial=True,
             )
@@ -205,7 +217,7 @@ def _work(
                 raise
             else:
                 frozen = study.tell(trial, value)
-        _report(study, frozen)
+        report(study, frozen)
         gc.collect()  # a finished trial's trainer, model and data hold each other in cycles: free them now
 
 
@@ -262,9 +274,28 @@ def _heartbeat(storage: optuna.storages.RDBStorage, trial_id: int) -> Iterator[N
         thread.join()
 
 
-def _report(study: optuna.Study, trial: optuna.trial.FrozenTrial) -> None:
-    value = "" if trial.value is None else f" {trial.value:.6g}"
-    print(f"[{study.study_name}] trial {trial.number} {trial.state.name}{value} {trial.params}", flush=True)
+def _reporter(
+    client: mlflow.MlflowClient, parent: str, table: StudyTable | None
+) -> Callable[[optuna.Study, FrozenTrial], None]:
+    """What a worker does as a trial ends: one line, and the parent run brought up to date; a store that fails
+    to take the update costs a warning, never the study."""
+
+    def report(study: optuna.Study, trial: FrozenTrial) -> None:
+        value = "" if trial.value is None else f" {trial.value:.6g}"
+        print(f"[{study.study_name}] trial {trial.number} {trial.state.name}{value} {trial.params}", flush=True)
+        update_parent(study, client, parent, table)
+
+    return report
+
+
+def update_parent(study: optuna.Study, client: mlflow.MlflowClient, parent: str, table: StudyTable | None) -> None:
+    """:func:`stewart.study.parent.record`, a failure of it logged as a warning."""
+    try:
+        record(study, client, parent, table)
+    except Exception as error:  # the parent's view of the study must never stop the study
+        log.warning(
+            "[%s] the parent run %s was not updated: %s: %s", study.study_name, parent, type(error).__name__, error
+        )
 
 
 def _sampler(spec: SweepSpec, seed: int = 0) -> optuna.samplers.BaseSampler:
@@ -274,21 +305,6 @@ def _sampler(spec: SweepSpec, seed: int = 0) -> optuna.samplers.BaseSampler:
     return optuna.samplers.RandomSampler(seed=seed)
 
 
-def summary(study: optuna.Study) -> pd.DataFrame:
-    """One row a trial: number, state, value, params, MLflow run id."""
-    rows = [
-        {
-            "trial": t.number,
-            "state": t.state.name,
-            "value": t.value,
-            **t.params,
-            "mlflow_run": t.user_attrs.get(TRIAL_RUN_ATTR),
-        }
-        for t in study.get_trials(deepcopy=False)
-    ]
-    return pd.DataFrame(rows).set_index("trial") if rows else pd.DataFrame()
-
-
 def run_sweep(
     spec: SweepSpec,
     storage: str = DEFAULT_STORAGE,
@@ -296,14 +312,16 @@ def run_sweep(
     extra: Sequence[str] = (),
     heartbeat_s: int = TRIAL_HEARTBEAT_S,
     max_trials: int | None = None,
+    table: StudyTable | None = None,
 ) -> optuna.Study:
     """Prepare the study, run `workers` processes on it (at most `max_trials` trials in all, if given), end its
-    parent run as :func:`close_parent` says; return the study.
+    parent run as :func:`close_parent` says; return the study. The parent run holds the study, `table` its
+    comparison table (:mod:`stewart.study.parent`), brought up to date as each trial ends and once more at the end.
 
     The parent run is RUNNING while they work: a resumed sweep reopens it, as resuming a training reopens its run.
     """
     study = prepare(spec, storage, extra, heartbeat_s)
-    logger = LoggerSpec.from_config(compose(list(extra)).logger)
+    logger = study_logger(spec, extra)
     parent = str(study.user_attrs[PARENT_RUN_ATTR])
     client = mlflow.MlflowClient(logger.uri)
     if client.get_run(parent).info.status != "RUNNING":
@@ -312,7 +330,7 @@ def run_sweep(
     crashed = interrupted = False
     try:
         with heartbeat(logger.uri, parent):
-            _run_workers(spec, storage, workers, extra, heartbeat_s, max_trials)
+            _run_workers(spec, storage, workers, extra, heartbeat_s, max_trials, table)
     except Exception:
         crashed = True
         raise
@@ -321,6 +339,7 @@ def run_sweep(
         raise
     finally:
         study = optuna.load_study(study_name=spec.study, storage=open_storage(storage))
+        update_parent(study, client, parent, table)
         failed = crashed or failed_trials(spec, storage) > failed_before
         status = close_parent(study, spec, interrupted=interrupted, failed=failed)
         if status is not None:
@@ -341,18 +360,24 @@ def close_parent(study: optuna.Study, spec: SweepSpec, interrupted: bool, failed
 
 
 def _run_workers(
-    spec: SweepSpec, storage: str, workers: int, extra: Sequence[str], heartbeat_s: int, max_trials: int | None
+    spec: SweepSpec,
+    storage: str,
+    workers: int,
+    extra: Sequence[str],
+    heartbeat_s: int,
+    max_trials: int | None,
+    table: StudyTable | None,
 ) -> None:
     """:func:`work` here, or in `workers` processes that share the cores; Ctrl-C or SIGTERM is passed on to each."""
     if workers == 1:
-        work(spec, storage, extra, heartbeat_s=heartbeat_s, max_trials=max_trials)
+        work(spec, storage, extra, heartbeat_s=heartbeat_s, max_trials=max_trials, table=table)
         return
     threads = max(1, usable_cores() // workers)
     context = _worker_context()
     # with a cap, worker k takes every workers-th of the trials: a share of 0 starts no process
     shares = [None if max_trials is None else len(range(k, max_trials, workers)) for k in range(workers)]
     processes = [
-        context.Process(target=work, args=(spec, storage, list(extra), threads, k, heartbeat_s, share))
+        context.Process(target=work, args=(spec, storage, list(extra), threads, k, heartbeat_s, share, table))
         for k, share in enumerate(shares)
         if share != 0
     ]

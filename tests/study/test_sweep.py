@@ -300,7 +300,7 @@ def test_a_trial_whose_training_raises_is_failed_in_optuna_and_mlflow(tmp_path, 
 
     real_train = trial_module.train
     monkeypatch.setattr(
-        trial_module, "train", lambda cfg, callbacks, tags: real_train(cfg, [*callbacks, Explode()], tags)
+        trial_module, "train", lambda cfg, callbacks, tags, name: real_train(cfg, [*callbacks, Explode()], tags, name)
     )
     storage = f"sqlite:///{tmp_path / 'optuna.db'}"
     run_sweep(tiny_grid(tmp_path, space={"model.hidden_size": [4, 5]}), storage, extra=store)
@@ -357,8 +357,8 @@ def test_a_trial_worse_than_the_median_is_pruned_and_its_run_says_so(tmp_path, s
 
 
 def test_tpe_workers_and_resumed_studies_draw_new_trials_not_anothers_again(tmp_path, store, monkeypatch):
-    def instant_train(cfg, callbacks, tags):  # an MLflow run, no training: only the draws matter here
-        with tracked_run(LoggerSpec.from_config(cfg.logger), tags=tags):
+    def instant_train(cfg, callbacks, tags, name):  # an MLflow run, no training: only the draws matter here
+        with tracked_run(LoggerSpec.from_config(cfg.logger), name, tags=tags):
             return {"val/mse/pose": cfg.optim.lr}
 
     monkeypatch.setattr(trial_module, "train", instant_train)
