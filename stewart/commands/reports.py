@@ -16,7 +16,16 @@ from pathlib import Path
 
 from stewart.core.errors import user_errors
 from stewart.core.paths import PROJECT_ROOT
-from stewart.reporting.pipeline import SCALES, STEPS, Context, StepFailed, Store, run_pipeline
+from stewart.reporting.pipeline import (
+    MINUTES_FILE,
+    SCALES,
+    STEPS,
+    Context,
+    StepFailed,
+    Store,
+    measured_minutes,
+    run_pipeline,
+)
 
 
 @user_errors("stewart-reports")
@@ -41,9 +50,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     store = Store(args.store or PROJECT_ROOT / ".reports" / args.scale)
     out = args.out or (store.folder / "reports" if args.scale == "smoke" else PROJECT_ROOT / "reports")
     if args.list:
-        for k, step in enumerate(STEPS, 1):
-            print(f"[{k:2d}/{len(STEPS)}] {step.name:<22} {step.kind:<9} about {step.minutes:g} min at full scale")
-        print(f"about {sum(step.minutes for step in STEPS) / 60:.0f} h in all at full scale on 2 cores")
+        print_steps(PROJECT_ROOT / "reports")
         return
     print(f"make reports: {args.scale} scale, store {store.folder}, reports into {out}")
     try:
@@ -52,6 +59,23 @@ def main(argv: Sequence[str] | None = None) -> None:
         print(f"stewart-reports: {failed}", file=sys.stderr)
         sys.exit(1)
     print(f"{len(took)} steps ran now, {sum(took.values()):.1f} min; all {len(STEPS)} steps are done")
+
+
+def print_steps(reports: Path) -> None:
+    """Each step with the minutes it last took at full scale (the pipeline's own record beside the `reports`),
+    and the total of those measured."""
+    measured = measured_minutes(reports)
+    for k, step in enumerate(STEPS, 1):
+        entry = measured.get(step.name)
+        took = (
+            f"{entry['minutes']:.1f} min at full scale (at {entry['commit'][:7]}, {entry['finished']})"
+            if entry
+            else "not measured yet"
+        )
+        print(f"[{k:2d}/{len(STEPS)}] {step.name:<22} {step.kind:<9} {took}")
+    total = sum(measured[step.name]["minutes"] for step in STEPS if step.name in measured)
+    missing = sum(step.name not in measured for step in STEPS)
+    print(f"{total / 60:.1f} h measured in all at full scale on 2 cores; {missing} not measured yet ({MINUTES_FILE})")
 
 
 if __name__ == "__main__":

@@ -65,6 +65,7 @@ SMOKE_BENCHMARKS = {
     "data": ("data=smoke",),
     "filters": ("--resolutions", "10"),
 }
+MINUTES_FILE = "minutes.json"  # each step's measured minutes, beside the reports
 TALLY_S = 60.0  # s; how often a running step's minutes go into the record: an interruption loses at most this
 STOP_GRACE_S = 120.0  # s; how long a stopped pipeline waits for its step's command to end its run (a training step)
 
@@ -122,13 +123,12 @@ Commands = Callable[[Context], list[list[str]]]
 
 @dataclass(frozen=True)
 class Step:
-    """One step: its name, what it is, its estimated minutes at full scale on 2 cores (from the runs behind the
-    committed reports; smoke steps take well under one), and its commands (each a ``python -m`` argv), built
-    when the step starts, so that they can name the runs earlier steps made."""
+    """One step: its name, what it is, and its commands (each a ``python -m`` argv), built when the step starts,
+    so that they can name the runs earlier steps made. Its estimated minutes are those it last took at full scale
+    (:func:`measured_minutes`)."""
 
     name: str
     kind: str
-    minutes: float
     commands: Commands = field(repr=False)
     smoke: bool = True  # whether smoke scale runs it too (CI's minutes are few)
 
@@ -137,7 +137,7 @@ def _module(command: str) -> list[str]:
     return [sys.executable, "-m", f"stewart.commands.{command}"]
 
 
-def train(preset: str, minutes: float) -> Step:
+def train(preset: str) -> Step:
     """``stewart-train experiment=<preset>``, or ``resume=<run>`` of an earlier attempt that did not finish."""
 
     def commands(ctx: Context) -> list[list[str]]:
@@ -148,10 +148,10 @@ def train(preset: str, minutes: float) -> Step:
         smoke = SMOKE_TRAINING if ctx.smoke else ()
         return [[*_module("train"), f"experiment={preset}", *ctx.store.training_overrides, *smoke]]
 
-    return Step(preset, "train", minutes, commands)
+    return Step(preset, "train", commands)
 
 
-def sweep(study: str, minutes: float, smoke: bool = True) -> Step:
+def sweep(study: str, smoke: bool = True) -> Step:
     """``stewart-sweep sweeps/<study>.yaml``: a rerun resumes the study where it stopped; `smoke`: at smoke scale
     too."""
 
@@ -162,7 +162,7 @@ def sweep(study: str, minutes: float, smoke: bool = True) -> Step:
         storage = ["--storage", ctx.store.optuna_url, "--workers", str(ctx.workers)]
         return [[*_module("sweep"), str(path), *storage, *ctx.store.training_overrides, *smoke]]
 
-    return Step(study, "sweep", minutes, commands, smoke)
+    return Step(study, "sweep", commands, smoke)
 
 
 @functools.cache
@@ -207,14 +207,14 @@ def score_filters(ctx: Context) -> list[list[str]]:
     return found
 
 
-def report(flag: str | None, minutes: float = 1.0) -> Step:
+def report(flag: str | None) -> Step:
     """``stewart-report [--<flag>]`` into the reports folder."""
 
     def commands(ctx: Context) -> list[list[str]]:
         options = [f"--{flag}"] if flag else []
         return [[*_module("report"), *options, "--out", str(ctx.out), "--tracking-uri", ctx.store.tracking_uri]]
 
-    return Step(f"report {flag or 'ablations'}", "report", minutes, commands)
+    return Step(f"report {flag or 'ablations'}", "report", commands)
 
 
 def ship_estimators(ctx: Context) -> list[list[str]]:
@@ -224,7 +224,7 @@ def ship_estimators(ctx: Context) -> list[list[str]]:
     return [[*_module("ship"), "--out", str(into), "--tracking-uri", ctx.store.tracking_uri]]
 
 
-def benchmark(suite: str, minutes: float) -> Step:
+def benchmark(suite: str) -> Step:
     """``stewart-benchmark <suite> --out <reports>/<suite>.md``."""
 
     def commands(ctx: Context) -> list[list[str]]:
@@ -237,45 +237,43 @@ def benchmark(suite: str, minutes: float) -> Step:
             options += [f"logger.tracking_uri={ctx.store.tracking_uri}"]
         return [[*_module("benchmark"), suite, "--out", str(ctx.out / f"{suite}.md"), *options]]
 
-    return Step(f"benchmark {suite}", "benchmark", minutes, commands)
+    return Step(f"benchmark {suite}", "benchmark", commands)
 
 
-# Full-scale minutes on this 2-core machine: each step's wall time in the regeneration behind the committed
-# reports (2026-12-16/17, at 53db60e: its attempts and pauses are in the closing note of issue 22), rounded up.
-# Steps 14-16 and 21-22 ran as two one-thread workers (`--workers 2`); with one worker they take longer.
+# The steps in order; their minutes at full scale: reports/minutes.json (:func:`measured_minutes`).
 STEPS: tuple[Step, ...] = (
-    sweep("ablation_arch", 32),
-    sweep("ablation_loss", 13),
+    sweep("ablation_arch"),
+    sweep("ablation_loss"),
     report(None),
-    train("best", 45),
-    sweep("best_lstm_search", 180),
-    train("best_lstm", 105),
-    sweep("best_ablation", 125),
+    train("best"),
+    sweep("best_lstm_search"),
+    train("best_lstm"),
+    sweep("best_ablation"),
     report("best"),
-    train("paper", 2),
-    train("mixture", 12),
-    train("encoder_mlp", 14),
-    train("encoder_lstm", 26),
-    train("encoder_lstm_lengths", 50),
-    sweep("nr_filter", 20),
-    sweep("nr_filter_lstm", 2),
-    sweep("nr_filter_resolution", 3),
-    Step("score presets", "evaluate", 3, score_presets),
-    Step("score filters", "evaluate", 4, score_filters),
+    train("paper"),
+    train("mixture"),
+    train("encoder_mlp"),
+    train("encoder_lstm"),
+    train("encoder_lstm_lengths"),
+    sweep("nr_filter"),
+    sweep("nr_filter_lstm"),
+    sweep("nr_filter_resolution"),
+    Step("score presets", "evaluate", score_presets),
+    Step("score filters", "evaluate", score_filters),
     report("generalization"),
     report("nr-filter"),
-    sweep("data_scale", 28),
-    sweep("data_scale_encoder", 52),
+    sweep("data_scale"),
+    sweep("data_scale_encoder"),
     report("data-scale"),
-    benchmark("kinematics", 1),
-    benchmark("data", 1),
-    benchmark("filters", 1),
-    sweep("rate_gate", 42),  # its three runs at ec67779 (2026-12-17), a 13-15 min training each
-    sweep("rate_gate_curve", 20, smoke=False),  # not yet run: a guess; its report section says so when it has not
-    sweep("rate_gate_gru", 16),  # not yet run: a guess, a rate_gate run's 14 minutes and the GRU's
-    Step("ship rate estimators", "ship", 1, ship_estimators),
+    benchmark("kinematics"),
+    benchmark("data"),
+    benchmark("filters"),
+    sweep("rate_gate"),
+    sweep("rate_gate_curve", smoke=False),
+    sweep("rate_gate_gru"),
+    Step("ship rate estimators", "ship", ship_estimators),
     report("rate-gate"),
-    benchmark("realtime", 7),
+    benchmark("realtime"),
 )
 
 
@@ -310,6 +308,10 @@ def run_pipeline(ctx: Context, steps: Sequence[Step] = STEPS, echo: Callable[[st
             took[step.name] = record["unfinished"].pop(step.name)
             record["steps"][step.name] = {"minutes": round(took[step.name], 2), "finished": _now()}
             write_text(ctx.store.record, json.dumps(record, indent=2))
+            if not ctx.smoke:
+                record_minutes(
+                    ctx.out, step.name, took[step.name], record["commit"], record["steps"][step.name]["finished"]
+                )
             earlier = f" ({before:.1f} of them in attempts interrupted before)" if before else ""
             echo(f"{head}  took {took[step.name]:.1f} min{earlier}")
         return took
@@ -343,7 +345,30 @@ def _tally(path: Path, record: dict, step: str) -> Iterator[Callable[[], float]]
 
 
 def _estimate(step: Step, ctx: Context) -> str:
-    return "<1 min" if ctx.smoke else f"{step.minutes:g} min"
+    if ctx.smoke:
+        return "<1 min"
+    measured = measured_minutes(ctx.out).get(step.name)
+    return "not measured yet" if measured is None else f"{measured['minutes']:g} min"
+
+
+def minutes_file(out: Path) -> Path:
+    """Where a full-scale pipeline keeps each finished step's minutes, beside the reports it writes (committed
+    with them in reports/)."""
+    return out / MINUTES_FILE
+
+
+def measured_minutes(out: Path) -> dict[str, dict]:
+    """Each step's last full-scale wall minutes, all its attempts counted, with the commit and time it finished
+    at (:func:`minutes_file`); empty where the pipeline has not run at full scale into `out`."""
+    path = minutes_file(out)
+    return json.loads(path.read_text()) if path.exists() else {}
+
+
+def record_minutes(out: Path, step: str, minutes: float, commit: str, finished: str) -> None:
+    """Keep `step`'s `minutes` (finished at commit `commit`, time `finished`) in `out`'s minutes file."""
+    found = measured_minutes(out) | {step: {"minutes": round(minutes, 2), "commit": commit, "finished": finished}}
+    out.mkdir(parents=True, exist_ok=True)
+    write_text(minutes_file(out), json.dumps(found, indent=2, sort_keys=True) + "\n")
 
 
 def _run(step: Step, ctx: Context) -> None:

@@ -23,7 +23,7 @@ from stewart.study.spec import SweepSpec
 
 def python_step(name: str, code: str) -> Step:
     """A step whose one command runs `code` in a fresh interpreter."""
-    return Step(name, "test", 1.0, lambda ctx: [[sys.executable, "-c", code]])
+    return Step(name, "test", lambda ctx: [[sys.executable, "-c", code]])
 
 
 def appending(path: Path, word: str) -> str:
@@ -82,7 +82,7 @@ import sys
 from pathlib import Path
 from stewart.reporting import pipeline
 pipeline.TALLY_S = 0.2
-step = pipeline.Step("slow", "test", 1.0, lambda ctx: [[sys.executable, "-c", "import time; time.sleep(120)"]])
+step = pipeline.Step("slow", "test", lambda ctx: [[sys.executable, "-c", "import time; time.sleep(120)"]])
 pipeline.run_pipeline(pipeline.Context(pipeline.Store(Path({str(ctx.store.folder)!r})), "smoke", Path("out")), [step])
 """
     process = subprocess.Popen([sys.executable, "-c", pipeline_process], cwd=PROJECT_ROOT, start_new_session=True)
@@ -119,7 +119,7 @@ time.sleep(60)
 import sys
 from pathlib import Path
 from stewart.reporting import pipeline
-step = pipeline.Step("step", "test", 1.0, lambda ctx: [[sys.executable, "-c", {command!r}]])
+step = pipeline.Step("step", "test", lambda ctx: [[sys.executable, "-c", {command!r}]])
 pipeline.run_pipeline(pipeline.Context(pipeline.Store(Path({str(ctx.store.folder)!r})), "smoke", Path("out")), [step])
 """
     process = subprocess.Popen([sys.executable, "-c", pipeline_process], cwd=PROJECT_ROOT, start_new_session=True)
@@ -151,7 +151,7 @@ def test_each_line_gives_the_step_its_kind_and_its_estimated_and_actual_minutes(
 def test_a_full_scale_step_is_skipped_at_smoke_scale_and_says_so(tmp_path, ctx):
     done = tmp_path / "done.txt"
     lines: list[str] = []
-    steps = [Step("long", "test", 1.0, lambda c: [[sys.executable, "-c", appending(done, "long")]], smoke=False)]
+    steps = [Step("long", "test", lambda c: [[sys.executable, "-c", appending(done, "long")]], smoke=False)]
     run_pipeline(ctx, [*steps, python_step("short", appending(done, "short"))], lines.append)
     assert done.read_text() == "short "
     assert lines[0].endswith("skipped at smoke scale")
@@ -215,3 +215,20 @@ def test_a_sweep_step_runs_the_workers_the_pipeline_is_given(tmp_path, workers):
         if step.kind == "sweep":
             (argv,) = step.commands(ctx)
             assert argv[argv.index("--workers") + 1] == str(workers), step.name
+
+
+def test_a_full_scale_step_records_its_minutes_beside_the_reports_and_the_next_run_estimates_from_them(tmp_path):
+    full = Context(Store(tmp_path / "store"), "full", tmp_path / "reports")
+    lines: list[str] = []
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(pipeline, "git_state", lambda: git_state().__class__(commit="abc1234", dirty=False))
+        run_pipeline(full, [python_step("only", "import time; time.sleep(1.0)")], lines.append)
+    assert "estimated not measured yet" in lines[0]
+    entry = pipeline.measured_minutes(tmp_path / "reports")["only"]
+    assert entry["commit"] == "abc1234"
+    assert 0 < entry["minutes"] < 1
+    assert json.loads(pipeline.minutes_file(tmp_path / "reports").read_text()) == {"only": entry}
+    again = Context(Store(tmp_path / "again"), "smoke", tmp_path / "reports")
+    run_pipeline(again, [python_step("only", "pass")], lines.append)  # smoke scale leaves the minutes alone
+    assert pipeline.measured_minutes(tmp_path / "reports") == {"only": entry}
+    assert pipeline._estimate(python_step("only", "pass"), full) == f"{entry['minutes']:g} min"
