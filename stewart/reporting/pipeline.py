@@ -207,11 +207,11 @@ def score_filters(ctx: Context) -> list[list[str]]:
     return found
 
 
-def report(flag: str | None) -> Step:
-    """``stewart-report [--<flag>]`` into the reports folder."""
+def report(flag: str | None, *extra: str) -> Step:
+    """``stewart-report [--<flag>] [extra …]`` into the reports folder."""
 
     def commands(ctx: Context) -> list[list[str]]:
-        options = [f"--{flag}"] if flag else []
+        options = [f"--{flag}", *extra] if flag else []
         return [[*_module("report"), *options, "--out", str(ctx.out), "--tracking-uri", ctx.store.tracking_uri]]
 
     return Step(f"report {flag or 'ablations'}", "report", commands)
@@ -249,7 +249,7 @@ STEPS: tuple[Step, ...] = (
     sweep("best_lstm_search"),
     train("best_lstm"),
     sweep("best_ablation"),
-    report("best"),
+    report("best", "--register-champion"),  # the champion stewart-fk run=models:/stewart-fk@champion loads
     train("paper"),
     train("mixture"),
     train("encoder_mlp"),
