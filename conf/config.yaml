@@ -18,3 +18,8 @@ defaults:
 seed: 0         # seeds the trajectories, the split, the shuffling and the weights
 preset: ???     # set by the experiment preset; logged as a tag
 resume: null    # an MLflow run id: continue that run from its last checkpoint
+
+hydra:
+  callbacks:
+    multirun_parent:  # every stewart-train --multirun grouped under one MLflow parent run (stewart/tracking/multirun.py)
+      _target_: stewart.tracking.multirun.MultirunParent

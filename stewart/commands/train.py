@@ -8,7 +8,10 @@ stewart-train resume=<run id>                    # continue an interrupted run
 
 from __future__ import annotations
 
+from pathlib import Path
+
 from hydra.core.hydra_config import HydraConfig
+from hydra.types import RunMode
 from omegaconf import DictConfig
 
 from stewart.commands.entry import hydra_command
@@ -25,9 +28,17 @@ def main(cfg: DictConfig) -> float:
     from stewart.training.names import run_name
     from stewart.training.train import train
 
-    name = run_name(cfg.preset, cfg.model.name, cfg.seed, HydraConfig.get().overrides.task)
+    hydra = HydraConfig.get()
+    name = run_name(cfg.preset, cfg.model.name, cfg.seed, hydra.overrides.task)
+    tags = None
+    if hydra.mode == RunMode.MULTIRUN:  # a job: the child of its multirun's parent run
+        from stewart.tracking.multirun import job_tags
+        from stewart.tracking.spec import LoggerSpec
+
+        folder = str(Path(hydra.sweep.dir).resolve())
+        tags = job_tags(LoggerSpec.from_config(cfg.logger), folder, hydra.job.num, hydra.overrides.task)
     with terminate_as_interrupt():
-        return train(cfg, name=name).get("test/rmse/position", float("nan"))
+        return train(cfg, tags=tags, name=name).get("test/rmse/position", float("nan"))
 
 
 if __name__ == "__main__":

@@ -43,7 +43,14 @@ def multirun(store, tmp_path, *launcher: str) -> list[str]:
 
 
 def assert_one_finished_run_a_job(store) -> None:
-    found = logged_runs(smoke(store))
+    everything = logged_runs(smoke(store))
+    parent = everything[everything["tags.experiment_preset"] == "multirun"]
+    assert len(parent) == 1  # one parent, named for the sweep and tagged with its folder
+    assert parent["tags.mlflow.runName"].iloc[0].startswith("experiment=smoke model.hidden_size=4,6")
+    assert parent.status.iloc[0] == "FINISHED"
+    found = everything[everything["tags.mlflow.parentRunId"] == parent.run_id.iloc[0]]
+    assert sorted(found["tags.multirun_job"]) == ["0", "1"]
+    assert set(found["tags.multirun"]) == set(parent["tags.multirun"])
     assert sorted(found["params.model.hidden_size"]) == ["4", "6"]
     assert set(found.status) == {"FINISHED"}
     # named by what the job overrides, not by a name drawn from the seeded `random` (the same for both)
