@@ -21,6 +21,7 @@ from stewart.commands import sweep as sweep_command
 from stewart.config.compose import compose
 from stewart.config.schemas import RunSpec
 from stewart.core.paths import PROJECT_ROOT
+from stewart.reporting.study_tables import study_table
 from stewart.study import sweep as sweep_module
 from stewart.study import trial as trial_module
 from stewart.study.spec import SweepSpec, distributions
@@ -30,6 +31,7 @@ from stewart.tracking.runs import tracked_run
 from stewart.tracking.spec import LoggerSpec
 from tests.conftest import NO_FIGURES, copy_of, forked_context
 from tests.study.claims import claim_all
+from tests.study.test_parent import assert_the_parent_holds_the_study
 
 SWEEPS = PROJECT_ROOT / "sweeps"
 
@@ -114,10 +116,13 @@ def test_bad_sweep_files_are_rejected(tmp_path, changes, message):
         tiny_grid(tmp_path, **changes)
 
 
-def test_two_workers_run_every_grid_point_exactly_once_as_mlflow_children(tmp_path, store):
+def test_two_workers_run_every_grid_point_exactly_once_as_mlflow_children_and_the_parent_holds_the_study(
+    tmp_path, store
+):
     storage = f"sqlite:///{tmp_path / 'optuna.db'}"
     spec = tiny_grid(tmp_path, space={"model.hidden_size": [4, 5, 6]})
-    study = run_sweep(spec, storage, workers=2, extra=store)
+    study = run_sweep(spec, storage, workers=2, extra=store, table=study_table)
+    assert_the_parent_holds_the_study(study, f"sqlite:///{tmp_path / 'mlflow.db'}", points=3)
     done = [t for t in trials(storage) if t.state == TrialState.COMPLETE]
     assert sorted(t.params["model.hidden_size"] for t in done) == [4, 5, 6]
     assert len(trials(storage)) == 3
