@@ -24,8 +24,8 @@ def main(cfg: DictConfig) -> float:
     estimator, whose pose is NR's). SIGTERM (a scheduler's) stops it as Ctrl-C does: the run ends KILLED, and
     resumes."""
     # the work's layers (torch, Lightning) load here, once the overrides are checked: see commands.entry
+    from stewart.tracking.names import run_name
     from stewart.training.interrupts import terminate_as_interrupt
-    from stewart.training.names import run_name
     from stewart.training.train import train
 
     hydra = HydraConfig.get()

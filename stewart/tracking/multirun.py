@@ -21,6 +21,7 @@ from filelock import Timeout
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig
 
+from stewart.tracking.names import sweep_name
 from stewart.tracking.spec import LoggerSpec
 from stewart.tracking.store import database_lock, experiment_id, run_tags
 
@@ -86,7 +87,7 @@ class MultirunParent(Callback):
         logger = LoggerSpec.from_config(config["logger"])
         folder = str(Path(config["hydra"]["sweep"]["dir"]).resolve())  # as each job resolves it
         try:
-            return logger, parent_run(logger, folder, " ".join(config["hydra"]["overrides"]["task"]) or folder)
+            return logger, parent_run(logger, folder, sweep_name(config["hydra"]["overrides"]["task"]) or folder)
         except (Timeout, mlflow.exceptions.MlflowException, OSError) as error:
             print(f"stewart-train: the multirun's parent run: {error}; its jobs run ungrouped", file=sys.stderr)
             return logger, None

@@ -15,13 +15,13 @@ from stewart.config.schemas import RunSpec
 from stewart.data.loaders import TrajectoryDataModule
 from stewart.model.module import ForwardKinematicsModel
 from stewart.model.specs import NETWORKS, RATE_GATES
+from stewart.tracking.names import run_name
 from stewart.tracking.runs import tracked_run
 from stewart.tracking.spec import LoggerSpec
 from stewart.tracking.store import run_tags, stored_config
 from stewart.training.filter import train_filter
 from stewart.training.fitting import StopOnInterrupt, fit
 from stewart.training.interrupts import deferred_interrupts
-from stewart.training.names import run_name
 from stewart.training.rate_gate import train_rate_gate
 from stewart.training.record import evaluate_and_log, run_params
 
@@ -38,7 +38,7 @@ def train(
     and training continues from its last checkpoint, in the same run. Extra
     Lightning `callbacks` (a pruner, say) join the trainer's own, and extra
     `tags` (a parent run, say) join the run's. A new run is called `name`, by default
-    ``<preset>·<model> s<seed>`` (:func:`stewart.training.names.run_name`). The returned dict also holds
+    ``<preset>·<model> s<seed>`` (:func:`stewart.tracking.names.run_name`). The returned dict also holds
     ``val/best_loss``, the monitored validation loss of the best checkpoint, and
     ``val/mse/<group>``, its physical validation MSE (comparable across loss weights).
     """

@@ -4,7 +4,7 @@ where it is stored or how it runs."""
 import mlflow
 
 from stewart.config.compose import compose
-from stewart.training.names import run_name
+from stewart.tracking.names import run_name, sweep_name
 from stewart.training.train import train
 from tests.conftest import NO_FIGURES, logged_runs
 
@@ -22,3 +22,8 @@ def test_runs_that_differ_only_by_seed_have_different_names_and_a_rerun_the_same
     names = list(logged_runs(compose(store))["tags.mlflow.runName"])
     assert names == ["smoke·lstm s0", "smoke·lstm s1", "smoke·lstm s0"]
     assert mlflow.last_active_run().info.run_name == "smoke·lstm s0"
+
+
+def test_a_multiruns_parent_is_named_for_its_overrides_less_where_it_is_stored_and_how_it_runs():
+    given = ["experiment=smoke", "model.hidden_size=4,8", "logger.tracking_uri=sqlite:///x.db", "hydra/launcher=joblib"]
+    assert sweep_name(given) == "experiment=smoke model.hidden_size=4,8"
