@@ -13,11 +13,17 @@ from stewart.reporting.ablations import table_3, table_4
 from stewart.reporting.rate_gate import g2_table, study_scores
 from stewart.tracking.queries import study_runs
 
+
+def steady_g2(runs: pd.DataFrame) -> pd.DataFrame:
+    """The rate estimator's goal G2 at steady state, from its runs' suite scores (rate_gate.md's table)."""
+    return g2_table(study_scores(runs), "steady")
+
+
 TABLES: dict[str, Callable[[pd.DataFrame], pd.DataFrame]] = {
     "ablation_arch": table_3,
     "ablation_loss": table_4,
-    "rate_gate": lambda runs: g2_table(study_scores(runs), "steady"),
-    "rate_gate_gru": lambda runs: g2_table(study_scores(runs), "steady"),
+    "rate_gate": steady_g2,
+    "rate_gate_gru": steady_g2,
 }
 
 

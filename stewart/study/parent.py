@@ -15,10 +15,6 @@ from collections import Counter
 from collections.abc import Callable
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")  # a worker draws into files, with no display
-
 import mlflow
 import numpy as np
 import optuna

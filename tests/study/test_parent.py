@@ -47,11 +47,11 @@ def test_the_parents_params_are_the_space_seeds_fixed_overrides_and_metric():
     assert (params["overrides"], params["direction"], params["sampler"]) == ("none", "minimize", "grid")
 
 
-def test_a_parent_that_cannot_take_the_update_costs_a_warning_not_the_study(monkeypatch, caplog):
+def test_a_parent_that_cannot_take_the_update_costs_a_warning_not_the_study(tmp_path, monkeypatch, caplog):
     def broken(*_args, **_kwargs):
         raise OSError("disk full")
 
     monkeypatch.setattr(sweep_module, "record", broken)
     study = optuna.create_study(study_name="s")
-    sweep_module.update_parent(study, mlflow.MlflowClient("sqlite:///unused.db"), "parent-id", None)
+    sweep_module.update_parent(study, mlflow.MlflowClient(f"sqlite:///{tmp_path / 'unused.db'}"), "parent-id", None)
     assert "[s] the parent run parent-id was not updated: OSError: disk full" in caplog.text
