@@ -30,7 +30,8 @@ def training_rows(overrides: Sequence[str], epochs: int) -> list[Row]:
 
         def median_epoch_s(*setting: str) -> tuple[float, str]:
             cfg = compose([*overrides, *store, *budget, *setting])
-            seconds = train(cfg).get("test/median_epoch_time_s", math.nan)  # none for a filter fitted in closed form
+            # none for a filter fitted in closed form
+            seconds = train(cfg).metrics.get("test/median_epoch_time_s", math.nan)
             return seconds, f"experiment={cfg.preset}, {epochs} epochs"
 
         cores = usable_cores()

@@ -18,7 +18,7 @@ from collections.abc import Callable, Sequence
 import hydra
 
 from stewart.config.compose import check_overrides
-from stewart.core.errors import user_errors
+from stewart.core.errors import Stopped, user_errors
 from stewart.core.paths import CONF_DIR
 from stewart.core.spec import Spec
 
@@ -44,14 +44,17 @@ def hydra_arguments(argv: Sequence[str]) -> tuple[argparse.Namespace, list[str]]
 
 
 def hydra_command(
-    command: str, config_name: str, spec: type[Spec] | None = None
+    command: str,
+    config_name: str,
+    spec: type[Spec] | None = None,
+    on_stop: Callable[[Stopped], str] | None = None,
 ) -> Callable[[Callable[..., object]], Callable[[], object]]:
     """Make `task(cfg)` the Hydra entry point `command` over ``conf/<config_name>.yaml``, whose composed configs
-    are checked against `spec` first."""
+    are checked against `spec` first; stopped, it says `on_stop` (:func:`~stewart.core.errors.user_errors`)."""
 
     def decorate(task: Callable[..., object]) -> Callable[[], object]:
         hydra_main = hydra.main(config_path=str(CONF_DIR), config_name=config_name, version_base="1.3")(
-            user_errors(command)(task)
+            user_errors(command, on_stop)(task)
         )
 
         @functools.wraps(task)

@@ -4,17 +4,20 @@ commit; resumable, one line a step.
     stewart-reports [--scale full|smoke] [--store DIR] [--out DIR] [--workers N] [--list]
 
 A rerun skips the steps that finished and goes on from the one that did not. A step that fails stops the
-pipeline with its one-line error (exit status 1); its whole output is in ``<store>/logs/<step>.log``.
+pipeline with its one-line error (exit status 1); its whole output is in ``<store>/logs/<step>.log``. Ctrl-C or
+SIGTERM stops it once its step's command has ended its run KILLED, with one line saying how to go on (exit status
+130 or 143).
 """
 
 from __future__ import annotations
 
 import argparse
+import shlex
 import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from stewart.core.errors import user_errors
+from stewart.core.errors import Stopped, user_errors
 from stewart.core.paths import PROJECT_ROOT
 from stewart.reporting.pipeline import (
     MINUTES_FILE,
@@ -26,9 +29,16 @@ from stewart.reporting.pipeline import (
     measured_minutes,
     run_pipeline,
 )
+from stewart.training.interrupts import terminate_as_interrupt
 
 
-@user_errors("stewart-reports")
+def how_to_go_on(_stop: Stopped) -> str:
+    """The stop line's second half: what a stopped pipeline kept, and the command that goes on from there."""
+    command = shlex.join(["stewart-reports", *sys.argv[1:]])
+    return f"the steps it finished are kept; rerun `{command}` (or `make reports`) to go on from the one it stopped in"
+
+
+@user_errors("stewart-reports", on_stop=how_to_go_on)
 def main(argv: Sequence[str] | None = None) -> None:
     parser = argparse.ArgumentParser(
         prog="stewart-reports", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -54,7 +64,8 @@ def main(argv: Sequence[str] | None = None) -> None:
         return
     print(f"make reports: {args.scale} scale, store {store.folder}, reports into {out}")
     try:
-        took = run_pipeline(Context(store, args.scale, out, args.workers))
+        with terminate_as_interrupt():  # a scheduler's SIGTERM stops it as Ctrl-C does
+            took = run_pipeline(Context(store, args.scale, out, args.workers))
     except StepFailed as failed:
         print(f"stewart-reports: {failed}", file=sys.stderr)
         sys.exit(1)

@@ -8,6 +8,7 @@ stewart-sweep sweeps/ablation_arch.yaml --storage postgresql://… --submit N [-
 from __future__ import annotations
 
 import argparse
+import shlex
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -16,7 +17,7 @@ import optuna
 
 import stewart.study
 from stewart.config.compose import compose
-from stewart.core.errors import user_errors
+from stewart.core.errors import Stopped, user_errors
 from stewart.study.cluster import CLUSTERS, submit_workers
 from stewart.study.spec import DEFAULT_STORAGE, PARENT_RUN_ATTR, SweepSpec, first_point, overrides_of
 from stewart.study.storage import GRACE_BEATS, TRIAL_HEARTBEAT_S
@@ -27,7 +28,12 @@ from stewart.tracking.store import experiment_id, ui_link
 HOW_IT_RUNS = "\n" + (stewart.study.__doc__ or "").split("\n\n", 1)[-1]
 
 
-@user_errors("stewart-sweep")
+def how_to_rerun(_stop: Stopped) -> str:
+    """The stop line's second half: what a stopped sweep kept, and the command that runs the rest."""
+    return f"its finished trials are kept; rerun `{shlex.join(['stewart-sweep', *sys.argv[1:]])}` for the rest"
+
+
+@user_errors("stewart-sweep", on_stop=how_to_rerun)
 def main(argv: Sequence[str] | None = None) -> None:
     parser = argparse.ArgumentParser(
         prog="stewart-sweep",

@@ -16,13 +16,21 @@ from omegaconf import DictConfig
 
 from stewart.commands.entry import hydra_command
 from stewart.config.schemas import RunSpec
+from stewart.core.errors import Stopped
 
 
-@hydra_command("stewart-train", config_name="config", spec=RunSpec)
+def how_to_resume(stop: Stopped) -> str:
+    """The stop line's second half: the run it left KILLED and the command that resumes it."""
+    if stop.run_id is None:
+        return "no run had started yet"
+    return f"run {stop.run_id} is KILLED; resume it with `stewart-train resume={stop.run_id}`"
+
+
+@hydra_command("stewart-train", config_name="config", spec=RunSpec, on_stop=how_to_resume)
 def main(cfg: DictConfig) -> float:
     """Hydra entry point; returns the test position RMSE so Hydra sweepers can read an objective (NaN for the rate
-    estimator, whose pose is NR's). SIGTERM (a scheduler's) stops it as Ctrl-C does: the run ends KILLED, and
-    resumes."""
+    estimator, whose pose is NR's). SIGTERM (a scheduler's) stops it as Ctrl-C does: the run ends KILLED, and the
+    command with one line saying how to resume it, exit status 143 (130 for Ctrl-C)."""
     # the work's layers (torch, Lightning) load here, once the overrides are checked: see commands.entry
     from stewart.tracking.names import run_name
     from stewart.training.interrupts import terminate_as_interrupt
@@ -38,7 +46,7 @@ def main(cfg: DictConfig) -> float:
         folder = str(Path(hydra.sweep.dir).resolve())
         tags = job_tags(LoggerSpec.from_config(cfg.logger), folder, hydra.job.num, hydra.overrides.task)
     with terminate_as_interrupt():
-        return train(cfg, tags=tags, name=name).get("test/rmse/position", float("nan"))
+        return train(cfg, tags=tags, name=name).metrics.get("test/rmse/position", float("nan"))
 
 
 if __name__ == "__main__":

@@ -8,6 +8,7 @@ import gc
 import json
 import logging
 import multiprocessing
+import sys
 import threading
 import time
 import warnings
@@ -25,6 +26,7 @@ from mlflow.entities import Param
 from optuna.trial import FrozenTrial, TrialState
 
 from stewart.config.compose import compose
+from stewart.core.errors import stopped
 from stewart.core.provenance import usable_cores
 from stewart.study.parent import StudyTable, record, space_params
 from stewart.study.spec import (
@@ -377,7 +379,7 @@ def _run_workers(
     # with a cap, worker k takes every workers-th of the trials: a share of 0 starts no process
     shares = [None if max_trials is None else len(range(k, max_trials, workers)) for k in range(workers)]
     processes = [
-        context.Process(target=work, args=(spec, storage, list(extra), threads, k, heartbeat_s, share, table))
+        context.Process(target=_worker, args=(spec, storage, list(extra), threads, k, heartbeat_s, share, table))
         for k, share in enumerate(shares)
         if share != 0
     ]
@@ -390,6 +392,15 @@ def _run_workers(
     except KeyboardInterrupt:  # Ctrl-C or SIGTERM here: each worker ends its trial, then the host stops
         _stop(processes)
         raise
+
+
+def _worker(*args: Any) -> None:
+    """A worker process: :func:`work`, ending on Ctrl-C or SIGTERM with the exit status a shell expects (130, 143)
+    and no traceback; the host's command says how to go on, once, for all of its workers."""
+    try:
+        work(*args)
+    except KeyboardInterrupt as interrupt:
+        sys.exit(stopped(interrupt).exit_status)
 
 
 def _stop(processes: Sequence[BaseProcess]) -> None:

@@ -34,30 +34,25 @@ def objective(trial: optuna.Trial, spec: SweepSpec, extra: Sequence[str], parent
     cfg = compose(overrides_of(spec, params, extra))
     callbacks = [PyTorchLightningPruningCallback(trial, monitor=spec.prune_monitor)] if spec.pruning else []
     tags = {"mlflow.parentRunId": parent_run_id, "study": spec.study, "trial": str(trial.number)}
+    started: list[str] = []
+
+    def note(run_id: str) -> None:  # as soon as its run opens: a trial that then fails, or is stopped, names it
+        started.append(run_id)
+        trial.set_user_attr(TRIAL_RUN_ATTR, run_id)
+
     try:
-        metrics = train(cfg, callbacks=callbacks, tags=tags, name=trial_name(spec, trial.number, params))
+        trained = train(cfg, callbacks, tags, trial_name(spec, trial.number, params), on_start=note)
     except optuna.TrialPruned:
-        if (run_id := _trial_run(trial, spec)) is not None:  # stopped on purpose, not failed: MLflow says so
+        if started:  # stopped on purpose, not failed: MLflow says so
             client = mlflow.MlflowClient()
-            client.set_tag(run_id, "pruned", "true")
-            client.set_terminated(run_id, "KILLED")
+            client.set_tag(started[0], "pruned", "true")
+            client.set_terminated(started[0], "KILLED")
         raise
-    finally:
-        if (run_id := _trial_run(trial, spec)) is not None:
-            trial.set_user_attr(TRIAL_RUN_ATTR, run_id)
-    if spec.metric not in metrics:
-        raise KeyError(f"metric {spec.metric!r} is not among the run's metrics: {sorted(metrics)}")
-    return metrics[spec.metric]
+    if spec.metric not in trained.metrics:
+        raise KeyError(f"metric {spec.metric!r} is not among the run's metrics: {sorted(trained.metrics)}")
+    return trained.metrics[spec.metric]
 
 
 def trial_name(spec: SweepSpec, number: int, params: dict[str, Any]) -> str:
     """A trial's run name: ``<study> #<trial>: <its params>`` (``ablation_loss #3: loss=D seed=1``)."""
     return f"{spec.study} #{number}: " + " ".join(f"{key}={value}" for key, value in params.items())
-
-
-def _trial_run(trial: optuna.Trial, spec: SweepSpec) -> str | None:
-    """The MLflow run of `trial`, if its training got as far as starting one."""
-    last = mlflow.last_active_run()
-    if last is None or (last.data.tags.get("study"), last.data.tags.get("trial")) != (spec.study, str(trial.number)):
-        return None
-    return last.info.run_id

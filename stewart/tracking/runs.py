@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import time
-from collections.abc import Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
 
 import mlflow
 
+from stewart.core.errors import stopped
 from stewart.tracking.heartbeat import PROCESS_TAG, Process, heartbeat, last_heartbeat, stale
 from stewart.tracking.spec import LoggerSpec
 from stewart.tracking.store import experiment_id, get_run
@@ -38,11 +39,14 @@ def tracked_run(
     params: Mapping[str, str] | None = None,
     tags: Mapping[str, str] | None = None,
     run_id: str | None = None,
+    on_start: Callable[[str], None] | None = None,
 ) -> Iterator[mlflow.ActiveRun]:
     """Start (or, with `run_id`, reopen) a run; it ends FINISHED, FAILED on an exception, KILLED on Ctrl-C.
 
-    Ctrl-C arrives as KeyboardInterrupt (or, from inside Lightning, SystemExit): any non-Exception counts as killed.
-    While open, the run names its process and beats its heartbeat (see :func:`stale`).
+    Ctrl-C arrives as KeyboardInterrupt (or, from inside Lightning, SystemExit): any non-Exception counts as killed,
+    and a KeyboardInterrupt leaves as :class:`~stewart.core.errors.Stopped` naming the run, for the command to say
+    how to resume it. While open, the run names its process and beats its heartbeat (see :func:`stale`).
+    `on_start` is given the run's id as soon as it is open (a sweep's trial notes its run so).
     """
     experiment = experiment_id(spec)
     if run_id is not None:
@@ -53,12 +57,17 @@ def tracked_run(
         if params:
             mlflow.log_params(dict(params))
         mlflow.set_tags({**(tags or {}), PROCESS_TAG: Process.current().tag()})
+        if on_start is not None:
+            on_start(run.info.run_id)
         try:
             with heartbeat(spec.uri, run.info.run_id):
                 yield run
         except Exception:
             mlflow.end_run("FAILED")
             raise
+        except KeyboardInterrupt as interrupt:
+            mlflow.end_run("KILLED")
+            raise stopped(interrupt, run.info.run_id) from interrupt
         except BaseException:
             mlflow.end_run("KILLED")
             raise

@@ -15,7 +15,7 @@ from __future__ import annotations
 import json
 import math
 import tempfile
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
 import lightning as L
@@ -46,7 +46,7 @@ from stewart.tracking.runs import tracked_run
 from stewart.tracking.store import run_tags, ui_link
 from stewart.training.figures import loss_curve, prediction_panels
 from stewart.training.filter_data import RATES, PoseFilterData, nr_poses, split_scale
-from stewart.training.fitting import StopOnInterrupt, fit
+from stewart.training.fitting import StopOnInterrupt, Trained, fit
 from stewart.training.interrupts import deferred_interrupts
 from stewart.training.record import median_epoch_time_s, run_params
 
@@ -142,9 +142,10 @@ def train_filter(
     tags: Mapping[str, str] | None = None,
     run_id: str | None = None,
     name: str | None = None,
-) -> dict[str, float]:
+    on_start: Callable[[str], None] | None = None,
+) -> Trained:
     """Fit the run's filter (continuing run `run_id` from its last checkpoint if given), score it and NR + tuned
-    SG on the test split, log both to one MLflow run; return the test metrics (``test/…`` the filter's,
+    SG on the test split, log both to one MLflow run; return it with the test metrics (``test/…`` the filter's,
     ``test/savgol/…`` the SG bar's, ``…/rmse_after_warmup/<group>`` pooled over a rate group's channels,
     ``test/savgol_over_filter/<group>``)."""
     spec = RunSpec.from_config(cfg)
@@ -158,7 +159,7 @@ def train_filter(
     params = None if run_id else run_params(cfg)
     all_tags = run_tags(spec.preset) | dict(tags or {})
     with (
-        tracked_run(spec.logger, name, params=params, tags=all_tags, run_id=run_id) as run,
+        tracked_run(spec.logger, name, params, all_tags, run_id, on_start) as run,
         deferred_interrupts() as ctrl_c,
     ):
         if not run_id:
@@ -188,7 +189,7 @@ def train_filter(
         )
         for group in RATE_GROUPS:
             print(f"{group}: NR + tuned SG / NR + filter = {metrics[f'test/savgol_over_filter/{group}']:.3g}")
-        return metrics
+        return Trained(run.info.run_id, metrics)
 
 
 def parameter_count(pose_filter: PoseFilter) -> int:

@@ -4,6 +4,7 @@ stopping on the validation loss, and resuming from the run's last checkpoint on 
 from __future__ import annotations
 
 import math
+import signal
 import tempfile
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -18,6 +19,7 @@ from lightning.pytorch.utilities.exceptions import SIGTERMException
 from mlflow.exceptions import MlflowException
 
 from stewart.config.schemas import RunSpec
+from stewart.core.errors import Stopped, stopped
 from stewart.core.paths import PROJECT_ROOT
 from stewart.tracking.store import BEST, CHECKPOINTS, LAST
 from stewart.training.interrupts import Interrupt
@@ -32,6 +34,15 @@ class Fitted:
     best_checkpoint: Path
     epochs: int
     best_score: float  # val/loss (normalised); NaN if never validated
+
+
+@dataclass(frozen=True)
+class Trained:
+    """What a training gives back: its MLflow run's id, and the metrics it logged (the test split's, and the
+    best checkpoint's validation loss)."""
+
+    run_id: str
+    metrics: dict[str, float]
 
 
 def fit(
@@ -76,7 +87,11 @@ def fit(
     try:
         trainer.fit(model, datamodule=datamodule, ckpt_path=str(last) if resume else None)
     except SIGTERMException:  # Lightning's own answer to SIGTERM: taken as Ctrl-C is, the run ends KILLED
-        raise KeyboardInterrupt from None
+        raise Stopped(signal.SIGTERM) from None
+    except SystemExit as leaving:  # Lightning's answer to a Ctrl-C raised inside a step (a second one): exit(1)
+        if isinstance(leaving.__context__, KeyboardInterrupt):
+            raise stopped(leaving.__context__) from None
+        raise
     finally:
         checkpoints.upload()  # whatever was written since the last validation, also when fit raised
     best = checkpoints.best_model_path or str(last)
@@ -150,9 +165,9 @@ def _fetch_checkpoints(run_id: str, run_dir: Path) -> None:
 
 
 class StopOnInterrupt(Callback):
-    """Ends training at the next batch once Ctrl-C was pressed; `train` then raises KeyboardInterrupt. (Lightning
-    adds its own SIGTERM handler beside the deferred one, and raises SIGTERMException, which `fit` turns into
-    KeyboardInterrupt.)"""
+    """Ends training at the next batch once Ctrl-C was pressed; `train` then raises :class:`Stopped`. (Lightning adds
+    its own SIGTERM handler beside the deferred one, and raises SIGTERMException, which `fit` turns into
+    Stopped.)"""
 
     def __init__(self, interrupt: Interrupt) -> None:
         self.interrupt = interrupt

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import json
 import tempfile
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
 import lightning as L
@@ -45,7 +45,7 @@ from stewart.solvers.rate_scores import score_suite
 from stewart.tracking.runs import tracked_run
 from stewart.tracking.store import run_tags, ui_link
 from stewart.training.filter_data import RATES, nr_poses
-from stewart.training.fitting import StopOnInterrupt, fit
+from stewart.training.fitting import StopOnInterrupt, Trained, fit
 from stewart.training.interrupts import deferred_interrupts
 from stewart.training.record import run_params
 
@@ -181,9 +181,10 @@ def train_rate_gate(
     tags: Mapping[str, str] | None = None,
     run_id: str | None = None,
     name: str | None = None,
-) -> dict[str, float]:
+    on_start: Callable[[str], None] | None = None,
+) -> Trained:
     """Fit the bank, train the gate (continuing run `run_id` if given), score the estimator on the
-    generalization suite through the run's encoder; log it all to one MLflow run; return the metrics."""
+    generalization suite through the run's encoder; log it all to one MLflow run; return it with its metrics."""
     spec = RunSpec.from_config(cfg)
     L.seed_everything(spec.seed, workers=True, verbose=False)
     dataset = build_dataset(spec.platform, spec.trajectory, spec.data, spec.seed)
@@ -191,7 +192,7 @@ def train_rate_gate(
     first = spec.eval.first_step(channels.RATE.start, spec.data.dt)
     all_tags = run_tags(spec.preset) | dict(tags or {})
     with (
-        tracked_run(spec.logger, name, params=None if run_id else run_params(cfg), tags=all_tags, run_id=run_id) as run,
+        tracked_run(spec.logger, name, None if run_id else run_params(cfg), all_tags, run_id, on_start) as run,
         deferred_interrupts() as ctrl_c,
     ):
         if not run_id:
@@ -234,4 +235,4 @@ def train_rate_gate(
             f"\nMLflow run {run.info.run_id} ({spec.logger.uri}); browse the runs at {ui_link(run.info.experiment_id)}"
         )
         print(table.to_string(index=False))
-        return metrics
+        return Trained(run.info.run_id, metrics)

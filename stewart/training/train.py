@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 
 import lightning as L
@@ -20,7 +20,7 @@ from stewart.tracking.runs import tracked_run
 from stewart.tracking.spec import LoggerSpec
 from stewart.tracking.store import run_tags, stored_config
 from stewart.training.filter import train_filter
-from stewart.training.fitting import StopOnInterrupt, fit
+from stewart.training.fitting import StopOnInterrupt, Trained, fit
 from stewart.training.interrupts import deferred_interrupts
 from stewart.training.rate_gate import train_rate_gate
 from stewart.training.record import evaluate_and_log, run_params
@@ -31,14 +31,17 @@ def train(
     callbacks: Sequence[Callback] = (),
     tags: Mapping[str, str] | None = None,
     name: str | None = None,
-) -> dict[str, float]:
-    """Train, evaluate the best checkpoint on the test split, log everything to MLflow; return the test metrics.
+    on_start: Callable[[str], None] | None = None,
+) -> Trained:
+    """Train, evaluate the best checkpoint on the test split, log everything to MLflow; return the run's id and
+    its test metrics.
 
     With ``cfg.resume`` set to a run id, the config stored with that run is used
     and training continues from its last checkpoint, in the same run. Extra
     Lightning `callbacks` (a pruner, say) join the trainer's own, and extra
     `tags` (a parent run, say) join the run's. A new run is called `name`, by default
-    ``<preset>·<model> s<seed>`` (:func:`stewart.tracking.names.run_name`). The returned dict also holds
+    ``<preset>·<model> s<seed>`` (:func:`stewart.tracking.names.run_name`); `on_start` is given the run's id once
+    it is open, before any step (a sweep's trial notes its run so, failed or not). The returned metrics also hold
     ``val/best_loss``, the monitored validation loss of the best checkpoint, and
     ``val/mse/<group>``, its physical validation MSE (comparable across loss weights).
     """
@@ -51,10 +54,10 @@ def train(
         tags = {"torch_threads": str(threads), **(tags or {})}
         name = name or run_name(spec.preset, spec.model.name, spec.seed)
         if spec.model.name in RATE_GATES:
-            return train_rate_gate(cfg, callbacks, tags, run_id=run_id, name=name)
+            return train_rate_gate(cfg, callbacks, tags, run_id, name, on_start)
         if spec.model.name not in NETWORKS:
-            return train_filter(cfg, callbacks, tags, run_id=run_id, name=name)
-        return _train_network(cfg, spec, callbacks, tags, run_id=run_id, name=name)
+            return train_filter(cfg, callbacks, tags, run_id, name, on_start)
+        return _train_network(cfg, spec, callbacks, tags, run_id, name, on_start)
 
 
 @contextmanager
@@ -76,13 +79,14 @@ def _train_network(
     callbacks: Sequence[Callback],
     tags: Mapping[str, str],
     run_id: str | None,
-    name: str | None = None,
-) -> dict[str, float]:
+    name: str | None,
+    on_start: Callable[[str], None] | None,
+) -> Trained:
     datamodule, model = build(spec)
     params = None if run_id else run_params(cfg)
     all_tags = run_tags(spec.preset) | dict(tags)
     with (
-        tracked_run(spec.logger, name, params=params, tags=all_tags, run_id=run_id) as run,
+        tracked_run(spec.logger, name, params, all_tags, run_id, on_start) as run,
         deferred_interrupts() as ctrl_c,
     ):
         if not run_id:
@@ -92,7 +96,7 @@ def _train_network(
         ctrl_c.check()
         metrics = evaluate_and_log(spec, datamodule.dataset, fitted, run.info.run_id)
         ctrl_c.check()
-        return metrics
+        return Trained(run.info.run_id, metrics)
 
 
 def build(spec: RunSpec) -> tuple[TrajectoryDataModule, ForwardKinematicsModel]:

@@ -16,7 +16,7 @@ from tests.conftest import SMOKE_OVERRIDES, logged_runs, smoke
 
 def test_the_best_checkpoint_alone_predicts_in_physical_units(store):
     cfg = smoke(store)
-    metrics = train(cfg)
+    metrics = train(cfg).metrics
     run_id = logged_runs(cfg).iloc[-1].run_id
     model = load_model(run_id, LoggerSpec.from_config(cfg.logger))
     assert model.platform.base_radius == 1.5

@@ -3,6 +3,7 @@ the pipeline with its one line and runs again on the next, and one store holds o
 
 import json
 import os
+import shlex
 import signal
 import subprocess
 import sys
@@ -103,8 +104,9 @@ pipeline.run_pipeline(pipeline.Context(pipeline.Store(Path({str(ctx.store.folder
 
 
 @pytest.mark.slow
-def test_ctrl_c_lets_the_steps_command_end_as_ctrl_c_ends_it_before_the_pipeline_stops(ctx, tmp_path):
-    started, ended = tmp_path / "started", tmp_path / "ended"
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["ctrl-c", "sigterm"])
+def test_ctrl_c_or_sigterm_lets_the_steps_command_end_then_make_reports_stops_with_one_line(ctx, tmp_path, signum):
+    started, ended, stderr = tmp_path / "started", tmp_path / "ended", tmp_path / "stderr.txt"
     command = f"""
 import signal, sys, time
 def stop(*_):
@@ -112,31 +114,42 @@ def stop(*_):
     open({str(ended)!r}, "w").write("run KILLED")
     sys.exit(130)
 signal.signal(signal.SIGINT, stop)
+signal.signal(signal.SIGTERM, stop)
 open({str(started)!r}, "w").close()
 time.sleep(60)
 """
+    argv = ["--scale", "smoke", "--store", str(ctx.store.folder), "--out", str(ctx.out)]
     pipeline_process = f"""
-import sys
-from pathlib import Path
+import functools, sys
+from stewart.commands import reports
 from stewart.reporting import pipeline
 step = pipeline.Step("step", "test", lambda ctx: [[sys.executable, "-c", {command!r}]])
-pipeline.run_pipeline(pipeline.Context(pipeline.Store(Path({str(ctx.store.folder)!r})), "smoke", Path("out")), [step])
+reports.run_pipeline = functools.partial(pipeline.run_pipeline, steps=[step])  # make reports, with one step
+sys.argv = ["stewart-reports", *{argv!r}]
+reports.main()
 """
-    process = subprocess.Popen([sys.executable, "-c", pipeline_process], cwd=PROJECT_ROOT, start_new_session=True)
+    with stderr.open("w") as sink:
+        process = subprocess.Popen(
+            [sys.executable, "-c", pipeline_process], cwd=PROJECT_ROOT, start_new_session=True, stderr=sink
+        )
     try:
         deadline = time.monotonic() + 60
         while not started.exists():
             assert process.poll() is None
             assert time.monotonic() < deadline
             time.sleep(0.1)
-        os.killpg(process.pid, signal.SIGINT)  # Ctrl-C at the terminal: the pipeline and its step's command
-        assert process.wait(timeout=60) != 0
+        os.killpg(process.pid, signum)  # Ctrl-C at the terminal (a scheduler's SIGTERM): the pipeline and its step
+        assert process.wait(timeout=60) == 128 + signum
     finally:
         if process.poll() is None:
             os.killpg(process.pid, signal.SIGKILL)
             process.wait()
     assert ended.read_text() == "run KILLED"  # not killed mid-way by the pipeline as it stopped
     assert "step" not in json.loads(ctx.store.record.read_text())["steps"]
+    name = "Ctrl-C" if signum == signal.SIGINT else "SIGTERM"
+    go_on = f"rerun `{shlex.join(['stewart-reports', *argv])}` (or `make reports`) to go on from the one it stopped in"
+    said = stderr.read_text().splitlines()
+    assert said == [f"stewart-reports: stopped by {name}; the steps it finished are kept; {go_on}"]
 
 
 def test_each_line_gives_the_step_its_kind_and_its_estimated_and_actual_minutes(tmp_path, ctx):

@@ -62,7 +62,9 @@ def test_a_learned_initial_state_is_a_function_of_the_first_input_and_restarts_o
 
 
 def test_the_mlp_baseline_trains_on_the_smoke_experiment(tmp_path, live_store):
-    metrics = train(compose(["experiment=smoke", "model=mlp", *live_store, f"data.cache_dir={tmp_path / 'cache'}"]))
+    metrics = train(
+        compose(["experiment=smoke", "model=mlp", *live_store, f"data.cache_dir={tmp_path / 'cache'}"])
+    ).metrics
     assert np.isfinite(metrics["test/rmse/x"])
 
 

@@ -29,6 +29,7 @@ from stewart.study.storage import open_storage
 from stewart.study.sweep import run_sweep
 from stewart.tracking.runs import tracked_run
 from stewart.tracking.spec import LoggerSpec
+from stewart.training.fitting import Trained
 from tests.conftest import NO_FIGURES, copy_of, forked_context
 from tests.study.claims import claim_all
 from tests.study.test_parent import assert_the_parent_holds_the_study
@@ -305,7 +306,9 @@ def test_a_trial_whose_training_raises_is_failed_in_optuna_and_mlflow(tmp_path, 
 
     real_train = trial_module.train
     monkeypatch.setattr(
-        trial_module, "train", lambda cfg, callbacks, tags, name: real_train(cfg, [*callbacks, Explode()], tags, name)
+        trial_module,
+        "train",
+        lambda cfg, callbacks, tags, name, on_start: real_train(cfg, [*callbacks, Explode()], tags, name, on_start),
     )
     storage = f"sqlite:///{tmp_path / 'optuna.db'}"
     run_sweep(tiny_grid(tmp_path, space={"model.hidden_size": [4, 5]}), storage, extra=store)
@@ -362,9 +365,9 @@ def test_a_trial_worse_than_the_median_is_pruned_and_its_run_says_so(tmp_path, s
 
 
 def test_tpe_workers_and_resumed_studies_draw_new_trials_not_anothers_again(tmp_path, store, monkeypatch):
-    def instant_train(cfg, callbacks, tags, name):  # an MLflow run, no training: only the draws matter here
-        with tracked_run(LoggerSpec.from_config(cfg.logger), name, tags=tags):
-            return {"val/mse/pose": cfg.optim.lr}
+    def instant_train(cfg, callbacks, tags, name, on_start):  # an MLflow run, no training: only the draws matter
+        with tracked_run(LoggerSpec.from_config(cfg.logger), name, tags=tags, on_start=on_start) as run:
+            return Trained(run.info.run_id, {"val/mse/pose": cfg.optim.lr})
 
     monkeypatch.setattr(trial_module, "train", instant_train)
     storage = f"sqlite:///{tmp_path / 'optuna.db'}"

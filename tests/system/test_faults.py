@@ -4,12 +4,14 @@ import collections
 import contextlib
 import os
 import runpy
+import shlex
 import shutil
 import signal
 import subprocess
 import sys
 import time
 from collections.abc import Callable, Sequence
+from pathlib import Path
 
 import lightning as L
 import mlflow
@@ -51,10 +53,12 @@ class Command:
     """A command running in a process of its own: a fork of the tests' fork server (:func:`forked_context`), which
     has the trainer loaded, running ``python -m <module> argv…`` as a terminal's foreground job would, and read
     through the part of :class:`subprocess.Popen` the tests use. A real process, taking real signals; only the
-    imports are not done again."""
+    imports are not done again. Its stderr goes to the file `stderr` where given, for :meth:`said` to read."""
 
-    def __init__(self, module: str, *argv: str) -> None:
-        self.process = forked_context().Process(target=run_as_a_terminals_job, args=(os.getcwd(), module, argv))
+    def __init__(self, module: str, *argv: str, stderr: Path | None = None) -> None:
+        self.stderr = stderr
+        target, args = run_as_a_terminals_job, (os.getcwd(), module, argv, None if stderr is None else str(stderr))
+        self.process = forked_context().Process(target=target, args=args)
         self.process.start()
         self.pid = self.process.pid
 
@@ -74,17 +78,22 @@ class Command:
         self.process.kill()
         self.process.join()
 
+    def said(self) -> list[str]:
+        """The lines it wrote to stderr."""
+        assert self.stderr is not None, "the command was started without a stderr file"
+        return self.stderr.read_text().splitlines()
 
-def run_as_a_terminals_job(cwd: str, module: str, argv: Sequence[str]) -> None:
+
+def run_as_a_terminals_job(cwd: str, module: str, argv: Sequence[str], stderr: str | None) -> None:
     """What a :class:`Command`'s process runs: the command, leading a process group of its own as a terminal's
     foreground job does, taking Ctrl-C as a terminal gives it even where the tests run in the background (which
-    leaves SIGINT ignored), its output discarded."""
+    leaves SIGINT ignored), its output discarded but for stderr into the file `stderr`, where given."""
     os.setpgid(0, 0)
     signal.signal(signal.SIGINT, signal.default_int_handler)
     os.chdir(cwd)
     quiet = os.open(os.devnull, os.O_WRONLY)
     os.dup2(quiet, 1)
-    os.dup2(quiet, 2)
+    os.dup2(quiet if stderr is None else os.open(stderr, os.O_WRONLY | os.O_CREAT | os.O_TRUNC), 2)
     sys.argv = [module, *argv]
     runpy.run_module(module, run_name="__main__")
 
@@ -194,10 +203,18 @@ def test_ctrl_c_or_sigterm_fails_each_sweep_workers_trial_and_a_rerun_completes_
         yaml.safe_dump(raw | {"overrides": ["experiment=smoke", "trainer.max_epochs=400", "trainer.patience=1000"]})
     )
     storage = f"sqlite:///{tmp_path / 'optuna.db'}"
-    process = Command("stewart.commands.sweep", str(sweep), "--storage", storage, "--workers", str(workers), *store)
+    argv = (str(sweep), "--storage", storage, "--workers", str(workers), *store)
+    process = Command("stewart.commands.sweep", *argv, stderr=tmp_path / "stderr.txt")
     children = wait_for(process, lambda: found if len(found := checkpointed_runs("RUNNING")) == workers else None)
     # a terminal's Ctrl-C reaches every process of its foreground group: the host and its workers
-    assert stop(process, signum, group=workers > 1) != 0
+    assert stop(process, signum, group=workers > 1) == 128 + signum
+    said = process.said()
+    name = "Ctrl-C" if signum == signal.SIGINT else "SIGTERM"
+    rerun_it = shlex.join(["stewart-sweep", *argv])
+    assert (
+        said[-1] == f"stewart-sweep: stopped by {name}; its finished trials are kept; rerun `{rerun_it}` for the rest"
+    )
+    assert not [line for line in said if "Traceback" in line]  # from the host, nor from a worker
     study = optuna.load_study(study_name="grid", storage=storage)
     assert [t.state for t in study.get_trials() if t.state != TrialState.WAITING] == [TrialState.FAIL] * workers
     client = mlflow.MlflowClient()
@@ -213,13 +230,20 @@ def test_ctrl_c_or_sigterm_fails_each_sweep_workers_trial_and_a_rerun_completes_
 
 
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["ctrl-c", "sigterm"])
-def test_ctrl_c_or_sigterm_ends_a_training_process_and_its_run_killed_and_it_resumes(store, signum):
-    process = Command(
-        "stewart.commands.train", "experiment=smoke", "trainer.max_epochs=400", "trainer.patience=1000", *store
-    )
+def test_ctrl_c_or_sigterm_ends_a_training_process_and_its_run_killed_with_one_line_and_it_resumes(
+    tmp_path, store, signum
+):
+    argv = ("experiment=smoke", "trainer.max_epochs=400", "trainer.patience=1000", *store)
+    process = Command("stewart.commands.train", *argv, stderr=tmp_path / "stderr.txt")
     run_id = wait_for(process, checkpointed_run)
-    assert stop(process, signum) != 0
+    assert stop(process, signum) == 128 + signum  # as a shell reports a process the signal ended: 130, 143
     assert mlflow.MlflowClient().get_run(run_id).info.status == "KILLED"
+    said = process.said()
+    name = "Ctrl-C" if signum == signal.SIGINT else "SIGTERM"
+    assert said[-1] == (
+        f"stewart-train: stopped by {name}; run {run_id} is KILLED; resume it with `stewart-train resume={run_id}`"
+    )
+    assert not [line for line in said if "Traceback" in line]
     train(compose([*store, f"resume={run_id}"]), callbacks=[StopAfterAnEpoch()])  # what a scheduler's requeue does
     assert mlflow.MlflowClient().get_run(run_id).info.status == "FINISHED"
 

@@ -20,7 +20,7 @@ FIR = ["experiment=smoke", "model=fir", "model.window=9", "sensor=encoder", "sen
 
 def test_a_filter_run_logs_its_filter_and_the_savgol_bar_beside_it(store):
     cfg = compose([*FIR, *store])
-    metrics = train(cfg)
+    metrics = train(cfg).metrics
     logger = LoggerSpec.from_config(cfg.logger)
     run = mlflow.search_runs(experiment_names=["stewart"]).iloc[0]
     assert run["params.model.name"] == "fir"
@@ -75,7 +75,7 @@ def test_a_bad_window_names_the_key(store, overrides, message):
 )
 def test_a_learned_filter_trains_with_lightning_into_a_run_with_its_checkpoint_and_figures(store, learner, kind):
     cfg = compose(["experiment=smoke", *learner, "sensor=encoder", "sensor.window=9", *store, "eval.figures=true"])
-    metrics = train(cfg)
+    metrics = train(cfg).metrics
     run = mlflow.search_runs(experiment_names=["stewart"]).iloc[0]
     artifacts = {a.path for a in mlflow.MlflowClient().list_artifacts(run.run_id)}
     assert {"checkpoints", "filter", "loss_curve.png", "velocity_acceleration.png", "metrics.json"} <= artifacts

@@ -13,6 +13,7 @@ from omegaconf import OmegaConf
 
 from stewart.config.compose import compose
 from stewart.config.schemas import RunSpec
+from stewart.core.errors import Stopped
 from stewart.solvers.learned import LearnedFK
 from stewart.tracking.spec import LoggerSpec
 from stewart.tracking.store import stored_config
@@ -24,7 +25,7 @@ from tests.conftest import ENCODER_OVERRIDES, Record, logged_runs, smoke
 
 def test_a_smoke_run_logs_everything_to_mlflow(store):
     cfg = smoke(store, "eval.figures=true")
-    metrics = train(cfg)
+    metrics = train(cfg).metrics
     run = logged_runs(cfg).iloc[-1]
     client = mlflow.MlflowClient()
     info = client.get_run(run.run_id)
@@ -69,7 +70,9 @@ def test_the_best_preset_trains_an_mlp_on_single_steps_end_to_end(store):
     settings = RunSpec.from_config(compose(["experiment=best", *store]))
     assert (settings.model.name, settings.data.window, settings.optim.schedule) == ("mlp", 1, "cosine")
     tiny = ["data.n_trajectories=12", "data.n_steps=50", "data.batch_size=64", "model.hidden_size=8"]
-    metrics = train(compose(["experiment=best", *store, *tiny, "trainer.max_epochs=2", "trainer.progress_bar=false"]))
+    metrics = train(
+        compose(["experiment=best", *store, *tiny, "trainer.max_epochs=2", "trainer.progress_bar=false"])
+    ).metrics
     assert math.isfinite(metrics["test/rmse/position"])
     assert logged_runs(compose(store)).iloc[-1]["tags.experiment_preset"] == "best"
 
@@ -132,7 +135,7 @@ def test_gradients_are_clipped_to_the_configured_norm(store):
 
 
 def test_same_config_and_seed_give_the_same_metrics(store):
-    first, second = train(smoke(store)), train(smoke(store))
+    first, second = train(smoke(store)).metrics, train(smoke(store)).metrics
     assert first["test/rmse/x"] == second["test/rmse/x"]
     assert first["test/mse/acceleration"] == second["test/mse/acceleration"]
 
@@ -140,15 +143,17 @@ def test_same_config_and_seed_give_the_same_metrics(store):
 def test_an_interrupted_run_ends_killed_and_resumes_in_the_same_run(store):
     cfg = smoke(store)
     try:
-        with pytest.raises(SystemExit):  # Lightning turns Ctrl-C into exit(1)
+        # Lightning turns a Ctrl-C raised in a step into exit(1); fit takes it back as the Ctrl-C it was
+        with pytest.raises(Stopped) as stop:
             train(cfg, callbacks=[Record(stop_at_epoch=2)])
     finally:
         signal.signal(signal.SIGINT, signal.default_int_handler)  # Lightning ignores SIGINT after one
     killed = logged_runs(cfg).iloc[-1]
     assert killed.status == "KILLED"
+    assert (stop.value.run_id, stop.value.exit_status) == (killed.run_id, 130)  # what the command's line names
     client = mlflow.MlflowClient()
     steps_before = max(m.step for m in client.get_metric_history(killed.run_id, "train/loss"))
-    metrics = train(compose([*store, f"resume={killed.run_id}"]))
+    metrics = train(compose([*store, f"resume={killed.run_id}"])).metrics
     after = logged_runs(cfg)
     assert len(after) == 1
     assert after.iloc[-1].status == "FINISHED"
@@ -177,7 +182,7 @@ def test_a_run_resumed_without_its_local_files_keeps_the_best_checkpoint_it_had(
 ):
     cfg = smoke(store)
     try:
-        with pytest.raises(SystemExit):
+        with pytest.raises(Stopped):
             train(cfg, callbacks=[Record(stop_at_epoch=2)])
     finally:
         signal.signal(signal.SIGINT, signal.default_int_handler)
@@ -187,7 +192,7 @@ def test_a_run_resumed_without_its_local_files_keeps_the_best_checkpoint_it_had(
     shutil.rmtree(fitting.RUNS_DIR / run_id)  # the host that trained it is gone
     if host_runs == "another folder":
         monkeypatch.setattr(fitting, "RUNS_DIR", tmp_path / "another-host")
-    metrics = train(compose([*store, f"resume={run_id}"]), callbacks=[Frozen()])
+    metrics = train(compose([*store, f"resume={run_id}"]), callbacks=[Frozen()]).metrics
     assert logged_runs(cfg).iloc[-1].status == "FINISHED"
     assert metrics["val/best_loss"] == pytest.approx(best_before)
     assert best_step(run_id, tmp_path / "after") == step_before  # not replaced by a no better one
@@ -229,7 +234,7 @@ def test_a_bad_sensor_or_inputs_value_names_the_key(overrides, key):
 
 def test_a_lengths_only_encoder_run_carries_its_sensor_and_inputs(tmp_path, live_store):
     cfg = compose([*ENCODER_OVERRIDES, *live_store, "data.inputs=lengths"])
-    first, second = train(cfg), train(cfg)
+    first, second = train(cfg).metrics, train(cfg).metrics
     assert first["test/rmse/x"] == second["test/rmse/x"]  # fixed test noise: reproducible metrics
     mlflow.set_tracking_uri(LoggerSpec.from_config(cfg.logger).uri)
     run_id = mlflow.search_runs(experiment_names=["stewart"]).iloc[0].run_id
