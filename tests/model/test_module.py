@@ -37,7 +37,7 @@ def test_the_burn_in_steps_of_a_window_are_left_out_of_the_loss(store):
         last = model(inputs)[:, 4:]
         assert float(model.training_step((inputs, last), 0)) == 0.0  # scored on the last 6 steps only
         assert float(model.training_step((inputs, model(inputs)[:, :6]), 0)) > 0.0
-    assert train(smoke(store, "data.window=10", "data.burn_in=4"))["test/rmse/x"] > 0
+    assert train(smoke(store, "data.window=10", "data.burn_in=4")).metrics["test/rmse/x"] > 0
 
 
 def test_loss_weights_combine_group_mses_as_eq_3_8():
