@@ -145,13 +145,23 @@ class FIRFilter(WindowFilter):
     def arrays(self) -> dict[str, np.ndarray]:
         return {"rate_weights": self.rate_weights, "accel_weights": self.accel_weights}
 
+    @property
+    def n_parameters(self) -> int:
+        """Its weights."""
+        return int(self.rate_weights.size + self.accel_weights.size)
+
+    @classmethod
+    def from_file(cls, arrays: dict[str, np.ndarray], meta: dict) -> FIRFilter:
+        """The filter from its file's arrays and meta (:func:`read_filter_file`)."""
+        return cls(**warmup_fields(arrays, meta), **fir_weights(arrays))
+
     @classmethod
     def read(cls, path: Path) -> tuple[FIRFilter, dict]:
         """The filter :meth:`save` wrote, and its meta; ValueError if `path` holds something else."""
         arrays, meta = read_filter_file(path)
         if meta["kind"] != cls.kind:
             raise ValueError(f"{path} holds a {meta['kind']} filter, not a {cls.kind}")
-        return cls(**warmup_fields(arrays, meta), **fir_weights(arrays)), meta
+        return cls.from_file(arrays, meta), meta
 
 
 def fir_weights(arrays: dict[str, np.ndarray], prefix: str = "") -> dict[str, np.ndarray]:

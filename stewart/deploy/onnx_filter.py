@@ -16,6 +16,7 @@ copies of its first pose (zero rates until the window has filled with real histo
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -56,21 +57,31 @@ class FilterStepGraph(nn.Module):
         return out[:, :6], out[:, 6:], full[:, 1:]
 
 
+def _fir_estimate(fir: FIRFilter) -> nn.Module:
+    return FIRGraph(fir)
+
+
+def _gated_estimate(gated: GatedFIRFilter) -> nn.Module:
+    return gated.net
+
+
+# a window filter's kind -> the module its ONNX step estimates with, offsets (N, 6, W) -> (N, 12)
+STEP_ESTIMATES: dict[str, Callable[..., nn.Module]] = {
+    FIRFilter.kind: _fir_estimate,
+    GatedFIRFilter.kind: _gated_estimate,
+}
+
+
 def step_graph(pose_filter: PoseFilter) -> FilterStepGraph:
     """The ONNX-exportable step of a window filter: the FIR's weights, or the gated bank's network."""
-    if isinstance(pose_filter, FIRFilter):
-        return FilterStepGraph(FIRGraph(pose_filter))
-    if isinstance(pose_filter, GatedFIRFilter):
-        return FilterStepGraph(pose_filter.net)
-    raise ValueError(f"a {pose_filter.kind} filter has no window to export as state: export fir or gated_fir runs")
+    if pose_filter.kind not in STEP_ESTIMATES:
+        raise ValueError(f"a {pose_filter.kind} filter has no window: {' and '.join(STEP_ESTIMATES)} have")
+    return FilterStepGraph(STEP_ESTIMATES[pose_filter.kind](pose_filter))
 
 
-def export_filter_onnx(fir: PoseFilter | RateGate, out: Path, source: str) -> Path:
+def export_window_filter_onnx(fir: PoseFilter, out: Path, source: str) -> Path:
     """Write filter_step.onnx and filter.json of window filter `fir` into `out`, whole or not at all; returns the
-    JSON's path. The rate estimator after NR writes its own step, its memory as state
-    (:mod:`stewart.deploy.onnx_rate_gate`)."""
-    if isinstance(fir, RateGate):
-        return export_rate_gate_onnx(fir, out, source)
+    JSON's path."""
     graph = step_graph(fir)
     manifest = {
         "source": source,
@@ -89,6 +100,25 @@ def export_filter_onnx(fir: PoseFilter | RateGate, out: Path, source: str) -> Pa
         )  # fmt: skip
         (staging / "filter.json").write_text(json.dumps(manifest, indent=2))
     return out / "filter.json"
+
+
+# an estimator file's kind -> its ONNX export (estimator, folder, source) -> the manifest's path: a window
+# filter's step carries its window as state; the rate estimator after NR's, its memory too
+EXPORTS: dict[str, Callable[..., Path]] = {
+    FIRFilter.kind: export_window_filter_onnx,
+    GatedFIRFilter.kind: export_window_filter_onnx,
+    RateGate.kind: export_rate_gate_onnx,
+}
+
+
+def export_filter_onnx(estimator: PoseFilter | RateGate, out: Path, source: str) -> Path:
+    """Write the ONNX step of a filter run's `estimator` and its manifest into `out`, whole or not at all; returns
+    the manifest's path (:data:`EXPORTS`); ValueError for a kind with no step to export (the pose LSTM)."""
+    if estimator.kind not in EXPORTS:
+        raise ValueError(
+            f"a {estimator.kind} filter has no window to export as state: export {' or '.join(EXPORTS)} runs"
+        )
+    return EXPORTS[estimator.kind](estimator, out, source)
 
 
 class OnnxFilterStepper:

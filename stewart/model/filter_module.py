@@ -28,7 +28,7 @@ class FilterLearner(L.LightningModule):
         self.net, self.optim, self.skip = net, optim, skip
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return self.net(x)[0] if isinstance(self.net, PoseLSTM) else self.net(x)
+        return self.net(x)
 
     def _step(self, batch: tuple[torch.Tensor, torch.Tensor, torch.Tensor], stage: str) -> torch.Tensor:
         inputs, targets, scale = batch

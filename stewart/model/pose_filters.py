@@ -11,7 +11,7 @@ Both read offsets scaled per DOF and give rates in physical units.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import ClassVar
@@ -105,9 +105,14 @@ class PoseLSTM(nn.Module):
         self.lstm = nn.LSTM(6, hidden, num_layers=layers, batch_first=True)
         self.head = nn.Linear(hidden, 12)
 
-    def forward(
+    def forward(self, increments: torch.Tensor) -> torch.Tensor:
+        """Whole sequences from a zero state, as the learner trains it."""
+        return self.step(increments)[0]
+
+    def step(
         self, increments: torch.Tensor, state: tuple[torch.Tensor, torch.Tensor] | None = None
     ) -> tuple[torch.Tensor, tuple[torch.Tensor, torch.Tensor]]:
+        """The next increments from `state` (zero if None) -> their outputs, and the state after them."""
         out, state = self.lstm(increments / self.input_scale, state)
         return self.head(out) * self.scale, state
 
@@ -158,6 +163,11 @@ class GatedFIRFilter(WindowFilter):
     def arrays(self) -> dict[str, np.ndarray]:
         return network_arrays(self.net) | {"lengths": np.array(self.net.lengths)}
 
+    @property
+    def n_parameters(self) -> int:
+        """Its network's parameters."""
+        return sum(p.numel() for p in self.net.parameters())
+
     def meta(self) -> dict[str, object]:
         return super().meta() | {"hidden": self.hidden, "layers": self.layers, "activation": self.activation}
 
@@ -184,12 +194,17 @@ class PoseLSTMFilter:
     @torch.no_grad()
     def apply(self, poses: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Rate and acceleration (N, T, 6) of pose sequences (N, T, 6), causally."""
-        out, _ = self.net(torch.from_numpy(np.ascontiguousarray(increments(poses))))
+        out = self.net(torch.from_numpy(np.ascontiguousarray(increments(poses))))
         return out[..., :6].numpy(), out[..., 6:].numpy()
 
     def stepper(self) -> LSTMStepper:
         """A stepper that carries the LSTM's state."""
         return LSTMStepper(self)
+
+    @property
+    def n_parameters(self) -> int:
+        """Its network's parameters."""
+        return sum(p.numel() for p in self.net.parameters())
 
     def save(self, path: Path, **meta: object) -> Path:
         """Write the filter, and `meta` beside it, to `path` (.npz), atomically."""
@@ -218,22 +233,38 @@ class LSTMStepper:
         """The newest pose (6,) -> rate, acceleration (6,) at it."""
         step = np.zeros(6) if self.last is None else pose - self.last
         self.last = np.array(pose, dtype=np.float64)
-        out, self.state = self.filter.net(torch.from_numpy(step).view(1, 1, 6), self.state)
+        out, self.state = self.filter.net.step(torch.from_numpy(step).view(1, 1, 6), self.state)
         return out[0, 0, :6].numpy(), out[0, 0, 6:].numpy()
 
 
 PoseFilter = FIRFilter | GatedFIRFilter | PoseLSTMFilter
-FILTER_KINDS = {FIRFilter.kind: FIRFilter, GatedFIRFilter.kind: GatedFIRFilter, PoseLSTMFilter.kind: PoseLSTMFilter}
+
+
+def _window_file(kind: type[PoseFilter]) -> Callable[[Path], tuple[PoseFilter, dict]]:
+    def read(path: Path) -> tuple[PoseFilter, dict]:
+        arrays, meta = read_filter_file(path)
+        return kind.from_file(arrays, meta), meta
+
+    return read
+
+
+def _rate_gate_file(path: Path) -> tuple[RateGate, dict]:
+    estimator = RateGate.read(path)
+    return estimator, estimator.meta
+
+
+# a filter file's kind (its meta's "kind") -> what reads it, with its meta: every estimator a filter run saves
+FILE_KINDS: dict[str, Callable[[Path], tuple[PoseFilter | RateGate, dict]]] = {
+    FIRFilter.kind: _window_file(FIRFilter),
+    GatedFIRFilter.kind: _window_file(GatedFIRFilter),
+    PoseLSTMFilter.kind: _window_file(PoseLSTMFilter),
+    RateGate.kind: _rate_gate_file,
+}
 
 
 def read_pose_filter(path: Path) -> tuple[PoseFilter | RateGate, dict]:
     """Any filter a filter run saved (its kind in the file), and its meta."""
-    if read_npz(path)[1].get("kind") == RateGate.kind:
-        estimator = RateGate.read(path)
-        return estimator, estimator.meta
-    arrays, meta = read_filter_file(path)
-    if meta["kind"] == FIRFilter.kind:
-        return FIRFilter.read(path)
-    if meta["kind"] not in FILTER_KINDS:
-        raise ValueError(f"{path} holds a filter of unknown kind {meta['kind']!r}; known: {sorted(FILTER_KINDS)}")
-    return FILTER_KINDS[meta["kind"]].from_file(arrays, meta), meta
+    kind = read_npz(path)[1].get("kind")
+    if kind not in FILE_KINDS:
+        raise ValueError(f"{path} holds a filter of unknown kind {kind!r}; known: {sorted(FILE_KINDS)}")
+    return FILE_KINDS[kind](path)

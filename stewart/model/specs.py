@@ -7,10 +7,54 @@ from typing import ClassVar
 
 from stewart.core.spec import Spec, check_choice, check_integer, check_number
 
-RATE_GATES = ("rate_gate", "rate_gate_gru")  # the rate estimator after NR, its memory fixed or recurrent
-MODELS = ("lstm", "mlp", "fir", "gated_fir", "pose_lstm", *RATE_GATES)
-NETWORKS = ("lstm", "mlp")  # the pose networks; the others are causal filters on NR's poses (stewart.training.filter)
-WINDOWED = ("fir", "gated_fir")  # the filters over NR's last `window` poses; pose_lstm reads the stream
+ROLES = ("network", "filter", "rate_gate")
+
+
+@dataclass(frozen=True)
+class Learner:
+    """What a ``model.name`` is, for every layer to read here rather than decide by name: its `role`, a pose
+    `network` (the paper's, eq. 3-8), a causal `filter` on NR's poses (``stewart.training.filter``) or the
+    `rate_gate` estimator after NR (``stewart.training.rate_gate``); whether it reads the last ``model.window``
+    poses (`windowed`), learns by gradient with Lightning (`trained`; else it is fitted in closed form), and has
+    an LSTM cell (`lstm_cell`: tanh only). Each layer keeps its own part of a kind in a table keyed by the name
+    (the trainer by role, a filter's learner, its file, its ONNX step), and ``tests/model/test_specs.py`` fails a
+    kind that lacks one."""
+
+    name: str
+    role: str
+    windowed: bool = False
+    trained: bool = True
+    lstm_cell: bool = False
+
+
+LEARNERS: dict[str, Learner] = {
+    learner.name: learner
+    for learner in (
+        Learner("lstm", "network", lstm_cell=True),
+        Learner("mlp", "network"),
+        Learner("fir", "filter", windowed=True, trained=False),
+        Learner("gated_fir", "filter", windowed=True),
+        Learner("pose_lstm", "filter", lstm_cell=True),
+        Learner("rate_gate", "rate_gate"),  # its memory fixed: EW statistics of the bank
+        Learner("rate_gate_gru", "rate_gate"),  # its memory learned: a GRU over the bank's statistics
+    )
+}
+
+
+def learner_of(name: str) -> Learner:
+    """The learner ``model.name`` `name` is; ValueError naming the known ones."""
+    check_choice("model.name", name, tuple(LEARNERS))
+    return LEARNERS[name]
+
+
+def named(role: str) -> tuple[str, ...]:
+    """The ``model.name`` of every learner of `role`."""
+    return tuple(name for name, learner in LEARNERS.items() if learner.role == role)
+
+
+NETWORKS = named("network")
+RATE_GATES = named("rate_gate")
+WINDOWED = tuple(name for name, learner in LEARNERS.items() if learner.windowed)
 
 
 INITIAL_STATES = ("zero", "learned")
@@ -41,16 +85,16 @@ class ModelSpec(Spec):
     window: int | None
 
     def check(self) -> None:
-        check_choice("model.name", self.name, MODELS)
-        if self.name not in WINDOWED and self.window is not None:
+        learner = learner_of(self.name)
+        if not learner.windowed and self.window is not None:
             raise ValueError(
                 f"model.window: {self.name} reads no pose window, got {self.window!r} ({' and '.join(WINDOWED)} only)"
             )
-        if self.name in WINDOWED:
+        if learner.windowed:
             check_integer("model.window", self.window, 2)
         check_choice("model.activation", self.activation, tuple(ACTIVATIONS))
         check_choice("model.initial_state", self.initial_state, INITIAL_STATES)
-        if self.name in ("lstm", "pose_lstm") and self.activation != "tanh":
+        if learner.lstm_cell and self.activation != "tanh":
             raise ValueError(f"model.activation: the LSTM's cell uses tanh, got {self.activation!r} (mlp only)")
         if self.name == "mlp" and self.initial_state != "zero":
             raise ValueError(f"model.initial_state: the MLP has no state, got {self.initial_state!r} (lstm only)")

@@ -25,6 +25,7 @@ from stewart.core.tables import markdown
 from stewart.core.trajectories import draw
 from stewart.data.samples import samples
 from stewart.data.suite import SuiteSpec
+from stewart.model.specs import WINDOWED
 from stewart.reporting.common import grid_progress, mean_sd, minutes, require, write_markdown
 from stewart.reporting.scores import encoder_sensors, suite_score
 from stewart.solvers.latency import call_latency_us, stepper_latency_us
@@ -48,7 +49,6 @@ STUDIES = {
     "nr_filter_resolution": "experiment=nr_filter at each encoder resolution of the generalization suite",
 }
 PROCESSES = {"nr_filter_sine": "sine", "nr_filter": "mixture"}  # preset -> the training process it names
-WINDOWED = ("fir", "gated_fir")
 STUDY_RESOLUTION = 10.0  # µm: the resolution the window study runs at, and G3's
 
 G3_FACTOR = 1.2  # G3: the pose LSTM within this factor of the best windowed filter's acceleration RMSE

@@ -16,7 +16,9 @@ import json
 import math
 import tempfile
 from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import lightning as L
 import mlflow
@@ -40,6 +42,7 @@ from stewart.model.pose_filters import (
     bank_lengths,
     increments,
 )
+from stewart.model.specs import learner_of
 from stewart.solvers.learned_filter import FILTER_ARTIFACT, LearnedFilterFK
 from stewart.solvers.newton import FILTER_ORDERS, FILTER_WINDOWS, FilteredNewtonFK
 from stewart.tracking.runs import tracked_run
@@ -104,20 +107,62 @@ def bank_members(spec: RunSpec, dataset: Dataset, poses: np.ndarray, truth: np.n
     return members
 
 
+def _gated_bank(spec: RunSpec, dataset: Dataset, poses: np.ndarray, truth: np.ndarray) -> GatedFIRBank:
+    """The untrained gated FIR bank, its members least squares' (:func:`bank_members`)."""
+    members = bank_members(spec, dataset, poses, truth)
+    model = spec.model
+    lengths = [m.shape[-1] for m in members]
+    return GatedFIRBank(lengths, target_scale(truth), model.hidden_size, model.num_layers, model.activation, members)
+
+
+def _gated_filter(
+    net: GatedFIRBank, spec: RunSpec, fallback: tuple[int, int], ladder: tuple[FIRFilter, ...]
+) -> GatedFIRFilter:
+    model = spec.model
+    shape = {"hidden": model.hidden_size, "layers": model.num_layers, "activation": model.activation}
+    return GatedFIRFilter(spec.data.dt, *fallback, ladder=ladder, net=net, **shape)
+
+
+def _pose_lstm(spec: RunSpec, dataset: Dataset, poses: np.ndarray, truth: np.ndarray) -> PoseLSTM:
+    """The untrained pose LSTM, its inputs scaled by the spread of NR's pose increments."""
+    input_scale = increments(poses).reshape(-1, 6).std(axis=0) + 1e-12
+    return PoseLSTM(input_scale, target_scale(truth), spec.model.hidden_size, spec.model.num_layers)
+
+
+def _pose_lstm_filter(
+    net: PoseLSTM, spec: RunSpec, _fallback: tuple[int, int], _ladder: tuple[FIRFilter, ...]
+) -> PoseLSTMFilter:
+    return PoseLSTMFilter(spec.data.dt, net, spec.model.hidden_size, spec.model.num_layers)
+
+
+@dataclass(frozen=True)
+class LearnedFilter:
+    """A filter kind that learns with Lightning: its untrained `network` (from the first noise draw's NR poses
+    and exact rates), and `as_filter`, its trained network as a float64 filter (a windowed one warming up on the
+    least-squares ladder, then the tuned SG fallback)."""
+
+    network: Callable[[RunSpec, Dataset, np.ndarray, np.ndarray], torch.nn.Module]
+    as_filter: Callable[[Any, RunSpec, tuple[int, int], tuple[FIRFilter, ...]], PoseFilter]
+
+
+# model.name -> its learned filter; fir is fitted in closed form (model/specs.py's LEARNERS: trained=False)
+LEARNED_FILTERS = {
+    "gated_fir": LearnedFilter(_gated_bank, _gated_filter),
+    "pose_lstm": LearnedFilter(_pose_lstm, _pose_lstm_filter),
+}
+
+
 def learner(spec: RunSpec, dataset: Dataset) -> tuple[FilterLearner, PoseFilterData]:
-    """The untrained Lightning module and its data: a gated FIR bank (:func:`bank_members`, on the first noise
-    draw), or a pose LSTM."""
+    """The untrained Lightning module and its data, on the first noise draw: windows for a windowed filter,
+    whole sequences (their warm-up out of the loss) for one that reads the stream."""
+    name = spec.model.name
+    if name not in LEARNED_FILTERS:
+        raise ValueError(f"model.name: {name} is no learned filter after NR; those are {', '.join(LEARNED_FILTERS)}")
     torch.manual_seed(spec.seed)
     poses, truth = nr_poses(spec, dataset, "train", epoch=0)
-    scale = target_scale(truth)
-    model = spec.model
-    if model.name == "gated_fir":
-        members = bank_members(spec, dataset, poses, truth)
-        lengths = [m.shape[-1] for m in members]
-        net = GatedFIRBank(lengths, scale, model.hidden_size, model.num_layers, model.activation, members)
-        return FilterLearner(net, spec.optim), PoseFilterData(spec, dataset, model.window, spec.data.batch_size)
-    input_scale = increments(poses).reshape(-1, 6).std(axis=0) + 1e-12
-    net = PoseLSTM(input_scale, scale, model.hidden_size, model.num_layers)
+    net = LEARNED_FILTERS[name].network(spec, dataset, poses, truth)
+    if learner_of(name).windowed:
+        return FilterLearner(net, spec.optim), PoseFilterData(spec, dataset, spec.model.window, spec.data.batch_size)
     skip = spec.eval.first_step(channels.RATE.start, spec.data.dt)
     return FilterLearner(net, spec.optim, skip), PoseFilterData(spec, dataset, None, spec.data.batch_size)
 
@@ -128,12 +173,7 @@ def trained_filter(
     """The best checkpoint's network as a float64 filter; a windowed one warms up on `ladder`, then `fallback`."""
     state = torch.load(checkpoint, map_location="cpu", weights_only=True)["state_dict"]
     learned.load_state_dict(state)
-    net = learned.net.double().eval()
-    model = spec.model
-    if isinstance(net, GatedFIRBank):
-        shape = {"hidden": model.hidden_size, "layers": model.num_layers, "activation": model.activation}
-        return GatedFIRFilter(spec.data.dt, *fallback, ladder=ladder, net=net, **shape)
-    return PoseLSTMFilter(spec.data.dt, net, model.hidden_size, model.num_layers)
+    return LEARNED_FILTERS[spec.model.name].as_filter(learned.net.double().eval(), spec, fallback, ladder)
 
 
 def train_filter(
@@ -152,7 +192,8 @@ def train_filter(
     window = spec.model.window
     if window is not None and window > spec.data.n_steps:
         raise ValueError(f"model.window ({window}) is longer than the data (data.n_steps={spec.data.n_steps})")
-    if run_id and spec.model.name == "fir":
+    trained = learner_of(spec.model.name).trained
+    if run_id and not trained:
         raise ValueError(f"run {run_id} fitted a filter in closed form: there is nothing to resume, fit it again")
     L.seed_everything(spec.seed, workers=True, verbose=False)
     dataset = build_dataset(spec.platform, spec.trajectory, spec.data, spec.seed)
@@ -171,7 +212,7 @@ def train_filter(
         )
         fallback = (savgol.window, savgol.order)  # the tuned SG stands in before the warm-up ladder's first FIR
         closed = None if window is None else closed_form_fir(spec, dataset, window, fallback)
-        if spec.model.name == "fir":
+        if not trained:  # fitted in closed form
             pose_filter: PoseFilter = closed
         else:
             learned, data = learner(spec, dataset)
@@ -192,13 +233,6 @@ def train_filter(
         return Trained(run.info.run_id, metrics)
 
 
-def parameter_count(pose_filter: PoseFilter) -> int:
-    """The filter's parameters: its weights, or its network's."""
-    if isinstance(pose_filter, FIRFilter):
-        return int(pose_filter.rate_weights.size + pose_filter.accel_weights.size)
-    return sum(p.numel() for p in pose_filter.net.parameters())
-
-
 def score_and_log(
     spec: RunSpec, dataset: Dataset, estimator: LearnedFilterFK, savgol: FilteredNewtonFK, run_id: str
 ) -> dict[str, float]:
@@ -217,7 +251,7 @@ def score_and_log(
         metrics |= {f"{prefix}/rmse_after_warmup/{group}": value for group, value in pooled[prefix].items()}
     metrics |= {f"test/savgol_over_filter/{g}": pooled["test/savgol"][g] / pooled["test"][g] for g in RATE_GROUPS}
     metrics |= {"test/savgol/window": float(savgol.window), "test/savgol/order": float(savgol.order)}
-    metrics["model/parameters"] = float(parameter_count(estimator.filter))
+    metrics["model/parameters"] = float(estimator.filter.n_parameters)
     if math.isfinite(epoch_s := median_epoch_time_s(run_id)):  # a filter fitted in closed form has no epochs
         metrics["test/median_epoch_time_s"] = epoch_s
     mlflow.log_metrics(metrics)
@@ -227,7 +261,7 @@ def score_and_log(
         mlflow.log_artifact(str(folder / Path(FILTER_ARTIFACT).name), str(Path(FILTER_ARTIFACT).parent))
         (folder / "metrics.json").write_text(json.dumps(metrics, indent=2, sort_keys=True))
         if spec.eval.figures:
-            if spec.model.name != "fir":
+            if learner_of(spec.model.name).trained:
                 loss_curve(run_id, folder / "loss_curve.png")
             k = min(max(spec.eval.figure_trajectory, 0), len(test_truth) - 1)
             rates = range(channels.RATE.start, channels.ACCELERATION.stop)

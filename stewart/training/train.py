@@ -14,7 +14,7 @@ from omegaconf import DictConfig, OmegaConf
 from stewart.config.schemas import RunSpec
 from stewart.data.loaders import TrajectoryDataModule
 from stewart.model.module import ForwardKinematicsModel
-from stewart.model.specs import NETWORKS, RATE_GATES
+from stewart.model.specs import learner_of
 from stewart.tracking.names import run_name
 from stewart.tracking.runs import tracked_run
 from stewart.tracking.spec import LoggerSpec
@@ -53,11 +53,8 @@ def train(
         # a run's minutes depend on its threads, and a null trainer.threads leaves them to torch (OMP_NUM_THREADS)
         tags = {"torch_threads": str(threads), **(tags or {})}
         name = name or run_name(spec.preset, spec.model.name, spec.seed)
-        if spec.model.name in RATE_GATES:
-            return train_rate_gate(cfg, callbacks, tags, run_id, name, on_start)
-        if spec.model.name not in NETWORKS:
-            return train_filter(cfg, callbacks, tags, run_id, name, on_start)
-        return _train_network(cfg, spec, callbacks, tags, run_id, name, on_start)
+        trainer = TRAINERS[learner_of(spec.model.name).role]
+        return trainer(cfg, callbacks, tags, run_id, name, on_start)
 
 
 @contextmanager
@@ -75,16 +72,16 @@ def torch_threads(threads: int | None) -> Iterator[int]:
 
 def _train_network(
     cfg: DictConfig,
-    spec: RunSpec,
     callbacks: Sequence[Callback],
-    tags: Mapping[str, str],
+    tags: Mapping[str, str] | None,
     run_id: str | None,
     name: str | None,
     on_start: Callable[[str], None] | None,
 ) -> Trained:
+    spec = RunSpec.from_config(cfg)
     datamodule, model = build(spec)
     params = None if run_id else run_params(cfg)
-    all_tags = run_tags(spec.preset) | dict(tags)
+    all_tags = run_tags(spec.preset) | dict(tags or {})
     with (
         tracked_run(spec.logger, name, params, all_tags, run_id, on_start) as run,
         deferred_interrupts() as ctrl_c,
@@ -97,6 +94,10 @@ def _train_network(
         metrics = evaluate_and_log(spec, datamodule.dataset, fitted, run.info.run_id)
         ctrl_c.check()
         return Trained(run.info.run_id, metrics)
+
+
+# each learner's role -> what trains it (model/specs.py's LEARNERS says which role a model.name has)
+TRAINERS = {"network": _train_network, "filter": train_filter, "rate_gate": train_rate_gate}
 
 
 def build(spec: RunSpec) -> tuple[TrajectoryDataModule, ForwardKinematicsModel]:

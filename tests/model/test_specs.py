@@ -1,0 +1,52 @@
+"""Every ``model.name`` is one entry of LEARNERS, and each layer that keeps a part of a kind has it: a kind that
+lacks its trainer, its learner, its file or its ONNX step fails here, by name, not at a user's run."""
+
+import pytest
+
+from stewart.config.compose import compose
+from stewart.config.schemas import RunSpec
+from stewart.deploy.onnx_filter import EXPORTS
+from stewart.model.pose_filters import FILE_KINDS
+from stewart.model.specs import LEARNERS, NETWORKS, RATE_GATES, ROLES, WINDOWED, learner_of, named
+from stewart.training.filter import LEARNED_FILTERS, learner
+from stewart.training.rate_gate import GATES
+from stewart.training.train import TRAINERS
+
+
+def test_each_role_has_its_trainer_and_each_learner_a_role():
+    assert set(TRAINERS) == set(ROLES)
+    assert {learner.role for learner in LEARNERS.values()} <= set(ROLES)
+
+
+def test_the_filters_that_learn_have_a_learner_and_the_one_fitted_in_closed_form_has_none():
+    trained = {name for name in named("filter") if LEARNERS[name].trained}
+    assert set(LEARNED_FILTERS) == trained
+    assert not LEARNERS["fir"].trained
+
+
+def test_each_rate_estimator_has_the_gate_it_trains():
+    assert set(GATES) == set(RATE_GATES)
+
+
+def test_every_filter_and_the_rate_estimator_have_a_file_kind_and_every_windowed_one_an_onnx_step():
+    assert set(named("filter")) | {"rate_gate"} <= set(FILE_KINDS)
+    assert set(WINDOWED) | {"rate_gate"} <= set(EXPORTS) <= set(FILE_KINDS)
+    assert "pose_lstm" not in EXPORTS  # it reads the whole stream: no window to carry as state
+
+
+def test_the_derived_names_come_from_the_one_table():
+    assert NETWORKS == ("lstm", "mlp")
+    assert RATE_GATES == ("rate_gate", "rate_gate_gru")
+    assert WINDOWED == ("fir", "gated_fir")
+
+
+def test_an_unknown_model_name_is_refused_naming_the_known_ones():
+    with pytest.raises(ValueError, match=r"model\.name.*lstm"):
+        learner_of("kalman")
+
+
+@pytest.mark.parametrize("name", ["lstm", "fir", "rate_gate"])
+def test_a_learner_that_is_no_learned_filter_is_refused_not_made_a_pose_lstm(name):
+    spec = RunSpec.from_config(compose([f"model={name}"]))
+    with pytest.raises(ValueError, match=f"{name} is no learned filter"):
+        learner(spec, dataset=None)
