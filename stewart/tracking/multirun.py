@@ -57,6 +57,13 @@ def job_tags(logger: LoggerSpec, folder: str, job: int, overrides: Sequence[str]
         return own
 
 
+def stop_parent(logger: LoggerSpec, tags: Mapping[str, str]) -> None:
+    """End the parent run a stopped job's `tags` name KILLED: a stopped multirun ends there, before Hydra's end of
+    the multirun, where :class:`MultirunParent` would end it."""
+    if "mlflow.parentRunId" in tags:
+        mlflow.MlflowClient(logger.uri).set_terminated(tags["mlflow.parentRunId"], "KILLED")
+
+
 def final_status(statuses: Sequence[str]) -> str:
     """The parent's status from its jobs': FAILED if one failed, else KILLED if one was stopped (or none ran),
     else FINISHED."""

@@ -9,6 +9,9 @@ from hydra.errors import ConfigCompositionException
 
 from stewart.commands import train
 from stewart.config.schemas import RunSpec
+from stewart.tracking.runs import tracked_run
+from stewart.tracking.spec import LoggerSpec
+from stewart.training import train as train_module
 from tests.conftest import logged_runs, run_command, smoke
 
 
@@ -65,6 +68,27 @@ def test_a_multirun_on_hydras_basic_launcher_runs_one_job_after_the_other_one_ml
 ):
     run_command(train.main, monkeypatch, *multirun(store, tmp_path))
     assert_one_finished_run_a_job(store)
+
+
+def test_a_stopped_multirun_ends_its_job_and_its_parent_killed_and_says_how_to_resume_the_job(
+    store, tmp_path, monkeypatch, capsys
+):
+    def stopped_at_once(cfg, callbacks=(), tags=None, name=None, on_start=None):  # Ctrl-C in the first job's run
+        with tracked_run(LoggerSpec.from_config(cfg.logger), name, tags=tags):
+            raise KeyboardInterrupt
+
+    monkeypatch.setattr(train_module, "train", stopped_at_once)
+    with pytest.raises(SystemExit) as stop:
+        run_command(train.main, monkeypatch, *multirun(store, tmp_path))
+    assert stop.value.code == 130
+    everything = logged_runs(smoke(store))
+    parent = everything[everything["tags.experiment_preset"] == "multirun"]
+    job = everything[everything["tags.mlflow.parentRunId"] == parent.run_id.iloc[0]]
+    assert (list(parent.status), list(job.status)) == (["KILLED"], ["KILLED"])  # the second job never started
+    run_id = job.run_id.iloc[0]
+    assert capsys.readouterr().err.splitlines()[-1] == (
+        f"stewart-train: stopped by Ctrl-C; run {run_id} is KILLED; resume it with `stewart-train resume={run_id}`"
+    )
 
 
 @pytest.mark.slow
