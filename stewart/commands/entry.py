@@ -17,7 +17,7 @@ from collections.abc import Callable, Sequence
 
 import hydra
 
-from stewart.config.compose import check_overrides
+from stewart.config.compose import check_overrides, has_hydra_overrides
 from stewart.core.errors import Stopped, user_errors
 from stewart.core.paths import CONF_DIR
 from stewart.core.spec import Spec
@@ -48,24 +48,34 @@ def hydra_command(
     config_name: str,
     spec: type[Spec] | None = None,
     on_stop: Callable[[Stopped], str] | None = None,
+    app: bool = True,
 ) -> Callable[[Callable[..., object]], Callable[[], object]]:
     """Make `task(cfg)` the Hydra entry point `command` over ``conf/<config_name>.yaml``, whose composed configs
-    are checked against `spec` first; stopped, it says `on_stop` (:func:`~stewart.core.errors.user_errors`)."""
+    are checked against `spec` first; stopped, it says `on_stop` (:func:`~stewart.core.errors.user_errors`).
+
+    With `app` False, a plain run (overrides alone: no Hydra option, ``hydra.*`` override or ``--multirun``) calls
+    `task` on the config the check composed, without Hydra's app around it, which composes twice more and sets up
+    its logging and output folder: about half a second that a quick command (``stewart-fk``) has no use for. Any
+    Hydra option still goes through Hydra's ``main``.
+    """
 
     def decorate(task: Callable[..., object]) -> Callable[[], object]:
-        hydra_main = hydra.main(config_path=str(CONF_DIR), config_name=config_name, version_base="1.3")(
-            user_errors(command, on_stop)(task)
-        )
+        run = user_errors(command, on_stop)(task)
+        hydra_main = hydra.main(config_path=str(CONF_DIR), config_name=config_name, version_base="1.3")(run)
 
         @functools.wraps(task)
         def entry() -> object:
             args, unknown = hydra_arguments(sys.argv[1:])
-            if not unknown and not any(getattr(args, name) for name in HYDRA_ANSWERS):
-                check = None if spec is None else spec.from_config
-                user_errors(command)(check_overrides)(
-                    args.overrides, args.config_name or config_name, args.multirun, check
-                )
-            return hydra_main()
+            options = [name for name, value in vars(args).items() if name != "overrides" and value]
+            if unknown or any(name in HYDRA_ANSWERS for name in options):
+                return hydra_main()
+            check = None if spec is None else spec.from_config
+            cfg = user_errors(command)(check_overrides)(
+                args.overrides, args.config_name or config_name, args.multirun, check
+            )
+            if app or options or user_errors(command)(has_hydra_overrides)(args.overrides):
+                return hydra_main()
+            return run(cfg)
 
         return entry
 

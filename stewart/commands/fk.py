@@ -28,7 +28,7 @@ from stewart.core.atomic import write_table
 from stewart.deploy.leg_log import check_log, read_log
 
 
-@hydra_command("stewart-fk", config_name="fk", spec=FKSpec)
+@hydra_command("stewart-fk", config_name="fk", spec=FKSpec, app=False)  # quick: no Hydra app around a plain run
 def main(cfg: DictConfig) -> None:
     """Solve FK over a log; write the table and print a throughput line."""
     spec = FKSpec.from_config(cfg)

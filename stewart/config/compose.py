@@ -21,10 +21,11 @@ def check_overrides(
     config_name: str,
     multirun: bool,
     check: Callable[[DictConfig], object] | None = None,
-) -> None:
+) -> DictConfig:
     """Compose `overrides` as Hydra would (with ``--multirun``, each sweep value with the others at their first),
     and pass each composed config to `check` (a spec's ``from_config``, say); Hydra's, the schema's or `check`'s
-    error if one is bad. ``hydra.*`` overrides are Hydra's own, left to it."""
+    error if one is bad. ``hydra.*`` overrides are Hydra's own, left to it. Returns the last config composed:
+    the run's, without ``--multirun``."""
 
     parsed = [o for o in OverridesParser.create().parse_overrides(list(overrides)) if not o.is_hydra_override()]
     variants = [tuple(o.input_line for o in parsed)]
@@ -42,6 +43,12 @@ def check_overrides(
         cfg = compose(list(variant), config_name)
         if check is not None:
             check(cfg)
+    return cfg
+
+
+def has_hydra_overrides(overrides: Sequence[str]) -> bool:
+    """Whether any of `overrides` is Hydra's own (``hydra.run.dir=…``, ``hydra/launcher=joblib``)."""
+    return any(o.is_hydra_override() for o in OverridesParser.create().parse_overrides(list(overrides)))
 
 
 def compose(overrides: Sequence[str] = (), config_name: str = "config") -> DictConfig:
