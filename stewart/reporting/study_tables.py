@@ -1,7 +1,7 @@
 """Each study's comparison table, the one its report builds, for the study's parent run to hold (``stewart-sweep``
 hands :func:`study_table` to :func:`stewart.study.sweep.run_sweep`; :mod:`stewart.study.parent` logs it): Table 3
-for ablation_arch, Table 4 for ablation_loss, goal G2 at steady state for the rate estimator's studies, and one row
-a trial for any other."""
+for ablation_arch, Table 4 for ablation_loss, goal G2 at steady state for the rate estimator's studies, its ratios
+seed by seed for the seeds study, and one row a trial for any other."""
 
 from __future__ import annotations
 
@@ -19,11 +19,27 @@ def steady_g2(runs: pd.DataFrame) -> pd.DataFrame:
     return g2_table(study_scores(runs), "steady")
 
 
+def seed_spread(runs: pd.DataFrame) -> pd.DataFrame:
+    """Per resolution, rate group and family on the generalization suite at steady state: SG / estimator of each
+    seed's run, and the largest over the smallest (1: the seed does not matter)."""
+    scores = study_scores(runs)
+    seeds = runs.set_index("run_id")["params.seed"].astype(int)
+    steady = scores[(scores["suite"] == "generalization") & (scores["scoring"] == "steady")]
+    steady = steady.assign(seed=steady["run_id"].map(seeds))
+    table = steady.pivot_table(
+        index=["resolution_um", "group", "family"], columns="seed", values="savgol / estimator", sort=True
+    )
+    table.columns = [f"seed {seed}" for seed in table.columns]
+    table["max / min"] = table.max(axis=1) / table.min(axis=1)
+    return table.reset_index()
+
+
 TABLES: dict[str, Callable[[pd.DataFrame], pd.DataFrame]] = {
     "ablation_arch": table_3,
     "ablation_loss": table_4,
     "rate_gate": steady_g2,
     "rate_gate_gru": steady_g2,
+    "rate_gate_seeds": seed_spread,
 }
 
 
