@@ -24,15 +24,20 @@ class GitState:
         return f"{self.commit}{' (dirty)' if self.dirty else ''}"
 
 
+# what `make reports` writes into the checkout, which does not change what the code computes: the reports, and
+# the rate estimators it ships into the package (stewart.deploy.shipped.ESTIMATORS)
+OUTPUTS = ("reports", "stewart/deploy/estimators")
+
+
 def git_state(repo: Path = PROJECT_ROOT) -> GitState:
-    """Commit hash of `repo` and whether tracked files outside reports/ differ from it.
+    """Commit hash of `repo` and whether tracked files outside :data:`OUTPUTS` differ from it.
 
     Commit 'unknown' outside a git checkout.
     """
     try:
         commit = _git(repo, "rev-parse", "HEAD")
-        # generated reports do not change what the code computes
-        dirty = bool(_git(repo, "status", "--porcelain", "--untracked-files=no", "--", ".", ":!reports"))
+        outside = [f":!{folder}" for folder in OUTPUTS]
+        dirty = bool(_git(repo, "status", "--porcelain", "--untracked-files=no", "--", ".", *outside))
     except (OSError, subprocess.CalledProcessError):
         return GitState("unknown", False)
     return GitState(commit, dirty)

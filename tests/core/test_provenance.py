@@ -30,3 +30,20 @@ def test_git_state_outside_a_checkout_is_unknown(tmp_path):
     state = git_state(tmp_path)
     assert state.commit == "unknown"
     assert not state.dirty
+
+
+def test_a_checkout_is_dirty_where_code_changed_not_where_make_reports_wrote(tmp_path):
+    def git(*argv: str) -> None:
+        subprocess.run(["git", *argv], cwd=tmp_path, check=True, capture_output=True)
+
+    git("init", "-q")
+    for path in ("stewart/x.py", "reports/r.md", "stewart/deploy/estimators/e.npz"):
+        (tmp_path / path).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / path).write_text("0")
+    git("add", ".")
+    git("-c", "user.name=t", "-c", "user.email=t@t", "commit", "-qm", "one")
+    for output in ("reports/r.md", "stewart/deploy/estimators/e.npz"):  # a report and a shipped estimator rebuilt
+        (tmp_path / output).write_text("1")
+    assert not git_state(tmp_path).dirty
+    (tmp_path / "stewart/x.py").write_text("1")
+    assert git_state(tmp_path).dirty
