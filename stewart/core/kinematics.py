@@ -248,7 +248,9 @@ def _rows(name: str, x: np.ndarray, width: int) -> tuple[np.ndarray, tuple[int, 
     arr = np.asarray(x, dtype=np.float64)
     if arr.ndim == 0 or arr.shape[-1] != width:
         raise ValueError(f"{name} must have shape (..., {width}), got {arr.shape}")
-    flat = np.ascontiguousarray(arr.reshape(-1, width))
+    # writable as well as contiguous: a read-only view (pandas' columns, under copy-on-write) is another numba
+    # signature, one more compiled kernel to load from the cache
+    flat = np.require(arr.reshape(-1, width), requirements=("C", "W"))
     if not jit.all_finite(flat.reshape(-1)):
         raise ValueError(f"{name} contains NaN or inf")
     return flat, arr.shape[:-1]

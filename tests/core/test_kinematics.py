@@ -391,3 +391,17 @@ def test_bad_tolerance_is_rejected(platform, tol):
 def test_bad_iteration_cap_is_rejected(platform, max_iter):
     with pytest.raises(ValueError, match="max_iter"):
         forward_kinematics(platform, LEGS, SIX, max_iter=max_iter)
+
+
+def test_a_read_only_input_runs_the_kernel_compiled_for_a_writable_one(platform, rng):
+    # pandas hands out read-only columns under copy-on-write: another numba signature would be another kernel to
+    # compile or load from the cache, in every fresh stewart-fk
+    from stewart.core._jit import kinematics as kernels
+
+    poses = np.tile(platform.home_pose, (4, 1)) + rng.normal(scale=1e-3, size=(4, 6))
+    inverse_kinematics(platform, poses)
+    before = len(kernels.inverse_kinematics_kernel.signatures)
+    read_only = poses.copy()
+    read_only.setflags(write=False)
+    np.testing.assert_array_equal(inverse_kinematics(platform, read_only), inverse_kinematics(platform, poses))
+    assert len(kernels.inverse_kinematics_kernel.signatures) == before
