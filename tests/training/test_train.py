@@ -116,10 +116,9 @@ def test_trainer_threads_set_torchs_threads_for_the_training_and_the_run_records
     before = torch.get_num_threads()
     threads = 1 if before > 1 else 2  # not what torch has already, so that the test sees the setting take
     seen = []
-    for name in ("train_filter", "_train_network"):  # where the network or the filter is trained
-        trains = getattr(train_module, name)
-        monkeypatch.setattr(
-            train_module, name, lambda *a, _t=trains, **k: seen.append(torch.get_num_threads()) or _t(*a, **k)
+    for role, trains in train_module.TRAINERS.items():  # what trains the network, the filter, the rate estimator
+        monkeypatch.setitem(
+            train_module.TRAINERS, role, lambda *a, _t=trains, **k: seen.append(torch.get_num_threads()) or _t(*a, **k)
         )
     train(smoke(store, *learner, f"trainer.threads={threads}"))
     assert seen == [threads]
