@@ -61,7 +61,10 @@ def hydra_command(
 
     def decorate(task: Callable[..., object]) -> Callable[[], object]:
         run = user_errors(command, on_stop)(task)
-        hydra_main = hydra.main(config_path=str(CONF_DIR), config_name=config_name, version_base="1.3")(run)
+        # a stop outside the task (a parallel launcher's process, waiting on its jobs) ends on one line too
+        hydra_main = user_errors(command)(
+            hydra.main(config_path=str(CONF_DIR), config_name=config_name, version_base="1.3")(run)
+        )
 
         @functools.wraps(task)
         def entry() -> object:

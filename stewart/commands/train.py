@@ -38,21 +38,15 @@ def main(cfg: DictConfig) -> float:
 
     hydra = HydraConfig.get()
     name = run_name(cfg.preset, cfg.model.name, cfg.seed, hydra.overrides.task)
-    if hydra.mode != RunMode.MULTIRUN:
-        with terminate_as_interrupt():
-            return train(cfg, name=name).metrics.get("test/rmse/position", float("nan"))
-    # a job: the child of its multirun's parent run, which a stop ends KILLED with it (Hydra's end never comes)
-    from stewart.tracking.multirun import job_tags, stop_parent
-    from stewart.tracking.spec import LoggerSpec
+    tags = None
+    if hydra.mode == RunMode.MULTIRUN:  # a job: the child of its multirun's parent run
+        from stewart.tracking.multirun import job_tags
+        from stewart.tracking.spec import LoggerSpec
 
-    logger = LoggerSpec.from_config(cfg.logger)
-    tags = job_tags(logger, str(Path(hydra.sweep.dir).resolve()), hydra.job.num, hydra.overrides.task)
+        folder = str(Path(hydra.sweep.dir).resolve())
+        tags = job_tags(LoggerSpec.from_config(cfg.logger), folder, hydra.job.num, hydra.overrides.task)
     with terminate_as_interrupt():
-        try:
-            return train(cfg, tags=tags, name=name).metrics.get("test/rmse/position", float("nan"))
-        except KeyboardInterrupt:
-            stop_parent(logger, tags)
-            raise
+        return train(cfg, tags=tags, name=name).metrics.get("test/rmse/position", float("nan"))
 
 
 if __name__ == "__main__":

@@ -3,7 +3,8 @@ the parent is named for the sweep's overrides and tagged with the multirun's fol
 tagged with its Hydra job number and overrides.
 
 :class:`MultirunParent` (a Hydra callback, ``hydra.callbacks`` in conf/config.yaml) opens the parent as the
-multirun starts and ends it FINISHED, FAILED or KILLED as its jobs did. A job, wherever it runs, finds its
+multirun starts and ends it FINISHED, FAILED or KILLED as its jobs did (a multirun stopped with Ctrl-C or SIGTERM
+never reaches Hydra's end of it: its process ends the parent as it exits). A job, wherever it runs, finds its
 parent by the folder (:func:`parent_run`: get-or-create under one lock, so that jobs starting at once on other
 hosts make one parent); where it cannot (a lock that times out, a store that refuses), the job still runs,
 ungrouped, and one line on stderr says why.
@@ -11,6 +12,8 @@ ungrouped, and one line on stderr says why.
 
 from __future__ import annotations
 
+import atexit
+import math
 import sys
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -21,6 +24,7 @@ from filelock import Timeout
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig
 
+from stewart.tracking.heartbeat import stale
 from stewart.tracking.names import sweep_name
 from stewart.tracking.spec import LoggerSpec
 from stewart.tracking.store import database_lock, experiment_id, run_tags
@@ -57,13 +61,6 @@ def job_tags(logger: LoggerSpec, folder: str, job: int, overrides: Sequence[str]
         return own
 
 
-def stop_parent(logger: LoggerSpec, tags: Mapping[str, str]) -> None:
-    """End the parent run a stopped job's `tags` name KILLED: a stopped multirun ends there, before Hydra's end of
-    the multirun, where :class:`MultirunParent` would end it."""
-    if "mlflow.parentRunId" in tags:
-        mlflow.MlflowClient(logger.uri).set_terminated(tags["mlflow.parentRunId"], "KILLED")
-
-
 def final_status(statuses: Sequence[str]) -> str:
     """The parent's status from its jobs': FAILED if one failed, else KILLED if one was stopped (or none ran),
     else FINISHED."""
@@ -72,22 +69,44 @@ def final_status(statuses: Sequence[str]) -> str:
     return "KILLED" if not statuses or any(s != "FINISHED" for s in statuses) else "FINISHED"
 
 
+def end_parent(logger: LoggerSpec, parent: str) -> None:
+    """End the multirun's `parent` run as its jobs have ended so far (:func:`final_status`)."""
+    client = mlflow.MlflowClient(logger.uri)
+    children = client.search_runs([experiment_id(logger)], f"tags.mlflow.parentRunId = '{parent}'")
+    client.set_terminated(parent, final_status([run.info.status for run in children]))
+
+
+def end_if_running(logger: LoggerSpec, parent: str) -> None:
+    """At the exit of the multirun's process: a `parent` still RUNNING (the multirun stopped before its end, with
+    Ctrl-C or SIGTERM) ends as its jobs have, KILLED while one had not finished. A job's run whose process on this
+    host is gone (a parallel launcher kills its workers as it stops) ends KILLED first; another host's is left
+    to ``stewart-runs --stale``."""
+    client = mlflow.MlflowClient(logger.uri)
+    if client.get_run(parent).info.status != "RUNNING":
+        return
+    for child in client.search_runs([experiment_id(logger)], f"tags.mlflow.parentRunId = '{parent}'"):
+        if stale(child, grace_s=math.inf):
+            client.set_terminated(child.info.run_id, "KILLED")
+    end_parent(logger, parent)
+
+
 class MultirunParent(Callback):
-    """Opens a training multirun's parent run as it starts and ends it as its jobs ended."""
+    """Opens a training multirun's parent run as it starts and ends it as its jobs ended: at the multirun's end,
+    or, stopped before it (Hydra then never reaches its end), as the multirun's process exits."""
 
     def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
-        if config.hydra.job.name == TRAINING_JOB:
-            self._parent(config)
+        if config.hydra.job.name != TRAINING_JOB:
+            return
+        logger, parent = self._parent(config)
+        if parent is not None:
+            atexit.register(end_if_running, logger, parent)
 
     def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
         if config.hydra.job.name != TRAINING_JOB:
             return
         logger, parent = self._parent(config)
-        if parent is None:
-            return
-        client = mlflow.MlflowClient(logger.uri)
-        children = client.search_runs([experiment_id(logger)], f"tags.mlflow.parentRunId = '{parent}'")
-        client.set_terminated(parent, final_status([run.info.status for run in children]))
+        if parent is not None:
+            end_parent(logger, parent)
 
     @staticmethod
     def _parent(config: Mapping[str, Any]) -> tuple[LoggerSpec, str | None]:

@@ -9,6 +9,7 @@ from hydra.errors import ConfigCompositionException
 
 from stewart.commands import train
 from stewart.config.schemas import RunSpec
+from stewart.tracking import multirun as multirun_module
 from stewart.tracking.runs import tracked_run
 from stewart.tracking.spec import LoggerSpec
 from stewart.training import train as train_module
@@ -70,17 +71,21 @@ def test_a_multirun_on_hydras_basic_launcher_runs_one_job_after_the_other_one_ml
     assert_one_finished_run_a_job(store)
 
 
-def test_a_stopped_multirun_ends_its_job_and_its_parent_killed_and_says_how_to_resume_the_job(
+def test_a_stopped_multirun_ends_its_job_killed_saying_how_to_resume_it_and_its_parent_killed_at_exit(
     store, tmp_path, monkeypatch, capsys
 ):
     def stopped_at_once(cfg, callbacks=(), tags=None, name=None, on_start=None):  # Ctrl-C in the first job's run
         with tracked_run(LoggerSpec.from_config(cfg.logger), name, tags=tags):
             raise KeyboardInterrupt
 
+    at_exit = []  # what the process would run as it exits: this one is pytest's, which goes on
+    monkeypatch.setattr(multirun_module.atexit, "register", lambda call, *args: at_exit.append((call, args)))
     monkeypatch.setattr(train_module, "train", stopped_at_once)
     with pytest.raises(SystemExit) as stop:
         run_command(train.main, monkeypatch, *multirun(store, tmp_path))
     assert stop.value.code == 130
+    for call, args in at_exit:
+        call(*args)
     everything = logged_runs(smoke(store))
     parent = everything[everything["tags.experiment_preset"] == "multirun"]
     job = everything[everything["tags.mlflow.parentRunId"] == parent.run_id.iloc[0]]

@@ -98,7 +98,7 @@ def run_as_a_terminals_job(cwd: str, module: str, argv: Sequence[str], stderr: s
     runpy.run_module(module, run_name="__main__")
 
 
-def wait_for(process: Command | Sequence[Command], found: Callable[[], object]) -> object:
+def wait_for(process: Command | Sequence[Command | subprocess.Popen], found: Callable[[], object]) -> object:
     """Poll `found` until it returns a value while every process still runs; fail after DEADLINE_S."""
     processes = [process] if isinstance(process, Command) else process
     deadline = time.monotonic() + DEADLINE_S
@@ -246,6 +246,27 @@ def test_ctrl_c_or_sigterm_ends_a_training_process_and_its_run_killed_with_one_l
     assert not [line for line in said if "Traceback" in line]
     train(compose([*store, f"resume={run_id}"]), callbacks=[StopAfterAnEpoch()])  # what a scheduler's requeue does
     assert mlflow.MlflowClient().get_run(run_id).info.status == "FINISHED"
+
+
+def test_ctrl_c_of_a_parallel_multirun_ends_its_jobs_and_their_parent_killed_with_one_line(tmp_path, store):
+    # a fresh interpreter, not a fork: the parent run ends as the multirun's process exits (atexit), and joblib
+    # kills its workers as it stops, before their runs could end themselves
+    argv = ["--multirun", "experiment=smoke", "trainer.max_epochs=400", "trainer.patience=1000", *store]
+    argv += ["model.hidden_size=4,6", "hydra/launcher=joblib", "hydra.launcher.n_jobs=2"]
+    argv += [f"hydra.sweep.dir={tmp_path / 'multirun'}"]
+    with (tmp_path / "stderr.txt").open("w") as stderr:
+        process = subprocess.Popen(
+            [sys.executable, "-m", "stewart.commands.train", *argv],
+            stdout=subprocess.DEVNULL, stderr=stderr, start_new_session=True,
+        )  # fmt: skip
+    jobs = wait_for([process], lambda: found if len(found := checkpointed_runs("RUNNING")) == 2 else None)
+    assert stop(process, signal.SIGINT, group=True) == 130
+    client = mlflow.MlflowClient()
+    parent = client.get_run(jobs[0]).data.tags["mlflow.parentRunId"]
+    assert {client.get_run(run_id).info.status for run_id in [*jobs, parent]} == {"KILLED"}
+    said = (tmp_path / "stderr.txt").read_text().splitlines()
+    assert said[-1] == "stewart-train: stopped by Ctrl-C"
+    assert not [line for line in said if "Traceback" in line]
 
 
 def test_a_sweep_worker_killed_mid_trial_leaves_its_point_to_the_survivor_and_its_run_killed(tmp_path, store):
