@@ -55,8 +55,8 @@ def hydra_command(
 
     With `app` False, a plain run (overrides alone: no Hydra option, ``hydra.*`` override or ``--multirun``) calls
     `task` on the config the check composed, without Hydra's app around it, which composes twice more and sets up
-    its logging and output folder: about half a second that a quick command (``stewart-fk``) has no use for. Any
-    Hydra option still goes through Hydra's ``main``.
+    its logging and output folder: time that a quick command (``stewart-fk``) has no use for. Any Hydra option
+    still goes through Hydra's ``main``.
     """
 
     def decorate(task: Callable[..., object]) -> Callable[[], object]:
