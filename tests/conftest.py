@@ -53,6 +53,13 @@ FORK_SERVER_PRELOAD = [*WORKER_PRELOAD, "stewart.study.sweep", "stewart.tracking
                        "stewart.commands.train", "stewart.commands.sweep", "tests.conftest"]  # fmt: skip
 
 
+def takes_ctrl_c() -> None:
+    """A fresh interpreter's ``preexec_fn``: Ctrl-C taken as a terminal gives it, even where the tests run in the
+    background, which leaves SIGINT ignored in every process they start (and Python keeps an ignored SIGINT
+    ignored)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def forked_context() -> BaseContext:
     """The multiprocessing context whose processes are forks of a fork server with :data:`FORK_SERVER_PRELOAD`
     loaded (one server a pytest process, whichever test starts it first)."""

@@ -20,6 +20,7 @@ from stewart.core.provenance import git_state
 from stewart.reporting import pipeline
 from stewart.reporting.pipeline import Context, Step, StepFailed, Store, run_pipeline
 from stewart.study.spec import SweepSpec
+from tests.conftest import takes_ctrl_c
 
 
 def python_step(name: str, code: str) -> Step:
@@ -130,8 +131,9 @@ reports.main()
 """
     with stderr.open("w") as sink:
         process = subprocess.Popen(
-            [sys.executable, "-c", pipeline_process], cwd=PROJECT_ROOT, start_new_session=True, stderr=sink
-        )
+            [sys.executable, "-c", pipeline_process],
+            cwd=PROJECT_ROOT, start_new_session=True, stderr=sink, preexec_fn=takes_ctrl_c,
+        )  # fmt: skip
     try:
         deadline = time.monotonic() + 60
         while not started.exists():

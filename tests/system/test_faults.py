@@ -29,7 +29,7 @@ from stewart.study.sweep import prepare, run_sweep
 from stewart.tracking.heartbeat import PROCESS_TAG, Process, stale
 from stewart.training.fitting import RUNS_DIR
 from stewart.training.train import train
-from tests.conftest import NO_FIGURES, copy_of, forked_context
+from tests.conftest import NO_FIGURES, copy_of, forked_context, takes_ctrl_c
 
 DEADLINE_S = 120
 POLL_S = 0.25  # s; each look at the store is a query, and the test's process shares the cores with the command's
@@ -257,7 +257,7 @@ def test_ctrl_c_of_a_parallel_multirun_ends_its_jobs_and_their_parent_killed_wit
     with (tmp_path / "stderr.txt").open("w") as stderr:
         process = subprocess.Popen(
             [sys.executable, "-m", "stewart.commands.train", *argv],
-            stdout=subprocess.DEVNULL, stderr=stderr, start_new_session=True,
+            stdout=subprocess.DEVNULL, stderr=stderr, start_new_session=True, preexec_fn=takes_ctrl_c,
         )  # fmt: skip
     jobs = wait_for([process], lambda: found if len(found := checkpointed_runs("RUNNING")) == 2 else None)
     assert stop(process, signal.SIGINT, group=True) == 130
