@@ -76,7 +76,7 @@ def hydra_command(
             cfg = user_errors(command)(check_overrides)(
                 args.overrides, args.config_name or config_name, args.multirun, check
             )
-            if app or options or user_errors(command)(has_hydra_overrides)(args.overrides):
+            if app or options or has_hydra_overrides(args.overrides):
                 return hydra_main()
             return run(cfg)
 

@@ -57,25 +57,20 @@ class FilterStepGraph(nn.Module):
         return out[:, :6], out[:, 6:], full[:, 1:]
 
 
-def _fir_estimate(fir: FIRFilter) -> nn.Module:
-    return FIRGraph(fir)
-
-
 def _gated_estimate(gated: GatedFIRFilter) -> nn.Module:
     return gated.net
 
 
 # a window filter's kind -> the module its ONNX step estimates with, offsets (N, 6, W) -> (N, 12)
 STEP_ESTIMATES: dict[str, Callable[..., nn.Module]] = {
-    FIRFilter.kind: _fir_estimate,
+    FIRFilter.kind: FIRGraph,
     GatedFIRFilter.kind: _gated_estimate,
 }
 
 
 def step_graph(pose_filter: PoseFilter) -> FilterStepGraph:
-    """The ONNX-exportable step of a window filter: the FIR's weights, or the gated bank's network."""
-    if pose_filter.kind not in STEP_ESTIMATES:
-        raise ValueError(f"a {pose_filter.kind} filter has no window: {' and '.join(STEP_ESTIMATES)} have")
+    """The ONNX-exportable step of a window filter (a kind of :data:`STEP_ESTIMATES`): the FIR's weights, or the
+    gated bank's network."""
     return FilterStepGraph(STEP_ESTIMATES[pose_filter.kind](pose_filter))
 
 

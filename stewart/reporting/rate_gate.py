@@ -69,10 +69,15 @@ def study_scores(runs: pd.DataFrame) -> pd.DataFrame:
     return pd.concat(frames, ignore_index=True)
 
 
+def generalization(scores: pd.DataFrame, scoring: str) -> pd.DataFrame:
+    """The generalization suite's rows of `scores` at `scoring` (steady, from_0.5s)."""
+    return scores[(scores["suite"] == "generalization") & (scores["scoring"] == scoring)]
+
+
 def g2_table(scores: pd.DataFrame, scoring: str) -> pd.DataFrame:
     """Per resolution and rate group on the generalization suite: SG / estimator per family, with its goal and
     the oracle's ratio, and whether every family meets it."""
-    part = scores[(scores["suite"] == "generalization") & (scores["scoring"] == scoring)]
+    part = generalization(scores, scoring)
     rows = []
     for (resolution, group), cell in part.groupby(["resolution_um", "group"], sort=True):
         row: dict[str, object] = {"resolution_um": resolution, "quantity": group}
@@ -89,7 +94,7 @@ def g2_table(scores: pd.DataFrame, scoring: str) -> pd.DataFrame:
 
 def stretch_text(scores: pd.DataFrame) -> str:
     """The stretch goal at steady state: the estimator's RMSE within STRETCH of the oracle's on every family."""
-    part = scores[(scores["suite"] == "generalization") & (scores["scoring"] == "steady")]
+    part = generalization(scores, "steady")
     factor = part["estimator rmse"] / part["oracle rmse"]
     worst = part.loc[factor.idxmax()]
     verdict = "met" if (factor <= STRETCH).all() else "NOT met"
@@ -140,7 +145,7 @@ def learning_curve(scores: pd.DataFrame, runs: pd.DataFrame, path: Path) -> pd.D
     """Steady-state acceleration SG / estimator per generalization family against the training trajectories a
     family (about: the split's training share of data.n_trajectories over the six families), at 10 µm; the
     figure into `path`."""
-    part = scores[(scores["suite"] == "generalization") & (scores["scoring"] == "steady")]
+    part = generalization(scores, "steady")
     part = part[(part["group"] == "acceleration") & (part["resolution_um"] == 10.0)]
     size = runs.set_index("run_id")["params.data.n_trajectories"].astype(int)
     part = part.assign(per_family=part["run_id"].map(size) * SCALE_SHARE / SCALE_FAMILIES)

@@ -10,7 +10,7 @@ from collections.abc import Callable
 import pandas as pd
 
 from stewart.reporting.ablations import table_3, table_4
-from stewart.reporting.rate_gate import g2_table, study_scores
+from stewart.reporting.rate_gate import g2_table, generalization, study_scores
 from stewart.tracking.queries import study_runs
 
 
@@ -24,7 +24,7 @@ def seed_spread(runs: pd.DataFrame) -> pd.DataFrame:
     seed's run, and the largest over the smallest (1: the seed does not matter)."""
     scores = study_scores(runs)
     seeds = runs.set_index("run_id")["params.seed"].astype(int)
-    steady = scores[(scores["suite"] == "generalization") & (scores["scoring"] == "steady")]
+    steady = generalization(scores, "steady")
     steady = steady.assign(seed=steady["run_id"].map(seeds))
     table = steady.pivot_table(
         index=["resolution_um", "group", "family"], columns="seed", values="savgol / estimator", sort=True

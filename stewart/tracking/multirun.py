@@ -69,11 +69,15 @@ def final_status(statuses: Sequence[str]) -> str:
     return "KILLED" if not statuses or any(s != "FINISHED" for s in statuses) else "FINISHED"
 
 
+def _jobs(client: mlflow.MlflowClient, logger: LoggerSpec, parent: str) -> list[mlflow.entities.Run]:
+    """The runs of the multirun whose parent run is `parent`."""
+    return client.search_runs([experiment_id(logger)], f"tags.mlflow.parentRunId = '{parent}'")
+
+
 def end_parent(logger: LoggerSpec, parent: str) -> None:
     """End the multirun's `parent` run as its jobs have ended so far (:func:`final_status`)."""
     client = mlflow.MlflowClient(logger.uri)
-    children = client.search_runs([experiment_id(logger)], f"tags.mlflow.parentRunId = '{parent}'")
-    client.set_terminated(parent, final_status([run.info.status for run in children]))
+    client.set_terminated(parent, final_status([run.info.status for run in _jobs(client, logger, parent)]))
 
 
 def end_if_running(logger: LoggerSpec, parent: str) -> None:
@@ -84,7 +88,7 @@ def end_if_running(logger: LoggerSpec, parent: str) -> None:
     client = mlflow.MlflowClient(logger.uri)
     if client.get_run(parent).info.status != "RUNNING":
         return
-    for child in client.search_runs([experiment_id(logger)], f"tags.mlflow.parentRunId = '{parent}'"):
+    for child in _jobs(client, logger, parent):
         if stale(child, grace_s=math.inf):
             client.set_terminated(child.info.run_id, "KILLED")
     end_parent(logger, parent)
