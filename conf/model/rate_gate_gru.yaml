@@ -8,3 +8,5 @@ dropout: 0.0
 activation: silu   # unused: the GRU's cell has its own
 skip: false
 initial_state: zero
+correction_window: 50   # the correction on top, as rate_gate's: G3 compares the memories alone
+correction_hidden: 32

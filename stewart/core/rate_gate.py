@@ -14,6 +14,9 @@ members from that memory.
   GRU in the MLP's place, over a memory as short as the gate's own step: what it remembers, it learned. A member
   whose window is not yet full has weight 0; before the shortest is full a causal Savitzky-Golay fit over every
   pose so far stands in.
+- **The correction** (optional). Per DOF, an MLP over the last C poses (offsets from the newest) and the gated
+  rate and acceleration adds to both, from the C-th pose on: what no linear member can do, such as
+  point-to-point's move starts and stops, which no window of fixed length fits.
 
 State is O(1): a ring of the longest member's window and the memories. :meth:`RateGate.apply` runs the same
 compiled step as :meth:`RateGate.stepper` over every sample. Torch-free: the gate is trained elsewhere
@@ -44,6 +47,8 @@ GATES = {
     "recurrent": ("mean", "std", "wi", "wh", "bi", "bh", "w3", "b3"),  # a GRU over the short one
 }
 BODY = ("w1", "b1", "w2", "b2", "wi", "wh", "bi", "bh")  # the compiled gate's body arrays: a kind's others empty
+CORRECTION = ("c_mean", "c_std", "c_w1", "c_b1", "c_w2", "c_b2", "c_w3", "c_b3", "c_scale")  # empty: none
+WIDE = ("c_mean", "c_std", "c_w1", "c_w2", "c_w3", "c_scale")  # the correction's 2-D arrays
 OWN_META = ("format", "kind", "dt", "window", "tau_accel", "tau_residual", "members", "gate_every", "growing")
 
 
@@ -87,6 +92,10 @@ class RateGate:
     each DOF's features, S = len(tau_accel) + len(tau_residual); w1 (H, K·S + 6), b1 (H,), w2 (H, H), b2 (H,),
     w3 (2K, H), b3 (2K,) its SiLU layers and its rate then acceleration logits; or, for a recurrent gate, wi
     (3H, K·S + 6), wh (3H, H), bi, bh (3H,) a GRU cell (torch.nn.GRU's layout) in the SiLU layers' place.
+    The correction, if the gate holds one (:data:`CORRECTION`): c_mean, c_std (6, C + 1) standardise each DOF's
+    C - 1 older poses' offsets from the newest (oldest first), its gated rate and acceleration; c_w1 (G, C + 7),
+    c_b1 (G,), c_w2 (G, G), c_b2 (G,) two SiLU layers over them and the DOF's one-hot; c_w3 (2, G), c_b3 (2,)
+    the rate and acceleration it adds, in units of c_scale (2, 6).
     Each of `growing` (member, degree, ready) names a Savitzky-Golay member that estimates before it is full
     too, from `ready` poses on, by the fit of that degree over every pose so far (:attr:`growth`)."""
 
@@ -154,6 +163,11 @@ class RateGate:
     def n_stats(self) -> int:
         return len(self.tau_accel) + len(self.tau_residual)
 
+    @property
+    def correction_window(self) -> int:
+        """The poses the correction reads (C), 0 without one."""
+        return self.gate["c_mean"].shape[1] - 1 if "c_w1" in self.gate else 0
+
     def bank_features(self, poses: np.ndarray, every: int = 1, first: int = 0) -> tuple[np.ndarray, np.ndarray]:
         """The members' estimates (N, S, K, 2, 6) and raw memory features (N, S, 6, K, stats) of pose sequences
         (N, T, 6) at every `every`-th pose from step `first` on: what the gate reads, for training it."""
@@ -199,7 +213,8 @@ class RateGate:
         }
         # float32 on disk: a tap's rounding moves an estimate by about 1e-7 of its value, and the file is a quarter
         arrays = {"lengths": self.lengths, "taps": self.taps.astype(np.float32)}
-        arrays |= {f"gate/{k}": self.gate[k].astype(np.float32) for k in GATES[self.gate_kind]}
+        kept = GATES[self.gate_kind] + (CORRECTION if self.correction_window else ())
+        arrays |= {f"gate/{k}": self.gate[k].astype(np.float32) for k in kept}
         write_npz(path, arrays, {**self.meta, **meta, **own})
         return path
 
@@ -254,12 +269,33 @@ def check_gate(estimator: RateGate) -> None:
             f"rate estimator: a recurrent gate steps every {estimator.gate_every} poses, so its first member must be"
             f" ready at a multiple of that, not at {estimator.ready.min()}"
         )
+    check_correction(estimator)
     for member, order, ready in estimator.growing:
         if not (0 <= member < k and order + 1 < ready < estimator.lengths[member]):
             raise ValueError(
                 f"rate estimator: growing member {member} (degree {order}, from {ready} poses) must be one of the"
                 f" {k} members, start after degree + 1 poses and before its window is full"
             )
+
+
+def check_correction(estimator: RateGate) -> None:
+    """ValueError naming the correction's array that is missing or misshapen, or a window the ring cannot hold."""
+    present = [name for name in CORRECTION if name in estimator.gate]
+    if not present:
+        return
+    if len(present) < len(CORRECTION):
+        raise ValueError(f"rate estimator: the correction has no {', '.join(sorted(set(CORRECTION) - set(present)))}")
+    window, hidden = estimator.correction_window, estimator.gate["c_b1"].shape[0]
+    if not 2 <= window <= estimator.window:
+        raise ValueError(
+            f"rate estimator: the correction reads {window} poses; it needs 2 to the longest member's"
+            f" {estimator.window}"
+        )
+    expected = {"c_mean": (6, window + 1), "c_std": (6, window + 1), "c_w1": (hidden, window + 7), "c_b1": (hidden,)}
+    expected |= {"c_w2": (hidden, hidden), "c_b2": (hidden,), "c_w3": (2, hidden), "c_b3": (2,), "c_scale": (2, 6)}
+    for name, shape in expected.items():
+        if estimator.gate[name].shape != shape:
+            raise ValueError(f"rate estimator: {name} has shape {estimator.gate[name].shape}, expected {shape}")
 
 
 @dataclass
@@ -296,6 +332,7 @@ class RateGateStepper:
             *body.values(),
             e.gate["w3"],
             e.gate["b3"],
+            *(e.gate.get(name, np.zeros((0,) * (2 if name in WIDE else 1))) for name in CORRECTION),
         )
         self._out = np.empty((1, 2, 6))
 

@@ -9,7 +9,8 @@ writes into DIR:
 - ``rate_gate.json``: the state's names and shapes, the sample interval, the channel names and units, the source.
 
 The graph computes the compiled step's recurrence branch-free, in float64: every member every tick, masked by
-how many poses it has seen, and the gate every tick, its weights kept only on the gate's own ticks.
+how many poses it has seen, the gate every tick, its weights kept only on the gate's own ticks, and the
+correction, if any, every tick, added once it has its window of poses.
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ from torch import nn
 
 from stewart.core._jit.rate_gate import ACCEL_FLOOR, RESIDUAL_FLOOR
 from stewart.core.atomic import replaced_folder
-from stewart.core.rate_gate import GATES, RateGate, decays, startup_weights
+from stewart.core.rate_gate import CORRECTION, GATES, RateGate, decays, startup_weights
 from stewart.deploy.onnx import OPSET, pose_channels, tick_session, write_graph
 
 
@@ -76,12 +77,14 @@ class RateGateStep(nn.Module):
             "decay_r": decays(e.tau_residual, e.dt),
             "dofs": np.eye(6),
             **{name: e.gate[name] for name in GATES[e.gate_kind]},
+            **{name: e.gate[name] for name in CORRECTION if e.correction_window},
         }
         for name, value in tensors.items():
             self.register_buffer(name, torch.as_tensor(np.ascontiguousarray(value), dtype=torch.float64))
         self.dt, self.every, self.shortest = float(e.dt), float(e.gate_every), float(e.ready.min())
         self.n_members, self.n_stats = k, len(e.tau_accel) + len(e.tau_residual)
         self.recurrent = e.gate_kind == "recurrent"
+        self.correction = float(e.correction_window)
 
     def forward(self, pose: torch.Tensor, *state: torch.Tensor) -> tuple[torch.Tensor, ...]:
         ring, count, ew_a, norm_a, ew_r, norm_r, last, *hidden, weights = state
@@ -113,6 +116,9 @@ class RateGateStep(nn.Module):
         start = self.startup[torch.clamp(count - 1.0, 0.0, float(self.startup.shape[0] - 1)).long()[:, 0]]
         early = torch.einsum("nmd,nom->nod", offsets, start)
         out = torch.where(count[:, :, None] >= self.shortest, blend, early)
+        if self.correction:
+            on = (count >= self.correction) & (count >= self.shortest)
+            out = out + torch.where(on[:, :, None], self._correct(offsets, out), 0.0)
         return out[:, 0], out[:, 1], ring, count, ew_a, norm_a, ew_r, norm_r, last, *hidden, weights
 
     def _gate(self, *memory: torch.Tensor) -> tuple[torch.Tensor, list[torch.Tensor]]:
@@ -139,6 +145,17 @@ class RateGateStep(nn.Module):
         logits = torch.where(ready[:, None, None, :], logits, -1e30)
         fresh = torch.softmax(logits, dim=-1) * ready[:, None, None, :]
         return torch.where(tick[:, :, None, None], fresh, weights), hidden
+
+    def _correct(self, offsets: torch.Tensor, out: torch.Tensor) -> torch.Tensor:
+        """What the correction adds (N, 2, 6) to the gated rate and acceleration `out` (N, 2, 6), from the ring's
+        offsets from the newest pose (N, M, 6)."""
+        window = int(self.correction)
+        older = offsets[:, -window:-1].transpose(1, 2)  # (N, 6, C - 1), oldest first
+        raw = torch.cat([older, out.transpose(1, 2)], dim=-1)  # (N, 6, C + 1)
+        x = torch.cat([(raw - self.c_mean) / self.c_std, self.dofs.expand(raw.shape[0], 6, 6)], dim=-1)
+        body = nn.functional.silu(nn.functional.linear(x, self.c_w1, self.c_b1))
+        body = nn.functional.silu(nn.functional.linear(body, self.c_w2, self.c_b2))
+        return nn.functional.linear(body, self.c_w3, self.c_b3).transpose(1, 2) * self.c_scale
 
     def _gru(self, x: torch.Tensor, h: torch.Tensor) -> torch.Tensor:
         """torch.nn.GRU's cell (reset, update, new) on inputs (N, 6, ·) and state (N, 6, H): the next state."""

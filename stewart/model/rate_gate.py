@@ -4,7 +4,9 @@ as the compiled gate of :mod:`stewart.core.rate_gate`, over batches of gate step
 A packed gate step (D = 6·K·S + K·2·6 + K) holds each DOF's raw memory features (6, K, S), the members'
 estimates (K, 2, 6) and which members are full (K,). Per DOF, the features are standardised by `mean`, `std`
 (6, K·S) (0 for a member not full) and joined by the DOF's one-hot; the gate's body turns them into rate and
-acceleration logits over the members, softmax over the full ones.
+acceleration logits over the members, softmax over the full ones. With a :class:`Correction` (window C), the
+packed step goes on with each DOF's C - 1 older poses' offsets from the newest (6, C - 1) and whether the
+correction applies yet (1).
 """
 
 from __future__ import annotations
@@ -14,12 +16,45 @@ import torch
 from torch import nn
 
 
-class _Gate(nn.Module):
-    """What both gates share: the packed step's parts, the standardised inputs, and the blend of the members."""
+class Correction(nn.Module):
+    """The gated rate and acceleration (B, 12) and each DOF's pose offsets (B, 6, C - 1) -> the corrected rate and
+    acceleration (B, 12) where `on` (B,): per DOF, two SiLU layers of `hidden` units over the standardised
+    offsets, the DOF's gated rate and acceleration (`mean`, `std` (6, C + 1)) and its one-hot, adding two outputs
+    in units of `scale` (2, 6). Zero at first: the last layer starts at 0."""
 
-    def __init__(self, n_members: int, n_stats: int, hidden: int, mean: np.ndarray, std: np.ndarray) -> None:
+    def __init__(self, window: int, hidden: int, mean: np.ndarray, std: np.ndarray, scale: np.ndarray) -> None:
+        super().__init__()
+        self.window = window
+        for name, value in (("mean", mean), ("std", std), ("scale", scale)):
+            self.register_buffer(name, torch.as_tensor(value, dtype=torch.float32))
+        self.register_buffer("dofs", torch.eye(6))
+        self.l1, self.l2, self.l3 = nn.Linear(window + 7, hidden), nn.Linear(hidden, hidden), nn.Linear(hidden, 2)
+        nn.init.zeros_(self.l3.weight)
+        nn.init.zeros_(self.l3.bias)
+
+    def forward(self, gated: torch.Tensor, offsets: torch.Tensor, on: torch.Tensor) -> torch.Tensor:
+        batch = gated.shape[0]
+        raw = torch.cat([offsets, gated.view(batch, 2, 6).transpose(1, 2)], dim=-1)  # (B, 6, C + 1)
+        x = torch.cat([(raw - self.mean) / self.std, self.dofs.expand(batch, 6, 6)], dim=-1)
+        delta = self.l3(nn.functional.silu(self.l2(nn.functional.silu(self.l1(x)))))  # (B, 6, 2)
+        return gated + (delta.transpose(1, 2) * self.scale).reshape(batch, 12) * on[:, None]
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The correction as the compiled step reads it (:data:`stewart.core.rate_gate.CORRECTION`), float64."""
+        as_torch = {"c_mean": self.mean, "c_std": self.std, "c_w1": self.l1.weight, "c_b1": self.l1.bias}
+        as_torch |= {"c_w2": self.l2.weight, "c_b2": self.l2.bias, "c_w3": self.l3.weight, "c_b3": self.l3.bias}
+        return {k: v.detach().cpu().double().numpy().copy() for k, v in (as_torch | {"c_scale": self.scale}).items()}
+
+
+class _Gate(nn.Module):
+    """What both gates share: the packed step's parts, the standardised inputs, the blend of the members, and
+    the correction on top, if any."""
+
+    def __init__(self, n_members: int, n_stats: int, hidden: int, mean: np.ndarray, std: np.ndarray,
+                 correction: Correction | None = None) -> None:  # fmt: skip
         super().__init__()
         self.n_members, self.n_stats = n_members, n_stats
+        self.correction = correction
         self.register_buffer("mean", torch.as_tensor(mean, dtype=torch.float32))
         self.register_buffer("std", torch.as_tensor(std, dtype=torch.float32))
         self.register_buffer("dofs", torch.eye(6))
@@ -31,39 +66,52 @@ class _Gate(nn.Module):
     def inputs(self) -> int:
         return self.n_members * self.n_stats + 6
 
-    def unpack(self, packed: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-        """Packed steps (B, D) -> each DOF's gate input (B, 6, K·S + 6), the estimates (B, K, 2, 6), full (B, K)."""
+    @property
+    def correction_width(self) -> int:
+        """The packed step's correction part: 6 · (C - 1) offsets and the flag, 0 without a correction."""
+        return 0 if self.correction is None else 6 * (self.correction.window - 1) + 1
+
+    def unpack(self, packed: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
+        """Packed steps (B, D) -> each DOF's gate input (B, 6, K·S + 6), the estimates (B, K, 2, 6), full (B, K),
+        and the correction's part (B, 6·(C - 1) + 1; B, 0 without one)."""
         k, width = self.n_members, self.n_members * self.n_stats
         batch = packed.shape[0]
         features = packed[:, : 6 * width].reshape(batch, 6, width)
         estimates = packed[:, 6 * width : 6 * width + 12 * k].reshape(batch, k, 2, 6)
-        full = packed[:, -k:] > 0.5
+        end = 6 * width + 13 * k
+        full = packed[:, end - k : end] > 0.5
         standard = (features - self.mean) / self.std * full.repeat_interleave(self.n_stats, dim=1)[:, None, :]
-        return torch.cat([standard, self.dofs.expand(batch, 6, 6)], dim=-1), estimates, full
+        return torch.cat([standard, self.dofs.expand(batch, 6, 6)], dim=-1), estimates, full, packed[:, end:]
 
-    def blend(self, body: torch.Tensor, estimates: torch.Tensor, full: torch.Tensor) -> torch.Tensor:
-        """The body's output (B, 6, H) -> the gated rate and acceleration (B, 12), rates first."""
+    def blend(self, body: torch.Tensor, estimates: torch.Tensor, full: torch.Tensor, extra: torch.Tensor):
+        """The body's output (B, 6, H) -> the gated rate and acceleration (B, 12), rates first, corrected where
+        the correction's part (`extra`, from :meth:`unpack`) says it applies."""
         batch = body.shape[0]
         logits = self.l3(body).view(batch, 6, 2, self.n_members)
         weights = torch.softmax(logits.masked_fill(~full[:, None, None, :], float("-inf")), dim=-1)
-        return torch.einsum("bdok,bkod->bod", weights, estimates).reshape(batch, 12)
+        gated = torch.einsum("bdok,bkod->bod", weights, estimates).reshape(batch, 12)
+        if self.correction is None:
+            return gated
+        return self.correction(gated, extra[:, :-1].reshape(batch, 6, -1), extra[:, -1])
 
     def _arrays(self, body: dict[str, torch.Tensor]) -> dict[str, np.ndarray]:
         as_numpy = {"mean": self.mean, "std": self.std, **body, "w3": self.l3.weight, "b3": self.l3.bias}
-        return {k: v.detach().cpu().double().numpy().copy() for k, v in as_numpy.items()}
+        arrays = {k: v.detach().cpu().double().numpy().copy() for k, v in as_numpy.items()}
+        return arrays | ({} if self.correction is None else self.correction.arrays())
 
 
 class MemoryGate(_Gate):
     """Packed gate steps (B, D) -> the gated rate and acceleration (B, 12): per DOF, two SiLU layers of `hidden`
     units over the fixed memory (kind ``memory``)."""
 
-    def __init__(self, n_members: int, n_stats: int, hidden: int, mean: np.ndarray, std: np.ndarray) -> None:
-        super().__init__(n_members, n_stats, hidden, mean, std)
+    def __init__(self, n_members: int, n_stats: int, hidden: int, mean: np.ndarray, std: np.ndarray,
+                 correction: Correction | None = None) -> None:  # fmt: skip
+        super().__init__(n_members, n_stats, hidden, mean, std, correction)
         self.l1, self.l2 = nn.Linear(self.inputs, hidden), nn.Linear(hidden, hidden)
 
     def forward(self, packed: torch.Tensor) -> torch.Tensor:
-        x, estimates, full = self.unpack(packed)
-        return self.blend(nn.functional.silu(self.l2(nn.functional.silu(self.l1(x)))), estimates, full)
+        x, estimates, full, extra = self.unpack(packed)
+        return self.blend(nn.functional.silu(self.l2(nn.functional.silu(self.l1(x)))), estimates, full, extra)
 
     def arrays(self) -> dict[str, np.ndarray]:
         """The gate as the compiled step reads it (:data:`stewart.core.rate_gate.GATES`), float64."""
@@ -75,17 +123,18 @@ class RecurrentGate(_Gate):
     """Sequences of packed gate steps (B, S, D), each from a fresh state -> the gated rate and acceleration
     (B, S, 12): per DOF, a GRU of `hidden` units carried from step to step (kind ``recurrent``)."""
 
-    def __init__(self, n_members: int, n_stats: int, hidden: int, mean: np.ndarray, std: np.ndarray) -> None:
-        super().__init__(n_members, n_stats, hidden, mean, std)
+    def __init__(self, n_members: int, n_stats: int, hidden: int, mean: np.ndarray, std: np.ndarray,
+                 correction: Correction | None = None) -> None:  # fmt: skip
+        super().__init__(n_members, n_stats, hidden, mean, std, correction)
         self.gru = nn.GRU(self.inputs, hidden, batch_first=True)
 
     def forward(self, packed: torch.Tensor) -> torch.Tensor:
         batch, steps = packed.shape[:2]
-        x, estimates, full = self.unpack(packed.reshape(batch * steps, -1))
+        x, estimates, full, extra = self.unpack(packed.reshape(batch * steps, -1))
         sequences = x.view(batch, steps, 6, -1).transpose(1, 2).reshape(batch * 6, steps, -1)
         body, _ = self.gru(sequences)  # (B·6, S, H)
         body = body.view(batch, 6, steps, -1).transpose(1, 2).reshape(batch * steps, 6, -1)
-        return self.blend(body, estimates, full).view(batch, steps, 12)
+        return self.blend(body, estimates, full, extra).view(batch, steps, 12)
 
     def arrays(self) -> dict[str, np.ndarray]:
         """The gate as the compiled step reads it (:data:`stewart.core.rate_gate.GATES`), float64."""

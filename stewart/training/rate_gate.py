@@ -38,7 +38,7 @@ from stewart.core.trajectories import MixtureSpec
 from stewart.core.window_filter import fit_fir
 from stewart.data.dataset import Dataset, build_dataset
 from stewart.model.filter_module import FilterLearner
-from stewart.model.rate_gate import MemoryGate, RecurrentGate
+from stewart.model.rate_gate import Correction, MemoryGate, RecurrentGate
 from stewart.solvers.learned_filter import FILTER_ARTIFACT, LearnedFilterFK
 from stewart.solvers.newton import FILTER_ORDERS, FILTER_WINDOWS, FilteredNewtonFK
 from stewart.solvers.rate_scores import score_suite
@@ -109,9 +109,12 @@ def savgol_scale(spec: RunSpec, poses: np.ndarray, truth: np.ndarray, member: np
     return out
 
 
-def gate_steps(bank: RateGate, poses: np.ndarray, truth: np.ndarray, first: int) -> tuple[np.ndarray, np.ndarray]:
-    """Packed gate steps (N·S, D) float32 of pose sequences (N, T, 6) (:class:`MemoryGate`'s input) and their
-    exact rates and accelerations (N·S, 12), N·S in sequence order; a chunk of sequences at a time in float64."""
+def gate_steps(bank: RateGate, poses: np.ndarray, truth: np.ndarray, first: int,
+               correction: int = 0) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """Packed gate steps (N·S, D) float32 of pose sequences (N, T, 6) (:class:`MemoryGate`'s input; with a
+    `correction` window C, each DOF's C - 1 older poses' offsets from the newest and whether it applies) and
+    their exact rates and accelerations (N·S, 12), N·S in sequence order; a chunk of sequences at a time in
+    float64."""
     steps = np.array([t for t in range(first, poses.shape[1]) if (t + 1) % GATE_EVERY == 0])
     full = steps[:, None] + 1 >= bank.ready  # (S, K)
     packed = []
@@ -119,8 +122,21 @@ def gate_steps(bank: RateGate, poses: np.ndarray, truth: np.ndarray, first: int)
         estimates, features = bank.bank_features(poses[rows], GATE_EVERY, first)
         flags = np.broadcast_to(full, (len(rows), *full.shape))
         parts = [features.reshape(*features.shape[:2], -1), estimates.reshape(*estimates.shape[:2], -1), flags]
+        if correction:
+            parts += list(correction_inputs(poses[rows], steps, correction))
         packed.append(np.concatenate(parts, axis=-1, dtype=np.float32).reshape(-1, sum(p.shape[-1] for p in parts)))
     return np.concatenate(packed), truth[:, steps][..., RATES].reshape(-1, 12)
+
+
+def correction_inputs(poses: np.ndarray, steps: np.ndarray, window: int) -> tuple[np.ndarray, np.ndarray]:
+    """At each of `steps` of pose sequences (N, T, 6): each DOF's `window` - 1 older poses' offsets from the
+    newest, oldest first (N, S, 6·(window - 1)), 0 before there are that many, and whether the correction
+    applies, from the `window`-th pose on (N, S, 1)."""
+    on = steps + 1 >= window
+    older = np.clip(steps[:, None] - window + 1 + np.arange(window - 1), 0, None)  # (S, window - 1)
+    offsets = (poses[:, older] - poses[:, steps, None]) * on[None, :, None, None]  # (N, S, window - 1, 6)
+    flags = np.broadcast_to(on[None, :, None], (len(poses), len(steps), 1))
+    return offsets.transpose(0, 1, 3, 2).reshape(len(poses), len(steps), -1), flags
 
 
 class GateData(L.LightningDataModule):
@@ -137,7 +153,7 @@ class GateData(L.LightningDataModule):
     def _loader(self, split: str, epoch: int | None) -> DataLoader:
         poses, truth = nr_poses(self.spec, self.dataset, split, epoch)
         _, member = families(self.spec, self.dataset, split)
-        packed, targets = gate_steps(self.bank, poses, truth, self.first)
+        packed, targets = gate_steps(self.bank, poses, truth, self.first, self.spec.model.correction_window)
         scale = np.repeat(self.scale[member], len(targets) // len(member), axis=0)
         if self.sequences:
             packed, targets, scale = (a.reshape(len(member), -1, a.shape[-1]) for a in (packed, targets, scale))
@@ -165,6 +181,31 @@ def feature_moments(bank: RateGate, poses: np.ndarray, first: int) -> tuple[np.n
         values = flat[full[:, k], :, k]  # (rows, 6, S)
         mean[:, k], std[:, k] = values.mean(axis=0), values.std(axis=0) + 1e-6
     return mean.reshape(6, -1), std.reshape(6, -1)
+
+
+def correction_moments(poses: np.ndarray, truth: np.ndarray, window: int, first: int) -> tuple[np.ndarray, ...]:
+    """Mean and spread (6, window + 1) of the correction's inputs, each DOF's pose offsets (from pose sequences
+    (N, T, 6), from step `first` on) and its exact rate and acceleration (N, T, 18) for the gated ones: the
+    correction's standardisation."""
+    steps = np.arange(max(first, window - 1), poses.shape[1], GATE_EVERY)
+    offsets = correction_inputs(poses, steps, window)[0].reshape(-1, 6, window - 1)
+    rates = np.stack([truth[:, steps][..., channels.RATE], truth[:, steps][..., channels.ACCELERATION]], axis=-1)
+    rates = rates.reshape(-1, 6, 2)
+    mean = np.concatenate([offsets.mean(axis=0), rates.mean(axis=0)], axis=-1)
+    std = np.concatenate([offsets.std(axis=0), rates.std(axis=0)], axis=-1) + 1e-9
+    return mean, std
+
+
+def correction_of(spec: RunSpec, poses: np.ndarray, truth: np.ndarray, scale: np.ndarray,
+                  first: int) -> Correction | None:  # fmt: skip
+    """The correction ``model.correction_window`` asks for (None for 0), standardised on pose sequences (N, T, 6)
+    and their exact targets (N, T, 18), its outputs in units of SG's RMSE of each channel (`scale` (families,
+    12)) averaged over the families."""
+    window = spec.model.correction_window
+    if not window:
+        return None
+    moments = correction_moments(poses, truth, window, first)
+    return Correction(window, spec.model.correction_hidden, *moments, scale.mean(axis=0).reshape(2, 6))
 
 
 def gate_memory(dt: float, recurrent: bool) -> dict[str, object]:
@@ -204,13 +245,14 @@ def train_rate_gate(
         recurrent = gate is RecurrentGate
         memory = gate_memory(spec.data.dt, recurrent)
         k, stats = len(fitted_bank["lengths"]), len(memory["tau_accel"]) + len(memory["tau_residual"])
-        blank = gate(k, stats, hidden, np.zeros((6, k * stats)), np.ones((6, k * stats))).arrays()
-        bank = RateGate(spec.data.dt, **fitted_bank, **memory, gate=blank)
+        correction = correction_of(spec, poses[::4], truth[::4], scale, first)
+        blank = gate(k, stats, hidden, np.zeros((6, k * stats)), np.ones((6, k * stats)), correction).arrays()
+        bank = RateGate(spec.data.dt, **fitted_bank, **memory, gate=blank)  # refuses a correction it cannot hold
         start = int(bank.ready.min()) - 1 if recurrent else first  # a sequence starts at the gate's first step
         mean, std = feature_moments(bank, poses[::4], first)
         torch.manual_seed(spec.seed)
         warm_up = sum(1 for t in range(start, first) if (t + 1) % GATE_EVERY == 0)  # its steps out of the loss
-        learner = FilterLearner(gate(k, stats, hidden, mean, std), spec.optim, skip=warm_up)
+        learner = FilterLearner(gate(k, stats, hidden, mean, std, correction), spec.optim, skip=warm_up)
         fitted = fit(spec, GateData(spec, dataset, bank, scale, start, sequences=recurrent), learner,
                      run.info.run_id, [*callbacks, StopOnInterrupt(ctrl_c)], bool(run_id),
                      reload_every_epoch=True)  # fmt: skip

@@ -14,8 +14,17 @@ DT = 0.02
 LENGTHS = (5, 9, 17)
 
 
-def random_gate(rng, lengths=LENGTHS, hidden=8, every=3, logits=1.0, recurrent=False) -> RateGate:
-    """A bank of random FIRs and a random gate, an MLP or a GRU (its last layer scaled by `logits`)."""
+def random_correction(rng, window: int, hidden: int = 6) -> dict[str, np.ndarray]:
+    """A random correction over `window` poses, large enough to move every estimate."""
+    arrays = {"c_mean": rng.normal(size=(6, window + 1)) * 1e-3, "c_std": rng.uniform(0.01, 0.1, (6, window + 1))}
+    arrays |= {"c_w1": rng.normal(size=(hidden, window + 7)) * 0.3, "c_b1": rng.normal(size=hidden)}
+    arrays |= {"c_w2": rng.normal(size=(hidden, hidden)) * 0.3, "c_b2": rng.normal(size=hidden)}
+    return arrays | {"c_w3": rng.normal(size=(2, hidden)), "c_b3": rng.normal(size=2), "c_scale": np.full((2, 6), 0.1)}
+
+
+def random_gate(rng, lengths=LENGTHS, hidden=8, every=3, logits=1.0, recurrent=False, correction=0) -> RateGate:
+    """A bank of random FIRs and a random gate, an MLP or a GRU (its last layer scaled by `logits`), with a
+    random correction over the last `correction` poses (0: none)."""
     k = len(lengths)
     taps = rng.normal(size=(2, 6, sum(lengths)))
     stats = 5
@@ -27,13 +36,16 @@ def random_gate(rng, lengths=LENGTHS, hidden=8, every=3, logits=1.0, recurrent=F
         gate |= {"w1": rng.normal(size=(hidden, k * stats + 6)) * 0.3, "b1": rng.normal(size=hidden)}
         gate |= {"w2": rng.normal(size=(hidden, hidden)) * 0.3, "b2": rng.normal(size=hidden)}
     gate |= {"w3": rng.normal(size=(2 * k, hidden)) * logits, "b3": rng.normal(size=2 * k) * logits}
+    gate |= random_correction(rng, correction) if correction else {}
     names = tuple(f"m/{n}" for n in lengths)
     return RateGate(DT, np.array(lengths), taps, (0.1, 0.5, 2.0), (0.2, 1.0), names, gate, every)
 
 
 KINDS = pytest.mark.parametrize(
-    "kind", [{}, {"recurrent": True, "every": 5}], ids=["memory", "recurrent"]
-)  # the gate's two kinds; a recurrent gate's first step is a regular one
+    "kind",
+    [{}, {"recurrent": True, "every": 5}, {"correction": 12}, {"recurrent": True, "every": 5, "correction": 12}],
+    ids=["memory", "recurrent", "memory+correction", "recurrent+correction"],
+)  # the gate's two kinds, each bare and corrected; a recurrent gate's first step is a regular one
 
 
 def motion(rng, n=2, steps=120) -> np.ndarray:
@@ -133,6 +145,7 @@ def test_a_saved_estimator_reads_back_and_estimates_alike(kind, rng, tmp_path):
     assert back.members == gate.members
     assert back.gate_every == gate.gate_every
     assert back.gate_kind == gate.gate_kind
+    assert back.correction_window == gate.correction_window
     poses = motion(rng)
     for a, b in zip(gate.apply(poses), back.apply(poses), strict=True):
         np.testing.assert_allclose(a, b, rtol=1e-5, atol=1e-6)  # float32 on disk
@@ -151,6 +164,42 @@ def test_a_gate_that_does_not_fit_its_bank_is_refused_naming_the_array(rng):
     with pytest.raises(ValueError, match="w3 has shape"):
         RateGate(DT, gate.lengths, gate.taps, gate.tau_accel, gate.tau_residual, gate.members, wrong, 1)
     assert set(GATES["memory"]) == set(gate.gate)
+
+
+def _silu(x):
+    return x / (1.0 + np.exp(-x))
+
+
+def test_the_correction_adds_its_mlp_of_the_last_poses_and_the_gated_estimates_from_its_windows_full_on(rng):
+    window = 12
+    corrected = random_gate(rng, correction=window)
+    bare = {k: v for k, v in corrected.gate.items() if not k.startswith("c_")}
+    gated = RateGate(DT, corrected.lengths, corrected.taps, corrected.tau_accel, corrected.tau_residual,
+                     corrected.members, bare, corrected.gate_every)  # fmt: skip
+    poses = motion(rng, n=1, steps=60)[0]
+    ours = np.stack(corrected.apply(poses), axis=1)  # (T, 2, 6)
+    plain = np.stack(gated.apply(poses), axis=1)
+    np.testing.assert_array_equal(ours[: window - 1], plain[: window - 1])
+    c = corrected.gate
+    for t in range(window - 1, len(poses)):
+        older = (poses[t - window + 1 : t] - poses[t]).T  # (6, window - 1), oldest first
+        raw = np.concatenate([older, plain[t].T], axis=1)  # (6, window + 1)
+        x = np.concatenate([(raw - c["c_mean"]) / c["c_std"], np.eye(6)], axis=1)
+        body = _silu(_silu(x @ c["c_w1"].T + c["c_b1"]) @ c["c_w2"].T + c["c_b2"])
+        expected = plain[t] + (body @ c["c_w3"].T + c["c_b3"]).T * c["c_scale"]
+        np.testing.assert_allclose(ours[t], expected, rtol=1e-9, atol=1e-12, err_msg=f"step {t}")
+
+
+def test_a_correction_that_does_not_fit_is_refused_naming_the_array_or_the_window(rng):
+    gate = random_gate(rng, correction=12)
+    args = (DT, gate.lengths, gate.taps, gate.tau_accel, gate.tau_residual, gate.members)
+    with pytest.raises(ValueError, match="c_w2 has shape"):
+        RateGate(*args, gate.gate | {"c_w2": np.zeros((6, 5))}, gate.gate_every)
+    with pytest.raises(ValueError, match="the correction has no c_scale"):
+        RateGate(*args, {k: v for k, v in gate.gate.items() if k != "c_scale"}, gate.gate_every)
+    long = gate.gate | random_correction(rng, 18)
+    with pytest.raises(ValueError, match="reads 18 poses; it needs 2 to the longest member's 17"):
+        RateGate(*args, long, gate.gate_every)
 
 
 def test_a_recurrent_gate_that_would_step_off_its_training_grid_is_refused(rng):

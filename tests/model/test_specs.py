@@ -50,3 +50,16 @@ def test_a_learner_that_is_no_learned_filter_is_refused_not_made_a_pose_lstm(nam
     spec = RunSpec.from_config(compose([f"model={name}"]))
     with pytest.raises(ValueError, match=f"{name} is no learned filter"):
         learner(spec, dataset=None)
+
+
+@pytest.mark.parametrize(
+    ("overrides", "message"),
+    [
+        (["model=lstm", "model.correction_window=50"], r"only a rate gate \(rate_gate or rate_gate_gru\)"),
+        (["experiment=rate_gate", "model.correction_window=1"], "at least 2 poses"),
+        (["experiment=rate_gate", "model.correction_hidden=0"], "model.correction_hidden"),
+    ],
+)
+def test_a_correction_is_a_rate_gates_and_reads_at_least_two_poses(overrides, message):
+    with pytest.raises(ValueError, match=message):
+        RunSpec.from_config(compose(overrides))

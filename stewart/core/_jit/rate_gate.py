@@ -190,6 +190,27 @@ def _gate(features, ready, count, mean, std, w1, b1, w2, b2, wi, wh, bi, bh, w3,
                 weights[o, d, k] /= weight_sum
 
 
+@fast_inline
+def _correct(buffer, newest, c_mean, c_std, c_w1, c_b1, c_w2, c_b2, c_w3, c_b3, c_scale, x, h1, h2, out):
+    """The correction, in place on the gated rate and acceleration `out` (2, 6): per DOF, two SiLU layers over
+    the standardised offsets of its C - 1 older poses from the newest (buffer[:, newest] the newest), its rate and
+    acceleration and its one-hot, adding c_w3 · h + c_b3 in units of c_scale (2, 6). x (C + 7), h1, h2: scratch."""
+    window = c_mean.shape[1] - 1
+    for d in range(6):
+        for j in range(window - 1):
+            x[j] = (buffer[d, newest - window + 1 + j] - buffer[d, newest] - c_mean[d, j]) / c_std[d, j]
+        for o in range(2):
+            x[window - 1 + o] = (out[o, d] - c_mean[d, window - 1 + o]) / c_std[d, window - 1 + o]
+        for i in range(6):
+            x[window + 1 + i] = 1.0 if i == d else 0.0
+        _mlp(x, c_w1, c_b1, c_w2, c_b2, h1, h2)
+        for o in range(2):
+            total = c_b3[o]
+            for i in range(h2.shape[0]):
+                total += c_w3[o, i] * h2[i]
+            out[o, d] += total * c_scale[o, d]
+
+
 @fast_kernel
 def bank_features(poses, estimates_out, features_out, dt, lengths, ready, grow, grow_taps, starts, taps, tap_sums,
                   decay_a, decay_r, every, first):  # fmt: skip
@@ -217,13 +238,14 @@ def bank_features(poses, estimates_out, features_out, dt, lengths, ready, grow, 
 
 @fast_kernel
 def run(poses, dt, lengths, ready, grow, grow_taps, starts, taps, tap_sums, decay_a, decay_r, every, startup, mean,
-        std, w1, b1, w2, b2, wi, wh, bi, bh, w3, b3, buffer, counters, ew_a, norm_a, ew_r, norm_r, last, hidden,
-        weights, rates_out):  # fmt: skip
+        std, w1, b1, w2, b2, wi, wh, bi, bh, w3, b3, c_mean, c_std, c_w1, c_b1, c_w2, c_b2, c_w3, c_b3, c_scale,
+        buffer, counters, ew_a, norm_a, ew_r, norm_r, last, hidden, weights, rates_out):  # fmt: skip
     """The estimator over consecutive poses (T, 6) from the state it is given (buffer … weights, updated in
     place): rate and acceleration (T, 2, 6) into rates_out. The gate runs at every `every`-th pose and when the
     first member is ready, its weights (2, 6, K) held in between (a recurrent gate's state `hidden` (6, H) steps
     then too; an MLP gate's is (6, 0)). Until the first member is ready, `startup`
-    (L, 2, L) gives them: row c holds the newest-sample weights over the first c + 1 poses."""
+    (L, 2, L) gives them: row c holds the newest-sample weights over the first c + 1 poses. A correction
+    (c_w1 with rows; :func:`_correct`) adds to the gated estimates from its window's C-th pose on."""
     n_members, n_stats = lengths.shape[0], decay_a.shape[0] + decay_r.shape[0]
     estimates = np.zeros((n_members, 2, 6))
     features = np.zeros((6, n_members, n_stats))
@@ -232,6 +254,9 @@ def run(poses, dt, lengths, ready, grow, grow_taps, starts, taps, tap_sums, deca
     gates = np.zeros((2, bi.shape[0]))
     shortest = np.min(ready)
     span = buffer.shape[1] // 2
+    corrected = c_w1.shape[0] > 0
+    window = c_mean.shape[1] - 1 if corrected else 0
+    cx, ch1, ch2 = np.zeros(window + 7), np.zeros(c_b1.shape[0]), np.zeros(c_b1.shape[0])
     for t in range(poses.shape[0]):
         _advance(poses[t], dt, buffer, counters, lengths, ready, grow, grow_taps, starts, taps, tap_sums, decay_a,
                  decay_r, ew_a, norm_a, ew_r, norm_r, last, estimates)  # fmt: skip
@@ -247,6 +272,10 @@ def run(poses, dt, lengths, ready, grow, grow_taps, starts, taps, tap_sums, deca
                     for k in range(n_members):
                         total += weights[o, d, k] * estimates[k, o, d]
                     rates_out[t, o, d] = total
+            if corrected and count >= window:
+                newest = (counters[1] - 1) % span + span
+                _correct(buffer, newest, c_mean, c_std, c_w1, c_b1, c_w2, c_b2, c_w3, c_b3, c_scale, cx, ch1, ch2,
+                         rates_out[t])  # fmt: skip
             continue
         newest = (counters[1] - 1) % span + span
         for o in range(2):
