@@ -175,13 +175,31 @@ def step_cost(estimator: RateGate, platform: PlatformSpec) -> pd.DataFrame:
     rows = []
     for name, call, steps in (
         ("Newton-Raphson (previous pose)", lambda legs: nr.step(legs, zeros, zeros), list(lengths)),
-        ("rate estimator (bank + memory + gate)", estimator.stepper().push, list(poses[0])),
+        (f"rate estimator ({step_parts(estimator)})", estimator.stepper().push, list(poses[0])),
     ):
         median, p99 = call_latency_us(call, steps)
         rows.append({"step": name, "median (µs)": median, "p99 (µs)": p99})
     table = pd.DataFrame(rows)
     table["/ NR"] = table["median (µs)"] / table["median (µs)"].iloc[0]
     return table
+
+
+def step_parts(estimator: RateGate) -> str:
+    """What one step of `estimator` runs: the bank, the memory, the gate and, if it has one, the correction."""
+    return "bank + memory + gate" + (" + correction" if estimator.correction_window else "")
+
+
+def correction_sentence(estimator: RateGate) -> str:
+    """The estimator's nonlinear correction, in a sentence, or that it has none."""
+    window = estimator.correction_window
+    if not window:
+        return "It has no nonlinear correction (`model.correction_window=0`)."
+    hidden = estimator.gate["c_b1"].shape[0]
+    return (
+        f"On top, per DOF, a nonlinear correction: two SiLU layers of {hidden} units over the offsets of the last"
+        f" {window} poses from the newest and the gated rate and acceleration, adding to both from the {window}th"
+        " pose on, trained with the gate."
+    )
 
 
 def fk_wall_seconds(folder: Path, repeats: int = 3) -> float:
@@ -242,9 +260,10 @@ def rate_gate_sections(staging: Path) -> tuple[list[str], pd.DataFrame]:
         f" samples at {estimator.dt:g} s), each member's exponentially weighted memory of its squared acceleration"
         f" ({', '.join(f'{t:g}' for t in estimator.tau_accel)} s) and of its squared one-step residual"
         f" ({', '.join(f'{t:g}' for t in estimator.tau_residual)} s), and a gate over that memory that weighs the"
-        f" members per DOF every {estimator.gate_every} steps (`stewart/core/rate_gate.py`). One estimator a"
-        " resolution, trained by `stewart-sweep sweeps/rate_gate.yaml` and shipped by `stewart-ship` into"
-        " `stewart/deploy/estimators/`, which `stewart-fk` uses by default.\n\n"
+        f" members per DOF every {estimator.gate_every} steps (`stewart/core/rate_gate.py`). "
+        + correction_sentence(estimator)
+        + " One estimator a resolution, trained by `stewart-sweep sweeps/rate_gate.yaml` and shipped by"
+        " `stewart-ship` into `stewart/deploy/estimators/`, which `stewart-fk` uses by default.\n\n"
         "Scored on the generalization suite's families (and the unseen suite's) through the encoder of the run's"
         " resolution, NR from the true first pose; SG's order and window tuned per family on its validation"
         " trajectories; the oracle a least-squares FIR of 251 samples fitted per family. Ratios are SG's RMSE over"
@@ -276,8 +295,6 @@ def rate_gate_sections(staging: Path) -> tuple[list[str], pd.DataFrame]:
         f" included): {'met' if slowest <= TRAINING_MINUTES else 'NOT met'} (the slowest {slowest:.1f} min).\n",
         curve_section(scores, scale, runs, staging),
         g3_section(scores, recurrent),
-        "## Not yet built\n\n"
-        "The nonlinear correction for point-to-point's dwells and move starts: no estimator in this store has one.\n",
     ]
     return sections, pd.concat([runs, scale, recurrent], ignore_index=True)
 
