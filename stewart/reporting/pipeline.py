@@ -271,6 +271,7 @@ STEPS: tuple[Step, ...] = (
     sweep("rate_gate"),
     sweep("rate_gate_curve", smoke=False),
     sweep("rate_gate_gru"),
+    sweep("rate_gate_seeds", smoke=False),
     Step("ship rate estimators", "ship", ship_estimators),
     report("rate-gate"),
     benchmark("realtime"),

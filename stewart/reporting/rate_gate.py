@@ -34,6 +34,7 @@ from stewart.tracking.queries import study_runs
 STUDY = "rate_gate"
 SCALE_STUDY = "rate_gate_curve"  # the learning curve's study (sweeps/rate_gate_curve.yaml)
 RECURRENT_STUDY = "rate_gate_gru"  # G3's recurrent gate (sweeps/rate_gate_gru.yaml)
+SEEDS_STUDY = "rate_gate_seeds"  # more seeds beside the study's (sweeps/rate_gate_seeds.yaml)
 SCALE_SHARE, SCALE_FAMILIES = 0.84, 6  # experiment=rate_gate's training share (data.split) and its families
 HOME = ("sine", "multisine")  # G2's families with the higher bar
 # G2, raised (issue 35): SG tuned per family over the estimator, at least (sine and multisine, every other
@@ -229,7 +230,7 @@ def rate_gate_sections(staging: Path) -> tuple[list[str], pd.DataFrame]:
             f"no finished runs of study {STUDY} in {mlflow.get_tracking_uri()}: run `stewart-sweep sweeps/{STUDY}.yaml`"
         )
     scores = study_scores(runs)
-    scale, recurrent = study_runs(SCALE_STUDY), study_runs(RECURRENT_STUDY)
+    scale, recurrent, seeded = study_runs(SCALE_STUDY), study_runs(RECURRENT_STUDY), study_runs(SEEDS_STUDY)
     scores.to_csv(staging / "rate_gate.csv", index=False, float_format="%.6g")
     plot_ratios(scores, staging / "rate_gate_ratios.png")
     at_10 = runs[runs["params.sensor.resolution_um"].astype(float) == 10.0]
@@ -295,8 +296,47 @@ def rate_gate_sections(staging: Path) -> tuple[list[str], pd.DataFrame]:
         f" included): {'met' if slowest <= TRAINING_MINUTES else 'NOT met'} (the slowest {slowest:.1f} min).\n",
         curve_section(scores, scale, runs, staging),
         g3_section(scores, recurrent),
+        seeds_section(runs, seeded),
     ]
-    return sections, pd.concat([runs, scale, recurrent], ignore_index=True)
+    return sections, pd.concat([runs, scale, recurrent, seeded], ignore_index=True)
+
+
+def seed_spread(runs: pd.DataFrame) -> pd.DataFrame:
+    """Per resolution, rate group and family on the generalization suite at steady state: SG / estimator of each
+    seed's run, and the largest over the smallest (1: the seed does not matter)."""
+    scores = study_scores(runs)
+    seeds = runs.set_index("run_id")["params.seed"].astype(int)
+    steady = generalization(scores, "steady")
+    steady = steady.assign(seed=steady["run_id"].map(seeds))
+    table = steady.pivot_table(
+        index=["resolution_um", "group", "family"], columns="seed", values="savgol / estimator", sort=True
+    )
+    table.columns = [f"seed {seed}" for seed in table.columns]
+    table["max / min"] = table.max(axis=1) / table.min(axis=1)
+    return table.reset_index()
+
+
+def seeds_section(runs: pd.DataFrame, seeded: pd.DataFrame) -> str:
+    """How far one run can be trusted: the seeds study's runs `seeded` beside the rate_gate study's `runs` at
+    their resolutions, SG / estimator at steady state seed by seed (what to run without the former)."""
+    if seeded.empty:
+        return f"## Seeds\n\nNo finished runs of `stewart-sweep sweeps/{SEEDS_STUDY}.yaml` in this store.\n"
+    resolutions = set(seeded["params.sensor.resolution_um"].astype(float))
+    base = runs[runs["params.sensor.resolution_um"].astype(float).isin(resolutions)]
+    table = seed_spread(pd.concat([base, seeded], ignore_index=True))
+    widest = table.loc[table["max / min"].idxmax()]
+    numbers = [c for c in table.columns if c.startswith("seed ") or c == "max / min"]
+    shown = table.copy()
+    shown[numbers] = shown[numbers].map(lambda v: f"{v:.2f}")
+    return (
+        "## Seeds\n\nSteady-state SG / estimator on the generalization families, the rate_gate study's run beside"
+        f" `sweeps/{SEEDS_STUDY}.yaml`'s at the same resolution, each seed drawing the data, the noise and the"
+        " gate's first weights anew; `max / min` is the widest over the narrowest (1: the seed does not"
+        " matter).\n\n"
+        + markdown(shown)
+        + f"\nThe widest spread: {widest['family']}, {widest['group']}, {widest['resolution_um']:g} µm,"
+        f" {widest['max / min']:.2f}x between seeds.\n"
+    )
 
 
 def g3_table(fixed: pd.DataFrame, recurrent: pd.DataFrame, scoring: str) -> pd.DataFrame:

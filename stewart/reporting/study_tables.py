@@ -10,28 +10,13 @@ from collections.abc import Callable
 import pandas as pd
 
 from stewart.reporting.ablations import table_3, table_4
-from stewart.reporting.rate_gate import g2_table, generalization, study_scores
+from stewart.reporting.rate_gate import g2_table, seed_spread, study_scores
 from stewart.tracking.queries import study_runs
 
 
 def steady_g2(runs: pd.DataFrame) -> pd.DataFrame:
     """The rate estimator's goal G2 at steady state, from its runs' suite scores (rate_gate.md's table)."""
     return g2_table(study_scores(runs), "steady")
-
-
-def seed_spread(runs: pd.DataFrame) -> pd.DataFrame:
-    """Per resolution, rate group and family on the generalization suite at steady state: SG / estimator of each
-    seed's run, and the largest over the smallest (1: the seed does not matter)."""
-    scores = study_scores(runs)
-    seeds = runs.set_index("run_id")["params.seed"].astype(int)
-    steady = generalization(scores, "steady")
-    steady = steady.assign(seed=steady["run_id"].map(seeds))
-    table = steady.pivot_table(
-        index=["resolution_um", "group", "family"], columns="seed", values="savgol / estimator", sort=True
-    )
-    table.columns = [f"seed {seed}" for seed in table.columns]
-    table["max / min"] = table.max(axis=1) / table.min(axis=1)
-    return table.reset_index()
 
 
 TABLES: dict[str, Callable[[pd.DataFrame], pd.DataFrame]] = {

@@ -4,7 +4,8 @@ error over the recurrent gate's."""
 
 import pandas as pd
 
-from stewart.reporting.rate_gate import beyond_table, g2_table, g3_table, goal, stretch_text
+from stewart.reporting import rate_gate
+from stewart.reporting.rate_gate import beyond_table, g2_table, g3_table, goal, seeds_section, stretch_text
 
 FAMILIES = ("sine", "multisine", "chirp", "point_to_point", "smooth_random")
 
@@ -57,3 +58,19 @@ def test_g3_is_the_fixed_memory_gates_error_over_the_recurrent_gates_per_family_
     table = g3_table(fixed, recurrent, "steady")
     assert dict(zip(table["family"], table["acceleration"], strict=True)) == {"chirp": 0.5, "sine": 2.0}
     assert g3_table(fixed, recurrent, "from_0.5s").empty
+
+
+def test_the_seeds_section_sets_the_studys_run_beside_the_seeds_at_their_resolution_and_names_the_widest(monkeypatch):
+    def by_run(found: pd.DataFrame) -> pd.DataFrame:
+        ratios = {"s0": 10.0, "s1": 12.0, "s2": 5.0, "other": 99.0}
+        tables = [scores({"sine": ratios[r]}).assign(run_id=r) for r in found["run_id"]]
+        return pd.concat(tables, ignore_index=True)
+
+    monkeypatch.setattr(rate_gate, "study_scores", by_run)
+    runs = pd.DataFrame({"run_id": ["s0", "other"], "params.seed": ["0", "0"],
+                         "params.sensor.resolution_um": ["10.0", "100.0"]})  # fmt: skip
+    seeded = pd.DataFrame({"run_id": ["s1", "s2"], "params.seed": ["1", "2"], "params.sensor.resolution_um": "10.0"})
+    section = seeds_section(runs, seeded)
+    assert "| 10.0 | acceleration | sine | 10.00 | 12.00 | 5.00 | 2.40 |" in section  # the 100 µm run left out
+    assert "The widest spread: sine, acceleration, 10 µm, 2.40x between seeds." in section
+    assert "No finished runs of `stewart-sweep sweeps/rate_gate_seeds.yaml`" in seeds_section(runs, seeded.iloc[:0])
