@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import functools
+import gc
 import sys
 from collections.abc import Callable, Sequence
 
@@ -56,7 +57,9 @@ def hydra_command(
     With `app` False, a plain run (overrides alone: no Hydra option, ``hydra.*`` override or ``--multirun``) calls
     `task` on the config the check composed, without Hydra's app around it, which composes twice more and sets up
     its logging and output folder: time that a quick command (``stewart-fk``) has no use for. Any Hydra option
-    still goes through Hydra's ``main``.
+    still goes through Hydra's ``main``. Such a command also moves what it has loaded, and at its end what it
+    made, out of the cycle collector's sight (``gc.freeze``): modules and configs live until the process ends,
+    and walking them again, as each full collection does, is much of a short command's time.
     """
 
     def decorate(task: Callable[..., object]) -> Callable[[], object]:
@@ -68,6 +71,8 @@ def hydra_command(
 
         @functools.wraps(task)
         def entry() -> object:
+            if not app:
+                gc.freeze()
             args, unknown = hydra_arguments(sys.argv[1:])
             options = [name for name, value in vars(args).items() if name != "overrides" and value]
             if unknown or any(name in HYDRA_ANSWERS for name in options):
@@ -78,7 +83,9 @@ def hydra_command(
             )
             if app or options or has_hydra_overrides(args.overrides):
                 return hydra_main()
-            return run(cfg)
+            done = run(cfg)
+            gc.freeze()  # the interpreter's exit need not walk the run's objects either
+            return done
 
         return entry
 
