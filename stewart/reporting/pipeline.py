@@ -231,8 +231,8 @@ def benchmark(suite: str) -> Step:
         options = list(SMOKE_BENCHMARKS.get(suite, ())) if ctx.smoke else []
         if suite == "realtime":
             mlflow.set_tracking_uri(ctx.store.tracking_uri)
-            runs = study_runs("nr_filter_resolution")
-            chosen = runs[runs["params.sensor.resolution_um"].astype(float) == STUDY_RESOLUTION]
+            runs = study_runs("nr_filter_resolution")  # empty in a store that holds none of its runs
+            chosen = runs[runs["params.sensor.resolution_um"].astype(float) == STUDY_RESOLUTION] if len(runs) else runs
             options += ["--filter", str(chosen.run_id.iloc[0])] if not chosen.empty else []
             options += [f"logger.tracking_uri={ctx.store.tracking_uri}"]
         return [[*_module("benchmark"), suite, "--out", str(ctx.out / f"{suite}.md"), *options]]

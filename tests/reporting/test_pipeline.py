@@ -20,7 +20,7 @@ from stewart.core.provenance import git_state
 from stewart.reporting import pipeline
 from stewart.reporting.pipeline import Context, Step, StepFailed, Store, run_pipeline
 from stewart.study.spec import SweepSpec
-from tests.conftest import takes_ctrl_c
+from tests.conftest import copy_of, takes_ctrl_c
 
 
 def python_step(name: str, code: str) -> Step:
@@ -213,6 +213,13 @@ def test_every_step_names_a_sweep_preset_report_and_benchmark_that_exist(capsys)
             assert f"--{what}" in reports, step.name
         if step.kind == "benchmark":
             assert what in benchmarks.split("{", 1)[1].split("}", 1)[0].split(","), step.name
+
+
+def test_the_realtime_benchmark_runs_without_a_learned_filter_in_a_store_that_holds_none(ctx, blank_store):
+    copy_of(blank_store, ctx.store.folder / "mlflow.db")
+    (argv,) = pipeline.benchmark("realtime").commands(ctx)
+    assert "--filter" not in argv
+    assert f"logger.tracking_uri={ctx.store.tracking_uri}" in argv
 
 
 def test_smoke_scale_shrinks_the_suite_and_keeps_the_store(ctx):
