@@ -7,3 +7,5 @@ activation: tanh  # fixed: the LSTM cell's own nonlinearity (eq. 3-3, 3-6); only
 skip: false    # true: add a linear map of the inputs to the head's outputs
 initial_state: zero  # the paper's h = c = 0; learned: a linear map of the first input gives every layer's (h, c)
 window: null  # the pose window of a causal filter (model=fir); a pose network reads none
+correction_window: 0   # a rate gate's alone (conf/model/rate_gate.yaml)
+correction_hidden: 0

@@ -8,3 +8,5 @@ activation: tanh   # tanh or silu
 skip: false        # true: add a linear map of the inputs to the outputs
 initial_state: zero  # no state to start: only the LSTM may learn one
 window: null  # the pose window of a causal filter (model=fir); a pose network reads none
+correction_window: 0   # a rate gate's alone (conf/model/rate_gate.yaml)
+correction_hidden: 0

@@ -8,3 +8,5 @@ dropout: 0.0
 activation: tanh
 skip: false
 initial_state: zero
+correction_window: 0   # a rate gate's alone (conf/model/rate_gate.yaml)
+correction_hidden: 0
