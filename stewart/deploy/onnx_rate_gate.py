@@ -84,7 +84,7 @@ class RateGateStep(nn.Module):
         self.dt, self.every, self.shortest = float(e.dt), float(e.gate_every), float(e.ready.min())
         self.n_members, self.n_stats = k, len(e.tau_accel) + len(e.tau_residual)
         self.recurrent = e.gate_kind == "recurrent"
-        self.correction = float(e.correction_window)
+        self.correction = e.correction_window  # poses; 0: none
 
     def forward(self, pose: torch.Tensor, *state: torch.Tensor) -> tuple[torch.Tensor, ...]:
         ring, count, ew_a, norm_a, ew_r, norm_r, last, *hidden, weights = state
@@ -149,8 +149,7 @@ class RateGateStep(nn.Module):
     def _correct(self, offsets: torch.Tensor, out: torch.Tensor) -> torch.Tensor:
         """What the correction adds (N, 2, 6) to the gated rate and acceleration `out` (N, 2, 6), from the ring's
         offsets from the newest pose (N, M, 6)."""
-        window = int(self.correction)
-        older = offsets[:, -window:-1].transpose(1, 2)  # (N, 6, C - 1), oldest first
+        older = offsets[:, -self.correction : -1].transpose(1, 2)  # (N, 6, C - 1), oldest first
         raw = torch.cat([older, out.transpose(1, 2)], dim=-1)  # (N, 6, C + 1)
         x = torch.cat([(raw - self.c_mean) / self.c_std, self.dofs.expand(raw.shape[0], 6, 6)], dim=-1)
         body = nn.functional.silu(nn.functional.linear(x, self.c_w1, self.c_b1))

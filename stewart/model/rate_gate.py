@@ -66,11 +66,6 @@ class _Gate(nn.Module):
     def inputs(self) -> int:
         return self.n_members * self.n_stats + 6
 
-    @property
-    def correction_width(self) -> int:
-        """The packed step's correction part: 6 · (C - 1) offsets and the flag, 0 without a correction."""
-        return 0 if self.correction is None else 6 * (self.correction.window - 1) + 1
-
     def unpack(self, packed: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
         """Packed steps (B, D) -> each DOF's gate input (B, 6, K·S + 6), the estimates (B, K, 2, 6), full (B, K),
         and the correction's part (B, 6·(C - 1) + 1; B, 0 without one)."""
