@@ -9,3 +9,4 @@ initial_state: zero  # the paper's h = c = 0; learned: a linear map of the first
 window: null  # the pose window of a causal filter (model=fir); a pose network reads none
 correction_window: 0   # a rate gate's alone (conf/model/rate_gate.yaml)
 correction_hidden: 0
+correction_steps: 0

@@ -10,3 +10,4 @@ initial_state: zero  # no state to start: only the LSTM may learn one
 window: null  # the pose window of a causal filter (model=fir); a pose network reads none
 correction_window: 0   # a rate gate's alone (conf/model/rate_gate.yaml)
 correction_hidden: 0
+correction_steps: 0

@@ -10,3 +10,4 @@ skip: false
 initial_state: zero
 correction_window: 0   # a rate gate's alone (conf/model/rate_gate.yaml)
 correction_hidden: 0
+correction_steps: 0

@@ -12,3 +12,4 @@ skip: false
 initial_state: zero
 correction_window: 50   # poses (1 s at 0.02 s) the correction reads: a move's start is in view; 0: none
 correction_hidden: 32   # its units a layer: the step stays no dearer than NR's
+correction_steps: 30000 # Adam steps it trains for, on its own once the gate has (256 steps a batch)

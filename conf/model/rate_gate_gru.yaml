@@ -10,3 +10,4 @@ skip: false
 initial_state: zero
 correction_window: 50   # the correction on top, as rate_gate's: G3 compares the memories alone
 correction_hidden: 32
+correction_steps: 30000

@@ -4,9 +4,8 @@ as the compiled gate of :mod:`stewart.core.rate_gate`, over batches of gate step
 A packed gate step (D = 6·K·S + K·2·6 + K) holds each DOF's raw memory features (6, K, S), the members'
 estimates (K, 2, 6) and which members are full (K,). Per DOF, the features are standardised by `mean`, `std`
 (6, K·S) (0 for a member not full) and joined by the DOF's one-hot; the gate's body turns them into rate and
-acceleration logits over the members, softmax over the full ones. With a :class:`Correction` (window C), the
-packed step goes on with each DOF's C - 1 older poses' offsets from the newest (6, C - 1) and whether the
-correction applies yet (1).
+acceleration logits over the members, softmax over the full ones. The :class:`Correction` trains on its own,
+once the gate has (:mod:`stewart.training.correction`), over the bare gate's estimates.
 """
 
 from __future__ import annotations
@@ -47,14 +46,11 @@ class Correction(nn.Module):
 
 
 class _Gate(nn.Module):
-    """What both gates share: the packed step's parts, the standardised inputs, the blend of the members, and
-    the correction on top, if any."""
+    """What both gates share: the packed step's parts, the standardised inputs and the blend of the members."""
 
-    def __init__(self, n_members: int, n_stats: int, hidden: int, mean: np.ndarray, std: np.ndarray,
-                 correction: Correction | None = None) -> None:  # fmt: skip
+    def __init__(self, n_members: int, n_stats: int, hidden: int, mean: np.ndarray, std: np.ndarray) -> None:
         super().__init__()
         self.n_members, self.n_stats = n_members, n_stats
-        self.correction = correction
         self.register_buffer("mean", torch.as_tensor(mean, dtype=torch.float32))
         self.register_buffer("std", torch.as_tensor(std, dtype=torch.float32))
         self.register_buffer("dofs", torch.eye(6))
@@ -66,9 +62,9 @@ class _Gate(nn.Module):
     def inputs(self) -> int:
         return self.n_members * self.n_stats + 6
 
-    def unpack(self, packed: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
-        """Packed steps (B, D) -> each DOF's gate input (B, 6, K·S + 6), the estimates (B, K, 2, 6), full (B, K),
-        and the correction's part (B, 6·(C - 1) + 1; B, 0 without one)."""
+    def unpack(self, packed: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """Packed steps (B, D) -> each DOF's gate input (B, 6, K·S + 6), the estimates (B, K, 2, 6) and full
+        (B, K)."""
         k, width = self.n_members, self.n_members * self.n_stats
         batch = packed.shape[0]
         features = packed[:, : 6 * width].reshape(batch, 6, width)
@@ -76,37 +72,31 @@ class _Gate(nn.Module):
         end = 6 * width + 13 * k
         full = packed[:, end - k : end] > 0.5
         standard = (features - self.mean) / self.std * full.repeat_interleave(self.n_stats, dim=1)[:, None, :]
-        return torch.cat([standard, self.dofs.expand(batch, 6, 6)], dim=-1), estimates, full, packed[:, end:]
+        return torch.cat([standard, self.dofs.expand(batch, 6, 6)], dim=-1), estimates, full
 
-    def blend(self, body: torch.Tensor, estimates: torch.Tensor, full: torch.Tensor, extra: torch.Tensor):
-        """The body's output (B, 6, H) -> the gated rate and acceleration (B, 12), rates first, corrected where
-        the correction's part (`extra`, from :meth:`unpack`) says it applies."""
+    def blend(self, body: torch.Tensor, estimates: torch.Tensor, full: torch.Tensor) -> torch.Tensor:
+        """The body's output (B, 6, H) -> the gated rate and acceleration (B, 12), rates first."""
         batch = body.shape[0]
         logits = self.l3(body).view(batch, 6, 2, self.n_members)
         weights = torch.softmax(logits.masked_fill(~full[:, None, None, :], float("-inf")), dim=-1)
-        gated = torch.einsum("bdok,bkod->bod", weights, estimates).reshape(batch, 12)
-        if self.correction is None:
-            return gated
-        return self.correction(gated, extra[:, :-1].reshape(batch, 6, -1), extra[:, -1])
+        return torch.einsum("bdok,bkod->bod", weights, estimates).reshape(batch, 12)
 
     def _arrays(self, body: dict[str, torch.Tensor]) -> dict[str, np.ndarray]:
         as_numpy = {"mean": self.mean, "std": self.std, **body, "w3": self.l3.weight, "b3": self.l3.bias}
-        arrays = {k: v.detach().cpu().double().numpy().copy() for k, v in as_numpy.items()}
-        return arrays | ({} if self.correction is None else self.correction.arrays())
+        return {k: v.detach().cpu().double().numpy().copy() for k, v in as_numpy.items()}
 
 
 class MemoryGate(_Gate):
     """Packed gate steps (B, D) -> the gated rate and acceleration (B, 12): per DOF, two SiLU layers of `hidden`
     units over the fixed memory (kind ``memory``)."""
 
-    def __init__(self, n_members: int, n_stats: int, hidden: int, mean: np.ndarray, std: np.ndarray,
-                 correction: Correction | None = None) -> None:  # fmt: skip
-        super().__init__(n_members, n_stats, hidden, mean, std, correction)
+    def __init__(self, n_members: int, n_stats: int, hidden: int, mean: np.ndarray, std: np.ndarray) -> None:
+        super().__init__(n_members, n_stats, hidden, mean, std)
         self.l1, self.l2 = nn.Linear(self.inputs, hidden), nn.Linear(hidden, hidden)
 
     def forward(self, packed: torch.Tensor) -> torch.Tensor:
-        x, estimates, full, extra = self.unpack(packed)
-        return self.blend(nn.functional.silu(self.l2(nn.functional.silu(self.l1(x)))), estimates, full, extra)
+        x, estimates, full = self.unpack(packed)
+        return self.blend(nn.functional.silu(self.l2(nn.functional.silu(self.l1(x)))), estimates, full)
 
     def arrays(self) -> dict[str, np.ndarray]:
         """The gate as the compiled step reads it (:data:`stewart.core.rate_gate.GATES`), float64."""
@@ -118,18 +108,17 @@ class RecurrentGate(_Gate):
     """Sequences of packed gate steps (B, S, D), each from a fresh state -> the gated rate and acceleration
     (B, S, 12): per DOF, a GRU of `hidden` units carried from step to step (kind ``recurrent``)."""
 
-    def __init__(self, n_members: int, n_stats: int, hidden: int, mean: np.ndarray, std: np.ndarray,
-                 correction: Correction | None = None) -> None:  # fmt: skip
-        super().__init__(n_members, n_stats, hidden, mean, std, correction)
+    def __init__(self, n_members: int, n_stats: int, hidden: int, mean: np.ndarray, std: np.ndarray) -> None:
+        super().__init__(n_members, n_stats, hidden, mean, std)
         self.gru = nn.GRU(self.inputs, hidden, batch_first=True)
 
     def forward(self, packed: torch.Tensor) -> torch.Tensor:
         batch, steps = packed.shape[:2]
-        x, estimates, full, extra = self.unpack(packed.reshape(batch * steps, -1))
+        x, estimates, full = self.unpack(packed.reshape(batch * steps, -1))
         sequences = x.view(batch, steps, 6, -1).transpose(1, 2).reshape(batch * 6, steps, -1)
         body, _ = self.gru(sequences)  # (B·6, S, H)
         body = body.view(batch, 6, steps, -1).transpose(1, 2).reshape(batch * steps, 6, -1)
-        return self.blend(body, estimates, full, extra).view(batch, steps, 12)
+        return self.blend(body, estimates, full).view(batch, steps, 12)
 
     def arrays(self) -> dict[str, np.ndarray]:
         """The gate as the compiled step reads it (:data:`stewart.core.rate_gate.GATES`), float64."""

@@ -72,7 +72,8 @@ class ModelSpec(Spec):
     on NR's poses: fir or gated_fir over the last `window` poses, or pose_lstm on the whole stream (`window`
     null but for fir and gated_fir); `activation` is the mlp's and the gate's choice, `initial_state` the
     LSTM's: zero (the paper's) or learned from each sequence's first input. A rate gate's nonlinear correction
-    reads the last `correction_window` poses through `correction_hidden` units a layer (both 0: none)."""
+    reads the last `correction_window` poses through `correction_hidden` units a layer, trained for
+    `correction_steps` once the gate is (all 0: none)."""
 
     group: ClassVar[str] = "model"
 
@@ -86,6 +87,7 @@ class ModelSpec(Spec):
     window: int | None
     correction_window: int
     correction_hidden: int
+    correction_steps: int
 
     def check(self) -> None:
         learner = learner_of(self.name)
@@ -95,6 +97,7 @@ class ModelSpec(Spec):
         if self.correction_window == 1:
             raise ValueError("model.correction_window: the correction reads at least 2 poses (0: none), got 1")
         check_integer("model.correction_hidden", self.correction_hidden, 1 if self.correction_window else 0)
+        check_integer("model.correction_steps", self.correction_steps, 0)  # a run logged before it trained apart: 0
         if not learner.windowed and self.window is not None:
             raise ValueError(
                 f"model.window: {self.name} reads no pose window, got {self.window!r} ({' and '.join(WINDOWED)} only)"

@@ -58,8 +58,10 @@ SMOKE_TRAINING = (
 # scale study, which its grid gives first at its smallest size).
 SMOKE_TRIALS = {"data_scale": 3, "data_scale_encoder": 3}
 SMOKE_SUITE_TRAJECTORIES = 2  # a family of the suite
-# What a study needs beyond SMOKE_TRAINING at smoke scale: the rate estimator trains on each of six families.
-SMOKE_DATA = {"rate_gate": ("data.n_trajectories=60",), "rate_gate_gru": ("data.n_trajectories=60",)}
+# What a study needs beyond SMOKE_TRAINING at smoke scale: the rate estimator trains on each of six families, and
+# its correction for as few steps as the gate.
+SMOKE_RATE_GATE = ("data.n_trajectories=60", "model.correction_steps=3")
+SMOKE_DATA = {"rate_gate": SMOKE_RATE_GATE, "rate_gate_gru": SMOKE_RATE_GATE}
 SMOKE_BENCHMARKS = {
     "kinematics": ("--steps", "50", "--batch", "1000", "--repeats", "1"),
     "data": ("data=smoke",),

@@ -190,16 +190,18 @@ def step_parts(estimator: RateGate) -> str:
     return "bank + memory + gate" + (" + correction" if estimator.correction_window else "")
 
 
-def correction_sentence(estimator: RateGate) -> str:
-    """The estimator's nonlinear correction, in a sentence, or that it has none."""
+def correction_sentence(estimator: RateGate, steps: int) -> str:
+    """The estimator's nonlinear correction, in a sentence, or that it has none; `steps` it trained for on its own
+    once the gate was (0: with the gate, in the same fit, as runs before ``model.correction_steps`` did)."""
     window = estimator.correction_window
     if not window:
         return "It has no nonlinear correction (`model.correction_window=0`)."
     hidden = estimator.gate["c_b1"].shape[0]
+    trained = f"trained on its own for {steps:,} Adam steps once the gate was" if steps else "trained with the gate"
     return (
         f"On top, per DOF, a nonlinear correction: two SiLU layers of {hidden} units over the offsets of the last"
         f" {window} poses from the newest and the gated rate and acceleration, adding to both from the {window}th"
-        " pose on, trained with the gate."
+        f" pose on, {trained}."
     )
 
 
@@ -252,6 +254,8 @@ def rate_gate_sections(staging: Path) -> tuple[list[str], pd.DataFrame]:
         }
     )
     slowest = training["minutes"].max()
+    logged = chosen.get("params.model.correction_steps")  # a string; absent (None, NaN) in a run that predates it
+    correction_steps = int(logged) if isinstance(logged, str) else 0
     members = ", ".join(estimator.members)
     g2 = {scoring: g2_table(scores, scoring) for scoring in ("steady", "from_0.5s")}
     beyond, beyond_verdict = beyond_table(scores)
@@ -262,7 +266,7 @@ def rate_gate_sections(staging: Path) -> tuple[list[str], pd.DataFrame]:
         f" ({', '.join(f'{t:g}' for t in estimator.tau_accel)} s) and of its squared one-step residual"
         f" ({', '.join(f'{t:g}' for t in estimator.tau_residual)} s), and a gate over that memory that weighs the"
         f" members per DOF every {estimator.gate_every} steps (`stewart/core/rate_gate.py`). "
-        + correction_sentence(estimator)
+        + correction_sentence(estimator, correction_steps)
         + " One estimator a resolution, trained by `stewart-sweep sweeps/rate_gate.yaml` and shipped by"
         " `stewart-ship` into `stewart/deploy/estimators/`, which `stewart-fk` uses by default.\n\n"
         "Scored on the generalization suite's families (and the unseen suite's) through the encoder of the run's"

@@ -12,7 +12,9 @@ MLflow run (docs/evaluation.md, "Where learning pays").
    ``model=rate_gate`` is the MLP over the fixed memory (TAU_ACCEL, TAU_RESIDUAL); ``model=rate_gate_gru`` the
    recurrent gate over a memory one gate step long, trained on whole sequences of gate steps from the first,
    its loss from the warm-up on (``experiment=rate_gate_gru``).
-3. **The scores**: the generalization suite through the run's encoder, against SG tuned per family
+3. **The correction**, if ``model.correction_window``: trained on its own over the bare estimator's stream
+   (:mod:`stewart.training.correction`).
+4. **The scores**: the generalization suite through the run's encoder, against SG tuned per family
    (:mod:`stewart.training.rate_scores`).
 """
 
@@ -38,12 +40,13 @@ from stewart.core.trajectories import MixtureSpec
 from stewart.core.window_filter import fit_fir
 from stewart.data.dataset import Dataset, build_dataset
 from stewart.model.filter_module import FilterLearner
-from stewart.model.rate_gate import Correction, MemoryGate, RecurrentGate
+from stewart.model.rate_gate import MemoryGate, RecurrentGate
 from stewart.solvers.learned_filter import FILTER_ARTIFACT, LearnedFilterFK
 from stewart.solvers.newton import FILTER_ORDERS, FILTER_WINDOWS, FilteredNewtonFK
 from stewart.solvers.rate_scores import score_suite
 from stewart.tracking.runs import tracked_run
 from stewart.tracking.store import run_tags, ui_link
+from stewart.training.correction import LogLoss, blank_correction, train_correction
 from stewart.training.filter_data import RATES, nr_poses
 from stewart.training.fitting import StopOnInterrupt, Trained, fit
 from stewart.training.interrupts import deferred_interrupts
@@ -109,12 +112,9 @@ def savgol_scale(spec: RunSpec, poses: np.ndarray, truth: np.ndarray, member: np
     return out
 
 
-def gate_steps(bank: RateGate, poses: np.ndarray, truth: np.ndarray, first: int,
-               correction: int = 0) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
-    """Packed gate steps (N·S, D) float32 of pose sequences (N, T, 6) (:class:`MemoryGate`'s input; with a
-    `correction` window C, each DOF's C - 1 older poses' offsets from the newest and whether it applies) and
-    their exact rates and accelerations (N·S, 12), N·S in sequence order; a chunk of sequences at a time in
-    float64."""
+def gate_steps(bank: RateGate, poses: np.ndarray, truth: np.ndarray, first: int) -> tuple[np.ndarray, np.ndarray]:
+    """Packed gate steps (N·S, D) float32 of pose sequences (N, T, 6) (:class:`MemoryGate`'s input) and their
+    exact rates and accelerations (N·S, 12), N·S in sequence order; a chunk of sequences at a time in float64."""
     steps = np.array([t for t in range(first, poses.shape[1]) if (t + 1) % GATE_EVERY == 0])
     full = steps[:, None] + 1 >= bank.ready  # (S, K)
     packed = []
@@ -122,21 +122,8 @@ def gate_steps(bank: RateGate, poses: np.ndarray, truth: np.ndarray, first: int,
         estimates, features = bank.bank_features(poses[rows], GATE_EVERY, first)
         flags = np.broadcast_to(full, (len(rows), *full.shape))
         parts = [features.reshape(*features.shape[:2], -1), estimates.reshape(*estimates.shape[:2], -1), flags]
-        if correction:
-            parts += list(correction_inputs(poses[rows], steps, correction))
         packed.append(np.concatenate(parts, axis=-1, dtype=np.float32).reshape(-1, sum(p.shape[-1] for p in parts)))
     return np.concatenate(packed), truth[:, steps][..., RATES].reshape(-1, 12)
-
-
-def correction_inputs(poses: np.ndarray, steps: np.ndarray, window: int) -> tuple[np.ndarray, np.ndarray]:
-    """At each of `steps` of pose sequences (N, T, 6): each DOF's `window` - 1 older poses' offsets from the
-    newest, oldest first (N, S, 6·(window - 1)), 0 before there are that many, and whether the correction
-    applies, from the `window`-th pose on (N, S, 1)."""
-    on = steps + 1 >= window
-    older = np.clip(steps[:, None] - window + 1 + np.arange(window - 1), 0, None)  # (S, window - 1)
-    offsets = (poses[:, older] - poses[:, steps, None]) * on[None, :, None, None]  # (N, S, window - 1, 6)
-    flags = np.broadcast_to(on[None, :, None], (len(poses), len(steps), 1))
-    return offsets.transpose(0, 1, 3, 2).reshape(len(poses), len(steps), -1), flags
 
 
 class GateData(L.LightningDataModule):
@@ -153,7 +140,7 @@ class GateData(L.LightningDataModule):
     def _loader(self, split: str, epoch: int | None) -> DataLoader:
         poses, truth = nr_poses(self.spec, self.dataset, split, epoch)
         _, member = families(self.spec, self.dataset, split)
-        packed, targets = gate_steps(self.bank, poses, truth, self.first, self.spec.model.correction_window)
+        packed, targets = gate_steps(self.bank, poses, truth, self.first)
         scale = np.repeat(self.scale[member], len(targets) // len(member), axis=0)
         if self.sequences:
             packed, targets, scale = (a.reshape(len(member), -1, a.shape[-1]) for a in (packed, targets, scale))
@@ -183,31 +170,6 @@ def feature_moments(bank: RateGate, poses: np.ndarray, first: int) -> tuple[np.n
     return mean.reshape(6, -1), std.reshape(6, -1)
 
 
-def correction_moments(poses: np.ndarray, truth: np.ndarray, window: int, first: int) -> tuple[np.ndarray, ...]:
-    """Mean and spread (6, window + 1) of the correction's inputs, each DOF's pose offsets (from pose sequences
-    (N, T, 6), from step `first` on) and its exact rate and acceleration (N, T, 18) for the gated ones: the
-    correction's standardisation."""
-    steps = np.arange(max(first, window - 1), poses.shape[1], GATE_EVERY)
-    offsets = correction_inputs(poses, steps, window)[0].reshape(-1, 6, window - 1)
-    rates = np.stack([truth[:, steps][..., channels.RATE], truth[:, steps][..., channels.ACCELERATION]], axis=-1)
-    rates = rates.reshape(-1, 6, 2)
-    mean = np.concatenate([offsets.mean(axis=0), rates.mean(axis=0)], axis=-1)
-    std = np.concatenate([offsets.std(axis=0), rates.std(axis=0)], axis=-1) + 1e-9
-    return mean, std
-
-
-def correction_of(spec: RunSpec, poses: np.ndarray, truth: np.ndarray, scale: np.ndarray,
-                  first: int) -> Correction | None:  # fmt: skip
-    """The correction ``model.correction_window`` asks for (None for 0), standardised on pose sequences (N, T, 6)
-    and their exact targets (N, T, 18), its outputs in units of SG's RMSE of each channel (`scale` (families,
-    12)) averaged over the families."""
-    window = spec.model.correction_window
-    if not window:
-        return None
-    moments = correction_moments(poses, truth, window, first)
-    return Correction(window, spec.model.correction_hidden, *moments, scale.mean(axis=0).reshape(2, 6))
-
-
 def gate_memory(dt: float, recurrent: bool) -> dict[str, object]:
     """The fixed memory's time constants (s) and the gate's step: TAU_ACCEL and TAU_RESIDUAL for the memory
     gate; for the recurrent one, one gate step's worth of each (GATE_EVERY · `dt`), all it may not learn."""
@@ -232,6 +194,7 @@ def train_rate_gate(
     names, member = families(spec, dataset, "train")
     first = spec.eval.first_step(channels.RATE.start, spec.data.dt)
     all_tags = run_tags(spec.preset) | dict(tags or {})
+    no_correction = blank_correction(spec)  # refuses a correction that would not train, before the run starts
     with (
         tracked_run(spec.logger, name, None if run_id else run_params(cfg), all_tags, run_id, on_start) as run,
         deferred_interrupts() as ctrl_c,
@@ -245,25 +208,34 @@ def train_rate_gate(
         recurrent = gate is RecurrentGate
         memory = gate_memory(spec.data.dt, recurrent)
         k, stats = len(fitted_bank["lengths"]), len(memory["tau_accel"]) + len(memory["tau_residual"])
-        correction = correction_of(spec, poses[::4], truth[::4], scale, first)
-        blank = gate(k, stats, hidden, np.zeros((6, k * stats)), np.ones((6, k * stats)), correction).arrays()
-        bank = RateGate(spec.data.dt, **fitted_bank, **memory, gate=blank)  # refuses a correction it cannot hold
+        blank = gate(k, stats, hidden, np.zeros((6, k * stats)), np.ones((6, k * stats))).arrays()
+        bank = RateGate(spec.data.dt, **fitted_bank, **memory, gate=blank | no_correction)  # refuses a correction
+        # the ring cannot hold, before anything trains
         start = int(bank.ready.min()) - 1 if recurrent else first  # a sequence starts at the gate's first step
         mean, std = feature_moments(bank, poses[::4], first)
         torch.manual_seed(spec.seed)
         warm_up = sum(1 for t in range(start, first) if (t + 1) % GATE_EVERY == 0)  # its steps out of the loss
-        learner = FilterLearner(gate(k, stats, hidden, mean, std, correction), spec.optim, skip=warm_up)
+        learner = FilterLearner(gate(k, stats, hidden, mean, std), spec.optim, skip=warm_up)
         fitted = fit(spec, GateData(spec, dataset, bank, scale, start, sequences=recurrent), learner,
                      run.info.run_id, [*callbacks, StopOnInterrupt(ctrl_c)], bool(run_id),
                      reload_every_epoch=True)  # fmt: skip
         ctrl_c.check()
         state = torch.load(fitted.best_checkpoint, map_location="cpu", weights_only=True)["state_dict"]
         learner.load_state_dict(state)
+        arrays = learner.net.arrays()
+        gate_size = sum(p.numel() for p in learner.net.parameters())
+        if spec.model.correction_window:
+            bare = RateGate(spec.data.dt, **fitted_bank, **memory, gate=arrays)
+            poses, truth = nr_poses(spec, dataset, "train", epoch=None)  # a draw no epoch of the gate's uses
+            watch = [StopOnInterrupt(ctrl_c), LogLoss(run.info.run_id)]
+            correction = train_correction(spec, bare, poses, truth, scale[member], first, watch)
+            ctrl_c.check()
+            arrays |= correction.arrays()
+            gate_size += sum(p.numel() for p in correction.parameters())
         meta = {"resolution_um": getattr(spec.sensor, "resolution_um", None), "run_id": run.info.run_id}
-        estimator = RateGate(spec.data.dt, **fitted_bank, **memory, gate=learner.net.arrays(), meta=meta)
+        estimator = RateGate(spec.data.dt, **fitted_bank, **memory, gate=arrays, meta=meta)
         metrics, table = score_suite(spec, estimator)
         ctrl_c.check()
-        gate_size = sum(p.numel() for p in learner.net.parameters())
         metrics["model/parameters"] = float(fitted_bank["taps"].size + gate_size)
         mlflow.log_metrics(metrics)
         with tempfile.TemporaryDirectory() as tmp:

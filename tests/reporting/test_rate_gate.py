@@ -2,8 +2,11 @@
 motion beyond the families against its own bar; the stretch goal against the oracle; G3 as the fixed-memory gate's
 error over the recurrent gate's."""
 
+import dataclasses
+
 import pandas as pd
 
+from stewart.deploy.shipped import shipped_estimator
 from stewart.reporting import rate_gate
 from stewart.reporting.rate_gate import beyond_table, g2_table, g3_table, goal, seeds_section, stretch_text
 
@@ -74,3 +77,14 @@ def test_the_seeds_section_sets_the_studys_run_beside_the_seeds_at_their_resolut
     assert "| 10.0 | acceleration | sine | 10.00 | 12.00 | 5.00 | 2.40 |" in section  # the 100 µm run left out
     assert "The widest spread: sine, acceleration, 10 µm, 2.40x between seeds." in section
     assert "No finished runs of `stewart-sweep sweeps/rate_gate_seeds.yaml`" in seeds_section(runs, seeded.iloc[:0])
+
+
+def test_the_report_says_whether_the_estimator_has_a_correction_and_how_it_trained():
+    estimator, _ = shipped_estimator(10.0, 0.02)
+    assert estimator.correction_window == 50
+    apart = rate_gate.correction_sentence(estimator, 30000)
+    assert "over the offsets of the last 50 poses" in apart
+    assert apart.endswith("trained on its own for 30,000 Adam steps once the gate was.")
+    assert rate_gate.correction_sentence(estimator, 0).endswith("trained with the gate.")
+    bare = dataclasses.replace(estimator, gate={k: v for k, v in estimator.gate.items() if not k.startswith("c_")})
+    assert rate_gate.correction_sentence(bare, 0) == "It has no nonlinear correction (`model.correction_window=0`)."

@@ -1,18 +1,22 @@
 """`experiment=rate_gate`: the bank fitted per family, the gate trained with Lightning on fresh noise each epoch,
 the estimator logged to its MLflow run, where stewart-fk and the solvers find it."""
 
+import dataclasses
+
 import mlflow
 import numpy as np
 import pytest
 import torch
 
 from stewart.config.compose import compose
+from stewart.config.schemas import RunSpec
 from stewart.core.rate_gate import RateGate
 from stewart.model.rate_gate import Correction, MemoryGate, RecurrentGate
 from stewart.solvers import rate_scores
 from stewart.solvers.learned_filter import LearnedFilterFK
 from stewart.tracking.spec import LoggerSpec
 from stewart.training import rate_gate as training
+from stewart.training.correction import CorrectionBatches, train_correction
 from stewart.training.train import train
 
 TINY = [
@@ -24,6 +28,7 @@ TINY = [
     "trainer.val_every_n_steps=3",
     "data.batch_size=256",
     "model.correction_window=12",  # within the tiny bank's longest window
+    "model.correction_steps=20",
 ]
 
 
@@ -49,8 +54,17 @@ def test_a_rate_gate_run_logs_an_estimator_with_a_member_a_family_and_window_and
     assert estimator.correction_window == 12
     assert np.abs(estimator.gate["c_w3"]).max() > 0  # and the correction from the nothing it starts at
     assert run["metrics.model/parameters"] > estimator.taps.size
-    history = mlflow.tracking.MlflowClient().get_metric_history(str(run.run_id), "train/loss")
-    assert len(history) == 2  # an epoch each, the noise fresh in each
+    client = mlflow.tracking.MlflowClient()
+    assert len(client.get_metric_history(str(run.run_id), "train/loss")) == 2  # an epoch each, the noise fresh in each
+    assert [m.step for m in client.get_metric_history(str(run.run_id), "correction/loss")] == [20]  # its last step
+
+
+def test_a_correction_that_would_train_for_no_step_is_refused_before_the_run_starts(store, tiny_bank):
+    cfg = compose([*TINY, "model.correction_steps=0", *store])
+    with pytest.raises(ValueError, match=r"model\.correction_steps must be an integer ≥ 1, got 0"):
+        train(cfg)
+    client = mlflow.tracking.MlflowClient(LoggerSpec.from_config(cfg.logger).uri)
+    assert not client.search_runs([e.experiment_id for e in client.search_experiments()])
 
 
 def test_a_rate_gate_needs_a_mixture_of_families(store, tiny_bank):
@@ -58,18 +72,13 @@ def test_a_rate_gate_needs_a_mixture_of_families(store, tiny_bank):
         train(compose([*TINY, "trajectory=sine", *store]))
 
 
-def _trained_twin(gate_class, rng, recurrent: bool, correction: int):
-    """A random bank with `gate_class`'s random gate in torch (with a random correction over `correction` poses,
-    0: none), and the same gate as the compiled estimator."""
+def _trained_twin(gate_class, rng, recurrent: bool):
+    """A random bank with `gate_class`'s random gate in torch, and the same gate as the compiled estimator."""
     torch.manual_seed(0)
     lengths = np.array([5, 9, 17])
     memory = training.gate_memory(0.02, recurrent)
     k, stats = len(lengths), len(memory["tau_accel"]) + len(memory["tau_residual"])
-    corrector = None
-    if correction:
-        mean, std = rng.normal(size=(6, correction + 1)) * 1e-3, rng.uniform(0.01, 0.1, (6, correction + 1))
-        corrector = Correction(correction, 6, mean, std, np.full((2, 6), 0.1))
-    net = gate_class(k, stats, 8, rng.normal(size=(6, k * stats)), rng.uniform(0.5, 2, (6, k * stats)), corrector)
+    net = gate_class(k, stats, 8, rng.normal(size=(6, k * stats)), rng.uniform(0.5, 2, (6, k * stats)))
     for parameter in net.parameters():
         torch.nn.init.normal_(parameter, std=0.5)
     taps = rng.normal(size=(2, 6, lengths.sum())) * 0.1
@@ -77,16 +86,18 @@ def _trained_twin(gate_class, rng, recurrent: bool, correction: int):
     return net, RateGate(0.02, lengths, taps, **memory, members=names, gate=net.arrays(), growing=())
 
 
-@pytest.mark.parametrize("correction", [0, 12], ids=["bare", "corrected"])
+def _poses(rng, n: int = 3, steps: int = 200) -> np.ndarray:
+    t = np.arange(steps) * 0.02
+    return 0.05 * np.sin(2 * np.pi * rng.uniform(0.2, 2.0, (n, 1, 6)) * t[:, None]) + rng.normal(0, 1e-5, (n, steps, 6))
+
+
 @pytest.mark.parametrize("recurrent", [False, True], ids=["memory", "recurrent"])
-def test_the_gate_trained_in_torch_is_the_gate_the_stream_runs(rng, recurrent, correction):
-    net, estimator = _trained_twin(RecurrentGate if recurrent else MemoryGate, rng, recurrent, correction)
-    assert estimator.correction_window == correction
-    t = np.arange(200) * 0.02
-    poses = 0.05 * np.sin(2 * np.pi * rng.uniform(0.2, 2.0, (3, 1, 6)) * t[:, None]) + rng.normal(0, 1e-5, (3, 200, 6))
+def test_the_gate_trained_in_torch_is_the_gate_the_stream_runs(rng, recurrent):
+    net, estimator = _trained_twin(RecurrentGate if recurrent else MemoryGate, rng, recurrent)
+    poses = _poses(rng)
     truth = np.zeros((*poses.shape[:2], 18))
     first = int(estimator.ready.min()) - 1  # the gate's first step
-    packed, _ = training.gate_steps(estimator, poses, truth, first, correction)
+    packed, _ = training.gate_steps(estimator, poses, truth, first)
     with torch.no_grad():
         x = torch.from_numpy(packed)
         ours = (net(x.view(3, -1, x.shape[-1])) if recurrent else net(x)).double().numpy().reshape(3, -1, 12)
@@ -94,6 +105,45 @@ def test_the_gate_trained_in_torch_is_the_gate_the_stream_runs(rng, recurrent, c
     steps = np.arange(first, 200)[(np.arange(first, 200) + 1) % training.GATE_EVERY == 0]
     stream = np.concatenate([rate, accel], axis=-1)[:, steps]
     np.testing.assert_allclose(ours, stream, rtol=2e-4, atol=1e-5 * np.abs(stream).max())
+
+
+def _random_correction(rng, window: int) -> Correction:
+    mean, std = rng.normal(size=(6, window + 1)) * 1e-3, rng.uniform(0.01, 0.1, (6, window + 1))
+    corrector = Correction(window, 6, mean, std, np.full((2, 6), 0.1))
+    for parameter in corrector.parameters():
+        torch.nn.init.normal_(parameter, std=0.5)
+    return corrector
+
+
+def test_the_correction_trained_in_torch_is_the_correction_the_stream_adds_from_its_windows_last_pose(rng):
+    _, bare = _trained_twin(MemoryGate, rng, recurrent=False)
+    window, poses = 12, _poses(rng)
+    corrector = _random_correction(rng, window)
+    corrected = dataclasses.replace(bare, gate=bare.gate | corrector.arrays())
+    gated, stream = (np.concatenate(e.apply(poses), axis=-1) for e in (bare, corrected))
+    np.testing.assert_array_equal(stream[:, : window - 1], gated[:, : window - 1])  # nothing before
+    batches = CorrectionBatches(poses, gated, np.zeros((*poses.shape[:2], 12)), np.ones((3, 12)), window)
+    inputs, offsets, _, _ = batches[list(range(len(batches)))]
+    with torch.no_grad():
+        ours = corrector(inputs, offsets, torch.ones(len(inputs))).double().numpy().reshape(3, -1, 12)
+    expected = stream[:, window - 1 :]
+    np.testing.assert_allclose(ours, expected, rtol=2e-4, atol=1e-5 * np.abs(expected).max())
+
+
+def test_the_correction_trained_on_its_own_brings_the_bare_gates_error_down(rng):
+    _, bare = _trained_twin(MemoryGate, rng, recurrent=False)
+    poses = _poses(rng, n=8)
+    t = np.arange(poses.shape[1]) * 0.02
+    truth = np.zeros((*poses.shape[:2], 18))
+    truth[..., 6:18] = np.sin(t)[None, :, None] * 0.01  # a target the bare gate knows nothing of
+    spec = RunSpec.from_config(compose([*TINY, "model.correction_window=12", "model.correction_steps=300"]))
+    scale = np.ones((8, 12))
+    gated = np.concatenate(bare.apply(poses), axis=-1)
+    correction = train_correction(spec, bare, poses, truth, scale, 25)
+    corrected = dataclasses.replace(bare, gate=bare.gate | correction.arrays())
+    after = np.concatenate(corrected.apply(poses), axis=-1)
+    target = truth[:, 25:, 6:18]
+    assert np.mean((after[:, 25:] - target) ** 2) < 0.5 * np.mean((gated[:, 25:] - target) ** 2)
 
 
 def test_a_recurrent_rate_gate_run_logs_a_gru_gate_that_the_stream_runs(store, tiny_bank):
