@@ -262,17 +262,18 @@ def fit_fir(
     full = windows(np.asarray(poses, dtype=np.float64), window)[:, ::stride]  # (N, K, 6, W)
     end = slice(window - 1, None, stride)
     dofs = full.shape[-2]
-    weights = {}
     scale = np.ones((len(full), 12)) if scale is None else scale
-    for k, (name, targets) in enumerate((("rate", rates), ("accel", accels))):
-        solved = np.empty((dofs, window))
-        for dof in range(dofs):
-            divisor = scale[:, 6 * k + dof]
-            x = full[..., dof, :] / divisor[:, None, None]
-            y = targets[:, end, dof] / divisor[:, None]
-            x, y = x.reshape(-1, window), y.ravel()
-            solved[dof] = np.linalg.lstsq(x.T @ x, x.T @ y, rcond=None)[0]
-        weights[name] = solved
+    targets = np.stack([rates[:, end], accels[:, end]], axis=-1)  # (N, K, 6, 2)
+    solved = np.empty((2, dofs, window))
+    for dof in range(dofs):
+        divisor = scale[:, [dof, 6 + dof]]  # (N, 2): the rate's and the acceleration's
+        # one set of normal equations for both where both divide alike (no scale): the Gram matrix is the cost
+        for group in ([0, 1],) if np.array_equal(divisor[:, 0], divisor[:, 1]) else ([0], [1]):
+            d = divisor[:, group[0], None, None]
+            x = (full[..., dof, :] / d).reshape(-1, window)
+            y = (targets[:, :, dof, group] / d).reshape(-1, len(group))
+            solved[group, dof] = np.linalg.lstsq(x.T @ x, x.T @ y, rcond=None)[0].T
+    weights = {"rate": solved[0], "accel": solved[1]}
     stages = tuple(
         fit_fir(poses, rates, accels, n, dt, fallback, scale, ladder=False, stride=stride)
         for n in ladder_lengths(window)
