@@ -23,6 +23,7 @@ from stewart.config.schemas import RunSpec
 from stewart.core import channels
 from stewart.core.rate_gate import RateGate
 from stewart.core.spec import check_integer
+from stewart.core.window_filter import windows
 from stewart.model.rate_gate import Correction
 from stewart.training.filter_data import RATES, WindowBatches
 
@@ -83,8 +84,7 @@ def correction_moments(poses: np.ndarray, truth: np.ndarray, window: int, first:
     (N, T, 6), from step `first` on) and its exact rate and acceleration (N, T, 18) for the gated ones: the
     correction's standardisation."""
     steps = np.arange(max(first, window - 1), poses.shape[1], MOMENT_STRIDE)
-    older = steps[:, None] - window + 1 + np.arange(window - 1)  # (S, window - 1)
-    offsets = (poses[:, older] - poses[:, steps, None]).transpose(0, 1, 3, 2).reshape(-1, 6, window - 1)
+    offsets = windows(poses, window)[:, steps - window + 1, :, :-1].reshape(-1, 6, window - 1)  # the older poses'
     rates = np.stack([truth[:, steps][..., channels.RATE], truth[:, steps][..., channels.ACCELERATION]], axis=-1)
     rates = rates.reshape(-1, 6, 2)
     mean = np.concatenate([offsets.mean(axis=0), rates.mean(axis=0)], axis=-1)
