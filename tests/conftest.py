@@ -211,6 +211,8 @@ def module(*overrides: str, base: tuple[str, ...] = tuple(ENCODER_OVERRIDES)) ->
 
 
 NO_FIGURES = "eval.figures=false"  # a run's figures are half a smoke training's time: drawn where a test looks
+# A suite family's validation and oracle parts (SG tuned on, FIR fitted on) at a size a test affords
+SMALL_PARTS = ("suite.validation_trajectories=2", "suite.oracle_trajectories=3")
 
 
 @pytest.fixture

@@ -51,11 +51,16 @@ class EvalSpec(Spec):
     max_lag_s: float
     figure_trajectory: int
     figures: bool  # whether a training draws its Figures 5-7 into its run
+    # Trajectories of each suite family a rate estimator's training scores it on, tunes its SG on and fits its
+    # oracle on; None: the suite's own.
+    suite_trajectories: int | None
 
     def check(self) -> None:
         for key in ("warmup_pose_s", "warmup_rates_s", "max_lag_s"):
             check_number(f"eval.{key}", getattr(self, key), 0.0)
         check_integer("eval.figure_trajectory", self.figure_trajectory, 0)
+        if self.suite_trajectories is not None:
+            check_integer("eval.suite_trajectories", self.suite_trajectories, 1)
 
     def first_step(self, channel: int, dt: float) -> int:
         """Index of the first step after the warm-up of target channel `channel`."""

@@ -20,10 +20,6 @@ from stewart.core.streams import Stream, generator
 from stewart.core.trajectories import TrajectorySpec, draw
 from stewart.data.samples import samples
 
-# Trajectories of each family, after the scored ones, that a baseline filter is tuned on, and after those, that
-# an oracle (a filter fitted to the family) is fitted on. No score uses either.
-PART_TRAJECTORIES = {"validation": 10, "oracle": 100}
-
 
 @dataclass
 class SuiteFamilySpec(Spec):
@@ -49,6 +45,10 @@ class SuiteSpec(Spec):
     sensors: dict[str, SensorSpec]
     n_steps: int
     dt: float
+    # Trajectories of each family, after the scored ones, that a baseline filter is tuned on, and after those,
+    # that an oracle (a filter fitted to the family) is fitted on. No score uses either.
+    validation_trajectories: int = 10
+    oracle_trajectories: int = 100
 
     def check(self) -> None:
         if not self.families:
@@ -57,6 +57,8 @@ class SuiteSpec(Spec):
             raise ValueError("suite.sensors must name at least one sensor model")
         check_integer("suite.n_steps", self.n_steps, 2)
         check_number("suite.dt", self.dt, 0.0, strict=True)
+        check_integer("suite.validation_trajectories", self.validation_trajectories, 1)
+        check_integer("suite.oracle_trajectories", self.oracle_trajectories, 1)
         for key, family in self.families.items():
             try:
                 family.process.check_duration((self.n_steps - 1) * self.dt)
@@ -73,9 +75,14 @@ def family_set(
     platform: PlatformSpec, suite: SuiteSpec, family: str, part: str = "scored"
 ) -> tuple[np.ndarray, np.ndarray]:
     """Physical inputs and targets (N, T, 18) of one family's trajectories 0 … N-1 under its seed (`part`
-    "scored"), or of the next PART_TRAJECTORIES["validation"] or, after those, PART_TRAJECTORIES["oracle"]."""
+    "scored"), or of the next `suite.validation_trajectories` ("validation") or, after those,
+    `suite.oracle_trajectories` ("oracle")."""
     entry = suite.families[family]
-    sizes = {"scored": entry.trajectories, **PART_TRAJECTORIES}  # in the order the parts follow each other
+    sizes = {  # in the order the parts follow each other
+        "scored": entry.trajectories,
+        "validation": suite.validation_trajectories,
+        "oracle": suite.oracle_trajectories,
+    }
     if part not in sizes:
         raise ValueError(f"part must be one of {list(sizes)}, got {part!r}")
     parts = list(sizes)

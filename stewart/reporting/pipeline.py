@@ -58,9 +58,13 @@ SMOKE_TRAINING = (
 # scale study, which its grid gives first at its smallest size).
 SMOKE_TRIALS = {"data_scale": 3, "data_scale_encoder": 3}
 SMOKE_SUITE_TRAJECTORIES = 2  # a family of the suite
-# What a study needs beyond SMOKE_TRAINING at smoke scale: the rate estimator trains on each of six families, and
-# its correction for as few steps as the gate.
-SMOKE_RATE_GATE = ("data.n_trajectories=60", "model.correction_steps=3")
+# What a study needs beyond SMOKE_TRAINING at smoke scale: the rate estimator trains on each of six families, its
+# correction for as few steps as the gate, and it is scored on the suites' smoke size.
+SMOKE_RATE_GATE = (
+    "data.n_trajectories=60",
+    "model.correction_steps=3",
+    f"eval.suite_trajectories={SMOKE_SUITE_TRAJECTORIES}",
+)
 SMOKE_DATA = {"rate_gate": SMOKE_RATE_GATE, "rate_gate_gru": SMOKE_RATE_GATE}
 SMOKE_BENCHMARKS = {
     "kinematics": ("--steps", "50", "--batch", "1000", "--repeats", "1"),
@@ -174,12 +178,13 @@ def the_suite() -> SuiteSpec:
 
 
 def suite_overrides(ctx: Context, sensors: Sequence[str] = ()) -> list[str]:
-    """Overrides of ``stewart-evaluate suite=…``: the store, at smoke scale a few trajectories a family, and
-    with `sensors` every other sensor model of the suite left out."""
+    """Overrides of ``stewart-evaluate suite=…``: the store, at smoke scale a few trajectories of each part of a
+    family, and with `sensors` every other sensor model of the suite left out."""
     suite = the_suite()
     found = [f"suite={SUITE}", f"logger.tracking_uri={ctx.store.tracking_uri}"]
     if ctx.smoke:
         found += [f"suite.families.{f}.trajectories={SMOKE_SUITE_TRAJECTORIES}" for f in suite.families]
+        found += [f"suite.{part}_trajectories={SMOKE_SUITE_TRAJECTORIES}" for part in ("validation", "oracle")]
     return found + [f"~suite.sensors.{key}" for key in suite.sensors if sensors and key not in sensors]
 
 

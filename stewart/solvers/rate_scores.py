@@ -15,6 +15,8 @@ family, as the estimator does not. A ratio is SG's RMSE over the estimator's: ab
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pandas as pd
 
@@ -40,9 +42,14 @@ SUITES = ("generalization", "unseen")  # conf/suite/: the project's families, an
 CHECK_TRAJECTORIES = 2  # of each generalization family: what a shipped estimator's check metrics are scored on
 
 
-def suite_spec(name: str) -> SuiteSpec:
-    """The suite conf/suite/<name>.yaml names."""
-    return SuiteSpec.from_config(compose([f"suite={name}", "run=none"], config_name="evaluate").suite)
+def suite_spec(name: str, trajectories: int | None = None) -> SuiteSpec:
+    """The suite conf/suite/<name>.yaml names; with `trajectories`, that many of each family in each part
+    (scored, validation, oracle)."""
+    suite = SuiteSpec.from_config(compose([f"suite={name}", "run=none"], config_name="evaluate").suite)
+    if trajectories is None:
+        return suite
+    families = {key: replace(family, trajectories=trajectories) for key, family in suite.families.items()}
+    return replace(suite, families=families, validation_trajectories=trajectories, oracle_trajectories=trajectories)
 
 
 def encoder_key(suite: SuiteSpec, resolution_um: float) -> str:
@@ -112,13 +119,14 @@ def family_scores(spec: RunSpec, estimator: RateGate, suite: SuiteSpec, family: 
 
 
 def score_suite(spec: RunSpec, estimator: RateGate, suites: tuple[str, ...] | None = None) -> tuple[dict, pd.DataFrame]:
-    """Every family of each of `suites` (default SUITES) through its encoder of the run's resolution: MLflow
+    """Every family of each of `suites` (default SUITES) through its encoder of the run's resolution, as many
+    trajectories of each as ``eval.suite_trajectories`` says: MLflow
     metrics (``suite/<suite>/<family>/<scoring>/<group>/savgol_over_estimator`` and ``…/savgol_over_oracle``) and
     the table of RMSEs and ratios."""
     resolution = float(spec.sensor.resolution_um) if isinstance(spec.sensor, EncoderSpec) else 10.0
     rows = []
     for name in SUITES if suites is None else suites:
-        suite = suite_spec(name)
+        suite = suite_spec(name, spec.eval.suite_trajectories)
         sensor = encoder_key(suite, resolution)
         for family in suite.families:
             rows += family_scores(spec, estimator, suite, family, sensor)

@@ -39,7 +39,7 @@ LEGACY_VALUES: dict[str, dict[str, Any]] = {
         "correction_hidden": 0,
         "correction_steps": 0,
     },
-    "eval": {"figures": True},
+    "eval": {"figures": True, "suite_trajectories": None},
 }
 
 

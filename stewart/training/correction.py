@@ -43,9 +43,7 @@ class CorrectionBatches(WindowBatches):
 
     def __getitem__(self, positions: list[int]) -> tuple[torch.Tensor, ...]:
         offsets, targets, scale = super().__getitem__(positions)
-        position = torch.as_tensor(positions)
-        sequence, end = position // self.per_sequence, position % self.per_sequence + self.window - 1
-        return self.gated[sequence, end], offsets[..., :-1], targets, scale
+        return self.gated[self.locate(positions)], offsets[..., :-1], targets, scale
 
 
 class CorrectionLearner(L.LightningModule):

@@ -48,9 +48,13 @@ class WindowBatches(torch.utils.data.Dataset):
     def __len__(self) -> int:
         return self.poses.shape[0] * self.per_sequence
 
-    def __getitem__(self, positions: list[int]) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    def locate(self, positions: list[int]) -> tuple[torch.Tensor, torch.Tensor]:
+        """Each position's sequence and the step of its window's newest pose (B,), (B,)."""
         position = torch.as_tensor(positions)
-        sequence, end = position // self.per_sequence, position % self.per_sequence + self.window - 1
+        return position // self.per_sequence, position % self.per_sequence + self.window - 1
+
+    def __getitem__(self, positions: list[int]) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        sequence, end = self.locate(positions)
         steps = end[:, None] - torch.arange(self.window - 1, -1, -1)
         full = self.poses[sequence[:, None], steps]  # (B, W, 6)
         offsets = (full - full[:, -1:]).transpose(1, 2).float()

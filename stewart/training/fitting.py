@@ -27,6 +27,15 @@ from stewart.training.interrupts import Interrupt
 RUNS_DIR = PROJECT_ROOT / ".cache" / "runs"  # local checkpoints, by MLflow run id, for resuming
 
 
+class RunLogger(MLFlowLogger):
+    """Lightning's MLflow logger into an open run, which it leaves open when fitting ends: the run's own context
+    (:func:`~stewart.tracking.runs.tracked_run`) ends it once the scores and artifacts that follow are in, so a
+    run killed while scoring is never FINISHED without them."""
+
+    def finalize(self, status: str = "success") -> None:
+        """Nothing to do: checkpoints reach the run as they are written (MlflowCheckpoint), the status later."""
+
+
 @dataclass(frozen=True)
 class Fitted:
     """What training left: the best checkpoint, the epochs run and the monitored validation loss of the best."""
@@ -73,7 +82,7 @@ def fit(
         check_val_every_n_epoch=None,  # count validation steps across epochs, as MATLAB does
         num_sanity_val_steps=0,
         callbacks=[checkpoints, stopping, *callbacks],
-        logger=MLFlowLogger(tracking_uri=spec.logger.uri, run_id=run_id),
+        logger=RunLogger(tracking_uri=spec.logger.uri, run_id=run_id),
         deterministic=spec.trainer.deterministic,
         enable_progress_bar=spec.trainer.progress_bar,
         enable_model_summary=False,

@@ -10,7 +10,7 @@ from stewart.config.compose import compose
 from stewart.core.paper import TABLE_7_9
 from stewart.reporting.nr_filter import G2_GOALS
 from stewart.tracking.spec import LoggerSpec
-from tests.conftest import NO_FIGURES, copy_of
+from tests.conftest import NO_FIGURES, SMALL_PARTS, copy_of
 
 
 def test_the_generalization_report_sets_every_model_beside_nr_on_every_family(tmp_path, monkeypatch, blank_store):
@@ -29,6 +29,7 @@ def test_the_generalization_report_sets_every_model_beside_nr_on_every_family(tm
         f"suite.families.{f}.trajectories=2" for f in ("sine", "multisine", "chirp", "point_to_point", "smooth_random")
     ]
     tiny += ["~suite.sensors.encoder_1um", "~suite.sensors.encoder_100um"]  # the report reads the ideal sensor
+    tiny += SMALL_PARTS
     logger = LoggerSpec.from_config(compose(store).logger)
     encoder = ["sensor=encoder", "sensor.window=9", "data.inputs=lengths"]
     presets = {"encoder_lstm_lengths": encoder, "paper": [], "best": [], "mixture": []}

@@ -227,7 +227,18 @@ def test_smoke_scale_shrinks_the_suite_and_keeps_the_store(ctx):
     composed = compose([*overrides, "run=none"], "evaluate")
     assert set(composed.suite.sensors) == {"encoder_10um"}
     assert {f.trajectories for f in composed.suite.families.values()} == {pipeline.SMOKE_SUITE_TRAJECTORIES}
+    parts = (composed.suite.validation_trajectories, composed.suite.oracle_trajectories)
+    assert parts == (pipeline.SMOKE_SUITE_TRAJECTORIES,) * 2
     assert composed.logger.tracking_uri == ctx.store.tracking_uri
+
+
+def test_smoke_scale_scores_a_rate_estimators_trials_on_the_suites_smoke_size(ctx, tmp_path):
+    full = Context(Store(tmp_path / "full"), "full", tmp_path / "reports")
+    for name in ("rate_gate", "rate_gate_gru"):
+        (step,) = [s for s in pipeline.STEPS if s.name == name]
+        (smoke,), (whole,) = step.commands(ctx), step.commands(full)
+        assert f"eval.suite_trajectories={pipeline.SMOKE_SUITE_TRAJECTORIES}" in smoke
+        assert not any(arg.startswith("eval.suite_trajectories") for arg in whole)
 
 
 @pytest.mark.parametrize("workers", [1, 2])

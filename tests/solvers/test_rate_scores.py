@@ -8,6 +8,7 @@ from stewart.config.compose import compose
 from stewart.config.schemas import RunSpec
 from stewart.core.rate_gate import RateGate, savgol_taps
 from stewart.core.sensors import causal_savgol
+from stewart.solvers import rate_scores
 from stewart.solvers.rate_scores import GROUPS, encoder_key, family_scores, nr_part, suite_spec
 
 DT = 0.02
@@ -41,3 +42,23 @@ def test_an_estimators_scores_are_its_rmse_pooled_over_each_groups_channels_from
 def test_a_suite_without_the_encoder_named_says_which_it_has():
     with pytest.raises(ValueError, match=r"suite unseen has no 5 µm encoder \(it has \[1.0, 10.0, 100.0\] µm\)"):
         encoder_key(suite_spec("unseen"), 5.0)
+
+
+def test_a_run_with_suite_trajectories_scores_tunes_and_fits_on_that_many_of_each_family(monkeypatch):
+    spec = RunSpec.from_config(compose(["sensor=encoder", "eval.suite_trajectories=2"]))
+    drawn, real = [], rate_scores.family_set
+
+    def counted(*args):
+        found = real(*args)
+        drawn.append(len(found[0]))
+        return found
+
+    monkeypatch.setattr(rate_scores, "family_set", counted)
+    table = rate_scores.score_suite(spec, savgol_estimator(), suites=("unseen",))[1]
+    families = suite_spec("unseen").families
+    assert drawn == [2] * 3 * len(families)  # validation, oracle and scored parts of each
+    assert set(table["family"]) == set(families)
+    small = suite_spec("unseen", 2)
+    assert (small.validation_trajectories, small.oracle_trajectories) == (2, 2)
+    assert {f.trajectories for f in small.families.values()} == {2}
+    assert {f.trajectories for f in suite_spec("unseen").families.values()} != {2}

@@ -11,7 +11,7 @@ from stewart.commands import evaluate as evaluate_command
 from stewart.config.compose import compose
 from stewart.training.evaluate import SUITE_COLUMNS, metric_name
 from stewart.training.train import train
-from tests.conftest import run_command
+from tests.conftest import SMALL_PARTS, run_command
 
 
 def test_a_smoke_run_of_the_suite_writes_the_csv_and_logs_to_the_run(tmp_path, live_store, monkeypatch):
@@ -21,7 +21,7 @@ def test_a_smoke_run_of_the_suite_writes_the_csv_and_logs_to_the_run(tmp_path, l
         f"suite.families.{f}.trajectories=2" for f in ("sine", "multisine", "chirp", "point_to_point", "smooth_random")
     ]
     run_command(evaluate_command.main, monkeypatch, f"run={run_id}", "suite=generalization", f"out={tmp_path / 'out'}",
-                "suite.n_steps=150", *tiny, *live_store)  # fmt: skip
+                "suite.n_steps=150", *tiny, *SMALL_PARTS, *live_store)  # fmt: skip
     frame = pd.read_csv(tmp_path / "out" / "suite.csv")
     assert tuple(frame.columns) == SUITE_COLUMNS
     assert len(frame) == 4 * 5 * 4 * 19  # estimators × families × sensors × (18 channels + position)
@@ -51,7 +51,7 @@ def test_a_filter_run_is_scored_beside_nr_sg_and_the_fir_fitted_on_each_family(s
     tiny = [f"suite.families.{f}.trajectories=2" for f in families]
     logger = [o for o in store if o.startswith("logger.")]
     run_command(evaluate_command.main, monkeypatch, f"run={run_id}", "suite=generalization", "suite.n_steps=150",
-                *tiny, *only_10um, *logger)  # fmt: skip
+                *tiny, *SMALL_PARTS, *only_10um, *logger)  # fmt: skip
     logged = mlflow.MlflowClient().get_run(run_id).data.metrics
     frame = pd.read_csv(io.StringIO(mlflow.artifacts.load_text(f"runs:/{run_id}/suite/generalization/suite.csv")))
     estimators = {

@@ -66,6 +66,21 @@ def test_a_run_without_figures_logs_the_rest(store):
     assert not {path for path in artifacts if path.endswith(".png")}
 
 
+def test_a_run_stays_running_while_it_is_scored_after_fitting_and_ends_finished_once_scored(store, monkeypatch):
+    seen = []
+    scored = train_module.evaluate_and_log
+
+    def watched(spec, dataset, fitted, run_id):
+        seen.append(mlflow.MlflowClient().get_run(run_id).info.status)  # a run killed now must not be FINISHED
+        return scored(spec, dataset, fitted, run_id)
+
+    monkeypatch.setattr(train_module, "evaluate_and_log", watched)
+    cfg = smoke(store)
+    train(cfg)
+    assert seen == ["RUNNING"]
+    assert mlflow.MlflowClient().get_run(logged_runs(cfg).iloc[-1].run_id).info.status == "FINISHED"
+
+
 def test_the_best_preset_trains_an_mlp_on_single_steps_end_to_end(store):
     settings = RunSpec.from_config(compose(["experiment=best", *store]))
     assert (settings.model.name, settings.data.window, settings.optim.schedule) == ("mlp", 1, "cosine")
