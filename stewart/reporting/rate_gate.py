@@ -320,6 +320,27 @@ def seed_spread(runs: pd.DataFrame) -> pd.DataFrame:
     return table.reset_index()
 
 
+def seed_goals(table: pd.DataFrame) -> str:
+    """G2 at steady state seed by seed, from :func:`seed_spread`'s `table`: per resolution, each seed's verdict
+    and, where it misses, its cell furthest below its bar."""
+    lines = []
+    for resolution, rows in table.groupby("resolution_um", sort=True):
+        bars = np.array([goal(family, group) for family, group in zip(rows["family"], rows["group"], strict=True)])
+        verdicts = []
+        for column in [c for c in table.columns if c.startswith("seed ") and rows[c].notna().all()]:  # its runs
+            margin = rows[column].to_numpy() / bars
+            if (margin >= 1).all():
+                verdicts.append(f"{column} met")
+                continue
+            worst = int(np.argmin(margin))
+            cell = rows.iloc[worst]
+            verdicts.append(
+                f"{column} NOT met ({cell['family']} {cell['group']} {cell[column]:.2f}, goal {bars[worst]:g})"
+            )
+        lines.append(f"- {resolution:g} µm: " + "; ".join(verdicts) + ".\n")
+    return "G2 at steady state, seed by seed:\n\n" + "".join(lines)
+
+
 def seeds_section(runs: pd.DataFrame, seeded: pd.DataFrame) -> str:
     """How far one run can be trusted: the seeds study's runs `seeded` beside the rate_gate study's `runs` at
     their resolutions, SG / estimator at steady state seed by seed (what to run without the former)."""
@@ -339,7 +360,7 @@ def seeds_section(runs: pd.DataFrame, seeded: pd.DataFrame) -> str:
         " matter).\n\n"
         + markdown(shown)
         + f"\nThe widest spread: {widest['family']}, {widest['group']}, {widest['resolution_um']:g} µm,"
-        f" {widest['max / min']:.2f}x between seeds.\n"
+        f" {widest['max / min']:.2f}x between seeds.\n\n" + seed_goals(table)
     )
 
 

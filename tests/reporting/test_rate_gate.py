@@ -4,11 +4,20 @@ error over the recurrent gate's."""
 
 import dataclasses
 
+import numpy as np
 import pandas as pd
 
 from stewart.deploy.shipped import shipped_estimator
 from stewart.reporting import rate_gate
-from stewart.reporting.rate_gate import beyond_table, g2_table, g3_table, goal, seeds_section, stretch_text
+from stewart.reporting.rate_gate import (
+    beyond_table,
+    g2_table,
+    g3_table,
+    goal,
+    seed_goals,
+    seeds_section,
+    stretch_text,
+)
 
 FAMILIES = ("sine", "multisine", "chirp", "point_to_point", "smooth_random")
 
@@ -88,3 +97,18 @@ def test_the_report_says_whether_the_estimator_has_a_correction_and_how_it_train
     assert rate_gate.correction_sentence(estimator, 0).endswith("trained with the gate.")
     bare = dataclasses.replace(estimator, gate={k: v for k, v in estimator.gate.items() if not k.startswith("c_")})
     assert rate_gate.correction_sentence(bare, 0) == "It has no nonlinear correction (`model.correction_window=0`)."
+
+
+def test_g2_seed_by_seed_gives_each_seeds_verdict_and_where_it_misses_its_cell_furthest_below_its_bar():
+    table = pd.DataFrame(
+        {
+            "resolution_um": [10.0, 10.0, 1.0],
+            "group": ["velocity", "acceleration", "velocity"],
+            "family": ["sine", "point_to_point", "sine"],
+            "seed 0": [3.0, 1.6, 2.5],
+            "seed 2": [1.8, 1.4, np.nan],  # below 2 and 1.5: sine's velocity is the further below its bar
+        }
+    )
+    text = seed_goals(table)
+    assert "- 1 µm: seed 0 met.\n" in text  # seed 2 has no run at 1 µm
+    assert "- 10 µm: seed 0 met; seed 2 NOT met (sine velocity 1.80, goal 2).\n" in text
