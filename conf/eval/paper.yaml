@@ -5,5 +5,5 @@ max_lag_s: 1.0          # phase delay (eq. 4-5) searched within ± this lag
 figure_trajectory: 0    # the test trajectory Figures 6 and 7 show
 figures: true           # draw Figures 5-7 into each run; false skips them (many quick trials, the tests)
 # Trajectories of each suite family (conf/suite/) a rate estimator's training scores it on, tunes SG on and fits
-# the oracle on (experiment=rate_gate); null: the suite's own (50, 10 and 100). make reports' smoke scale sets 2.
+# the oracle on (experiment=rate_gate); null: the suite's own sizes. make reports' smoke scale sets 2.
 suite_trajectories: null

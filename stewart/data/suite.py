@@ -7,7 +7,7 @@ Tables 7-9, beside Newton-Raphson and the hybrid.
 from __future__ import annotations
 
 import zlib
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import ClassVar
 
 import numpy as np
@@ -69,6 +69,12 @@ class SuiteSpec(Spec):
                 sensor.check_steps(self.n_steps)
             except ValueError as error:
                 raise ValueError(f"suite.sensors.{key}: {error}") from None
+
+
+def sized(suite: SuiteSpec, trajectories: int) -> SuiteSpec:
+    """`suite` with `trajectories` of each family in each of its parts (scored, validation, oracle)."""
+    families = {key: replace(family, trajectories=trajectories) for key, family in suite.families.items()}
+    return replace(suite, families=families, validation_trajectories=trajectories, oracle_trajectories=trajectories)
 
 
 def family_set(

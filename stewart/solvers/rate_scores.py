@@ -15,8 +15,6 @@ family, as the estimator does not. A ratio is SG's RMSE over the estimator's: ab
 
 from __future__ import annotations
 
-from dataclasses import replace
-
 import numpy as np
 import pandas as pd
 
@@ -27,7 +25,7 @@ from stewart.core.kinematics import PlatformSpec
 from stewart.core.rate_gate import RateGate
 from stewart.core.sensors import EncoderSpec
 from stewart.core.window_filter import fit_fir
-from stewart.data.suite import SuiteSpec, family_set, measured
+from stewart.data.suite import SuiteSpec, family_set, measured, sized
 from stewart.solvers.newton import FILTER_ORDERS, FILTER_WINDOWS, FilteredNewtonFK, NewtonFK
 
 BAR_WINDOWS = (*FILTER_WINDOWS, 151, 201)  # samples: the bar's windows, up to 4 s, a stronger SG than the suite's
@@ -46,10 +44,7 @@ def suite_spec(name: str, trajectories: int | None = None) -> SuiteSpec:
     """The suite conf/suite/<name>.yaml names; with `trajectories`, that many of each family in each part
     (scored, validation, oracle)."""
     suite = SuiteSpec.from_config(compose([f"suite={name}", "run=none"], config_name="evaluate").suite)
-    if trajectories is None:
-        return suite
-    families = {key: replace(family, trajectories=trajectories) for key, family in suite.families.items()}
-    return replace(suite, families=families, validation_trajectories=trajectories, oracle_trajectories=trajectories)
+    return suite if trajectories is None else sized(suite, trajectories)
 
 
 def encoder_key(suite: SuiteSpec, resolution_um: float) -> str:

@@ -47,9 +47,9 @@ def test_a_familys_validation_and_oracle_parts_follow_its_scored_trajectories_at
     suite = SuiteSpec.from_config({**base, "families": family, "validation_trajectories": 1, "oracle_trajectories": 3})
     assert SuiteSpec.from_config({**base, "families": family}).oracle_trajectories == 100  # the default
     whole = dataclasses.replace(suite, families={"sine": dataclasses.replace(suite.families["sine"], trajectories=6)})
-    platform = compose().platform
-    drawn = {part: family_set(PlatformSpec.from_config(platform), suite, "sine", part)[0] for part in PARTS}
-    everything = family_set(PlatformSpec.from_config(platform), whole, "sine")[0]
+    platform = PlatformSpec.from_config(compose().platform)
+    drawn = {part: family_set(platform, suite, "sine", part)[0] for part in PARTS}
+    everything = family_set(platform, whole, "sine")[0]
     assert [len(drawn[part]) for part in PARTS] == [2, 1, 3]
     np.testing.assert_array_equal(np.concatenate([drawn[part] for part in PARTS]), everything)
 
