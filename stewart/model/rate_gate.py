@@ -6,6 +6,11 @@ estimates (K, 2, 6) and which members are full (K,). Per DOF, the features are s
 (6, K·S) (0 for a member not full) and joined by the DOF's one-hot; the gate's body turns them into rate and
 acceleration logits over the members, softmax over the full ones. The :class:`Correction` trains on its own,
 once the gate has (:mod:`stewart.training.correction`), over the bare gate's estimates.
+
+A softmax gate trained on the mean square alone settles on the first members that serve: a member it weighs
+little gets little gradient, however good it would be: at 100 µm on sine it kept a 101-sample member where the
+bank's 501-sample one does far better alone. So the gate first learns, beside the mean square, to weigh each
+trajectory's members as they rank (:func:`ranking_loss`).
 """
 
 from __future__ import annotations
@@ -74,12 +79,18 @@ class _Gate(nn.Module):
         standard = (features - self.mean) / self.std * full.repeat_interleave(self.n_stats, dim=1)[:, None, :]
         return torch.cat([standard, self.dofs.expand(batch, 6, 6)], dim=-1), estimates, full
 
-    def blend(self, body: torch.Tensor, estimates: torch.Tensor, full: torch.Tensor) -> torch.Tensor:
-        """The body's output (B, 6, H) -> the gated rate and acceleration (B, 12), rates first."""
+    def blend(
+        self, body: torch.Tensor, estimates: torch.Tensor, full: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """The body's output (B, 6, H) -> the gated rate and acceleration (B, 12), rates first, and the log
+        weights (B, 6, 2, K) per DOF and output (-inf for a member not full)."""
         batch = body.shape[0]
         logits = self.l3(body).view(batch, 6, 2, self.n_members)
-        weights = torch.softmax(logits.masked_fill(~full[:, None, None, :], float("-inf")), dim=-1)
-        return torch.einsum("bdok,bkod->bod", weights, estimates).reshape(batch, 12)
+        log_weights = torch.log_softmax(logits.masked_fill(~full[:, None, None, :], float("-inf")), dim=-1)
+        return torch.einsum("bdok,bkod->bod", log_weights.exp(), estimates).reshape(batch, 12), log_weights
+
+    def forward(self, packed: torch.Tensor) -> torch.Tensor:
+        return self.weighted(packed)[0]
 
     def _arrays(self, body: dict[str, torch.Tensor]) -> dict[str, np.ndarray]:
         as_numpy = {"mean": self.mean, "std": self.std, **body, "w3": self.l3.weight, "b3": self.l3.bias}
@@ -94,7 +105,8 @@ class MemoryGate(_Gate):
         super().__init__(n_members, n_stats, hidden, mean, std)
         self.l1, self.l2 = nn.Linear(self.inputs, hidden), nn.Linear(hidden, hidden)
 
-    def forward(self, packed: torch.Tensor) -> torch.Tensor:
+    def weighted(self, packed: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Packed steps (B, D) -> the gated estimates (B, 12) and the log weights (B, 6, 2, K)."""
         x, estimates, full = self.unpack(packed)
         return self.blend(nn.functional.silu(self.l2(nn.functional.silu(self.l1(x)))), estimates, full)
 
@@ -112,16 +124,29 @@ class RecurrentGate(_Gate):
         super().__init__(n_members, n_stats, hidden, mean, std)
         self.gru = nn.GRU(self.inputs, hidden, batch_first=True)
 
-    def forward(self, packed: torch.Tensor) -> torch.Tensor:
+    def weighted(self, packed: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Sequences (B, S, D) -> the gated estimates (B, S, 12) and the log weights (B, S, 6, 2, K)."""
         batch, steps = packed.shape[:2]
         x, estimates, full = self.unpack(packed.reshape(batch * steps, -1))
         sequences = x.view(batch, steps, 6, -1).transpose(1, 2).reshape(batch * 6, steps, -1)
         body, _ = self.gru(sequences)  # (B·6, S, H)
         body = body.view(batch, 6, steps, -1).transpose(1, 2).reshape(batch * steps, 6, -1)
-        return self.blend(body, estimates, full).view(batch, steps, 12)
+        gated, log_weights = self.blend(body, estimates, full)
+        return gated.view(batch, steps, 12), log_weights.view(batch, steps, *log_weights.shape[1:])
 
     def arrays(self) -> dict[str, np.ndarray]:
         """The gate as the compiled step reads it (:data:`stewart.core.rate_gate.GATES`), float64."""
         gru = self.gru
         body = {"wi": gru.weight_ih_l0, "wh": gru.weight_hh_l0, "bi": gru.bias_ih_l0, "bh": gru.bias_hh_l0}
         return self._arrays(body)
+
+
+def ranking_loss(log_weights: torch.Tensor, ranks: torch.Tensor, temperature: float) -> torch.Tensor:
+    """Cross-entropy from the gate's log weights (…, 6, 2, K) to each trajectory's ranking of its members: the
+    softmax over the full ones of -`ranks` / `temperature`, `ranks` (…, K, 2, 6) the log mean square of each
+    member's error over the trajectory (inf for a member never full); so a member of twice the best's mean
+    square weighs 2^(-1/temperature) of it."""
+    ranks = ranks.permute(*range(ranks.dim() - 3), -1, -2, -3)  # as the weights: (…, 6, 2, K)
+    usable = torch.isfinite(log_weights) & torch.isfinite(ranks)
+    target = torch.softmax((-ranks / temperature).masked_fill(~usable, float("-inf")), dim=-1)
+    return -(target * log_weights.masked_fill(~usable, 0.0)).sum(dim=-1).mean()

@@ -8,7 +8,10 @@ MLflow run (docs/evaluation.md, "Where learning pays").
 2. **The gate**, with Lightning: at every GATE_EVERY-th step from the rates' warm-up on, the members' estimates
    and memories (:meth:`stewart.core.rate_gate.RateGate.bank_features`) and the exact rates; the noise fresh
    every epoch, each error divided by NR + SG's RMSE of its channel on the trajectory's own family (SG tuned on
-   that family's validation trajectories), so every family weighs as its ratio to SG does.
+   that family's validation trajectories), so every family weighs as its ratio to SG does. For the first
+   RANK_FRACTION of its steps the gate also learns to weigh each trajectory's members as they rank
+   (:class:`stewart.model.filter_module.GateLearner`): on the mean square alone it settles on the first members
+   that serve.
    ``model=rate_gate`` is the MLP over the fixed memory (TAU_ACCEL, TAU_RESIDUAL); ``model=rate_gate_gru`` the
    recurrent gate over a memory one gate step long, trained on whole sequences of gate steps from the first,
    its loss from the warm-up on (``experiment=rate_gate_gru``).
@@ -31,7 +34,7 @@ import numpy as np
 import torch
 from lightning.pytorch.callbacks import Callback
 from omegaconf import DictConfig, OmegaConf
-from torch.utils.data import DataLoader, TensorDataset
+from torch.utils.data import BatchSampler, DataLoader, RandomSampler, SequentialSampler
 
 from stewart.config.schemas import RunSpec
 from stewart.core import channels
@@ -39,7 +42,7 @@ from stewart.core.rate_gate import RateGate, savgol_taps
 from stewart.core.trajectories import MixtureSpec
 from stewart.core.window_filter import fit_fir
 from stewart.data.dataset import Dataset, build_dataset
-from stewart.model.filter_module import FilterLearner
+from stewart.model.filter_module import GateLearner
 from stewart.model.rate_gate import MemoryGate, RecurrentGate
 from stewart.solvers.learned_filter import FILTER_ARTIFACT, LearnedFilterFK
 from stewart.solvers.newton import FILTER_ORDERS, FILTER_WINDOWS, FilteredNewtonFK
@@ -62,6 +65,8 @@ FIT_STRIDE = 5  # every 5th window enters a member's least-squares fit
 FIT_TRAJECTORIES = 300  # trajectories of each family a member is fitted on, at most
 CHUNK_TRAJECTORIES = 256  # sequences whose gate steps are packed at once
 SCALE_TRAJECTORIES = 50  # and SG is tuned on, to scale the family's errors
+RANK_FRACTION = 0.5  # of the gate's optimiser steps that also learn the members' ranks (GateLearner)
+RANK_TEMPERATURE = 0.1  # a member of twice the best's mean square weighs 2^-10 of it in the ranks' target
 
 
 def families(spec: RunSpec, dataset: Dataset, split: str) -> tuple[list[str], np.ndarray]:
@@ -112,23 +117,55 @@ def savgol_scale(spec: RunSpec, poses: np.ndarray, truth: np.ndarray, member: np
     return out
 
 
-def gate_steps(bank: RateGate, poses: np.ndarray, truth: np.ndarray, first: int) -> tuple[np.ndarray, np.ndarray]:
-    """Packed gate steps (N·S, D) float32 of pose sequences (N, T, 6) (:class:`MemoryGate`'s input) and their
-    exact rates and accelerations (N·S, 12), N·S in sequence order; a chunk of sequences at a time in float64."""
+def gate_steps(
+    bank: RateGate, poses: np.ndarray, truth: np.ndarray, scale: np.ndarray, first: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Packed gate steps (N·S, D) float32 of pose sequences (N, T, 6) (:class:`MemoryGate`'s input), in sequence
+    order, with their exact rates and accelerations (N·S, 12); and each sequence's member ranks (N, K, 2, 6)
+    float32, the log mean square of each member's error over the sequence's `scale` (N, 12) at the gate steps
+    where it is full (inf where it never is: :func:`stewart.model.rate_gate.ranking_loss`). A chunk of sequences
+    at a time, in float64."""
     steps = np.array([t for t in range(first, poses.shape[1]) if (t + 1) % GATE_EVERY == 0])
     full = steps[:, None] + 1 >= bank.ready  # (S, K)
-    packed = []
+    exact = truth[:, steps][..., RATES]
+    packed, ranks = [], []
     for rows in np.array_split(np.arange(len(poses)), max(1, len(poses) // CHUNK_TRAJECTORIES)):
         estimates, features = bank.bank_features(poses[rows], GATE_EVERY, first)
         flags = np.broadcast_to(full, (len(rows), *full.shape))
         parts = [features.reshape(*features.shape[:2], -1), estimates.reshape(*estimates.shape[:2], -1), flags]
         packed.append(np.concatenate(parts, axis=-1, dtype=np.float32).reshape(-1, sum(p.shape[-1] for p in parts)))
-    return np.concatenate(packed), truth[:, steps][..., RATES].reshape(-1, 12)
+        error = (estimates - exact[rows].reshape(len(rows), len(steps), 1, 2, 6)) / scale[rows].reshape(-1, 1, 1, 2, 6)
+        square = np.einsum("nskod,sk->nkod", error**2, full.astype(np.float64))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ranks.append(np.log(square / full.sum(axis=0)[:, None, None]).astype(np.float32))
+    ranked = np.concatenate(ranks)
+    ranked[:, ~full.any(axis=0)] = np.inf
+    return np.concatenate(packed), exact.reshape(-1, 12), ranked
+
+
+class GateSteps(torch.utils.data.Dataset):
+    """Packed gate steps (M, D), or sequences of them (N, S, D), with their exact rates and accelerations and
+    their family's SG scale, and the member ranks (N, K, 2, 6) of the sequence each belongs to (`sequence`
+    (M,), or each its own), served a batch of items at a time."""
+
+    def __init__(self, packed: np.ndarray, targets: np.ndarray, scale: np.ndarray, ranks: np.ndarray,
+                 sequence: np.ndarray | None = None) -> None:  # fmt: skip
+        self.packed, self.targets = torch.from_numpy(packed), torch.from_numpy(targets).float()
+        self.scale, self.ranks = torch.from_numpy(scale).float(), torch.from_numpy(ranks)
+        self.sequence = torch.arange(len(ranks)) if sequence is None else torch.from_numpy(sequence)
+
+    def __len__(self) -> int:
+        return len(self.packed)
+
+    def __getitem__(self, items: list[int]) -> tuple[torch.Tensor, ...]:
+        items = torch.as_tensor(items)
+        return self.packed[items], self.targets[items], self.scale[items], self.ranks[self.sequence[items]]
 
 
 class GateData(L.LightningDataModule):
     """Gate steps of the training split under fresh noise each epoch, and of validation under fixed noise, each
-    with its target and its family's SG scale; with `sequences`, a trajectory's steps are one sample (N, S, ·)."""
+    with its target, its family's SG scale and its trajectory's member ranks (:class:`GateSteps`); with
+    `sequences`, a trajectory's steps are one sample (N, S, ·)."""
 
     def __init__(self, spec: RunSpec, dataset: Dataset, bank: RateGate, scale: np.ndarray, first: int,
                  sequences: bool = False) -> None:  # fmt: skip
@@ -140,12 +177,16 @@ class GateData(L.LightningDataModule):
     def _loader(self, split: str, epoch: int | None) -> DataLoader:
         poses, truth = nr_poses(self.spec, self.dataset, split, epoch)
         _, member = families(self.spec, self.dataset, split)
-        packed, targets = gate_steps(self.bank, poses, truth, self.first)
-        scale = np.repeat(self.scale[member], len(targets) // len(member), axis=0)
+        packed, targets, ranks = gate_steps(self.bank, poses, truth, self.scale[member], self.first)
+        per = len(targets) // len(member)
+        scale, sequence = np.repeat(self.scale[member], per, axis=0), np.repeat(np.arange(len(member)), per)
         if self.sequences:
-            packed, targets, scale = (a.reshape(len(member), -1, a.shape[-1]) for a in (packed, targets, scale))
-        tensors = (torch.from_numpy(packed), torch.from_numpy(targets).float(), torch.from_numpy(scale).float())
-        return DataLoader(TensorDataset(*tensors), batch_size=self.spec.data.batch_size, shuffle=epoch is not None)
+            packed, targets, scale = (a.reshape(len(member), per, a.shape[-1]) for a in (packed, targets, scale))
+        steps = GateSteps(packed, targets, scale, ranks, None if self.sequences else sequence)
+        order = RandomSampler(steps) if epoch is not None else SequentialSampler(steps)
+        return DataLoader(
+            steps, sampler=BatchSampler(order, self.spec.data.batch_size, drop_last=False), batch_size=None
+        )
 
     def train_dataloader(self) -> DataLoader:
         return self._loader("train", self.trainer.current_epoch if self.trainer else 0)
@@ -215,7 +256,8 @@ def train_rate_gate(
         mean, std = feature_moments(bank, poses[::4], first)
         torch.manual_seed(spec.seed)
         warm_up = sum(1 for t in range(start, first) if (t + 1) % GATE_EVERY == 0)  # its steps out of the loss
-        learner = FilterLearner(gate(k, stats, hidden, mean, std), spec.optim, skip=warm_up)
+        net = gate(k, stats, hidden, mean, std)
+        learner = GateLearner(net, spec.optim, warm_up, RANK_FRACTION, RANK_TEMPERATURE)
         fitted = fit(spec, GateData(spec, dataset, bank, scale, start, sequences=recurrent), learner,
                      run.info.run_id, [*callbacks, StopOnInterrupt(ctrl_c)], bool(run_id),
                      reload_every_epoch=True)  # fmt: skip

@@ -57,6 +57,8 @@ def test_a_rate_gate_run_logs_an_estimator_with_a_member_a_family_and_window_and
     client = mlflow.tracking.MlflowClient()
     assert len(client.get_metric_history(str(run.run_id), "train/loss")) == 2  # an epoch each, the noise fresh in each
     assert [m.step for m in client.get_metric_history(str(run.run_id), "correction/loss")] == [20]  # its last step
+    ranked = client.get_metric_history(str(run.run_id), "train/rank_loss")
+    assert len(ranked) == 1  # the first epoch's 3 steps, half the 6, learn the ranks too; the second's do not
 
 
 def test_a_correction_that_would_train_for_no_step_is_refused_before_the_run_starts(store, tiny_bank):
@@ -97,7 +99,7 @@ def test_the_gate_trained_in_torch_is_the_gate_the_stream_runs(rng, recurrent):
     poses = _poses(rng)
     truth = np.zeros((*poses.shape[:2], 18))
     first = int(estimator.ready.min()) - 1  # the gate's first step
-    packed, _ = training.gate_steps(estimator, poses, truth, first)
+    packed, _, _ = training.gate_steps(estimator, poses, truth, np.ones((3, 12)), first)
     with torch.no_grad():
         x = torch.from_numpy(packed)
         ours = (net(x.view(3, -1, x.shape[-1])) if recurrent else net(x)).double().numpy().reshape(3, -1, 12)
@@ -105,6 +107,38 @@ def test_the_gate_trained_in_torch_is_the_gate_the_stream_runs(rng, recurrent):
     steps = np.arange(first, 200)[(np.arange(first, 200) + 1) % training.GATE_EVERY == 0]
     stream = np.concatenate([rate, accel], axis=-1)[:, steps]
     np.testing.assert_allclose(ours, stream, rtol=2e-4, atol=1e-5 * np.abs(stream).max())
+
+
+def test_a_sequences_member_ranks_are_the_log_mean_square_of_its_error_over_the_scale_where_it_is_full(rng):
+    _, estimator = _trained_twin(MemoryGate, rng, recurrent=False)
+    poses = _poses(rng, steps=60)
+    truth = rng.normal(size=(*poses.shape[:2], 18))
+    scale = rng.uniform(0.5, 2.0, (3, 12))
+    first = 4
+    _, targets, ranks = training.gate_steps(estimator, poses, truth, scale, first)
+    rate, accel = (estimator.taps[o] for o in (0, 1))
+    steps = [t for t in range(first, 60) if (t + 1) % training.GATE_EVERY == 0]
+    for k, (start, length) in enumerate(zip(estimator.starts, estimator.lengths, strict=True)):
+        for n in range(3):
+            errors = []
+            for t in (t for t in steps if t + 1 >= length):  # the member full: its FIR over the offsets from the newest
+                window = (poses[n, t + 1 - length : t + 1] - poses[n, t]).T  # (6, L), oldest first
+                estimate = [
+                    (rate[:, start : start + length] * window).sum(1),
+                    (accel[:, start : start + length] * window).sum(1),
+                ]
+                errors.append(((np.concatenate(estimate) - truth[n, t, 6:18]) / scale[n]) ** 2)
+            expected = np.log(np.mean(errors, axis=0)).reshape(2, 6)
+            np.testing.assert_allclose(ranks[n, k], expected, rtol=1e-5)
+    np.testing.assert_array_equal(targets.reshape(3, -1, 12), truth[:, steps, 6:18])
+
+
+def test_a_member_never_full_has_no_rank(rng):
+    _, estimator = _trained_twin(MemoryGate, rng, recurrent=False)  # windows 5, 9, 17
+    poses = _poses(rng, steps=12)
+    _, _, ranks = training.gate_steps(estimator, poses, np.zeros((3, 12, 18)), np.ones((3, 12)), 4)
+    assert np.isinf(ranks[:, 2]).all()
+    assert np.isfinite(ranks[:, :2]).all()
 
 
 def _random_correction(rng, window: int) -> Correction:
