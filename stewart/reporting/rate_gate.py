@@ -28,7 +28,7 @@ from stewart.deploy.ship import FILTER_FILE
 from stewart.reporting.common import minutes, write_markdown
 from stewart.solvers.latency import call_latency_us
 from stewart.solvers.newton import NewtonFK
-from stewart.solvers.rate_scores import nr_part, suite_spec
+from stewart.solvers.rate_scores import encoder_key, member_scores, nr_part, suite_spec
 from stewart.tracking.queries import study_runs
 
 STUDY = "rate_gate"
@@ -298,6 +298,7 @@ def rate_gate_sections(staging: Path) -> tuple[list[str], pd.DataFrame]:
         + markdown(training.round(1))
         + f"\nTraining-time goal, ≤ {TRAINING_MINUTES:g} min on 2 cores each (data, fit, gate and suite scores"
         f" included): {'met' if slowest <= TRAINING_MINUTES else 'NOT met'} (the slowest {slowest:.1f} min).\n",
+        members_section(runs, scores),
         curve_section(scores, scale, runs, staging),
         g3_section(scores, recurrent),
         seeds_section(runs, seeded),
@@ -422,6 +423,62 @@ def curve_section(scores: pd.DataFrame, scale: pd.DataFrame, runs: pd.DataFrame,
         f" the training trajectories a family (`sweeps/{SCALE_STUDY}.yaml` and the 10 µm run above).\n\n"
         + markdown(table)
         + "\n![learning curve](rate_gate_curve.png)\n"
+    )
+
+
+def scored_trajectories(run: pd.Series) -> int | None:
+    """The trajectories of each suite part run `run` was scored on (``eval.suite_trajectories``; None: all)."""
+    logged = run.get("params.eval.suite_trajectories")  # absent (NaN) in a run that predates the key
+    return int(logged) if isinstance(logged, str) and logged != "None" else None
+
+
+def best_members(runs: pd.DataFrame, scores: pd.DataFrame) -> pd.DataFrame:
+    """Per run and generalization family and rate group, at steady state: SG / estimator beside SG / the bank's
+    best member alone on the same trajectories, and which member that is."""
+    steady = generalization(scores, "steady")
+    frames = []
+    for _, run in runs.iterrows():
+        estimator = RateGate.read(
+            Path(mlflow.artifacts.download_artifacts(run_id=run.run_id, artifact_path=FILTER_FILE))
+        )
+        platform = PlatformSpec.from_config(estimator.meta["platform"])
+        suite = suite_spec("generalization", scored_trajectories(run))
+        resolution = float(run["params.sensor.resolution_um"])
+        sensor = encoder_key(suite, resolution)
+        mine = steady[steady["run_id"] == run.run_id]
+        for family in suite.families:
+            alone = member_scores(platform, estimator, suite, family, sensor)
+            best = alone.loc[alone.groupby("group")["member rmse"].idxmin()]
+            rows = best.merge(mine[mine["family"] == family], on="group")
+            rows["savgol / member"] = rows["savgol rmse"] / rows["member rmse"]
+            frames.append(rows)
+    return pd.concat(frames, ignore_index=True)
+
+
+def members_section(runs: pd.DataFrame, scores: pd.DataFrame) -> str:
+    """How much of its bank the gate uses: :func:`best_members` as a table, a row a resolution and rate group."""
+    best = best_members(runs, scores)
+    best["cell"] = [
+        f"{row['savgol / estimator']:.2f} ({row['savgol / member']:.2f}, {row['member']})" for _, row in best.iterrows()
+    ]
+    table = best.pivot(index=["resolution_um", "group"], columns="family", values="cell").reset_index()
+    beaten = best[best["savgol / member"] > best["savgol / estimator"]]
+    worst = beaten.loc[(beaten["savgol / member"] / beaten["savgol / estimator"]).idxmax()] if len(beaten) else None
+    summary = (
+        "The gate beats its best member alone on every family, group and resolution.\n"
+        if worst is None
+        else f"The best member alone beats the gate in {len(beaten)} of {len(best)} cells; furthest on"
+        f" {worst['family']}, {worst['group']}, {worst['resolution_um']:g} µm: {worst['savgol / member']:.2f}"
+        f" ({worst['member']}) against the gate's {worst['savgol / estimator']:.2f}.\n"
+    )
+    return (
+        "## The gate against its own members\n\nSteady-state SG / estimator on each generalization family, and in"
+        " brackets SG / the bank's best member alone on the same trajectories, with its name: the member chosen"
+        " knowing the family and the very trajectories scored, so a bar the gate, which knows neither, need not"
+        " reach; where it is far above the gate, the gate is not choosing what its bank holds.\n\n"
+        + markdown(table)
+        + "\n"
+        + summary
     )
 
 

@@ -73,6 +73,11 @@ def pooled(estimate: np.ndarray, exact: np.ndarray, first: int) -> dict[str, flo
     return {group: float(np.sqrt(np.mean(error[..., rows] ** 2))) for group, rows in GROUPS.items()}
 
 
+def steady_start(estimator: RateGate) -> int:
+    """The first step of the steady scoring: the estimator's longest window and the oracle's both full."""
+    return max(estimator.window, ORACLE_WINDOW) - 1
+
+
 TABLE_COLUMNS = ("suite", "family", "scoring", "group", "estimator rmse", "savgol rmse", "oracle rmse",
                  "savgol window", "savgol order")  # fmt: skip
 
@@ -94,7 +99,7 @@ def family_scores(spec: RunSpec, estimator: RateGate, suite: SuiteSpec, family: 
         "oracle": np.concatenate(oracle.apply(poses), axis=-1),
     }
     rows = []
-    for scoring, first in (("steady", max(estimator.window, ORACLE_WINDOW) - 1), ("from_0.5s", warm)):
+    for scoring, first in (("steady", steady_start(estimator)), ("from_0.5s", warm)):
         scores = {name: pooled(value, exact, first) for name, value in estimates.items()}
         if scoring == "from_0.5s":  # the oracle has no warm-up of its own: from 0.5 s it is not comparable
             scores["oracle"] = dict.fromkeys(GROUPS, np.nan)
@@ -111,6 +116,21 @@ def family_scores(spec: RunSpec, estimator: RateGate, suite: SuiteSpec, family: 
                 }
             )
     return rows
+
+
+def member_scores(
+    platform: PlatformSpec, estimator: RateGate, suite: SuiteSpec, family: str, sensor: str
+) -> pd.DataFrame:
+    """Each member of the estimator's bank alone on one family's scored trajectories at steady state: its RMSE
+    per rate group (columns member, group, member rmse), as :func:`family_scores` scores the estimator."""
+    poses, exact = nr_part(platform, suite, family, sensor, "scored")
+    first = steady_start(estimator)
+    estimates, _ = estimator.bank_features(poses, 1, first)  # (N, T - first, K, 2, 6): rates, then accelerations
+    rows = []
+    for k, name in enumerate(estimator.members):
+        alone = pooled(estimates[:, :, k].reshape(*estimates.shape[:2], 12), exact[:, first:], 0)
+        rows += [{"member": name, "group": group, "member rmse": rmse} for group, rmse in alone.items()]
+    return pd.DataFrame(rows)
 
 
 def score_suite(spec: RunSpec, estimator: RateGate, suites: tuple[str, ...] | None = None) -> tuple[dict, pd.DataFrame]:

@@ -112,3 +112,29 @@ def test_g2_seed_by_seed_gives_each_seeds_verdict_and_where_it_misses_its_cell_f
     text = seed_goals(table)
     assert "- 1 µm: seed 0 met.\n" in text  # seed 2 has no run at 1 µm
     assert "- 10 µm: seed 0 met; seed 2 NOT met (sine velocity 1.80, goal 2).\n" in text
+
+
+def _best(estimator: float, member: float, family: str = "sine") -> dict:
+    return {"resolution_um": 10.0, "group": "acceleration", "family": family, "member": f"{family}/501",
+            "savgol / estimator": estimator, "savgol / member": member}  # fmt: skip
+
+
+def test_the_members_section_names_the_cell_where_the_best_member_alone_beats_the_gate_furthest(monkeypatch):
+    best = pd.DataFrame([_best(2.0, 3.0), _best(4.0, 5.0, "chirp"), _best(3.0, 2.0, "multisine")])
+    monkeypatch.setattr(rate_gate, "best_members", lambda runs, scores: best.copy())
+    text = rate_gate.members_section(pd.DataFrame(), pd.DataFrame())
+    assert (
+        "| 10.0 | acceleration | 4.00 (5.00, chirp/501) | 3.00 (2.00, multisine/501) | 2.00 (3.00, sine/501) |" in text
+    )
+    assert "beats the gate in 2 of 3 cells; furthest on sine, acceleration, 10 µm: 3.00 (sine/501)" in text
+
+
+def test_the_members_section_says_so_where_the_gate_beats_every_member(monkeypatch):
+    monkeypatch.setattr(rate_gate, "best_members", lambda runs, scores: pd.DataFrame([_best(3.0, 2.0)]))
+    assert "The gate beats its best member alone on every" in rate_gate.members_section(pd.DataFrame(), pd.DataFrame())
+
+
+def test_a_runs_scored_trajectories_are_its_logged_suite_size_or_all():
+    assert rate_gate.scored_trajectories(pd.Series({"params.eval.suite_trajectories": "2"})) == 2
+    assert rate_gate.scored_trajectories(pd.Series({"params.eval.suite_trajectories": "None"})) is None
+    assert rate_gate.scored_trajectories(pd.Series({"params.sensor.resolution_um": "10.0"})) is None

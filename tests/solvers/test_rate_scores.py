@@ -9,7 +9,7 @@ from stewart.config.schemas import RunSpec
 from stewart.core.rate_gate import RateGate, savgol_taps
 from stewart.core.sensors import causal_savgol
 from stewart.solvers import rate_scores
-from stewart.solvers.rate_scores import GROUPS, encoder_key, family_scores, nr_part, suite_spec
+from stewart.solvers.rate_scores import GROUPS, encoder_key, family_scores, member_scores, nr_part, suite_spec
 
 DT = 0.02
 
@@ -37,6 +37,24 @@ def test_an_estimators_scores_are_its_rmse_pooled_over_each_groups_channels_from
             assert rows[scoring, group]["estimator rmse"] == pytest.approx(direct, rel=1e-9)
     assert np.isnan(rows["from_0.5s", "acceleration"]["oracle rmse"])
     assert rows["steady", "acceleration"]["oracle rmse"] > 0
+
+
+def test_each_member_alone_is_scored_as_the_estimator_is_at_steady_state():
+    spec = RunSpec.from_config(compose(["sensor=encoder"]))
+    suite = suite_spec("unseen", 3)
+    shapes = {"mean": (6, 10), "std": (6, 10), "w1": (2, 16), "b1": (2,), "w2": (2, 2), "b2": (2,), "w3": (4, 2),
+              "b3": (4,)}  # fmt: skip
+    gate = {name: np.ones(shape) if name == "std" else np.zeros(shape) for name, shape in shapes.items()}
+    taps = np.concatenate([savgol_taps(51, 3, DT), savgol_taps(25, 2, DT)], axis=-1)
+    estimator = RateGate(DT, np.array([51, 25]), taps, (1.0, 5.0, 20.0), (2.0, 8.0), ("sg3/51", "sg2/25"), gate, 5)
+    table = member_scores(spec.platform, estimator, suite, "sine_slow", "encoder_10um")
+    poses, exact = nr_part(spec.platform, suite, "sine_slow", "encoder_10um", "scored")
+    for member, window, order in (("sg3/51", 51, 3), ("sg2/25", 25, 2)):
+        estimate = np.concatenate(causal_savgol(poses, DT, window, order), axis=-1)
+        for group, channels in GROUPS.items():
+            direct = np.sqrt(np.mean((estimate - exact)[:, 250:, channels] ** 2))  # from the oracle's 251st sample
+            found = table[(table["member"] == member) & (table["group"] == group)]["member rmse"]
+            assert found.item() == pytest.approx(direct, rel=1e-6)
 
 
 def test_a_suite_without_the_encoder_named_says_which_it_has():
