@@ -128,19 +128,21 @@ def gate_steps(
     steps = np.array([t for t in range(first, poses.shape[1]) if (t + 1) % GATE_EVERY == 0])
     full = steps[:, None] + 1 >= bank.ready  # (S, K)
     exact = truth[:, steps][..., RATES]
-    packed, ranks = [], []
+    k = len(bank.lengths)
+    width = 6 * k * bank.n_stats  # then the estimates (K·12) and the flags (K)
+    packed = np.empty((len(poses), len(steps), width + 13 * k), dtype=np.float32)  # filled in place: one copy
+    packed[..., width + 12 * k :] = full
+    ranks = np.empty((len(poses), k, 2, 6), dtype=np.float32)
     for rows in np.array_split(np.arange(len(poses)), max(1, len(poses) // CHUNK_TRAJECTORIES)):
         estimates, features = bank.bank_features(poses[rows], GATE_EVERY, first)
-        flags = np.broadcast_to(full, (len(rows), *full.shape))
-        parts = [features.reshape(*features.shape[:2], -1), estimates.reshape(*estimates.shape[:2], -1), flags]
-        packed.append(np.concatenate(parts, axis=-1, dtype=np.float32).reshape(-1, sum(p.shape[-1] for p in parts)))
+        packed[rows, :, :width] = features.reshape(len(rows), len(steps), -1)
+        packed[rows, :, width : width + 12 * k] = estimates.reshape(len(rows), len(steps), -1)
         error = (estimates - exact[rows].reshape(len(rows), len(steps), 1, 2, 6)) / scale[rows].reshape(-1, 1, 1, 2, 6)
         square = np.einsum("nskod,sk->nkod", error**2, full.astype(np.float64))
         with np.errstate(divide="ignore", invalid="ignore"):
-            ranks.append(np.log(square / full.sum(axis=0)[:, None, None]).astype(np.float32))
-    ranked = np.concatenate(ranks)
-    ranked[:, ~full.any(axis=0)] = np.inf
-    return np.concatenate(packed), exact.reshape(-1, 12), ranked
+            ranks[rows] = np.log(square / full.sum(axis=0)[:, None, None])
+    ranks[:, ~full.any(axis=0)] = np.inf
+    return packed.reshape(-1, packed.shape[-1]), exact.reshape(-1, 12), ranks
 
 
 class GateSteps(torch.utils.data.Dataset):
