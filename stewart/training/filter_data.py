@@ -61,6 +61,13 @@ class WindowBatches(torch.utils.data.Dataset):
         return offsets, self.targets[sequence, end].float(), self.scale[sequence]
 
 
+def batch_loader(data: torch.utils.data.Dataset, batch_size: int, shuffle: bool) -> DataLoader:
+    """A loader that hands `data` (one served a batch of positions at a time) `batch_size` positions at once, in
+    random order with `shuffle`, else in order."""
+    order = RandomSampler(data) if shuffle else SequentialSampler(data)
+    return DataLoader(data, sampler=BatchSampler(order, batch_size, drop_last=False), batch_size=None)
+
+
 class PoseFilterData(L.LightningDataModule):
     """A run's training and validation splits for a pose filter: windows of `window` poses, `batch_size` a batch,
     or with `window` None whole sequences of pose increments, `batch_size` trajectories a batch; each with its
@@ -77,9 +84,7 @@ class PoseFilterData(L.LightningDataModule):
         if self.window is None:
             data = TensorDataset(*(torch.from_numpy(x).float() for x in (increments(poses), targets, scale[:, None])))
             return DataLoader(data, batch_size=self.batch_size, shuffle=epoch is not None)
-        windows = WindowBatches(poses, targets, scale, self.window)
-        order = RandomSampler(windows) if epoch is not None else SequentialSampler(windows)
-        return DataLoader(windows, sampler=BatchSampler(order, self.batch_size, drop_last=False), batch_size=None)
+        return batch_loader(WindowBatches(poses, targets, scale, self.window), self.batch_size, epoch is not None)
 
     def train_dataloader(self) -> DataLoader:
         return self._loader("train", self.trainer.current_epoch if self.trainer else 0)

@@ -34,7 +34,7 @@ import numpy as np
 import torch
 from lightning.pytorch.callbacks import Callback
 from omegaconf import DictConfig, OmegaConf
-from torch.utils.data import BatchSampler, DataLoader, RandomSampler, SequentialSampler
+from torch.utils.data import DataLoader
 
 from stewart.config.schemas import RunSpec
 from stewart.core import channels
@@ -50,7 +50,7 @@ from stewart.solvers.rate_scores import score_suite
 from stewart.tracking.runs import tracked_run
 from stewart.tracking.store import run_tags, ui_link
 from stewart.training.correction import LogLoss, blank_correction, train_correction
-from stewart.training.filter_data import RATES, nr_poses
+from stewart.training.filter_data import RATES, batch_loader, nr_poses
 from stewart.training.fitting import StopOnInterrupt, Trained, fit
 from stewart.training.interrupts import deferred_interrupts
 from stewart.training.record import run_params
@@ -181,14 +181,13 @@ class GateData(L.LightningDataModule):
         _, member = families(self.spec, self.dataset, split)
         packed, targets, ranks = gate_steps(self.bank, poses, truth, self.scale[member], self.first)
         per = len(targets) // len(member)
-        scale, sequence = np.repeat(self.scale[member], per, axis=0), np.repeat(np.arange(len(member)), per)
+        scale = np.repeat(self.scale[member], per, axis=0)
         if self.sequences:
             packed, targets, scale = (a.reshape(len(member), per, a.shape[-1]) for a in (packed, targets, scale))
-        steps = GateSteps(packed, targets, scale, ranks, None if self.sequences else sequence)
-        order = RandomSampler(steps) if epoch is not None else SequentialSampler(steps)
-        return DataLoader(
-            steps, sampler=BatchSampler(order, self.spec.data.batch_size, drop_last=False), batch_size=None
-        )
+            steps = GateSteps(packed, targets, scale, ranks)
+        else:
+            steps = GateSteps(packed, targets, scale, ranks, np.repeat(np.arange(len(member)), per))
+        return batch_loader(steps, self.spec.data.batch_size, epoch is not None)
 
     def train_dataloader(self) -> DataLoader:
         return self._loader("train", self.trainer.current_epoch if self.trainer else 0)
