@@ -1,14 +1,14 @@
 # @package _global_
 # The rate estimator after NR, trained at its own scale (docs/evaluation.md, "Where learning pays"): simulation
-# is free, so not the paper's 100 trajectories but 4,300 of the five suite families and the continuum (about
-# 600 each in training), through a 10 µm encoder (sensor.resolution_um= for another), the noise fresh every epoch.
+# is free, so not the paper's 100 trajectories but 5,000 of the five suite families and the continuum's two
+# (about 600 each in training), through a 10 µm encoder (sensor.resolution_um= for another), the noise fresh every epoch.
 defaults:
   - override /trajectory: estimator_mixture
   - override /sensor: encoder
   - override /model: rate_gate
 preset: rate_gate
 data:
-  n_trajectories: 4300
+  n_trajectories: 5000
   split: [0.84, 0.08, 0.08]
   batch_size: 2048      # gate steps a batch
 optim:

@@ -58,7 +58,7 @@ SMOKE_TRAINING = (
 # scale study, which its grid gives first at its smallest size).
 SMOKE_TRIALS = {"data_scale": 3, "data_scale_encoder": 3}
 SMOKE_SUITE_TRAJECTORIES = 2  # a family of the suite
-# What a study needs beyond SMOKE_TRAINING at smoke scale: the rate estimator trains on each of six families, its
+# What a study needs beyond SMOKE_TRAINING at smoke scale: the rate estimator trains on each of seven families, its
 # correction for as few steps as the gate, and it is scored on the suites' smoke size.
 SMOKE_RATE_GATE = (
     "data.n_trajectories=60",

@@ -5,6 +5,7 @@ NR's, ``stewart-fk``'s wall time on a 1,000-row log, training time, and what the
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 import tempfile
@@ -35,7 +36,6 @@ STUDY = "rate_gate"
 SCALE_STUDY = "rate_gate_curve"  # the learning curve's study (sweeps/rate_gate_curve.yaml)
 RECURRENT_STUDY = "rate_gate_gru"  # G3's recurrent gate (sweeps/rate_gate_gru.yaml)
 SEEDS_STUDY = "rate_gate_seeds"  # more seeds beside the study's (sweeps/rate_gate_seeds.yaml)
-SCALE_SHARE, SCALE_FAMILIES = 0.84, 6  # experiment=rate_gate's training share (data.split) and its families
 HOME = ("sine", "multisine")  # G2's families with the higher bar
 # G2, raised (issue 35): SG tuned per family over the estimator, at least (sine and multisine, every other
 # family), per rate group; the attitude's alike; point_to_point's acceleration 1.5 beyond the linear ceiling.
@@ -108,12 +108,14 @@ def stretch_text(scores: pd.DataFrame) -> str:
 
 def beyond_table(scores: pd.DataFrame) -> tuple[pd.DataFrame, str]:
     """Motion unlike the families (the unseen suite) at steady state: the acceleration ratio per family and
-    resolution, and the goal's verdict."""
+    resolution, the oracle's beside it (a FIR fitted on that very family: the linear ceiling), and the goal's
+    verdict."""
     part = scores[(scores["suite"] == "unseen") & (scores["scoring"] == "steady") & (scores["group"] == "acceleration")]
     table = part.pivot(index="family", columns="resolution_um", values="savgol / estimator")
+    oracle = part.pivot(index="family", columns="resolution_um", values="savgol / oracle")
     bars = pd.Series([BEYOND[1] if f in SLOW_SINE_LIKE else BEYOND[0] for f in table.index], index=table.index)
     met = table.ge(bars, axis=0).all().all()
-    shown = table.map(lambda v: f"{v:.2f}")
+    shown = table.map(lambda v: f"{v:.2f}") + oracle.reindex_like(table).map(lambda v: f" (oracle {v:.2f})")
     shown.insert(0, "goal", bars.map(lambda b: f"≥ {b:g}"))
     shown.columns = [str(c) if c == "goal" else f"{c:g} µm" for c in shown.columns]
     verdict = (
@@ -142,14 +144,22 @@ def plot_ratios(scores: pd.DataFrame, path: Path) -> None:
     save_figure(fig, path, dpi=100)
 
 
+def per_family(runs: pd.DataFrame) -> pd.Series:
+    """Each run's training trajectories a family of its mixture, about (the split's training share of
+    data.n_trajectories over the members its params weigh), by run id."""
+    weights = runs.filter(like="params.trajectory.weights.")
+    families = weights.notna().sum(axis=1).where(lambda n: n > 0, 1)
+    share = runs["params.data.split"].map(lambda split: json.loads(split)[0])
+    size = runs["params.data.n_trajectories"].astype(int) * share / families
+    return pd.Series(size.to_numpy(), index=runs["run_id"])
+
+
 def learning_curve(scores: pd.DataFrame, runs: pd.DataFrame, path: Path) -> pd.DataFrame:
     """Steady-state acceleration SG / estimator per generalization family against the training trajectories a
-    family (about: the split's training share of data.n_trajectories over the six families), at 10 µm; the
-    figure into `path`."""
+    family (:func:`per_family`), at 10 µm; the figure into `path`."""
     part = generalization(scores, "steady")
     part = part[(part["group"] == "acceleration") & (part["resolution_um"] == 10.0)]
-    size = runs.set_index("run_id")["params.data.n_trajectories"].astype(int)
-    part = part.assign(per_family=part["run_id"].map(size) * SCALE_SHARE / SCALE_FAMILIES)
+    part = part.assign(per_family=part["run_id"].map(per_family(runs)))
     table = part.pivot_table(index="per_family", columns="family", values="savgol / estimator")
     fig, ax = plt.subplots(figsize=(6.5, 4.2))
     for family in table.columns:

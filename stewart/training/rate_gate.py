@@ -163,6 +163,12 @@ class GateSteps(torch.utils.data.Dataset):
         items = torch.as_tensor(items)
         return self.packed[items], self.targets[items], self.scale[items], self.ranks[self.sequence[items]]
 
+    def release(self) -> None:
+        """Drop every step, keeping their shapes' trailing axes: a spent epoch's loader holds nothing."""
+        for name in ("packed", "targets", "scale", "ranks", "sequence"):
+            tensor = getattr(self, name)
+            setattr(self, name, tensor.new_empty((0, *tensor.shape[1:])))
+
 
 class GateData(L.LightningDataModule):
     """Gate steps of the training split under fresh noise each epoch, and of validation under fixed noise, each
@@ -175,6 +181,7 @@ class GateData(L.LightningDataModule):
         self.spec, self.dataset, self.bank, self.scale, self.first = spec, dataset, bank, scale, first
         self.sequences = sequences
         self._validation: DataLoader | None = None
+        self._train: GateSteps | None = None
 
     def _loader(self, split: str, epoch: int | None) -> DataLoader:
         poses, truth = nr_poses(self.spec, self.dataset, split, epoch)
@@ -190,7 +197,11 @@ class GateData(L.LightningDataModule):
         return batch_loader(steps, self.spec.data.batch_size, epoch is not None)
 
     def train_dataloader(self) -> DataLoader:
-        return self._loader("train", self.trainer.current_epoch if self.trainer else 0)
+        if self._train is not None:  # the trainer holds the spent epoch's loader while this one is built: it goes
+            self._train.release()  # first, so an epoch's steps (gigabytes at full scale) are held once, not twice
+        loader = self._loader("train", self.trainer.current_epoch if self.trainer else 0)
+        self._train = loader.dataset
+        return loader
 
     def val_dataloader(self) -> DataLoader:
         if self._validation is None:

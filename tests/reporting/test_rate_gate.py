@@ -47,12 +47,13 @@ def test_g2_is_met_only_where_every_family_meets_its_bar():
     assert list(missed["G2"]) == ["NOT met"]
 
 
-def test_motion_beyond_the_families_has_a_bar_of_5_where_it_is_slow_and_sine_like_and_2_elsewhere():
+def test_motion_beyond_the_families_has_a_bar_of_5_where_it_is_slow_and_sine_like_and_2_elsewhere_the_oracle_beside():
     table, verdict = beyond_table(scores({"sine_slow": 5.1, "sine_between": 6.0, "chirp_slow": 2.0}, "unseen"))
     assert dict(zip(table["family"], table["goal"], strict=True)) == {
         "chirp_slow": "≥ 2", "sine_between": "≥ 5", "sine_slow": "≥ 5"
     }  # fmt: skip
     assert verdict.endswith(": met.\n")
+    assert table.set_index("family").loc["sine_slow", "10 µm"] == "5.10 (oracle 2.00)"  # the linear ceiling beside
     _, missed = beyond_table(scores({"sine_slow": 4.9, "chirp_slow": 2.0}, "unseen"))
     assert missed.endswith(": NOT met.\n")
 
@@ -132,6 +133,15 @@ def test_the_members_section_names_the_cell_where_the_best_member_alone_beats_th
 def test_the_members_section_says_so_where_the_gate_beats_every_member(monkeypatch):
     monkeypatch.setattr(rate_gate, "best_members", lambda runs, scores: pd.DataFrame([_best(3.0, 2.0)]))
     assert "The gate beats its best member alone on every" in rate_gate.members_section(pd.DataFrame(), pd.DataFrame())
+
+
+def test_the_learning_curve_counts_a_runs_trajectories_a_family_from_its_own_split_and_mixture():
+    runs = pd.DataFrame(
+        {"run_id": ["a", "b"], "params.data.n_trajectories": ["700", "60"],
+         "params.data.split": ["[0.8, 0.1, 0.1]"] * 2, "params.trajectory.weights.sine": ["1.0", "1.0"],
+         "params.trajectory.weights.chirp": ["1.0", None]}
+    )  # fmt: skip
+    assert rate_gate.per_family(runs).to_dict() == {"a": 280.0, "b": 48.0}
 
 
 def test_a_runs_scored_trajectories_are_its_logged_suite_size_or_all():

@@ -11,6 +11,7 @@ import torch
 from stewart.config.compose import compose
 from stewart.config.schemas import RunSpec
 from stewart.core.rate_gate import RateGate
+from stewart.data.dataset import build_dataset
 from stewart.model.rate_gate import Correction, MemoryGate, RecurrentGate
 from stewart.solvers import rate_scores
 from stewart.solvers.learned_filter import LearnedFilterFK
@@ -107,6 +108,21 @@ def test_the_gate_trained_in_torch_is_the_gate_the_stream_runs(rng, recurrent):
     steps = np.arange(first, 200)[(np.arange(first, 200) + 1) % training.GATE_EVERY == 0]
     stream = np.concatenate([rate, accel], axis=-1)[:, steps]
     np.testing.assert_allclose(ours, stream, rtol=2e-4, atol=1e-5 * np.abs(stream).max())
+
+
+def test_an_epochs_gate_steps_are_dropped_before_the_next_epochs_are_built(rng, tmp_path):
+    """The trainer still holds the spent epoch's loader when it asks for the next: at full scale, gigabytes."""
+    spec = RunSpec.from_config(compose([*TINY, "data.n_trajectories=20", f"data.cache_dir={tmp_path}"]))
+    dataset = build_dataset(spec.platform, spec.trajectory, spec.data, spec.seed)
+    _, bank = _trained_twin(MemoryGate, rng, recurrent=False)
+    data = training.GateData(spec, dataset, bank, np.ones((len(spec.trajectory.members), 12)), first=20)
+    spent = data.train_dataloader()
+    held = len(spent.dataset)
+    fresh = data.train_dataloader()
+    assert held > 0
+    assert len(fresh.dataset) == held
+    assert len(spent.dataset) == 0
+    assert spent.dataset.packed.shape[1:] == fresh.dataset.packed.shape[1:]
 
 
 def test_a_sequences_member_ranks_are_the_log_mean_square_of_its_error_over_the_scale_where_it_is_full(rng):
