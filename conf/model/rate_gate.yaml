@@ -4,10 +4,6 @@
 # a nonlinear correction over the last poses and the gated estimates.
 name: rate_gate
 window: null       # the bank's windows are the estimator's own
-member_windows:    # a member family's own windows (samples), in place of the bank's
-  # the continuum's slow end: a short member fitted on nearly still motion is far off on anything faster, and
-  # the gate never weighs it quite to 0 in the first seconds, while its memory is young
-  continuum_slow: [251, 501]
 num_layers: 2      # the gate's hidden layers (the compiled step has two)
 hidden_size: 32    # the gate's units a layer
 dropout: 0.0

@@ -1,8 +1,5 @@
 # The rate estimator after NR whose gate's memory is learned (docs/evaluation.md, "Where learning pays"): the
 # bank of rate_gate, a fixed memory only one gate step long, and per DOF a GRU over it in the MLP's place.
-defaults:
-  - rate_gate      # its bank (member_windows) and correction, unless set here
-  - _self_
 name: rate_gate_gru
 window: null       # the bank's windows are the estimator's own
 num_layers: 1      # the GRU's layers (the compiled step has one)

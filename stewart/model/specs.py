@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import ClassVar
 
 from stewart.core.spec import Spec, check_choice, check_integer, check_number
@@ -73,8 +73,7 @@ class ModelSpec(Spec):
     null but for fir and gated_fir); `activation` is the mlp's and the gate's choice, `initial_state` the
     LSTM's: zero (the paper's) or learned from each sequence's first input. A rate gate's nonlinear correction
     reads the last `correction_window` poses through `correction_hidden` units a layer, trained for
-    `correction_steps` once the gate is (all 0: none). A rate gate's `member_windows` gives a member family of its
-    mixture windows of its own (samples) in place of the bank's."""
+    `correction_steps` once the gate is (all 0: none)."""
 
     group: ClassVar[str] = "model"
 
@@ -89,17 +88,9 @@ class ModelSpec(Spec):
     correction_window: int
     correction_hidden: int
     correction_steps: int
-    member_windows: dict[str, list[int]] = field(default_factory=dict)
 
     def check(self) -> None:
         learner = learner_of(self.name)
-        if self.member_windows and learner.role != "rate_gate":
-            raise ValueError(f"model.member_windows: only a rate gate ({' or '.join(RATE_GATES)}) has a bank")
-        for family, windows in self.member_windows.items():
-            if not windows:
-                raise ValueError(f"model.member_windows.{family}: give at least one window")
-            for window in windows:
-                check_integer(f"model.member_windows.{family}", window, 2)
         check_integer("model.correction_window", self.correction_window, 0)
         if self.correction_window and learner.role != "rate_gate":
             raise ValueError(f"model.correction_window: only a rate gate ({' or '.join(RATE_GATES)}) has a correction")

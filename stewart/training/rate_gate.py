@@ -70,27 +70,21 @@ RANK_TEMPERATURE = 0.1  # a member of twice the best's mean square weighs 2^-10 
 
 
 def families(spec: RunSpec, dataset: Dataset, split: str) -> tuple[list[str], np.ndarray]:
-    """The training process's member families, and each `split` trajectory's family (position in that list);
-    ValueError if ``model.member_windows`` names a family the mixture lacks."""
+    """The training process's member families, and each `split` trajectory's family (position in that list)."""
     if not isinstance(spec.trajectory, MixtureSpec):
         raise ValueError(f"model=rate_gate trains on a mixture of families, got trajectory={spec.trajectory.name}")
-    names = list(spec.trajectory.members)
-    if unknown := sorted(set(spec.model.member_windows) - set(names)):
-        raise ValueError(f"model.member_windows names {unknown}, not members of the mixture (it has {names})")
     member = dataset.parameters.arrays["member"][dataset.splits[split]].astype(int)
-    return names, member
+    return list(spec.trajectory.members), member
 
 
 def fit_bank(spec: RunSpec, poses: np.ndarray, truth: np.ndarray, member: np.ndarray, names: Sequence[str]):
     """The bank's fields of :class:`RateGate` (lengths, taps, members, growing): BANK_WINDOWS on each
-    family (or the family's own ``model.member_windows``), from NR's poses (N, T, 6) and the exact targets
-    (N, T, 18), then GROWING_SG."""
+    family, from NR's poses (N, T, 6) and the exact targets (N, T, 18), then GROWING_SG."""
     rates, accels, dt = truth[..., channels.RATE], truth[..., channels.ACCELERATION], spec.data.dt
-    own = spec.model.member_windows
     lengths, taps, labels = [], [], []
     for k, name in enumerate(names):
         rows = np.flatnonzero(member == k)[:FIT_TRAJECTORIES]
-        for n in own.get(name, BANK_WINDOWS):
+        for n in BANK_WINDOWS:
             fir = fit_fir(poses[rows], rates[rows], accels[rows], n, dt, ladder=False, stride=FIT_STRIDE)
             lengths.append(n)
             taps.append(np.stack([fir.rate_weights, fir.accel_weights]))

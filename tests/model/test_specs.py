@@ -63,16 +63,3 @@ def test_a_learner_that_is_no_learned_filter_is_refused_not_made_a_pose_lstm(nam
 def test_a_correction_is_a_rate_gates_and_reads_at_least_two_poses(overrides, message):
     with pytest.raises(ValueError, match=message):
         RunSpec.from_config(compose(overrides))
-
-
-@pytest.mark.parametrize(
-    ("overrides", "message"),
-    [
-        (["model=lstm", "+model.member_windows.sine=[51]"], r"member_windows: only a rate gate"),
-        (["experiment=rate_gate", "model.member_windows.continuum_slow=[]"], "give at least one window"),
-        (["experiment=rate_gate", "model.member_windows.continuum_slow=[1]"], r"member_windows\.continuum_slow"),
-    ],
-)
-def test_a_member_familys_own_windows_are_a_rate_gates_and_each_at_least_two_samples(overrides, message):
-    with pytest.raises(ValueError, match=message):
-        RunSpec.from_config(compose(overrides))

@@ -30,7 +30,6 @@ TINY = [
     "data.batch_size=256",
     "model.correction_window=12",  # within the tiny bank's longest window
     "model.correction_steps=20",
-    "model.member_windows.continuum_slow=[21]",  # its own windows, within the 120 steps
 ]
 
 
@@ -50,8 +49,7 @@ def test_a_rate_gate_run_logs_an_estimator_with_a_member_a_family_and_window_and
     estimator = fk.filter
     assert isinstance(estimator, RateGate)
     families = list(cfg.trajectory.members)
-    own = {"continuum_slow": (21,)}  # a family's own windows, in place of the bank's
-    assert estimator.members == (*(f"{f}/{n}" for f in families for n in own.get(f, (9, 21))), "savgol2/21")
+    assert estimator.members == (*(f"{f}/{n}" for f in families for n in (9, 21)), "savgol2/21")
     assert estimator.meta["resolution_um"] == 10.0
     assert np.abs(estimator.gate["w3"]).max() > 0  # moved from the even blend it starts at
     assert estimator.correction_window == 12
@@ -70,13 +68,6 @@ def test_a_correction_that_would_train_for_no_step_is_refused_before_the_run_sta
         train(cfg)
     client = mlflow.tracking.MlflowClient(LoggerSpec.from_config(cfg.logger).uri)
     assert not client.search_runs([e.experiment_id for e in client.search_experiments()])
-
-
-def test_a_member_family_with_windows_of_its_own_must_be_in_the_mixture(store, tiny_bank):
-    with pytest.raises(ValueError, match=r"model\.member_windows names \['sines'\], not members of the mixture"):
-        train(cfg := compose([*TINY, "+model.member_windows.sines=[9]", *store]))
-    client = mlflow.tracking.MlflowClient(LoggerSpec.from_config(cfg.logger).uri)
-    assert not client.search_runs([e.experiment_id for e in client.search_experiments()])  # refused before it starts
 
 
 def test_a_rate_gate_needs_a_mixture_of_families(store, tiny_bank):
