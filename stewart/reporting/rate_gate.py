@@ -107,7 +107,7 @@ def beyond_table(scores: pd.DataFrame) -> tuple[pd.DataFrame, str]:
     oracle = part.pivot(index="family", columns="resolution_um", values="savgol / oracle")
     bars = pd.Series([BEYOND[1] if f in SLOW_SINE_LIKE else BEYOND[0] for f in table.index], index=table.index)
     met = table.ge(bars, axis=0).all().all()
-    shown = table.map(lambda v: f"{v:.2f}") + oracle.reindex_like(table).map(lambda v: f" (oracle {v:.2f})")
+    shown = table.map(lambda v: f"{v:.2f}") + oracle.map(lambda v: f" (oracle {v:.2f})")
     shown.insert(0, "goal", bars.map(lambda b: f"≥ {b:g}"))
     shown.columns = [str(c) if c == "goal" else f"{c:g} µm" for c in shown.columns]
     verdict = (
@@ -139,11 +139,9 @@ def plot_ratios(scores: pd.DataFrame, path: Path) -> None:
 def per_family(runs: pd.DataFrame) -> pd.Series:
     """Each run's training trajectories a family of its mixture, about (the split's training share of
     data.n_trajectories over the members its params weigh), by run id."""
-    weights = runs.filter(like="params.trajectory.weights.")
-    families = weights.notna().sum(axis=1).where(lambda n: n > 0, 1)
+    families = runs.filter(like="params.trajectory.weights.").notna().sum(axis=1)
     share = runs["params.data.split"].map(lambda split: json.loads(split)[0])
-    size = runs["params.data.n_trajectories"].astype(int) * share / families
-    return pd.Series(size.to_numpy(), index=runs["run_id"])
+    return (runs["params.data.n_trajectories"].astype(int) * share / families).set_axis(runs["run_id"])
 
 
 def learning_curve(scores: pd.DataFrame, runs: pd.DataFrame, path: Path) -> pd.DataFrame:
