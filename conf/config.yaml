@@ -14,6 +14,7 @@ defaults:
   - eval: paper
   - _self_
   - experiment: paper  # last, so a preset can override anything above
+  - optional experiment/model@model: ${experiment}_${model}  # a preset's values for one model (smoke's sizes)
 
 seed: 0         # seeds the trajectories, the split, the shuffling and the weights
 preset: ???     # set by the experiment preset; logged as a tag

@@ -10,4 +10,4 @@ direction: minimize
 space:
   experiment: [nr_filter_sine, nr_filter]
 seeds: [0]
-overrides: [model=pose_lstm, model.window=null, data.batch_size=8, trainer.max_epochs=100, trainer.val_every_n_steps=60]
+overrides: [model=pose_lstm, data.batch_size=8, trainer.max_epochs=100, trainer.val_every_n_steps=60]

@@ -1,11 +1,9 @@
 # @package _global_
-# Seconds, for tests and a first look: tiny data, a tiny network, a few epochs.
+# Seconds, for tests and a first look: tiny data, a tiny network (conf/experiment/model/smoke_<model>.yaml), a few
+# epochs.
 defaults:
   - override /data: smoke
 preset: smoke
-model:
-  num_layers: 1
-  hidden_size: 8
 trainer:
   max_epochs: 4
   val_every_n_steps: 2

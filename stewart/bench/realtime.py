@@ -34,7 +34,8 @@ from stewart.solvers.learned_filter import LearnedFilterFK
 from stewart.solvers.newton import NewtonFK, cold_start
 from stewart.tracking.queries import latest_run
 from stewart.tracking.spec import LoggerSpec
-from stewart.tracking.store import source_run, stored_config
+from stewart.tracking.store import source_run
+from stewart.training.record import stored_run_config
 
 try:  # the onnx extra: without it, the realtime table has no onnxruntime rows and says so
     from stewart.deploy import onnx as onnx_export
@@ -79,7 +80,7 @@ class HeldOutSplit:
     def held_out(cls, run_ids: Sequence[str], logger: LoggerSpec) -> HeldOutSplit:
         """The test split of the run of `run_ids` with the most trajectories, less any trajectory another of them
         trained or validated on: runs of one process and seed share trajectory i whatever their data size."""
-        specs = [RunSpec.from_config(stored_config(logger, run_id)) for run_id in run_ids]
+        specs = [RunSpec.from_config(stored_run_config(logger, run_id)) for run_id in run_ids]
         run = max(specs, key=lambda spec: spec.data.n_trajectories)
         dataset = build_dataset(run.platform, run.trajectory, run.data, run.seed)
         test = dataset.splits["test"]

@@ -24,7 +24,7 @@ def main(cfg: DictConfig) -> None:
     spec = EvaluateSpec.from_config(cfg)
     # the store and the data load here, once the overrides are checked: see commands.entry
     from stewart.data.dataset import build_dataset, load_export
-    from stewart.tracking.store import resolve_reference, stored_config
+    from stewart.tracking.store import resolve_reference
 
     # a registered version is scored, and its suite logged, as its source run
     spec = replace(spec, run=resolve_reference(spec.logger, spec.run))
@@ -40,6 +40,7 @@ def main(cfg: DictConfig) -> None:
         score_suite,
         suite_summary,
     )
+    from stewart.training.record import stored_run_config
 
     if is_filter_run(spec.run, spec.logger):
         if spec.suite is None:
@@ -59,7 +60,7 @@ def main(cfg: DictConfig) -> None:
             print(f"wrote {Path(spec.out) / 'suite.csv'}")
         return
     if export is None:  # the test split of the run's own data
-        stored = RunSpec.from_config(stored_config(spec.logger, spec.run))
+        stored = RunSpec.from_config(stored_run_config(spec.logger, spec.run))
         dataset = build_dataset(stored.platform, stored.trajectory, stored.data, stored.seed)
         evaluation = evaluate_split(scored, dataset, "test", spec.eval, stored.sensor)
     else:

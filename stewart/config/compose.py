@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable, Sequence
 
 from hydra import compose as hydra_compose
@@ -10,7 +11,7 @@ from hydra.core.global_hydra import GlobalHydra
 from hydra.core.override_parser.overrides_parser import OverridesParser
 from hydra.errors import ConfigCompositionException
 from omegaconf import DictConfig
-from omegaconf.errors import ValidationError
+from omegaconf.errors import ConfigAttributeError, ConfigKeyError, ValidationError
 
 from stewart.config import schemas  # noqa: F401 - registers the schemas that compose types against
 from stewart.core.paths import CONF_DIR
@@ -54,8 +55,8 @@ def has_hydra_overrides(overrides: Sequence[str]) -> bool:
 def compose(overrides: Sequence[str] = (), config_name: str = "config") -> DictConfig:
     """The composed ``conf/<config_name>.yaml`` with Hydra command-line style `overrides` (``data=smoke``).
 
-    A value of the wrong type for its key is a ValueError naming the key; an
-    unknown key or config option is Hydra's own error.
+    A value of the wrong type for its key, or a key its group's option lacks (``model.window`` of a pose
+    network), is a ValueError naming the key; an unknown config option is Hydra's own error.
     """
     if GlobalHydra.instance().is_initialized():  # inside a command, whose Hydra already searches conf/
         return _compose(overrides, config_name)
@@ -70,4 +71,8 @@ def _compose(overrides: Sequence[str], config_name: str) -> DictConfig:
         cause = error.__cause__
         if isinstance(cause, ValidationError):
             raise ValueError(f"{cause.full_key}: {cause.msg.splitlines()[0]}") from error
+        kind = getattr(cause, "object_type", None)
+        if isinstance(cause, ConfigAttributeError | ConfigKeyError) and dataclasses.is_dataclass(kind):
+            known = ", ".join(f.name for f in dataclasses.fields(kind))
+            raise ValueError(f"{cause.full_key}: no such key in a {kind.__name__} (its keys: {known})") from error
         raise

@@ -4,8 +4,8 @@
 :class:`RunSpec` and ``conf/evaluate.yaml`` by :class:`EvaluateSpec`: each file's
 defaults list starts with its schema, so Hydra checks every group's keys and
 types as it composes, and :meth:`Spec.from_config` builds the validated specs.
-The `trajectory` and `sensor` groups are polymorphic: each option's file starts
-from its class's schema (``sine_schema``, ``chirp_schema``, ``encoder_schema``, …).
+The `trajectory`, `sensor` and `model` groups are polymorphic: each option's file
+starts from its class's schema (``sine_schema``, ``encoder_schema``, ``lstm_schema``, …).
 Importing this module registers the schemas; :mod:`stewart.config.compose` does.
 """
 
@@ -23,7 +23,7 @@ from stewart.core.spec import Spec, check_choice, check_integer, check_number
 from stewart.core.trajectories import FAMILIES, TrajectorySpec
 from stewart.data.spec import DataSpec
 from stewart.data.suite import SuiteSpec
-from stewart.model.specs import LossSpec, ModelSpec, OptimSpec
+from stewart.model.specs import LEARNERS, LossSpec, ModelSpec, OptimSpec
 from stewart.tracking.spec import LoggerSpec
 
 ACCELERATORS = ("auto", "cpu", "gpu", "cuda", "mps")
@@ -170,7 +170,7 @@ for _name, _schema in SCHEMAS.items():
     ConfigStore.instance().store(name=_name, node=_schema)
 
 
-# The trajectory and sensor groups are polymorphic: each option's YAML starts from its class's schema.
-for _group, _classes in (("trajectory", FAMILIES), ("sensor", SENSORS)):
+# The trajectory, sensor and model groups are polymorphic: each option's YAML starts from its class's schema.
+for _group, _classes in (("trajectory", FAMILIES), ("sensor", SENSORS), ("model", LEARNERS)):
     for _name, _spec in _classes.items():
         ConfigStore.instance().store(group=_group, name=f"{_name}_schema", node=_spec)

@@ -10,7 +10,7 @@ import torch
 
 from stewart.core.errors import CorruptFileError, one_line
 from stewart.model.module import ForwardKinematicsModel
-from stewart.model.specs import NETWORKS
+from stewart.model.specs import NETWORKS, own_fields
 from stewart.tracking.spec import LoggerSpec
 from stewart.tracking.store import (
     BEST,
@@ -23,7 +23,8 @@ from stewart.tracking.store import (
 
 
 def load_checkpoint(path: str | Path) -> ForwardKinematicsModel:
-    """The model of a checkpoint file, on the CPU; hyperparameters it predates at their LEGACY_VALUES.
+    """The model of a checkpoint file, on the CPU; hyperparameters it predates at their LEGACY_VALUES (its model's
+    at :func:`stewart.model.specs.own_fields`).
     CorruptFileError if the file is not a whole checkpoint of this project."""
     try:
         stored = torch.load(path, map_location="cpu", weights_only=False)["hyper_parameters"]
@@ -31,7 +32,7 @@ def load_checkpoint(path: str | Path) -> ForwardKinematicsModel:
         raise CorruptFileError(f"{path} is not a readable checkpoint ({one_line(error)})") from error
     legacy = {"inputs": LEGACY_VALUES["data"]["inputs"], "sensor": LEGACY_VALUES["sensor"]}
     missing = {key: value for key, value in legacy.items() if key not in stored}
-    model = LEGACY_VALUES["model"] | stored["model"]
+    model = own_fields(stored["model"])
     return ForwardKinematicsModel.load_from_checkpoint(path, map_location="cpu", model=model, **missing)
 
 

@@ -17,7 +17,7 @@ from stewart.core.sensors import SensorSpec
 from stewart.core.spec import check_choice
 from stewart.data.normaliser import Normaliser
 from stewart.model.networks import build_network
-from stewart.model.specs import LossSpec, ModelSpec, OptimSpec
+from stewart.model.specs import LossSpec, ModelSpec, NetworkSpec, OptimSpec
 
 
 def weighted_loss(prediction: torch.Tensor, target: torch.Tensor, weights: LossSpec) -> dict[str, torch.Tensor]:
@@ -80,7 +80,7 @@ class ForwardKinematicsModel(L.LightningModule):
     @classmethod
     def create(
         cls,
-        spec: ModelSpec,
+        spec: NetworkSpec,
         weights: LossSpec,
         optim: OptimSpec,
         inputs: Normaliser,

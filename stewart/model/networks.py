@@ -7,7 +7,7 @@ import torch
 from torch import nn
 
 from stewart.core.channels import N_CHANNELS
-from stewart.model.specs import ACTIVATIONS, ModelSpec
+from stewart.model.specs import ACTIVATIONS, NetworkSpec
 
 
 class LSTMRegressor(nn.Module):
@@ -17,7 +17,7 @@ class LSTMRegressor(nn.Module):
     first step already knows where the platform is, so the zero state's start-up transient goes.
     """
 
-    def __init__(self, spec: ModelSpec, n_inputs: int = N_CHANNELS, n_outputs: int = N_CHANNELS) -> None:
+    def __init__(self, spec: NetworkSpec, n_inputs: int = N_CHANNELS, n_outputs: int = N_CHANNELS) -> None:
         super().__init__()
         dropout = spec.dropout if spec.num_layers > 1 else 0.0
         self.lstm = nn.LSTM(n_inputs, spec.hidden_size, spec.num_layers, batch_first=True, dropout=dropout)
@@ -42,7 +42,7 @@ class LSTMRegressor(nn.Module):
 class MLPRegressor(nn.Module):
     """A static map applied at every step on its own: (B, T, 18) -> (B, T, 18), no memory of the past."""
 
-    def __init__(self, spec: ModelSpec, n_inputs: int = N_CHANNELS, n_outputs: int = N_CHANNELS) -> None:
+    def __init__(self, spec: NetworkSpec, n_inputs: int = N_CHANNELS, n_outputs: int = N_CHANNELS) -> None:
         super().__init__()
         self.activation = spec.activation
         layers: list[nn.Module] = []
@@ -75,7 +75,7 @@ def split_skip(network: nn.Module) -> tuple[nn.Module, nn.Linear | None]:
     return (network.network, network.linear) if isinstance(network, WithSkip) else (network, None)
 
 
-def build_network(spec: ModelSpec, n_inputs: int = N_CHANNELS) -> nn.Module:
+def build_network(spec: NetworkSpec, n_inputs: int = N_CHANNELS) -> nn.Module:
     """The network `spec` names, reading `n_inputs` channels."""
     network = MLPRegressor(spec, n_inputs) if spec.name == "mlp" else LSTMRegressor(spec, n_inputs)
     return WithSkip(network, n_inputs) if spec.skip else network

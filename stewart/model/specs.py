@@ -1,48 +1,196 @@
-"""The `model`, `loss` and `optim` config groups: the network, eq. 3-8's weights, Adam and its schedule."""
+"""The `model`, `loss` and `optim` config groups: the learner, eq. 3-8's weights, Adam and its schedule.
+
+The `model` group is polymorphic (:class:`stewart.core.spec.Polymorphic`): ``model.name`` picks a kind, and
+each kind is one class here that declares its fields, their checks and what it is (:class:`ModelSpec`), so a
+kind carries only what it uses. Each layer keeps its own part of a kind (its trainer, network, file, ONNX
+step) in a table keyed by the name, and ``tests/model/test_specs.py`` fails a kind that lacks one.
+"""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import ClassVar
+from collections.abc import Mapping
+from dataclasses import dataclass, fields
+from typing import Any, ClassVar
 
-from stewart.core.spec import Spec, check_choice, check_integer, check_number
+from stewart.core.spec import Polymorphic, Spec, check_choice, check_integer, check_number
 
 ROLES = ("network", "filter", "rate_gate")
 
 
-@dataclass(frozen=True)
-class Learner:
-    """What a ``model.name`` is, for every layer to read here rather than decide by name: its `role`, a pose
-    `network` (the paper's, eq. 3-8), a causal `filter` on NR's poses (``stewart.training.filter``) or the
-    `rate_gate` estimator after NR (``stewart.training.rate_gate``); whether it reads the last ``model.window``
-    poses (`windowed`), learns by gradient with Lightning (`trained`; else it is fitted in closed form), and has
-    an LSTM cell (`lstm_cell`: tanh only). Each layer keeps its own part of a kind in a table keyed by the name
-    (the trainer by role, a filter's learner, its file, its ONNX step), and ``tests/model/test_specs.py`` fails a
-    kind that lacks one."""
+INITIAL_STATES = ("zero", "learned")
+
+
+SCHEDULES = ("step", "cosine")
+
+
+ACTIVATIONS = {"tanh": "Tanh", "silu": "SiLU"}  # the config's name -> its torch.nn layer (networks build them)
+
+
+@dataclass
+class ModelSpec(Polymorphic):
+    """The learner (`model` config group, conf/model/): `name` picks its kind. A kind says what it is, for every
+    layer to read here rather than decide by name: its `role`, a pose `network` (the paper's, eq. 3-8), a causal
+    `filter` on NR's poses (``stewart.training.filter``) or the `rate_gate` estimator after NR
+    (``stewart.training.rate_gate``); whether it reads the last ``model.window`` poses (`windowed`), learns by
+    gradient with Lightning (`trained`; else it is fitted in closed form), and has an LSTM cell (`lstm_cell`)."""
+
+    group: ClassVar[str] = "model"
+    registry: ClassVar[dict[str, type[Polymorphic]]] = {}
+    role: ClassVar[str]
+    windowed: ClassVar[bool] = False
+    trained: ClassVar[bool] = True
+    lstm_cell: ClassVar[bool] = False
 
     name: str
-    role: str
-    windowed: bool = False
-    trained: bool = True
-    lstm_cell: bool = False
 
 
-LEARNERS: dict[str, Learner] = {
-    learner.name: learner
-    for learner in (
-        Learner("lstm", "network", lstm_cell=True),
-        Learner("mlp", "network"),
-        Learner("fir", "filter", windowed=True, trained=False),
-        Learner("gated_fir", "filter", windowed=True),
-        Learner("pose_lstm", "filter", lstm_cell=True),
-        Learner("rate_gate", "rate_gate"),  # its memory fixed: EW statistics of the bank
-        Learner("rate_gate_gru", "rate_gate"),  # its memory learned: a GRU over the bank's statistics
-    )
-}
+def check_layers(spec: Any) -> None:
+    """ValueError naming the key unless `spec`'s num_layers and hidden_size are counts ≥ 1."""
+    for key in ("num_layers", "hidden_size"):
+        check_integer(f"model.{key}", getattr(spec, key), 1)
 
 
-def learner_of(name: str) -> Learner:
-    """The learner ``model.name`` `name` is; ValueError naming the known ones."""
+@dataclass
+class NetworkSpec(ModelSpec):
+    """A pose network (conf/model/lstm.yaml, mlp.yaml): `num_layers` × `hidden_size`, `dropout` between layers,
+    `activation` the MLP's (the LSTM's cell is tanh), a linear path beside it with `skip`, and `initial_state`
+    the LSTM's: zero (the paper's) or learned from each sequence's first input."""
+
+    role: ClassVar[str] = "network"
+
+    num_layers: int
+    hidden_size: int
+    dropout: float
+    activation: str
+    skip: bool
+    initial_state: str
+
+    def check(self) -> None:
+        super().check()
+        check_layers(self)
+        check_number("model.dropout", self.dropout, 0.0)
+        if self.dropout >= 1.0:
+            raise ValueError(f"model.dropout must be below 1, got {self.dropout!r}")
+        check_choice("model.activation", self.activation, tuple(ACTIVATIONS))
+        check_choice("model.initial_state", self.initial_state, INITIAL_STATES)
+        if not isinstance(self.skip, bool):
+            raise ValueError(f"model.skip must be true or false, got {self.skip!r}")
+
+
+@dataclass
+class LSTMSpec(NetworkSpec):
+    """The paper's network (Table 2): stacked LSTM layers and a linear head."""
+
+    kind: ClassVar[str] = "lstm"
+    lstm_cell: ClassVar[bool] = True
+
+    def check(self) -> None:
+        super().check()
+        if self.activation != "tanh":
+            raise ValueError(f"model.activation: the LSTM's cell uses tanh, got {self.activation!r} (mlp only)")
+
+
+@dataclass
+class MLPSpec(NetworkSpec):
+    """A static per-step baseline: no memory, so no initial state."""
+
+    kind: ClassVar[str] = "mlp"
+
+    def check(self) -> None:
+        super().check()
+        if self.initial_state != "zero":
+            raise ValueError(f"model.initial_state: the MLP has no state, got {self.initial_state!r} (lstm only)")
+
+
+@dataclass
+class FIRSpec(ModelSpec):
+    """A least-squares FIR over NR's last `window` poses (conf/model/fir.yaml), fitted in closed form."""
+
+    kind: ClassVar[str] = "fir"
+    role: ClassVar[str] = "filter"
+    windowed: ClassVar[bool] = True
+    trained: ClassVar[bool] = False
+
+    window: int
+
+    def check(self) -> None:
+        super().check()
+        check_integer("model.window", self.window, 2)
+
+
+@dataclass
+class GatedFIRSpec(FIRSpec):
+    """FIRs over the last W, W/2, W/4 and W/8 poses and a gate of `num_layers` × `hidden_size` `activation`
+    units that weighs them per output (conf/model/gated_fir.yaml), trained together."""
+
+    kind: ClassVar[str] = "gated_fir"
+    trained: ClassVar[bool] = True
+
+    num_layers: int
+    hidden_size: int
+    activation: str
+
+    def check(self) -> None:
+        super().check()
+        check_layers(self)
+        check_choice("model.activation", self.activation, tuple(ACTIVATIONS))
+
+
+@dataclass
+class PoseLSTMSpec(ModelSpec):
+    """An LSTM of `num_layers` × `hidden_size` on the whole stream of NR's poses, no window
+    (conf/model/pose_lstm.yaml)."""
+
+    kind: ClassVar[str] = "pose_lstm"
+    role: ClassVar[str] = "filter"
+    lstm_cell: ClassVar[bool] = True
+
+    num_layers: int
+    hidden_size: int
+
+    def check(self) -> None:
+        super().check()
+        check_layers(self)
+
+
+@dataclass
+class RateGateSpec(ModelSpec):
+    """The rate estimator after NR whose gate remembers (conf/model/rate_gate.yaml): its gate's `hidden_size`
+    units a layer (the compiled step fixes its layers and SiLU), and a nonlinear correction that reads the last
+    `correction_window` poses through `correction_hidden` units a layer, trained for `correction_steps` once the
+    gate is (all 0: none). Its memory fixed: EW statistics of the bank."""
+
+    kind: ClassVar[str] = "rate_gate"
+    role: ClassVar[str] = "rate_gate"
+
+    hidden_size: int
+    correction_window: int
+    correction_hidden: int
+    correction_steps: int
+
+    def check(self) -> None:
+        super().check()
+        check_integer("model.hidden_size", self.hidden_size, 1)
+        check_integer("model.correction_window", self.correction_window, 0)
+        if self.correction_window == 1:
+            raise ValueError("model.correction_window: the correction reads at least 2 poses (0: none), got 1")
+        check_integer("model.correction_hidden", self.correction_hidden, 1 if self.correction_window else 0)
+        check_integer("model.correction_steps", self.correction_steps, 0)  # a run logged before it trained apart: 0
+
+
+@dataclass
+class RateGateGRUSpec(RateGateSpec):
+    """The rate estimator after NR whose gate's memory is learned: a GRU of `hidden_size` units over the bank's
+    statistics (conf/model/rate_gate_gru.yaml)."""
+
+    kind: ClassVar[str] = "rate_gate_gru"
+
+
+LEARNERS: dict[str, type[ModelSpec]] = ModelSpec.registry  # type: ignore[assignment]  # model.name -> its kind
+
+
+def learner_of(name: str) -> type[ModelSpec]:
+    """The kind ``model.name`` `name` is; ValueError naming the known ones."""
     check_choice("model.name", name, tuple(LEARNERS))
     return LEARNERS[name]
 
@@ -57,66 +205,17 @@ RATE_GATES = named("rate_gate")
 WINDOWED = tuple(name for name, learner in LEARNERS.items() if learner.windowed)
 
 
-INITIAL_STATES = ("zero", "learned")
+# Keys each kind gained after the first runs were logged, at the values that reproduce those runs.
+LEGACY_MODEL = {"initial_state": "zero", "correction_window": 0, "correction_hidden": 0, "correction_steps": 0}
 
 
-SCHEDULES = ("step", "cosine")
-
-
-ACTIVATIONS = {"tanh": "Tanh", "silu": "SiLU"}  # the config's name -> its torch.nn layer (networks build them)
-
-
-@dataclass
-class ModelSpec(Spec):
-    """The learner (`model` config group, conf/model/): `name` lstm or mlp, a pose network; or a causal filter
-    on NR's poses: fir or gated_fir over the last `window` poses, or pose_lstm on the whole stream (`window`
-    null but for fir and gated_fir); `activation` is the mlp's and the gate's choice, `initial_state` the
-    LSTM's: zero (the paper's) or learned from each sequence's first input. A rate gate's nonlinear correction
-    reads the last `correction_window` poses through `correction_hidden` units a layer, trained for
-    `correction_steps` once the gate is (all 0: none)."""
-
-    group: ClassVar[str] = "model"
-
-    name: str
-    num_layers: int
-    hidden_size: int
-    dropout: float
-    activation: str
-    skip: bool
-    initial_state: str
-    window: int | None
-    correction_window: int
-    correction_hidden: int
-    correction_steps: int
-
-    def check(self) -> None:
-        learner = learner_of(self.name)
-        check_integer("model.correction_window", self.correction_window, 0)
-        if self.correction_window and learner.role != "rate_gate":
-            raise ValueError(f"model.correction_window: only a rate gate ({' or '.join(RATE_GATES)}) has a correction")
-        if self.correction_window == 1:
-            raise ValueError("model.correction_window: the correction reads at least 2 poses (0: none), got 1")
-        check_integer("model.correction_hidden", self.correction_hidden, 1 if self.correction_window else 0)
-        check_integer("model.correction_steps", self.correction_steps, 0)  # a run logged before it trained apart: 0
-        if not learner.windowed and self.window is not None:
-            raise ValueError(
-                f"model.window: {self.name} reads no pose window, got {self.window!r} ({' and '.join(WINDOWED)} only)"
-            )
-        if learner.windowed:
-            check_integer("model.window", self.window, 2)
-        check_choice("model.activation", self.activation, tuple(ACTIVATIONS))
-        check_choice("model.initial_state", self.initial_state, INITIAL_STATES)
-        if learner.lstm_cell and self.activation != "tanh":
-            raise ValueError(f"model.activation: the LSTM's cell uses tanh, got {self.activation!r} (mlp only)")
-        if self.name == "mlp" and self.initial_state != "zero":
-            raise ValueError(f"model.initial_state: the MLP has no state, got {self.initial_state!r} (lstm only)")
-        if not isinstance(self.skip, bool):
-            raise ValueError(f"model.skip must be true or false, got {self.skip!r}")
-        for key in ("num_layers", "hidden_size"):
-            check_integer(f"model.{key}", getattr(self, key), 1)
-        check_number("model.dropout", self.dropout, 0.0)
-        if self.dropout >= 1.0:
-            raise ValueError(f"model.dropout must be below 1, got {self.dropout!r}")
+def own_fields(model: Mapping[str, Any]) -> dict[str, Any]:
+    """A stored `model` config (a run's config.yaml, a checkpoint's) at its kind's own keys: those it predates at
+    LEGACY_MODEL, and none of another kind's (one logged before the group was split carries every kind's)."""
+    kind = ModelSpec.concrete(model)
+    keys = [f.name for f in fields(kind)]  # type: ignore[arg-type]
+    merged = {**LEGACY_MODEL, **dict(model)}
+    return {key: merged[key] for key in keys if key in merged}
 
 
 @dataclass

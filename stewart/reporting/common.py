@@ -23,8 +23,7 @@ from stewart.solvers.learned import LearnedFK
 from stewart.study.spec import SweepSpec
 from stewart.tracking.queries import study_parents
 from stewart.tracking.spec import LoggerSpec
-from stewart.tracking.store import stored_config
-from stewart.training.record import run_params
+from stewart.training.record import run_params, stored_run_config
 
 MSE_COLUMNS = {
     "pose": "metrics.test/mse/pose",
@@ -134,7 +133,7 @@ def cost_table(runs: dict[str, pd.Series], logger: LoggerSpec) -> pd.DataFrame:
     side by side now (:func:`stewart.solvers.latency.step_latencies`, on the first run's process)."""
     models = {label: LearnedFK.load(str(run.run_id), logger) for label, run in runs.items()}
     first = str(next(iter(runs.values())).run_id)
-    latency = step_latencies(models, RunSpec.from_config(stored_config(logger, first)))
+    latency = step_latencies(models, RunSpec.from_config(stored_run_config(logger, first)))
     rows = []
     for label, run in runs.items():
         median, p99 = latency[label]

@@ -33,9 +33,9 @@ from stewart.solvers.learned_filter import LearnedFilterFK
 from stewart.solvers.newton import NewtonFK
 from stewart.tracking.queries import study_runs
 from stewart.tracking.spec import LoggerSpec
-from stewart.tracking.store import stored_config
 from stewart.training.evaluate import metric_name
 from stewart.training.filter import RATE_GROUPS
+from stewart.training.record import stored_run_config
 
 try:  # the onnx extra: without it, a windowed filter's step is timed in numpy, and the table says so
     from stewart.deploy import onnx_filter
@@ -181,7 +181,7 @@ def step_costs(run_ids: dict[str, str], logger: LoggerSpec) -> pd.DataFrame:
     """Per labelled filter run: its filter's step (onnxruntime for a windowed filter with the onnx extra, else its
     own stepper) and NR's step, median and p99 µs, each pair measured one after the other now, on NR's poses of
     trajectory 0 of the first run's process."""
-    spec = RunSpec.from_config(stored_config(logger, next(iter(run_ids.values()))))
+    spec = RunSpec.from_config(stored_run_config(logger, next(iter(run_ids.values()))))
     params = draw(spec.platform, spec.trajectory, spec.data.n_steps, spec.data.dt, spec.seed, np.arange(1)).parameters
     inputs, truth = (x[0] for x in samples(spec.platform, spec.trajectory, params, spec.data.n_steps, spec.data.dt))
     start = truth[0, channels.POSE]

@@ -32,13 +32,6 @@ LEGACY_VALUES: dict[str, dict[str, Any]] = {
     "data": {"burn_in": 0, "inputs": "lengths_rates_accels"},
     "sensor": {"name": "ideal"},
     "trainer": {"max_steps": None, "accelerator": "cpu", "devices": "auto", "precision": None},
-    "model": {
-        "initial_state": "zero",
-        "window": None,
-        "correction_window": 0,
-        "correction_hidden": 0,
-        "correction_steps": 0,
-    },
     "eval": {"figures": True, "suite_trajectories": None},
 }
 

@@ -189,10 +189,10 @@ def train_filter(
     ``test/savgol/…`` the SG bar's, ``…/rmse_after_warmup/<group>`` pooled over a rate group's channels,
     ``test/savgol_over_filter/<group>``)."""
     spec = RunSpec.from_config(cfg)
-    window = spec.model.window
+    window = spec.model.window if spec.model.windowed else None  # None: the whole stream (pose_lstm)
     if window is not None and window > spec.data.n_steps:
         raise ValueError(f"model.window ({window}) is longer than the data (data.n_steps={spec.data.n_steps})")
-    trained = learner_of(spec.model.name).trained
+    trained = spec.model.trained
     if run_id and not trained:
         raise ValueError(f"run {run_id} fitted a filter in closed form: there is nothing to resume, fit it again")
     L.seed_everything(spec.seed, workers=True, verbose=False)
@@ -261,7 +261,7 @@ def score_and_log(
         mlflow.log_artifact(str(folder / Path(FILTER_ARTIFACT).name), str(Path(FILTER_ARTIFACT).parent))
         (folder / "metrics.json").write_text(json.dumps(metrics, indent=2, sort_keys=True))
         if spec.eval.figures:
-            if learner_of(spec.model.name).trained:
+            if spec.model.trained:
                 loss_curve(run_id, folder / "loss_curve.png")
             k = min(max(spec.eval.figure_trajectory, 0), len(test_truth) - 1)
             rates = range(channels.RATE.start, channels.ACCELERATION.stop)

@@ -17,8 +17,10 @@ from stewart.config.schemas import RunSpec
 from stewart.data.dataset import Dataset
 from stewart.deploy.pyfunc import log_model
 from stewart.model.checkpoints import load_checkpoint
+from stewart.model.specs import own_fields
 from stewart.tracking.datasets import log_input
-from stewart.tracking.store import flatten, ui_link
+from stewart.tracking.spec import LoggerSpec
+from stewart.tracking.store import flatten, stored_config, ui_link
 from stewart.training.evaluate import comparison_table, evaluate_split
 from stewart.training.figures import save_figures
 from stewart.training.fitting import Fitted
@@ -32,6 +34,15 @@ def log_dataset(dataset: Dataset) -> None:
     name = f"{dataset.process.name}-{dataset.spec.n_trajectories}x{dataset.spec.n_steps}-seed{dataset.seed}"
     sizes = {f"{split}_trajectories": str(len(indices)) for split, indices in dataset.splits.items()}
     log_input(MetaDataset(source, name=name, digest=dataset.fingerprint), context="training", tags=sizes)
+
+
+def stored_run_config(logger: LoggerSpec, run_id: str) -> DictConfig:
+    """The resolved config logged with run `run_id` at today's keys, as :class:`RunSpec` reads it: those it
+    predates at their legacy values (:func:`stewart.tracking.store.stored_config`), its model group at its
+    kind's own (:func:`stewart.model.specs.own_fields`)."""
+    cfg = stored_config(logger, run_id)
+    cfg.model = own_fields(cfg.model)
+    return cfg
 
 
 def run_params(cfg: DictConfig) -> dict[str, str]:

@@ -18,12 +18,12 @@ from stewart.model.specs import learner_of
 from stewart.tracking.names import run_name
 from stewart.tracking.runs import tracked_run
 from stewart.tracking.spec import LoggerSpec
-from stewart.tracking.store import run_tags, stored_config
+from stewart.tracking.store import run_tags
 from stewart.training.filter import train_filter
 from stewart.training.fitting import StopOnInterrupt, Trained, fit
 from stewart.training.interrupts import deferred_interrupts
 from stewart.training.rate_gate import train_rate_gate
-from stewart.training.record import evaluate_and_log, run_params
+from stewart.training.record import evaluate_and_log, run_params, stored_run_config
 
 
 def train(
@@ -47,7 +47,7 @@ def train(
     """
     run_id = str(cfg.resume) if cfg.get("resume") else None
     if run_id:
-        cfg = stored_config(LoggerSpec.from_config(cfg.logger), run_id)
+        cfg = stored_run_config(LoggerSpec.from_config(cfg.logger), run_id)
     spec = RunSpec.from_config(cfg)
     with torch_threads(spec.trainer.threads) as threads:
         # a run's minutes depend on its threads, and a null trainer.threads leaves them to torch (OMP_NUM_THREADS)

@@ -35,9 +35,14 @@ def test_a_mistyped_value_is_a_clear_error(store, overrides, key):
         RunSpec.from_config(smoke(store, *overrides))
 
 
-def test_an_unknown_key_is_rejected_by_hydra(store):
-    with pytest.raises(ConfigCompositionException, match="hiden_size"):
+def test_an_unknown_key_is_an_error_naming_it_and_the_keys_its_kind_has(store):
+    with pytest.raises(ValueError, match=r"model\.hiden_size: no such key in a LSTMSpec \(its keys: name, num_layers"):
         smoke(store, "model.hiden_size=4")
+
+
+def test_an_unknown_option_is_hydras_own_error(store):
+    with pytest.raises(ConfigCompositionException, match="kalman"):
+        smoke(store, "model=kalman")
 
 
 def multirun(store, tmp_path, *launcher: str) -> list[str]:

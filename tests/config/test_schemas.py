@@ -115,10 +115,11 @@ def parents(path: Path) -> list[str]:
 def base_of(path: Path) -> tuple[list[str], str]:
     """The overrides that compose what `path` builds on, and where its keys sit in the composed config."""
     group = path.parent.name
-    if group == "experiment":  # a preset's base: the preset it extends (or none), with the groups it swaps in
+    if group == "experiment":  # a preset's base: the preset it extends (or the paper's, which sets only its name),
+        # with the groups it swaps in
         entries = yaml.safe_load(path.read_text()).get("defaults", [])
         swaps = [f"{key.split('/')[-1]}={value}" for e in entries if isinstance(e, dict) for key, value in e.items()]
-        base = [f"experiment={e}" for e in entries if isinstance(e, str)] or ["~experiment"]
+        base = [f"experiment={e}" for e in entries if isinstance(e, str)] or ["experiment=paper", "preset=base"]
         return [*base, *swaps], ""
     (parent,) = parents(path)  # a derived option of its group builds on one sibling option
     return [f"{group}={parent}"], f"{group}."

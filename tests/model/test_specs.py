@@ -1,5 +1,8 @@
-"""Every ``model.name`` is one entry of LEARNERS, and each layer that keeps a part of a kind has it: a kind that
-lacks its trainer, its learner, its file or its ONNX step fails here, by name, not at a user's run."""
+"""Every ``model.name`` is one kind of spec in LEARNERS, carrying only its own keys, and each layer that keeps a
+part of a kind has it: a kind that lacks its trainer, its learner, its file or its ONNX step fails here, by name,
+not at a user's run."""
+
+import dataclasses
 
 import pytest
 
@@ -7,7 +10,7 @@ from stewart.config.compose import compose
 from stewart.config.schemas import RunSpec
 from stewart.deploy.onnx_filter import EXPORTS
 from stewart.model.pose_filters import FILE_KINDS
-from stewart.model.specs import LEARNERS, NETWORKS, RATE_GATES, ROLES, WINDOWED, learner_of, named
+from stewart.model.specs import LEARNERS, NETWORKS, RATE_GATES, ROLES, WINDOWED, learner_of, named, own_fields
 from stewart.training.filter import LEARNED_FILTERS, learner
 from stewart.training.rate_gate import GATES
 from stewart.training.train import TRAINERS
@@ -55,7 +58,7 @@ def test_a_learner_that_is_no_learned_filter_is_refused_not_made_a_pose_lstm(nam
 @pytest.mark.parametrize(
     ("overrides", "message"),
     [
-        (["model=lstm", "model.correction_window=50"], r"only a rate gate \(rate_gate or rate_gate_gru\)"),
+        (["model=lstm", "model.correction_window=50"], r"model\.correction_window: no such key in a LSTMSpec"),
         (["experiment=rate_gate", "model.correction_window=1"], "at least 2 poses"),
         (["experiment=rate_gate", "model.correction_hidden=0"], "model.correction_hidden"),
     ],
@@ -63,3 +66,31 @@ def test_a_learner_that_is_no_learned_filter_is_refused_not_made_a_pose_lstm(nam
 def test_a_correction_is_a_rate_gates_and_reads_at_least_two_poses(overrides, message):
     with pytest.raises(ValueError, match=message):
         RunSpec.from_config(compose(overrides))
+
+
+@pytest.mark.parametrize(
+    ("name", "keys"),
+    [
+        ("fir", {"name", "window"}),
+        ("pose_lstm", {"name", "num_layers", "hidden_size"}),
+        ("rate_gate", {"name", "hidden_size", "correction_window", "correction_hidden", "correction_steps"}),
+    ],
+)
+def test_a_kind_carries_only_its_own_keys(name, keys):
+    spec = RunSpec.from_config(compose([f"model={name}"]))
+    assert type(spec.model) is learner_of(name)
+    assert {f.name for f in dataclasses.fields(spec.model)} == keys
+
+
+def test_a_key_another_kind_has_is_refused_naming_the_keys_this_one_has():
+    with pytest.raises(ValueError, match=r"model\.window: no such key in a PoseLSTMSpec \(its keys: name, num_"):
+        compose(["model=pose_lstm", "model.window=9"])
+
+
+def test_a_model_config_stored_before_the_split_loads_at_its_kinds_own_keys():
+    flat = {"name": "fir", "window": 9, "num_layers": 1, "hidden_size": 1, "dropout": 0.0, "activation": "tanh",
+            "skip": False, "initial_state": "zero"}  # fmt: skip
+    assert own_fields(flat) == {"name": "fir", "window": 9}
+    assert own_fields({"name": "rate_gate", "hidden_size": 32, "num_layers": 2}) == {
+        "name": "rate_gate", "hidden_size": 32, "correction_window": 0, "correction_hidden": 0, "correction_steps": 0
+    }  # fmt: skip

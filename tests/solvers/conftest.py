@@ -1,6 +1,6 @@
 """Fixtures and helpers shared by the tests of this folder."""
 
-from dataclasses import replace
+from dataclasses import asdict, replace
 
 import pytest
 
@@ -9,6 +9,7 @@ from stewart.config.schemas import RunSpec
 from stewart.core import channels
 from stewart.data.dataset import build_dataset
 from stewart.model.module import ForwardKinematicsModel
+from stewart.model.specs import ModelSpec, learner_of
 from stewart.training.train import build
 from tests.conftest import ENCODER_OVERRIDES
 
@@ -20,9 +21,15 @@ def smoke_dataset(tmp_path_factory):
     return settings, build_dataset(settings.platform, settings.trajectory, settings.data, settings.seed)
 
 
+def changed(model: ModelSpec, **changes) -> ModelSpec:
+    """`model` with `changes`, of the kind ``changes["name"]`` names if it names one (dataclasses.replace keeps
+    the class)."""
+    return learner_of(changes.get("name", model.name))(**(asdict(model) | changes))
+
+
 def untrained(smoke_dataset, **model):
     settings, dataset = smoke_dataset
-    spec = replace(settings.model, **model)
+    spec = changed(settings.model, **model)
     return ForwardKinematicsModel.create(
         spec,
         settings.loss,
@@ -42,7 +49,7 @@ def lengths_only():
     spec = RunSpec.from_config(compose([*ENCODER_OVERRIDES, "data.inputs=lengths", "model.num_layers=2"]))
     _, lstm = build(spec)
     _, mlp = build(
-        replace(spec, data=replace(spec.data, inputs="lengths_rates_accels"), model=replace(spec.model, name="mlp"))
+        replace(spec, data=replace(spec.data, inputs="lengths_rates_accels"), model=changed(spec.model, name="mlp"))
     )
     data = build_dataset(spec.platform, spec.trajectory, spec.data, spec.seed)
     inputs, truth = data.fetch(data.splits["test"][:2])

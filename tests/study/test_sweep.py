@@ -12,7 +12,6 @@ import mlflow
 import optuna
 import pytest
 import yaml
-from hydra.errors import HydraException
 from lightning.pytorch.callbacks import Callback
 from optuna.distributions import CategoricalDistribution
 from optuna.trial import TrialState
@@ -283,7 +282,7 @@ def test_a_study_whose_space_changed_is_refused_before_any_trial(tmp_path, store
 def test_a_bad_override_or_space_key_stops_the_sweep_before_it_writes_anything(tmp_path, bad):
     storage, runs = tmp_path / "optuna.db", tmp_path / "mlflow.db"
     store = ["experiment=smoke", f"logger.tracking_uri=sqlite:///{runs}", f"data.cache_dir={tmp_path / 'cache'}"]
-    with pytest.raises(HydraException, match=r"model\.hiden_size"):
+    with pytest.raises(ValueError, match=r"model\.hiden_size: no such key"):
         run_sweep(tiny_grid(tmp_path, **bad), f"sqlite:///{storage}", extra=store)
     assert not storage.exists()
     assert not runs.exists()

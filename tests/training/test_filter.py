@@ -59,8 +59,8 @@ def test_a_network_run_is_not_a_filter_run(store):
     [
         (["model.window=60"], r"model.window \(60\) is longer than the data"),
         (["model.window=1"], "model.window must be an integer ≥ 2"),
-        (["model=lstm", "model.window=9"], "model.window: lstm reads no pose window"),
-        (["model=pose_lstm", "model.window=9"], "model.window: pose_lstm reads no pose window"),
+        (["model=lstm", "model.window=9"], r"model\.window: no such key in a LSTMSpec"),
+        (["model=pose_lstm", "model.window=9"], r"model\.window: no such key in a PoseLSTMSpec"),
         (["model.name=kalman"], "model.name must be one of"),
     ],
 )

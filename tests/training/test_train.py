@@ -16,9 +16,9 @@ from stewart.config.schemas import RunSpec
 from stewart.core.errors import Stopped
 from stewart.solvers.learned import LearnedFK
 from stewart.tracking.spec import LoggerSpec
-from stewart.tracking.store import stored_config
 from stewart.training import fitting
 from stewart.training import train as train_module
+from stewart.training.record import stored_run_config
 from stewart.training.train import train
 from tests.conftest import ENCODER_OVERRIDES, Record, logged_runs, smoke
 
@@ -220,9 +220,10 @@ def test_a_run_logged_before_later_config_keys_reads_back_as_it_was_trained(stor
     for group, key in [("data", "burn_in"), ("data", "inputs"), ("model", "initial_state"), ("trainer", "max_steps")]:
         del old[group][key]
     del old["sensor"]
+    old["model"] |= {"window": None, "correction_window": 0}  # before the model group's split, every kind's keys
     with mlflow.start_run(run_id=run_id):
         mlflow.log_text(OmegaConf.to_yaml(OmegaConf.create(old)), "config.yaml")  # as an older stewart left it
-    spec = RunSpec.from_config(stored_config(LoggerSpec.from_config(cfg.logger), run_id))
+    spec = RunSpec.from_config(stored_run_config(LoggerSpec.from_config(cfg.logger), run_id))
     assert (spec.data.burn_in, spec.data.inputs, spec.sensor.name) == (0, "lengths_rates_accels", "ideal")
     assert (spec.model.initial_state, spec.trainer.max_steps) == ("zero", None)
     assert spec.model == RunSpec.from_config(cfg).model

@@ -1,0 +1,2 @@
+# experiment=smoke with model=rate_gate_gru: a tiny gate (conf/config.yaml picks this file by the preset and the model)
+hidden_size: 8
