@@ -155,14 +155,16 @@ class PoseLSTMSpec(ModelSpec):
 
 @dataclass
 class RateGateSpec(ModelSpec):
-    """The rate estimator after NR whose gate remembers (conf/model/rate_gate.yaml): its gate's `hidden_size`
-    units a layer (the compiled step fixes its layers and SiLU), and a nonlinear correction that reads the last
+    """The rate estimator after NR whose gate remembers (conf/model/rate_gate.yaml): a bank of one least-squares
+    FIR a training family and window in `bank_windows` (samples, increasing), its gate's `hidden_size` units a
+    layer (the compiled step fixes its layers and SiLU), and a nonlinear correction that reads the last
     `correction_window` poses through `correction_hidden` units a layer, trained for `correction_steps` once the
     gate is (all 0: none). Its memory fixed: EW statistics of the bank."""
 
     kind: ClassVar[str] = "rate_gate"
     role: ClassVar[str] = "rate_gate"
 
+    bank_windows: tuple[int, ...]
     hidden_size: int
     correction_window: int
     correction_hidden: int
@@ -170,6 +172,10 @@ class RateGateSpec(ModelSpec):
 
     def check(self) -> None:
         super().check()
+        for window in self.bank_windows:
+            check_integer("model.bank_windows", window, 2)
+        if not self.bank_windows or list(self.bank_windows) != sorted(set(self.bank_windows)):
+            raise ValueError(f"model.bank_windows: one or more windows, increasing, got {list(self.bank_windows)}")
         check_integer("model.hidden_size", self.hidden_size, 1)
         check_integer("model.correction_window", self.correction_window, 0)
         if self.correction_window == 1:
@@ -205,8 +211,15 @@ RATE_GATES = named("rate_gate")
 WINDOWED = tuple(name for name, learner in LEARNERS.items() if learner.windowed)
 
 
-# Keys each kind gained after the first runs were logged, at the values that reproduce those runs.
-LEGACY_MODEL = {"initial_state": "zero", "correction_window": 0, "correction_hidden": 0, "correction_steps": 0}
+# Keys each kind gained after the first runs were logged, at the values that reproduce those runs (every rate
+# gate had the bank of these windows before it was a key).
+LEGACY_MODEL = {
+    "initial_state": "zero",
+    "bank_windows": [11, 25, 51, 101, 251, 501],
+    "correction_window": 0,
+    "correction_hidden": 0,
+    "correction_steps": 0,
+}
 
 
 def own_fields(model: Mapping[str, Any]) -> dict[str, Any]:

@@ -2,9 +2,10 @@
 MLflow run (docs/evaluation.md, "Where learning pays").
 
 1. **The bank**, in closed form: least-squares FIRs over NR's poses of the training split (first noise draw),
-   one per member family of the mixture and window in BANK_WINDOWS (:func:`stewart.core.window_filter.fit_fir`),
-   and the growing Savitzky-Golay members of GROWING_SG, which estimate from their first poses on: the bar itself
-   is in the bank, and the first seconds have a long fit before the long FIRs are full.
+   one per member family of the mixture and window in ``model.bank_windows``
+   (:func:`stewart.core.window_filter.fit_fir`), and the growing Savitzky-Golay members of GROWING_SG, which
+   estimate from their first poses on: the bar itself is in the bank, and the first seconds have a long fit
+   before the long FIRs are full.
 2. **The gate**, with Lightning: at every GATE_EVERY-th step from the rates' warm-up on, the members' estimates
    and memories (:meth:`stewart.core.rate_gate.RateGate.bank_features`) and the exact rates; the noise fresh
    every epoch, each error divided by NR + SG's RMSE of its channel on the trajectory's own family (SG tuned on
@@ -55,7 +56,6 @@ from stewart.training.fitting import StopOnInterrupt, Trained, fit
 from stewart.training.interrupts import deferred_interrupts
 from stewart.training.record import run_params
 
-BANK_WINDOWS = (11, 25, 51, 101, 251, 501)  # samples: 0.2 … 10 s at 0.02 s, one member a family each
 GROWING_SG = ((51, 2, 5), (51, 3, 6))  # Savitzky-Golay members: window, degree, and the pose count they start at
 TAU_ACCEL = (1.0, 5.0, 20.0)  # s: the memories of each member's squared acceleration
 TAU_RESIDUAL = (2.0, 8.0)  # s: and of its squared one-step residual
@@ -78,13 +78,13 @@ def families(spec: RunSpec, dataset: Dataset, split: str) -> tuple[list[str], np
 
 
 def fit_bank(spec: RunSpec, poses: np.ndarray, truth: np.ndarray, member: np.ndarray, names: Sequence[str]):
-    """The bank's fields of :class:`RateGate` (lengths, taps, members, growing): BANK_WINDOWS on each
+    """The bank's fields of :class:`RateGate` (lengths, taps, members, growing): ``model.bank_windows`` on each
     family, from NR's poses (N, T, 6) and the exact targets (N, T, 18), then GROWING_SG."""
     rates, accels, dt = truth[..., channels.RATE], truth[..., channels.ACCELERATION], spec.data.dt
     lengths, taps, labels = [], [], []
     for k, name in enumerate(names):
         rows = np.flatnonzero(member == k)[:FIT_TRAJECTORIES]
-        for n in BANK_WINDOWS:
+        for n in spec.model.bank_windows:
             fir = fit_fir(poses[rows], rates[rows], accels[rows], n, dt, ladder=False, stride=FIT_STRIDE)
             lengths.append(n)
             taps.append(np.stack([fir.rate_weights, fir.accel_weights]))

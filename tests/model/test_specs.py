@@ -73,7 +73,10 @@ def test_a_correction_is_a_rate_gates_and_reads_at_least_two_poses(overrides, me
     [
         ("fir", {"name", "window"}),
         ("pose_lstm", {"name", "num_layers", "hidden_size"}),
-        ("rate_gate", {"name", "hidden_size", "correction_window", "correction_hidden", "correction_steps"}),
+        (
+            "rate_gate",
+            {"name", "bank_windows", "hidden_size", "correction_window", "correction_hidden", "correction_steps"},
+        ),
     ],
 )
 def test_a_kind_carries_only_its_own_keys(name, keys):
@@ -92,5 +95,12 @@ def test_a_model_config_stored_before_the_split_loads_at_its_kinds_own_keys():
             "skip": False, "initial_state": "zero"}  # fmt: skip
     assert own_fields(flat) == {"name": "fir", "window": 9}
     assert own_fields({"name": "rate_gate", "hidden_size": 32, "num_layers": 2}) == {
-        "name": "rate_gate", "hidden_size": 32, "correction_window": 0, "correction_hidden": 0, "correction_steps": 0
+        "name": "rate_gate", "bank_windows": [11, 25, 51, 101, 251, 501], "hidden_size": 32, "correction_window": 0,
+        "correction_hidden": 0, "correction_steps": 0,
     }  # fmt: skip
+
+
+@pytest.mark.parametrize("windows", ["[]", "[51,11]", "[11,11]", "[1,11]"])
+def test_a_bank_has_one_or_more_increasing_windows(windows):
+    with pytest.raises(ValueError, match=r"model\.bank_windows"):
+        RunSpec.from_config(compose(["experiment=rate_gate", f"model.bank_windows={windows}"]))

@@ -23,7 +23,7 @@ from stewart.core.paths import PROJECT_ROOT
 from stewart.reporting.study_tables import study_table
 from stewart.study import sweep as sweep_module
 from stewart.study import trial as trial_module
-from stewart.study.spec import SweepSpec, distributions
+from stewart.study.spec import SweepSpec, distributions, overrides_of
 from stewart.study.storage import open_storage
 from stewart.study.sweep import run_sweep
 from stewart.tracking.runs import tracked_run
@@ -90,6 +90,27 @@ def test_committed_sweep_files_load_with_the_papers_grids():
     search = SweepSpec.load(SWEEPS / "search.yaml")
     assert search.sampler == "tpe"
     assert search.pruning
+
+
+GRIDS = [path for path in sorted(SWEEPS.glob("*.yaml")) if SweepSpec.load(path).sampler == "grid"]
+
+
+@pytest.mark.parametrize("path", GRIDS, ids=lambda p: p.stem)
+def test_every_value_of_a_committed_sweeps_grid_composes_a_valid_run(path):
+    """Each value of each key, the others at their first (a grid point a typo would break fails here, not
+    hours into a study)."""
+    spec = SweepSpec.load(path)
+    first = spec.grid()[0]
+    points = [first | {key: value} for key, values in spec.space.items() for value in values]
+    for point in points:
+        RunSpec.from_config(compose(overrides_of(spec, point, [])))
+
+
+def test_the_bank_sweep_spans_bank_memory_data_and_resolution():
+    points = SweepSpec.load(SWEEPS / "rate_gate_bank.yaml").grid()
+    assert len(points) == 3 * 2 * 2 * 3
+    spec = RunSpec.from_config(compose(overrides_of(SweepSpec.load(SWEEPS / "rate_gate_bank.yaml"), points[0], [])))
+    assert (spec.model.bank_windows, spec.model.name) == ((51, 101, 251, 501), "rate_gate")
 
 
 def test_the_encoder_resolution_sweep_trains_each_encoder_preset_at_each_resolution():

@@ -28,6 +28,7 @@ TINY = [
     "trainer.max_steps=6",
     "trainer.val_every_n_steps=3",
     "data.batch_size=256",
+    "model.bank_windows=[9,21]",  # windows that fit 120 steps
     "model.correction_window=12",  # within the tiny bank's longest window
     "model.correction_steps=20",
 ]
@@ -35,8 +36,7 @@ TINY = [
 
 @pytest.fixture
 def tiny_bank(monkeypatch):
-    """Windows that fit 120 steps, and no suite scores (tests/solvers scores a suite)."""
-    monkeypatch.setattr(training, "BANK_WINDOWS", (9, 21))
+    """A growing SG that fits 120 steps, and no suite scores (tests/solvers scores a suite)."""
     monkeypatch.setattr(training, "GROWING_SG", ((21, 2, 5),))
     monkeypatch.setattr(rate_scores, "SUITES", ())
 
