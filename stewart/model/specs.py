@@ -31,15 +31,14 @@ class ModelSpec(Polymorphic):
     """The learner (`model` config group, conf/model/): `name` picks its kind. A kind says what it is, for every
     layer to read here rather than decide by name: its `role`, a pose `network` (the paper's, eq. 3-8), a causal
     `filter` on NR's poses (``stewart.training.filter``) or the `rate_gate` estimator after NR
-    (``stewart.training.rate_gate``); whether it reads the last ``model.window`` poses (`windowed`), learns by
-    gradient with Lightning (`trained`; else it is fitted in closed form), and has an LSTM cell (`lstm_cell`)."""
+    (``stewart.training.rate_gate``); whether it reads the last ``model.window`` poses (`windowed`), and whether
+    it learns by gradient with Lightning (`trained`; else it is fitted in closed form)."""
 
     group: ClassVar[str] = "model"
     registry: ClassVar[dict[str, type[Polymorphic]]] = {}
     role: ClassVar[str]
     windowed: ClassVar[bool] = False
     trained: ClassVar[bool] = True
-    lstm_cell: ClassVar[bool] = False
 
     name: str
 
@@ -82,7 +81,6 @@ class LSTMSpec(NetworkSpec):
     """The paper's network (Table 2): stacked LSTM layers and a linear head."""
 
     kind: ClassVar[str] = "lstm"
-    lstm_cell: ClassVar[bool] = True
 
     def check(self) -> None:
         super().check()
@@ -143,7 +141,6 @@ class PoseLSTMSpec(ModelSpec):
 
     kind: ClassVar[str] = "pose_lstm"
     role: ClassVar[str] = "filter"
-    lstm_cell: ClassVar[bool] = True
 
     num_layers: int
     hidden_size: int
