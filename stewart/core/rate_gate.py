@@ -183,16 +183,28 @@ class RateGate:
 
     def bank_arrays(self) -> tuple[object, ...]:
         """What the compiled step reads of the bank: dt, lengths, ready, grow, growth, starts, taps, tap sums."""
-        return (self.dt, self.lengths, self.ready, self.grow, self.growth, self.starts, self.taps, self.tap_sums)
+        return (self.dt, self.lengths, self.ready, self.grow, self.growth, self.starts, self.step_taps, self.tap_sums)
+
+    @cached_property
+    def step_taps(self) -> np.ndarray:
+        """The taps as the compiled step reads them: float32 where that holds them exactly (a trained bank's are
+        stored so), which halves what a step streams from memory and changes no product; else float64."""
+        narrow = self.taps.astype(np.float32)
+        return narrow if np.array_equal(narrow, self.taps) else self.taps
 
     def apply(self, poses: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Rate and acceleration (…, T, 6) of pose sequences (…, T, 6), causally, each from a fresh state."""
         flat = np.ascontiguousarray(poses, dtype=np.float64).reshape(-1, *poses.shape[-2:])
         out = np.empty((*flat.shape[:2], 2, 6))
-        for row, sequence in enumerate(flat):
-            self.stepper().run(sequence, out[row])
+        run_rows(self._run_fresh, (flat, out), min_rows=1)  # a sequence is thousands of steps: a thread's worth
         out = out.reshape(*poses.shape[:-1], 2, 6)
         return out[..., 0, :], out[..., 1, :]
+
+    def _run_fresh(self, sequences: np.ndarray, out: np.ndarray) -> None:
+        """Each of pose sequences (N, T, 6) through a stepper of its own into `out` (N, T, 2, 6); the compiled step
+        releases the GIL, so :func:`run_rows` can give threads a share of the rows each."""
+        for sequence, into in zip(sequences, out, strict=True):
+            self.stepper().run(sequence, into)
 
     def stepper(self) -> RateGateStepper:
         """A stepper from a fresh state: one pose at a time."""
