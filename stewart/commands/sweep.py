@@ -21,7 +21,6 @@ from stewart.core.errors import Stopped, user_errors
 from stewart.study.cluster import CLUSTERS, submit_workers
 from stewart.study.spec import DEFAULT_STORAGE, PARENT_RUN_ATTR, SweepSpec, first_point, overrides_of
 from stewart.study.storage import GRACE_BEATS, TRIAL_HEARTBEAT_S
-from stewart.tracking.spec import LoggerSpec
 from stewart.tracking.store import experiment_id, ui_link
 
 # --help says how a study runs, from the package that runs it
@@ -79,7 +78,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     # the trials' layers (torch, Lightning, the trainer) load here, once the sweep is checked: see commands.entry
     from stewart.reporting.study_tables import study_table
     from stewart.study.parent import summary
-    from stewart.study.sweep import done, failed_trials, run_sweep
+    from stewart.study.sweep import done, failed_trials, run_sweep, study_logger
 
     if args.submit is not None:
         submit(args, spec)
@@ -87,7 +86,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     failed_before = failed_trials(spec, args.storage) if args.trials else 0
     study = run_sweep(spec, args.storage, args.workers, args.overrides, args.heartbeat, args.trials, study_table)
     print(summary(study).to_string())
-    logger = LoggerSpec.from_config(compose(args.overrides).logger)
+    logger = study_logger(spec, args.overrides)  # the sweep file's overrides too, as every trial's
     print(f"optuna-dashboard {args.storage}  # browse the study; MLflow parent run {study.user_attrs[PARENT_RUN_ATTR]}")
     print(f"browse its runs: {ui_link(experiment_id(logger))} (mlflow ui --backend-store-uri {logger.uri})")
     if done(study, spec):

@@ -106,6 +106,15 @@ def test_every_value_of_a_committed_sweeps_grid_composes_a_valid_run(path):
         RunSpec.from_config(compose(overrides_of(spec, point, [])))
 
 
+def test_a_command_line_key_of_the_sweep_files_model_alone_reaches_every_step_of_the_command(tmp_path, store, capsys):
+    """model.window is the FIR's, which the sweep file chooses: composed without the file, it is no key at all."""
+    fir = ["experiment=smoke", "model=fir", "sensor=encoder", "sensor.window=9"]
+    tiny_grid(tmp_path, overrides=fir, space={"seed": [0]}, seeds=[0], metric="test/rmse_after_warmup/acceleration")
+    storage = f"sqlite:///{tmp_path / 'optuna.db'}"
+    sweep_command.main([str(tmp_path / "tiny.yaml"), "--storage", storage, *store, "model.window=9"])
+    assert "browse its runs" in capsys.readouterr().out
+
+
 def test_the_bank_sweep_spans_bank_memory_data_and_resolution():
     points = SweepSpec.load(SWEEPS / "rate_gate_bank.yaml").grid()
     assert len(points) == 3 * 2 * 2 * 3
