@@ -1,7 +1,7 @@
 """``stewart-reports`` (``make reports``): every committed report rebuilt from nothing, into one store, from one
 commit; resumable, one line a step.
 
-    stewart-reports [--scale full|smoke] [--store DIR] [--out DIR] [--workers N] [--list]
+    stewart-reports [--scale full|smoke] [--store DIR] [--out DIR] [--workers N] [--step NAME ...] [--list]
 
 A rerun skips the steps that finished and goes on from the one that did not. A step that fails stops the
 pipeline with its one-line error (exit status 1); its whole output is in ``<store>/logs/<step>.log``. Ctrl-C or
@@ -26,6 +26,7 @@ from stewart.reporting.pipeline import (
     Context,
     StepFailed,
     Store,
+    chosen_steps,
     measured_minutes,
     run_pipeline,
 )
@@ -54,9 +55,22 @@ def main(argv: Sequence[str] | None = None) -> None:
         help="workers a sweep step runs side by side, the cores split among them: more trials an hour where a"
         " training gains little from more threads (stewart-benchmark training says); default 1",
     )
+    parser.add_argument(
+        "--step",
+        action="append",
+        default=[],
+        dest="steps",
+        metavar="NAME",
+        help="run only this step (repeat for more; in the pipeline's order, each still once a store), e.g. --step"
+        " 'report rate-gate' to rebuild one report from the runs a store already holds; default every step",
+    )
     args = parser.parse_args(argv)
     if args.workers < 1:
         parser.error("--workers must be at least 1")
+    try:
+        steps = chosen_steps(args.steps)
+    except ValueError as unknown:
+        parser.error(str(unknown))
     store = Store(args.store or PROJECT_ROOT / ".reports" / args.scale)
     out = args.out or (store.folder / "reports" if args.scale == "smoke" else PROJECT_ROOT / "reports")
     if args.list:
@@ -65,11 +79,12 @@ def main(argv: Sequence[str] | None = None) -> None:
     print(f"make reports: {args.scale} scale, store {store.folder}, reports into {out}")
     try:
         with terminate_as_interrupt():  # a scheduler's SIGTERM stops it as Ctrl-C does
-            took = run_pipeline(Context(store, args.scale, out, args.workers))
+            took = run_pipeline(Context(store, args.scale, out, args.workers), steps)
     except StepFailed as failed:
         print(f"stewart-reports: {failed}", file=sys.stderr)
         sys.exit(1)
-    print(f"{len(took)} steps ran now, {sum(took.values()):.1f} min; all {len(STEPS)} steps are done")
+    asked = f"all {len(STEPS)} steps" if len(steps) == len(STEPS) else f"the {len(steps)} steps asked for"
+    print(f"{len(took)} steps ran now, {sum(took.values()):.1f} min; {asked} are done")
 
 
 def print_steps(reports: Path) -> None:

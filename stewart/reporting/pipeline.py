@@ -285,6 +285,15 @@ STEPS: tuple[Step, ...] = (
 )
 
 
+def chosen_steps(names: Sequence[str]) -> tuple[Step, ...]:
+    """The steps named, in the pipeline's order (all of them if `names` is empty); ValueError naming any name that
+    is no step."""
+    unknown = sorted(set(names) - {step.name for step in STEPS})
+    if unknown:
+        raise ValueError(f"no step named {', '.join(map(repr, unknown))} (stewart-reports --list names the steps)")
+    return tuple(step for step in STEPS if not names or step.name in names)
+
+
 class StepFailed(RuntimeError):
     """A step's command exited non-zero; the message is its one line."""
 

@@ -15,11 +15,12 @@ from filelock import FileLock
 
 from stewart.commands import benchmark, report
 from stewart.config.compose import compose
+from stewart.config.schemas import RunSpec
 from stewart.core.paths import CONF_DIR, PROJECT_ROOT
 from stewart.core.provenance import git_state
 from stewart.reporting import pipeline
-from stewart.reporting.pipeline import Context, Step, StepFailed, Store, run_pipeline
-from stewart.study.spec import SweepSpec
+from stewart.reporting.pipeline import Context, Step, StepFailed, Store, chosen_steps, run_pipeline
+from stewart.study.spec import SweepSpec, overrides_of
 from tests.conftest import copy_of, takes_ctrl_c
 
 
@@ -121,11 +122,11 @@ time.sleep(60)
 """
     argv = ["--scale", "smoke", "--store", str(ctx.store.folder), "--out", str(ctx.out)]
     pipeline_process = f"""
-import functools, sys
+import sys
 from stewart.commands import reports
 from stewart.reporting import pipeline
 step = pipeline.Step("step", "test", lambda ctx: [[sys.executable, "-c", {command!r}]])
-reports.run_pipeline = functools.partial(pipeline.run_pipeline, steps=[step])  # make reports, with one step
+reports.chosen_steps = lambda names: [step]  # make reports, with one step
 sys.argv = ["stewart-reports", *{argv!r}]
 reports.main()
 """
@@ -213,6 +214,44 @@ def test_every_step_names_a_sweep_preset_report_and_benchmark_that_exist(capsys)
             assert f"--{what}" in reports, step.name
         if step.kind == "benchmark":
             assert what in benchmarks.split("{", 1)[1].split("}", 1)[0].split(","), step.name
+
+
+def a_point(spec: SweepSpec) -> dict[str, object]:
+    """One trial of `spec`'s space: each key's first value, or its range's low end."""
+    return {key: dist[0] if isinstance(dist, list) else dist["low"] for key, dist in spec.space.items()}
+
+
+@pytest.mark.parametrize("scale", ["smoke", "full"])
+def test_every_training_and_study_step_composes_a_valid_run_from_the_command_it_builds(tmp_path, blank_store, scale):
+    """CI runs only the rate estimator's steps whole: a preset or a smoke override that no longer composes, in
+    any other step, fails here."""
+    ctx = Context(Store(tmp_path / "store"), scale, tmp_path / "reports")
+    copy_of(blank_store, ctx.store.folder / "mlflow.db")
+    for step in pipeline.STEPS:
+        if step.kind == "train":
+            (argv,) = step.commands(ctx)
+            assert RunSpec.from_config(compose(argv[3:])).preset == step.name
+        if step.kind == "sweep":
+            (argv,) = step.commands(ctx)
+            path, *rest = argv[3:]
+            options = {k for k, arg in enumerate(rest) if arg.startswith("--")}  # --storage URL, --workers N, …
+            overrides = [arg for k, arg in enumerate(rest) if not {k, k - 1} & options]
+            spec = SweepSpec.load(path)
+            RunSpec.from_config(compose(overrides_of(spec, a_point(spec), overrides)))
+
+
+def test_named_steps_run_in_the_pipelines_order_and_a_name_it_lacks_is_refused_naming_it():
+    assert [s.name for s in chosen_steps(["report rate-gate", "rate_gate"])] == ["rate_gate", "report rate-gate"]
+    assert chosen_steps([]) == pipeline.STEPS
+    with pytest.raises(ValueError, match="no step named 'rate gate'"):
+        chosen_steps(["rate gate", "rate_gate"])
+
+
+def test_the_steps_ci_runs_are_the_pipelines():
+    ci = shlex.split((PROJECT_ROOT / ".ci" / "run").read_text(), comments=True)
+    named = [ci[k + 1].rstrip(")") for k, arg in enumerate(ci) if arg.endswith("--step")]
+    assert len(named) >= 4
+    assert {s.name for s in chosen_steps(named)} == set(named)
 
 
 def test_the_realtime_benchmark_runs_without_a_learned_filter_in_a_store_that_holds_none(ctx, blank_store):
