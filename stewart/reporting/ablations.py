@@ -200,9 +200,6 @@ def build_report(studies: Sequence[str], out: Path, reference: str | None = None
             *([table_4_section(loss, staging)] if not loss.empty else []),
             *([tables_7_9_section(ref, staging)] if ref is not None else []),
         ]
-        run_ids = [str(ref.run_id)] if ref is not None else []
-        for frame in runs.values():
-            run_ids.extend(sorted(frame["run_id"]) if not frame.empty else [])
         write_markdown(
             staging / "ablations.md",
             "Ablations of Li & Li (2026), rebuilt from MLflow",
@@ -211,6 +208,5 @@ def build_report(studies: Sequence[str], out: Path, reference: str | None = None
             pd.concat([*runs.values(), *([ref.to_frame().T] if ref is not None else [])]).drop_duplicates("run_id"),
             studies=", ".join(f"{s} ({len(runs[s])} runs)" for s in studies),
             tracking_uri=mlflow.get_tracking_uri(),
-            MLflow_run_ids=", ".join(dict.fromkeys(run_ids)) or "none",
         )
     return out / "ablations.md"

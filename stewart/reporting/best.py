@@ -115,16 +115,12 @@ def build_best_report(out: Path, logger: LoggerSpec, run_id: str | None = None, 
             sections.append(best_ablation_section(ablation, staging))
         if not search.empty:
             sections.append(best_lstm_search_section(search, staging))
-        lstm_ids = [str(lstm.run_id)] if lstm is not None else []
         write_markdown(
             staging / "best.md",
             "experiment=best and experiment=best_lstm against Tables 7-9, from MLflow",
             sections,
             pd.concat([run.to_frame().T, *([lstm.to_frame().T] if lstm is not None else []), ablation, search]),
             tracking_uri=mlflow.get_tracking_uri(),
-            MLflow_run_ids=", ".join(
-                [str(run.run_id), *lstm_ids, *sorted(ablation.get("run_id", [])), *sorted(search.get("run_id", []))]
-            ),
         )
     return out / "best.md"
 

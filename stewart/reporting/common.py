@@ -87,9 +87,10 @@ def write_markdown(path: Path, title: str, sections: Sequence[str], runs: pd.Dat
 def built_from(runs: pd.DataFrame) -> dict[str, str]:
     """Provenance lines for the runs a report reads: their presets, the config values that every run sets
     away from its preset's (the overrides they share), and the keys whose overrides differ across runs.
-    Where the store is kept (``logger.*``) is left out: it is not how a run was made."""
+    Where the store is kept (``logger.*``) is left out: it is not how a run was made. Last, the runs themselves,
+    by name (:func:`run_list`)."""
     if runs.empty:
-        return {"presets": "none"}
+        return {"presets": "none", "MLflow_runs": "none"}
     presets = [str(p) for p in runs["tags.experiment_preset"]]
     overrides = []
     for preset, (_, run) in zip(presets, runs.iterrows(), strict=True):
@@ -102,7 +103,16 @@ def built_from(runs: pd.DataFrame) -> dict[str, str]:
         "presets": ", ".join(sorted(set(presets))),
         "overrides_every_run_shares": " ".join(f"{k}={first[k]}" for k in shared) or "none",
         "overrides_that_differ_across_runs": ", ".join(sorted(keys - set(shared))) or "none",
+        "MLflow_runs": run_list(runs),
     }
+
+
+def run_list(runs: pd.DataFrame) -> str:
+    """Each of `runs` once, as the name the MLflow UI shows it by and its id, in name order: ``name (id); …``
+    (a trial's name holds commas)."""
+    names = runs["tags.mlflow.runName"] if "tags.mlflow.runName" in runs else pd.Series("", index=runs.index)
+    pairs = sorted(dict.fromkeys(zip(names.fillna("").astype(str), runs["run_id"].astype(str), strict=True)))
+    return "; ".join(f"{name} ({run_id})" if name else run_id for name, run_id in pairs)
 
 
 @functools.cache

@@ -205,6 +205,5 @@ def build_data_scale_report(out: Path, logger: LoggerSpec) -> Path:
             studies=", ".join(f"{s} ({len(f)} runs)" for s, f in found.items()),
             trained_at_commits=", ".join(commits),
             tracking_uri=mlflow.get_tracking_uri(),
-            MLflow_run_ids=", ".join(sorted(r for f in found.values() for r in f["run_id"])),
         )
     return out / "data_scale.md"

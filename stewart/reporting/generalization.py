@@ -248,7 +248,6 @@ def build_generalization_report(out: Path, logger: LoggerSpec, run_ids: Sequence
                 f"{f} ({e.trajectories} × {suite.n_steps} steps, seed {e.seed})" for f, e in suite.families.items()
             ),
             tracking_uri=mlflow.get_tracking_uri(),
-            MLflow_run_ids=", ".join(f"{LABELS.get(p, p)} {run.run_id}" for p, run in runs.items()),
         )
     return out / "generalization.md"
 

@@ -406,6 +406,5 @@ def build_nr_filter_report(out: Path, logger: LoggerSpec) -> Path:
             runs,
             trained_at_commits=", ".join(commits),
             tracking_uri=mlflow.get_tracking_uri(),
-            MLflow_run_ids=", ".join(sorted(runs["run_id"])),
         )
     return out / "nr_filter.md"

@@ -449,6 +449,5 @@ def build_rate_gate_report(out: Path) -> Path:
             runs,
             trained_at_commits=", ".join(sorted({str(c) for c in runs["tags.git_commit"]})),
             tracking_uri=mlflow.get_tracking_uri(),
-            MLflow_run_ids=", ".join(sorted(runs["run_id"])),
         )
     return out / "rate_gate.md"

@@ -28,11 +28,11 @@ def test_report_has_provenance_tables_figures_and_is_reproducible(sweep_store):
         "- machine: ",
         "- git commit: ",
         "- studies: ablation_arch (4 runs)",
-        "- MLflow run ids: ",
+        "- MLflow runs: ",
     ):
         assert needle in text
-    for name in find_runs("ablation_arch")["run_id"]:
-        assert name in text
+    for _, run in find_runs("ablation_arch").iterrows():
+        assert f"{run['tags.mlflow.runName']} ({run.run_id})" in text  # each trial by the name the UI shows
     assert "## Table 3" in text
     assert "## Table 4" in text
     assert "## Tables 7–9" in text
