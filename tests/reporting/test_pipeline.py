@@ -20,7 +20,7 @@ from stewart.core.paths import CONF_DIR, PROJECT_ROOT
 from stewart.core.provenance import git_state
 from stewart.reporting import pipeline
 from stewart.reporting.pipeline import Context, Step, StepFailed, Store, chosen_steps, run_pipeline
-from stewart.study.spec import SweepSpec, overrides_of
+from stewart.study.spec import SweepSpec, first_point, overrides_of
 from tests.conftest import copy_of, takes_ctrl_c
 
 
@@ -216,11 +216,6 @@ def test_every_step_names_a_sweep_preset_report_and_benchmark_that_exist(capsys)
             assert what in benchmarks.split("{", 1)[1].split("}", 1)[0].split(","), step.name
 
 
-def a_point(spec: SweepSpec) -> dict[str, object]:
-    """One trial of `spec`'s space: each key's first value, or its range's low end."""
-    return {key: dist[0] if isinstance(dist, list) else dist["low"] for key, dist in spec.space.items()}
-
-
 @pytest.mark.parametrize("scale", ["smoke", "full"])
 def test_every_training_and_study_step_composes_a_valid_run_from_the_command_it_builds(tmp_path, blank_store, scale):
     """CI runs only the rate estimator's steps whole: a preset or a smoke override that no longer composes, in
@@ -237,7 +232,7 @@ def test_every_training_and_study_step_composes_a_valid_run_from_the_command_it_
             options = {k for k, arg in enumerate(rest) if arg.startswith("--")}  # --storage URL, --workers N, …
             overrides = [arg for k, arg in enumerate(rest) if not {k, k - 1} & options]
             spec = SweepSpec.load(path)
-            RunSpec.from_config(compose(overrides_of(spec, a_point(spec), overrides)))
+            RunSpec.from_config(compose(overrides_of(spec, first_point(spec), overrides)))
 
 
 def test_named_steps_run_in_the_pipelines_order_and_a_name_it_lacks_is_refused_naming_it():
