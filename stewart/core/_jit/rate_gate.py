@@ -58,14 +58,16 @@ def _advance(pose, dt, buffer, counters, lengths, ready, grow, grow_taps, starts
                     estimates[k, o, d] = total
         else:
             first = newest - n + 1
-            for o in range(2):
-                for d in range(6):
-                    window = buffer[d, first : newest + 1]
-                    weights = taps[o, d, starts[k] : starts[k] + n]
-                    total = 0.0
-                    for j in range(n):
-                        total += weights[j] * window[j]
-                    estimates[k, o, d] = total - tap_sums[k, o, d] * buffer[d, newest]
+            for d in range(6):  # rate and acceleration in one pass: each pose is loaded once for both
+                window = buffer[d, first : newest + 1]
+                rate_taps = taps[0, d, starts[k] : starts[k] + n]
+                accel_taps = taps[1, d, starts[k] : starts[k] + n]
+                rate, accel = 0.0, 0.0
+                for j in range(n):
+                    rate += rate_taps[j] * window[j]
+                    accel += accel_taps[j] * window[j]
+                estimates[k, 0, d] = rate - tap_sums[k, 0, d] * buffer[d, newest]
+                estimates[k, 1, d] = accel - tap_sums[k, 1, d] * buffer[d, newest]
         predicted = count > ready[k]  # last step's prediction exists
         for s in range(decay_a.shape[0]):
             norm_a[k, s] = decay_a[s] * norm_a[k, s] + (1.0 - decay_a[s])
