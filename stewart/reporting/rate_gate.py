@@ -14,15 +14,18 @@ import mlflow
 import numpy as np
 import pandas as pd
 
+from stewart.config.compose import compose
 from stewart.core.atomic import staged
+from stewart.core.channels import RATE
 from stewart.core.kinematics import PlatformSpec
+from stewart.core.metrics import EvalSpec
 from stewart.core.plots import save_figure
 from stewart.core.rate_gate import RateGate
 from stewart.core.tables import markdown
 from stewart.deploy.ship import FILTER_FILE
 from stewart.reporting.common import minutes, write_markdown
 from stewart.reporting.rate_gate_cost import FK_ROWS, FK_SECONDS, fk_wall_seconds, step_cost
-from stewart.solvers.rate_scores import encoder_key, member_scores, suite_spec
+from stewart.solvers.rate_scores import bank_scores, encoder_key, suite_spec
 from stewart.tracking.queries import study_runs
 
 STUDY = "rate_gate"
@@ -215,6 +218,7 @@ def rate_gate_sections(staging: Path) -> tuple[list[str], pd.DataFrame]:
     members = ", ".join(estimator.members)
     g2 = {scoring: g2_table(scores, scoring) for scoring in ("steady", "from_0.5s")}
     beyond, beyond_verdict = beyond_table(scores)
+    best = best_members(runs, scores)
     sections = [
         "## The estimator\n\n"
         f"A bank of {len(estimator.members)} least-squares FIRs over NR's poses ({members}: family/window in"
@@ -254,7 +258,8 @@ def rate_gate_sections(staging: Path) -> tuple[list[str], pd.DataFrame]:
         + markdown(training.round(1))
         + f"\nTraining-time goal, ≤ {TRAINING_MINUTES:g} min on 2 cores each (data, fit, gate and suite scores"
         f" included): {'met' if slowest <= TRAINING_MINUTES else 'NOT met'} (the slowest {slowest:.1f} min).\n",
-        members_section(runs, scores),
+        members_section(best),
+        warm_up_section(best),
         curve_section(scores, scale, runs, staging),
         g3_section(scores, recurrent),
         seeds_section(runs, seeded),
@@ -389,9 +394,9 @@ def scored_trajectories(run: pd.Series) -> int | None:
 
 
 def best_members(runs: pd.DataFrame, scores: pd.DataFrame) -> pd.DataFrame:
-    """Per run and generalization family and rate group, at steady state: SG / estimator beside SG / the bank's
-    best member alone on the same trajectories, and which member that is."""
-    steady = generalization(scores, "steady")
+    """Per run and generalization family and rate group, SG / estimator beside SG / the bank's best on the same
+    trajectories (:func:`stewart.solvers.rate_scores.bank_scores`): at steady state its best member alone, and
+    which member that is; from 0.5 s its best member at each warm-up stage."""
     frames = []
     for _, run in runs.iterrows():
         estimator = RateGate.read(
@@ -399,21 +404,23 @@ def best_members(runs: pd.DataFrame, scores: pd.DataFrame) -> pd.DataFrame:
         )
         platform = PlatformSpec.from_config(estimator.meta["platform"])
         suite = suite_spec("generalization", scored_trajectories(run))
-        resolution = float(run["params.sensor.resolution_um"])
-        sensor = encoder_key(suite, resolution)
-        mine = steady[steady["run_id"] == run.run_id]
+        sensor = encoder_key(suite, float(run["params.sensor.resolution_um"]))
+        protocol = compose([f"eval.warmup_rates_s={run['params.eval.warmup_rates_s']}"]).eval
+        warm = EvalSpec.from_config(protocol).first_step(RATE.start, estimator.dt)
+        mine = scores[(scores["suite"] == "generalization") & (scores["run_id"] == run.run_id)]
         for family in suite.families:
-            alone = member_scores(platform, estimator, suite, family, sensor)
-            best = alone.loc[alone.groupby("group")["member rmse"].idxmin()]
-            rows = best.merge(mine[mine["family"] == family], on="group")
+            bank = bank_scores(platform, estimator, suite, family, sensor, warm)
+            best = bank.loc[bank.groupby(["scoring", "group"])["member rmse"].idxmin()]
+            rows = best.merge(mine[mine["family"] == family], on=["scoring", "group"])
             rows["savgol / member"] = rows["savgol rmse"] / rows["member rmse"]
             frames.append(rows)
     return pd.concat(frames, ignore_index=True)
 
 
-def members_section(runs: pd.DataFrame, scores: pd.DataFrame) -> str:
-    """How much of its bank the gate uses: :func:`best_members` as a table, a row a resolution and rate group."""
-    best = best_members(runs, scores)
+def members_section(best: pd.DataFrame) -> str:
+    """How much of its bank the gate uses at steady state: `best` (:func:`best_members`) as a table, a row a
+    resolution and rate group."""
+    best = best[best["scoring"] == "steady"].copy()
     best["cell"] = [
         f"{row['savgol / estimator']:.2f} ({row['savgol / member']:.2f}, {row['member']})" for _, row in best.iterrows()
     ]
@@ -435,6 +442,36 @@ def members_section(runs: pd.DataFrame, scores: pd.DataFrame) -> str:
         + markdown(table)
         + "\n"
         + summary
+    )
+
+
+def warm_up_section(best: pd.DataFrame) -> str:
+    """Where G2 from 0.5 s is lost, from `best` (:func:`best_members`): the estimator beside the bank's best
+    member at each warm-up stage, a row a resolution and rate group, and the cells where even that misses G2."""
+    best = best[best["scoring"] == "from_0.5s"].copy()
+    best["goal"] = [goal(family, group) for family, group in zip(best["family"], best["group"], strict=True)]
+    best["cell"] = [f"{row['savgol / estimator']:.2f} ({row['savgol / member']:.2f})" for _, row in best.iterrows()]
+    table = best.pivot(index=["resolution_um", "group"], columns="family", values="cell").reset_index()
+    missed = best[best["savgol / estimator"] < best["goal"]]
+    bank_bound = missed[missed["savgol / member"] < missed["goal"]]
+    gate_short = missed[missed["savgol / member"] >= missed["goal"]]
+    lines = [
+        f"Of the {len(missed)} cells where the estimator misses G2 from 0.5 s: in {len(bank_bound)} the bank's best"
+        " by stage misses it too, so no gate over this bank meets it there (what is missing is in the bank: a"
+        f" better estimate from the first seconds' few poses); in {len(gate_short)} the bank holds what G2 asks and"
+        " the gate does not choose it."
+    ]
+    if len(gate_short):
+        worst = gate_short.loc[(gate_short["savgol / member"] / gate_short["savgol / estimator"]).idxmax()]
+        lines.append(
+            f" The furthest: {worst['family']}, {worst['group']}, {worst['resolution_um']:g} µm, the gate's"
+            f" {worst['savgol / estimator']:.2f} against its bank's {worst['savgol / member']:.2f}."
+        )
+    return (
+        "## Where the warm-up loses G2\n\nFrom 0.5 s, SG / estimator on each generalization family, and in brackets"
+        " SG / the bank's best at each stage of the warm-up: between one member's window filling and the next's, the"
+        " ready member with the least error there, chosen knowing the family and the very trajectories scored"
+        " (`bank_scores` in `stewart/solvers/rate_scores.py`).\n\n" + markdown(table) + "\n" + "".join(lines) + "\n"
     )
 
 

@@ -15,6 +15,8 @@ family, as the estimator does not. A ratio is SG's RMSE over the estimator's: ab
 
 from __future__ import annotations
 
+from itertools import pairwise
+
 import numpy as np
 import pandas as pd
 
@@ -37,6 +39,7 @@ GROUPS = {  # rate group -> its 3 channels among the 12 (pose rates, then accele
     "attitude_acceleration": slice(9, 12),
 }
 SUITES = ("generalization", "unseen")  # conf/suite/: the project's families, and motion unlike any of them
+BEST_BY_STAGE = "best by stage"  # bank_scores' member name for the bank's best member at each warm-up stage
 CHECK_TRAJECTORIES = 2  # of each generalization family: what a shipped estimator's check metrics are scored on
 
 
@@ -118,18 +121,39 @@ def family_scores(spec: RunSpec, estimator: RateGate, suite: SuiteSpec, family: 
     return rows
 
 
-def member_scores(
-    platform: PlatformSpec, estimator: RateGate, suite: SuiteSpec, family: str, sensor: str
+def warm_up_stages(estimator: RateGate, first: int, steps: int) -> list[tuple[int, int]]:
+    """The stages [start, stop) of steps from `first` to `steps`, cut where a member's window fills: within one,
+    the same members are ready."""
+    cuts = {first, steps} | {int(r) - 1 for r in estimator.ready if first < r - 1 < steps}
+    return list(pairwise(sorted(cuts)))
+
+
+def bank_scores(
+    platform: PlatformSpec, estimator: RateGate, suite: SuiteSpec, family: str, sensor: str, warm: int
 ) -> pd.DataFrame:
-    """Each member of the estimator's bank alone on one family's scored trajectories at steady state: its RMSE
-    per rate group (columns member, group, member rmse), as :func:`family_scores` scores the estimator."""
+    """The bank's members on one family's scored trajectories, RMSE per rate group (columns scoring, member,
+    group, member rmse), as :func:`family_scores` scores the estimator:
+
+    - ``steady``: each member alone from the estimator's steady state on;
+    - ``from_0.5s`` (from step `warm` on), member BEST_BY_STAGE: at each of :func:`warm_up_stages` the ready
+      member with the least error there, chosen per rate group knowing the trajectories: a bound on what any gate
+      over this bank can do with the warm-up's few poses."""
     poses, exact = nr_part(platform, suite, family, sensor, "scored")
-    first = steady_start(estimator)
-    estimates, _ = estimator.bank_features(poses, 1, first)  # (N, T - first, K, 2, 6): rates, then accelerations
+    estimates, _ = estimator.bank_features(poses, 1, warm)  # (N, T - warm, K, 2, 6): rates, then accelerations
+    error = (estimates.reshape(*estimates.shape[:3], 12) - exact[:, warm:, None]) ** 2  # (N, T - warm, K, 12)
+    steady = steady_start(estimator) - warm
     rows = []
     for k, name in enumerate(estimator.members):
-        alone = pooled(estimates[:, :, k].reshape(*estimates.shape[:2], 12), exact[:, first:], 0)
-        rows += [{"member": name, "group": group, "member rmse": rmse} for group, rmse in alone.items()]
+        for group, span in GROUPS.items():
+            rmse = float(np.sqrt(error[:, steady:, k, span].mean()))
+            rows.append({"scoring": "steady", "member": name, "group": group, "member rmse": rmse})
+    for group, span in GROUPS.items():
+        total = 0.0
+        for start, stop in warm_up_stages(estimator, warm, poses.shape[1]):
+            stage = error[:, start - warm : stop - warm, :, span].sum(axis=(0, 1, 3))  # (K,)
+            total += stage[estimator.ready <= start + 1].min()
+        rmse = float(np.sqrt(total / error[..., 0, span].size))
+        rows.append({"scoring": "from_0.5s", "member": BEST_BY_STAGE, "group": group, "member rmse": rmse})
     return pd.DataFrame(rows)
 
 

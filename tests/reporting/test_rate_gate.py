@@ -115,24 +115,37 @@ def test_g2_seed_by_seed_gives_each_seeds_verdict_and_where_it_misses_its_cell_f
     assert "- 10 µm: seed 0 met; seed 2 NOT met (sine velocity 1.80, goal 2).\n" in text
 
 
-def _best(estimator: float, member: float, family: str = "sine") -> dict:
-    return {"resolution_um": 10.0, "group": "acceleration", "family": family, "member": f"{family}/501",
-            "savgol / estimator": estimator, "savgol / member": member}  # fmt: skip
+def _best(estimator: float, member: float, family: str = "sine", scoring: str = "steady", group: str = "acceleration",
+          name: str | None = None) -> dict:  # fmt: skip
+    return {"resolution_um": 10.0, "group": group, "family": family, "scoring": scoring,
+            "member": name or f"{family}/501", "savgol / estimator": estimator, "savgol / member": member}  # fmt: skip
 
 
-def test_the_members_section_names_the_cell_where_the_best_member_alone_beats_the_gate_furthest(monkeypatch):
+def test_the_members_section_names_the_cell_where_the_best_member_alone_beats_the_gate_furthest():
     best = pd.DataFrame([_best(2.0, 3.0), _best(4.0, 5.0, "chirp"), _best(3.0, 2.0, "multisine")])
-    monkeypatch.setattr(rate_gate, "best_members", lambda runs, scores: best.copy())
-    text = rate_gate.members_section(pd.DataFrame(), pd.DataFrame())
+    text = rate_gate.members_section(pd.concat([best, pd.DataFrame([_best(1.0, 9.0, scoring="from_0.5s")])]))
     assert (
         "| 10.0 | acceleration | 4.00 (5.00, chirp/501) | 3.00 (2.00, multisine/501) | 2.00 (3.00, sine/501) |" in text
     )
     assert "beats the gate in 2 of 3 cells; furthest on sine, acceleration, 10 µm: 3.00 (sine/501)" in text
 
 
-def test_the_members_section_says_so_where_the_gate_beats_every_member(monkeypatch):
-    monkeypatch.setattr(rate_gate, "best_members", lambda runs, scores: pd.DataFrame([_best(3.0, 2.0)]))
-    assert "The gate beats its best member alone on every" in rate_gate.members_section(pd.DataFrame(), pd.DataFrame())
+def test_the_members_section_says_so_where_the_gate_beats_every_member():
+    assert "The gate beats its best member alone on every" in rate_gate.members_section(pd.DataFrame([_best(3.0, 2.0)]))
+
+
+def test_the_warm_up_section_tells_the_misses_its_bank_cannot_mend_from_those_its_gate_does_not_choose():
+    staged = [
+        _best(3.3, 3.4, "sine", "from_0.5s", name="best by stage"),  # goal 5: the bank's best misses it too
+        _best(2.8, 9.7, "smooth_random", "from_0.5s", name="best by stage"),  # goal 2: met
+        _best(0.9, 4.4, "smooth_random", "from_0.5s", "attitude_rate", "best by stage"),  # goal 1: the gate's miss
+        _best(1.6, 1.3, "point_to_point", "from_0.5s", name="best by stage"),  # goal 1.5: met, above its bank
+    ]
+    text = rate_gate.warm_up_section(pd.DataFrame([_best(1.0, 9.0), *staged]))  # its steady row is not this one's
+    assert "| 10.0 | acceleration | 1.60 (1.30) | 3.30 (3.40) | 2.80 (9.70) |" in text
+    assert "Of the 2 cells where the estimator misses G2 from 0.5 s: in 1 the bank's best by stage misses it" in text
+    assert "in 1 the bank holds what G2 asks and the gate does not choose it." in text
+    assert "The furthest: smooth_random, attitude_rate, 10 µm, the gate's 0.90 against its bank's 4.40." in text
 
 
 def test_the_learning_curve_counts_a_runs_trajectories_a_family_from_its_own_split_and_mixture():

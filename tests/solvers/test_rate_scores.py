@@ -9,7 +9,16 @@ from stewart.config.schemas import RunSpec
 from stewart.core.rate_gate import RateGate, savgol_taps
 from stewart.core.sensors import causal_savgol
 from stewart.solvers import rate_scores
-from stewart.solvers.rate_scores import GROUPS, encoder_key, family_scores, member_scores, nr_part, suite_spec
+from stewart.solvers.rate_scores import (
+    BEST_BY_STAGE,
+    GROUPS,
+    bank_scores,
+    encoder_key,
+    family_scores,
+    nr_part,
+    suite_spec,
+    warm_up_stages,
+)
 
 DT = 0.02
 
@@ -39,22 +48,41 @@ def test_an_estimators_scores_are_its_rmse_pooled_over_each_groups_channels_from
     assert rows["steady", "acceleration"]["oracle rmse"] > 0
 
 
-def test_each_member_alone_is_scored_as_the_estimator_is_at_steady_state():
-    spec = RunSpec.from_config(compose(["sensor=encoder"]))
-    suite = suite_spec("unseen", 3)
+def two_savgol_members() -> RateGate:
+    """A bank of two Savitzky-Golay members, cubic over 51 poses and quadratic over 25, under a gate of zeros."""
     shapes = {"mean": (6, 10), "std": (6, 10), "w1": (2, 16), "b1": (2,), "w2": (2, 2), "b2": (2,), "w3": (4, 2),
               "b3": (4,)}  # fmt: skip
     gate = {name: np.ones(shape) if name == "std" else np.zeros(shape) for name, shape in shapes.items()}
     taps = np.concatenate([savgol_taps(51, 3, DT), savgol_taps(25, 2, DT)], axis=-1)
-    estimator = RateGate(DT, np.array([51, 25]), taps, (1.0, 5.0, 20.0), (2.0, 8.0), ("sg3/51", "sg2/25"), gate, 5)
-    table = member_scores(spec.platform, estimator, suite, "sine_slow", "encoder_10um")
+    return RateGate(DT, np.array([51, 25]), taps, (1.0, 5.0, 20.0), (2.0, 8.0), ("sg3/51", "sg2/25"), gate, 5)
+
+
+def test_the_warm_up_stages_are_cut_where_each_members_window_fills():
+    assert warm_up_stages(two_savgol_members(), 10, 1000) == [(10, 24), (24, 50), (50, 1000)]
+    assert warm_up_stages(two_savgol_members(), 30, 1000) == [(30, 50), (50, 1000)]  # the 25's filled before
+
+
+def test_each_member_alone_is_scored_as_the_estimator_is_at_steady_state_and_the_best_by_stage_from_the_warm_up():
+    spec = RunSpec.from_config(compose(["sensor=encoder"]))
+    suite = suite_spec("unseen", 3)
+    table = bank_scores(spec.platform, two_savgol_members(), suite, "sine_slow", "encoder_10um", 25)
     poses, exact = nr_part(spec.platform, suite, "sine_slow", "encoder_10um", "scored")
+    squares = {}
     for member, window, order in (("sg3/51", 51, 3), ("sg2/25", 25, 2)):
         estimate = np.concatenate(causal_savgol(poses, DT, window, order), axis=-1)
+        squares[member] = (estimate - exact) ** 2
+        steady = table[(table["scoring"] == "steady") & (table["member"] == member)].set_index("group")
         for group, channels in GROUPS.items():
-            direct = np.sqrt(np.mean((estimate - exact)[:, 250:, channels] ** 2))  # from the oracle's 251st sample
-            found = table[(table["member"] == member) & (table["group"] == group)]["member rmse"]
-            assert found.item() == pytest.approx(direct, rel=1e-6)
+            direct = np.sqrt(np.mean(squares[member][:, 250:, channels]))  # from the oracle's 251st sample
+            assert steady.loc[group, "member rmse"] == pytest.approx(direct, rel=1e-6)
+    staged = table[table["scoring"] == "from_0.5s"].set_index("group")
+    assert set(staged["member"]) == {BEST_BY_STAGE}
+    for group, channels in GROUPS.items():
+        # until the 51's window fills only the 25 is ready; from then on, whichever of the two errs less
+        early = squares["sg2/25"][:, 25:50, channels].sum()
+        late = min(squares[m][:, 50:, channels].sum() for m in squares)
+        direct = np.sqrt((early + late) / squares["sg2/25"][:, 25:, channels].size)
+        assert staged.loc[group, "member rmse"] == pytest.approx(direct, rel=1e-6)
 
 
 def test_a_suite_without_the_encoder_named_says_which_it_has():
