@@ -65,8 +65,10 @@ def test_the_warm_up_stages_are_cut_where_each_members_window_fills():
 def test_each_member_alone_is_scored_as_the_estimator_is_at_steady_state_and_the_best_by_stage_from_the_warm_up():
     spec = RunSpec.from_config(compose(["sensor=encoder"]))
     suite = suite_spec("unseen", 3)
-    table = bank_scores(spec.platform, two_savgol_members(), suite, "sine_slow", "encoder_10um", 25)
-    poses, exact = nr_part(spec.platform, suite, "sine_slow", "encoder_10um", "scored")
+    # at 100 µm, on slow motion, a member not yet ready (estimating 0) would beat the 25's noisy estimates: the
+    # bound must not count it
+    table = bank_scores(spec.platform, two_savgol_members(), suite, "sine_slow", "encoder_100um", 25)
+    poses, exact = nr_part(spec.platform, suite, "sine_slow", "encoder_100um", "scored")
     squares = {}
     for member, window, order in (("sg3/51", 51, 3), ("sg2/25", 25, 2)):
         estimate = np.concatenate(causal_savgol(poses, DT, window, order), axis=-1)
