@@ -56,6 +56,11 @@ def goal(family: str, group: str) -> float:
     return home if family in HOME else other
 
 
+def goals(rows: pd.DataFrame) -> np.ndarray:
+    """G2's bar for each of `rows` (its family and group)."""
+    return np.array([goal(family, group) for family, group in zip(rows["family"], rows["group"], strict=True)])
+
+
 def study_scores(runs: pd.DataFrame) -> pd.DataFrame:
     """Every run's suite table (its ``suite_scores.csv``), with its resolution and run id."""
     frames = []
@@ -287,7 +292,7 @@ def seed_goals(table: pd.DataFrame) -> str:
     and, where it misses, its cell furthest below its bar."""
     lines = []
     for resolution, rows in table.groupby("resolution_um", sort=True):
-        bars = np.array([goal(family, group) for family, group in zip(rows["family"], rows["group"], strict=True)])
+        bars = goals(rows)
         verdicts = []
         for column in [c for c in table.columns if c.startswith("seed ") and rows[c].notna().all()]:  # its runs
             margin = rows[column].to_numpy() / bars
@@ -449,7 +454,7 @@ def warm_up_section(best: pd.DataFrame) -> str:
     """Where G2 from 0.5 s is lost, from `best` (:func:`best_members`): the estimator beside the bank's best
     member at each warm-up stage, a row a resolution and rate group, and the cells where even that misses G2."""
     best = best[best["scoring"] == "from_0.5s"].copy()
-    best["goal"] = [goal(family, group) for family, group in zip(best["family"], best["group"], strict=True)]
+    best["goal"] = goals(best)
     best["cell"] = [f"{row['savgol / estimator']:.2f} ({row['savgol / member']:.2f})" for _, row in best.iterrows()]
     table = best.pivot(index=["resolution_um", "group"], columns="family", values="cell").reset_index()
     missed = best[best["savgol / estimator"] < best["goal"]]
