@@ -140,13 +140,15 @@ def bank_scores(
       over this bank can do with the warm-up's few poses."""
     poses, exact = nr_part(platform, suite, family, sensor, "scored")
     estimates, _ = estimator.bank_features(poses, 1, warm)  # (N, T - warm, K, 2, 6): rates, then accelerations
-    error = (estimates.reshape(*estimates.shape[:3], 12) - exact[:, warm:, None]) ** 2  # (N, T - warm, K, 12)
+    estimates = estimates.reshape(*estimates.shape[:3], 12)
+    error = (estimates - exact[:, warm:, None]) ** 2  # (N, T - warm, K, 12)
     steady = steady_start(estimator) - warm
     rows = []
     for k, name in enumerate(estimator.members):
-        for group, span in GROUPS.items():
-            rmse = float(np.sqrt(error[:, steady:, k, span].mean()))
-            rows.append({"scoring": "steady", "member": name, "group": group, "member rmse": rmse})
+        alone = pooled(estimates[:, :, k], exact[:, warm:], steady)
+        rows += [
+            {"scoring": "steady", "member": name, "group": group, "member rmse": rmse} for group, rmse in alone.items()
+        ]
     for group, span in GROUPS.items():
         total = 0.0
         for start, stop in warm_up_stages(estimator, warm, poses.shape[1]):
