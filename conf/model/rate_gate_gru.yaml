@@ -7,3 +7,4 @@ defaults:
   - rate_gate_gru_schema
   - _self_
 name: rate_gate_gru
+memory: step  # the statistics' time constants: one gate step (step), or rate_gate's (fixed)

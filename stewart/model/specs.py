@@ -180,13 +180,30 @@ class RateGateSpec(ModelSpec):
         check_integer("model.correction_hidden", self.correction_hidden, 1 if self.correction_window else 0)
         check_integer("model.correction_steps", self.correction_steps, 0)  # a run logged before it trained apart: 0
 
+    def statistics(self) -> str:
+        """The time constants of its fixed memory, one of MEMORIES: an MLP gate has only its own."""
+        return "fixed"
+
+
+MEMORIES = ("step", "fixed")  # a recurrent gate's fixed memory: one gate step long, or the MLP gate's own
+
 
 @dataclass
 class RateGateGRUSpec(RateGateSpec):
     """The rate estimator after NR whose gate's memory is learned: a GRU of `hidden_size` units over the bank's
-    statistics (conf/model/rate_gate_gru.yaml)."""
+    statistics (conf/model/rate_gate_gru.yaml), their `memory` one gate step long (``step``: all it remembers, it
+    learned) or the MLP gate's time constants (``fixed``: it learns what to add to them)."""
 
     kind: ClassVar[str] = "rate_gate_gru"
+
+    memory: str = "step"
+
+    def check(self) -> None:
+        super().check()
+        check_choice("model.memory", self.memory, MEMORIES)
+
+    def statistics(self) -> str:
+        return self.memory
 
 
 LEARNERS: dict[str, type[ModelSpec]] = ModelSpec.registry  # type: ignore[assignment]  # model.name -> its kind
@@ -216,6 +233,7 @@ LEGACY_MODEL = {
     "correction_window": 0,
     "correction_hidden": 0,
     "correction_steps": 0,
+    "memory": "step",
 }
 
 

@@ -65,7 +65,7 @@ SMOKE_RATE_GATE = (
     "model.correction_steps=3",
     f"eval.suite_trajectories={SMOKE_SUITE_TRAJECTORIES}",
 )
-SMOKE_DATA = {"rate_gate": SMOKE_RATE_GATE, "rate_gate_gru": SMOKE_RATE_GATE}
+SMOKE_DATA = dict.fromkeys(("rate_gate", "rate_gate_gru", "rate_gate_gru_fixed"), SMOKE_RATE_GATE)
 SMOKE_BENCHMARKS = {
     "kinematics": ("--steps", "50", "--batch", "1000", "--repeats", "1"),
     "data": ("data=smoke",),
@@ -278,6 +278,7 @@ STEPS: tuple[Step, ...] = (
     sweep("rate_gate"),
     sweep("rate_gate_curve", smoke=False),
     sweep("rate_gate_gru"),
+    sweep("rate_gate_gru_fixed"),
     sweep("rate_gate_seeds", smoke=False),
     Step("ship rate estimators", "ship", ship_estimators),
     report("rate-gate"),

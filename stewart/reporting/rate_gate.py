@@ -30,7 +30,10 @@ from stewart.tracking.queries import study_runs
 
 STUDY = "rate_gate"
 SCALE_STUDY = "rate_gate_curve"  # the learning curve's study (sweeps/rate_gate_curve.yaml)
-RECURRENT_STUDY = "rate_gate_gru"  # G3's recurrent gate (sweeps/rate_gate_gru.yaml)
+RECURRENT_STUDIES = {  # G3's recurrent gates (sweeps/<study>.yaml) -> what their GRU reads
+    "rate_gate_gru": "its fixed memory one gate step long, so all it remembers it learned",
+    "rate_gate_gru_fixed": "the MLP gate's fixed memory, so what it learns adds to that",
+}
 SEEDS_STUDY = "rate_gate_seeds"  # more seeds beside the study's (sweeps/rate_gate_seeds.yaml)
 HOME = ("sine", "multisine")  # G2's families with the higher bar
 # G2, raised (issue 35): SG tuned per family over the estimator, at least (sine and multisine, every other
@@ -196,7 +199,8 @@ def rate_gate_sections(staging: Path) -> tuple[list[str], pd.DataFrame]:
             f"no finished runs of study {STUDY} in {mlflow.get_tracking_uri()}: run `stewart-sweep sweeps/{STUDY}.yaml`"
         )
     scores = study_scores(runs)
-    scale, recurrent, seeded = study_runs(SCALE_STUDY), study_runs(RECURRENT_STUDY), study_runs(SEEDS_STUDY)
+    scale, seeded = study_runs(SCALE_STUDY), study_runs(SEEDS_STUDY)
+    recurrent = {study: study_runs(study) for study in RECURRENT_STUDIES}
     scores.to_csv(staging / "rate_gate.csv", index=False, float_format="%.6g")
     plot_ratios(scores, staging / "rate_gate_ratios.png")
     at_10 = runs[runs["params.sensor.resolution_um"].astype(float) == 10.0]
@@ -269,7 +273,7 @@ def rate_gate_sections(staging: Path) -> tuple[list[str], pd.DataFrame]:
         g3_section(scores, recurrent),
         seeds_section(runs, seeded),
     ]
-    return sections, pd.concat([runs, scale, recurrent, seeded], ignore_index=True)
+    return sections, pd.concat([runs, scale, *recurrent.values(), seeded], ignore_index=True)
 
 
 def seed_spread(runs: pd.DataFrame) -> pd.DataFrame:
@@ -340,37 +344,37 @@ def g3_table(fixed: pd.DataFrame, recurrent: pd.DataFrame, scoring: str) -> pd.D
     return ratio.pivot_table(index=["suite", "family"], columns="group", values="ratio").reset_index()
 
 
-def g3_section(scores: pd.DataFrame, recurrent_runs: pd.DataFrame) -> str:
-    """G3: the recurrent gate's run against the fixed-memory gate's at the same resolution."""
-    if recurrent_runs.empty:
-        missing = f"No finished runs of `stewart-sweep sweeps/{RECURRENT_STUDY}.yaml` in this store."
-        return f"## Goal G3: is learned memory worth it?\n\n{missing}\n"
-    recurrent = study_scores(recurrent_runs)
-    resolution = float(recurrent["resolution_um"].iloc[0])
-    fixed = scores[scores["resolution_um"] == resolution]
+def g3_section(scores: pd.DataFrame, recurrent_runs: dict[str, pd.DataFrame]) -> str:
+    """G3: each recurrent gate's run (RECURRENT_STUDIES: study -> its runs) against the fixed-memory gate's at
+    the same resolution."""
     parts = []
-    for scoring in ("steady", "from_0.5s"):
-        table = g3_table(fixed, recurrent, scoring)
-        home = table[table["suite"] == "generalization"].drop(columns="suite")
-        numbers = home.drop(columns="family")
-        verdict = "met" if (numbers >= 1.0).all().all() else "NOT met"
-        shown = table.copy()
-        shown[numbers.columns] = shown[numbers.columns].map(lambda v: f"{v:.2f}")
-        name = scoring.replace("_", " ")
-        spread = f"worst {numbers.min().min():.2f}, best {numbers.max().max():.2f}"
+    for study, runs in recurrent_runs.items():
+        if runs.empty:
+            parts.append(f"No finished runs of `stewart-sweep sweeps/{study}.yaml` in this store.\n")
+            continue
+        recurrent = study_scores(runs)
+        resolution = float(recurrent["resolution_um"].iloc[0])
+        fixed = scores[scores["resolution_um"] == resolution]
         parts.append(
-            f"### {name}\n\n"
-            + markdown(shown)
-            + f"\nG3 on the generalization families, {name}: {verdict} ({spread}).\n"
+            f"### `{study}`\n\nThe GRU over {RECURRENT_STUDIES[study]} (run {runs.iloc[-1].run_id},"
+            f" `sweeps/{study}.yaml`), against the fixed-memory gate above at {resolution:g} µm.\n"
         )
-    run = recurrent_runs.iloc[-1]
+        for scoring in ("steady", "from_0.5s"):
+            table = g3_table(fixed, recurrent, scoring).set_index(["suite", "family"])
+            numbers = table.loc["generalization"]
+            verdict = "met" if (numbers >= 1.0).all().all() else "NOT met"
+            name, spread = scoring.replace("_", " "), f"worst {numbers.min().min():.2f}, best {numbers.max().max():.2f}"
+            parts.append(
+                f"#### {name}\n\n"
+                + markdown(table.map(lambda v: f"{v:.2f}").reset_index())
+                + f"\nG3 for `{study}` on the generalization families, {name}: {verdict} ({spread}).\n"
+            )
     return (
         "## Goal G3: is learned memory worth it?\n\n"
-        f"The recurrent gate (run {run.run_id}, `sweeps/{RECURRENT_STUDY}.yaml`): the same bank, data, epochs,"
-        " optimiser steps and schedule, its fixed memory one gate step long and a GRU per DOF in the MLP's place,"
-        f" against the fixed-memory gate above at {resolution:g} µm. Each cell is the fixed-memory gate's RMSE over"
-        " the recurrent gate's: at least 1 on every family is the goal. The pose LSTM on NR's raw poses, the old"
-        " G3, is `reports/nr_filter.md`'s negative result, trained on fewer optimiser steps than this gate.\n\n"
+        "Each recurrent gate has the same bank, data, epochs, optimiser steps and schedule as the fixed-memory gate,"
+        " and a GRU per DOF in the MLP's place. Each cell is the fixed-memory gate's RMSE over the recurrent gate's:"
+        " at least 1 on every family is the goal. The pose LSTM on NR's raw poses, the old G3, is"
+        " `reports/nr_filter.md`'s negative result, trained on fewer optimiser steps than these gates.\n\n"
         + "\n".join(parts)
     )
 

@@ -24,6 +24,7 @@ TABLES: dict[str, Callable[[pd.DataFrame], pd.DataFrame]] = {
     "ablation_loss": table_4,
     "rate_gate": steady_g2,
     "rate_gate_gru": steady_g2,
+    "rate_gate_gru_fixed": steady_g2,
     "rate_gate_seeds": seed_spread,
 }
 

@@ -14,8 +14,8 @@ MLflow run (docs/evaluation.md, "Where learning pays").
    (:class:`stewart.model.filter_module.GateLearner`): on the mean square alone it settles on the first members
    that serve.
    ``model=rate_gate`` is the MLP over the fixed memory (TAU_ACCEL, TAU_RESIDUAL); ``model=rate_gate_gru`` the
-   recurrent gate over a memory one gate step long, trained on whole sequences of gate steps from the first,
-   its loss from the warm-up on (``experiment=rate_gate_gru``).
+   recurrent gate over a memory one gate step long (or, with ``model.memory=fixed``, over the MLP's), trained on
+   whole sequences of gate steps from the first, its loss from the warm-up on (``experiment=rate_gate_gru``).
 3. **The correction**, if ``model.correction_window``: trained on its own over the bare estimator's stream
    (:mod:`stewart.training.correction`).
 4. **The scores**: the generalization suite through the run's encoder, against SG tuned per family
@@ -223,11 +223,12 @@ def feature_moments(bank: RateGate, poses: np.ndarray, first: int) -> tuple[np.n
     return mean.reshape(6, -1), std.reshape(6, -1)
 
 
-def gate_memory(dt: float, recurrent: bool) -> dict[str, object]:
-    """The fixed memory's time constants (s) and the gate's step: TAU_ACCEL and TAU_RESIDUAL for the memory
-    gate; for the recurrent one, one gate step's worth of each (GATE_EVERY · `dt`), all it may not learn."""
+def gate_memory(dt: float, memory: str = "fixed") -> dict[str, object]:
+    """The fixed memory's time constants (s) and the gate's step: TAU_ACCEL and TAU_RESIDUAL (``fixed``, the
+    memory gate's, and a recurrent one's with ``model.memory=fixed``), or one gate step's worth of each
+    (``step``, GATE_EVERY · `dt`: a recurrent gate learns all the rest)."""
     short = (GATE_EVERY * dt,)
-    taus = (short, short) if recurrent else (TAU_ACCEL, TAU_RESIDUAL)
+    taus = (short, short) if memory == "step" else (TAU_ACCEL, TAU_RESIDUAL)
     return {"tau_accel": taus[0], "tau_residual": taus[1], "gate_every": GATE_EVERY}
 
 
@@ -259,7 +260,7 @@ def train_rate_gate(
         scale = savgol_scale(spec, poses, truth, member, len(names))
         gate, hidden = GATES[spec.model.name], spec.model.hidden_size
         recurrent = gate is RecurrentGate
-        memory = gate_memory(spec.data.dt, recurrent)
+        memory = gate_memory(spec.data.dt, spec.model.statistics())
         k, stats = len(fitted_bank["lengths"]), len(memory["tau_accel"]) + len(memory["tau_residual"])
         blank = gate(k, stats, hidden, np.zeros((6, k * stats)), np.ones((6, k * stats))).arrays()
         bank = RateGate(spec.data.dt, **fitted_bank, **memory, gate=blank | no_correction)  # refuses a correction

@@ -268,7 +268,7 @@ def test_smoke_scale_shrinks_the_suite_and_keeps_the_store(ctx):
 
 def test_smoke_scale_scores_a_rate_estimators_trials_on_the_suites_smoke_size(ctx, tmp_path):
     full = Context(Store(tmp_path / "full"), "full", tmp_path / "reports")
-    for name in ("rate_gate", "rate_gate_gru"):
+    for name in ("rate_gate", "rate_gate_gru", "rate_gate_gru_fixed"):
         (step,) = [s for s in pipeline.STEPS if s.name == name]
         (smoke,), (whole,) = step.commands(ctx), step.commands(full)
         assert f"eval.suite_trajectories={pipeline.SMOKE_SUITE_TRAJECTORIES}" in smoke

@@ -12,6 +12,7 @@ from stewart.reporting import rate_gate
 from stewart.reporting.rate_gate import (
     beyond_table,
     g2_table,
+    g3_section,
     g3_table,
     goal,
     seed_goals,
@@ -71,6 +72,27 @@ def test_g3_is_the_fixed_memory_gates_error_over_the_recurrent_gates_per_family_
     table = g3_table(fixed, recurrent, "steady")
     assert dict(zip(table["family"], table["acceleration"], strict=True)) == {"chirp": 0.5, "sine": 2.0}
     assert g3_table(fixed, recurrent, "from_0.5s").empty
+
+
+def test_g3_gives_each_recurrent_gate_its_own_verdict_against_the_fixed_memory_gate(monkeypatch):
+    ratios = {"gru": {"sine": 4.0, "chirp": 4.0}, "gru_fixed": {"sine": 6.0, "chirp": 2.5}}
+    both = lambda found: pd.concat([scores(ratios[r], scoring=s).assign(run_id=r) for r in found["run_id"]  # noqa: E731
+                                    for s in ("steady", "from_0.5s")])  # fmt: skip
+    monkeypatch.setattr(rate_gate, "study_scores", both)
+    fixed = pd.concat([scores({"sine": 5.0, "chirp": 2.0}, scoring=s) for s in ("steady", "from_0.5s")])
+    runs = {
+        "rate_gate_gru": pd.DataFrame({"run_id": ["gru"]}),
+        "rate_gate_gru_fixed": pd.DataFrame({"run_id": ["gru_fixed"]}),
+    }
+    section = g3_section(fixed, runs)
+    assert "G3 for `rate_gate_gru` on the generalization families, steady: NOT met (worst 0.80, best 2.00)." in section
+    assert (
+        "G3 for `rate_gate_gru_fixed` on the generalization families, steady: met (worst 1.20, best 1.25)." in section
+    )
+    assert "(run gru_fixed, `sweeps/rate_gate_gru_fixed.yaml`)" in section
+    missing = g3_section(fixed, {**runs, "rate_gate_gru_fixed": pd.DataFrame({"run_id": []})})
+    assert "No finished runs of `stewart-sweep sweeps/rate_gate_gru_fixed.yaml` in this store." in missing
+    assert "G3 for `rate_gate_gru` on the generalization families, from 0.5s: NOT met" in missing
 
 
 def test_the_seeds_section_sets_the_studys_run_beside_the_seeds_at_their_resolution_and_names_the_widest(monkeypatch):

@@ -75,11 +75,12 @@ def test_a_rate_gate_needs_a_mixture_of_families(store, tiny_bank):
         train(compose([*TINY, "trajectory=sine", *store]))
 
 
-def _trained_twin(gate_class, rng, recurrent: bool):
-    """A random bank with `gate_class`'s random gate in torch, and the same gate as the compiled estimator."""
+def _trained_twin(gate_class, rng, recurrent: bool, statistics: str | None = None):
+    """A random bank with `gate_class`'s random gate in torch over the fixed memory `statistics` (a recurrent
+    gate's one step by default), and the same gate as the compiled estimator."""
     torch.manual_seed(0)
     lengths = np.array([5, 9, 17])
-    memory = training.gate_memory(0.02, recurrent)
+    memory = training.gate_memory(0.02, statistics or ("step" if recurrent else "fixed"))
     k, stats = len(lengths), len(memory["tau_accel"]) + len(memory["tau_residual"])
     net = gate_class(k, stats, 8, rng.normal(size=(6, k * stats)), rng.uniform(0.5, 2, (6, k * stats)))
     for parameter in net.parameters():
@@ -94,9 +95,14 @@ def _poses(rng, n: int = 3, steps: int = 200) -> np.ndarray:
     return 0.05 * np.sin(2 * np.pi * rng.uniform(0.2, 2.0, (n, 1, 6)) * t[:, None]) + rng.normal(0, 1e-5, (n, steps, 6))
 
 
-@pytest.mark.parametrize("recurrent", [False, True], ids=["memory", "recurrent"])
-def test_the_gate_trained_in_torch_is_the_gate_the_stream_runs(rng, recurrent):
-    net, estimator = _trained_twin(RecurrentGate if recurrent else MemoryGate, rng, recurrent)
+@pytest.mark.parametrize(
+    ("recurrent", "statistics"),
+    [(False, "fixed"), (True, "step"), (True, "fixed")],
+    ids=["memory", "recurrent", "recurrent over the fixed memory"],
+)
+def test_the_gate_trained_in_torch_is_the_gate_the_stream_runs(rng, recurrent, statistics):
+    net, estimator = _trained_twin(RecurrentGate if recurrent else MemoryGate, rng, recurrent, statistics)
+    assert estimator.n_stats == (5 if statistics == "fixed" else 2)
     poses = _poses(rng)
     truth = np.zeros((*poses.shape[:2], 18))
     first = int(estimator.ready.min()) - 1  # the gate's first step
@@ -196,12 +202,16 @@ def test_the_correction_trained_on_its_own_brings_the_bare_gates_error_down(rng)
     assert np.mean((after[:, 25:] - target) ** 2) < 0.5 * np.mean((gated[:, 25:] - target) ** 2)
 
 
-def test_a_recurrent_rate_gate_run_logs_a_gru_gate_that_the_stream_runs(store, tiny_bank):
-    cfg = compose([*TINY, "experiment=rate_gate_gru", "data.batch_size=4", *store])
+@pytest.mark.parametrize("statistics", ["step", "fixed"])
+def test_a_recurrent_rate_gate_run_logs_a_gru_gate_over_its_memory_that_the_stream_runs(store, tiny_bank, statistics):
+    cfg = compose([*TINY, "experiment=rate_gate_gru", f"model.memory={statistics}", "data.batch_size=4", *store])
     train(cfg)
     run = mlflow.search_runs(experiment_names=["stewart"]).iloc[0]
     estimator = LearnedFilterFK.load(str(run.run_id), LoggerSpec.from_config(cfg.logger)).filter
     assert estimator.gate_kind == "recurrent"
-    assert estimator.tau_accel == estimator.tau_residual == (training.GATE_EVERY * 0.02,)
+    memory = (
+        (training.TAU_ACCEL, training.TAU_RESIDUAL) if statistics == "fixed" else ((training.GATE_EVERY * 0.02,),) * 2
+    )
+    assert (estimator.tau_accel, estimator.tau_residual) == memory
     assert np.abs(estimator.gate["w3"]).max() > 0
     assert run["params.model.name"] == "rate_gate_gru"
