@@ -350,7 +350,7 @@ def g3_section(scores: pd.DataFrame, recurrent_runs: dict[str, pd.DataFrame]) ->
     parts = []
     for study, runs in recurrent_runs.items():
         if runs.empty:
-            parts.append(f"No finished runs of `stewart-sweep sweeps/{study}.yaml` in this store.\n")
+            parts.append(f"### `{study}`\n\nNo finished runs of `stewart-sweep sweeps/{study}.yaml` in this store.\n")
             continue
         recurrent = study_scores(runs)
         resolution = float(recurrent["resolution_um"].iloc[0])
