@@ -9,9 +9,11 @@ members from that memory.
   estimate (time constants `tau_accel`, s) and of its squared one-step prediction residual (`tau_residual`), read
   as logarithms: slow motion's members differ in how much acceleration they report over seconds, which a
   window alone cannot see.
-- **The gate.** Per DOF, an MLP over the standardised memory and the DOF's one-hot gives softmax weights over
-  the full members, one set for rates and one for accelerations. The recurrent gate (kind ``recurrent``) puts a
-  GRU in the MLP's place, over a memory as short as the gate's own step: what it remembers, it learned. A member
+- **The gate.** Per DOF, an MLP over the standardised memory and the DOF's one-hot (and, if it was trained so,
+  the memory's ages: how much of each time constant the poses so far fill, which a young memory's values alone
+  do not say) gives softmax weights over the full members, one set for rates and one for accelerations. The
+  recurrent gate (kind ``recurrent``) puts a GRU in the MLP's place, over a memory as short as the gate's own
+  step (or the MLP's own): what it remembers beyond that, it learned. A member
   whose window is not yet full has weight 0; before the shortest is full a causal Savitzky-Golay fit over every
   pose so far stands in.
 - **The correction** (optional). Per DOF, an MLP over the last C poses (offsets from the newest) and the gated
@@ -89,9 +91,10 @@ class RateGate:
 
     lengths (K,) each member's window; taps (2, 6, sum L) its rate then acceleration weights, members one after
     another, oldest sample first; `members` their names (``family/L``). The gate: `mean`, `std` (6, K·S) standardise
-    each DOF's features, S = len(tau_accel) + len(tau_residual); w1 (H, K·S + 6), b1 (H,), w2 (H, H), b2 (H,),
+    each DOF's features, S = len(tau_accel) + len(tau_residual); w1 (H, K·S + 6 + A), b1 (H,), w2 (H, H), b2 (H,),
     w3 (2K, H), b3 (2K,) its SiLU layers and its rate then acceleration logits; or, for a recurrent gate, wi
-    (3H, K·S + 6), wh (3H, H), bi, bh (3H,) a GRU cell (torch.nn.GRU's layout) in the SiLU layers' place.
+    (3H, K·S + 6 + A), wh (3H, H), bi, bh (3H,) a GRU cell (torch.nn.GRU's layout) in the SiLU layers' place;
+    A (:attr:`ages`) is S for a gate that reads the memory's ages after the DOF's one-hot, else 0.
     The correction, if the gate holds one (:data:`CORRECTION`): c_mean, c_std (6, C + 1) standardise each DOF's
     C - 1 older poses' offsets from the newest (oldest first), its gated rate and acceleration; c_w1 (G, C + 7),
     c_b1 (G,), c_w2 (G, G), c_b2 (G,) two SiLU layers over them and the DOF's one-hot; c_w3 (2, G), c_b3 (2,)
@@ -162,6 +165,13 @@ class RateGate:
     @property
     def n_stats(self) -> int:
         return len(self.tau_accel) + len(self.tau_residual)
+
+    @property
+    def ages(self) -> int:
+        """The memory's ages the gate reads beside it (S: each time constant's 1 - decay^count, how much of it the
+        poses so far fill), or 0 for a gate that reads the memory alone: what its first layer's width says."""
+        first = self.gate["wi" if self.gate_kind == "recurrent" else "w1"]
+        return first.shape[1] - len(self.lengths) * self.n_stats - 6
 
     @property
     def correction_window(self) -> int:
@@ -263,7 +273,12 @@ def check_gate(estimator: RateGate) -> None:
         raise ValueError(f"rate estimator: the {kind} gate has no {', '.join(missing)}")
     recurrent = kind == "recurrent"
     hidden = estimator.gate["bh"].shape[0] // 3 if recurrent else estimator.gate["b1"].shape[0]
-    inputs = k * stats + 6
+    if estimator.ages not in (0, stats):
+        raise ValueError(
+            f"rate estimator: the gate's first layer reads {estimator.ages + k * stats + 6} inputs: {k * stats} memory"
+            f" features and 6 for the DOF, then {stats} ages or none"
+        )
+    inputs = k * stats + 6 + estimator.ages
     expected = {"taps": (2, 6, int(estimator.lengths.sum())), "mean": (6, k * stats), "std": (6, k * stats)}
     if recurrent:
         expected |= {"wi": (3 * hidden, inputs), "wh": (3 * hidden, hidden), "bi": (3 * hidden,)}

@@ -83,7 +83,7 @@ class RateGateStep(nn.Module):
             self.register_buffer(name, torch.as_tensor(np.ascontiguousarray(value), dtype=torch.float64))
         self.dt, self.every, self.shortest = float(e.dt), float(e.gate_every), float(e.ready.min())
         self.n_members, self.n_stats = k, len(e.tau_accel) + len(e.tau_residual)
-        self.recurrent = e.gate_kind == "recurrent"
+        self.recurrent, self.aged = e.gate_kind == "recurrent", e.ages > 0
         self.correction = e.correction_window  # poses; 0: none
 
     def forward(self, pose: torch.Tensor, *state: torch.Tensor) -> tuple[torch.Tensor, ...]:
@@ -134,6 +134,9 @@ class RateGateStep(nn.Module):
         flags = ready.repeat_interleave(stats, dim=1)[:, None, :]
         x = torch.where(flags, (raw - self.mean) / self.std, 0.0)
         x = torch.cat([x, self.dofs.expand(x.shape[0], 6, 6)], dim=-1)
+        if self.aged:  # how full each time constant is: 1 - decay^count, every DOF alike
+            ages = 1.0 - torch.cat([self.decay_a, self.decay_r])[None] ** count  # (N, S)
+            x = torch.cat([x, ages[:, None].expand(x.shape[0], 6, stats)], dim=-1)
         tick = ((torch.fmod(count, self.every) == 0) | (count == self.shortest)) & (count >= self.shortest)
         if self.recurrent:
             body = self._gru(x, hidden[0])

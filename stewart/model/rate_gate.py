@@ -1,9 +1,10 @@
 """The rate estimator's gates in torch, for training them (:mod:`stewart.training.rate_gate`): the same functions
 as the compiled gate of :mod:`stewart.core.rate_gate`, over batches of gate steps, exported to its arrays.
 
-A packed gate step (D = 6·K·S + K·2·6 + K) holds each DOF's raw memory features (6, K, S), the members'
-estimates (K, 2, 6) and which members are full (K,). Per DOF, the features are standardised by `mean`, `std`
-(6, K·S) (0 for a member not full) and joined by the DOF's one-hot; the gate's body turns them into rate and
+A packed gate step (D = 6·K·S + K·2·6 + K + A) holds each DOF's raw memory features (6, K, S), the members'
+estimates (K, 2, 6), which members are full (K,) and, for a gate of `ages`, the memory's ages (A = S: each time
+constant's 1 - decay^count). Per DOF, the features are standardised by `mean`, `std` (6, K·S) (0 for a member not
+full) and joined by the DOF's one-hot and the ages; the gate's body turns them into rate and
 acceleration logits over the members, softmax over the full ones. The :class:`Correction` trains on its own,
 once the gate has (:mod:`stewart.training.correction`), over the bare gate's estimates.
 
@@ -53,9 +54,10 @@ class Correction(nn.Module):
 class _Gate(nn.Module):
     """What both gates share: the packed step's parts, the standardised inputs and the blend of the members."""
 
-    def __init__(self, n_members: int, n_stats: int, hidden: int, mean: np.ndarray, std: np.ndarray) -> None:
+    def __init__(self, n_members: int, n_stats: int, hidden: int, mean: np.ndarray, std: np.ndarray,
+                 ages: bool = False) -> None:  # fmt: skip
         super().__init__()
-        self.n_members, self.n_stats = n_members, n_stats
+        self.n_members, self.n_stats, self.ages = n_members, n_stats, n_stats if ages else 0
         self.register_buffer("mean", torch.as_tensor(mean, dtype=torch.float32))
         self.register_buffer("std", torch.as_tensor(std, dtype=torch.float32))
         self.register_buffer("dofs", torch.eye(6))
@@ -65,10 +67,10 @@ class _Gate(nn.Module):
 
     @property
     def inputs(self) -> int:
-        return self.n_members * self.n_stats + 6
+        return self.n_members * self.n_stats + 6 + self.ages
 
     def unpack(self, packed: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-        """Packed steps (B, D) -> each DOF's gate input (B, 6, K·S + 6), the estimates (B, K, 2, 6) and full
+        """Packed steps (B, D) -> each DOF's gate input (B, 6, K·S + 6 + A), the estimates (B, K, 2, 6) and full
         (B, K)."""
         k, width = self.n_members, self.n_members * self.n_stats
         batch = packed.shape[0]
@@ -77,7 +79,8 @@ class _Gate(nn.Module):
         end = 6 * width + 13 * k
         full = packed[:, end - k : end] > 0.5
         standard = (features - self.mean) / self.std * full.repeat_interleave(self.n_stats, dim=1)[:, None, :]
-        return torch.cat([standard, self.dofs.expand(batch, 6, 6)], dim=-1), estimates, full
+        ages = packed[:, end : end + self.ages, None].transpose(1, 2).expand(batch, 6, self.ages)
+        return torch.cat([standard, self.dofs.expand(batch, 6, 6), ages], dim=-1), estimates, full
 
     def blend(
         self, body: torch.Tensor, estimates: torch.Tensor, full: torch.Tensor
@@ -101,8 +104,9 @@ class MemoryGate(_Gate):
     """Packed gate steps (B, D) -> the gated rate and acceleration (B, 12): per DOF, two SiLU layers of `hidden`
     units over the fixed memory (kind ``memory``)."""
 
-    def __init__(self, n_members: int, n_stats: int, hidden: int, mean: np.ndarray, std: np.ndarray) -> None:
-        super().__init__(n_members, n_stats, hidden, mean, std)
+    def __init__(self, n_members: int, n_stats: int, hidden: int, mean: np.ndarray, std: np.ndarray,
+                 ages: bool = False) -> None:  # fmt: skip
+        super().__init__(n_members, n_stats, hidden, mean, std, ages)
         self.l1, self.l2 = nn.Linear(self.inputs, hidden), nn.Linear(hidden, hidden)
 
     def weighted(self, packed: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
@@ -120,8 +124,9 @@ class RecurrentGate(_Gate):
     """Sequences of packed gate steps (B, S, D), each from a fresh state -> the gated rate and acceleration
     (B, S, 12): per DOF, a GRU of `hidden` units carried from step to step (kind ``recurrent``)."""
 
-    def __init__(self, n_members: int, n_stats: int, hidden: int, mean: np.ndarray, std: np.ndarray) -> None:
-        super().__init__(n_members, n_stats, hidden, mean, std)
+    def __init__(self, n_members: int, n_stats: int, hidden: int, mean: np.ndarray, std: np.ndarray,
+                 ages: bool = False) -> None:  # fmt: skip
+        super().__init__(n_members, n_stats, hidden, mean, std, ages)
         self.gru = nn.GRU(self.inputs, hidden, batch_first=True)
 
     def weighted(self, packed: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:

@@ -156,7 +156,8 @@ class RateGateSpec(ModelSpec):
     FIR a training family and window in `bank_windows` (samples, increasing), its gate's `hidden_size` units a
     layer (the compiled step fixes its layers and SiLU), and a nonlinear correction that reads the last
     `correction_window` poses through `correction_hidden` units a layer, trained for `correction_steps` once the
-    gate is (all 0: none). Its memory fixed: EW statistics of the bank."""
+    gate is (all 0: none). Its memory fixed: EW statistics of the bank, which with `ages` the gate reads beside
+    how full each of their time constants is."""
 
     kind: ClassVar[str] = "rate_gate"
     role: ClassVar[str] = "rate_gate"
@@ -166,6 +167,7 @@ class RateGateSpec(ModelSpec):
     correction_window: int
     correction_hidden: int
     correction_steps: int
+    ages: bool = False
 
     def check(self) -> None:
         super().check()
@@ -234,6 +236,7 @@ LEGACY_MODEL = {
     "correction_hidden": 0,
     "correction_steps": 0,
     "memory": "step",
+    "ages": False,
 }
 
 

@@ -13,7 +13,8 @@ MLflow run (docs/evaluation.md, "Where learning pays").
    RANK_FRACTION of its steps the gate also learns to weigh each trajectory's members as they rank
    (:class:`stewart.model.filter_module.GateLearner`): on the mean square alone it settles on the first members
    that serve.
-   ``model=rate_gate`` is the MLP over the fixed memory (TAU_ACCEL, TAU_RESIDUAL); ``model=rate_gate_gru`` the
+   ``model=rate_gate`` is the MLP over the fixed memory (TAU_ACCEL, TAU_RESIDUAL), with ``model.ages`` over its
+   ages too (how full each time constant is, :attr:`stewart.core.rate_gate.RateGate.ages`); ``model=rate_gate_gru`` the
    recurrent gate over a memory one gate step long (or, with ``model.memory=fixed``, over the MLP's), trained on
    whole sequences of gate steps from the first, its loss from the warm-up on (``experiment=rate_gate_gru``).
 3. **The correction**, if ``model.correction_window``: trained on its own over the bare estimator's stream
@@ -39,7 +40,7 @@ from torch.utils.data import DataLoader
 
 from stewart.config.schemas import RunSpec
 from stewart.core import channels
-from stewart.core.rate_gate import RateGate, savgol_taps
+from stewart.core.rate_gate import RateGate, decays, savgol_taps
 from stewart.core.trajectories import MixtureSpec
 from stewart.core.window_filter import fit_fir
 from stewart.data.dataset import Dataset, build_dataset
@@ -129,9 +130,12 @@ def gate_steps(
     full = steps[:, None] + 1 >= bank.ready  # (S, K)
     exact = truth[:, steps][..., RATES]
     k = len(bank.lengths)
-    width = 6 * k * bank.n_stats  # then the estimates (K·12) and the flags (K)
-    packed = np.empty((len(poses), len(steps), width + 13 * k), dtype=np.float32)  # filled in place: one copy
-    packed[..., width + 12 * k :] = full
+    width = 6 * k * bank.n_stats  # then the estimates (K·12), the flags (K) and the ages (A)
+    packed = np.empty((len(poses), len(steps), width + 13 * k + bank.ages), dtype=np.float32)  # filled in place
+    packed[..., width + 12 * k : width + 13 * k] = full
+    if bank.ages:
+        taus = np.concatenate([decays(bank.tau_accel, bank.dt), decays(bank.tau_residual, bank.dt)])
+        packed[..., width + 13 * k :] = 1.0 - taus ** (steps[:, None] + 1.0)
     ranks = np.empty((len(poses), k, 2, 6), dtype=np.float32)
     for rows in np.array_split(np.arange(len(poses)), max(1, len(poses) // CHUNK_TRAJECTORIES)):
         estimates, features = bank.bank_features(poses[rows], GATE_EVERY, first)
@@ -262,14 +266,15 @@ def train_rate_gate(
         recurrent = gate is RecurrentGate
         memory = gate_memory(spec.data.dt, spec.model.statistics())
         k, stats = len(fitted_bank["lengths"]), len(memory["tau_accel"]) + len(memory["tau_residual"])
-        blank = gate(k, stats, hidden, np.zeros((6, k * stats)), np.ones((6, k * stats))).arrays()
+        ages = spec.model.ages
+        blank = gate(k, stats, hidden, np.zeros((6, k * stats)), np.ones((6, k * stats)), ages).arrays()
         bank = RateGate(spec.data.dt, **fitted_bank, **memory, gate=blank | no_correction)  # refuses a correction
         # the ring cannot hold, before anything trains
         start = int(bank.ready.min()) - 1 if recurrent else first  # a sequence starts at the gate's first step
         mean, std = feature_moments(bank, poses[::4], first)
         torch.manual_seed(spec.seed)
         warm_up = sum(1 for t in range(start, first) if (t + 1) % GATE_EVERY == 0)  # its steps out of the loss
-        net = gate(k, stats, hidden, mean, std)
+        net = gate(k, stats, hidden, mean, std, ages)
         learner = GateLearner(net, spec.optim, warm_up, RANK_FRACTION, RANK_TEMPERATURE)
         fitted = fit(spec, GateData(spec, dataset, bank, scale, start, sequences=recurrent), learner,
                      run.info.run_id, [*callbacks, StopOnInterrupt(ctrl_c)], bool(run_id),

@@ -2,6 +2,8 @@
 the exponentially weighted mean it claims, the gate's weights are a softmax over the full members, and the bank
 is the FIRs it holds."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -22,18 +24,20 @@ def random_correction(rng, window: int, hidden: int = 6) -> dict[str, np.ndarray
     return arrays | {"c_w3": rng.normal(size=(2, hidden)), "c_b3": rng.normal(size=2), "c_scale": np.full((2, 6), 0.1)}
 
 
-def random_gate(rng, lengths=LENGTHS, hidden=8, every=3, logits=1.0, recurrent=False, correction=0) -> RateGate:
-    """A bank of random FIRs and a random gate, an MLP or a GRU (its last layer scaled by `logits`), with a
-    random correction over the last `correction` poses (0: none)."""
+def random_gate(rng, lengths=LENGTHS, hidden=8, every=3, logits=1.0, recurrent=False, correction=0,
+                ages=False) -> RateGate:  # fmt: skip
+    """A bank of random FIRs and a random gate, an MLP or a GRU (its last layer scaled by `logits`), reading the
+    memory's ages too if `ages`, with a random correction over the last `correction` poses (0: none)."""
     k = len(lengths)
     taps = rng.normal(size=(2, 6, sum(lengths)))
     stats = 5
+    inputs = k * stats + 6 + (stats if ages else 0)
     gate = {"mean": rng.normal(size=(6, k * stats)), "std": rng.uniform(0.5, 2.0, size=(6, k * stats))}
     if recurrent:
-        gate |= {"wi": rng.normal(size=(3 * hidden, k * stats + 6)) * 0.3, "bi": rng.normal(size=3 * hidden)}
+        gate |= {"wi": rng.normal(size=(3 * hidden, inputs)) * 0.3, "bi": rng.normal(size=3 * hidden)}
         gate |= {"wh": rng.normal(size=(3 * hidden, hidden)) * 0.3, "bh": rng.normal(size=3 * hidden)}
     else:
-        gate |= {"w1": rng.normal(size=(hidden, k * stats + 6)) * 0.3, "b1": rng.normal(size=hidden)}
+        gate |= {"w1": rng.normal(size=(hidden, inputs)) * 0.3, "b1": rng.normal(size=hidden)}
         gate |= {"w2": rng.normal(size=(hidden, hidden)) * 0.3, "b2": rng.normal(size=hidden)}
     gate |= {"w3": rng.normal(size=(2 * k, hidden)) * logits, "b3": rng.normal(size=2 * k) * logits}
     gate |= random_correction(rng, correction) if correction else {}
@@ -43,9 +47,17 @@ def random_gate(rng, lengths=LENGTHS, hidden=8, every=3, logits=1.0, recurrent=F
 
 KINDS = pytest.mark.parametrize(
     "kind",
-    [{}, {"recurrent": True, "every": 5}, {"correction": 12}, {"recurrent": True, "every": 5, "correction": 12}],
-    ids=["memory", "recurrent", "memory+correction", "recurrent+correction"],
-)  # the gate's two kinds, each bare and corrected; a recurrent gate's first step is a regular one
+    [
+        {},
+        {"recurrent": True, "every": 5},
+        {"correction": 12},
+        {"recurrent": True, "every": 5, "correction": 12},
+        {"ages": True},
+        {"recurrent": True, "every": 5, "ages": True},
+    ],
+    ids=["memory", "recurrent", "memory+correction", "recurrent+correction", "memory+ages", "recurrent+ages"],
+)  # the gate's two kinds, each bare, corrected and reading its memory's ages; a recurrent gate's first step is a
+# regular one
 
 
 def motion(rng, n=2, steps=120) -> np.ndarray:
@@ -117,6 +129,29 @@ def test_the_gates_weights_are_a_softmax_over_the_full_members_only(rng):
             assert (weights[..., np.array(LENGTHS) <= count] > 0).all()
 
 
+def test_a_gate_that_reads_its_memorys_ages_reads_one_minus_each_decay_to_the_pose_count(rng):
+    gate = random_gate(rng, every=1, ages=True, logits=3.0)
+    w1 = np.zeros_like(gate.gate["w1"])
+    w1[:, -5:] = rng.normal(size=(w1.shape[0], 5))  # the gate sees the ages alone: its weights are theirs
+    aged = dataclasses.replace(gate, gate=gate.gate | {"w1": w1})
+    assert aged.ages == 5
+    taus = np.array([*aged.tau_accel, *aged.tau_residual])
+    stepper = aged.stepper()
+    g = aged.gate
+    for count, pose in enumerate(motion(rng, n=1)[0, :40], start=1):
+        stepper.push(pose)
+        if count < LENGTHS[0]:
+            continue
+        ages = 1.0 - np.exp(-count * DT / taus)
+        body = _silu(g["w2"] @ _silu(w1[:, -5:] @ ages + g["b1"]) + g["b2"])
+        logits = (g["w3"] @ body + g["b3"]).reshape(2, -1)
+        full = np.array(LENGTHS) <= count
+        expected = np.where(full, np.exp(logits - logits[:, full].max(axis=1, keepdims=True)), 0.0)
+        expected /= expected.sum(axis=1, keepdims=True)
+        for d in range(6):  # every DOF alike: its one-hot has no weight
+            np.testing.assert_allclose(stepper.state[-1][:, d], expected, rtol=1e-9, err_msg=f"pose {count}")
+
+
 def test_identical_members_give_the_member_whatever_the_gate_says(rng):
     gate = random_gate(rng, lengths=(9, 9), logits=5.0)
     same = np.concatenate([gate.taps[..., :9]] * 2, axis=-1)
@@ -163,6 +198,9 @@ def test_a_gate_that_does_not_fit_its_bank_is_refused_naming_the_array(rng):
     wrong = dict(gate.gate) | {"w3": np.zeros((1, 8))}
     with pytest.raises(ValueError, match="w3 has shape"):
         RateGate(DT, gate.lengths, gate.taps, gate.tau_accel, gate.tau_residual, gate.members, wrong, 1)
+    odd = dict(gate.gate) | {"w1": np.zeros((8, gate.gate["w1"].shape[1] + 2))}
+    with pytest.raises(ValueError, match="reads 23 inputs: 15 memory features and 6 for the DOF, then 5 ages or none"):
+        RateGate(DT, gate.lengths, gate.taps, gate.tau_accel, gate.tau_residual, gate.members, odd, 1)
     assert set(GATES["memory"]) == set(gate.gate)
 
 

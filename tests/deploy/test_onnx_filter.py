@@ -62,15 +62,16 @@ def test_a_filter_with_no_window_is_not_exported_as_a_window_step(rng, tmp_path)
     assert not (tmp_path / "f").exists()
 
 
+@pytest.mark.parametrize("ages", [False, True], ids=["memory alone", "with its ages"])
 @pytest.mark.parametrize("correction", [0, 12], ids=["bare", "corrected"])
 @pytest.mark.parametrize("recurrent", [False, True], ids=["memory", "recurrent"])
 def test_the_rate_estimators_onnx_step_equals_its_stream_step_from_the_first_pose_on(rng, tmp_path, recurrent,
-                                                                                      correction):  # fmt: skip
+                                                                                      correction, ages):  # fmt: skip
     from stewart.core.rate_gate import RateGate, savgol_taps
     from stewart.deploy.onnx_rate_gate import OnnxRateGateStepper, export_rate_gate_onnx
     from tests.core.test_rate_gate import motion, random_gate
 
-    gate = random_gate(rng, lengths=(9, 15, 21), every=3, recurrent=recurrent, correction=correction)
+    gate = random_gate(rng, lengths=(9, 15, 21), every=3, recurrent=recurrent, correction=correction, ages=ages)
     sg_taps = savgol_taps(15, 3, DT)
     taps = np.concatenate([gate.taps[..., :9], sg_taps, gate.taps[..., 24:]], axis=-1)
     grown = RateGate(DT, gate.lengths, taps, gate.tau_accel, gate.tau_residual, gate.members, gate.gate, 3,

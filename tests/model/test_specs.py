@@ -75,7 +75,28 @@ def test_a_correction_is_a_rate_gates_and_reads_at_least_two_poses(overrides, me
         ("pose_lstm", {"name", "num_layers", "hidden_size"}),
         (
             "rate_gate",
-            {"name", "bank_windows", "hidden_size", "correction_window", "correction_hidden", "correction_steps"},
+            {
+                "name",
+                "bank_windows",
+                "hidden_size",
+                "correction_window",
+                "correction_hidden",
+                "correction_steps",
+                "ages",
+            },
+        ),
+        (
+            "rate_gate_gru",
+            {
+                "name",
+                "bank_windows",
+                "hidden_size",
+                "correction_window",
+                "correction_hidden",
+                "correction_steps",
+                "ages",
+                "memory",
+            },
         ),
     ],
 )
@@ -96,8 +117,9 @@ def test_a_model_config_stored_before_the_split_loads_at_its_kinds_own_keys():
     assert own_fields(flat) == {"name": "fir", "window": 9}
     assert own_fields({"name": "rate_gate", "hidden_size": 32, "num_layers": 2}) == {
         "name": "rate_gate", "bank_windows": [11, 25, 51, 101, 251, 501], "hidden_size": 32, "correction_window": 0,
-        "correction_hidden": 0, "correction_steps": 0,
+        "correction_hidden": 0, "correction_steps": 0, "ages": False,
     }  # fmt: skip
+    assert own_fields({"name": "rate_gate_gru", "hidden_size": 32})["memory"] == "step"  # logged before it was a key
 
 
 @pytest.mark.parametrize("windows", ["[]", "[51,11]", "[11,11]", "[1,11]"])

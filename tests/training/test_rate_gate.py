@@ -41,13 +41,16 @@ def tiny_bank(monkeypatch):
     monkeypatch.setattr(rate_scores, "SUITES", ())
 
 
-def test_a_rate_gate_run_logs_an_estimator_with_a_member_a_family_and_window_and_a_trained_gate(store, tiny_bank):
-    cfg = compose([*TINY, *store])
+@pytest.mark.parametrize("ages", [False, True], ids=["memory alone", "with its ages"])
+def test_a_rate_gate_run_logs_an_estimator_with_a_member_a_family_and_window_and_a_trained_gate(store, tiny_bank,
+                                                                                                ages):  # fmt: skip
+    cfg = compose([*TINY, f"model.ages={ages}", *store])
     train(cfg)
     run = mlflow.search_runs(experiment_names=["stewart"]).iloc[0]
     fk = LearnedFilterFK.load(str(run.run_id), LoggerSpec.from_config(cfg.logger))
     estimator = fk.filter
     assert isinstance(estimator, RateGate)
+    assert estimator.ages == (len(training.TAU_ACCEL) + len(training.TAU_RESIDUAL) if ages else 0)
     families = list(cfg.trajectory.members)
     assert estimator.members == (*(f"{f}/{n}" for f in families for n in (9, 21)), "savgol2/21")
     assert estimator.meta["resolution_um"] == 10.0
@@ -75,14 +78,14 @@ def test_a_rate_gate_needs_a_mixture_of_families(store, tiny_bank):
         train(compose([*TINY, "trajectory=sine", *store]))
 
 
-def _trained_twin(gate_class, rng, recurrent: bool, statistics: str | None = None):
+def _trained_twin(gate_class, rng, recurrent: bool, statistics: str | None = None, ages: bool = False):
     """A random bank with `gate_class`'s random gate in torch over the fixed memory `statistics` (a recurrent
-    gate's one step by default), and the same gate as the compiled estimator."""
+    gate's one step by default), reading its ages if `ages`, and the same gate as the compiled estimator."""
     torch.manual_seed(0)
     lengths = np.array([5, 9, 17])
     memory = training.gate_memory(0.02, statistics or ("step" if recurrent else "fixed"))
     k, stats = len(lengths), len(memory["tau_accel"]) + len(memory["tau_residual"])
-    net = gate_class(k, stats, 8, rng.normal(size=(6, k * stats)), rng.uniform(0.5, 2, (6, k * stats)))
+    net = gate_class(k, stats, 8, rng.normal(size=(6, k * stats)), rng.uniform(0.5, 2, (6, k * stats)), ages)
     for parameter in net.parameters():
         torch.nn.init.normal_(parameter, std=0.5)
     taps = rng.normal(size=(2, 6, lengths.sum())) * 0.1
@@ -96,13 +99,15 @@ def _poses(rng, n: int = 3, steps: int = 200) -> np.ndarray:
 
 
 @pytest.mark.parametrize(
-    ("recurrent", "statistics"),
-    [(False, "fixed"), (True, "step"), (True, "fixed")],
-    ids=["memory", "recurrent", "recurrent over the fixed memory"],
-)
-def test_the_gate_trained_in_torch_is_the_gate_the_stream_runs(rng, recurrent, statistics):
-    net, estimator = _trained_twin(RecurrentGate if recurrent else MemoryGate, rng, recurrent, statistics)
+    ("recurrent", "statistics", "ages"),
+    [(False, "fixed", False), (True, "step", False), (True, "fixed", False), (False, "fixed", True),
+     (True, "step", True)],
+    ids=["memory", "recurrent", "recurrent over the fixed memory", "memory with its ages", "recurrent with its ages"],
+)  # fmt: skip
+def test_the_gate_trained_in_torch_is_the_gate_the_stream_runs(rng, recurrent, statistics, ages):
+    net, estimator = _trained_twin(RecurrentGate if recurrent else MemoryGate, rng, recurrent, statistics, ages)
     assert estimator.n_stats == (5 if statistics == "fixed" else 2)
+    assert estimator.ages == (estimator.n_stats if ages else 0)
     poses = _poses(rng)
     truth = np.zeros((*poses.shape[:2], 18))
     first = int(estimator.ready.min()) - 1  # the gate's first step

@@ -148,15 +148,17 @@ def _gru(x, wi, wh, bi, bh, h, gates):
 
 
 @fast_inline
-def _gate(features, ready, count, mean, std, w1, b1, w2, b2, wi, wh, bi, bh, w3, b3, hidden, x, h1, h2, gates,
-          weights):  # fmt: skip
-    """The gate: per DOF, its body over that DOF's standardised memory features (6, K, S) and its one-hot, then
-    softmax weights (2, 6, K) over the ready members (0 for the others), one set for the rate and one for the
+def _gate(features, ready, count, decay_a, decay_r, mean, std, w1, b1, w2, b2, wi, wh, bi, bh, w3, b3, hidden, x,
+          h1, h2, gates, weights):  # fmt: skip
+    """The gate: per DOF, its body over that DOF's standardised memory features (6, K, S), its one-hot and, where
+    x has room for them, the memories' ages (S: 1 - decay^count, how full each time constant is), then softmax
+    weights (2, 6, K) over the ready members (0 for the others), one set for the rate and one for the
     acceleration. The body is the two-layer SiLU MLP w1 … b2, or, where wh has rows, a GRU step on that DOF's
     hidden state hidden[d] (its output the new state). x, h1, h2, gates: scratch."""
     n_members, n_stats = features.shape[1], features.shape[2]
     width = n_members * n_stats
     recurrent = wh.shape[0] > 0
+    aged = x.shape[0] > width + 6
     for d in range(6):
         for k in range(n_members):
             full = count >= ready[k]
@@ -165,6 +167,11 @@ def _gate(features, ready, count, mean, std, w1, b1, w2, b2, wi, wh, bi, bh, w3,
                 x[i] = (features[d, k, s] - mean[d, i]) / std[d, i] if full else 0.0
         for i in range(6):
             x[width + i] = 1.0 if i == d else 0.0
+        if aged:
+            for s in range(decay_a.shape[0]):
+                x[width + 6 + s] = 1.0 - decay_a[s] ** count
+            for s in range(decay_r.shape[0]):
+                x[width + 6 + decay_a.shape[0] + s] = 1.0 - decay_r[s] ** count
         if recurrent:
             _gru(x, wi, wh, bi, bh, hidden[d], gates)
             for u in range(h2.shape[0]):
@@ -252,7 +259,7 @@ def run(poses, dt, lengths, ready, grow, grow_taps, starts, taps, tap_sums, deca
     estimates = np.zeros((n_members, 2, 6))
     features = np.zeros((6, n_members, n_stats))
     width = hidden.shape[1] if wh.shape[0] > 0 else b2.shape[0]
-    x, h1, h2 = np.zeros(n_members * n_stats + 6), np.zeros(b1.shape[0]), np.zeros(width)
+    x, h1, h2 = np.zeros(wi.shape[1] if wh.shape[0] > 0 else w1.shape[1]), np.zeros(b1.shape[0]), np.zeros(width)
     gates = np.zeros((2, bi.shape[0]))
     shortest = np.min(ready)
     span = buffer.shape[1] // 2
@@ -266,8 +273,8 @@ def run(poses, dt, lengths, ready, grow, grow_taps, starts, taps, tap_sums, deca
         if count >= shortest:
             if count % every == 0 or count == shortest:
                 _features(count, ready, ew_a, norm_a, ew_r, norm_r, features)
-                _gate(features, ready, count, mean, std, w1, b1, w2, b2, wi, wh, bi, bh, w3, b3, hidden, x, h1, h2,
-                      gates, weights)  # fmt: skip
+                _gate(features, ready, count, decay_a, decay_r, mean, std, w1, b1, w2, b2, wi, wh, bi, bh, w3, b3,
+                      hidden, x, h1, h2, gates, weights)  # fmt: skip
             for o in range(2):
                 for d in range(6):
                     total = 0.0
