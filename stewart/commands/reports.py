@@ -1,5 +1,5 @@
 """``stewart-reports`` (``make reports``): every committed report rebuilt from nothing, into one store, from one
-commit; resumable, one line a step.
+commit; resumable, a line as each step starts and one as it ends.
 
     stewart-reports [--scale full|smoke] [--store DIR] [--out DIR] [--workers N] [--step NAME ...] [--list]
 

@@ -181,11 +181,19 @@ class RateGate:
     def bank_features(self, poses: np.ndarray, every: int = 1, first: int = 0) -> tuple[np.ndarray, np.ndarray]:
         """The members' estimates (N, S, K, 2, 6) and raw memory features (N, S, 6, K, stats) of pose sequences
         (N, T, 6) at every `every`-th pose from step `first` on: what the gate reads, for training it."""
+        return self._bank(poses, every, first, memory=True)
+
+    def bank_estimates(self, poses: np.ndarray, every: int = 1, first: int = 0) -> np.ndarray:
+        """The members' estimates (N, S, K, 2, 6) alone, as :meth:`bank_features` gives them, without holding the
+        memory features (6 · stats times their size) that scoring the members does not read."""
+        return self._bank(poses, every, first, memory=False)[0]
+
+    def _bank(self, poses: np.ndarray, every: int, first: int, memory: bool) -> tuple[np.ndarray, np.ndarray]:
         poses = np.ascontiguousarray(poses, dtype=np.float64)
         slots = sum(1 for t in range(first, poses.shape[1]) if (t + 1) % every == 0)
         k = len(self.lengths)
         estimates = np.empty((len(poses), slots, k, 2, 6))
-        features = np.empty((len(poses), slots, 6, k, self.n_stats))
+        features = np.empty((len(poses), slots if memory else 0, 6, k, self.n_stats))
         run_rows(jit.bank_features, (poses, estimates, features), *self.bank_arrays(),
                  decays(self.tau_accel, self.dt), decays(self.tau_residual, self.dt), every, first,
                  min_rows=8)  # fmt: skip

@@ -300,7 +300,8 @@ class StepFailed(RuntimeError):
 
 
 def run_pipeline(ctx: Context, steps: Sequence[Step] = STEPS, echo: Callable[[str], None] = print) -> dict[str, float]:
-    """Run every step not yet finished in `ctx`'s store, in order, one line each; the minutes of each step
+    """Run every step not yet finished in `ctx`'s store, in order: a line as each starts (when, and the log that
+    shows its progress) and one as it ends, one line for a step done before or skipped; the minutes of each step
     this call finished, its interrupted attempts' minutes included. StepFailed (the pipeline's record keeps
     what finished, and the minutes of what did not) at the first that fails."""
     ctx.store.folder.mkdir(parents=True, exist_ok=True)
@@ -317,6 +318,7 @@ def run_pipeline(ctx: Context, steps: Sequence[Step] = STEPS, echo: Callable[[st
                 echo(f"{head}  skipped at smoke scale")
                 continue
             before = record["unfinished"].get(step.name, 0.0)  # the minutes of its attempts that were interrupted
+            echo(f"{head}  started {_now()}; its output: {ctx.store.log(step.name)}")  # a step may take an hour
             try:
                 with _tally(ctx.store.record, record, step.name) as so_far:
                     _run(step, ctx)

@@ -139,7 +139,7 @@ def bank_scores(
       member with the least error there, chosen per rate group knowing the trajectories: a bound on what any gate
       over this bank can do with the warm-up's few poses."""
     poses, exact = nr_part(platform, suite, family, sensor, "scored")
-    estimates, _ = estimator.bank_features(poses, 1, warm)  # (N, T - warm, K, 2, 6): rates, then accelerations
+    estimates = estimator.bank_estimates(poses, 1, warm)  # (N, T - warm, K, 2, 6): rates, then accelerations
     estimates = estimates.reshape(*estimates.shape[:3], 12)
     error = (estimates - exact[:, warm:, None]) ** 2  # (N, T - warm, K, 12)
     steady = steady_start(estimator) - warm

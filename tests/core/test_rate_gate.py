@@ -105,10 +105,11 @@ def test_the_memory_is_the_bias_corrected_exponentially_weighted_mean_of_each_me
     assert (features[0, : n - 1, :, k] == 0).all()  # nothing before the member is full
 
 
-def test_each_member_is_the_fir_it_holds(rng):
+def test_each_member_is_the_fir_it_holds_with_or_without_the_memory_beside_it(rng):
     gate = random_gate(rng)
     poses = motion(rng)
-    estimates = gate.bank_features(poses)[0]
+    estimates = gate.bank_estimates(poses)
+    np.testing.assert_array_equal(estimates, gate.bank_features(poses)[0])
     for k, (start, n) in enumerate(zip(gate.starts, gate.lengths, strict=True)):
         taps = gate.taps[..., start : start + n]
         fir = FIRFilter(DT, 5, 2, rate_weights=taps[0], accel_weights=taps[1])
@@ -258,7 +259,7 @@ def test_a_growing_savgol_member_is_the_causal_savgol_fit_from_its_first_ready_p
     )  # fmt: skip
     assert list(grown.ready) == [9, 6]
     poses = motion(rng)
-    estimates = grown.bank_features(poses)[0][:, :, 1]  # (N, T, 2, 6)
+    estimates = grown.bank_estimates(poses)[:, :, 1]  # (N, T, 2, 6)
     rate, accel = causal_savgol(poses, DT, 15, 3)  # over every sample so far until 15 exist
     np.testing.assert_allclose(estimates[:, 5:, 0], rate[:, 5:], rtol=1e-9, atol=1e-12)
     np.testing.assert_allclose(estimates[:, 5:, 1], accel[:, 5:], rtol=1e-9, atol=1e-12)

@@ -66,8 +66,9 @@ def test_a_failed_step_stops_with_its_one_line_keeps_what_finished_and_a_rerun_g
     assert list(took) == ["two", "three"]
     assert done.read_text().split() == ["one", "two", "three"]  # one ran once in all
     assert "done before" in lines[0]
-    assert all("took" in line for line in lines[1:])
-    assert len(lines) == len(steps)  # one line a step
+    assert [line.split()[2] for line in lines[1:]] == ["two", "two", "three", "three"]  # as each starts and ends
+    assert all("started" in line for line in lines[1::2])
+    assert all("took" in line for line in lines[2::2])
 
     assert run_pipeline(ctx, steps, lines.append) == {}  # all done: nothing runs again
     assert json.loads(ctx.store.record.read_text())["unfinished"] == {}
@@ -102,7 +103,7 @@ pipeline.run_pipeline(pipeline.Context(pipeline.Store(Path({str(ctx.store.folder
     lines: list[str] = []
     took = run_pipeline(ctx, [python_step("slow", "pass")], lines.append)
     assert took["slow"] >= before
-    assert lines[0].endswith(f"took {took['slow']:.1f} min ({before:.1f} of them in attempts interrupted before)")
+    assert lines[-1].endswith(f"took {took['slow']:.1f} min ({before:.1f} of them in attempts interrupted before)")
 
 
 @pytest.mark.slow
@@ -158,10 +159,14 @@ reports.main()
 def test_each_line_gives_the_step_its_kind_and_its_estimated_and_actual_minutes(tmp_path, ctx):
     lines: list[str] = []
     run_pipeline(ctx, [python_step("only", "pass")], lines.append)
-    head, took = lines[0].split("estimated")
-    assert head.split() == ["[", "1/1]", "only", "test"]
-    assert took.endswith("min")
-    assert "took" in took
+    assert len(lines) == 2
+    for line in lines:
+        head, _ = line.split("estimated")
+        assert head.split() == ["[", "1/1]", "only", "test"]
+    assert lines[0].endswith(f"its output: {ctx.store.log('only')}")  # where to watch a long step from the start
+    assert "started" in lines[0]
+    assert lines[1].endswith("min")
+    assert "took" in lines[1]
 
 
 def test_a_full_scale_step_is_skipped_at_smoke_scale_and_says_so(tmp_path, ctx):

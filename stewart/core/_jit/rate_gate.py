@@ -225,7 +225,7 @@ def bank_features(poses, estimates_out, features_out, dt, lengths, ready, grow, 
                   decay_a, decay_r, every, first):  # fmt: skip
     """The bank and its memory over sequences (N, T, 6) from a fresh state, for training the gate: at the gate's
     steps (every `every`-th pose) from step `first` on, the members' estimates (N, S, K, 2, 6) and raw features
-    (N, S, 6, K, A + R)."""
+    (N, S, 6, K, A + R), or none where features_out has no slots (N, 0, …)."""
     n_members, n_a, n_r = lengths.shape[0], decay_a.shape[0], decay_r.shape[0]
     span = np.max(lengths)
     for row in range(poses.shape[0]):
@@ -241,7 +241,8 @@ def bank_features(poses, estimates_out, features_out, dt, lengths, ready, grow, 
                      decay_a, decay_r, ew_a, norm_a, ew_r, norm_r, last, estimates)  # fmt: skip
             if t >= first and counters[0] % every == 0 and slot < estimates_out.shape[1]:
                 estimates_out[row, slot] = estimates
-                _features(counters[0], ready, ew_a, norm_a, ew_r, norm_r, features_out[row, slot])
+                if features_out.shape[1] > 0:
+                    _features(counters[0], ready, ew_a, norm_a, ew_r, norm_r, features_out[row, slot])
                 slot += 1
 
 
