@@ -157,7 +157,8 @@ class RateGateSpec(ModelSpec):
     layer (the compiled step fixes its layers and SiLU), and a nonlinear correction that reads the last
     `correction_window` poses through `correction_hidden` units a layer, trained for `correction_steps` once the
     gate is (all 0: none). Its memory fixed: EW statistics of the bank, which with `ages` the gate reads beside
-    how full each of their time constants is."""
+    how full each of their time constants is. `epoch_chunk`: the training trajectories whose gate steps an epoch
+    builds and shuffles at once (None: all of them), which bounds what an epoch holds in memory."""
 
     kind: ClassVar[str] = "rate_gate"
     role: ClassVar[str] = "rate_gate"
@@ -168,9 +169,12 @@ class RateGateSpec(ModelSpec):
     correction_hidden: int
     correction_steps: int
     ages: bool = False
+    epoch_chunk: int | None = None
 
     def check(self) -> None:
         super().check()
+        if self.epoch_chunk is not None:
+            check_integer("model.epoch_chunk", self.epoch_chunk, 1)
         for window in self.bank_windows:
             check_integer("model.bank_windows", window, 2)
         if not self.bank_windows or list(self.bank_windows) != sorted(set(self.bank_windows)):
@@ -237,6 +241,7 @@ LEGACY_MODEL = {
     "correction_steps": 0,
     "memory": "step",
     "ages": False,
+    "epoch_chunk": None,
 }
 
 

@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import json
 import tempfile
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from pathlib import Path
 
 import lightning as L
@@ -36,7 +36,7 @@ import numpy as np
 import torch
 from lightning.pytorch.callbacks import Callback
 from omegaconf import DictConfig, OmegaConf
-from torch.utils.data import DataLoader
+from torch.utils.data import BatchSampler, DataLoader, RandomSampler
 
 from stewart.config.schemas import RunSpec
 from stewart.core import channels
@@ -174,10 +174,56 @@ class GateSteps(torch.utils.data.Dataset):
             setattr(self, name, tensor.new_empty((0, *tensor.shape[1:])))
 
 
+def packed_steps(bank: RateGate, poses: np.ndarray, truth: np.ndarray, scale: np.ndarray, first: int,
+                 sequences: bool) -> GateSteps:  # fmt: skip
+    """:class:`GateSteps` of pose sequences (N, T, 6) with their exact targets (N, T, 18) and SG scale (N, 12)
+    (:func:`gate_steps`): each gate step an item, or with `sequences` each sequence's steps one (N, S, ·)."""
+    packed, targets, ranks = gate_steps(bank, poses, truth, scale, first)
+    per = len(targets) // len(poses)
+    scale = np.repeat(scale, per, axis=0)
+    if sequences:
+        packed, targets, scale = (a.reshape(len(poses), per, a.shape[-1]) for a in (packed, targets, scale))
+        return GateSteps(packed, targets, scale, ranks)
+    return GateSteps(packed, targets, scale, ranks, np.repeat(np.arange(len(poses)), per))
+
+
+class ChunkedGateSteps(torch.utils.data.IterableDataset):
+    """An epoch's :func:`packed_steps` built `chunk` sequences at a time, the sequences in random order and each
+    chunk's items shuffled, `batch_size` a batch: an epoch holds one chunk's steps at once, not the whole split's
+    (``model.epoch_chunk``); batches never mix two chunks, and a chunk that holds every sequence serves the
+    batches the whole epoch's loader would."""
+
+    def __init__(self, bank: RateGate, poses: np.ndarray, truth: np.ndarray, scale: np.ndarray, first: int,
+                 sequences: bool, chunk: int, batch_size: int) -> None:  # fmt: skip
+        super().__init__()
+        self.bank, self.poses, self.truth, self.scale, self.first = bank, poses, truth, scale, first
+        self.sequences, self.chunk, self.batch_size = sequences, chunk, batch_size
+        self.per = 1 if sequences else sum(1 for t in range(first, poses.shape[1]) if (t + 1) % GATE_EVERY == 0)
+
+    def __len__(self) -> int:
+        sizes = [min(self.chunk, len(self.poses) - start) for start in range(0, len(self.poses), self.chunk)]
+        return sum(-(-size * self.per // self.batch_size) for size in sizes)
+
+    def __iter__(self) -> Iterator[tuple[torch.Tensor, ...]]:
+        n = len(self.poses)
+        order = torch.randperm(n) if n > self.chunk else torch.arange(n)  # one chunk: the whole epoch's batches
+        for rows in order.split(self.chunk) if n else ():
+            rows = rows.numpy()
+            steps = packed_steps(self.bank, self.poses[rows], self.truth[rows], self.scale[rows], self.first,
+                                 self.sequences)  # fmt: skip
+            for items in BatchSampler(RandomSampler(steps), self.batch_size, drop_last=False):
+                yield steps[items]
+
+    def release(self) -> None:
+        """Drop the epoch's poses: a spent epoch's loader holds nothing."""
+        self.poses, self.truth, self.scale = self.poses[:0], self.truth[:0], self.scale[:0]
+
+
 class GateData(L.LightningDataModule):
     """Gate steps of the training split under fresh noise each epoch, and of validation under fixed noise, each
     with its target, its family's SG scale and its trajectory's member ranks (:class:`GateSteps`); with
-    `sequences`, a trajectory's steps are one sample (N, S, ·)."""
+    `sequences`, a trajectory's steps are one sample (N, S, ·); with ``model.epoch_chunk``, an epoch's built and
+    shuffled that many trajectories at a time (:class:`ChunkedGateSteps`)."""
 
     def __init__(self, spec: RunSpec, dataset: Dataset, bank: RateGate, scale: np.ndarray, first: int,
                  sequences: bool = False) -> None:  # fmt: skip
@@ -185,20 +231,18 @@ class GateData(L.LightningDataModule):
         self.spec, self.dataset, self.bank, self.scale, self.first = spec, dataset, bank, scale, first
         self.sequences = sequences
         self._validation: DataLoader | None = None
-        self._train: GateSteps | None = None
+        self._train: GateSteps | ChunkedGateSteps | None = None
 
     def _loader(self, split: str, epoch: int | None) -> DataLoader:
         poses, truth = nr_poses(self.spec, self.dataset, split, epoch)
         _, member = families(self.spec, self.dataset, split)
-        packed, targets, ranks = gate_steps(self.bank, poses, truth, self.scale[member], self.first)
-        per = len(targets) // len(member)
-        scale = np.repeat(self.scale[member], per, axis=0)
-        if self.sequences:
-            packed, targets, scale = (a.reshape(len(member), per, a.shape[-1]) for a in (packed, targets, scale))
-            steps = GateSteps(packed, targets, scale, ranks)
-        else:
-            steps = GateSteps(packed, targets, scale, ranks, np.repeat(np.arange(len(member)), per))
-        return batch_loader(steps, self.spec.data.batch_size, epoch is not None)
+        chunk, batch = self.spec.model.epoch_chunk, self.spec.data.batch_size
+        if chunk and epoch is not None:
+            steps = ChunkedGateSteps(self.bank, poses, truth, self.scale[member], self.first, self.sequences, chunk,
+                                     batch)  # fmt: skip
+            return DataLoader(steps, batch_size=None)
+        steps = packed_steps(self.bank, poses, truth, self.scale[member], self.first, self.sequences)
+        return batch_loader(steps, batch, epoch is not None)
 
     def train_dataloader(self) -> DataLoader:
         if self._train is not None:  # the trainer holds the spent epoch's loader while this one is built: it goes

@@ -83,6 +83,7 @@ def test_a_correction_is_a_rate_gates_and_reads_at_least_two_poses(overrides, me
                 "correction_hidden",
                 "correction_steps",
                 "ages",
+                "epoch_chunk",
             },
         ),
         (
@@ -95,6 +96,7 @@ def test_a_correction_is_a_rate_gates_and_reads_at_least_two_poses(overrides, me
                 "correction_hidden",
                 "correction_steps",
                 "ages",
+                "epoch_chunk",
                 "memory",
             },
         ),
@@ -117,7 +119,7 @@ def test_a_model_config_stored_before_the_split_loads_at_its_kinds_own_keys():
     assert own_fields(flat) == {"name": "fir", "window": 9}
     assert own_fields({"name": "rate_gate", "hidden_size": 32, "num_layers": 2}) == {
         "name": "rate_gate", "bank_windows": [11, 25, 51, 101, 251, 501], "hidden_size": 32, "correction_window": 0,
-        "correction_hidden": 0, "correction_steps": 0, "ages": False,
+        "correction_hidden": 0, "correction_steps": 0, "ages": False, "epoch_chunk": None,
     }  # fmt: skip
     assert own_fields({"name": "rate_gate_gru", "hidden_size": 32})["memory"] == "step"  # logged before it was a key
 
@@ -126,3 +128,8 @@ def test_a_model_config_stored_before_the_split_loads_at_its_kinds_own_keys():
 def test_a_bank_has_one_or_more_increasing_windows(windows):
     with pytest.raises(ValueError, match=r"model\.bank_windows"):
         RunSpec.from_config(compose(["experiment=rate_gate", f"model.bank_windows={windows}"]))
+
+
+def test_an_epoch_chunk_is_a_positive_count_of_trajectories():
+    with pytest.raises(ValueError, match=r"model\.epoch_chunk must be an integer ≥ 1, got 0"):
+        RunSpec.from_config(compose(["experiment=rate_gate", "model.epoch_chunk=0"]))

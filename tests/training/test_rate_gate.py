@@ -7,6 +7,7 @@ import mlflow
 import numpy as np
 import pytest
 import torch
+from torch.utils.data import DataLoader
 
 from stewart.config.compose import compose
 from stewart.config.schemas import RunSpec
@@ -41,10 +42,14 @@ def tiny_bank(monkeypatch):
     monkeypatch.setattr(rate_scores, "SUITES", ())
 
 
-@pytest.mark.parametrize("ages", [False, True], ids=["memory alone", "with its ages"])
-def test_a_rate_gate_run_logs_an_estimator_with_a_member_a_family_and_window_and_a_trained_gate(store, tiny_bank,
-                                                                                                ages):  # fmt: skip
-    cfg = compose([*TINY, f"model.ages={ages}", *store])
+@pytest.mark.parametrize(
+    ("ages", "chunk"), [(False, "null"), (True, "null"), (False, 25)],
+    ids=["memory alone", "with its ages", "its epochs in chunks"],
+)  # fmt: skip
+def test_a_rate_gate_run_logs_an_estimator_with_a_member_a_family_and_window_and_a_trained_gate(
+    store, tiny_bank, ages, chunk
+):
+    cfg = compose([*TINY, f"model.ages={ages}", f"model.epoch_chunk={chunk}", *store])
     train(cfg)
     run = mlflow.search_runs(experiment_names=["stewart"]).iloc[0]
     fk = LearnedFilterFK.load(str(run.run_id), LoggerSpec.from_config(cfg.logger))
@@ -134,6 +139,53 @@ def test_an_epochs_gate_steps_are_dropped_before_the_next_epochs_are_built(rng, 
     assert len(fresh.dataset) == held
     assert len(spent.dataset) == 0
     assert spent.dataset.packed.shape[1:] == fresh.dataset.packed.shape[1:]
+
+
+@pytest.mark.parametrize("sequences", [False, True], ids=["steps", "sequences"])
+def test_an_epoch_built_a_chunk_of_trajectories_at_a_time_serves_each_item_once_as_the_whole_epoch_holds_it(
+    rng, sequences
+):
+    _, bank = _trained_twin(MemoryGate, rng, recurrent=False)
+    poses = _poses(rng, n=7, steps=80)
+    truth, scale = rng.normal(size=(7, 80, 18)), rng.uniform(0.5, 2.0, (7, 12))
+    whole = training.packed_steps(bank, poses, truth, scale, 4, sequences)
+    chunked = training.ChunkedGateSteps(bank, poses, truth, scale, 4, sequences, chunk=3, batch_size=5)
+    batches = list(chunked)
+    assert len(batches) == len(chunked)
+    assert max(len(batch[0]) for batch in batches) <= 5
+    served = torch.cat([torch.cat([part.flatten(1).float() for part in batch], 1) for batch in batches])
+    held = torch.cat([part.flatten(1).float() for part in whole[list(range(len(whole)))]], 1)
+    assert served.shape == held.shape  # every item once, each with its target, its scale and its own ranks
+    by_item = lambda rows: rows[np.lexsort(rows.numpy().T[::-1])]  # noqa: E731  # the items in one order
+    torch.testing.assert_close(by_item(served), by_item(held), rtol=0, atol=0)
+    chunked.release()
+    assert list(chunked) == []
+
+
+def test_one_chunk_that_holds_every_trajectory_serves_the_whole_epochs_batches_in_their_order(rng):
+    _, bank = _trained_twin(MemoryGate, rng, recurrent=False)
+    poses = _poses(rng, n=4, steps=80)
+    truth, scale = rng.normal(size=(4, 80, 18)), rng.uniform(0.5, 2.0, (4, 12))
+    torch.manual_seed(3)
+    whole = list(training.batch_loader(training.packed_steps(bank, poses, truth, scale, 4, False), 5, True))
+    torch.manual_seed(3)
+    steps = training.ChunkedGateSteps(bank, poses, truth, scale, 4, False, chunk=4, batch_size=5)
+    chunked = list(DataLoader(steps, batch_size=None))  # as the training loader serves it
+    assert len(chunked) == len(whole)
+    for ours, theirs in zip(chunked, whole, strict=True):
+        for a, b in zip(ours, theirs, strict=True):
+            torch.testing.assert_close(a, b, rtol=0, atol=0)
+
+
+def test_an_epoch_in_chunks_is_what_the_training_loader_serves_with_model_epoch_chunk(rng, tmp_path):
+    spec = RunSpec.from_config(
+        compose([*TINY, "data.n_trajectories=20", "model.epoch_chunk=4", f"data.cache_dir={tmp_path}"])
+    )
+    dataset = build_dataset(spec.platform, spec.trajectory, spec.data, spec.seed)
+    _, bank = _trained_twin(MemoryGate, rng, recurrent=False)
+    data = training.GateData(spec, dataset, bank, np.ones((len(spec.trajectory.members), 12)), first=20)
+    assert isinstance(data.train_dataloader().dataset, training.ChunkedGateSteps)
+    assert isinstance(data.val_dataloader().dataset, training.GateSteps)  # validation's, fixed, is built once
 
 
 def test_a_sequences_member_ranks_are_the_log_mean_square_of_its_error_over_the_scale_where_it_is_full(rng):
