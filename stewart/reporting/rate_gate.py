@@ -25,6 +25,8 @@ from stewart.core.tables import markdown
 from stewart.deploy.ship import FILTER_FILE
 from stewart.reporting.common import minutes, write_markdown
 from stewart.reporting.rate_gate_cost import FK_ROWS, FK_SECONDS, fk_wall_seconds, step_cost
+from stewart.reporting.rate_gate_goals import g2_table, generalization, goals, study_scores
+from stewart.reporting.rate_gate_seeds import SEEDS_STUDY, seeds_section
 from stewart.solvers.rate_scores import bank_scores, encoder_key, suite_spec
 from stewart.tracking.queries import study_runs
 
@@ -34,66 +36,10 @@ RECURRENT_STUDIES = {  # G3's recurrent gates (sweeps/<study>.yaml) -> what thei
     "rate_gate_gru": "its fixed memory one gate step long, so all it remembers it learned",
     "rate_gate_gru_fixed": "the MLP gate's fixed memory, so what it learns adds to that",
 }
-SEEDS_STUDY = "rate_gate_seeds"  # more seeds beside the study's (sweeps/rate_gate_seeds.yaml)
-HOME = ("sine", "multisine")  # G2's families with the higher bar
-# G2, raised (issue 35): SG tuned per family over the estimator, at least (sine and multisine, every other
-# family), per rate group; the attitude's alike; point_to_point's acceleration 1.5 beyond the linear ceiling.
-G2_GOALS = {
-    "velocity": (2.0, 1.0),
-    "acceleration": (5.0, 2.0),
-    "attitude_rate": (2.0, 1.0),
-    "attitude_acceleration": (5.0, 2.0),
-}
-P2P_ACCELERATION = 1.5
 STRETCH = 1.5  # the stretch goal: within this factor of the per-family oracle
 BEYOND = (2.0, 5.0)  # motion unlike the families: acceleration at least this, and on slow sine-like motion this
 SLOW_SINE_LIKE = ("sine_between", "sine_slow")
 TRAINING_MINUTES = 30.0
-
-
-def goal(family: str, group: str) -> float:
-    """G2's bar for one family and rate group."""
-    if family == "point_to_point" and group in ("acceleration", "attitude_acceleration"):
-        return P2P_ACCELERATION
-    home, other = G2_GOALS[group]
-    return home if family in HOME else other
-
-
-def goals(rows: pd.DataFrame) -> np.ndarray:
-    """G2's bar for each of `rows` (its family and group)."""
-    return np.array([goal(family, group) for family, group in zip(rows["family"], rows["group"], strict=True)])
-
-
-def study_scores(runs: pd.DataFrame) -> pd.DataFrame:
-    """Every run's suite table (its ``suite_scores.csv``), with its resolution and run id."""
-    frames = []
-    for _, run in runs.iterrows():
-        table = pd.read_csv(mlflow.artifacts.download_artifacts(run_id=run.run_id, artifact_path="suite_scores.csv"))
-        frames.append(table.assign(resolution_um=float(run["params.sensor.resolution_um"]), run_id=run.run_id))
-    return pd.concat(frames, ignore_index=True)
-
-
-def generalization(scores: pd.DataFrame, scoring: str) -> pd.DataFrame:
-    """The generalization suite's rows of `scores` at `scoring` (steady, from_0.5s)."""
-    return scores[(scores["suite"] == "generalization") & (scores["scoring"] == scoring)]
-
-
-def g2_table(scores: pd.DataFrame, scoring: str) -> pd.DataFrame:
-    """Per resolution and rate group on the generalization suite: SG / estimator per family, with its goal and
-    the oracle's ratio, and whether every family meets it."""
-    part = generalization(scores, scoring)
-    rows = []
-    for (resolution, group), cell in part.groupby(["resolution_um", "group"], sort=True):
-        row: dict[str, object] = {"resolution_um": resolution, "quantity": group}
-        met = True
-        for _, entry in cell.iterrows():
-            bar = goal(entry["family"], group)
-            met &= entry["savgol / estimator"] >= bar
-            oracle = "" if np.isnan(entry["savgol / oracle"]) else f"; oracle {entry['savgol / oracle']:.2f}"
-            row[entry["family"]] = f"{entry['savgol / estimator']:.2f} (≥ {bar:g}{oracle})"
-        row["G2"] = "met" if met else "NOT met"
-        rows.append(row)
-    return pd.DataFrame(rows)
 
 
 def stretch_text(scores: pd.DataFrame) -> str:
@@ -274,65 +220,6 @@ def rate_gate_sections(staging: Path) -> tuple[list[str], pd.DataFrame]:
         seeds_section(runs, seeded),
     ]
     return sections, pd.concat([runs, scale, *recurrent.values(), seeded], ignore_index=True)
-
-
-def seed_spread(runs: pd.DataFrame) -> pd.DataFrame:
-    """Per resolution, rate group and family on the generalization suite at steady state: SG / estimator of each
-    seed's run, and the largest over the smallest (1: the seed does not matter)."""
-    scores = study_scores(runs)
-    seeds = runs.set_index("run_id")["params.seed"].astype(int)
-    steady = generalization(scores, "steady")
-    steady = steady.assign(seed=steady["run_id"].map(seeds))
-    table = steady.pivot_table(
-        index=["resolution_um", "group", "family"], columns="seed", values="savgol / estimator", sort=True
-    )
-    table.columns = [f"seed {seed}" for seed in table.columns]
-    table["max / min"] = table.max(axis=1) / table.min(axis=1)
-    return table.reset_index()
-
-
-def seed_goals(table: pd.DataFrame) -> str:
-    """G2 at steady state seed by seed, from :func:`seed_spread`'s `table`: per resolution, each seed's verdict
-    and, where it misses, its cell furthest below its bar."""
-    lines = []
-    for resolution, rows in table.groupby("resolution_um", sort=True):
-        bars = goals(rows)
-        verdicts = []
-        for column in [c for c in table.columns if c.startswith("seed ") and rows[c].notna().all()]:  # its runs
-            margin = rows[column].to_numpy() / bars
-            if (margin >= 1).all():
-                verdicts.append(f"{column} met")
-                continue
-            worst = int(np.argmin(margin))
-            cell = rows.iloc[worst]
-            verdicts.append(
-                f"{column} NOT met ({cell['family']} {cell['group']} {cell[column]:.2f}, goal {bars[worst]:g})"
-            )
-        lines.append(f"- {resolution:g} µm: " + "; ".join(verdicts) + ".\n")
-    return "G2 at steady state, seed by seed:\n\n" + "".join(lines)
-
-
-def seeds_section(runs: pd.DataFrame, seeded: pd.DataFrame) -> str:
-    """How far one run can be trusted: the seeds study's runs `seeded` beside the rate_gate study's `runs` at
-    their resolutions, SG / estimator at steady state seed by seed (what to run without the former)."""
-    if seeded.empty:
-        return f"## Seeds\n\nNo finished runs of `stewart-sweep sweeps/{SEEDS_STUDY}.yaml` in this store.\n"
-    resolutions = set(seeded["params.sensor.resolution_um"].astype(float))
-    base = runs[runs["params.sensor.resolution_um"].astype(float).isin(resolutions)]
-    table = seed_spread(pd.concat([base, seeded], ignore_index=True))
-    widest = table.loc[table["max / min"].idxmax()]
-    numbers = [c for c in table.columns if c.startswith("seed ") or c == "max / min"]
-    shown = table.copy()
-    shown[numbers] = shown[numbers].map(lambda v: f"{v:.2f}")
-    return (
-        "## Seeds\n\nSteady-state SG / estimator on the generalization families, the rate_gate study's run beside"
-        f" `sweeps/{SEEDS_STUDY}.yaml`'s at the same resolution, each seed drawing the data, the noise and the"
-        " gate's first weights anew; `max / min` is the widest over the narrowest (1: the seed does not"
-        " matter).\n\n"
-        + markdown(shown)
-        + f"\nThe widest spread: {widest['family']}, {widest['group']}, {widest['resolution_um']:g} µm,"
-        f" {widest['max / min']:.2f}x between seeds.\n\n" + seed_goals(table)
-    )
 
 
 def g3_table(fixed: pd.DataFrame, recurrent: pd.DataFrame, scoring: str) -> pd.DataFrame:

@@ -10,7 +10,8 @@ from collections.abc import Callable
 import pandas as pd
 
 from stewart.reporting.ablations import table_3, table_4
-from stewart.reporting.rate_gate import g2_table, seed_spread, study_scores
+from stewart.reporting.rate_gate_goals import g2_table, study_scores
+from stewart.reporting.rate_gate_seeds import seed_spread
 from stewart.tracking.queries import study_runs
 
 

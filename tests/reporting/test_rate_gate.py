@@ -8,17 +8,10 @@ import numpy as np
 import pandas as pd
 
 from stewart.deploy.shipped import shipped_estimator
-from stewart.reporting import rate_gate
-from stewart.reporting.rate_gate import (
-    beyond_table,
-    g2_table,
-    g3_section,
-    g3_table,
-    goal,
-    seed_goals,
-    seeds_section,
-    stretch_text,
-)
+from stewart.reporting import rate_gate, rate_gate_seeds
+from stewart.reporting.rate_gate import beyond_table, g3_section, g3_table, stretch_text
+from stewart.reporting.rate_gate_goals import g2_table, goal
+from stewart.reporting.rate_gate_seeds import seed_goals, seeds_section
 
 FAMILIES = ("sine", "multisine", "chirp", "point_to_point", "smooth_random")
 
@@ -96,19 +89,35 @@ def test_g3_gives_each_recurrent_gate_its_own_verdict_against_the_fixed_memory_g
 
 
 def test_the_seeds_section_sets_the_studys_run_beside_the_seeds_at_their_resolution_and_names_the_widest(monkeypatch):
+    ratios = {"s0": 10.0, "s1": 12.0, "s2": 5.0, "other": 99.0}
+    warm = {"s0": 2.0, "s1": 6.0, "s2": 3.0, "other": 99.0}  # from 0.5 s
+
     def by_run(found: pd.DataFrame) -> pd.DataFrame:
-        ratios = {"s0": 10.0, "s1": 12.0, "s2": 5.0, "other": 99.0}
         tables = [scores({"sine": ratios[r]}).assign(run_id=r) for r in found["run_id"]]
+        tables += [scores({"sine": warm[r]}, scoring="from_0.5s").assign(run_id=r) for r in found["run_id"]]
         return pd.concat(tables, ignore_index=True)
 
-    monkeypatch.setattr(rate_gate, "study_scores", by_run)
+    monkeypatch.setattr(rate_gate_seeds, "study_scores", by_run)
     runs = pd.DataFrame({"run_id": ["s0", "other"], "params.seed": ["0", "0"],
                          "params.sensor.resolution_um": ["10.0", "100.0"]})  # fmt: skip
     seeded = pd.DataFrame({"run_id": ["s1", "s2"], "params.seed": ["1", "2"], "params.sensor.resolution_um": "10.0"})
     section = seeds_section(runs, seeded)
-    assert "| 10.0 | acceleration | sine | 10.00 | 12.00 | 5.00 | 2.40 |" in section  # the 100 µm run left out
-    assert "The widest spread: sine, acceleration, 10 µm, 2.40x between seeds." in section
+    steady, from_half = section.split("From 0.5 s, the warm-up included, the same runs:")
+    assert "| 10.0 | acceleration | sine | 10.00 | 12.00 | 5.00 | 2.40 |" in steady  # the 100 µm run left out
+    assert "The widest spread: sine, acceleration, 10 µm, 2.40x between seeds." in steady
+    assert "| 10.0 | acceleration | sine | 2.00 | 6.00 | 3.00 | 3.00 |" in from_half
+    assert "The widest spread: sine, acceleration, 10 µm, 3.00x between seeds." in from_half
     assert "No finished runs of `stewart-sweep sweeps/rate_gate_seeds.yaml`" in seeds_section(runs, seeded.iloc[:0])
+
+
+def test_the_seeds_section_of_runs_scored_at_steady_state_alone_has_no_warm_up_table(monkeypatch):
+    by_run = lambda found: pd.concat([scores({"sine": 4.0}).assign(run_id=r) for r in found["run_id"]])  # noqa: E731
+    monkeypatch.setattr(rate_gate_seeds, "study_scores", by_run)
+    runs = pd.DataFrame({"run_id": ["s0"], "params.seed": ["0"], "params.sensor.resolution_um": ["10.0"]})
+    seeded = pd.DataFrame({"run_id": ["s1"], "params.seed": ["1"], "params.sensor.resolution_um": ["10.0"]})
+    section = seeds_section(runs, seeded)
+    assert "| 10.0 | acceleration | sine | 4.00 | 4.00 | 1.00 |" in section
+    assert "From 0.5 s" not in section
 
 
 def test_the_report_says_whether_the_estimator_has_a_correction_and_how_it_trained():

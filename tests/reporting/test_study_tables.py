@@ -4,7 +4,7 @@ study with no table of its own."""
 import pandas as pd
 import pytest
 
-from stewart.reporting import rate_gate, study_tables
+from stewart.reporting import rate_gate_seeds, study_tables
 
 
 def scores(run_id: str, ratio: float, resolution: float = 10.0) -> list[dict]:
@@ -19,7 +19,8 @@ def scores(run_id: str, ratio: float, resolution: float = 10.0) -> list[dict]:
 
 def test_the_seeds_table_sets_each_seeds_steady_ratio_side_by_side_with_their_spread(monkeypatch):
     runs = pd.DataFrame({"run_id": ["a", "b"], "params.seed": ["1", "2"]})
-    monkeypatch.setattr(rate_gate, "study_scores", lambda found: pd.DataFrame(scores("a", 8.0) + scores("b", 12.0)))
+    both = pd.DataFrame(scores("a", 8.0) + scores("b", 12.0))
+    monkeypatch.setattr(rate_gate_seeds, "study_scores", lambda found: both)
     table = study_tables.TABLES["rate_gate_seeds"](runs)
     assert table.to_dict("records") == [
         {
