@@ -118,6 +118,11 @@ def savgol_scale(spec: RunSpec, poses: np.ndarray, truth: np.ndarray, member: np
     return out
 
 
+def gate_times(first: int, stop: int) -> np.ndarray:
+    """The steps from `first` to `stop` (exclusive) that the gate runs at: every GATE_EVERY-th pose."""
+    return np.array([t for t in range(first, stop) if (t + 1) % GATE_EVERY == 0], dtype=np.int64)
+
+
 def gate_steps(
     bank: RateGate, poses: np.ndarray, truth: np.ndarray, scale: np.ndarray, first: int
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -126,7 +131,7 @@ def gate_steps(
     float32, the log mean square of each member's error over the sequence's `scale` (N, 12) at the gate steps
     where it is full (inf where it never is: :func:`stewart.model.rate_gate.ranking_loss`). A chunk of sequences
     at a time, in float64."""
-    steps = np.array([t for t in range(first, poses.shape[1]) if (t + 1) % GATE_EVERY == 0])
+    steps = gate_times(first, poses.shape[1])
     full = steps[:, None] + 1 >= bank.ready  # (S, K)
     exact = truth[:, steps][..., RATES]
     k = len(bank.lengths)
@@ -198,7 +203,7 @@ class ChunkedGateSteps(torch.utils.data.IterableDataset):
         super().__init__()
         self.bank, self.poses, self.truth, self.scale, self.first = bank, poses, truth, scale, first
         self.sequences, self.chunk, self.batch_size = sequences, chunk, batch_size
-        self.per = 1 if sequences else sum(1 for t in range(first, poses.shape[1]) if (t + 1) % GATE_EVERY == 0)
+        self.per = 1 if sequences else len(gate_times(first, poses.shape[1]))
 
     def __len__(self) -> int:
         sizes = [min(self.chunk, len(self.poses) - start) for start in range(0, len(self.poses), self.chunk)]
@@ -262,7 +267,7 @@ def feature_moments(bank: RateGate, poses: np.ndarray, first: int) -> tuple[np.n
     standardisation."""
     features = bank.bank_features(poses, GATE_EVERY, first)[1]
     flat = features.reshape(-1, 6, len(bank.lengths), bank.n_stats)
-    steps = np.array([t for t in range(first, poses.shape[1]) if (t + 1) % GATE_EVERY == 0])
+    steps = gate_times(first, poses.shape[1])
     full = np.tile(steps[:, None] + 1 >= bank.ready, (len(poses), 1))  # (N·S, K)
     mean, std = np.zeros((6, len(bank.lengths), bank.n_stats)), np.ones((6, len(bank.lengths), bank.n_stats))
     for k in range(len(bank.lengths)):
@@ -317,7 +322,7 @@ def train_rate_gate(
         start = int(bank.ready.min()) - 1 if recurrent else first  # a sequence starts at the gate's first step
         mean, std = feature_moments(bank, poses[::4], first)
         torch.manual_seed(spec.seed)
-        warm_up = sum(1 for t in range(start, first) if (t + 1) % GATE_EVERY == 0)  # its steps out of the loss
+        warm_up = len(gate_times(start, first))  # its steps out of the loss
         net = gate(k, stats, hidden, mean, std, ages)
         learner = GateLearner(net, spec.optim, warm_up, RANK_FRACTION, RANK_TEMPERATURE)
         fitted = fit(spec, GateData(spec, dataset, bank, scale, start, sequences=recurrent), learner,

@@ -68,38 +68,17 @@ def test_a_correction_is_a_rate_gates_and_reads_at_least_two_poses(overrides, me
         RunSpec.from_config(compose(overrides))
 
 
+RATE_GATE_KEYS = {"name", "bank_windows", "hidden_size", "correction_window", "correction_hidden", "correction_steps",
+                  "ages", "epoch_chunk"}  # fmt: skip
+
+
 @pytest.mark.parametrize(
     ("name", "keys"),
     [
         ("fir", {"name", "window"}),
         ("pose_lstm", {"name", "num_layers", "hidden_size"}),
-        (
-            "rate_gate",
-            {
-                "name",
-                "bank_windows",
-                "hidden_size",
-                "correction_window",
-                "correction_hidden",
-                "correction_steps",
-                "ages",
-                "epoch_chunk",
-            },
-        ),
-        (
-            "rate_gate_gru",
-            {
-                "name",
-                "bank_windows",
-                "hidden_size",
-                "correction_window",
-                "correction_hidden",
-                "correction_steps",
-                "ages",
-                "epoch_chunk",
-                "memory",
-            },
-        ),
+        ("rate_gate", RATE_GATE_KEYS),
+        ("rate_gate_gru", RATE_GATE_KEYS | {"memory"}),
     ],
 )
 def test_a_kind_carries_only_its_own_keys(name, keys):
