@@ -6,6 +6,7 @@
     stewart-report --data-scale [--out reports/] [overrides …]
     stewart-report --nr-filter [--out reports/] [overrides …]
     stewart-report --rate-gate [--out reports/] [overrides …]
+    stewart-report --rate-gate-curve [--out reports/] [overrides …]
 
 Reads the child runs of each study with ``mlflow.search_runs`` and writes
 ``ablations.md``, one CSV a table and the PNG figures. With ``--best`` it
@@ -16,7 +17,8 @@ studies beside them. With ``--data-scale`` it writes ``data_scale.md``: test
 RMSE against trajectories from the ``data_scale`` studies, with slopes and cost. With ``--nr-filter`` it writes
 ``nr_filter.md``: the learned causal filter after NR from the ``nr_filter`` studies, with goals G2 and G3.
 With ``--rate-gate`` it writes ``rate_gate.md``: the rate estimator after NR from the ``rate_gate`` study, with
-its goals at every resolution, its cost beside NR's and ``stewart-fk``'s wall time. With ``--generalization`` it writes
+its goals at every resolution, its cost beside NR's and ``stewart-fk``'s wall time; with ``--rate-gate-curve``,
+``rate_gate_curve.md``: its learning curve, from the ``rate_gate_curve`` study. With ``--generalization`` it writes
 ``generalization.md``: the paper, best and mixture runs scored on every family
 of the generalization suite (``stewart-evaluate suite=generalization``), beside
 Newton-Raphson and the hybrid. The store is the composed config's
@@ -68,6 +70,11 @@ def main(argv: Sequence[str] | None = None) -> None:
         action="store_true",
         help="write rate_gate.md instead: the rate estimator after NR whose gate remembers, from the rate_gate study",
     )
+    kind.add_argument(
+        "--rate-gate-curve",
+        action="store_true",
+        help="write rate_gate_curve.md instead: the rate estimator's learning curve, from the rate_gate_curve study",
+    )
     parser.add_argument("--out", type=Path, default=Path("reports"), help="output folder (default reports/)")
     parser.add_argument(
         "--reference", help="ablations: MLflow run id for Tables 7-9 (default: 3 × 32, B, seed 0 of ablation_arch)"
@@ -111,6 +118,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     from stewart.reporting.generalization import build_generalization_report
     from stewart.reporting.nr_filter import build_nr_filter_report
     from stewart.reporting.rate_gate import build_rate_gate_report
+    from stewart.reporting.rate_gate_curve import build_rate_gate_curve_report
 
     if args.generalization:
         path = build_generalization_report(args.out, logger, args.run)
@@ -120,6 +128,8 @@ def main(argv: Sequence[str] | None = None) -> None:
         path = build_nr_filter_report(args.out, logger)
     elif args.rate_gate:
         path = build_rate_gate_report(args.out)
+    elif args.rate_gate_curve:
+        path = build_rate_gate_curve_report(args.out)
     elif args.best:
         path = build_best_report(args.out, logger, args.best_run, args.best_lstm)
         if args.register_champion:
@@ -130,7 +140,8 @@ def main(argv: Sequence[str] | None = None) -> None:
     print(f"wrote {path}")
 
 
-REPORTS = ("--best", "--generalization", "--data-scale", "--nr-filter", "--rate-gate")  # besides the ablations
+# besides the ablations
+REPORTS = ("--best", "--generalization", "--data-scale", "--nr-filter", "--rate-gate", "--rate-gate-curve")
 # the options that belong to one report, and its flag (None: the ablations report, the one with no flag)
 OWNERS = {"reference": None, "best_run": "--best", "best_lstm": "--best", "register_champion": "--best",
           "run": "--generalization"}  # fmt: skip

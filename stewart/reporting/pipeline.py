@@ -65,7 +65,7 @@ SMOKE_RATE_GATE = (
     "model.correction_steps=3",
     f"eval.suite_trajectories={SMOKE_SUITE_TRAJECTORIES}",
 )
-SMOKE_DATA = dict.fromkeys(("rate_gate", "rate_gate_gru", "rate_gate_gru_fixed"), SMOKE_RATE_GATE)
+SMOKE_DATA = dict.fromkeys(("rate_gate", "rate_gate_curve", "rate_gate_gru", "rate_gate_gru_fixed"), SMOKE_RATE_GATE)
 SMOKE_BENCHMARKS = {
     "kinematics": ("--steps", "50", "--batch", "1000", "--repeats", "1"),
     "data": ("data=smoke",),
@@ -276,7 +276,8 @@ STEPS: tuple[Step, ...] = (
     benchmark("data"),
     benchmark("filters"),
     sweep("rate_gate"),
-    sweep("rate_gate_curve", smoke=False),
+    sweep("rate_gate_curve"),  # at smoke scale its smallest point alone (the grid's first)
+    report("rate-gate-curve"),  # its own report: rebuilt from its study and rate_gate's alone
     sweep("rate_gate_gru"),
     sweep("rate_gate_gru_fixed"),
     sweep("rate_gate_seeds", smoke=False),

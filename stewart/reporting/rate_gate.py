@@ -5,7 +5,6 @@ NR's, ``stewart-fk``'s wall time on a 1,000-row log, training time, and what the
 
 from __future__ import annotations
 
-import json
 import tempfile
 from pathlib import Path
 
@@ -25,13 +24,13 @@ from stewart.core.tables import markdown
 from stewart.deploy.ship import FILTER_FILE
 from stewart.reporting.common import minutes, write_markdown
 from stewart.reporting.rate_gate_cost import FK_ROWS, FK_SECONDS, fk_wall_seconds, step_cost
-from stewart.reporting.rate_gate_goals import g2_table, generalization, goals, study_scores
+from stewart.reporting.rate_gate_curve import CURVE_STUDY
+from stewart.reporting.rate_gate_curve import FILE as CURVE_FILE
+from stewart.reporting.rate_gate_goals import STUDY, g2_table, generalization, goals, study_scores
 from stewart.reporting.rate_gate_seeds import SEEDS_STUDY, seeds_section
 from stewart.solvers.rate_scores import bank_scores, encoder_key, suite_spec
 from stewart.tracking.queries import study_runs
 
-STUDY = "rate_gate"
-SCALE_STUDY = "rate_gate_curve"  # the learning curve's study (sweeps/rate_gate_curve.yaml)
 RECURRENT_STUDIES = {  # G3's recurrent gates (sweeps/<study>.yaml) -> what their GRU reads
     "rate_gate_gru": "its fixed memory one gate step long, so all it remembers it learned",
     "rate_gate_gru_fixed": "the MLP gate's fixed memory, so what it learns adds to that",
@@ -40,6 +39,10 @@ STRETCH = 1.5  # the stretch goal: within this factor of the per-family oracle
 BEYOND = (2.0, 5.0)  # motion unlike the families: acceleration at least this, and on slow sine-like motion this
 SLOW_SINE_LIKE = ("sine_between", "sine_slow")
 TRAINING_MINUTES = 30.0
+CURVE_SECTION = (  # the curve is its own report: its study is the longest, rebuilt apart from the rest
+    f"## Learning curve\n\nIn [`{CURVE_FILE}`]({CURVE_FILE}) (`stewart-report --rate-gate-curve`, from"
+    f" `sweeps/{CURVE_STUDY}.yaml` and this study's 10 µm run).\n"
+)
 
 
 def stretch_text(scores: pd.DataFrame) -> str:
@@ -93,35 +96,6 @@ def plot_ratios(scores: pd.DataFrame, path: Path) -> None:
     save_figure(fig, path, dpi=100)
 
 
-def per_family(runs: pd.DataFrame) -> pd.Series:
-    """Each run's training trajectories a family of its mixture, about (the split's training share of
-    data.n_trajectories over the members its params weigh), by run id."""
-    families = runs.filter(like="params.trajectory.weights.").notna().sum(axis=1)
-    share = runs["params.data.split"].map(lambda split: json.loads(split)[0])
-    return (runs["params.data.n_trajectories"].astype(int) * share / families).set_axis(runs["run_id"])
-
-
-def learning_curve(scores: pd.DataFrame, runs: pd.DataFrame, path: Path) -> pd.DataFrame:
-    """Steady-state acceleration SG / estimator per generalization family against the training trajectories a
-    family (:func:`per_family`), at 10 µm; the figure into `path`."""
-    part = generalization(scores, "steady")
-    part = part[(part["group"] == "acceleration") & (part["resolution_um"] == 10.0)]
-    part = part.assign(per_family=part["run_id"].map(per_family(runs)))
-    table = part.pivot_table(index="per_family", columns="family", values="savgol / estimator")
-    fig, ax = plt.subplots(figsize=(6.5, 4.2))
-    for family in table.columns:
-        ax.plot(table.index, table[family], marker="o", label=family)
-    ax.axhline(1.0, color="grey", linestyle="--", linewidth=1)
-    ax.set(xscale="log", yscale="log", xlabel="training trajectories a family (about)")
-    ax.set(ylabel="NR + tuned SG / estimator, acceleration", title="steady state, 10 µm")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    save_figure(fig, path, dpi=100)
-    table.index = [f"{v:.0f}" for v in table.index]
-    return table.map(lambda v: f"{v:.2f}").rename_axis("trajectories a family").reset_index()
-
-
 def correction_sentence(estimator: RateGate, steps: int) -> str:
     """The estimator's nonlinear correction, in a sentence, or that it has none; `steps` it trained for on its own
     once the gate was (0: with the gate, in the same fit, as runs before ``model.correction_steps`` did)."""
@@ -145,7 +119,7 @@ def rate_gate_sections(staging: Path) -> tuple[list[str], pd.DataFrame]:
             f"no finished runs of study {STUDY} in {mlflow.get_tracking_uri()}: run `stewart-sweep sweeps/{STUDY}.yaml`"
         )
     scores = study_scores(runs)
-    scale, seeded = study_runs(SCALE_STUDY), study_runs(SEEDS_STUDY)
+    seeded = study_runs(SEEDS_STUDY)
     recurrent = {study: study_runs(study) for study in RECURRENT_STUDIES}
     scores.to_csv(staging / "rate_gate.csv", index=False, float_format="%.6g")
     plot_ratios(scores, staging / "rate_gate_ratios.png")
@@ -215,11 +189,11 @@ def rate_gate_sections(staging: Path) -> tuple[list[str], pd.DataFrame]:
         f" included): {'met' if slowest <= TRAINING_MINUTES else 'NOT met'} (the slowest {slowest:.1f} min).\n",
         members_section(best),
         warm_up_section(best),
-        curve_section(scores, scale, runs, staging),
+        CURVE_SECTION,
         g3_section(scores, recurrent),
         seeds_section(runs, seeded),
     ]
-    return sections, pd.concat([runs, scale, *recurrent.values(), seeded], ignore_index=True)
+    return sections, pd.concat([runs, *recurrent.values(), seeded], ignore_index=True)
 
 
 def g3_table(fixed: pd.DataFrame, recurrent: pd.DataFrame, scoring: str) -> pd.DataFrame:
@@ -263,23 +237,6 @@ def g3_section(scores: pd.DataFrame, recurrent_runs: dict[str, pd.DataFrame]) ->
         " at least 1 on every family is the goal. The pose LSTM on NR's raw poses, the old G3, is"
         " `reports/nr_filter.md`'s negative result, trained on fewer optimiser steps than these gates.\n\n"
         + "\n".join(parts)
-    )
-
-
-def curve_section(scores: pd.DataFrame, scale: pd.DataFrame, runs: pd.DataFrame, staging: Path) -> str:
-    """The learning curve from the rate_gate_curve study's runs `scale` and the rate_gate study's 10 µm run
-    (what to run without the former)."""
-    if scale.empty:
-        return f"## Learning curve\n\nNo finished runs of `stewart-sweep sweeps/{SCALE_STUDY}.yaml` in this store.\n"
-    both = pd.concat([runs, scale], ignore_index=True)
-    table = learning_curve(
-        pd.concat([scores, study_scores(scale)], ignore_index=True), both, staging / "rate_gate_curve.png"
-    )
-    return (
-        "## Learning curve\n\nSteady-state acceleration, SG tuned per family over the estimator, at 10 µm, against"
-        f" the training trajectories a family (`sweeps/{SCALE_STUDY}.yaml` and the 10 µm run above).\n\n"
-        + markdown(table)
-        + "\n![learning curve](rate_gate_curve.png)\n"
     )
 
 

@@ -7,6 +7,7 @@ import mlflow
 import numpy as np
 import pandas as pd
 
+STUDY = "rate_gate"  # the estimator's study, one run a resolution (sweeps/rate_gate.yaml)
 HOME = ("sine", "multisine")  # G2's families with the higher bar
 # G2, raised (issue 35): SG tuned per family over the estimator, at least (sine and multisine, every other
 # family), per rate group; the attitude's alike; point_to_point's acceleration 1.5 beyond the linear ceiling.

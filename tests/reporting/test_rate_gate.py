@@ -179,13 +179,9 @@ def test_the_warm_up_section_tells_the_misses_its_bank_cannot_mend_from_those_it
     assert "The furthest: smooth_random, attitude_rate, 10 µm, the gate's 0.90 against its bank's 4.40." in text
 
 
-def test_the_learning_curve_counts_a_runs_trajectories_a_family_from_its_own_split_and_mixture():
-    runs = pd.DataFrame(
-        {"run_id": ["a", "b"], "params.data.n_trajectories": ["700", "60"],
-         "params.data.split": ["[0.8, 0.1, 0.1]"] * 2, "params.trajectory.weights.sine": ["1.0", "1.0"],
-         "params.trajectory.weights.chirp": ["1.0", None]}
-    )  # fmt: skip
-    assert rate_gate.per_family(runs).to_dict() == {"a": 280.0, "b": 48.0}
+def test_the_learning_curve_is_its_own_reports_and_rate_gate_md_links_it():
+    assert "[`rate_gate_curve.md`](rate_gate_curve.md)" in rate_gate.CURVE_SECTION
+    assert "stewart-report --rate-gate-curve" in rate_gate.CURVE_SECTION
 
 
 def test_a_runs_scored_trajectories_are_its_logged_suite_size_or_all():
