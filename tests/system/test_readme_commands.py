@@ -43,7 +43,7 @@ from stewart.core.window_filter import FIRFilter
 from stewart.data.samples import samples
 from stewart.deploy import ship as deploy_ship
 from stewart.deploy.registry import register as register_model
-from stewart.reporting import ablations, best, data_scale, generalization, nr_filter, rate_gate
+from stewart.reporting import ablations, best, data_scale, generalization, nr_filter, rate_gate, rate_gate_curve
 from stewart.solvers.learned_filter import LearnedFilterFK
 from stewart.study import sweep as study_sweep
 from stewart.tracking import spec as tracking_spec
@@ -93,6 +93,7 @@ ARGPARSE = {
             (nr_filter, "build_nr_filter_report"),
             (generalization, "build_generalization_report"),
             (rate_gate, "build_rate_gate_report"),
+            (rate_gate_curve, "build_rate_gate_curve_report"),
         ],
     ),
     "stewart-ship": (ship.main, [(deploy_ship, "ship")]),
