@@ -60,19 +60,21 @@ class RateGateStep(nn.Module):
         super().__init__()
         e, width = estimator, estimator.window
         k = len(e.lengths)
-        members = [_right_aligned(e.taps[..., a : a + n], width) for a, n in zip(e.starts, e.lengths, strict=True)]
-        growth = np.zeros((k, width, 2, 6, width))  # per member, row c - 1: its weights over c poses
-        for g, (member, _, _) in enumerate(e.growing):
-            rows = e.growth[g].shape[0]
-            growth[member, :rows] = _rows_right_aligned(e.growth[g], width)
+        members = np.stack(
+            [_right_aligned(e.taps[..., a : a + n], width) for a, n in zip(e.starts, e.lengths, strict=True)]
+        )  # (K, 2, 6, M)
+        growing = [member for member, _, _ in e.growing]
+        growth = np.stack([_rows_right_aligned(table, table.shape[-1]) for table in e.growth]) if growing else e.growth
         startup = _rows_right_aligned(startup_weights(int(e.ready.min()), e.dt), width)  # (Ls, 2, M)
         tensors = {
-            "taps": np.stack(members),  # (K, 2, 6, M)
-            "growth": growth,
+            # (6, M, K * 2): the bank's FIRs as one batched MatMul a DOF, which onnxruntime runs many times faster
+            # than the same Einsum
+            "taps": members.transpose(2, 3, 0, 1).reshape(6, width, 2 * k),
+            "growth": growth,  # (G, L, 2, 6, L): the growing members' alone, over the ring's last L poses
+            "placed": np.eye(k)[growing],  # (G, K): growing member g is member growing[g] of the bank
             "startup": startup,
             "lengths": e.lengths.astype(np.float64),
             "ready": e.ready.astype(np.float64),
-            "growing": (e.grow >= 0).astype(np.float64),
             "decay_a": decays(e.tau_accel, e.dt),
             "decay_r": decays(e.tau_residual, e.dt),
             "dofs": np.eye(6),
@@ -82,7 +84,7 @@ class RateGateStep(nn.Module):
         for name, value in tensors.items():
             self.register_buffer(name, torch.as_tensor(np.ascontiguousarray(value), dtype=torch.float64))
         self.dt, self.every, self.shortest = float(e.dt), float(e.gate_every), float(e.ready.min())
-        self.n_members, self.n_stats = k, len(e.tau_accel) + len(e.tau_residual)
+        self.n_members, self.n_stats, self.n_growing = k, len(e.tau_accel) + len(e.tau_residual), len(growing)
         self.recurrent, self.aged = e.gate_kind == "recurrent", e.ages > 0
         self.correction = e.correction_window  # poses; 0: none
 
@@ -93,11 +95,9 @@ class RateGateStep(nn.Module):
         offsets = ring - pose[:, None]
         full = (count >= self.lengths)[:, :, None, None]  # (N, K, 1, 1)
         ready = count >= self.ready  # (N, K)
-        fir = torch.einsum("nmd,kodm->nkod", offsets, self.taps)
-        row = torch.clamp(count - 1.0, 0.0, float(self.growth.shape[1] - 1)).long()[:, 0]  # (N,)
-        grown = torch.einsum("nmd,nkodm->nkod", offsets, self.growth[:, row].transpose(0, 1))
-        growing = (self.growing > 0.5)[None, :, None, None] & ready[:, :, None, None]
-        estimates = torch.where(full, fir, torch.where(growing, grown, torch.zeros_like(fir)))  # (N, K, 2, 6)
+        fir = torch.matmul(offsets.permute(2, 0, 1), self.taps)  # (6, N, K * 2)
+        fir = fir.reshape(6, -1, self.n_members, 2).permute(1, 2, 3, 0)  # (N, K, 2, 6)
+        estimates = torch.where(full, fir, self._grown(offsets, count, ready))  # (N, K, 2, 6)
         mask = ready[:, :, None]
         accel = estimates[:, :, 1]
         norm_a = torch.where(ready[:, :, None], self.decay_a * norm_a + (1 - self.decay_a), norm_a)
@@ -120,6 +120,18 @@ class RateGateStep(nn.Module):
             on = (count >= self.correction) & (count >= self.shortest)
             out = out + torch.where(on[:, :, None], self._correct(offsets, out), 0.0)
         return out[:, 0], out[:, 1], ring, count, ew_a, norm_a, ew_r, norm_r, last, *hidden, weights
+
+    def _grown(self, offsets: torch.Tensor, count: torch.Tensor, ready: torch.Tensor) -> torch.Tensor:
+        """Each member's estimate before its window is full (N, K, 2, 6): a growing member's fit over the poses
+        so far once it is ready, zeros for the rest."""
+        if not self.n_growing:
+            return torch.zeros(offsets.shape[0], self.n_members, 2, 6, dtype=offsets.dtype)
+        width = self.growth.shape[-1]
+        row = torch.clamp(count - 1.0, 0.0, float(self.growth.shape[1] - 1)).long()[:, 0]  # (N,)
+        recent = offsets[:, -width:].transpose(1, 2)  # (N, 6, L)
+        grown = (self.growth[:, row] * recent[None, :, None]).sum(-1)  # (G, N, 2, 6)
+        grown = torch.matmul(grown.permute(1, 2, 3, 0), self.placed).permute(0, 3, 1, 2)  # (N, K, 2, 6)
+        return torch.where(ready[:, :, None, None], grown, 0.0)
 
     def _gate(self, *memory: torch.Tensor) -> tuple[torch.Tensor, list[torch.Tensor]]:
         """The gate's weights (N, 2, 6, K) from the memories, which members are ready, the count and the last

@@ -62,11 +62,13 @@ def test_a_filter_with_no_window_is_not_exported_as_a_window_step(rng, tmp_path)
     assert not (tmp_path / "f").exists()
 
 
+@pytest.mark.parametrize("growing", [((1, 3, 6),), ()], ids=["a growing member", "none growing"])
 @pytest.mark.parametrize("ages", [False, True], ids=["memory alone", "with its ages"])
 @pytest.mark.parametrize("correction", [0, 12], ids=["bare", "corrected"])
 @pytest.mark.parametrize("recurrent", [False, True], ids=["memory", "recurrent"])
-def test_the_rate_estimators_onnx_step_equals_its_stream_step_from_the_first_pose_on(rng, tmp_path, recurrent,
-                                                                                      correction, ages):  # fmt: skip
+def test_the_rate_estimators_onnx_step_equals_its_stream_step_from_the_first_pose_on(
+    rng, tmp_path, recurrent, correction, ages, growing
+):
     from stewart.core.rate_gate import RateGate, savgol_taps
     from stewart.deploy.onnx_rate_gate import OnnxRateGateStepper, export_rate_gate_onnx
     from tests.core.test_rate_gate import motion, random_gate
@@ -75,7 +77,7 @@ def test_the_rate_estimators_onnx_step_equals_its_stream_step_from_the_first_pos
     sg_taps = savgol_taps(15, 3, DT)
     taps = np.concatenate([gate.taps[..., :9], sg_taps, gate.taps[..., 24:]], axis=-1)
     grown = RateGate(DT, gate.lengths, taps, gate.tau_accel, gate.tau_residual, gate.members, gate.gate, 3,
-                     growing=((1, 3, 6),))  # fmt: skip
+                     growing=growing)  # fmt: skip
     manifest = export_rate_gate_onnx(grown, tmp_path / "g", "test")
     assert manifest.name == "rate_gate.json"
     stream, onnx = grown.stepper(), OnnxRateGateStepper(tmp_path / "g")
@@ -93,3 +95,14 @@ def test_stewart_export_writes_a_saved_rate_estimators_step_with_its_memory_as_s
     path = LearnedFilterFK(platform, random_gate(rng)).save(tmp_path / "rate_gate.npz")
     run_command(export_command.main, monkeypatch, f"run={path}", f"out={tmp_path / 'out'}")
     assert "wrote rate_gate.json, rate_gate_step.onnx" in capsys.readouterr().out
+
+
+def test_the_shipped_estimators_onnx_step_holds_its_bank_not_a_table_a_member_and_window_squared(tmp_path):
+    from stewart.core.rate_gate import RateGate
+    from stewart.deploy.onnx_rate_gate import export_rate_gate_onnx
+    from stewart.deploy.shipped import shipped_path
+
+    shipped = shipped_path(10.0)
+    export_rate_gate_onnx(RateGate.read(shipped), tmp_path / "g", "test")
+    # a dense growth table for every member over every pose count would be 44 x 501 x 501 x 12 float64 (1 GB)
+    assert (tmp_path / "g" / "rate_gate_step.onnx").stat().st_size < 10 * shipped.stat().st_size
