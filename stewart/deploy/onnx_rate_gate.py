@@ -123,9 +123,9 @@ class RateGateStep(nn.Module):
 
     def _grown(self, offsets: torch.Tensor, count: torch.Tensor, ready: torch.Tensor) -> torch.Tensor:
         """Each member's estimate before its window is full (N, K, 2, 6): a growing member's fit over the poses
-        so far once it is ready, zeros for the rest."""
+        so far once it is ready, zeros for the rest (a zero that broadcasts, in a bank with no growing member)."""
         if not self.n_growing:
-            return torch.zeros(offsets.shape[0], self.n_members, 2, 6, dtype=offsets.dtype)
+            return offsets.new_zeros(())
         width = self.growth.shape[-1]
         row = torch.clamp(count - 1.0, 0.0, float(self.growth.shape[1] - 1)).long()[:, 0]  # (N,)
         recent = offsets[:, -width:].transpose(1, 2)  # (N, 6, L)
