@@ -13,8 +13,8 @@ from pathlib import Path
 
 import matplotlib.pyplot as plt
 import mlflow
-import numpy as np
 import pandas as pd
+from scipy.stats import gmean
 
 from stewart.core.atomic import staged
 from stewart.core.plots import save_figure
@@ -55,8 +55,7 @@ def acceleration_table(part: pd.DataFrame) -> pd.DataFrame:
 def group_table(part: pd.DataFrame) -> pd.DataFrame:
     """The geometric mean over the families of SG / estimator, a row a point of the curve and a column a rate
     group: whether more data pays in every group, not only in the acceleration above."""
-    logs = part.assign(log=np.log(part["savgol / estimator"]))
-    return np.exp(logs.pivot_table(index="per_family", columns="group", values="log", aggfunc="mean"))
+    return part.pivot_table(index="per_family", columns="group", values="savgol / estimator", aggfunc=gmean)
 
 
 def plot_curve(table: pd.DataFrame, path: Path) -> None:
