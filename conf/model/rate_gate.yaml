@@ -11,5 +11,5 @@ hidden_size: 32    # the gate's units in each of its two SiLU layers (the compil
 correction_window: 50   # poses (1 s at 0.02 s) the correction reads: a move's start is in view; 0: none
 correction_hidden: 32   # its units a layer: the step stays no dearer than NR's
 correction_steps: 30000 # Adam steps it trains for, on its own once the gate has (256 steps a batch)
-ages: false            # the gate reads how full each memory's time constant is, beside the memory
+ages: true             # the gate reads how full each memory's time constant is: a young memory looks like an old one
 epoch_chunk: null      # trajectories whose gate steps an epoch builds and shuffles at once; null: all (the largest arrays a run holds)
