@@ -281,6 +281,7 @@ STEPS: tuple[Step, ...] = (
     sweep("rate_gate_gru"),
     sweep("rate_gate_gru_fixed"),
     sweep("rate_gate_seeds", smoke=False),
+    sweep("rate_gate_gru_seeds", smoke=False),
     Step("ship rate estimators", "ship", ship_estimators),
     report("rate-gate"),
     benchmark("realtime"),

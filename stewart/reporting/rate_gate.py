@@ -26,15 +26,12 @@ from stewart.reporting.common import minutes, write_markdown
 from stewart.reporting.rate_gate_cost import FK_ROWS, FK_SECONDS, fk_wall_seconds, step_cost
 from stewart.reporting.rate_gate_curve import CURVE_STUDY
 from stewart.reporting.rate_gate_curve import FILE as CURVE_FILE
+from stewart.reporting.rate_gate_g3 import G3_SEEDS_STUDY, RECURRENT_STUDIES, g3_section, g3_seeds_section
 from stewart.reporting.rate_gate_goals import STUDY, g2_table, generalization, goals, study_scores
 from stewart.reporting.rate_gate_seeds import SEEDS_STUDY, seeds_section
 from stewart.solvers.rate_scores import bank_scores, encoder_key, suite_spec
 from stewart.tracking.queries import study_runs
 
-RECURRENT_STUDIES = {  # G3's recurrent gates (sweeps/<study>.yaml) -> what their GRU reads
-    "rate_gate_gru": "its fixed memory one gate step long, so all it remembers it learned",
-    "rate_gate_gru_fixed": "the MLP gate's fixed memory, so what it learns adds to that",
-}
 STRETCH = 1.5  # the stretch goal: within this factor of the per-family oracle
 BEYOND = (2.0, 5.0)  # motion unlike the families: acceleration at least this, and on slow sine-like motion this
 SLOW_SINE_LIKE = ("sine_between", "sine_slow")
@@ -121,6 +118,7 @@ def rate_gate_sections(staging: Path) -> tuple[list[str], pd.DataFrame]:
     scores = study_scores(runs)
     seeded = study_runs(SEEDS_STUDY)
     recurrent = {study: study_runs(study) for study in RECURRENT_STUDIES}
+    recurrent_seeded = study_runs(G3_SEEDS_STUDY)
     scores.to_csv(staging / "rate_gate.csv", index=False, float_format="%.6g")
     plot_ratios(scores, staging / "rate_gate_ratios.png")
     at_10 = runs[runs["params.sensor.resolution_um"].astype(float) == 10.0]
@@ -190,54 +188,12 @@ def rate_gate_sections(staging: Path) -> tuple[list[str], pd.DataFrame]:
         members_section(best),
         warm_up_section(best),
         CURVE_SECTION,
-        g3_section(scores, recurrent),
+        g3_section(scores, recurrent)
+        + "\n"
+        + g3_seeds_section(pd.concat([runs, seeded]), pd.concat([*recurrent.values(), recurrent_seeded])),
         seeds_section(runs, seeded),
     ]
-    return sections, pd.concat([runs, *recurrent.values(), seeded], ignore_index=True)
-
-
-def g3_table(fixed: pd.DataFrame, recurrent: pd.DataFrame, scoring: str) -> pd.DataFrame:
-    """Per suite and family: the fixed-memory gate's RMSE over the recurrent gate's per rate group (above 1
-    the recurrent gate wins), at one resolution and `scoring`."""
-    keys = ["suite", "family", "group"]
-    pick = lambda t: t[t["scoring"] == scoring].set_index(keys)["estimator rmse"]  # noqa: E731
-    ratio = (pick(fixed) / pick(recurrent)).dropna().rename("ratio").reset_index()
-    return ratio.pivot_table(index=["suite", "family"], columns="group", values="ratio").reset_index()
-
-
-def g3_section(scores: pd.DataFrame, recurrent_runs: dict[str, pd.DataFrame]) -> str:
-    """G3: each recurrent gate's run (RECURRENT_STUDIES: study -> its runs) against the fixed-memory gate's at
-    the same resolution."""
-    parts = []
-    for study, runs in recurrent_runs.items():
-        if runs.empty:
-            parts.append(f"### `{study}`\n\nNo finished runs of `stewart-sweep sweeps/{study}.yaml` in this store.\n")
-            continue
-        recurrent = study_scores(runs)
-        resolution = float(recurrent["resolution_um"].iloc[0])
-        fixed = scores[scores["resolution_um"] == resolution]
-        parts.append(
-            f"### `{study}`\n\nThe GRU over {RECURRENT_STUDIES[study]} (run {runs.iloc[-1].run_id},"
-            f" `sweeps/{study}.yaml`), against the fixed-memory gate above at {resolution:g} µm.\n"
-        )
-        for scoring in ("steady", "from_0.5s"):
-            table = g3_table(fixed, recurrent, scoring).set_index(["suite", "family"])
-            numbers = table.loc["generalization"]
-            verdict = "met" if (numbers >= 1.0).all().all() else "NOT met"
-            name, spread = scoring.replace("_", " "), f"worst {numbers.min().min():.2f}, best {numbers.max().max():.2f}"
-            parts.append(
-                f"#### {name}\n\n"
-                + markdown(table.map(lambda v: f"{v:.2f}").reset_index())
-                + f"\nG3 for `{study}` on the generalization families, {name}: {verdict} ({spread}).\n"
-            )
-    return (
-        "## Goal G3: is learned memory worth it?\n\n"
-        "Each recurrent gate has the same bank, data, epochs, optimiser steps and schedule as the fixed-memory gate,"
-        " and a GRU per DOF in the MLP's place. Each cell is the fixed-memory gate's RMSE over the recurrent gate's:"
-        " at least 1 on every family is the goal. The pose LSTM on NR's raw poses, the old G3, is"
-        " `reports/nr_filter.md`'s negative result, trained on fewer optimiser steps than these gates.\n\n"
-        + "\n".join(parts)
-    )
+    return sections, pd.concat([runs, *recurrent.values(), recurrent_seeded, seeded], ignore_index=True)
 
 
 def scored_trajectories(run: pd.Series) -> int | None:

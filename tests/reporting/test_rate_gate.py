@@ -8,8 +8,9 @@ import numpy as np
 import pandas as pd
 
 from stewart.deploy.shipped import shipped_estimator
-from stewart.reporting import rate_gate, rate_gate_seeds
-from stewart.reporting.rate_gate import beyond_table, g3_section, g3_table, stretch_text
+from stewart.reporting import rate_gate, rate_gate_g3, rate_gate_seeds
+from stewart.reporting.rate_gate import beyond_table, stretch_text
+from stewart.reporting.rate_gate_g3 import g3_section, g3_seeds, g3_seeds_section, g3_table
 from stewart.reporting.rate_gate_goals import g2_table, goal
 from stewart.reporting.rate_gate_seeds import seed_goals, seeds_section
 
@@ -71,7 +72,7 @@ def test_g3_gives_each_recurrent_gate_its_own_verdict_against_the_fixed_memory_g
     ratios = {"gru": {"sine": 4.0, "chirp": 4.0}, "gru_fixed": {"sine": 6.0, "chirp": 2.5}}
     both = lambda found: pd.concat([scores(ratios[r], scoring=s).assign(run_id=r) for r in found["run_id"]  # noqa: E731
                                     for s in ("steady", "from_0.5s")])  # fmt: skip
-    monkeypatch.setattr(rate_gate, "study_scores", both)
+    monkeypatch.setattr(rate_gate_g3, "study_scores", both)
     fixed = pd.concat([scores({"sine": 5.0, "chirp": 2.0}, scoring=s) for s in ("steady", "from_0.5s")])
     runs = {
         "rate_gate_gru": pd.DataFrame({"run_id": ["gru"]}),
@@ -86,6 +87,35 @@ def test_g3_gives_each_recurrent_gate_its_own_verdict_against_the_fixed_memory_g
     missing = g3_section(fixed, {**runs, "rate_gate_gru_fixed": pd.DataFrame({"run_id": []})})
     assert "No finished runs of `stewart-sweep sweeps/rate_gate_gru_fixed.yaml` in this store." in missing
     assert "G3 for `rate_gate_gru` on the generalization families, from 0.5s: NOT met" in missing
+
+
+def _seeded(ids: list[str], seeds: list[int], memory: list[str] | None = None) -> pd.DataFrame:
+    """Runs `ids` at `seeds`, 10 µm, of recurrent `memory` where given (else logged before the key)."""
+    runs = pd.DataFrame({"run_id": ids, "params.seed": [str(s) for s in seeds], "params.sensor.resolution_um": "10.0"})
+    return runs if memory is None else runs.assign(**{"params.model.memory": memory})
+
+
+def test_g3_seed_by_seed_sets_each_recurrent_gate_against_the_fixed_memory_gate_of_its_own_seed(monkeypatch):
+    sine = {"f0": 4.0, "f1": 4.0, "f2": 4.0, "r0": 8.0, "r1": 2.0, "r2": 5.0, "q1": 4.0}  # SG / each, steady
+    by_run = lambda found: pd.concat([scores({"sine": sine[r], "chirp": 2.0}, scoring=s).assign(run_id=r)  # noqa: E731
+                                      for r in found["run_id"] for s in ("steady", "from_0.5s")])  # fmt: skip
+    monkeypatch.setattr(rate_gate_g3, "study_scores", by_run)
+    fixed = _seeded(["f0", "f1", "f2"], [0, 1, 2])
+    recurrent = pd.concat([
+        _seeded(["r0"], [0]),  # seed 0's study predates model.memory: a GRU over one gate step's memory
+        _seeded(["r1", "r2", "q1"], [1, 2, 1], ["step", "step", "fixed"]),
+        _seeded(["lone"], [7], ["step"]),  # no fixed-memory gate of its seed: left out
+    ])  # fmt: skip
+    table = g3_seeds(fixed, recurrent)
+    assert list(zip(table["memory"], table["seed"], table["fixed run"], strict=True)) == [
+        ("fixed", 1, "f1"), ("step", 0, "f0"), ("step", 1, "f1"), ("step", 2, "f2")
+    ]  # fmt: skip
+    assert list(table["steady worst"]) == [1.0, 1.0, 0.5, 1.0]  # fixed RMSE over recurrent: 0.25 / 0.5 on sine
+    assert list(table["steady best"]) == [1.0, 2.0, 1.0, 1.25]
+    section = g3_seeds_section(fixed, recurrent)
+    assert "memory=fixed: met at 1 of 1 seeds (worst 1.00); memory=step: met at 2 of 3 seeds (worst 0.50)." in section
+    assert "No finished runs" in g3_seeds_section(fixed, recurrent[recurrent["run_id"] == "r0"])
+    assert "No finished runs" in g3_seeds_section(fixed, pd.DataFrame())
 
 
 def test_the_seeds_section_sets_the_studys_run_beside_the_seeds_at_their_resolution_and_names_the_widest(monkeypatch):
