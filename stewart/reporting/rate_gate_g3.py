@@ -95,7 +95,8 @@ def g3_seeds(fixed_runs: pd.DataFrame, recurrent_runs: pd.DataFrame) -> pd.DataF
         for scoring in SCORINGS:
             table = g3_table(by_run[pair["run_id_fixed"]], by_run[pair["run_id"]], scoring)
             numbers = table[table["suite"] == "generalization"].drop(columns=["suite", "family"])
-            row[f"{scoring} worst"], row[f"{scoring} best"] = numbers.min().min(), numbers.max().max()
+            name = scoring.replace("_", " ")
+            row[f"{name} worst"], row[f"{name} best"] = numbers.min().min(), numbers.max().max()
         rows.append(row)
     return pd.DataFrame(rows)
 

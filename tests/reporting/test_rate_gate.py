@@ -112,6 +112,7 @@ def test_g3_seed_by_seed_sets_each_recurrent_gate_against_the_fixed_memory_gate_
     ]  # fmt: skip
     assert list(table["steady worst"]) == [1.0, 1.0, 0.5, 1.0]  # fixed RMSE over recurrent: 0.25 / 0.5 on sine
     assert list(table["steady best"]) == [1.0, 2.0, 1.0, 1.25]
+    assert list(table["from 0.5s worst"]) == list(table["steady worst"])  # the same ratios scored from 0.5 s
     section = g3_seeds_section(fixed, recurrent)
     assert "memory=fixed: met at 1 of 1 seeds (worst 1.00); memory=step: met at 2 of 3 seeds (worst 0.50)." in section
     assert "No finished runs" in g3_seeds_section(fixed, recurrent[recurrent["run_id"] == "r0"])
