@@ -26,7 +26,6 @@ from stewart.tracking.queries import study_runs
 CURVE_STUDY = "rate_gate_curve"  # sweeps/rate_gate_curve.yaml
 CURVE_RESOLUTION = 10.0  # µm: the curve's encoder, and the rate_gate study's run that joins it
 FILE = "rate_gate_curve.md"
-# not rate_gate_curve.png: rate_gate.md drew its own curve under that name before the curve had a report of its own
 FIGURE = "rate_gate_learning_curve.png"
 
 
