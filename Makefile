@@ -32,9 +32,10 @@ lint: setup
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
 
-# The documentation site (guides, architecture, API reference from the docstrings) into site/; CI builds it strict.
+# The documentation site (guides, architecture, API reference from the docstrings) into site/; CI builds it strict
+# (not --quiet: mkdocs then drops its warnings before strict can count them).
 docs: setup
-	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict --quiet
+	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict
 
 # Every committed report rebuilt from nothing into one store (.reports/$(SCALE)) from one commit; resumable.
 # SCALE=smoke runs the same steps at smoke size in minutes, its reports into .reports/smoke/reports;

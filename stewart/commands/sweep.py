@@ -1,8 +1,10 @@
 """``stewart-sweep``: Optuna studies over Hydra overrides, each trial one ``train(cfg)`` and one MLflow child run.
 
-stewart-sweep sweeps/ablation_arch.yaml [--storage URL] [--workers N] [Hydra overrides …]
-stewart-sweep sweeps/ablation_arch.yaml --storage postgresql://… --submit N [--cluster slurm|local] [--slurm K=V …]
+    stewart-sweep sweeps/ablation_arch.yaml [--storage URL] [--workers N] [Hydra overrides …]
+    stewart-sweep sweeps/ablation_arch.yaml --storage postgresql://… --submit N [--cluster slurm|local] [--slurm K=V …]
 
+The first runs the study's workers on this host; the second submits N workers as jobs through submitit, to Slurm
+or to local processes, all sharing the study at --storage, and waits for them.
 """
 
 from __future__ import annotations
