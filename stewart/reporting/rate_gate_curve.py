@@ -57,6 +57,28 @@ def group_table(part: pd.DataFrame) -> pd.DataFrame:
     return part.pivot_table(index="per_family", columns="group", values="savgol / estimator", aggfunc=gmean)
 
 
+def beats_from(table: pd.DataFrame) -> float | None:
+    """The fewest trajectories a family from which on SG / estimator in `table` (:func:`acceleration_table`)
+    is above 1 on every family at every larger point too; None where the largest point loses somewhere."""
+    winning = (table > 1.0).all(axis=1)[::-1].cummin()[::-1]
+    return float(winning.idxmax()) if winning.any() else None
+
+
+def beats_sentence(table: pd.DataFrame) -> str:
+    """:func:`beats_from` of `table` in words, with the points below it that lose and on which families."""
+    start = beats_from(table)
+    if start is None:
+        return "At its largest point the estimator still loses to SG on some family's acceleration."
+    below = table[table.index < start]
+    losing = [
+        f"{', '.join(below.columns[below.loc[point] <= 1.0])} at {point:.0f}"
+        for point in below.index
+        if (below.loc[point] <= 1.0).any()
+    ]
+    lost = f"; below that, it loses on {'; '.join(losing)}" if losing else ""
+    return f"From {start:.0f} trajectories a family on, the estimator beats SG on every family's acceleration{lost}."
+
+
 def plot_curve(table: pd.DataFrame, path: Path) -> None:
     """`table` (:func:`acceleration_table`) as a line a family against the trajectories a family, into `path`."""
     fig, ax = plt.subplots(figsize=(6.5, 4.2))
@@ -121,6 +143,7 @@ def curve_sections(staging: Path) -> tuple[list[str], pd.DataFrame]:
         f" training trajectories a family (`sweeps/{CURVE_STUDY}.yaml`{home}), scored on the generalization suite"
         f" as `rate_gate.md` scores it (the sweep's file says how its points' data and steps were chosen).\n\n"
         + markdown(shown(acceleration))
+        + f"\n{beats_sentence(acceleration)}\n"
         + f"\n![learning curve]({FIGURE})\n",
         "## Every rate group\n\nThe geometric mean over the generalization families of SG / estimator at steady"
         " state, a column a rate group.\n\n" + markdown(shown(group_table(part))),

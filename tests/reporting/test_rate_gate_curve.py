@@ -6,7 +6,15 @@ import pandas as pd
 import pytest
 
 from stewart.reporting import rate_gate_curve
-from stewart.reporting.rate_gate_curve import acceleration_table, curve_runs, curve_scores, group_table, per_family
+from stewart.reporting.rate_gate_curve import (
+    acceleration_table,
+    beats_from,
+    beats_sentence,
+    curve_runs,
+    curve_scores,
+    group_table,
+    per_family,
+)
 from tests.reporting.conftest import assert_asks_for_its_study
 
 
@@ -55,6 +63,25 @@ def test_every_rate_group_is_the_geometric_mean_over_the_families():
     table = group_table(curve_scores(scores(ratios), runs({"a": 83})))
     assert table.loc[:, "velocity"].iloc[0] == pytest.approx(4.0)
     assert table.loc[:, "acceleration"].iloc[0] == pytest.approx(3.0)
+
+
+def curve(ratios: dict[str, list[float]]) -> pd.DataFrame:
+    """An acceleration table at 10, 30 and 100 trajectories a family, a column a family."""
+    return pd.DataFrame(ratios, index=[10.0, 30.0, 100.0])
+
+
+def test_the_estimator_beats_sg_from_the_fewest_trajectories_that_win_on_every_family_at_every_larger_point():
+    assert beats_from(curve({"sine": [2.0, 3.0, 4.0], "point_to_point": [0.06, 1.5, 1.6]})) == 30.0
+    assert beats_from(curve({"sine": [2.0, 0.9, 4.0], "point_to_point": [1.2, 1.5, 1.6]})) == 100.0
+    assert beats_from(curve({"sine": [2.0, 3.0, 4.0], "point_to_point": [1.2, 1.5, 1.0]})) is None
+
+
+def test_the_curves_verdict_names_the_points_below_it_that_lose_and_their_families():
+    sentence = beats_sentence(curve({"sine": [0.5, 3.0, 4.0], "point_to_point": [0.06, 0.8, 1.6]}))
+    assert sentence.startswith("From 100 trajectories a family on, the estimator beats SG on every family's")
+    assert sentence.endswith("it loses on sine, point_to_point at 10; point_to_point at 30.")
+    assert "loses" not in beats_sentence(curve({"sine": [2.0, 3.0, 4.0]}))
+    assert "still loses" in beats_sentence(curve({"sine": [2.0, 3.0, 0.5]}))
 
 
 def test_the_rate_gate_studys_run_at_the_curves_resolution_joins_the_curves_runs(monkeypatch):
