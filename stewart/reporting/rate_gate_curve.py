@@ -69,12 +69,8 @@ def beats_sentence(table: pd.DataFrame) -> str:
     start = beats_from(table)
     if start is None:
         return "At its largest point the estimator still loses to SG on some family's acceleration."
-    below = table[table.index < start]
-    losing = [
-        f"{', '.join(below.columns[below.loc[point] <= 1.0])} at {point:.0f}"
-        for point in below.index
-        if (below.loc[point] <= 1.0).any()
-    ]
+    loses = table[table.index < start] <= 1.0
+    losing = [f"{', '.join(loses.columns[row])} at {point:.0f}" for point, row in loses.iterrows() if row.any()]
     lost = f"; below that, it loses on {'; '.join(losing)}" if losing else ""
     return f"From {start:.0f} trajectories a family on, the estimator beats SG on every family's acceleration{lost}."
 
