@@ -5,29 +5,30 @@ members from that memory.
 - **The bank.** Member k is a per-DOF FIR over the last L_k poses (offsets from the newest) giving rate and
   acceleration, fitted in closed form to one training family at one window (:func:`stewart.core.window_filter.
   fit_fir`). Its one-step prediction of the next pose is constant acceleration from its own estimates.
-- **The memory.** Per member and DOF, bias-corrected exponentially weighted means of its squared acceleration
-  estimate (time constants `tau_accel`, s) and of its squared one-step prediction residual (`tau_residual`), read
-  as logarithms: slow motion's members differ in how much acceleration they report over seconds, which a
-  window alone cannot see.
-- **The gate.** Per DOF, an MLP over the standardised memory and the DOF's one-hot (and, if it was trained so,
-  the memory's ages: how much of each time constant the poses so far fill, which a young memory's values alone
-  do not say) gives softmax weights over the full members, one set for rates and one for accelerations. The
-  recurrent gate (kind ``recurrent``) puts a GRU in the MLP's place, over a memory as short as the gate's own
-  step (or the MLP's own): what it remembers beyond that, it learned. A member
+- **The memory.** Per member and DOF, bias-corrected exponentially weighted means of the statistics of
+  :data:`stewart.core._jit.rate_gate.STATISTICS` (its squared acceleration estimate and its squared one-step
+  prediction residual), each at its time constants (`taus`, s), read as logarithms: slow motion's members
+  differ in how much acceleration they report over seconds, which a window alone cannot see.
+- **The gate** (:data:`GATE_KINDS`). Per DOF, an MLP over the standardised memory and the DOF's one-hot (and,
+  with `ages`, the memory's ages: how much of each time constant the poses so far fill, which a young memory's
+  values alone do not say) gives softmax weights over the full members, one set for rates and one for
+  accelerations. The ``recurrent`` gate puts a GRU in the MLP's place, over a memory as short as the gate's own
+  step (memory kind ``step``) or the MLP's own (``fixed``): what it remembers beyond that, it learned. A member
   whose window is not yet full has weight 0; before the shortest is full a causal Savitzky-Golay fit over every
   pose so far stands in.
 - **The correction** (optional). Per DOF, an MLP over the last C poses (offsets from the newest) and the gated
   rate and acceleration adds to both, from the C-th pose on: what no linear member can do, such as
   point-to-point's move starts and stops, which no window of fixed length fits.
 
-State is O(1): a ring of the longest member's window and the memories. :meth:`RateGate.apply` runs the same
-compiled step as :meth:`RateGate.stepper` over every sample. Torch-free: the gate is trained elsewhere
-(:mod:`stewart.training.rate_gate`) and stored here as arrays.
+State is O(1): a ring of the longest member's window and the memories (:class:`stewart.core._jit.rate_gate.
+State`). :meth:`RateGate.apply` runs the same compiled step as :meth:`RateGate.stepper` over every sample.
+Torch-free: the gate is trained elsewhere (:mod:`stewart.training.rate_gate`) and stored here as arrays; its
+file (:mod:`stewart.core.rate_gate_file`) says what it is.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
@@ -36,53 +37,20 @@ from typing import ClassVar
 import numpy as np
 
 from stewart.core._jit import rate_gate as jit
+from stewart.core._jit.rate_gate import STATISTICS
 from stewart.core.errors import CorruptFileError
 from stewart.core.npz import read_npz, write_npz
 from stewart.core.parallel import run_rows
-from stewart.core.sensors import savgol_weights
-
-FORMAT = "rate_gate/1"
-STARTUP_ORDER = 2  # the Savitzky-Golay fit before the shortest member is full
-
-GATES = {
-    "memory": ("mean", "std", "w1", "b1", "w2", "b2", "w3", "b3"),  # an MLP over the fixed memory
-    "recurrent": ("mean", "std", "wi", "wh", "bi", "bh", "w3", "b3"),  # a GRU over the short one
-}
-BODY = ("w1", "b1", "w2", "b2", "wi", "wh", "bi", "bh")  # the compiled gate's body arrays: a kind's others empty
-CORRECTION = ("c_mean", "c_std", "c_w1", "c_b1", "c_w2", "c_b2", "c_w3", "c_b3", "c_scale")  # empty: none
-WIDE = ("c_mean", "c_std", "c_w1", "c_w2", "c_w3", "c_scale")  # the correction's 2-D arrays
-OWN_META = ("format", "kind", "dt", "window", "tau_accel", "tau_residual", "members", "gate_every", "growing")
-
-
-def decays(taus: Sequence[float], dt: float) -> np.ndarray:
-    """Per-step decay exp(-dt / τ) (A,) of exponentially weighted means with time constants `taus` (s)."""
-    return np.exp(-dt / np.asarray(taus, dtype=np.float64))
-
-
-def savgol_taps(window: int, order: int, dt: float) -> np.ndarray:
-    """A Savitzky-Golay member's taps (2, 6, W): the degree-`order` fit's rate and acceleration at the newest of
-    `window` samples, every DOF alike."""
-    return np.stack([np.tile(savgol_weights(window, order, deriv, dt), (6, 1)) for deriv in (1, 2)])
-
-
-def savgol_growth(width: int, order: int, dt: float, ready: int) -> np.ndarray:
-    """A growing Savitzky-Golay member's table (width, 2, 6, width): row c - 1 the degree-`order` fit over the
-    first c poses, from `ready` poses on (zero before)."""
-    growth = np.zeros((width, 2, 6, width))
-    for c in range(ready, width):
-        for o, deriv in enumerate((1, 2)):
-            growth[c - 1, o, :, :c] = savgol_weights(c, order, deriv, dt)
-    return growth
-
-
-def startup_weights(width: int, dt: float) -> np.ndarray:
-    """(width, 2, width): row c, the rate and acceleration weights at the newest of the first c + 1 poses (a
-    degree-STARTUP_ORDER Savitzky-Golay fit, zero until it has STARTUP_ORDER + 1 poses), oldest first."""
-    table = np.zeros((width, 2, width))
-    for c in range(STARTUP_ORDER, width):
-        for o, deriv in enumerate((1, 2)):
-            table[c, o, : c + 1] = savgol_weights(c + 1, STARTUP_ORDER, deriv, dt)
-    return table
+from stewart.core.rate_gate_parts import (
+    CORRECTION,
+    GATE_KINDS,
+    HEAD,
+    MEMORY_KINDS,
+    decays,
+    memory_taus,
+    savgol_growth,
+    startup_weights,
+)
 
 
 @dataclass(frozen=True, eq=False)
@@ -90,11 +58,10 @@ class RateGate:
     """The bank, its memory and the gate (module docstring), at sample interval `dt` s.
 
     lengths (K,) each member's window; taps (2, 6, sum L) its rate then acceleration weights, members one after
-    another, oldest sample first; `members` their names (``family/L``). The gate: `mean`, `std` (6, K·S) standardise
-    each DOF's features, S = len(tau_accel) + len(tau_residual); w1 (H, K·S + 6 + A), b1 (H,), w2 (H, H), b2 (H,),
-    w3 (2K, H), b3 (2K,) its SiLU layers and its rate then acceleration logits; or, for a recurrent gate, wi
-    (3H, K·S + 6 + A), wh (3H, H), bi, bh (3H,) a GRU cell (torch.nn.GRU's layout) in the SiLU layers' place;
-    A (:attr:`ages`) is S for a gate that reads the memory's ages after the DOF's one-hot, else 0.
+    another, oldest sample first; `members` their names (``family/L``). `taus` each statistic's time constants
+    (s), in :data:`STATISTICS`' order (S of them in all). The gate, of `gate_kind` (:data:`GATE_KINDS`): `mean`,
+    `std` (6, K·S) standardise each DOF's features; its body's arrays over K·S + 6 + A inputs (A = S with `ages`,
+    the memory's ages after the DOF's one-hot, else 0); w3 (2K, H), b3 (2K,) its rate then acceleration logits.
     The correction, if the gate holds one (:data:`CORRECTION`): c_mean, c_std (6, C + 1) standardise each DOF's
     C - 1 older poses' offsets from the newest (oldest first), its gated rate and acceleration; c_w1 (G, C + 7),
     c_b1 (G,), c_w2 (G, G), c_b2 (G,) two SiLU layers over them and the DOF's one-hot; c_w3 (2, G), c_b3 (2,)
@@ -105,18 +72,23 @@ class RateGate:
     dt: float
     lengths: np.ndarray
     taps: np.ndarray
-    tau_accel: tuple[float, ...]
-    tau_residual: tuple[float, ...]
+    taus: Mapping[str, tuple[float, ...]]
     members: tuple[str, ...]
     gate: dict[str, np.ndarray] = field(repr=False)
     gate_every: int = 1
     growing: tuple[tuple[int, int, int], ...] = ()
+    gate_kind: str = "memory"
+    memory_kind: str = "fixed"
+    ages: bool = False
     meta: dict[str, object] = field(default_factory=dict, repr=False)
 
     kind: ClassVar[str] = "rate_gate"
 
     def __post_init__(self) -> None:
+        check_kinds(self)
         check_gate(self)
+        check_correction(self)
+        check_growing(self)
 
     @property
     def window(self) -> int:
@@ -158,34 +130,76 @@ class RateGate:
         )
 
     @property
-    def gate_kind(self) -> str:
-        """``recurrent`` for a GRU gate, ``memory`` for the MLP over the fixed memory (:data:`GATES`)."""
-        return "recurrent" if "wh" in self.gate else "memory"
+    def all_taus(self) -> np.ndarray:
+        """Every time constant (S,) s, statistic by statistic."""
+        return np.concatenate([np.asarray(self.taus[s.name], dtype=np.float64) for s in STATISTICS])
 
     @property
     def n_stats(self) -> int:
-        return len(self.tau_accel) + len(self.tau_residual)
+        """S: the memory's time constants, every statistic's."""
+        return len(self.all_taus)
 
     @property
-    def ages(self) -> int:
-        """The memory's ages the gate reads beside it (S: each time constant's 1 - decay^count, how much of it the
-        poses so far fill), or 0 for a gate that reads the memory alone: what its first layer's width says."""
-        first = self.gate["wi" if self.gate_kind == "recurrent" else "w1"]
-        return first.shape[1] - len(self.lengths) * self.n_stats - 6
+    def n_ages(self) -> int:
+        """A: the ages the gate reads beside the memory (S with `ages`, else 0)."""
+        return self.n_stats if self.ages else 0
+
+    @property
+    def units(self) -> int:
+        """H: the gate's units (a recurrent gate's hidden state a DOF)."""
+        return GATE_KINDS[self.gate_kind].units(self.gate)
 
     @property
     def correction_window(self) -> int:
         """The poses the correction reads (C), 0 without one."""
         return self.gate["c_mean"].shape[1] - 1 if "c_w1" in self.gate else 0
 
+    @cached_property
+    def step_taps(self) -> np.ndarray:
+        """The taps as the compiled step reads them: float32 where that holds them exactly (a trained bank's are
+        stored so), which halves what a step streams from memory and changes no product; else float64."""
+        narrow = self.taps.astype(np.float32)
+        return narrow if np.array_equal(narrow, self.taps) else self.taps
+
+    @cached_property
+    def step_bank(self) -> jit.Bank:
+        """The bank as the compiled step reads it."""
+        startup = startup_weights(int(self.ready.min()), self.dt)
+        return jit.Bank(float(self.dt), self.lengths, self.ready, self.grow, self.growth, self.starts,
+                        self.step_taps, self.tap_sums, startup)  # fmt: skip
+
+    @cached_property
+    def step_memory(self) -> jit.Memory:
+        """The memory's time constants as the compiled step reads them, statistic by statistic."""
+        counts = [len(self.taus[s.name]) for s in STATISTICS]
+        signal = np.repeat(np.arange(len(STATISTICS)), counts).astype(np.int64)
+        floor = np.array([s.floor for s in STATISTICS])[signal]
+        lag = np.array([s.lag for s in STATISTICS], dtype=np.int64)[signal]
+        return jit.Memory(decays(self.all_taus, self.dt), signal, floor, lag)
+
+    @cached_property
+    def step_gate(self) -> jit.Gate:
+        """The gate as the compiled step reads it: the other kind's body arrays empty."""
+        body = {name: self.gate.get(name, np.zeros((0, 0) if name.startswith("w") else 0)) for name in _BODIES}
+        g, kind = self.gate, GATE_KINDS[self.gate_kind]
+        return jit.Gate(g["mean"], g["std"], **body, w3=g["w3"], b3=g["b3"], every=int(self.gate_every),
+                        recurrent=kind.recurrent, ages=bool(self.ages))  # fmt: skip
+
+    @cached_property
+    def step_correction(self) -> jit.Correction:
+        """The correction as the compiled step reads it: arrays empty and window 0 without one."""
+        empty = {name: np.zeros((0,) * (1 if name.startswith("c_b") else 2)) for name in CORRECTION}
+        arrays = {name.removeprefix("c_"): self.gate.get(name, empty[name]) for name in CORRECTION}
+        return jit.Correction(**arrays, window=self.correction_window)
+
     def bank_features(self, poses: np.ndarray, every: int = 1, first: int = 0) -> tuple[np.ndarray, np.ndarray]:
-        """The members' estimates (N, S, K, 2, 6) and raw memory features (N, S, 6, K, stats) of pose sequences
+        """The members' estimates (N, S', K, 2, 6) and raw memory features (N, S', 6, K, S) of pose sequences
         (N, T, 6) at every `every`-th pose from step `first` on: what the gate reads, for training it."""
         return self._bank(poses, every, first, memory=True)
 
     def bank_estimates(self, poses: np.ndarray, every: int = 1, first: int = 0) -> np.ndarray:
-        """The members' estimates (N, S, K, 2, 6) alone, as :meth:`bank_features` gives them, without holding the
-        memory features (6 · stats times their size) that scoring the members does not read."""
+        """The members' estimates (N, S', K, 2, 6) alone, as :meth:`bank_features` gives them, without holding the
+        memory features (6 · S times their size) that scoring the members does not read."""
         return self._bank(poses, every, first, memory=False)[0]
 
     def _bank(self, poses: np.ndarray, every: int, first: int, memory: bool) -> tuple[np.ndarray, np.ndarray]:
@@ -194,21 +208,9 @@ class RateGate:
         k = len(self.lengths)
         estimates = np.empty((len(poses), slots, k, 2, 6))
         features = np.empty((len(poses), slots if memory else 0, 6, k, self.n_stats))
-        run_rows(jit.bank_features, (poses, estimates, features), *self.bank_arrays(),
-                 decays(self.tau_accel, self.dt), decays(self.tau_residual, self.dt), every, first,
+        run_rows(jit.bank_features, (poses, estimates, features), self.step_bank, self.step_memory, every, first,
                  min_rows=8)  # fmt: skip
         return estimates, features
-
-    def bank_arrays(self) -> tuple[object, ...]:
-        """What the compiled step reads of the bank: dt, lengths, ready, grow, growth, starts, taps, tap sums."""
-        return (self.dt, self.lengths, self.ready, self.grow, self.growth, self.starts, self.step_taps, self.tap_sums)
-
-    @cached_property
-    def step_taps(self) -> np.ndarray:
-        """The taps as the compiled step reads them: float32 where that holds them exactly (a trained bank's are
-        stored so), which halves what a step streams from memory and changes no product; else float64."""
-        narrow = self.taps.astype(np.float32)
-        return narrow if np.array_equal(narrow, self.taps) else self.taps
 
     def apply(self, poses: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Rate and acceleration (…, T, 6) of pose sequences (…, T, 6), causally, each from a fresh state."""
@@ -235,76 +237,124 @@ class RateGate:
             "kind": self.kind,
             "dt": self.dt,
             "window": self.window,
-            "tau_accel": list(self.tau_accel),
-            "tau_residual": list(self.tau_residual),
+            "taus": {name: list(taus) for name, taus in self.taus.items()},
             "members": list(self.members),
             "gate_every": self.gate_every,
             "growing": [list(entry) for entry in self.growing],
+            "gate_kind": self.gate_kind,
+            "memory_kind": self.memory_kind,
+            "ages": self.ages,
         }
         # float32 on disk: a tap's rounding moves an estimate by about 1e-7 of its value, and the file is a quarter
         arrays = {"lengths": self.lengths, "taps": self.taps.astype(np.float32)}
-        kept = GATES[self.gate_kind] + (CORRECTION if self.correction_window else ())
+        kept = HEAD + GATE_KINDS[self.gate_kind].body + (CORRECTION if self.correction_window else ())
         arrays |= {f"gate/{k}": self.gate[k].astype(np.float32) for k in kept}
         write_npz(path, arrays, {**self.meta, **meta, **own})
         return path
 
     @classmethod
     def read(cls, path: Path) -> RateGate:
-        """What :meth:`save` wrote; CorruptFileError naming `path` if it holds something else or is damaged."""
+        """What :meth:`save` wrote, or a file of the first format (whose kinds it infers from the arrays);
+        CorruptFileError naming `path` if it holds something else, is damaged or its kinds disagree with its
+        arrays."""
         arrays, meta = read_npz(path)
-        if meta.get("format") != FORMAT:
+        if meta.get("format") not in (FORMAT, *FIRST_FORMAT):
             raise CorruptFileError(f"{path} is not a saved rate estimator ({FORMAT})")
         try:
+            gate = {k.removeprefix("gate/"): v.astype(np.float64) for k, v in arrays.items() if k.startswith("gate/")}
+            kinds = first_format_kinds(meta, gate) if meta["format"] in FIRST_FORMAT else meta
             return cls(
                 dt=float(meta["dt"]),
                 lengths=arrays["lengths"].astype(np.int64),
                 taps=arrays["taps"].astype(np.float64),
-                tau_accel=tuple(meta["tau_accel"]),
-                tau_residual=tuple(meta["tau_residual"]),
+                taus={name: tuple(taus) for name, taus in kinds["taus"].items()},
                 members=tuple(meta["members"]),
-                gate={
-                    k.removeprefix("gate/"): v.astype(np.float64) for k, v in arrays.items() if k.startswith("gate/")
-                },
+                gate=gate,
                 gate_every=int(meta["gate_every"]),
                 growing=tuple(tuple(int(v) for v in entry) for entry in meta["growing"]),
+                gate_kind=kinds["gate_kind"],
+                memory_kind=kinds["memory_kind"],
+                ages=bool(kinds["ages"]),
                 meta={k: v for k, v in meta.items() if k not in OWN_META},
             )
         except (KeyError, ValueError) as error:
             raise CorruptFileError(f"{path}: {type(error).__name__}: {error}") from error
 
 
-def check_gate(estimator: RateGate) -> None:
-    """ValueError naming the array that is missing or whose shape does not fit the bank."""
-    k, stats, kind = len(estimator.lengths), estimator.n_stats, estimator.gate_kind
-    missing = [name for name in GATES[kind] if name not in estimator.gate]
-    if missing:
-        raise ValueError(f"rate estimator: the {kind} gate has no {', '.join(missing)}")
-    recurrent = kind == "recurrent"
-    hidden = estimator.gate["bh"].shape[0] // 3 if recurrent else estimator.gate["b1"].shape[0]
-    if estimator.ages not in (0, stats):
+FORMAT = "rate_gate/2"
+FIRST_FORMAT = ("rate_gate/1",)  # before the file named its kinds: tau_accel and tau_residual, no kinds
+OWN_META = ("format", "kind", "dt", "window", "taus", "members", "gate_every", "growing", "gate_kind",
+            "memory_kind", "ages", "tau_accel", "tau_residual")  # fmt: skip
+
+
+def first_format_kinds(meta: Mapping[str, object], gate: Mapping[str, np.ndarray]) -> dict[str, object]:
+    """The kinds a first-format file leaves unsaid, from its arrays: a recurrent gate where it has a GRU's,
+    the ages where its first layer is wider than the memory and the one-hot, a step memory where every time
+    constant is one gate step."""
+    taus = {"accel": tuple(meta["tau_accel"]), "residual": tuple(meta["tau_residual"])}
+    gate_kind = next(name for name, kind in GATE_KINDS.items() if kind.body[0] in gate)
+    members, stats = len(meta["members"]), sum(len(t) for t in taus.values())
+    ages = gate[GATE_KINDS[gate_kind].body[0]].shape[1] > members * stats + 6
+    step = memory_taus("step", float(meta["dt"]), int(meta["gate_every"]))
+    memory_kind = "step" if taus == step else "fixed"
+    return {"taus": taus, "gate_kind": gate_kind, "memory_kind": memory_kind, "ages": ages}
+
+
+def check_kinds(estimator: RateGate) -> None:
+    """ValueError naming the kind that is unknown, or the time constants that do not fit the memory's kind."""
+    if estimator.gate_kind not in GATE_KINDS:
+        raise ValueError(f"rate estimator: gate kind {estimator.gate_kind!r}, expected one of {', '.join(GATE_KINDS)}")
+    if estimator.memory_kind not in MEMORY_KINDS:
+        raise ValueError(f"rate estimator: memory kind {estimator.memory_kind!r}, expected one of {MEMORY_KINDS}")
+    names = [s.name for s in STATISTICS]
+    if list(estimator.taus) != names or not all(estimator.taus.values()):
+        raise ValueError(f"rate estimator: time constants for {list(estimator.taus)}, expected some for {names}")
+    step = memory_taus("step", estimator.dt, estimator.gate_every)
+    if (estimator.memory_kind == "step") != ({k: tuple(v) for k, v in estimator.taus.items()} == step):
         raise ValueError(
-            f"rate estimator: the gate's first layer reads {estimator.ages + k * stats + 6} inputs: {k * stats} memory"
-            f" features and 6 for the DOF, then {stats} ages or none"
+            f"rate estimator: a {estimator.memory_kind} memory with time constants {dict(estimator.taus)}: a step"
+            f" memory's are one gate step each ({step}), a fixed one's are not"
         )
-    inputs = k * stats + 6 + estimator.ages
+
+
+def check_gate(estimator: RateGate) -> None:
+    """ValueError naming the array that is missing or whose shape does not fit the bank, the gate's kind and
+    whether it reads the ages."""
+    k, stats, kind = len(estimator.lengths), estimator.n_stats, GATE_KINDS[estimator.gate_kind]
+    others = [
+        name for other in GATE_KINDS.values() if other is not kind for name in other.body if name in estimator.gate
+    ]
+    if others:
+        raise ValueError(f"rate estimator: a {kind.name} gate holds another kind's {', '.join(others)}")
+    missing = [name for name in HEAD + kind.body if name not in estimator.gate]
+    if missing:
+        raise ValueError(f"rate estimator: the {kind.name} gate has no {', '.join(missing)}")
+    inputs = k * stats + 6 + estimator.n_ages
+    width = estimator.gate[kind.body[0]].shape[1]
+    if width != inputs:
+        raise ValueError(
+            f"rate estimator: the gate's first layer reads {width} inputs: {k * stats} memory features and 6 for"
+            f" the DOF, then {stats} ages or none ({'ages' if estimator.ages else 'none'}, by its file)"
+        )
+    units = estimator.units
     expected = {"taps": (2, 6, int(estimator.lengths.sum())), "mean": (6, k * stats), "std": (6, k * stats)}
-    if recurrent:
-        expected |= {"wi": (3 * hidden, inputs), "wh": (3 * hidden, hidden), "bi": (3 * hidden,)}
-    else:
-        expected |= {"w1": (hidden, inputs), "w2": (hidden, hidden), "b2": (hidden,)}
-    expected |= {"w3": (2 * k, hidden), "b3": (2 * k,)}
+    expected |= kind.shapes(units, inputs) | {"w3": (2 * k, units), "b3": (2 * k,)}
     arrays = {"taps": estimator.taps, **estimator.gate}
     for name, shape in expected.items():
         if arrays[name].shape != shape:
             raise ValueError(f"rate estimator: {name} has shape {arrays[name].shape}, expected {shape}")
     if len(estimator.members) != k:
         raise ValueError(f"rate estimator: {len(estimator.members)} member names for {k} members")
-    if recurrent and estimator.ready.min() % estimator.gate_every:
+    if kind.recurrent and estimator.ready.min() % estimator.gate_every:
         raise ValueError(  # the gate's first step must be a regular one, as its training sequences begin there
             f"rate estimator: a recurrent gate steps every {estimator.gate_every} poses, so its first member must be"
             f" ready at a multiple of that, not at {estimator.ready.min()}"
         )
-    check_correction(estimator)
+
+
+def check_growing(estimator: RateGate) -> None:
+    """ValueError naming a growing member that is not one, or that starts too early or too late."""
+    k = len(estimator.lengths)
     for member, order, ready in estimator.growing:
         if not (0 <= member < k and order + 1 < ready < estimator.lengths[member]):
             raise ValueError(
@@ -333,48 +383,29 @@ def check_correction(estimator: RateGate) -> None:
             raise ValueError(f"rate estimator: {name} has shape {estimator.gate[name].shape}, expected {shape}")
 
 
+_BODIES = tuple(name for kind in GATE_KINDS.values() for name in kind.body)  # every kind's, as jit.Gate names them
+
+
 @dataclass
 class RateGateStepper:
-    """The estimator's state: the ring of the last poses, each member's memories and last estimates, a recurrent
-    gate's hidden state per DOF, and the gate's last weights."""
+    """The estimator's state (:class:`stewart.core._jit.rate_gate.State`): the ring of the last poses, each
+    member's memories and last estimates, a recurrent gate's hidden state per DOF, and the gate's last weights."""
 
     estimator: RateGate
-    state: tuple[np.ndarray, ...] = field(init=False)
+    state: jit.State = field(init=False)
 
     def __post_init__(self) -> None:
         e = self.estimator
-        k, a, r = len(e.lengths), len(e.tau_accel), len(e.tau_residual)
-        self.state = (
-            np.zeros((6, 2 * e.window)),
-            np.zeros(2, np.int64),
-            np.zeros((k, 6, a)),
-            np.zeros((k, a)),
-            np.zeros((k, 6, r)),
-            np.zeros((k, r)),
-            np.zeros((k, 3, 6)),
-            np.zeros((6, e.gate["wh"].shape[1] if e.gate_kind == "recurrent" else 0)),
-            np.zeros((2, 6, k)),
-        )
-        body = {name: e.gate.get(name, np.zeros((0, 0) if name.startswith("w") else 0)) for name in BODY}
-        self._constants = (
-            *e.bank_arrays(),
-            decays(e.tau_accel, e.dt),
-            decays(e.tau_residual, e.dt),
-            e.gate_every,
-            startup_weights(int(e.ready.min()), e.dt),
-            e.gate["mean"],
-            e.gate["std"],
-            *body.values(),
-            e.gate["w3"],
-            e.gate["b3"],
-            *(e.gate.get(name, np.zeros((0,) * (2 if name in WIDE else 1))) for name in CORRECTION),
-        )
+        hidden = e.units if GATE_KINDS[e.gate_kind].recurrent else 0
+        self.state = jit.fresh_state(e.window, len(e.lengths), e.n_stats, hidden)
         self._out = np.empty((1, 2, 6))
+        self._constants = (e.step_bank, e.step_memory, e.step_gate, e.step_correction)
+        self._run = jit.compiled(jit.run, np.empty((1, 6)), *self._constants, self.state, self._out)
 
     @property
     def count(self) -> int:
         """Poses pushed so far."""
-        return int(self.state[1][0])
+        return int(self.state.counters[0])
 
     @property
     def warming_up(self) -> bool:
@@ -382,8 +413,10 @@ class RateGateStepper:
         return self.count < self.estimator.window
 
     def run(self, poses: np.ndarray, out: np.ndarray) -> None:
-        """Push consecutive poses (T, 6); rate and acceleration (T, 2, 6) into `out`."""
-        jit.run(poses, *self._constants, *self.state, out)
+        """Push consecutive poses (T, 6); rate and acceleration (T, 2, 6) into `out` (C-contiguous float64)."""
+        if not (out.flags.c_contiguous and out.dtype == np.float64):
+            raise ValueError("RateGateStepper.run: out must be a C-contiguous float64 array (T, 2, 6)")
+        self._run(np.ascontiguousarray(poses, dtype=np.float64), *self._constants, self.state, out)
 
     def push(self, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The newest pose (6,) -> rate, acceleration (6,) at it."""

@@ -12,6 +12,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, fields
 from typing import Any, ClassVar
 
+from stewart.core.rate_gate_parts import MEMORY_KINDS
 from stewart.core.spec import Polymorphic, Spec, check_choice, check_integer, check_number
 
 ROLES = ("network", "filter", "rate_gate")
@@ -162,6 +163,7 @@ class RateGateSpec(ModelSpec):
 
     kind: ClassVar[str] = "rate_gate"
     role: ClassVar[str] = "rate_gate"
+    gate: ClassVar[str] = "memory"  # its gate's kind (stewart.core.rate_gate_parts.GATE_KINDS)
 
     bank_windows: tuple[int, ...]
     hidden_size: int
@@ -187,11 +189,8 @@ class RateGateSpec(ModelSpec):
         check_integer("model.correction_steps", self.correction_steps, 0)  # a run logged before it trained apart: 0
 
     def statistics(self) -> str:
-        """The time constants of its fixed memory, one of MEMORIES: an MLP gate has only its own."""
+        """The time constants of its fixed memory, one of MEMORY_KINDS: an MLP gate has only its own."""
         return "fixed"
-
-
-MEMORIES = ("step", "fixed")  # a recurrent gate's fixed memory: one gate step long, or the MLP gate's own
 
 
 @dataclass
@@ -201,12 +200,13 @@ class RateGateGRUSpec(RateGateSpec):
     learned) or the MLP gate's time constants (``fixed``: it learns what to add to them)."""
 
     kind: ClassVar[str] = "rate_gate_gru"
+    gate: ClassVar[str] = "recurrent"
 
     memory: str = "step"
 
     def check(self) -> None:
         super().check()
-        check_choice("model.memory", self.memory, MEMORIES)
+        check_choice("model.memory", self.memory, MEMORY_KINDS)
 
     def statistics(self) -> str:
         return self.memory

@@ -14,6 +14,7 @@ import numpy as np
 import pandas as pd
 
 from stewart.config.compose import compose
+from stewart.core._jit.rate_gate import STATISTICS
 from stewart.core.atomic import staged
 from stewart.core.channels import RATE
 from stewart.core.kinematics import PlatformSpec
@@ -93,6 +94,12 @@ def plot_ratios(scores: pd.DataFrame, path: Path) -> None:
     save_figure(fig, path, dpi=100)
 
 
+def memory_words(estimator: RateGate) -> str:
+    """What the memory averages, statistic by statistic, with its time constants: "its squared acceleration
+    (1, 5, 20 s) and of its squared one-step residual (2, 8 s)"."""
+    return " and of ".join(f"{s.what} ({', '.join(f'{t:g}' for t in estimator.taus[s.name])} s)" for s in STATISTICS)
+
+
 def correction_sentence(estimator: RateGate, steps: int) -> str:
     """The estimator's nonlinear correction, in a sentence, or that it has none; `steps` it trained for on its own
     once the gate was (0: with the gate, in the same fit, as runs before ``model.correction_steps`` did)."""
@@ -149,9 +156,8 @@ def rate_gate_sections(staging: Path) -> tuple[list[str], pd.DataFrame]:
     sections = [
         "## The estimator\n\n"
         f"A bank of {len(estimator.members)} least-squares FIRs over NR's poses ({members}: family/window in"
-        f" samples at {estimator.dt:g} s), each member's exponentially weighted memory of its squared acceleration"
-        f" ({', '.join(f'{t:g}' for t in estimator.tau_accel)} s) and of its squared one-step residual"
-        f" ({', '.join(f'{t:g}' for t in estimator.tau_residual)} s), and a gate over that memory that weighs the"
+        f" samples at {estimator.dt:g} s), each member's exponentially weighted memory of {memory_words(estimator)},"
+        " and a gate over that memory that weighs the"
         f" members per DOF every {estimator.gate_every} steps (`stewart/core/rate_gate.py`). "
         + correction_sentence(estimator, correction_steps)
         + " One estimator a resolution, trained by `stewart-sweep sweeps/rate_gate.yaml` and shipped by"

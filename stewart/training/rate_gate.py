@@ -9,18 +9,20 @@ MLflow run (docs/evaluation.md, "Where learning pays").
 2. **The gate**, with Lightning: at every GATE_EVERY-th step from the rates' warm-up on, the members' estimates
    and memories (:meth:`stewart.core.rate_gate.RateGate.bank_features`) and the exact rates; the noise fresh
    every epoch, each error divided by NR + SG's RMSE of its channel on the trajectory's own family (SG tuned on
-   that family's validation trajectories), so every family weighs as its ratio to SG does. For the first
-   RANK_FRACTION of its steps the gate also learns to weigh each trajectory's members as they rank
+   SCALE_TRAJECTORIES of that family's training trajectories), so every family weighs as its ratio to SG does.
+   For the first RANK_FRACTION of its steps the gate also learns to weigh each trajectory's members as they rank
    (:class:`stewart.model.filter_module.GateLearner`): on the mean square alone it settles on the first members
    that serve.
-   ``model=rate_gate`` is the MLP over the fixed memory (TAU_ACCEL, TAU_RESIDUAL), with ``model.ages`` over its
-   ages too (how full each time constant is, :attr:`stewart.core.rate_gate.RateGate.ages`); ``model=rate_gate_gru`` the
-   recurrent gate over a memory one gate step long (or, with ``model.memory=fixed``, over the MLP's), trained on
-   whole sequences of gate steps from the first, its loss from the warm-up on (``experiment=rate_gate_gru``).
+   ``model=rate_gate`` is the MLP over the fixed memory (each statistic's time constants of
+   :data:`stewart.core._jit.rate_gate.STATISTICS`), with ``model.ages`` over its ages too (how full each time
+   constant is, :attr:`stewart.core.rate_gate.RateGate.ages`); ``model=rate_gate_gru`` the recurrent gate over
+   a memory one gate step long (or, with ``model.memory=fixed``, over the MLP's), trained on whole sequences of
+   gate steps from the first, its loss from the warm-up on (``experiment=rate_gate_gru``). The model's spec
+   names its gate's kind, and :data:`stewart.model.rate_gate.TORCH_GATES` the module that trains it.
 3. **The correction**, if ``model.correction_window``: trained on its own over the bare estimator's stream
    (:mod:`stewart.training.correction`).
 4. **The scores**: the generalization suite through the run's encoder, against SG tuned per family
-   (:mod:`stewart.training.rate_scores`).
+   (:mod:`stewart.solvers.rate_scores`).
 """
 
 from __future__ import annotations
@@ -28,11 +30,13 @@ from __future__ import annotations
 import json
 import tempfile
 from collections.abc import Callable, Iterator, Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 import lightning as L
 import mlflow
 import numpy as np
+import pandas as pd
 import torch
 from lightning.pytorch.callbacks import Callback
 from omegaconf import DictConfig, OmegaConf
@@ -40,12 +44,13 @@ from torch.utils.data import BatchSampler, DataLoader, RandomSampler
 
 from stewart.config.schemas import RunSpec
 from stewart.core import channels
-from stewart.core.rate_gate import RateGate, decays, savgol_taps
+from stewart.core.rate_gate import RateGate
+from stewart.core.rate_gate_parts import GATE_KINDS, decays, memory_taus, savgol_taps
 from stewart.core.trajectories import MixtureSpec
 from stewart.core.window_filter import fit_fir
 from stewart.data.dataset import Dataset, build_dataset
 from stewart.model.filter_module import GateLearner
-from stewart.model.rate_gate import MemoryGate, RecurrentGate
+from stewart.model.rate_gate import TORCH_GATES, GateModule
 from stewart.solvers.learned_filter import FILTER_ARTIFACT, LearnedFilterFK
 from stewart.solvers.newton import FILTER_ORDERS, FILTER_WINDOWS, FilteredNewtonFK
 from stewart.solvers.rate_scores import score_suite
@@ -54,18 +59,16 @@ from stewart.tracking.store import run_tags, ui_link
 from stewart.training.correction import LogLoss, blank_correction, train_correction
 from stewart.training.filter_data import RATES, batch_loader, nr_poses
 from stewart.training.fitting import StopOnInterrupt, Trained, fit
-from stewart.training.interrupts import deferred_interrupts
+from stewart.training.interrupts import Interrupt, deferred_interrupts
 from stewart.training.record import run_params
 
 GROWING_SG = ((51, 2, 5), (51, 3, 6))  # Savitzky-Golay members: window, degree, and the pose count they start at
-TAU_ACCEL = (1.0, 5.0, 20.0)  # s: the memories of each member's squared acceleration
-TAU_RESIDUAL = (2.0, 8.0)  # s: and of its squared one-step residual
 GATE_EVERY = 5  # steps: the gate runs at 10 Hz at 0.02 s, its weights held between; its memory spans seconds
-GATES = {"rate_gate": MemoryGate, "rate_gate_gru": RecurrentGate}  # model.name -> the gate it trains
 FIT_STRIDE = 5  # every 5th window enters a member's least-squares fit
 FIT_TRAJECTORIES = 300  # trajectories of each family a member is fitted on, at most
 CHUNK_TRAJECTORIES = 256  # sequences whose gate steps are packed at once
 SCALE_TRAJECTORIES = 50  # and SG is tuned on, to scale the family's errors
+MOMENT_EVERY = 4  # every 4th training trajectory enters the gate's standardisation (feature_moments)
 RANK_FRACTION = 0.5  # of the gate's optimiser steps that also learn the members' ranks (GateLearner)
 RANK_TEMPERATURE = 0.1  # a member of twice the best's mean square weighs 2^-10 of it in the ranks' target
 
@@ -136,11 +139,10 @@ def gate_steps(
     exact = truth[:, steps][..., RATES]
     k = len(bank.lengths)
     width = 6 * k * bank.n_stats  # then the estimates (K·12), the flags (K) and the ages (A)
-    packed = np.empty((len(poses), len(steps), width + 13 * k + bank.ages), dtype=np.float32)  # filled in place
+    packed = np.empty((len(poses), len(steps), width + 13 * k + bank.n_ages), dtype=np.float32)  # filled in place
     packed[..., width + 12 * k : width + 13 * k] = full
     if bank.ages:
-        taus = np.concatenate([decays(bank.tau_accel, bank.dt), decays(bank.tau_residual, bank.dt)])
-        packed[..., width + 13 * k :] = 1.0 - taus ** (steps[:, None] + 1.0)
+        packed[..., width + 13 * k :] = 1.0 - decays(bank.all_taus, bank.dt) ** (steps[:, None] + 1.0)
     ranks = np.empty((len(poses), k, 2, 6), dtype=np.float32)
     for rows in np.array_split(np.arange(len(poses)), max(1, len(poses) // CHUNK_TRAJECTORIES)):
         estimates, features = bank.bank_features(poses[rows], GATE_EVERY, first)
@@ -276,13 +278,85 @@ def feature_moments(bank: RateGate, poses: np.ndarray, first: int) -> tuple[np.n
     return mean.reshape(6, -1), std.reshape(6, -1)
 
 
-def gate_memory(dt: float, memory: str = "fixed") -> dict[str, object]:
-    """The fixed memory's time constants (s) and the gate's step: TAU_ACCEL and TAU_RESIDUAL (``fixed``, the
-    memory gate's, and a recurrent one's with ``model.memory=fixed``), or one gate step's worth of each
-    (``step``, GATE_EVERY · `dt`: a recurrent gate learns all the rest)."""
-    short = (GATE_EVERY * dt,)
-    taus = (short, short) if memory == "step" else (TAU_ACCEL, TAU_RESIDUAL)
-    return {"tau_accel": taus[0], "tau_residual": taus[1], "gate_every": GATE_EVERY}
+def estimator_kinds(spec: RunSpec) -> dict[str, object]:
+    """The fields of :class:`RateGate` that the model's spec fixes: its gate's kind and step, its memory's kind
+    and time constants (each statistic's own for ``fixed``, the memory gate's and a recurrent one's with
+    ``model.memory=fixed``; one gate step each for ``step``: a recurrent gate learns all the rest), and whether
+    the gate reads the memory's ages."""
+    memory = spec.model.statistics()
+    taus = memory_taus(memory, spec.data.dt, GATE_EVERY)
+    return {"taus": taus, "gate_every": GATE_EVERY, "gate_kind": spec.model.gate, "memory_kind": memory,
+            "ages": spec.model.ages}  # fmt: skip
+
+
+def train_gate(spec: RunSpec, dataset: Dataset, bank: RateGate, poses: np.ndarray, scale: np.ndarray,
+               fitting: FitContext) -> GateModule:  # fmt: skip
+    """The gate of `bank`'s kind trained with Lightning over its gate steps (:class:`GateData`), standardised
+    over NR's `poses` (N, T, 6) of the training split, loaded at its best checkpoint."""
+    first = spec.eval.first_step(channels.RATE.start, spec.data.dt)
+    recurrent = GATE_KINDS[bank.gate_kind].recurrent
+    start = int(bank.ready.min()) - 1 if recurrent else first  # a sequence starts at the gate's first step
+    mean, std = feature_moments(bank, poses[::MOMENT_EVERY], first)
+    torch.manual_seed(spec.seed)
+    warm_up = len(gate_times(start, first))  # its steps out of the loss
+    k, stats, hidden = len(bank.lengths), bank.n_stats, spec.model.hidden_size
+    learner = GateLearner(TORCH_GATES[bank.gate_kind](k, stats, hidden, mean, std, bank.ages), spec.optim, warm_up,
+                          RANK_FRACTION, RANK_TEMPERATURE)  # fmt: skip
+    data = GateData(spec, dataset, bank, scale, start, sequences=recurrent)
+    fitted = fit(spec, data, learner, fitting.run_id, fitting.callbacks, fitting.resume, reload_every_epoch=True)
+    fitting.ctrl_c.check()
+    state = torch.load(fitted.best_checkpoint, map_location="cpu", weights_only=True)["state_dict"]
+    learner.load_state_dict(state)
+    return learner.net
+
+
+@dataclass(frozen=True)
+class FitContext:
+    """What every stage of a run's training shares: its MLflow run, its callbacks (Ctrl-C's among them), whether
+    it continues that run, and the Ctrl-C it checks between stages."""
+
+    run_id: str
+    callbacks: list[Callback]
+    resume: bool
+    ctrl_c: Interrupt
+
+
+def train_estimator(spec: RunSpec, dataset: Dataset, fitting: FitContext, no_correction: dict) -> tuple[RateGate, int]:
+    """The bank fitted, the gate and, if the model has one, the correction trained: the estimator and its
+    parameters."""
+    names, member = families(spec, dataset, "train")
+    poses, truth = nr_poses(spec, dataset, "train", epoch=0)
+    fields = fit_bank(spec, poses, truth, member, names) | estimator_kinds(spec)
+    scale = savgol_scale(spec, poses, truth, member, len(names))
+    k, stats = len(fields["lengths"]), sum(len(taus) for taus in fields["taus"].values())
+    blank = TORCH_GATES[spec.model.gate](k, stats, spec.model.hidden_size, np.zeros((6, k * stats)),
+                                         np.ones((6, k * stats)), spec.model.ages).arrays()  # fmt: skip
+    bank = RateGate(spec.data.dt, **fields, gate=blank | no_correction)  # refuses a correction the ring cannot hold
+    gate = train_gate(spec, dataset, bank, poses, scale, fitting)
+    arrays, size = gate.arrays(), sum(p.numel() for p in gate.parameters())
+    if spec.model.correction_window:
+        bare = RateGate(spec.data.dt, **fields, gate=arrays)
+        poses, truth = nr_poses(spec, dataset, "train", epoch=None)  # a draw no epoch of the gate's uses
+        watch = [StopOnInterrupt(fitting.ctrl_c), LogLoss(fitting.run_id)]
+        first = spec.eval.first_step(channels.RATE.start, spec.data.dt)
+        correction = train_correction(spec, bare, poses, truth, scale[member], first, watch)
+        fitting.ctrl_c.check()
+        arrays |= correction.arrays()
+        size += sum(p.numel() for p in correction.parameters())
+    meta = {"resolution_um": getattr(spec.sensor, "resolution_um", None), "run_id": fitting.run_id}
+    return RateGate(spec.data.dt, **fields, gate=arrays, meta=meta), fields["taps"].size + size
+
+
+def log_estimator(spec: RunSpec, estimator: RateGate, metrics: dict[str, float], table: pd.DataFrame) -> None:
+    """The estimator (as the filter run's artifact), its suite's scores and its metrics into the active run."""
+    mlflow.log_metrics(metrics)
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(tmp)
+        LearnedFilterFK(spec.platform, estimator).save(folder / Path(FILTER_ARTIFACT).name)
+        mlflow.log_artifact(str(folder / Path(FILTER_ARTIFACT).name), str(Path(FILTER_ARTIFACT).parent))
+        table.to_csv(folder / "suite_scores.csv", index=False, float_format="%.6g")
+        (folder / "metrics.json").write_text(json.dumps(metrics, indent=2, sort_keys=True))
+        mlflow.log_artifacts(str(folder))
 
 
 def train_rate_gate(
@@ -298,8 +372,7 @@ def train_rate_gate(
     spec = RunSpec.from_config(cfg)
     L.seed_everything(spec.seed, workers=True, verbose=False)
     dataset = build_dataset(spec.platform, spec.trajectory, spec.data, spec.seed)
-    names, member = families(spec, dataset, "train")
-    first = spec.eval.first_step(channels.RATE.start, spec.data.dt)
+    families(spec, dataset, "train")  # refuses a run that is no mixture, before it starts
     all_tags = run_tags(spec.preset) | dict(tags or {})
     no_correction = blank_correction(spec)  # refuses a correction that would not train, before the run starts
     with (
@@ -308,52 +381,12 @@ def train_rate_gate(
     ):
         if not run_id:
             mlflow.log_text(OmegaConf.to_yaml(cfg, resolve=True), "config.yaml")
-        poses, truth = nr_poses(spec, dataset, "train", epoch=0)
-        fitted_bank = fit_bank(spec, poses, truth, member, names)
-        scale = savgol_scale(spec, poses, truth, member, len(names))
-        gate, hidden = GATES[spec.model.name], spec.model.hidden_size
-        recurrent = gate is RecurrentGate
-        memory = gate_memory(spec.data.dt, spec.model.statistics())
-        k, stats = len(fitted_bank["lengths"]), len(memory["tau_accel"]) + len(memory["tau_residual"])
-        ages = spec.model.ages
-        blank = gate(k, stats, hidden, np.zeros((6, k * stats)), np.ones((6, k * stats)), ages).arrays()
-        bank = RateGate(spec.data.dt, **fitted_bank, **memory, gate=blank | no_correction)  # refuses a correction
-        # the ring cannot hold, before anything trains
-        start = int(bank.ready.min()) - 1 if recurrent else first  # a sequence starts at the gate's first step
-        mean, std = feature_moments(bank, poses[::4], first)
-        torch.manual_seed(spec.seed)
-        warm_up = len(gate_times(start, first))  # its steps out of the loss
-        net = gate(k, stats, hidden, mean, std, ages)
-        learner = GateLearner(net, spec.optim, warm_up, RANK_FRACTION, RANK_TEMPERATURE)
-        fitted = fit(spec, GateData(spec, dataset, bank, scale, start, sequences=recurrent), learner,
-                     run.info.run_id, [*callbacks, StopOnInterrupt(ctrl_c)], bool(run_id),
-                     reload_every_epoch=True)  # fmt: skip
-        ctrl_c.check()
-        state = torch.load(fitted.best_checkpoint, map_location="cpu", weights_only=True)["state_dict"]
-        learner.load_state_dict(state)
-        arrays = learner.net.arrays()
-        gate_size = sum(p.numel() for p in learner.net.parameters())
-        if spec.model.correction_window:
-            bare = RateGate(spec.data.dt, **fitted_bank, **memory, gate=arrays)
-            poses, truth = nr_poses(spec, dataset, "train", epoch=None)  # a draw no epoch of the gate's uses
-            watch = [StopOnInterrupt(ctrl_c), LogLoss(run.info.run_id)]
-            correction = train_correction(spec, bare, poses, truth, scale[member], first, watch)
-            ctrl_c.check()
-            arrays |= correction.arrays()
-            gate_size += sum(p.numel() for p in correction.parameters())
-        meta = {"resolution_um": getattr(spec.sensor, "resolution_um", None), "run_id": run.info.run_id}
-        estimator = RateGate(spec.data.dt, **fitted_bank, **memory, gate=arrays, meta=meta)
+        fitting = FitContext(run.info.run_id, [*callbacks, StopOnInterrupt(ctrl_c)], bool(run_id), ctrl_c)
+        estimator, size = train_estimator(spec, dataset, fitting, no_correction)
         metrics, table = score_suite(spec, estimator)
         ctrl_c.check()
-        metrics["model/parameters"] = float(fitted_bank["taps"].size + gate_size)
-        mlflow.log_metrics(metrics)
-        with tempfile.TemporaryDirectory() as tmp:
-            folder = Path(tmp)
-            LearnedFilterFK(spec.platform, estimator).save(folder / Path(FILTER_ARTIFACT).name)
-            mlflow.log_artifact(str(folder / Path(FILTER_ARTIFACT).name), str(Path(FILTER_ARTIFACT).parent))
-            table.to_csv(folder / "suite_scores.csv", index=False, float_format="%.6g")
-            (folder / "metrics.json").write_text(json.dumps(metrics, indent=2, sort_keys=True))
-            mlflow.log_artifacts(str(folder))
+        metrics["model/parameters"] = float(size)
+        log_estimator(spec, estimator, metrics, table)
         print(
             f"\nMLflow run {run.info.run_id} ({spec.logger.uri}); browse the runs at {ui_link(run.info.experiment_id)}"
         )

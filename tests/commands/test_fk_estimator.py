@@ -50,6 +50,13 @@ def test_the_package_ships_an_estimator_for_each_resolution_of_the_suite_at_its_
         assert estimator.meta["resolution_um"] == resolution
 
 
+def test_each_shipped_estimator_reads_as_what_it_is_a_memory_gate_over_the_fixed_memory_and_its_ages():
+    for resolution in shipped_resolutions():
+        estimator = shipped_estimator(resolution, 0.02)[0]
+        assert (estimator.gate_kind, estimator.memory_kind, estimator.ages) == ("memory", "fixed", True)
+        assert estimator.taus == {"accel": (1.0, 5.0, 20.0), "residual": (2.0, 8.0)}
+
+
 def test_with_no_model_a_10um_logs_rates_beat_savgol_tuned_on_that_very_log(tmp_path, monkeypatch, capsys):
     log_path, truth = encoder_log(tmp_path)
     out = solve(monkeypatch, log_path)

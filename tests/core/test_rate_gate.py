@@ -8,12 +8,15 @@ import numpy as np
 import pytest
 
 from stewart.core.errors import CorruptFileError
-from stewart.core.rate_gate import GATES, RateGate, decays, savgol_taps
+from stewart.core.npz import read_npz, write_npz
+from stewart.core.rate_gate import RateGate
+from stewart.core.rate_gate_parts import GATE_KINDS, HEAD, decays, savgol_taps
 from stewart.core.sensors import causal_savgol
 from stewart.core.window_filter import FIRFilter
 
 DT = 0.02
 LENGTHS = (5, 9, 17)
+TAUS = {"accel": (0.1, 0.5, 2.0), "residual": (0.2, 1.0)}  # s
 
 
 def random_correction(rng, window: int, hidden: int = 6) -> dict[str, np.ndarray]:
@@ -42,7 +45,8 @@ def random_gate(rng, lengths=LENGTHS, hidden=8, every=3, logits=1.0, recurrent=F
     gate |= {"w3": rng.normal(size=(2 * k, hidden)) * logits, "b3": rng.normal(size=2 * k) * logits}
     gate |= random_correction(rng, correction) if correction else {}
     names = tuple(f"m/{n}" for n in lengths)
-    return RateGate(DT, np.array(lengths), taps, (0.1, 0.5, 2.0), (0.2, 1.0), names, gate, every)
+    kind = "recurrent" if recurrent else "memory"
+    return RateGate(DT, np.array(lengths), taps, TAUS, names, gate, every, gate_kind=kind, ages=ages)
 
 
 KINDS = pytest.mark.parametrize(
@@ -92,13 +96,13 @@ def test_the_memory_is_the_bias_corrected_exponentially_weighted_mean_of_each_me
     estimates, features = gate.bank_features(poses)  # every step
     k, n = 1, LENGTHS[1]  # member 1, full from step n - 1 on
     accel = estimates[0, n - 1 :, k, 1]  # (T', 6)
-    for s, beta in enumerate(decays(gate.tau_accel, DT)):
+    for s, beta in enumerate(decays(gate.taus["accel"], DT)):
         weights = beta ** np.arange(len(accel))[::-1]
         direct = (weights[:, None] * accel**2).sum(axis=0) / weights.sum()  # at the last step
         np.testing.assert_allclose(np.exp(features[0, -1, :, k, s]) - 1e-12, direct, rtol=1e-9)
     pose, rate = poses[0, n - 1 :], estimates[0, n - 1 :, k, 0]
     residual = pose[1:] - (pose[:-1] + DT * rate[:-1] + 0.5 * DT**2 * accel[:-1])  # constant acceleration
-    for s, beta in enumerate(decays(gate.tau_residual, DT)):
+    for s, beta in enumerate(decays(gate.taus["residual"], DT)):
         weights = beta ** np.arange(len(residual))[::-1]
         direct = (weights[:, None] * residual**2).sum(axis=0) / weights.sum()
         np.testing.assert_allclose(np.exp(features[0, -1, :, k, 3 + s]) - 1e-18, direct, rtol=1e-7)
@@ -123,7 +127,7 @@ def test_the_gates_weights_are_a_softmax_over_the_full_members_only(rng):
     stepper = gate.stepper()
     for count, pose in enumerate(motion(rng, n=1)[0, :30], start=1):
         stepper.push(pose)
-        weights = stepper.state[-1]  # (2, 6, K)
+        weights = stepper.state.weights  # (2, 6, K)
         if count >= LENGTHS[0]:
             np.testing.assert_allclose(weights.sum(axis=-1), 1.0, rtol=1e-12)
             assert (weights[..., np.array(LENGTHS) > count] == 0).all()
@@ -135,8 +139,8 @@ def test_a_gate_that_reads_its_memorys_ages_reads_one_minus_each_decay_to_the_po
     w1 = np.zeros_like(gate.gate["w1"])
     w1[:, -5:] = rng.normal(size=(w1.shape[0], 5))  # the gate sees the ages alone: its weights are theirs
     aged = dataclasses.replace(gate, gate=gate.gate | {"w1": w1})
-    assert aged.ages == 5
-    taus = np.array([*aged.tau_accel, *aged.tau_residual])
+    assert aged.n_ages == 5
+    taus = aged.all_taus
     stepper = aged.stepper()
     g = aged.gate
     for count, pose in enumerate(motion(rng, n=1)[0, :40], start=1):
@@ -150,13 +154,13 @@ def test_a_gate_that_reads_its_memorys_ages_reads_one_minus_each_decay_to_the_po
         expected = np.where(full, np.exp(logits - logits[:, full].max(axis=1, keepdims=True)), 0.0)
         expected /= expected.sum(axis=1, keepdims=True)
         for d in range(6):  # every DOF alike: its one-hot has no weight
-            np.testing.assert_allclose(stepper.state[-1][:, d], expected, rtol=1e-9, err_msg=f"pose {count}")
+            np.testing.assert_allclose(stepper.state.weights[:, d], expected, rtol=1e-9, err_msg=f"pose {count}")
 
 
 def test_identical_members_give_the_member_whatever_the_gate_says(rng):
     gate = random_gate(rng, lengths=(9, 9), logits=5.0)
     same = np.concatenate([gate.taps[..., :9]] * 2, axis=-1)
-    twins = RateGate(DT, gate.lengths, same, gate.tau_accel, gate.tau_residual, gate.members, gate.gate, 1)
+    twins = RateGate(DT, gate.lengths, same, gate.taus, gate.members, gate.gate, 1)
     poses = motion(rng)
     fir = FIRFilter(DT, 5, 2, rate_weights=same[0, :, :9], accel_weights=same[1, :, :9])
     for ours, theirs in zip(twins.apply(poses), fir.apply(poses), strict=True):
@@ -180,7 +184,8 @@ def test_a_saved_estimator_reads_back_and_estimates_alike(kind, rng, tmp_path):
     assert back.meta["resolution_um"] == 10.0
     assert back.members == gate.members
     assert back.gate_every == gate.gate_every
-    assert back.gate_kind == gate.gate_kind
+    assert (back.gate_kind, back.memory_kind, back.ages) == (gate.gate_kind, gate.memory_kind, gate.ages)
+    assert back.taus == gate.taus
     assert back.correction_window == gate.correction_window
     poses = motion(rng)
     for a, b in zip(gate.apply(poses), back.apply(poses), strict=True):
@@ -198,11 +203,11 @@ def test_a_gate_that_does_not_fit_its_bank_is_refused_naming_the_array(rng):
     gate = random_gate(rng)
     wrong = dict(gate.gate) | {"w3": np.zeros((1, 8))}
     with pytest.raises(ValueError, match="w3 has shape"):
-        RateGate(DT, gate.lengths, gate.taps, gate.tau_accel, gate.tau_residual, gate.members, wrong, 1)
+        RateGate(DT, gate.lengths, gate.taps, gate.taus, gate.members, wrong, 1)
     odd = dict(gate.gate) | {"w1": np.zeros((8, gate.gate["w1"].shape[1] + 2))}
     with pytest.raises(ValueError, match="reads 23 inputs: 15 memory features and 6 for the DOF, then 5 ages or none"):
-        RateGate(DT, gate.lengths, gate.taps, gate.tau_accel, gate.tau_residual, gate.members, odd, 1)
-    assert set(GATES["memory"]) == set(gate.gate)
+        RateGate(DT, gate.lengths, gate.taps, gate.taus, gate.members, odd, 1)
+    assert set(HEAD + GATE_KINDS["memory"].body) == set(gate.gate)
 
 
 def _silu(x):
@@ -213,7 +218,7 @@ def test_the_correction_adds_its_mlp_of_the_last_poses_and_the_gated_estimates_f
     window = 12
     corrected = random_gate(rng, correction=window)
     bare = {k: v for k, v in corrected.gate.items() if not k.startswith("c_")}
-    gated = RateGate(DT, corrected.lengths, corrected.taps, corrected.tau_accel, corrected.tau_residual,
+    gated = RateGate(DT, corrected.lengths, corrected.taps, corrected.taus,
                      corrected.members, bare, corrected.gate_every)  # fmt: skip
     poses = motion(rng, n=1, steps=60)[0]
     ours = np.stack(corrected.apply(poses), axis=1)  # (T, 2, 6)
@@ -231,7 +236,7 @@ def test_the_correction_adds_its_mlp_of_the_last_poses_and_the_gated_estimates_f
 
 def test_a_correction_that_does_not_fit_is_refused_naming_the_array_or_the_window(rng):
     gate = random_gate(rng, correction=12)
-    args = (DT, gate.lengths, gate.taps, gate.tau_accel, gate.tau_residual, gate.members)
+    args = (DT, gate.lengths, gate.taps, gate.taus, gate.members)
     with pytest.raises(ValueError, match="c_w2 has shape"):
         RateGate(*args, gate.gate | {"c_w2": np.zeros((6, 5))}, gate.gate_every)
     with pytest.raises(ValueError, match="the correction has no c_scale"):
@@ -244,17 +249,17 @@ def test_a_correction_that_does_not_fit_is_refused_naming_the_array_or_the_windo
 def test_a_recurrent_gate_that_would_step_off_its_training_grid_is_refused(rng):
     gate = random_gate(rng, recurrent=True, every=5)
     with pytest.raises(ValueError, match="ready at a multiple of that, not at 5"):
-        RateGate(DT, gate.lengths, gate.taps, gate.tau_accel, gate.tau_residual, gate.members, gate.gate, 3)
+        dataclasses.replace(gate, gate_every=3)
     incomplete = {k: v for k, v in gate.gate.items() if k != "bh"}
     with pytest.raises(ValueError, match="the recurrent gate has no bh"):
-        RateGate(DT, gate.lengths, gate.taps, gate.tau_accel, gate.tau_residual, gate.members, incomplete, 5)
+        dataclasses.replace(gate, gate=incomplete)
 
 
 def test_a_growing_savgol_member_is_the_causal_savgol_fit_from_its_first_ready_pose_on(rng):
     gate = random_gate(rng, lengths=(9, 15))
     taps = savgol_taps(15, 3, DT)
     grown = RateGate(
-        DT, gate.lengths, np.concatenate([gate.taps[..., :9], taps], axis=-1), gate.tau_accel, gate.tau_residual,
+        DT, gate.lengths, np.concatenate([gate.taps[..., :9], taps], axis=-1), gate.taus,
         gate.members, gate.gate, 1, growing=((1, 3, 6),),
     )  # fmt: skip
     assert list(grown.ready) == [9, 6]
@@ -264,3 +269,34 @@ def test_a_growing_savgol_member_is_the_causal_savgol_fit_from_its_first_ready_p
     np.testing.assert_allclose(estimates[:, 5:, 0], rate[:, 5:], rtol=1e-9, atol=1e-12)
     np.testing.assert_allclose(estimates[:, 5:, 1], accel[:, 5:], rtol=1e-9, atol=1e-12)
     assert (estimates[:, :5] == 0).all()
+
+
+def test_an_estimators_kinds_that_disagree_with_its_arrays_are_refused_naming_what_disagrees(rng):
+    gate = random_gate(rng)
+    with pytest.raises(ValueError, match="a recurrent gate holds another kind's w1, w2, b1, b2"):
+        dataclasses.replace(gate, gate_kind="recurrent")
+    with pytest.raises(ValueError, match=r"reads 21 inputs: .* then 5 ages or none \(ages, by its file\)"):
+        dataclasses.replace(gate, ages=True)
+    with pytest.raises(ValueError, match="a step memory with time constants"):
+        dataclasses.replace(gate, memory_kind="step")
+    with pytest.raises(ValueError, match="gate kind 'lstm', expected one of memory, recurrent"):
+        dataclasses.replace(gate, gate_kind="lstm")
+    with pytest.raises(ValueError, match=r"time constants for \['accel'\], expected some for \['accel', 'residual'\]"):
+        dataclasses.replace(gate, taus={"accel": (1.0,)})
+
+
+def test_a_step_memory_is_one_gate_step_a_statistic(rng):
+    gate = random_gate(rng, recurrent=True, every=5)
+    step = {"accel": (5 * DT,), "residual": (5 * DT,)}
+    gru = gate.gate | {"mean": gate.gate["mean"][:, :6], "std": gate.gate["std"][:, :6]}
+    gru["wi"] = gru["wi"][:, -(6 + 6) :]  # 3 members, 2 statistics, the one-hot
+    stepped = dataclasses.replace(gate, taus=step, memory_kind="step", gate=gru)
+    assert stepped.n_stats == 2
+
+
+def test_a_file_whose_kinds_disagree_with_its_arrays_is_refused_naming_it(rng, tmp_path):
+    path = random_gate(rng, ages=True).save(tmp_path / "gate.npz")
+    arrays, meta = read_npz(path)
+    write_npz(path, arrays, meta | {"ages": False})
+    with pytest.raises(CorruptFileError, match=r"gate\.npz: ValueError: .*5 ages or none \(none, by its file\)"):
+        RateGate.read(path)

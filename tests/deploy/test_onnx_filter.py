@@ -1,5 +1,7 @@
 """The ONNX filter step: equal to the stream's step once the window is full, the window carried as state."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 import torch
@@ -69,15 +71,14 @@ def test_a_filter_with_no_window_is_not_exported_as_a_window_step(rng, tmp_path)
 def test_the_rate_estimators_onnx_step_equals_its_stream_step_from_the_first_pose_on(
     rng, tmp_path, recurrent, correction, ages, growing
 ):
-    from stewart.core.rate_gate import RateGate, savgol_taps
+    from stewart.core.rate_gate_parts import savgol_taps
     from stewart.deploy.onnx_rate_gate import OnnxRateGateStepper, export_rate_gate_onnx
     from tests.core.test_rate_gate import motion, random_gate
 
     gate = random_gate(rng, lengths=(9, 15, 21), every=3, recurrent=recurrent, correction=correction, ages=ages)
     sg_taps = savgol_taps(15, 3, DT)
     taps = np.concatenate([gate.taps[..., :9], sg_taps, gate.taps[..., 24:]], axis=-1)
-    grown = RateGate(DT, gate.lengths, taps, gate.tau_accel, gate.tau_residual, gate.members, gate.gate, 3,
-                     growing=growing)  # fmt: skip
+    grown = dataclasses.replace(gate, taps=taps, growing=growing)
     manifest = export_rate_gate_onnx(grown, tmp_path / "g", "test")
     assert manifest.name == "rate_gate.json"
     stream, onnx = grown.stepper(), OnnxRateGateStepper(tmp_path / "g")

@@ -8,11 +8,12 @@ import pytest
 
 from stewart.config.compose import compose
 from stewart.config.schemas import RunSpec
+from stewart.core.rate_gate_parts import GATE_KINDS
 from stewart.deploy.onnx_filter import EXPORTS
 from stewart.model.pose_filters import FILE_KINDS
+from stewart.model.rate_gate import TORCH_GATES
 from stewart.model.specs import LEARNERS, NETWORKS, RATE_GATES, ROLES, WINDOWED, learner_of, named, own_fields
 from stewart.training.filter import LEARNED_FILTERS, learner
-from stewart.training.rate_gate import GATES
 from stewart.training.train import TRAINERS
 
 
@@ -27,8 +28,8 @@ def test_the_filters_that_learn_have_a_learner_and_the_one_fitted_in_closed_form
     assert not LEARNERS["fir"].trained
 
 
-def test_each_rate_estimator_has_the_gate_it_trains():
-    assert set(GATES) == set(RATE_GATES)
+def test_each_rate_estimator_names_a_gate_kind_and_each_gate_kind_has_its_module_in_torch():
+    assert {LEARNERS[name].gate for name in RATE_GATES} == set(GATE_KINDS) == set(TORCH_GATES)
 
 
 def test_every_filter_and_the_rate_estimator_have_a_file_kind_and_every_windowed_one_an_onnx_step():

@@ -11,7 +11,9 @@ from torch.utils.data import DataLoader
 
 from stewart.config.compose import compose
 from stewart.config.schemas import RunSpec
+from stewart.core._jit.rate_gate import STATISTICS
 from stewart.core.rate_gate import RateGate
+from stewart.core.rate_gate_parts import memory_taus
 from stewart.data.dataset import build_dataset
 from stewart.model.rate_gate import Correction, MemoryGate, RecurrentGate
 from stewart.solvers import rate_scores
@@ -55,7 +57,8 @@ def test_a_rate_gate_run_logs_an_estimator_with_a_member_a_family_and_window_and
     fk = LearnedFilterFK.load(str(run.run_id), LoggerSpec.from_config(cfg.logger))
     estimator = fk.filter
     assert isinstance(estimator, RateGate)
-    assert estimator.ages == (len(training.TAU_ACCEL) + len(training.TAU_RESIDUAL) if ages else 0)
+    assert (estimator.gate_kind, estimator.memory_kind, estimator.ages) == ("memory", "fixed", ages)
+    assert estimator.n_ages == (sum(len(s.taus) for s in STATISTICS) if ages else 0)
     families = list(cfg.trajectory.members)
     assert estimator.members == (*(f"{f}/{n}" for f in families for n in (9, 21)), "savgol2/21")
     assert estimator.meta["resolution_um"] == 10.0
@@ -88,14 +91,17 @@ def _trained_twin(gate_class, rng, recurrent: bool, statistics: str | None = Non
     gate's one step by default), reading its ages if `ages`, and the same gate as the compiled estimator."""
     torch.manual_seed(0)
     lengths = np.array([5, 9, 17])
-    memory = training.gate_memory(0.02, statistics or ("step" if recurrent else "fixed"))
-    k, stats = len(lengths), len(memory["tau_accel"]) + len(memory["tau_residual"])
+    memory_kind = statistics or ("step" if recurrent else "fixed")
+    taus = memory_taus(memory_kind, 0.02, training.GATE_EVERY)
+    k, stats = len(lengths), sum(len(t) for t in taus.values())
     net = gate_class(k, stats, 8, rng.normal(size=(6, k * stats)), rng.uniform(0.5, 2, (6, k * stats)), ages)
     for parameter in net.parameters():
         torch.nn.init.normal_(parameter, std=0.5)
     taps = rng.normal(size=(2, 6, lengths.sum())) * 0.1
     names = tuple(f"m/{n}" for n in lengths)
-    return net, RateGate(0.02, lengths, taps, **memory, members=names, gate=net.arrays(), growing=())
+    kinds = {"gate_kind": gate_class.kind, "memory_kind": memory_kind, "ages": ages}
+    estimator = RateGate(0.02, lengths, taps, taus, names, net.arrays(), training.GATE_EVERY, **kinds)
+    return net, estimator
 
 
 def _poses(rng, n: int = 3, steps: int = 200) -> np.ndarray:
@@ -112,7 +118,7 @@ def _poses(rng, n: int = 3, steps: int = 200) -> np.ndarray:
 def test_the_gate_trained_in_torch_is_the_gate_the_stream_runs(rng, recurrent, statistics, ages):
     net, estimator = _trained_twin(RecurrentGate if recurrent else MemoryGate, rng, recurrent, statistics, ages)
     assert estimator.n_stats == (5 if statistics == "fixed" else 2)
-    assert estimator.ages == (estimator.n_stats if ages else 0)
+    assert estimator.n_ages == (estimator.n_stats if ages else 0)
     poses = _poses(rng)
     truth = np.zeros((*poses.shape[:2], 18))
     first = int(estimator.ready.min()) - 1  # the gate's first step
@@ -266,9 +272,8 @@ def test_a_recurrent_rate_gate_run_logs_a_gru_gate_over_its_memory_that_the_stre
     run = mlflow.search_runs(experiment_names=["stewart"]).iloc[0]
     estimator = LearnedFilterFK.load(str(run.run_id), LoggerSpec.from_config(cfg.logger)).filter
     assert estimator.gate_kind == "recurrent"
-    memory = (
-        (training.TAU_ACCEL, training.TAU_RESIDUAL) if statistics == "fixed" else ((training.GATE_EVERY * 0.02,),) * 2
-    )
-    assert (estimator.tau_accel, estimator.tau_residual) == memory
+    step = (training.GATE_EVERY * 0.02,)
+    expected = {s.name: s.taus if statistics == "fixed" else step for s in STATISTICS}
+    assert (estimator.memory_kind, estimator.taus) == (statistics, expected)
     assert np.abs(estimator.gate["w3"]).max() > 0
     assert run["params.model.name"] == "rate_gate_gru"
