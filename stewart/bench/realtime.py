@@ -61,8 +61,12 @@ def _pose_errors(truth: np.ndarray, pose: np.ndarray) -> tuple[float, float, flo
 def _same_trajectories(a: RunSpec, b: RunSpec) -> bool:
     """Whether trajectory i of run `a` is trajectory i of run `b`."""
     return (a.platform, a.trajectory, a.seed, a.data.n_steps, a.data.dt) == (
-        b.platform, b.trajectory, b.seed, b.data.n_steps, b.data.dt
-    )  # fmt: skip
+        b.platform,
+        b.trajectory,
+        b.seed,
+        b.data.n_steps,
+        b.data.dt,
+    )
 
 
 @dataclass(frozen=True, eq=False)

@@ -143,8 +143,13 @@ def main(argv: Sequence[str] | None = None) -> None:
 # besides the ablations
 REPORTS = ("--best", "--generalization", "--data-scale", "--nr-filter", "--rate-gate", "--rate-gate-curve")
 # the options that belong to one report, and its flag (None: the ablations report, the one with no flag)
-OWNERS = {"reference": None, "best_run": "--best", "best_lstm": "--best", "register_champion": "--best",
-          "run": "--generalization"}  # fmt: skip
+OWNERS = {
+    "reference": None,
+    "best_run": "--best",
+    "best_lstm": "--best",
+    "register_champion": "--best",
+    "run": "--generalization",
+}
 
 
 def check_options(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:

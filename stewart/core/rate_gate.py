@@ -37,6 +37,7 @@ from typing import ClassVar
 import numpy as np
 
 from stewart.core._jit import rate_gate as jit
+from stewart.core._jit.numba import compiled
 from stewart.core._jit.rate_gate import STATISTICS
 from stewart.core.errors import CorruptFileError
 from stewart.core.npz import read_npz, write_npz
@@ -165,8 +166,17 @@ class RateGate:
     def step_bank(self) -> jit.Bank:
         """The bank as the compiled step reads it."""
         startup = startup_weights(int(self.ready.min()), self.dt)
-        return jit.Bank(float(self.dt), self.lengths, self.ready, self.grow, self.growth, self.starts,
-                        self.step_taps, self.tap_sums, startup)  # fmt: skip
+        return jit.Bank(
+            float(self.dt),
+            self.lengths,
+            self.ready,
+            self.grow,
+            self.growth,
+            self.starts,
+            self.step_taps,
+            self.tap_sums,
+            startup,
+        )
 
     @cached_property
     def step_memory(self) -> jit.Memory:
@@ -182,8 +192,16 @@ class RateGate:
         """The gate as the compiled step reads it: the other kind's body arrays empty."""
         body = {name: self.gate.get(name, np.zeros((0, 0) if name.startswith("w") else 0)) for name in _BODIES}
         g, kind = self.gate, GATE_KINDS[self.gate_kind]
-        return jit.Gate(g["mean"], g["std"], **body, w3=g["w3"], b3=g["b3"], every=int(self.gate_every),
-                        recurrent=kind.recurrent, ages=bool(self.ages))  # fmt: skip
+        return jit.Gate(
+            g["mean"],
+            g["std"],
+            **body,
+            w3=g["w3"],
+            b3=g["b3"],
+            every=int(self.gate_every),
+            recurrent=kind.recurrent,
+            ages=bool(self.ages),
+        )
 
     @cached_property
     def step_correction(self) -> jit.Correction:
@@ -208,8 +226,9 @@ class RateGate:
         k = len(self.lengths)
         estimates = np.empty((len(poses), slots, k, 2, 6))
         features = np.empty((len(poses), slots if memory else 0, 6, k, self.n_stats))
-        run_rows(jit.bank_features, (poses, estimates, features), self.step_bank, self.step_memory, every, first,
-                 min_rows=8)  # fmt: skip
+        run_rows(
+            jit.bank_features, (poses, estimates, features), self.step_bank, self.step_memory, every, first, min_rows=8
+        )
         return estimates, features
 
     def apply(self, poses: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -283,8 +302,21 @@ class RateGate:
 
 FORMAT = "rate_gate/2"
 FIRST_FORMAT = ("rate_gate/1",)  # before the file named its kinds: tau_accel and tau_residual, no kinds
-OWN_META = ("format", "kind", "dt", "window", "taus", "members", "gate_every", "growing", "gate_kind",
-            "memory_kind", "ages", "tau_accel", "tau_residual")  # fmt: skip
+OWN_META = (
+    "format",
+    "kind",
+    "dt",
+    "window",
+    "taus",
+    "members",
+    "gate_every",
+    "growing",
+    "gate_kind",
+    "memory_kind",
+    "ages",
+    "tau_accel",
+    "tau_residual",
+)
 
 
 def first_format_kinds(meta: Mapping[str, object], gate: Mapping[str, np.ndarray]) -> dict[str, object]:
@@ -400,7 +432,7 @@ class RateGateStepper:
         self.state = jit.fresh_state(e.window, len(e.lengths), e.n_stats, hidden)
         self._out = np.empty((1, 2, 6))
         self._constants = (e.step_bank, e.step_memory, e.step_gate, e.step_correction)
-        self._run = jit.compiled(jit.run, np.empty((1, 6)), *self._constants, self.state, self._out)
+        self._run = compiled(jit.run, np.empty((1, 6)), *self._constants, self.state, self._out)
 
     @property
     def count(self) -> int:

@@ -125,8 +125,14 @@ def export_onnx(model: ForwardKinematicsModel, out: Path, source: str) -> Path:
         else:
             h = torch.zeros(state[0], 1, state[1])
             batch = {"inputs": [0], "h": [1], "c": [1]}
-            write_graph(StepGraph(model), (x[:, 0], h, h), staging / "step.onnx", ["inputs", "h", "c"],
-                   ["outputs", "h_next", "c_next"], batch)  # fmt: skip
+            write_graph(
+                StepGraph(model),
+                (x[:, 0], h, h),
+                staging / "step.onnx",
+                ["inputs", "h", "c"],
+                ["outputs", "h_next", "c_next"],
+                batch,
+            )
             manifest["step"] = {
                 "file": "step.onnx",
                 "inputs": ["inputs", "h", "c"],

@@ -90,9 +90,13 @@ def export_window_filter_onnx(fir: PoseFilter, out: Path, source: str) -> Path:
     with replaced_folder(out) as staging:
         args = (torch.zeros(1, 6, dtype=torch.float64), torch.zeros(1, fir.window - 1, 6, dtype=torch.float64))
         write_graph(
-            graph, args, staging / "filter_step.onnx", manifest["step"]["inputs"],
-            manifest["step"]["outputs"], {"pose": [0], "window": [0]},
-        )  # fmt: skip
+            graph,
+            args,
+            staging / "filter_step.onnx",
+            manifest["step"]["inputs"],
+            manifest["step"]["outputs"],
+            {"pose": [0], "window": [0]},
+        )
         (staging / "filter.json").write_text(json.dumps(manifest, indent=2))
     return out / "filter.json"
 

@@ -17,8 +17,16 @@ from stewart.solvers.rate_scores import check_scores
 from stewart.tracking.queries import study_runs
 
 FILTER_FILE = "filter/filter.npz"  # where a rate_gate run keeps its estimator (a filter run's artifact)
-DATA_PARAMS = ("preset", "seed", "data.n_trajectories", "data.n_steps", "data.dt", "trajectory.name",
-               "sensor.resolution_um", "sensor.noise_um")  # fmt: skip
+DATA_PARAMS = (
+    "preset",
+    "seed",
+    "data.n_trajectories",
+    "data.n_steps",
+    "data.dt",
+    "trajectory.name",
+    "sensor.resolution_um",
+    "sensor.noise_um",
+)
 
 
 def ship(study: str, folder: Path) -> list[Path]:

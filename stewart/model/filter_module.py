@@ -64,8 +64,9 @@ class GateLearner(FilterLearner):
     :func:`ranking_loss` at `temperature` (logged as ``train/rank_loss``), so every member is weighed by how
     good it is before the mean square alone decides."""
 
-    def __init__(self, net: MemoryGate | RecurrentGate, optim: OptimSpec, skip: int, rank_fraction: float,
-                 temperature: float) -> None:  # fmt: skip
+    def __init__(
+        self, net: MemoryGate | RecurrentGate, optim: OptimSpec, skip: int, rank_fraction: float, temperature: float
+    ) -> None:
         super().__init__(net, optim, skip)
         self.rank_fraction, self.temperature = rank_fraction, temperature
         self._rank_until = 0

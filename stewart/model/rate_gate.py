@@ -90,8 +90,9 @@ class GateModule(nn.Module):
 
     kind: ClassVar[str]  # its kind in stewart.core.rate_gate_parts.GATE_KINDS
 
-    def __init__(self, n_members: int, n_stats: int, hidden: int, mean: np.ndarray, std: np.ndarray,
-                 ages: bool = False) -> None:  # fmt: skip
+    def __init__(
+        self, n_members: int, n_stats: int, hidden: int, mean: np.ndarray, std: np.ndarray, ages: bool = False
+    ) -> None:
         super().__init__()
         self.n_members, self.n_stats, self.ages = n_members, n_stats, n_stats if ages else 0
         self.register_buffer("mean", torch.as_tensor(mean, dtype=torch.float32))
@@ -169,8 +170,9 @@ class MemoryGate(GateModule):
 
     kind = "memory"
 
-    def __init__(self, n_members: int, n_stats: int, hidden: int, mean: np.ndarray, std: np.ndarray,
-                 ages: bool = False) -> None:  # fmt: skip
+    def __init__(
+        self, n_members: int, n_stats: int, hidden: int, mean: np.ndarray, std: np.ndarray, ages: bool = False
+    ) -> None:
         super().__init__(n_members, n_stats, hidden, mean, std, ages)
         self.l1, self.l2 = nn.Linear(self.inputs, hidden), nn.Linear(hidden, hidden)
 
@@ -193,8 +195,9 @@ class RecurrentGate(GateModule):
 
     kind = "recurrent"
 
-    def __init__(self, n_members: int, n_stats: int, hidden: int, mean: np.ndarray, std: np.ndarray,
-                 ages: bool = False) -> None:  # fmt: skip
+    def __init__(
+        self, n_members: int, n_stats: int, hidden: int, mean: np.ndarray, std: np.ndarray, ages: bool = False
+    ) -> None:
         super().__init__(n_members, n_stats, hidden, mean, std, ages)
         self.gru = nn.GRU(self.inputs, hidden, batch_first=True)
 

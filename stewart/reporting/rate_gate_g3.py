@@ -80,8 +80,9 @@ def g3_seeds(fixed_runs: pd.DataFrame, recurrent_runs: pd.DataFrame) -> pd.DataF
     if fixed_runs.empty or recurrent_runs.empty:
         return pd.DataFrame()
     fixed, recurrent = _keyed(fixed_runs), _keyed(recurrent_runs)
-    pairs = recurrent.merge(fixed[["seed", "resolution_um", "run_id"]], on=["seed", "resolution_um"],
-                            suffixes=("", "_fixed"))  # fmt: skip
+    pairs = recurrent.merge(
+        fixed[["seed", "resolution_um", "run_id"]], on=["seed", "resolution_um"], suffixes=("", "_fixed")
+    )
     if pairs.empty:
         return pd.DataFrame()
     paired = set(pairs["run_id"]) | set(pairs["run_id_fixed"])
@@ -90,8 +91,13 @@ def g3_seeds(fixed_runs: pd.DataFrame, recurrent_runs: pd.DataFrame) -> pd.DataF
     by_run = dict(tuple(scores.groupby("run_id")))
     rows = []
     for _, pair in pairs.sort_values(["memory", "resolution_um", "seed"]).iterrows():
-        row = {"memory": pair["memory"], "resolution_um": pair["resolution_um"], "seed": pair["seed"],
-               "recurrent run": pair["run_id"], "fixed run": pair["run_id_fixed"]}  # fmt: skip
+        row = {
+            "memory": pair["memory"],
+            "resolution_um": pair["resolution_um"],
+            "seed": pair["seed"],
+            "recurrent run": pair["run_id"],
+            "fixed run": pair["run_id_fixed"],
+        }
         for scoring in SCORINGS:
             table = g3_table(by_run[pair["run_id_fixed"]], by_run[pair["run_id"]], scoring)
             numbers = table[table["suite"] == "generalization"].drop(columns=["suite", "family"])

@@ -16,6 +16,7 @@ import torch
 from stewart.config.compose import compose
 from stewart.core import channels
 from stewart.core._jit import fk as jit
+from stewart.core._jit.numba import compiled
 from stewart.core.channels import Motion
 from stewart.core.kinematics import PlatformSpec, as_rows, leg_inputs
 from stewart.core.sensors import SensorSpec
@@ -119,50 +120,50 @@ class FastStepper:
     def __init__(self, model: ForwardKinematicsModel) -> None:
         self.model = model
         network, skip = split_skip(model.network)
-        self.in_scale, self.in_shift = model.input_normaliser.affine()
-        self.out_scale, self.out_shift = model.target_normaliser.inverse_affine()
         width = channels.N_CHANNELS
+        units = jit.Affine(*model.input_normaliser.affine(), *model.target_normaliser.inverse_affine())
         self.y, self.xn = np.empty(width), np.empty(model.n_inputs)
-        self.skip_w = np.zeros((width, model.n_inputs)) if skip is None else _numpy(skip.weight)
-        self.skip_b = np.zeros(width) if skip is None else _numpy(skip.bias)
+        skip_w = np.zeros((width, model.n_inputs)) if skip is None else _numpy(skip.weight)
+        skip_b = np.zeros(width) if skip is None else _numpy(skip.bias)
         if isinstance(network, LSTMRegressor):
             self._lstm = True
             lstm = network.lstm
             n, hidden = lstm.num_layers, lstm.hidden_size
             widths = [lstm.input_size] + [hidden] * (n - 1)
-            self.w_ih = np.zeros((n, 4 * hidden, max(widths)))
-            self.w_hh = np.empty((n, 4 * hidden, hidden))
-            self.bias = np.empty((n, 4 * hidden))
+            w_ih = np.zeros((n, 4 * hidden, max(widths)))
+            w_hh, bias = np.empty((n, 4 * hidden, hidden)), np.empty((n, 4 * hidden))
             for layer in range(n):
-                self.w_ih[layer, :, : widths[layer]] = _numpy(getattr(lstm, f"weight_ih_l{layer}"))
-                self.w_hh[layer] = _numpy(getattr(lstm, f"weight_hh_l{layer}"))
-                self.bias[layer] = _numpy(getattr(lstm, f"bias_ih_l{layer}")) + _numpy(
-                    getattr(lstm, f"bias_hh_l{layer}")
-                )
-            self.widths = np.array(widths, dtype=np.int64)
-            self.head_w, self.head_b = _numpy(network.head.weight), _numpy(network.head.bias)
+                w_ih[layer, :, : widths[layer]] = _numpy(getattr(lstm, f"weight_ih_l{layer}"))
+                w_hh[layer] = _numpy(getattr(lstm, f"weight_hh_l{layer}"))
+                bias[layer] = _numpy(getattr(lstm, f"bias_ih_l{layer}")) + _numpy(getattr(lstm, f"bias_hh_l{layer}"))
+            weights = jit.LSTMWeights(w_ih, w_hh, bias, np.array(widths, dtype=np.int64))
+            head = jit.Head(_numpy(network.head.weight), _numpy(network.head.bias), skip_w, skip_b)
             self.h, self.c = np.zeros((n, hidden)), np.zeros((n, hidden))
-            self.gates = np.empty(4 * hidden)
+            self._args = (units, weights, head, self.h, self.c, np.empty(4 * hidden), self.xn, self.y)
             learned = network.initial
             self.initial = None if learned is None else (_numpy(learned.weight), _numpy(learned.bias))
             self.fresh = True
+            kernel = jit.lstm_step
         elif isinstance(network, MLPRegressor):
             self._lstm = False
             linears = [m for m in network.body if isinstance(m, torch.nn.Linear)]
-            hidden_layers, head = linears[:-1], linears[-1]
+            hidden_layers, last = linears[:-1], linears[-1]
             widths = [m.in_features for m in hidden_layers]
             hidden = hidden_layers[0].out_features
-            self.weights = np.zeros((len(hidden_layers), hidden, max(widths)))
-            self.biases = np.empty((len(hidden_layers), hidden))
+            stacked = np.zeros((len(hidden_layers), hidden, max(widths)))
+            biases = np.empty((len(hidden_layers), hidden))
             for k, layer in enumerate(hidden_layers):
-                self.weights[k, :, : widths[k]] = _numpy(layer.weight)
-                self.biases[k] = _numpy(layer.bias)
-            self.widths = np.array(widths, dtype=np.int64)
-            self.silu = network.activation == "silu"
-            self.head_w, self.head_b = _numpy(head.weight), _numpy(head.bias)
-            self.a, self.b = np.empty(max(hidden, width)), np.empty(hidden)
+                stacked[k, :, : widths[k]] = _numpy(layer.weight)
+                biases[k] = _numpy(layer.bias)
+            weights = jit.MLPWeights(stacked, biases, np.array(widths, dtype=np.int64), network.activation == "silu")
+            head = jit.Head(_numpy(last.weight), _numpy(last.bias), skip_w, skip_b)
+            self._args = (units, weights, head, np.empty(max(hidden, width)), np.empty(hidden), self.xn, self.y)
+            kernel = jit.mlp_step
         else:
             raise TypeError(f"no fast path for {type(network).__name__}")
+        self._in = np.empty(model.n_inputs)
+        self._step = compiled(kernel, self._in, *self._args)
+        self.in_scale, self.in_shift = units.in_scale, units.in_shift
 
     def reset(self) -> None:
         """Back to the initial state of a new sequence: zero, or the learned one from its first input."""
@@ -184,21 +185,12 @@ class FastStepper:
         x = _model_inputs(self.model, lengths, length_rates, length_accels)
         if x.shape != (self.model.n_inputs,):
             raise ValueError(f"a step takes (6,) arrays, got inputs of shape {x.shape}")
+        x = np.ascontiguousarray(x, dtype=np.float64)
         if self._lstm:
             if self.fresh and self.initial is not None:
                 self._start(x)
             self.fresh = False
-            jit.lstm_step(
-                x, self.in_scale, self.in_shift, self.w_ih, self.w_hh, self.bias, self.widths,
-                self.head_w, self.head_b, self.skip_w, self.skip_b, self.out_scale, self.out_shift,
-                self.h, self.c, self.gates, self.xn, self.y,
-            )  # fmt: skip
-        else:
-            jit.mlp_step(
-                x, self.in_scale, self.in_shift, self.weights, self.biases, self.widths, self.silu,
-                self.head_w, self.head_b, self.skip_w, self.skip_b, self.out_scale, self.out_shift,
-                self.a, self.b, self.xn, self.y,
-            )  # fmt: skip
+        self._step(x, *self._args)
         return channels.split(self.y.copy())
 
 

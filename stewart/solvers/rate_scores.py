@@ -81,8 +81,17 @@ def steady_start(estimator: RateGate) -> int:
     return max(estimator.window, ORACLE_WINDOW) - 1
 
 
-TABLE_COLUMNS = ("suite", "family", "scoring", "group", "estimator rmse", "savgol rmse", "oracle rmse",
-                 "savgol window", "savgol order")  # fmt: skip
+TABLE_COLUMNS = (
+    "suite",
+    "family",
+    "scoring",
+    "group",
+    "estimator rmse",
+    "savgol rmse",
+    "oracle rmse",
+    "savgol window",
+    "savgol order",
+)
 
 
 def family_scores(spec: RunSpec, estimator: RateGate, suite: SuiteSpec, family: str, sensor: str) -> list[dict]:
@@ -93,8 +102,9 @@ def family_scores(spec: RunSpec, estimator: RateGate, suite: SuiteSpec, family: 
     val_truth = np.concatenate([np.zeros_like(val_exact[..., :6]), val_exact], axis=-1)
     bar = FilteredNewtonFK.tuned_on_poses(spec.platform, dt, val_poses, val_truth, BAR_WINDOWS, FILTER_ORDERS, warm)
     oracle_poses, oracle_exact = nr_part(spec.platform, suite, family, sensor, "oracle")
-    oracle = fit_fir(oracle_poses, oracle_exact[..., :6], oracle_exact[..., 6:], ORACLE_WINDOW, dt, ladder=False,
-                     stride=2)  # fmt: skip
+    oracle = fit_fir(
+        oracle_poses, oracle_exact[..., :6], oracle_exact[..., 6:], ORACLE_WINDOW, dt, ladder=False, stride=2
+    )
     poses, exact = nr_part(spec.platform, suite, family, sensor, "scored")
     estimates = {
         "estimator": np.concatenate(estimator.apply(poses), axis=-1),

@@ -36,8 +36,12 @@ FIGURES = {
     "param_importances.png": plots.plot_param_importances,
     "slice.png": plots.plot_slice,
 }
-COUNTED = {"complete": TrialState.COMPLETE, "failed": TrialState.FAIL, "running": TrialState.RUNNING,
-           "pruned": TrialState.PRUNED}  # fmt: skip
+COUNTED = {
+    "complete": TrialState.COMPLETE,
+    "failed": TrialState.FAIL,
+    "running": TrialState.RUNNING,
+    "pruned": TrialState.PRUNED,
+}
 
 
 def space_params(spec: SweepSpec) -> dict[str, str]:

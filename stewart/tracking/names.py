@@ -8,8 +8,14 @@ from collections.abc import Sequence
 # overrides that say where a run is stored and how it runs (its threads, its progress bar, whether it draws
 # figures, its launcher), not what it is: no name shows them
 RUNTIME = (
-    "logger.", "data.cache_dir=", "trainer.threads=", "trainer.progress_bar=", "eval.figures=", "hydra.", "hydra/",
-)  # fmt: skip
+    "logger.",
+    "data.cache_dir=",
+    "trainer.threads=",
+    "trainer.progress_bar=",
+    "eval.figures=",
+    "hydra.",
+    "hydra/",
+)
 UNNAMED = ("experiment=", "preset=", "seed=", "resume=", *RUNTIME)  # and those a training's name says already
 
 

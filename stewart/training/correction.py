@@ -36,8 +36,9 @@ class CorrectionBatches(WindowBatches):
     """:class:`WindowBatches` of the correction's window, each position with the bare estimator's gated rate and
     acceleration at its newest pose (B, 12) first and the older poses' offsets (B, 6, C - 1) after."""
 
-    def __init__(self, poses: np.ndarray, gated: np.ndarray, targets: np.ndarray, scale: np.ndarray,
-                 window: int) -> None:  # fmt: skip
+    def __init__(
+        self, poses: np.ndarray, gated: np.ndarray, targets: np.ndarray, scale: np.ndarray, window: int
+    ) -> None:
         super().__init__(poses, targets, scale, window)
         self.gated = torch.from_numpy(gated).float()
 
@@ -101,8 +102,15 @@ def blank_correction(spec: RunSpec) -> dict[str, np.ndarray]:
     return Correction(window, spec.model.correction_hidden, 0 * ones, ones, np.ones((2, 6))).arrays()
 
 
-def train_correction(spec: RunSpec, bare: RateGate, poses: np.ndarray, truth: np.ndarray, scale: np.ndarray,
-                     first: int, callbacks: Sequence[Callback] = ()) -> Correction:  # fmt: skip
+def train_correction(
+    spec: RunSpec,
+    bare: RateGate,
+    poses: np.ndarray,
+    truth: np.ndarray,
+    scale: np.ndarray,
+    first: int,
+    callbacks: Sequence[Callback] = (),
+) -> Correction:
     """The correction ``model.correction_window`` and ``model.correction_hidden`` ask for, trained for
     ``model.correction_steps`` on pose sequences (N, T, 6) through the `bare` estimator, their exact targets
     (N, T, 18) and each sequence's SG scale (N, 12), standardised from step `first` on; its outputs in units of

@@ -267,8 +267,13 @@ def score_and_log(
             rates = range(channels.RATE.start, channels.ACCELERATION.stop)
             title = f"Velocity and acceleration, test trajectory {k}: NR + {spec.model.name}"
             prediction_panels(
-                test_truth[k], predictions["test"][k], spec.data.dt, rates, title, "NR + filter",
+                test_truth[k],
+                predictions["test"][k],
+                spec.data.dt,
+                rates,
+                title,
+                "NR + filter",
                 folder / "velocity_acceleration.png",
-            )  # fmt: skip
+            )
         mlflow.log_artifacts(str(folder))
     return metrics

@@ -114,8 +114,9 @@ def savgol_scale(spec: RunSpec, poses: np.ndarray, truth: np.ndarray, member: np
         rows = np.flatnonzero(member == k)[:SCALE_TRAJECTORIES]
         if not len(rows):
             raise ValueError(f"the training split has no trajectory of family {k}: raise data.n_trajectories")
-        tuned = FilteredNewtonFK.tuned_on_poses(spec.platform, spec.data.dt, poses[rows], truth[rows], FILTER_WINDOWS,
-                                                FILTER_ORDERS, skip)  # fmt: skip
+        tuned = FilteredNewtonFK.tuned_on_poses(
+            spec.platform, spec.data.dt, poses[rows], truth[rows], FILTER_WINDOWS, FILTER_ORDERS, skip
+        )
         estimate = np.concatenate(tuned.rates_of(poses[rows]), axis=-1)[:, skip:]
         out[k] = np.sqrt(np.mean((estimate - truth[rows][:, skip:, RATES]) ** 2, axis=(0, 1))) + 1e-12
     return out
@@ -161,8 +162,14 @@ class GateSteps(torch.utils.data.Dataset):
     their family's SG scale, and the member ranks (N, K, 2, 6) of the sequence each belongs to (`sequence`
     (M,), or each its own), served a batch of items at a time."""
 
-    def __init__(self, packed: np.ndarray, targets: np.ndarray, scale: np.ndarray, ranks: np.ndarray,
-                 sequence: np.ndarray | None = None) -> None:  # fmt: skip
+    def __init__(
+        self,
+        packed: np.ndarray,
+        targets: np.ndarray,
+        scale: np.ndarray,
+        ranks: np.ndarray,
+        sequence: np.ndarray | None = None,
+    ) -> None:
         self.packed, self.targets = torch.from_numpy(packed), torch.from_numpy(targets).float()
         self.scale, self.ranks = torch.from_numpy(scale).float(), torch.from_numpy(ranks)
         self.sequence = torch.arange(len(ranks)) if sequence is None else torch.from_numpy(sequence)
@@ -181,8 +188,9 @@ class GateSteps(torch.utils.data.Dataset):
             setattr(self, name, tensor.new_empty((0, *tensor.shape[1:])))
 
 
-def packed_steps(bank: RateGate, poses: np.ndarray, truth: np.ndarray, scale: np.ndarray, first: int,
-                 sequences: bool) -> GateSteps:  # fmt: skip
+def packed_steps(
+    bank: RateGate, poses: np.ndarray, truth: np.ndarray, scale: np.ndarray, first: int, sequences: bool
+) -> GateSteps:
     """:class:`GateSteps` of pose sequences (N, T, 6) with their exact targets (N, T, 18) and SG scale (N, 12)
     (:func:`gate_steps`): each gate step an item, or with `sequences` each sequence's steps one (N, S, ·)."""
     packed, targets, ranks = gate_steps(bank, poses, truth, scale, first)
@@ -200,8 +208,17 @@ class ChunkedGateSteps(torch.utils.data.IterableDataset):
     (``model.epoch_chunk``); batches never mix two chunks, and a chunk that holds every sequence serves the
     batches the whole epoch's loader would."""
 
-    def __init__(self, bank: RateGate, poses: np.ndarray, truth: np.ndarray, scale: np.ndarray, first: int,
-                 sequences: bool, chunk: int, batch_size: int) -> None:  # fmt: skip
+    def __init__(
+        self,
+        bank: RateGate,
+        poses: np.ndarray,
+        truth: np.ndarray,
+        scale: np.ndarray,
+        first: int,
+        sequences: bool,
+        chunk: int,
+        batch_size: int,
+    ) -> None:
         super().__init__()
         self.bank, self.poses, self.truth, self.scale, self.first = bank, poses, truth, scale, first
         self.sequences, self.chunk, self.batch_size = sequences, chunk, batch_size
@@ -216,8 +233,9 @@ class ChunkedGateSteps(torch.utils.data.IterableDataset):
         order = torch.randperm(n) if n > self.chunk else torch.arange(n)  # one chunk: the whole epoch's batches
         for rows in order.split(self.chunk) if n else ():
             rows = rows.numpy()
-            steps = packed_steps(self.bank, self.poses[rows], self.truth[rows], self.scale[rows], self.first,
-                                 self.sequences)  # fmt: skip
+            steps = packed_steps(
+                self.bank, self.poses[rows], self.truth[rows], self.scale[rows], self.first, self.sequences
+            )
             for items in BatchSampler(RandomSampler(steps), self.batch_size, drop_last=False):
                 yield steps[items]
 
@@ -232,8 +250,9 @@ class GateData(L.LightningDataModule):
     `sequences`, a trajectory's steps are one sample (N, S, ·); with ``model.epoch_chunk``, an epoch's built and
     shuffled that many trajectories at a time (:class:`ChunkedGateSteps`)."""
 
-    def __init__(self, spec: RunSpec, dataset: Dataset, bank: RateGate, scale: np.ndarray, first: int,
-                 sequences: bool = False) -> None:  # fmt: skip
+    def __init__(
+        self, spec: RunSpec, dataset: Dataset, bank: RateGate, scale: np.ndarray, first: int, sequences: bool = False
+    ) -> None:
         super().__init__()
         self.spec, self.dataset, self.bank, self.scale, self.first = spec, dataset, bank, scale, first
         self.sequences = sequences
@@ -245,8 +264,9 @@ class GateData(L.LightningDataModule):
         _, member = families(self.spec, self.dataset, split)
         chunk, batch = self.spec.model.epoch_chunk, self.spec.data.batch_size
         if chunk and epoch is not None:
-            steps = ChunkedGateSteps(self.bank, poses, truth, self.scale[member], self.first, self.sequences, chunk,
-                                     batch)  # fmt: skip
+            steps = ChunkedGateSteps(
+                self.bank, poses, truth, self.scale[member], self.first, self.sequences, chunk, batch
+            )
             return DataLoader(steps, batch_size=None)
         steps = packed_steps(self.bank, poses, truth, self.scale[member], self.first, self.sequences)
         return batch_loader(steps, batch, epoch is not None)
@@ -285,12 +305,18 @@ def estimator_kinds(spec: RunSpec) -> dict[str, object]:
     the gate reads the memory's ages."""
     memory = spec.model.statistics()
     taus = memory_taus(memory, spec.data.dt, GATE_EVERY)
-    return {"taus": taus, "gate_every": GATE_EVERY, "gate_kind": spec.model.gate, "memory_kind": memory,
-            "ages": spec.model.ages}  # fmt: skip
+    return {
+        "taus": taus,
+        "gate_every": GATE_EVERY,
+        "gate_kind": spec.model.gate,
+        "memory_kind": memory,
+        "ages": spec.model.ages,
+    }
 
 
-def train_gate(spec: RunSpec, dataset: Dataset, bank: RateGate, poses: np.ndarray, scale: np.ndarray,
-               fitting: FitContext) -> GateModule:  # fmt: skip
+def train_gate(
+    spec: RunSpec, dataset: Dataset, bank: RateGate, poses: np.ndarray, scale: np.ndarray, fitting: FitContext
+) -> GateModule:
     """The gate of `bank`'s kind trained with Lightning over its gate steps (:class:`GateData`), standardised
     over NR's `poses` (N, T, 6) of the training split, loaded at its best checkpoint."""
     first = spec.eval.first_step(channels.RATE.start, spec.data.dt)
@@ -300,8 +326,13 @@ def train_gate(spec: RunSpec, dataset: Dataset, bank: RateGate, poses: np.ndarra
     torch.manual_seed(spec.seed)
     warm_up = len(gate_times(start, first))  # its steps out of the loss
     k, stats, hidden = len(bank.lengths), bank.n_stats, spec.model.hidden_size
-    learner = GateLearner(TORCH_GATES[bank.gate_kind](k, stats, hidden, mean, std, bank.ages), spec.optim, warm_up,
-                          RANK_FRACTION, RANK_TEMPERATURE)  # fmt: skip
+    learner = GateLearner(
+        TORCH_GATES[bank.gate_kind](k, stats, hidden, mean, std, bank.ages),
+        spec.optim,
+        warm_up,
+        RANK_FRACTION,
+        RANK_TEMPERATURE,
+    )
     data = GateData(spec, dataset, bank, scale, start, sequences=recurrent)
     fitted = fit(spec, data, learner, fitting.run_id, fitting.callbacks, fitting.resume, reload_every_epoch=True)
     fitting.ctrl_c.check()
@@ -329,8 +360,9 @@ def train_estimator(spec: RunSpec, dataset: Dataset, fitting: FitContext, no_cor
     fields = fit_bank(spec, poses, truth, member, names) | estimator_kinds(spec)
     scale = savgol_scale(spec, poses, truth, member, len(names))
     k, stats = len(fields["lengths"]), sum(len(taus) for taus in fields["taus"].values())
-    blank = TORCH_GATES[spec.model.gate](k, stats, spec.model.hidden_size, np.zeros((6, k * stats)),
-                                         np.ones((6, k * stats)), spec.model.ages).arrays()  # fmt: skip
+    blank = TORCH_GATES[spec.model.gate](
+        k, stats, spec.model.hidden_size, np.zeros((6, k * stats)), np.ones((6, k * stats)), spec.model.ages
+    ).arrays()
     bank = RateGate(spec.data.dt, **fields, gate=blank | no_correction)  # refuses a correction the ring cannot hold
     gate = train_gate(spec, dataset, bank, poses, scale, fitting)
     arrays, size = gate.arrays(), sum(p.numel() for p in gate.parameters())

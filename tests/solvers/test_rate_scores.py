@@ -6,7 +6,8 @@ import pytest
 
 from stewart.config.compose import compose
 from stewart.config.schemas import RunSpec
-from stewart.core.rate_gate import RateGate, savgol_taps
+from stewart.core.rate_gate import RateGate
+from stewart.core.rate_gate_parts import savgol_taps
 from stewart.core.sensors import causal_savgol
 from stewart.solvers import rate_scores
 from stewart.solvers.rate_scores import (
@@ -21,6 +22,7 @@ from stewart.solvers.rate_scores import (
 )
 
 DT = 0.02
+TAUS = {"accel": (1.0, 5.0, 20.0), "residual": (2.0, 8.0)}  # s
 
 
 def savgol_estimator(window=51, order=3) -> RateGate:
@@ -28,7 +30,7 @@ def savgol_estimator(window=51, order=3) -> RateGate:
     taps = savgol_taps(window, order, DT)
     gate = {"mean": np.zeros((6, 5)), "std": np.ones((6, 5)), "w1": np.zeros((2, 11)), "b1": np.zeros(2),
             "w2": np.zeros((2, 2)), "b2": np.zeros(2), "w3": np.zeros((2, 2)), "b3": np.zeros(2)}  # fmt: skip
-    return RateGate(DT, np.array([window]), taps, (1.0, 5.0, 20.0), (2.0, 8.0), ("savgol/51",), gate, 5,
+    return RateGate(DT, np.array([window]), taps, TAUS, ("savgol/51",), gate, 5,
                     growing=((0, order, 6),))  # fmt: skip
 
 
@@ -54,7 +56,7 @@ def two_savgol_members() -> RateGate:
               "b3": (4,)}  # fmt: skip
     gate = {name: np.ones(shape) if name == "std" else np.zeros(shape) for name, shape in shapes.items()}
     taps = np.concatenate([savgol_taps(51, 3, DT), savgol_taps(25, 2, DT)], axis=-1)
-    return RateGate(DT, np.array([51, 25]), taps, (1.0, 5.0, 20.0), (2.0, 8.0), ("sg3/51", "sg2/25"), gate, 5)
+    return RateGate(DT, np.array([51, 25]), taps, TAUS, ("sg3/51", "sg2/25"), gate, 5)
 
 
 def test_the_warm_up_stages_are_cut_where_each_members_window_fills():

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numba as nb
 
 # Compiled code is cached on disk (the first run compiles, about 10 s), and kernels release the GIL so
@@ -23,3 +25,12 @@ fast_kernel = nb.njit(cache=True, nogil=True, fastmath=FASTMATH)
 
 
 fast_inline = nb.njit(cache=True, nogil=True, inline="always", fastmath=FASTMATH)
+
+
+def compiled(kernel: nb.core.dispatcher.Dispatcher, *args: object) -> Callable[..., None]:
+    """`kernel`'s compiled overload for the types of `args`, to call with arguments of exactly those types: it skips
+    the dispatcher's typing of each call, which for namedtuples of arrays is done in Python and costs more than
+    one step itself."""
+    signature = tuple(nb.typeof(arg) for arg in args)
+    kernel.compile(signature)
+    return kernel.get_overload(signature)

@@ -16,11 +16,9 @@ file, the gate's width, the ONNX state) follows from the table.
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from math import exp, log, tanh
 from typing import NamedTuple
 
-import numba as nb
 import numpy as np
 
 from stewart.core._jit.numba import fast_inline, fast_kernel
@@ -431,12 +429,3 @@ def run(poses, bank, memory, gate, correction, state, rates_out):
                 rates_out[t, o, d] = total
         if correction.window and count >= correction.window:
             _correct(state.buffer, newest, correction, cx, ch1, ch2, rates_out[t])
-
-
-def compiled(kernel: nb.core.dispatcher.Dispatcher, *args: object) -> Callable[..., None]:
-    """`kernel`'s compiled overload for the types of `args`, to call with arguments of exactly those types: it skips
-    the dispatcher's typing of each call, which for namedtuples of arrays is done in Python and costs more than
-    one step itself."""
-    signature = tuple(nb.typeof(arg) for arg in args)
-    kernel.compile(signature)
-    return kernel.get_overload(signature)

@@ -44,8 +44,9 @@ def sine_motion_kernel(amplitude, omega, phase, pose, rate, accel, home, t):
 
 
 @inline
-def _inside_stroke(amplitude, omega, phase, home, dt, n_steps, stride, base, plat, low, high, q, legs):
+def _inside_stroke(amplitude, omega, phase, home, dt, n_steps, stride, base, plat, low, high):
     """True if the legs of one candidate, (K, 6) parameters, stay in [low, high] at steps 0, stride, …"""
+    q, legs = np.empty(6), np.empty(6)
     for k in range(0, n_steps, stride):
         for j in range(6):
             q[j] = home[j]
@@ -62,14 +63,13 @@ def _inside_stroke(amplitude, omega, phase, home, dt, n_steps, stride, base, pla
 def first_within_stroke_kernel(amplitude, omega, phase, accepted, home, dt, n_steps, base, plat, low, high):
     """Candidates (n, C, K, 6) -> accepted (n,): the first candidate whose legs stay in [low, high]
     at every step k dt, k < n_steps, or -1."""
-    q, legs = np.empty(6), np.empty(6)
     for n in range(amplitude.shape[0]):
         accepted[n] = -1
         for cand in range(amplitude.shape[1]):
             a, w, p = amplitude[n, cand], omega[n, cand], phase[n, cand]
             # the coarse pass only orders the work: acceptance needs every step
-            if _inside_stroke(a, w, p, home, dt, n_steps, COARSE_STRIDE, base, plat, low, high, q, legs) and (
-                _inside_stroke(a, w, p, home, dt, n_steps, 1, base, plat, low, high, q, legs)
+            if _inside_stroke(a, w, p, home, dt, n_steps, COARSE_STRIDE, base, plat, low, high) and (
+                _inside_stroke(a, w, p, home, dt, n_steps, 1, base, plat, low, high)
             ):
                 accepted[n] = cand
                 break
