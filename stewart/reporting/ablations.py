@@ -188,9 +188,10 @@ def tables_7_9_section(ref: pd.Series, staging: Path) -> str:
     )
 
 
-def build_report(studies: Sequence[str], out: Path, reference: str | None = None) -> Path:
-    """Write ablations.md, the table CSVs and the figures for `studies` into `out`; returns the Markdown path."""
-    runs = {study: study_runs(study) for study in studies}
+def build_report(out: Path, studies: Sequence[str] | None = None, reference: str | None = None) -> Path:
+    """Write ablations.md, the table CSVs and the figures for `studies` (default: STUDIES) into `out`; returns the
+    Markdown path."""
+    runs = {study: study_runs(study) for study in studies or STUDIES}
     arch = runs.get("ablation_arch", pd.DataFrame())
     loss = runs.get("ablation_loss", pd.DataFrame())
     ref = reference_run(arch, reference)

@@ -12,6 +12,7 @@ import pandas as pd
 from stewart.core.atomic import staged
 from stewart.core.paper import TABLE_7_9
 from stewart.core.tables import markdown
+from stewart.deploy.registry import register_champion
 from stewart.reporting.common import (
     GOAL_FACTOR,
     _param,
@@ -95,11 +96,15 @@ def ratio_table(runs: pd.DataFrame, choices: Sequence[str] = ("model.activation"
     return pd.DataFrame(rows)
 
 
-def build_best_report(out: Path, logger: LoggerSpec, run_id: str | None = None, lstm_run_id: str | None = None) -> Path:
-    """Write best.md (with its CSVs and the runs' figures) into `out`: the best MLP and, when the store has one,
-    the best LSTM against the goal, their cost, and the studies that chose them; returns the Markdown path."""
-    run = find_run(run_id) if run_id is not None else latest_best_run()
-    lstm = find_run(lstm_run_id) if lstm_run_id is not None else latest_preset_run("best_lstm")
+def build_best_report(
+    out: Path, logger: LoggerSpec, best_run: str | None = None, best_lstm: str | None = None, champion: bool = False
+) -> Path:
+    """Write best.md (with its CSVs and the runs' figures) into `out`: the best MLP (`best_run`, else the latest)
+    and, when the store has one, the best LSTM (`best_lstm`, else the latest) against the goal, their cost, and the
+    studies that chose them; with `champion`, register the MLP's run as ``models:/stewart-fk@champion``. Returns
+    the Markdown path."""
+    run = find_run(best_run) if best_run is not None else latest_best_run()
+    lstm = find_run(best_lstm) if best_lstm is not None else latest_preset_run("best_lstm")
     ablation, search = study_runs(BEST_STUDY), study_runs(BEST_LSTM_STUDY)
     with staged(out) as staging:
         sections = [best_run_section(run, staging)]
@@ -122,6 +127,8 @@ def build_best_report(out: Path, logger: LoggerSpec, run_id: str | None = None, 
             pd.concat([run.to_frame().T, *([lstm.to_frame().T] if lstm is not None else []), ablation, search]),
             tracking_uri=mlflow.get_tracking_uri(),
         )
+    if champion:
+        register_champion(logger, str(run.run_id))
     return out / "best.md"
 
 

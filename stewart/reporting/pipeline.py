@@ -214,14 +214,13 @@ def score_filters(ctx: Context) -> list[list[str]]:
     return found
 
 
-def report(flag: str | None, *extra: str) -> Step:
-    """``stewart-report [--<flag>] [extra …]`` into the reports folder."""
+def report(name: str, *extra: str) -> Step:
+    """``stewart-report <name> [extra …]`` into the reports folder."""
 
     def commands(ctx: Context) -> list[list[str]]:
-        options = [f"--{flag}", *extra] if flag else []
-        return [[*_module("report"), *options, "--out", str(ctx.out), "--tracking-uri", ctx.store.tracking_uri]]
+        return [[*_module("report"), name, *extra, "--out", str(ctx.out), "--tracking-uri", ctx.store.tracking_uri]]
 
-    return Step(f"report {flag or 'ablations'}", "report", commands)
+    return Step(f"report {name}", "report", commands)
 
 
 def ship_estimators(ctx: Context) -> list[list[str]]:
@@ -251,7 +250,7 @@ def benchmark(suite: str) -> Step:
 STEPS: tuple[Step, ...] = (
     sweep("ablation_arch"),
     sweep("ablation_loss"),
-    report(None),
+    report("ablations"),
     train("best"),
     sweep("best_lstm_search"),
     train("best_lstm"),

@@ -38,7 +38,7 @@ BEYOND = (2.0, 5.0)  # motion unlike the families: acceleration at least this, a
 SLOW_SINE_LIKE = ("sine_between", "sine_slow")
 TRAINING_MINUTES = 30.0
 CURVE_SECTION = (  # the curve is its own report: its study is the longest, rebuilt apart from the rest
-    f"## Learning curve\n\nIn [`{CURVE_FILE}`]({CURVE_FILE}) (`stewart-report --rate-gate-curve`, from"
+    f"## Learning curve\n\nIn [`{CURVE_FILE}`]({CURVE_FILE}) (`stewart-report rate-gate-curve`, from"
     f" `sweeps/{CURVE_STUDY}.yaml` and this study's 10 µm run).\n"
 )
 

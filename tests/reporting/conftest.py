@@ -19,8 +19,8 @@ def report_store(tmp_path, monkeypatch, blank_store) -> list[str]:
     ]
 
 
-def assert_asks_for_its_study(flag: str, out, store: list[str]) -> None:
-    """`stewart-report <flag>` on a store without its study exits 2 (its line says which sweep to run)."""
+def assert_asks_for_its_study(report: str, out, store: list[str]) -> None:
+    """`stewart-report <report>` on a store without its study exits 2 (its line says which sweep to run)."""
     with pytest.raises(SystemExit) as exit_info:
-        report_main([flag, "--out", str(out), *store])
+        report_main([report, "--out", str(out), *store])
     assert exit_info.value.code == 2

@@ -20,8 +20,8 @@ def test_table_3_aggregates_seeds_and_sets_the_paper_beside(sweep_store):
 
 
 def test_report_has_provenance_tables_figures_and_is_reproducible(sweep_store):
-    first = build_report(["ablation_arch", "ablation_loss"], sweep_store / "out1")
-    second = build_report(["ablation_arch", "ablation_loss"], sweep_store / "out2")
+    first = build_report(sweep_store / "out1", ["ablation_arch", "ablation_loss"])
+    second = build_report(sweep_store / "out2", ["ablation_arch", "ablation_loss"])
     text = first.read_text()
     for needle in (
         "- date: ",
@@ -49,7 +49,7 @@ def test_report_has_provenance_tables_figures_and_is_reproducible(sweep_store):
 
 def test_a_store_without_the_studies_says_so(tmp_path, blank_store):
     mlflow.set_tracking_uri(copy_of(blank_store, tmp_path / "empty.db"))
-    text = build_report(["ablation_arch"], tmp_path / "out").read_text()
+    text = build_report(tmp_path / "out", ["ablation_arch"]).read_text()
     assert "No finished runs" in text
 
 
@@ -63,9 +63,9 @@ def test_runs_of_an_older_metric_layout_are_named_not_a_traceback(tmp_path, caps
     client.log_metric(old, "test/mse_pose", 1e-5)  # the metric's name before test/mse/<group>
     client.set_terminated(old)
     with pytest.raises(ValueError, match=f"Table 4 needs 'test/mse/pose', which run\\(s\\) {old} lack"):
-        build_report(["ablation_loss"], tmp_path / "out")
+        build_report(tmp_path / "out", ["ablation_loss"])
     with pytest.raises(SystemExit) as exit_info:
-        report_main(["--study", "ablation_loss", "--out", str(tmp_path / "out"), "--tracking-uri", uri])
+        report_main(["ablations", "--study", "ablation_loss", "--out", str(tmp_path / "out"), "--tracking-uri", uri])
     assert exit_info.value.code == 2
     assert "older version of stewart" in capsys.readouterr().err
     assert not (tmp_path / "out").exists()  # nothing half-written

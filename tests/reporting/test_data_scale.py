@@ -15,7 +15,7 @@ def test_the_data_scale_report_fits_each_models_curve_and_weighs_its_cost(tmp_pa
 
     store = report_store
     out = tmp_path / "out"
-    assert_asks_for_its_study("--data-scale", out, store)  # no study yet
+    assert_asks_for_its_study("data-scale", out, store)  # no study yet
     smoke = ("experiment=smoke", "trainer.max_steps=6", "trainer.max_epochs=100", "trainer.val_every_n_steps=3")
     spec = SweepSpec(
         study="data_scale",
@@ -26,7 +26,7 @@ def test_the_data_scale_report_fits_each_models_curve_and_weighs_its_cost(tmp_pa
         overrides=smoke,
     )
     run_sweep(spec, f"sqlite:///{tmp_path / 'optuna.db'}", extra=store)
-    report_main(["--data-scale", "--out", str(out), *store])
+    report_main(["data-scale", "--out", str(out), *store])
     text = (out / "data_scale.md").read_text()
     summary = pd.read_csv(out / "data_scale.csv")
     assert len(summary) == 2 * 2 * 4  # model × size × quantity

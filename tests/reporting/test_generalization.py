@@ -56,7 +56,7 @@ def test_the_generalization_report_sets_every_model_beside_nr_on_every_family(tm
         compose([f"run={filter_run_id}", "suite=generalization", "suite.n_steps=150", *tiny, *store], "evaluate")
     )
     log_suite(spec, score_suite(LearnedFilterFK.load(filter_run_id, logger), spec.suite, spec.eval))
-    report_main(["--generalization", "--out", str(tmp_path / "out"), *store])
+    report_main(["generalization", "--out", str(tmp_path / "out"), *store])
     text = (tmp_path / "out" / "generalization.md").read_text()
     for needle in (
         "- git commit: ",

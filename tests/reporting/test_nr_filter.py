@@ -24,7 +24,7 @@ def test_a_smoke_run_of_the_filter_studies_writes_the_report_section(tmp_path, r
 
     store = report_store
     out = tmp_path / "out"
-    assert_asks_for_its_study("--nr-filter", out, store)  # no study yet
+    assert_asks_for_its_study("nr-filter", out, store)  # no study yet
     optuna = f"sqlite:///{tmp_path / 'optuna.db'}"
     metric = "test/rmse_after_warmup/acceleration"
     windows = SweepSpec(
@@ -39,7 +39,7 @@ def test_a_smoke_run_of_the_filter_studies_writes_the_report_section(tmp_path, r
     )
     for spec in (windows, lstm):
         run_sweep(spec, optuna, extra=store)
-    report_main(["--nr-filter", "--out", str(out), *store])
+    report_main(["nr-filter", "--out", str(out), *store])
     text = (out / "nr_filter.md").read_text()
     points = pd.read_csv(out / "nr_filter.csv")
     assert len(points) == 5

@@ -215,8 +215,8 @@ def test_every_step_names_a_sweep_preset_report_and_benchmark_that_exist(capsys)
     reports, benchmarks = help_text(report.main, capsys), help_text(benchmark.main, capsys)
     for step in pipeline.STEPS:
         what = step.name.split()[-1]
-        if step.kind == "report" and what != "ablations":
-            assert f"--{what}" in reports, step.name
+        if step.kind == "report":
+            assert f"  {what} " in reports, step.name
         if step.kind == "benchmark":
             assert what in benchmarks.split("{", 1)[1].split("}", 1)[0].split(","), step.name
 

@@ -212,7 +212,7 @@ def test_the_warm_up_section_tells_the_misses_its_bank_cannot_mend_from_those_it
 
 def test_the_learning_curve_is_its_own_reports_and_rate_gate_md_links_it():
     assert "[`rate_gate_curve.md`](rate_gate_curve.md)" in rate_gate.CURVE_SECTION
-    assert "stewart-report --rate-gate-curve" in rate_gate.CURVE_SECTION
+    assert "stewart-report rate-gate-curve" in rate_gate.CURVE_SECTION
 
 
 def test_a_runs_scored_trajectories_are_its_logged_suite_size_or_all():

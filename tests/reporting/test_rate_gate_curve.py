@@ -99,7 +99,7 @@ def test_the_rate_gate_studys_run_at_the_curves_resolution_joins_the_curves_runs
 
 
 def test_a_store_without_the_curves_study_asks_for_it(tmp_path, report_store):
-    assert_asks_for_its_study("--rate-gate-curve", tmp_path / "out", report_store)
+    assert_asks_for_its_study("rate-gate-curve", tmp_path / "out", report_store)
     assert not (tmp_path / "out" / "rate_gate_curve.md").exists()
 
 

@@ -66,7 +66,7 @@ MISTAKES = {
     "evaluate": ["run=nope", "{store}"],
     "export": ["run=nope", "out={tmp}/x", "{store}"],
     "register": ["run=nope", "{store}"],
-    "report": ["--best", "--best-run", "nope", "{store}"],
+    "report": ["best", "--best-run", "nope", "{store}"],
     "benchmark": ["realtime", "--lstm", "nope", "{store}"],
     "sweep": ["sweeps/search.yaml", "model.hiden_size=3"],
     "fk": ["input={tmp}/no_such_log.csv", "out={tmp}/poses.csv", "solver=newton"],

@@ -117,7 +117,7 @@ def test_a_bad_override_is_named_by_the_benchmark(tmp_path, command):
         (("stewart.commands.sweep", "sweeps/none.yaml"), "stewart-sweep", "no sweep file sweeps/none.yaml"),
         (("stewart.commands.sweep", "sweeps/search.yaml", "model.hiden_size=3"), "stewart-sweep", "model.hiden_size"),
         (
-            ("stewart.commands.report", "--best", "--best-run", "nope", "logger.tracking_uri=sqlite:///{tmp}/m.db"),
+            ("stewart.commands.report", "best", "--best-run", "nope", "logger.tracking_uri=sqlite:///{tmp}/m.db"),
             "stewart-report",
             "nope",
         ),
