@@ -22,7 +22,7 @@ from stewart.core.kinematics import (
     pose_rates,
 )
 from stewart.core.paper import TABLE_10_MS
-from stewart.core.rate_gate import RateGate
+from stewart.core.sensors import HEADLINE_RESOLUTION_UM
 from stewart.core.tables import markdown
 from stewart.data.dataset import build_dataset
 from stewart.data.spec import split_indices
@@ -39,11 +39,11 @@ from stewart.training.record import stored_run_config
 
 try:  # the onnx extra: without it, the realtime table has no onnxruntime rows and says so
     from stewart.deploy import onnx as onnx_export
-    from stewart.deploy import onnx_filter, onnx_rate_gate
+    from stewart.deploy import onnx_filter
 except ImportError:
-    onnx_export = onnx_filter = onnx_rate_gate = None
+    onnx_export = onnx_filter = None
 
-SHIPPED_RESOLUTION = 10.0  # µm: the shipped rate estimator the table times, stewart-fk's default resolution
+SHIPPED_RESOLUTION = HEADLINE_RESOLUTION_UM  # µm: the shipped rate estimator the table times
 
 
 def _pose_errors(truth: np.ndarray, pose: np.ndarray) -> tuple[float, float, float, float]:
@@ -174,10 +174,7 @@ class NewtonOnnxFilter:
 
     def __init__(self, fk: LearnedFilterFK, folder: Path, initial_pose: np.ndarray) -> None:
         self.fk, self.pose = fk, initial_pose.copy()
-        exported = (
-            onnx_rate_gate.OnnxRateGateStepper if isinstance(fk.filter, RateGate) else onnx_filter.OnnxFilterStepper
-        )
-        self.onnx = exported(folder)
+        self.onnx = onnx_filter.onnx_stepper(fk.filter.kind, folder)
 
     def step(self, lengths: np.ndarray) -> Motion:
         self.pose = forward_kinematics(self.fk.platform, lengths, self.pose, self.fk.tol, self.fk.max_iter).pose

@@ -21,8 +21,8 @@ from stewart.core.provenance import report_header
 from stewart.tracking.spec import LoggerSpec
 
 
-@user_errors("stewart-benchmark")
-def main(argv: Sequence[str] | None = None) -> None:
+def benchmark_parser() -> argparse.ArgumentParser:
+    """The command's parser: a subcommand a suite, each with its own options, then --out and overrides."""
     parser = argparse.ArgumentParser(prog="stewart-benchmark", description=__doc__)
     sub = parser.add_subparsers(dest="suite", required=True)
     kin = sub.add_parser("kinematics", help="NR forward kinematics and IK + leg rates")
@@ -43,59 +43,71 @@ def main(argv: Sequence[str] | None = None) -> None:
     for suite in (kin, data, filters, training, house, rt):
         suite.add_argument("--out", type=Path, help="also write the table, with provenance, to this Markdown file")
         suite.add_argument("overrides", nargs="*", help="Hydra overrides, e.g. platform=paper data=paper_100k")
-    args = parser.parse_args(argv)
+    return parser
 
-    extra: dict[str, str] = {}
-    # each suite imports its own work once the arguments are read (see commands.entry)
-    if args.suite == "kinematics":
-        from stewart.bench.kinematics import kinematics_rows
 
-        run = RunSpec.from_config(compose(args.overrides))
-        table = markdown_table(kinematics_rows(run, args.steps, args.batch, args.repeats))
-        title, packages = "Kinematics benchmark", ("numpy", "numba")
-    elif args.suite == "filters":
-        from stewart.bench.filters import filter_rows
-
-        run = RunSpec.from_config(compose(["sensor=encoder", *args.overrides]))
-        table = markdown_table(filter_rows(run, args.resolutions))
-        title, packages = "NR and causal filters on encoder lengths", ("numpy", "numba", "scipy")
-    elif args.suite == "training":
-        from stewart.bench.training import training_rows
-
-        table = markdown_table(training_rows(args.overrides or ["experiment=best"], args.epochs))
-        title, packages = "Training benchmark", ("torch", "lightning")
-    elif args.suite == "house":
-        from stewart.bench.house import house_rows
-
-        table = markdown_table(house_rows())
-        title, packages = "The shape of the code", ()
-    elif args.suite == "data":
-        from stewart.bench.data import data_rows
-
-        table = markdown_table(data_rows(args.overrides or ["data=paper_100k"]))
-        title, packages = "Data generation benchmark", ("numpy", "numba", "torch")
-    else:
-        logger = LoggerSpec.from_config(compose(args.overrides).logger)
-        from stewart.tracking.store import resolve_reference
-
-        for named in filter(None, (args.lstm, args.mlp, args.best_lstm, args.filter)):
-            resolve_reference(logger, named)
-        from stewart.bench.realtime import realtime_markdown, realtime_runs, realtime_table
-
-        lstm, mlp, best_lstm = realtime_runs(logger, args.lstm, args.mlp, args.best_lstm)
-        frame = realtime_table(lstm, mlp, logger, best_lstm, args.filter)
-        if args.out:
-            write_table(frame, args.out.with_suffix(".csv"))
-        table = realtime_markdown(frame)
-        title, packages = "Real-time FK benchmark (Table 10, extended)", ("numpy", "numba", "torch")
-        best = f", best LSTM {best_lstm}" if best_lstm else ""
-        extra = {"MLflow_run_ids": f"LSTM {lstm}, MLP {mlp}{best}" + (f", filter {args.filter}" if args.filter else "")}
+@user_errors("stewart-benchmark")
+def main(argv: Sequence[str] | None = None) -> None:
+    args = benchmark_parser().parse_args(argv)
+    table, title, packages, extra = suite_table(args)
     print(table)
     if args.out:
         command = " ".join(["stewart-benchmark", *(argv if argv is not None else sys.argv[1:])])
         header = report_header(title, packages=packages, command=f"`{command}`", **extra)
         write_text(args.out, header + "\n" + table)
         print(f"wrote {args.out}")
+
+
+def suite_table(args: argparse.Namespace) -> tuple[str, str, tuple[str, ...], dict[str, str]]:
+    """The suite's table as Markdown, its title, the packages it times and any provenance beside them; each suite
+    imports its own work once the arguments are read (see commands.entry)."""
+    if args.suite == "realtime":
+        return realtime_suite(args)
+    if args.suite == "kinematics":
+        from stewart.bench.kinematics import kinematics_rows
+
+        run = RunSpec.from_config(compose(args.overrides))
+        table = markdown_table(kinematics_rows(run, args.steps, args.batch, args.repeats))
+        return table, "Kinematics benchmark", ("numpy", "numba"), {}
+    if args.suite == "filters":
+        from stewart.bench.filters import filter_rows
+
+        run = RunSpec.from_config(compose(["sensor=encoder", *args.overrides]))
+        table = markdown_table(filter_rows(run, args.resolutions))
+        return table, "NR and causal filters on encoder lengths", ("numpy", "numba", "scipy"), {}
+    if args.suite == "training":
+        from stewart.bench.training import training_rows
+
+        table = markdown_table(training_rows(args.overrides or ["experiment=best"], args.epochs))
+        return table, "Training benchmark", ("torch", "lightning"), {}
+    if args.suite == "house":
+        from stewart.bench.house import house_rows
+
+        table = markdown_table(house_rows())
+        return table, "The shape of the code", (), {}
+    from stewart.bench.data import data_rows
+
+    table = markdown_table(data_rows(args.overrides or ["data=paper_100k"]))
+    return table, "Data generation benchmark", ("numpy", "numba", "torch"), {}
+
+
+def realtime_suite(args: argparse.Namespace) -> tuple[str, str, tuple[str, ...], dict[str, str]]:
+    """Table 10's suite (:func:`suite_table`), the runs it names checked against the store before torch loads."""
+    logger = LoggerSpec.from_config(compose(args.overrides).logger)
+    from stewart.tracking.store import resolve_reference
+
+    for named in filter(None, (args.lstm, args.mlp, args.best_lstm, args.filter)):
+        resolve_reference(logger, named)
+    from stewart.bench.realtime import realtime_markdown, realtime_runs, realtime_table
+
+    lstm, mlp, best_lstm = realtime_runs(logger, args.lstm, args.mlp, args.best_lstm)
+    frame = realtime_table(lstm, mlp, logger, best_lstm, args.filter)
+    if args.out:
+        write_table(frame, args.out.with_suffix(".csv"))
+    best = f", best LSTM {best_lstm}" if best_lstm else ""
+    runs = f"LSTM {lstm}, MLP {mlp}{best}" + (f", filter {args.filter}" if args.filter else "")
+    title = "Real-time FK benchmark (Table 10, extended)"
+    return realtime_markdown(frame), title, ("numpy", "numba", "torch"), {"MLflow_run_ids": runs}
 
 
 if __name__ == "__main__":

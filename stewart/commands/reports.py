@@ -19,17 +19,8 @@ from pathlib import Path
 
 from stewart.core.errors import Stopped, user_errors
 from stewart.core.paths import PROJECT_ROOT
-from stewart.reporting.pipeline import (
-    MINUTES_FILE,
-    SCALES,
-    STEPS,
-    Context,
-    StepFailed,
-    Store,
-    chosen_steps,
-    measured_minutes,
-    run_pipeline,
-)
+from stewart.reporting.pipeline import MINUTES_FILE, StepFailed, measured_minutes, run_pipeline
+from stewart.reporting.steps import SCALES, STEPS, Context, Store, chosen_steps
 from stewart.training.interrupts import terminate_as_interrupt
 
 

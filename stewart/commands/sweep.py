@@ -34,8 +34,8 @@ def how_to_rerun(_stop: Stopped) -> str:
     return f"its finished trials are kept; rerun `{shlex.join(['stewart-sweep', *sys.argv[1:]])}` for the rest"
 
 
-@user_errors("stewart-sweep", on_stop=how_to_rerun)
-def main(argv: Sequence[str] | None = None) -> None:
+def sweep_parser() -> argparse.ArgumentParser:
+    """The command's parser: the sweep file, how it runs, and the overrides for every trial."""
     parser = argparse.ArgumentParser(
         prog="stewart-sweep",
         description=__doc__ + HOW_IT_RUNS,
@@ -66,6 +66,12 @@ def main(argv: Sequence[str] | None = None) -> None:
         "--trials", type=int, metavar="N", help="run at most N trials now, the rest on a later run (default: all)"
     )
     parser.add_argument("overrides", nargs="*", help="Hydra overrides for every trial, e.g. trainer.max_epochs=50")
+    return parser
+
+
+@user_errors("stewart-sweep", on_stop=how_to_rerun)
+def main(argv: Sequence[str] | None = None) -> None:
+    parser = sweep_parser()
     args = parser.parse_intermixed_args(argv)  # options may follow the overrides
     if args.workers < 1:
         parser.error("--workers must be at least 1")

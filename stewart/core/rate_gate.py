@@ -44,10 +44,14 @@ from stewart.core.npz import read_npz, write_npz
 from stewart.core.parallel import run_rows
 from stewart.core.rate_gate_parts import (
     CORRECTION,
+    FIRST_FORMAT,
+    FORMAT,
     GATE_KINDS,
     HEAD,
     MEMORY_KINDS,
+    OWN_META,
     decays,
+    first_format_kinds,
     memory_taus,
     savgol_growth,
     startup_weights,
@@ -298,38 +302,6 @@ class RateGate:
             )
         except (KeyError, ValueError) as error:
             raise CorruptFileError(f"{path}: {type(error).__name__}: {error}") from error
-
-
-FORMAT = "rate_gate/2"
-FIRST_FORMAT = ("rate_gate/1",)  # before the file named its kinds: tau_accel and tau_residual, no kinds
-OWN_META = (
-    "format",
-    "kind",
-    "dt",
-    "window",
-    "taus",
-    "members",
-    "gate_every",
-    "growing",
-    "gate_kind",
-    "memory_kind",
-    "ages",
-    "tau_accel",
-    "tau_residual",
-)
-
-
-def first_format_kinds(meta: Mapping[str, object], gate: Mapping[str, np.ndarray]) -> dict[str, object]:
-    """The kinds a first-format file leaves unsaid, from its arrays: a recurrent gate where it has a GRU's,
-    the ages where its first layer is wider than the memory and the one-hot, a step memory where every time
-    constant is one gate step."""
-    taus = {"accel": tuple(meta["tau_accel"]), "residual": tuple(meta["tau_residual"])}
-    gate_kind = next(name for name, kind in GATE_KINDS.items() if kind.body[0] in gate)
-    members, stats = len(meta["members"]), sum(len(t) for t in taus.values())
-    ages = gate[GATE_KINDS[gate_kind].body[0]].shape[1] > members * stats + 6
-    step = memory_taus("step", float(meta["dt"]), int(meta["gate_every"]))
-    memory_kind = "step" if taus == step else "fixed"
-    return {"taus": taus, "gate_kind": gate_kind, "memory_kind": memory_kind, "ages": ages}
 
 
 def check_kinds(estimator: RateGate) -> None:

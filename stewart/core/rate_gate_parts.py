@@ -1,6 +1,6 @@
 """What the rate estimator (:mod:`stewart.core.rate_gate`) is built of, apart from its arrays: the kinds of gate
 and of memory, each statistic's time constants, and the Savitzky-Golay tables of its growing members and its
-start-up."""
+start-up; and what its file's meta holds, in each format."""
 
 from __future__ import annotations
 
@@ -85,3 +85,35 @@ def memory_taus(memory_kind: str, dt: float, gate_every: int) -> dict[str, tuple
     if memory_kind not in MEMORY_KINDS:
         raise ValueError(f"rate estimator: memory kind {memory_kind!r}, expected one of {', '.join(MEMORY_KINDS)}")
     return {s.name: s.taus if memory_kind == "fixed" else (gate_every * dt,) for s in STATISTICS}
+
+
+FORMAT = "rate_gate/2"
+FIRST_FORMAT = ("rate_gate/1",)  # before the file named its kinds: tau_accel and tau_residual, no kinds
+OWN_META = (
+    "format",
+    "kind",
+    "dt",
+    "window",
+    "taus",
+    "members",
+    "gate_every",
+    "growing",
+    "gate_kind",
+    "memory_kind",
+    "ages",
+    "tau_accel",
+    "tau_residual",
+)
+
+
+def first_format_kinds(meta: Mapping[str, object], gate: Mapping[str, np.ndarray]) -> dict[str, object]:
+    """The kinds a first-format file leaves unsaid, from its arrays: a recurrent gate where it has a GRU's,
+    the ages where its first layer is wider than the memory and the one-hot, a step memory where every time
+    constant is one gate step."""
+    taus = {"accel": tuple(meta["tau_accel"]), "residual": tuple(meta["tau_residual"])}
+    gate_kind = next(name for name, kind in GATE_KINDS.items() if kind.body[0] in gate)
+    members, stats = len(meta["members"]), sum(len(t) for t in taus.values())
+    ages = gate[GATE_KINDS[gate_kind].body[0]].shape[1] > members * stats + 6
+    step = memory_taus("step", float(meta["dt"]), int(meta["gate_every"]))
+    memory_kind = "step" if taus == step else "fixed"
+    return {"taus": taus, "gate_kind": gate_kind, "memory_kind": memory_kind, "ages": ages}

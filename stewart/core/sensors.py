@@ -26,6 +26,9 @@ from stewart.core.channels import Motion
 from stewart.core.spec import Polymorphic, check_choice, check_integer, check_number
 
 MICRON = 1e-6  # m
+# µm: the encoder the rate estimator's headline figures are at (its report's estimator, the realtime table's,
+# the learning curve's and the window study's), and the one a run with no encoder is scored through
+HEADLINE_RESOLUTION_UM = 10.0
 
 
 RATE_ESTIMATORS = ("backward", "savgol")

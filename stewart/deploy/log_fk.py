@@ -107,7 +107,7 @@ def solve_log(
             pose, ok = NewtonFK(platform).solve(lengths[None], progress=bar.update)
             converged, pose = ok[0], pose[0]
             if pose_filter is not None:
-                window = getattr(pose_filter, "window", None) or 1
+                window = pose_filter.window or 1  # a filter with no window (the pose LSTM) warms up from its first pose
                 *derived, warming = filtered_rates(pose, kept, pose_filter.apply, window)
             elif has_rates:
                 derived = pose_rates(platform, pose, rates, accels)
@@ -128,18 +128,32 @@ def solve_log(
                 result = learned.predict(*(a[None] for a in given))
             triple = tuple(a[0] for a in result)
             bar.update(n)
+    return output_table(log, kept, platform, triple, converged, {"fallback": fallback, "warming_up": warming})
+
+
+def output_table(
+    log: pd.DataFrame,
+    kept: np.ndarray,
+    platform: PlatformSpec,
+    motion: tuple[np.ndarray, ...],
+    converged: np.ndarray | None,
+    flags: dict[str, np.ndarray],
+) -> pd.DataFrame:
+    """The output table of the module docstring: at each `kept` row of `log`, the pose, rate and acceleration
+    `motion` (3 × (n, 6)), the IK residual, where NR `converged` (None: NR did not run) and each of `flags`
+    (fallback, warming_up: (n,) bool); the other rows NaN and flagged skipped."""
+    lengths = log.loc[kept, LENGTHS].to_numpy(dtype=np.float64)
     out = pd.DataFrame(np.nan, index=log.index, columns=["t", *channels.TARGET_NAMES])
     out["t"] = log["t"]
-    out.loc[kept, list(channels.TARGET_NAMES)] = channels.join(*triple)
+    out.loc[kept, list(channels.TARGET_NAMES)] = channels.join(*motion)
     out["residual"] = np.nan
-    out.loc[kept, "residual"] = np.abs(inverse_kinematics(platform, triple[0]) - lengths).max(axis=1)
+    out.loc[kept, "residual"] = np.abs(inverse_kinematics(platform, motion[0]) - lengths).max(axis=1)
     out["converged"] = pd.array([pd.NA] * len(log), dtype="boolean")
     if converged is not None:
         out.loc[kept, "converged"] = converged
-    out["fallback"] = False
-    out.loc[kept, "fallback"] = fallback
-    out["warming_up"] = False
-    out.loc[kept, "warming_up"] = warming
+    for name, flag in flags.items():
+        out[name] = False
+        out.loc[kept, name] = flag
     out["out_of_stroke"] = False
     out.loc[kept, "out_of_stroke"] = platform.check_stroke(lengths).any(axis=1)
     out["skipped"] = ~kept

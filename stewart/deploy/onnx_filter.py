@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -27,7 +28,7 @@ from stewart.core.atomic import replaced_folder
 from stewart.core.rate_gate import RateGate
 from stewart.core.window_filter import FIRFilter
 from stewart.deploy.onnx import OPSET, pose_channels, tick_session, write_graph
-from stewart.deploy.onnx_rate_gate import export_rate_gate_onnx
+from stewart.deploy.onnx_rate_gate import OnnxRateGateStepper, export_rate_gate_onnx
 from stewart.model.pose_filters import GatedFIRFilter, PoseFilter
 
 
@@ -101,23 +102,20 @@ def export_window_filter_onnx(fir: PoseFilter, out: Path, source: str) -> Path:
     return out / "filter.json"
 
 
-# an estimator file's kind -> its ONNX export (estimator, folder, source) -> the manifest's path: a window
-# filter's step carries its window as state; the rate estimator after NR's, its memory too
-EXPORTS: dict[str, Callable[..., Path]] = {
-    FIRFilter.kind: export_window_filter_onnx,
-    GatedFIRFilter.kind: export_window_filter_onnx,
-    RateGate.kind: export_rate_gate_onnx,
-}
-
-
 def export_filter_onnx(estimator: PoseFilter | RateGate, out: Path, source: str) -> Path:
     """Write the ONNX step of a filter run's `estimator` and its manifest into `out`, whole or not at all; returns
-    the manifest's path (:data:`EXPORTS`); ValueError for a kind with no step to export (the pose LSTM)."""
-    if estimator.kind not in EXPORTS:
+    the manifest's path (:data:`ONNX_STEPS`); ValueError for a kind with no step to export (the pose LSTM)."""
+    if estimator.kind not in ONNX_STEPS:
         raise ValueError(
-            f"a {estimator.kind} filter has no window to export as state: export {' or '.join(EXPORTS)} runs"
+            f"a {estimator.kind} filter has no window to export as state: export {' or '.join(ONNX_STEPS)} runs"
         )
-    return EXPORTS[estimator.kind](estimator, out, source)
+    return ONNX_STEPS[estimator.kind].export(estimator, out, source)
+
+
+def onnx_stepper(kind: str, folder: Path) -> OnnxFilterStepper | OnnxRateGateStepper:
+    """The exported step in `folder` of an estimator of `kind`, with onnxruntime, its state carried from the
+    start."""
+    return ONNX_STEPS[kind].stepper(folder)
 
 
 class OnnxFilterStepper:
@@ -135,3 +133,20 @@ class OnnxFilterStepper:
             self.window = np.repeat(x[:, None], self.manifest["window"] - 1, axis=1)
         rate, accel, self.window = self.session.run(None, {"pose": x, "window": self.window})
         return rate[0], accel[0]
+
+
+@dataclass(frozen=True)
+class OnnxStep:
+    """What an estimator kind exports to ONNX and what runs it: a window filter's step carries its window as
+    state; the rate estimator after NR's, its memory too."""
+
+    export: Callable[..., Path]  # (estimator, folder, source) -> the manifest's path
+    stepper: Callable[[Path], OnnxFilterStepper | OnnxRateGateStepper]
+
+
+# every estimator kind with a step to export, by its file's kind (the pose LSTM reads the whole stream: none)
+ONNX_STEPS = {
+    FIRFilter.kind: OnnxStep(export_window_filter_onnx, OnnxFilterStepper),
+    GatedFIRFilter.kind: OnnxStep(export_window_filter_onnx, OnnxFilterStepper),
+    RateGate.kind: OnnxStep(export_rate_gate_onnx, OnnxRateGateStepper),
+}

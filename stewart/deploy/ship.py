@@ -13,10 +13,10 @@ import mlflow
 from stewart.core.kinematics import PlatformSpec
 from stewart.core.rate_gate import RateGate
 from stewart.deploy.shipped import shipped_path
+from stewart.solvers.learned_filter import FILTER_ARTIFACT
 from stewart.solvers.rate_scores import check_scores
 from stewart.tracking.queries import study_runs
 
-FILTER_FILE = "filter/filter.npz"  # where a rate_gate run keeps its estimator (a filter run's artifact)
 DATA_PARAMS = (
     "preset",
     "seed",
@@ -38,7 +38,9 @@ def ship(study: str, folder: Path) -> list[Path]:
     written = []
     for run_id in runs["run_id"]:
         run = mlflow.get_run(run_id)
-        estimator = RateGate.read(Path(mlflow.artifacts.download_artifacts(run_id=run_id, artifact_path=FILTER_FILE)))
+        estimator = RateGate.read(
+            Path(mlflow.artifacts.download_artifacts(run_id=run_id, artifact_path=FILTER_ARTIFACT))
+        )
         resolution = float(run.data.params["sensor.resolution_um"])
         platform = PlatformSpec.from_config(estimator.meta["platform"])
         provenance = {

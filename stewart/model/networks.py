@@ -3,6 +3,8 @@ optional linear path beside either."""
 
 from __future__ import annotations
 
+from typing import ClassVar
+
 import torch
 from torch import nn
 
@@ -16,6 +18,8 @@ class LSTMRegressor(nn.Module):
     With a learned initial state, a linear map of the first input gives every layer's (h, c): the
     first step already knows where the platform is, so the zero state's start-up transient goes.
     """
+
+    name: ClassVar[str] = "lstm"  # its model.name
 
     def __init__(self, spec: NetworkSpec, n_inputs: int = N_CHANNELS, n_outputs: int = N_CHANNELS) -> None:
         super().__init__()
@@ -41,6 +45,8 @@ class LSTMRegressor(nn.Module):
 
 class MLPRegressor(nn.Module):
     """A static map applied at every step on its own: (B, T, 18) -> (B, T, 18), no memory of the past."""
+
+    name: ClassVar[str] = "mlp"
 
     def __init__(self, spec: NetworkSpec, n_inputs: int = N_CHANNELS, n_outputs: int = N_CHANNELS) -> None:
         super().__init__()
@@ -70,6 +76,9 @@ class WithSkip(nn.Module):
         return self.network(x) + self.linear(x)
 
 
+NETWORK_MODULES: dict[str, type[nn.Module]] = {n.name: n for n in (LSTMRegressor, MLPRegressor)}  # by model.name
+
+
 def split_skip(network: nn.Module) -> tuple[nn.Module, nn.Linear | None]:
     """The core network and its linear input-to-output path, if it has one."""
     return (network.network, network.linear) if isinstance(network, WithSkip) else (network, None)
@@ -77,5 +86,5 @@ def split_skip(network: nn.Module) -> tuple[nn.Module, nn.Linear | None]:
 
 def build_network(spec: NetworkSpec, n_inputs: int = N_CHANNELS) -> nn.Module:
     """The network `spec` names, reading `n_inputs` channels."""
-    network = MLPRegressor(spec, n_inputs) if spec.name == "mlp" else LSTMRegressor(spec, n_inputs)
+    network = NETWORK_MODULES[spec.name](spec, n_inputs)
     return WithSkip(network, n_inputs) if spec.skip else network

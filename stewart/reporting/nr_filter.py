@@ -21,6 +21,7 @@ from stewart.config.schemas import RunSpec
 from stewart.core import channels
 from stewart.core.atomic import staged
 from stewart.core.plots import save_figure
+from stewart.core.sensors import HEADLINE_RESOLUTION_UM
 from stewart.core.tables import markdown
 from stewart.core.trajectories import draw
 from stewart.data.samples import samples
@@ -49,7 +50,7 @@ STUDIES = {
     "nr_filter_resolution": "experiment=nr_filter at each encoder resolution of the generalization suite",
 }
 PROCESSES = {"nr_filter_sine": "sine", "nr_filter": "mixture"}  # preset -> the training process it names
-STUDY_RESOLUTION = 10.0  # µm: the resolution the window study runs at, and G3's
+STUDY_RESOLUTION = HEADLINE_RESOLUTION_UM  # µm: the resolution the window study runs at, and G3's
 
 G3_FACTOR = 1.2  # G3: the pose LSTM within this factor of the best windowed filter's acceleration RMSE
 

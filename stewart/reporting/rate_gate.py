@@ -21,8 +21,8 @@ from stewart.core.kinematics import PlatformSpec
 from stewart.core.metrics import EvalSpec
 from stewart.core.plots import save_figure
 from stewart.core.rate_gate import RateGate
+from stewart.core.sensors import HEADLINE_RESOLUTION_UM
 from stewart.core.tables import markdown
-from stewart.deploy.ship import FILTER_FILE
 from stewart.reporting.common import minutes, write_markdown
 from stewart.reporting.rate_gate_cost import FK_ROWS, FK_SECONDS, fk_wall_seconds, step_cost
 from stewart.reporting.rate_gate_curve import CURVE_STUDY
@@ -30,7 +30,8 @@ from stewart.reporting.rate_gate_curve import FILE as CURVE_FILE
 from stewart.reporting.rate_gate_g3 import G3_SEEDS_STUDY, RECURRENT_STUDIES, g3_section, g3_seeds_section
 from stewart.reporting.rate_gate_goals import STUDY, g2_table, generalization, goals, study_scores
 from stewart.reporting.rate_gate_seeds import SEEDS_STUDY, seeds_section
-from stewart.solvers.rate_scores import bank_scores, encoder_key, suite_spec
+from stewart.solvers.learned_filter import FILTER_ARTIFACT
+from stewart.solvers.rate_scores import ORACLE_WINDOW, bank_scores, encoder_key, suite_spec
 from stewart.tracking.queries import study_runs
 
 STRETCH = 1.5  # the stretch goal: within this factor of the per-family oracle
@@ -115,6 +116,84 @@ def correction_sentence(estimator: RateGate, steps: int) -> str:
     )
 
 
+def estimator_section(estimator: RateGate, correction_steps: int) -> str:
+    """What the estimator is and how it is scored."""
+    members = ", ".join(estimator.members)
+    return (
+        "## The estimator\n\n"
+        f"A bank of {len(estimator.members)} least-squares FIRs over NR's poses ({members}: family/window in"
+        f" samples at {estimator.dt:g} s), each member's exponentially weighted memory of {memory_words(estimator)},"
+        " and a gate over that memory that weighs the"
+        f" members per DOF every {estimator.gate_every} steps (`stewart/core/rate_gate.py`). "
+        + correction_sentence(estimator, correction_steps)
+        + " One estimator a resolution, trained by `stewart-sweep sweeps/rate_gate.yaml` and shipped by"
+        " `stewart-ship` into `stewart/deploy/estimators/`, which `stewart-fk` uses by default.\n\n"
+        "Scored on the generalization suite's families (and the unseen suite's) through the encoder of the run's"
+        " resolution, NR from the true first pose; SG's order and window tuned per family on its validation"
+        f" trajectories; the oracle a least-squares FIR of {ORACLE_WINDOW} samples fitted per family. Ratios are"
+        " SG's RMSE over the estimator's (pooled over x, y, z, or roll, pitch, yaw): above 1 the estimator wins.\n"
+    )
+
+
+def goal_sections(scores: pd.DataFrame) -> list[str]:
+    """G2 at steady state and from 0.5 s, the ratios' figure, and beyond the families."""
+    g2 = {scoring: g2_table(scores, scoring) for scoring in ("steady", "from_0.5s")}
+    beyond, beyond_verdict = beyond_table(scores)
+    return [
+        "## Goal G2 at steady state (from the longest window on), the headline\n\n"
+        + markdown(g2["steady"])
+        + f"\nG2 at steady state is {'met' if (g2['steady']['G2'] == 'met').all() else 'NOT met'}. "
+        + stretch_text(scores),
+        "## Goal G2 from 0.5 s, the warm-up included\n\n"
+        + markdown(g2["from_0.5s"])
+        + f"\nG2 from 0.5 s is {'met' if (g2['from_0.5s']['G2'] == 'met').all() else 'NOT met'}.\n",
+        "## Acceleration against the oracle\n\n![ratios](rate_gate_ratios.png)\n",
+        "## Beyond the families (conf/suite/unseen.yaml), steady state, acceleration\n\n"
+        + markdown(beyond)
+        + "\n"
+        + beyond_verdict,
+    ]
+
+
+def cost_section(run_id: str, estimator: RateGate) -> str:
+    """The estimator's step beside NR's, and stewart-fk's wall time, measured now."""
+    cost = step_cost(estimator, PlatformSpec.from_config(estimator.meta["platform"]))
+    with tempfile.TemporaryDirectory() as folder:
+        wall = fk_wall_seconds(Path(folder))
+    um = f"{HEADLINE_RESOLUTION_UM:g} µm"
+    return (
+        "## Cost\n\n"
+        f"One step of the estimator of run {run_id} and NR's step, measured one after the other when this"
+        f" report was written, over the generalization suite's first sine trajectory through its {um} encoder.\n\n"
+        + markdown(cost.round(2))
+        + f"\nCost goal, the step no dearer than NR's: {'met' if cost['/ NR'].iloc[1] <= 1.0 else 'NOT met'}"
+        f" ({cost['/ NR'].iloc[1]:.2f}x NR's median).\n\n"
+        f"`stewart-fk input=<{FK_ROWS}-row {um} log> out=…` with no model, in a fresh interpreter, imports"
+        f" included: {wall:.2f} s wall (median of 3); goal ≤ {FK_SECONDS:g} s:"
+        f" {'met' if wall <= FK_SECONDS else 'NOT met'}.\n"
+    )
+
+
+def training_section(runs: pd.DataFrame) -> str:
+    """Each run's data, epochs and minutes against the training-time goal."""
+    training = pd.DataFrame(
+        {
+            "resolution_um": runs["params.sensor.resolution_um"].astype(float),
+            "run": runs["run_id"],
+            "trajectories": runs["params.data.n_trajectories"],
+            "epochs": runs["params.trainer.max_epochs"],
+            "minutes": [minutes(run) for _, run in runs.iterrows()],
+        }
+    )
+    slowest = training["minutes"].max()
+    return (
+        "## Training\n\n"
+        + markdown(training.round(1))
+        + f"\nTraining-time goal, ≤ {TRAINING_MINUTES:g} min on 2 cores each (data, fit, gate and suite scores"
+        f" included): {'met' if slowest <= TRAINING_MINUTES else 'NOT met'} (the slowest {slowest:.1f} min).\n"
+    )
+
+
 def rate_gate_sections(staging: Path) -> tuple[list[str], pd.DataFrame]:
     """The report's sections and figure (into `staging`), and the study's runs; LookupError without any."""
     runs = study_runs(STUDY)
@@ -128,69 +207,17 @@ def rate_gate_sections(staging: Path) -> tuple[list[str], pd.DataFrame]:
     recurrent_seeded = study_runs(G3_SEEDS_STUDY)
     scores.to_csv(staging / "rate_gate.csv", index=False, float_format="%.6g")
     plot_ratios(scores, staging / "rate_gate_ratios.png")
-    at_10 = runs[runs["params.sensor.resolution_um"].astype(float) == 10.0]
-    chosen = at_10.iloc[-1] if not at_10.empty else runs.iloc[-1]
-    estimator = RateGate.read(
-        Path(mlflow.artifacts.download_artifacts(run_id=chosen.run_id, artifact_path=FILTER_FILE))
-    )
-    platform = PlatformSpec.from_config(estimator.meta["platform"])
-    cost = step_cost(estimator, platform)
-    with tempfile.TemporaryDirectory() as folder:
-        wall = fk_wall_seconds(Path(folder))
-    training = pd.DataFrame(
-        {
-            "resolution_um": runs["params.sensor.resolution_um"].astype(float),
-            "run": runs["run_id"],
-            "trajectories": runs["params.data.n_trajectories"],
-            "epochs": runs["params.trainer.max_epochs"],
-            "minutes": [minutes(run) for _, run in runs.iterrows()],
-        }
-    )
-    slowest = training["minutes"].max()
+    headline = runs[runs["params.sensor.resolution_um"].astype(float) == HEADLINE_RESOLUTION_UM]
+    chosen = headline.iloc[-1] if not headline.empty else runs.iloc[-1]
+    artifact = mlflow.artifacts.download_artifacts(run_id=chosen.run_id, artifact_path=FILTER_ARTIFACT)
+    estimator = RateGate.read(Path(artifact))
     logged = chosen.get("params.model.correction_steps")  # a string; absent (None, NaN) in a run that predates it
-    correction_steps = int(logged) if isinstance(logged, str) else 0
-    members = ", ".join(estimator.members)
-    g2 = {scoring: g2_table(scores, scoring) for scoring in ("steady", "from_0.5s")}
-    beyond, beyond_verdict = beyond_table(scores)
     best = best_members(runs, scores)
     sections = [
-        "## The estimator\n\n"
-        f"A bank of {len(estimator.members)} least-squares FIRs over NR's poses ({members}: family/window in"
-        f" samples at {estimator.dt:g} s), each member's exponentially weighted memory of {memory_words(estimator)},"
-        " and a gate over that memory that weighs the"
-        f" members per DOF every {estimator.gate_every} steps (`stewart/core/rate_gate.py`). "
-        + correction_sentence(estimator, correction_steps)
-        + " One estimator a resolution, trained by `stewart-sweep sweeps/rate_gate.yaml` and shipped by"
-        " `stewart-ship` into `stewart/deploy/estimators/`, which `stewart-fk` uses by default.\n\n"
-        "Scored on the generalization suite's families (and the unseen suite's) through the encoder of the run's"
-        " resolution, NR from the true first pose; SG's order and window tuned per family on its validation"
-        " trajectories; the oracle a least-squares FIR of 251 samples fitted per family. Ratios are SG's RMSE over"
-        " the estimator's (pooled over x, y, z, or roll, pitch, yaw): above 1 the estimator wins.\n",
-        "## Goal G2 at steady state (from the longest window on), the headline\n\n"
-        + markdown(g2["steady"])
-        + f"\nG2 at steady state is {'met' if (g2['steady']['G2'] == 'met').all() else 'NOT met'}. "
-        + stretch_text(scores),
-        "## Goal G2 from 0.5 s, the warm-up included\n\n"
-        + markdown(g2["from_0.5s"])
-        + f"\nG2 from 0.5 s is {'met' if (g2['from_0.5s']['G2'] == 'met').all() else 'NOT met'}.\n",
-        "## Acceleration against the oracle\n\n![ratios](rate_gate_ratios.png)\n",
-        "## Beyond the families (conf/suite/unseen.yaml), steady state, acceleration\n\n"
-        + markdown(beyond)
-        + "\n"
-        + beyond_verdict,
-        "## Cost\n\n"
-        f"One step of the estimator of run {chosen.run_id} and NR's step, measured one after the other when this"
-        " report was written, over the generalization suite's first sine trajectory through its 10 µm encoder.\n\n"
-        + markdown(cost.round(2))
-        + f"\nCost goal, the step no dearer than NR's: {'met' if cost['/ NR'].iloc[1] <= 1.0 else 'NOT met'}"
-        f" ({cost['/ NR'].iloc[1]:.2f}x NR's median).\n\n"
-        f"`stewart-fk input=<{FK_ROWS}-row 10 µm log> out=…` with no model, in a fresh interpreter, imports"
-        f" included: {wall:.2f} s wall (median of 3); goal ≤ {FK_SECONDS:g} s:"
-        f" {'met' if wall <= FK_SECONDS else 'NOT met'}.\n",
-        "## Training\n\n"
-        + markdown(training.round(1))
-        + f"\nTraining-time goal, ≤ {TRAINING_MINUTES:g} min on 2 cores each (data, fit, gate and suite scores"
-        f" included): {'met' if slowest <= TRAINING_MINUTES else 'NOT met'} (the slowest {slowest:.1f} min).\n",
+        estimator_section(estimator, int(logged) if isinstance(logged, str) else 0),
+        *goal_sections(scores),
+        cost_section(chosen.run_id, estimator),
+        training_section(runs),
         members_section(best),
         warm_up_section(best),
         CURVE_SECTION,
@@ -215,7 +242,7 @@ def best_members(runs: pd.DataFrame, scores: pd.DataFrame) -> pd.DataFrame:
     frames = []
     for _, run in runs.iterrows():
         estimator = RateGate.read(
-            Path(mlflow.artifacts.download_artifacts(run_id=run.run_id, artifact_path=FILTER_FILE))
+            Path(mlflow.artifacts.download_artifacts(run_id=run.run_id, artifact_path=FILTER_ARTIFACT))
         )
         platform = PlatformSpec.from_config(estimator.meta["platform"])
         suite = suite_spec("generalization", scored_trajectories(run))

@@ -18,13 +18,14 @@ from scipy.stats import gmean
 
 from stewart.core.atomic import staged
 from stewart.core.plots import save_figure
+from stewart.core.sensors import HEADLINE_RESOLUTION_UM
 from stewart.core.tables import markdown
 from stewart.reporting.common import minutes, write_markdown
 from stewart.reporting.rate_gate_goals import STUDY, generalization, study_scores
 from stewart.tracking.queries import study_runs
 
 CURVE_STUDY = "rate_gate_curve"  # sweeps/rate_gate_curve.yaml
-CURVE_RESOLUTION = 10.0  # µm: the curve's encoder, and the rate_gate study's run that joins it
+CURVE_RESOLUTION = HEADLINE_RESOLUTION_UM  # µm: the curve's encoder, and the rate_gate study's run that joins it
 FILE = "rate_gate_curve.md"
 FIGURE = "rate_gate_learning_curve.png"
 

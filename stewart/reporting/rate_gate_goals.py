@@ -1,4 +1,4 @@
-"""Goal G2 of ``rate_gate.md`` (issue 35): its bar per family and rate group, and the suite tables of a rate
+"""Goal G2 of ``rate_gate.md``: its bar per family and rate group, and the suite tables of a rate
 estimator study's runs that it is read from (docs/evaluation.md, "Where learning pays")."""
 
 from __future__ import annotations
@@ -9,8 +9,9 @@ import pandas as pd
 
 STUDY = "rate_gate"  # the estimator's study, one run a resolution (sweeps/rate_gate.yaml)
 HOME = ("sine", "multisine")  # G2's families with the higher bar
-# G2, raised (issue 35): SG tuned per family over the estimator, at least (sine and multisine, every other
-# family), per rate group; the attitude's alike; point_to_point's acceleration 1.5 beyond the linear ceiling.
+# G2, raised from its first bar once the estimator passed it: SG tuned per family over the estimator, at least
+# (sine and multisine, every other family), per rate group; the attitude's alike; point_to_point's acceleration
+# 1.5 beyond the linear ceiling.
 G2_GOALS = {
     "velocity": (2.0, 1.0),
     "acceleration": (5.0, 2.0),

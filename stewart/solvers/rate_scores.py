@@ -25,13 +25,14 @@ from stewart.config.schemas import RunSpec
 from stewart.core import channels
 from stewart.core.kinematics import PlatformSpec
 from stewart.core.rate_gate import RateGate
-from stewart.core.sensors import EncoderSpec
+from stewart.core.sensors import HEADLINE_RESOLUTION_UM, EncoderSpec
 from stewart.core.window_filter import fit_fir
 from stewart.data.suite import SuiteSpec, family_set, measured, sized
 from stewart.solvers.newton import FILTER_ORDERS, FILTER_WINDOWS, FilteredNewtonFK, NewtonFK
 
 BAR_WINDOWS = (*FILTER_WINDOWS, 151, 201)  # samples: the bar's windows, up to 4 s, a stronger SG than the suite's
 ORACLE_WINDOW = 251  # samples
+ORACLE_FIT_STRIDE = 2  # every 2nd window of the oracle trajectories enters its fit
 GROUPS = {  # rate group -> its 3 channels among the 12 (pose rates, then accelerations)
     "velocity": slice(0, 3),
     "acceleration": slice(6, 9),
@@ -103,7 +104,13 @@ def family_scores(spec: RunSpec, estimator: RateGate, suite: SuiteSpec, family: 
     bar = FilteredNewtonFK.tuned_on_poses(spec.platform, dt, val_poses, val_truth, BAR_WINDOWS, FILTER_ORDERS, warm)
     oracle_poses, oracle_exact = nr_part(spec.platform, suite, family, sensor, "oracle")
     oracle = fit_fir(
-        oracle_poses, oracle_exact[..., :6], oracle_exact[..., 6:], ORACLE_WINDOW, dt, ladder=False, stride=2
+        oracle_poses,
+        oracle_exact[..., :6],
+        oracle_exact[..., 6:],
+        ORACLE_WINDOW,
+        dt,
+        ladder=False,
+        stride=ORACLE_FIT_STRIDE,
     )
     poses, exact = nr_part(spec.platform, suite, family, sensor, "scored")
     estimates = {
@@ -174,7 +181,7 @@ def score_suite(spec: RunSpec, estimator: RateGate, suites: tuple[str, ...] | No
     trajectories of each as ``eval.suite_trajectories`` says: MLflow
     metrics (``suite/<suite>/<family>/<scoring>/<group>/savgol_over_estimator`` and ``…/savgol_over_oracle``) and
     the table of RMSEs and ratios."""
-    resolution = float(spec.sensor.resolution_um) if isinstance(spec.sensor, EncoderSpec) else 10.0
+    resolution = float(spec.sensor.resolution_um) if isinstance(spec.sensor, EncoderSpec) else HEADLINE_RESOLUTION_UM
     rows = []
     for name in SUITES if suites is None else suites:
         suite = suite_spec(name, spec.eval.suite_trajectories)

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import functools
 import time
 from dataclasses import dataclass
 
@@ -110,7 +111,7 @@ def filter_predictions(
     }
 
 
-ORACLE_WINDOW = 251  # samples of the per-family FIR beside a filter with no window (the pose LSTM)
+WINDOWLESS_ORACLE = 251  # samples of the per-family FIR beside a filter with no window of its own (the pose LSTM)
 
 
 def family_poses(
@@ -150,6 +151,9 @@ def score_suite(
     platform = estimator.platform
     if isinstance(estimator, LearnedFilterFK):
         estimator.check_dt(suite.dt, "suite.dt")
+        family_predictions = functools.partial(_filter_family, estimator)
+    else:
+        family_predictions = functools.partial(_network_family, estimator)
     rows = []
     for family in suite.families:
         inputs, truth = family_set(platform, suite, family)
@@ -157,19 +161,40 @@ def score_suite(
             val_poses, val_truth = family_poses(platform, suite, family, sensor, "validation")
             filtered = tuned_filter(platform, suite.dt, val_poses, val_truth, protocol)
             measurement = measured(suite, family, sensor, inputs)
-            if isinstance(estimator, LearnedFilterFK):
-                window = estimator.filter.window or ORACLE_WINDOW
-                oracle = oracle_fir(
-                    *family_poses(platform, suite, family, sensor, "oracle"), window, suite.dt, filtered
-                )
-                found = filter_predictions(estimator, measurement, truth, filtered, oracle)
-            else:
-                found = predictions(estimator, measurement, truth, filtered, suite.sensors[sensor].exact)
+            found = family_predictions(suite, family, sensor, measurement, truth, filtered)
             for name, prediction in found.items():
                 table = accuracy_table(truth, prediction, suite.dt, protocol)
                 for channel, row in table.iterrows():
                     rows.append((name, family, sensor, channel, row.rmse, row.rmse_after_warmup, row.max_error))
     return pd.DataFrame(rows, columns=list(SUITE_COLUMNS))
+
+
+def _filter_family(
+    fk: LearnedFilterFK,
+    suite: SuiteSpec,
+    family: str,
+    sensor: str,
+    inputs: np.ndarray,
+    truth: np.ndarray,
+    filtered: FilteredNewtonFK,
+) -> dict[str, np.ndarray]:
+    """:func:`filter_predictions` of one (family, sensor), beside the family's oracle FIR of the filter's window."""
+    window = fk.filter.window or WINDOWLESS_ORACLE
+    oracle = oracle_fir(*family_poses(fk.platform, suite, family, sensor, "oracle"), window, suite.dt, filtered)
+    return filter_predictions(fk, inputs, truth, filtered, oracle)
+
+
+def _network_family(
+    model: ForwardKinematicsModel,
+    suite: SuiteSpec,
+    family: str,
+    sensor: str,
+    inputs: np.ndarray,
+    truth: np.ndarray,
+    filtered: FilteredNewtonFK,
+) -> dict[str, np.ndarray]:
+    """:func:`predictions` of one (family, sensor)."""
+    return predictions(model, inputs, truth, filtered, suite.sensors[sensor].exact)
 
 
 def metric_name(estimator: str, family: str, sensor: str, metric: str, channel: str) -> str:

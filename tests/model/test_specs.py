@@ -9,7 +9,7 @@ import pytest
 from stewart.config.compose import compose
 from stewart.config.schemas import RunSpec
 from stewart.core.rate_gate_parts import GATE_KINDS
-from stewart.deploy.onnx_filter import EXPORTS
+from stewart.deploy.onnx_filter import ONNX_STEPS
 from stewart.model.pose_filters import FILE_KINDS
 from stewart.model.rate_gate import TORCH_GATES
 from stewart.model.specs import LEARNERS, NETWORKS, RATE_GATES, ROLES, WINDOWED, learner_of, named, own_fields
@@ -34,8 +34,8 @@ def test_each_rate_estimator_names_a_gate_kind_and_each_gate_kind_has_its_module
 
 def test_every_filter_and_the_rate_estimator_have_a_file_kind_and_every_windowed_one_an_onnx_step():
     assert set(named("filter")) | {"rate_gate"} <= set(FILE_KINDS)
-    assert set(WINDOWED) | {"rate_gate"} <= set(EXPORTS) <= set(FILE_KINDS)
-    assert "pose_lstm" not in EXPORTS  # it reads the whole stream: no window to carry as state
+    assert set(WINDOWED) | {"rate_gate"} <= set(ONNX_STEPS) <= set(FILE_KINDS)
+    assert "pose_lstm" not in ONNX_STEPS  # it reads the whole stream: no window to carry as state
 
 
 def test_the_derived_names_come_from_the_one_table():

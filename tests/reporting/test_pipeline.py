@@ -19,7 +19,9 @@ from stewart.config.schemas import RunSpec
 from stewart.core.paths import CONF_DIR, PROJECT_ROOT
 from stewart.core.provenance import git_state
 from stewart.reporting import pipeline
-from stewart.reporting.pipeline import Context, Step, StepFailed, Store, chosen_steps, run_pipeline
+from stewart.reporting import steps as pipeline_steps
+from stewart.reporting.pipeline import StepFailed, run_pipeline
+from stewart.reporting.steps import Context, Step, Store, chosen_steps
 from stewart.study.spec import SweepSpec, first_point, overrides_of
 from tests.conftest import copy_of, takes_ctrl_c
 
@@ -85,9 +87,10 @@ def test_a_step_killed_outright_keeps_its_minutes_and_its_line_counts_them_when_
 import sys
 from pathlib import Path
 from stewart.reporting import pipeline
+from stewart.reporting.steps import Context, Step, Store
 pipeline.TALLY_S = 0.2
-step = pipeline.Step("slow", "test", lambda ctx: [[sys.executable, "-c", "import time; time.sleep(120)"]])
-pipeline.run_pipeline(pipeline.Context(pipeline.Store(Path({str(ctx.store.folder)!r})), "smoke", Path("out")), [step])
+step = Step("slow", "test", lambda ctx: [[sys.executable, "-c", "import time; time.sleep(120)"]])
+pipeline.run_pipeline(Context(Store(Path({str(ctx.store.folder)!r})), "smoke", Path("out")), [step])
 """
     process = subprocess.Popen([sys.executable, "-c", pipeline_process], cwd=PROJECT_ROOT, start_new_session=True)
     try:
@@ -126,7 +129,8 @@ time.sleep(60)
 import sys
 from stewart.commands import reports
 from stewart.reporting import pipeline
-step = pipeline.Step("step", "test", lambda ctx: [[sys.executable, "-c", {command!r}]])
+from stewart.reporting import steps as pipeline_steps
+step = pipeline_steps.Step("step", "test", lambda ctx: [[sys.executable, "-c", {command!r}]])
 reports.chosen_steps = lambda names: [step]  # make reports, with one step
 sys.argv = ["stewart-reports", *{argv!r}]
 reports.main()
@@ -207,13 +211,13 @@ def help_text(main, capsys) -> str:
 
 
 def test_every_step_names_a_sweep_preset_report_and_benchmark_that_exist(capsys):
-    for step in pipeline.STEPS:
+    for step in pipeline_steps.STEPS:
         if step.kind == "sweep":
             assert SweepSpec.load(PROJECT_ROOT / "sweeps" / f"{step.name}.yaml").study == step.name
         if step.kind == "train":
             assert (CONF_DIR / "experiment" / f"{step.name}.yaml").exists(), step.name
     reports, benchmarks = help_text(report.main, capsys), help_text(benchmark.main, capsys)
-    for step in pipeline.STEPS:
+    for step in pipeline_steps.STEPS:
         what = step.name.split()[-1]
         if step.kind == "report":
             assert f"  {what} " in reports, step.name
@@ -227,7 +231,7 @@ def test_every_training_and_study_step_composes_a_valid_run_from_the_command_it_
     any other step, fails here."""
     ctx = Context(Store(tmp_path / "store"), scale, tmp_path / "reports")
     copy_of(blank_store, ctx.store.folder / "mlflow.db")
-    for step in pipeline.STEPS:
+    for step in pipeline_steps.STEPS:
         if step.kind == "train":
             (argv,) = step.commands(ctx)
             assert RunSpec.from_config(compose(argv[3:])).preset == step.name
@@ -242,7 +246,7 @@ def test_every_training_and_study_step_composes_a_valid_run_from_the_command_it_
 
 def test_named_steps_run_in_the_pipelines_order_and_a_name_it_lacks_is_refused_naming_it():
     assert [s.name for s in chosen_steps(["report rate-gate", "rate_gate"])] == ["rate_gate", "report rate-gate"]
-    assert chosen_steps([]) == pipeline.STEPS
+    assert chosen_steps([]) == pipeline_steps.STEPS
     with pytest.raises(ValueError, match="no step named 'rate gate'"):
         chosen_steps(["rate gate", "rate_gate"])
 
@@ -256,34 +260,34 @@ def test_the_steps_ci_runs_are_the_pipelines():
 
 def test_the_realtime_benchmark_runs_without_a_learned_filter_in_a_store_that_holds_none(ctx, blank_store):
     copy_of(blank_store, ctx.store.folder / "mlflow.db")
-    (argv,) = pipeline.benchmark("realtime").commands(ctx)
+    (argv,) = pipeline_steps.benchmark("realtime").commands(ctx)
     assert "--filter" not in argv
     assert f"logger.tracking_uri={ctx.store.tracking_uri}" in argv
 
 
 def test_smoke_scale_shrinks_the_suite_and_keeps_the_store(ctx):
-    overrides = pipeline.suite_overrides(ctx, ["encoder_10um"])
+    overrides = pipeline_steps.suite_overrides(ctx, ["encoder_10um"])
     composed = compose([*overrides, "run=none"], "evaluate")
     assert set(composed.suite.sensors) == {"encoder_10um"}
-    assert {f.trajectories for f in composed.suite.families.values()} == {pipeline.SMOKE_SUITE_TRAJECTORIES}
+    assert {f.trajectories for f in composed.suite.families.values()} == {pipeline_steps.SMOKE_SUITE_TRAJECTORIES}
     parts = (composed.suite.validation_trajectories, composed.suite.oracle_trajectories)
-    assert parts == (pipeline.SMOKE_SUITE_TRAJECTORIES,) * 2
+    assert parts == (pipeline_steps.SMOKE_SUITE_TRAJECTORIES,) * 2
     assert composed.logger.tracking_uri == ctx.store.tracking_uri
 
 
 def test_smoke_scale_scores_a_rate_estimators_trials_on_the_suites_smoke_size(ctx, tmp_path):
     full = Context(Store(tmp_path / "full"), "full", tmp_path / "reports")
     for name in ("rate_gate", "rate_gate_gru", "rate_gate_gru_fixed"):
-        (step,) = [s for s in pipeline.STEPS if s.name == name]
+        (step,) = [s for s in pipeline_steps.STEPS if s.name == name]
         (smoke,), (whole,) = step.commands(ctx), step.commands(full)
-        assert f"eval.suite_trajectories={pipeline.SMOKE_SUITE_TRAJECTORIES}" in smoke
+        assert f"eval.suite_trajectories={pipeline_steps.SMOKE_SUITE_TRAJECTORIES}" in smoke
         assert not any(arg.startswith("eval.suite_trajectories") for arg in whole)
 
 
 @pytest.mark.parametrize("workers", [1, 2])
 def test_a_sweep_step_runs_the_workers_the_pipeline_is_given(tmp_path, workers):
     ctx = Context(Store(tmp_path / "store"), "full", tmp_path / "reports", workers)
-    for step in pipeline.STEPS:
+    for step in pipeline_steps.STEPS:
         if step.kind == "sweep":
             (argv,) = step.commands(ctx)
             assert argv[argv.index("--workers") + 1] == str(workers), step.name
