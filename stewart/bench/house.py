@@ -29,7 +29,7 @@ RANK = {
     "bench": 8,
     "commands": 9,
 }
-MAX_LINES = 500  # the house's limit on one module
+MAX_LINES = 450  # the house's limit on one module: one near it is split where its ideas part, never trimmed to fit
 # Top-level modules that exist only so that old pickles find their class (each says which).
 LEGACY_ALIASES = ("stewart.registry",)
 

@@ -86,7 +86,8 @@ def main(argv: Sequence[str] | None = None) -> None:
     # the trials' layers (torch, Lightning, the trainer) load here, once the sweep is checked: see commands.entry
     from stewart.reporting.study_tables import study_table
     from stewart.study.parent import summary
-    from stewart.study.sweep import done, failed_trials, run_sweep, study_logger
+    from stewart.study.prepare import study_logger
+    from stewart.study.sweep import done, failed_trials, run_sweep
 
     if args.submit is not None:
         submit(args, spec)
@@ -107,7 +108,8 @@ def main(argv: Sequence[str] | None = None) -> None:
 def submit(args: argparse.Namespace, spec: SweepSpec) -> None:
     """Create the study here, submit the workers, wait for them; exit 1 unless the study is then done."""
     from stewart.study.parent import summary
-    from stewart.study.sweep import done, prepare
+    from stewart.study.prepare import prepare
+    from stewart.study.sweep import done
 
     if args.submit < 1:
         raise ValueError("--submit must be at least 1")

@@ -116,3 +116,13 @@ def _draw(study: optuna.Study, folder: Path) -> None:
             continue
         first = np.ravel(axes)[0]
         save_figure(first.figure, folder / name)
+
+
+def update_parent(study: optuna.Study, client: mlflow.MlflowClient, parent: str, table: StudyTable | None) -> None:
+    """:func:`stewart.study.parent.record`, a failure of it logged as a warning."""
+    try:
+        record(study, client, parent, table)
+    except Exception as error:  # the parent's view of the study must never stop the study
+        log.warning(
+            "[%s] the parent run %s was not updated: %s: %s", study.study_name, parent, type(error).__name__, error
+        )

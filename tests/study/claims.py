@@ -3,7 +3,7 @@ queue and not the trainer a test module brings."""
 
 import optuna
 
-from stewart.study import sweep
+from stewart.study import worker
 from stewart.study.storage import open_storage
 
 
@@ -11,6 +11,6 @@ def claim_all(url, name, claimed):
     storage = open_storage(url)
     study = optuna.load_study(study_name=name, storage=storage)
     numbers = []
-    while (trial := sweep._claim(study, storage)) is not None:
+    while (trial := worker._claim(study, storage)) is not None:
         numbers.append(trial.number)
     claimed.put(numbers)

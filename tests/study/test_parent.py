@@ -7,7 +7,7 @@ import json
 import mlflow
 import optuna
 
-from stewart.study import sweep as sweep_module
+from stewart.study import parent as parent_module
 from stewart.study.parent import space_params
 from stewart.study.spec import SweepSpec
 
@@ -51,7 +51,7 @@ def test_a_parent_that_cannot_take_the_update_costs_a_warning_not_the_study(tmp_
     def broken(*_args, **_kwargs):
         raise OSError("disk full")
 
-    monkeypatch.setattr(sweep_module, "record", broken)
+    monkeypatch.setattr(parent_module, "record", broken)
     study = optuna.create_study(study_name="s")
-    sweep_module.update_parent(study, mlflow.MlflowClient(f"sqlite:///{tmp_path / 'unused.db'}"), "parent-id", None)
+    parent_module.update_parent(study, mlflow.MlflowClient(f"sqlite:///{tmp_path / 'unused.db'}"), "parent-id", None)
     assert "[s] the parent run parent-id was not updated: OSError: disk full" in caplog.text

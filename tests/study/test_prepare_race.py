@@ -9,9 +9,9 @@ import optuna
 import pytest
 from optuna.trial import TrialState
 
+from stewart.study.prepare import prepare
 from stewart.study.spec import PARENT_RUN_ATTR, SweepSpec
 from stewart.study.storage import open_storage
-from stewart.study.sweep import prepare
 from tests.tracking.conftest import released_at_a_barrier
 
 WORKERS, ROUNDS = 4, 3

@@ -23,6 +23,8 @@ from stewart.core.paths import PROJECT_ROOT
 from stewart.reporting.study_tables import study_table
 from stewart.study import sweep as sweep_module
 from stewart.study import trial as trial_module
+from stewart.study import worker as worker_module
+from stewart.study.prepare import prepare
 from stewart.study.spec import SweepSpec, distributions, overrides_of
 from stewart.study.storage import open_storage
 from stewart.study.sweep import run_sweep
@@ -189,9 +191,9 @@ def test_a_worker_with_nothing_queued_waits_for_a_dead_workers_trial_and_runs_it
     # died less than the grace period before was left undone (a flake of the SIGKILL fault test).
     storage = f"sqlite:///{tmp_path / 'optuna.db'}"
     spec = tiny_grid(tmp_path, space={"model.hidden_size": [4, 5]})
-    sweep_module.prepare(spec, storage, store, heartbeat_s=1)
+    prepare(spec, storage, store, heartbeat_s=1)
     rdb = open_storage(storage, heartbeat_s=1)
-    dead = sweep_module._claim(optuna.load_study(study_name="tiny", storage=rdb), rdb)  # it claims 4, never beats
+    dead = worker_module._claim(optuna.load_study(study_name="tiny", storage=rdb), rdb)  # it claims 4, never beats
     ran = []
 
     def objective(trial, *_):
@@ -199,7 +201,7 @@ def test_a_worker_with_nothing_queued_waits_for_a_dead_workers_trial_and_runs_it
         return 0.0
 
     monkeypatch.setattr(trial_module, "objective", objective)
-    sweep_module.work(spec, storage, store, heartbeat_s=1)
+    worker_module.work(spec, storage, store, heartbeat_s=1)
     assert ran == [5, 4]
     assert [t.state for t in trials(storage)] == [TrialState.FAIL, TrialState.COMPLETE, TrialState.COMPLETE]
     assert trials(storage)[dead.number].state == TrialState.FAIL
@@ -245,10 +247,10 @@ def test_a_host_that_stops_while_another_hosts_trial_runs_leaves_the_parent_runn
 ):
     storage = f"sqlite:///{tmp_path / 'optuna.db'}"
     spec = tiny_grid(tmp_path, space={"model.hidden_size": [4, 5, 6]})
-    sweep_module.prepare(spec, storage, store)
+    prepare(spec, storage, store)
     rdb = open_storage(storage)
     study = optuna.load_study(study_name="tiny", storage=rdb)
-    other = sweep_module._claim(study, rdb)  # another host's trial, its heartbeat fresh
+    other = worker_module._claim(study, rdb)  # another host's trial, its heartbeat fresh
     monkeypatch.setattr(trial_module, "objective", lambda trial, spec, *_: trial_module._suggest(trial, spec) and 0.0)
     run_sweep(spec, storage, extra=store, max_trials=1)
     assert parent_status(tmp_path, storage) == "RUNNING"
@@ -374,7 +376,7 @@ def test_a_trial_worse_than_the_median_is_pruned_and_its_run_says_so(tmp_path, s
     storage = f"sqlite:///{tmp_path / 'optuna.db'}"
     space = {"optim.lr": {"low": 1e-3, "high": 1e-2, "log": True}}
     spec = SweepSpec(study="prune", sampler="tpe", metric="val/mse/pose", n_trials=6, pruning=True, space=space)
-    study = sweep_module.prepare(spec, storage, store)
+    study = prepare(spec, storage, store)
     for _ in range(5):  # the median pruner's start-up trials, far better than a smoke run can be
         good = optuna.trial.create_trial(
             params={"optim.lr": 0.005, "seed": 0},
@@ -383,7 +385,7 @@ def test_a_trial_worse_than_the_median_is_pruned_and_its_run_says_so(tmp_path, s
             intermediate_values=dict.fromkeys(range(10), 1e-12),
         )
         study.add_trial(good)
-    sweep_module.work(spec, storage, store)
+    worker_module.work(spec, storage, store)
     trained = trials(storage, "prune")[-1]
     assert trained.state == TrialState.PRUNED
     mlflow.set_tracking_uri(f"sqlite:///{tmp_path / 'mlflow.db'}")
@@ -402,10 +404,10 @@ def test_tpe_workers_and_resumed_studies_draw_new_trials_not_anothers_again(tmp_
     storage = f"sqlite:///{tmp_path / 'optuna.db'}"
     space = {"optim.lr": {"low": 1e-3, "high": 1e-2, "log": True}, "model.hidden_size": [4, 5, 6, 7, 8, 9]}
     spec = SweepSpec(study="tpe", sampler="tpe", metric="val/mse/pose", n_trials=2, space=space)
-    sweep_module.prepare(spec, storage, store)
+    prepare(spec, storage, store)
     # worker 1 starts on the empty study, worker 0 after worker 1's first trial: the order a race can give
-    sweep_module.work(replace(spec, n_trials=1), storage, store, worker=1)
-    sweep_module.work(spec, storage, store, worker=0)
+    worker_module.work(replace(spec, n_trials=1), storage, store, worker=1)
+    worker_module.work(spec, storage, store, worker=0)
     run_sweep(replace(spec, n_trials=4), storage, extra=store)  # resumed, with a larger budget
     drawn = [json.dumps(t.params, sort_keys=True) for t in trials(storage, "tpe")]
     assert optuna.load_study(study_name="tpe", storage=storage).metric_names == ["val/mse/pose"]

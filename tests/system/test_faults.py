@@ -24,8 +24,9 @@ from optuna.trial import TrialState
 
 from stewart.commands import runs
 from stewart.config.compose import compose
+from stewart.study.prepare import prepare
 from stewart.study.spec import SweepSpec
-from stewart.study.sweep import prepare, run_sweep
+from stewart.study.sweep import run_sweep
 from stewart.tracking.heartbeat import PROCESS_TAG, Process, stale
 from stewart.training.fitting import RUNS_DIR
 from stewart.training.train import train
