@@ -52,7 +52,7 @@ from stewart.core.rate_gate_parts import (
     OWN_META,
     decays,
     first_format_kinds,
-    memory_taus,
+    is_step_memory,
     savgol_growth,
     startup_weights,
 )
@@ -137,7 +137,7 @@ class RateGate:
     @property
     def all_taus(self) -> np.ndarray:
         """Every time constant (S,) s, statistic by statistic."""
-        return np.concatenate([np.asarray(self.taus[s.name], dtype=np.float64) for s in STATISTICS])
+        return np.concatenate([np.asarray(self.taus.get(s.name, ()), dtype=np.float64) for s in STATISTICS])
 
     @property
     def n_stats(self) -> int:
@@ -185,7 +185,7 @@ class RateGate:
     @cached_property
     def step_memory(self) -> jit.Memory:
         """The memory's time constants as the compiled step reads them, statistic by statistic."""
-        counts = [len(self.taus[s.name]) for s in STATISTICS]
+        counts = [len(self.taus.get(s.name, ())) for s in STATISTICS]
         signal = np.repeat(np.arange(len(STATISTICS)), counts).astype(np.int64)
         floor = np.array([s.floor for s in STATISTICS])[signal]
         lag = np.array([s.lag for s in STATISTICS], dtype=np.int64)[signal]
@@ -311,13 +311,15 @@ def check_kinds(estimator: RateGate) -> None:
     if estimator.memory_kind not in MEMORY_KINDS:
         raise ValueError(f"rate estimator: memory kind {estimator.memory_kind!r}, expected one of {MEMORY_KINDS}")
     names = [s.name for s in STATISTICS]
-    if list(estimator.taus) != names or not all(estimator.taus.values()):
-        raise ValueError(f"rate estimator: time constants for {list(estimator.taus)}, expected some for {names}")
-    step = memory_taus("step", estimator.dt, estimator.gate_every)
-    if (estimator.memory_kind == "step") != ({k: tuple(v) for k, v in estimator.taus.items()} == step):
+    if [name for name in names if name in estimator.taus] != list(estimator.taus) or not estimator.n_stats:
+        raise ValueError(
+            f"rate estimator: time constants for {list(estimator.taus)}, expected some for one or more of {names},"
+            " in that order"
+        )
+    if (estimator.memory_kind == "step") != is_step_memory(estimator.taus, estimator.dt, estimator.gate_every):
         raise ValueError(
             f"rate estimator: a {estimator.memory_kind} memory with time constants {dict(estimator.taus)}: a step"
-            f" memory's are one gate step each ({step}), a fixed one's are not"
+            f" memory's are one gate step each ({estimator.gate_every * estimator.dt:g} s), a fixed one's are not"
         )
 
 

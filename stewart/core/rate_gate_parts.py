@@ -87,6 +87,13 @@ def memory_taus(memory_kind: str, dt: float, gate_every: int) -> dict[str, tuple
     return {s.name: s.taus if memory_kind == "fixed" else (gate_every * dt,) for s in STATISTICS}
 
 
+def is_step_memory(taus: Mapping[str, Sequence[float]], dt: float, gate_every: int) -> bool:
+    """Whether each statistic of `taus` (one that is absent is not gathered) has one time constant, one gate step
+    long."""
+    step = gate_every * dt
+    return all(len(t) == 1 and np.isclose(t[0], step, rtol=1e-12, atol=0.0) for t in taus.values())
+
+
 FORMAT = "rate_gate/2"
 FIRST_FORMAT = ("rate_gate/1",)  # before the file named its kinds: tau_accel and tau_residual, no kinds
 OWN_META = (
@@ -114,6 +121,5 @@ def first_format_kinds(meta: Mapping[str, object], gate: Mapping[str, np.ndarray
     gate_kind = next(name for name, kind in GATE_KINDS.items() if kind.body[0] in gate)
     members, stats = len(meta["members"]), sum(len(t) for t in taus.values())
     ages = gate[GATE_KINDS[gate_kind].body[0]].shape[1] > members * stats + 6
-    step = memory_taus("step", float(meta["dt"]), int(meta["gate_every"]))
-    memory_kind = "step" if taus == step else "fixed"
+    memory_kind = "step" if is_step_memory(taus, float(meta["dt"]), int(meta["gate_every"])) else "fixed"
     return {"taus": taus, "gate_kind": gate_kind, "memory_kind": memory_kind, "ages": ages}

@@ -98,7 +98,8 @@ def plot_ratios(scores: pd.DataFrame, path: Path) -> None:
 def memory_words(estimator: RateGate) -> str:
     """What the memory averages, statistic by statistic, with its time constants: "its squared acceleration
     (1, 5, 20 s) and of its squared one-step residual (2, 8 s)"."""
-    return " and of ".join(f"{s.what} ({', '.join(f'{t:g}' for t in estimator.taus[s.name])} s)" for s in STATISTICS)
+    gathered = [s for s in STATISTICS if s.name in estimator.taus]
+    return " and of ".join(f"{s.what} ({', '.join(f'{t:g}' for t in estimator.taus[s.name])} s)" for s in gathered)
 
 
 def correction_sentence(estimator: RateGate, steps: int) -> str:

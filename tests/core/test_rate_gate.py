@@ -281,8 +281,10 @@ def test_an_estimators_kinds_that_disagree_with_its_arrays_are_refused_naming_wh
         dataclasses.replace(gate, memory_kind="step")
     with pytest.raises(ValueError, match="gate kind 'lstm', expected one of memory, recurrent"):
         dataclasses.replace(gate, gate_kind="lstm")
-    with pytest.raises(ValueError, match=r"time constants for \['accel'\], expected some for \['accel', 'residual'\]"):
-        dataclasses.replace(gate, taus={"accel": (1.0,)})
+    with pytest.raises(ValueError, match=r"time constants for \['residual', 'accel'\], expected some for one or more"):
+        dataclasses.replace(gate, taus={"residual": (0.2, 1.0), "accel": (0.1, 0.5, 2.0)})
+    with pytest.raises(ValueError, match=r"time constants for \['jerk'\], expected some for one or more of"):
+        dataclasses.replace(gate, taus={"jerk": (1.0,)})
 
 
 def test_a_step_memory_is_one_gate_step_a_statistic(rng):
@@ -300,3 +302,15 @@ def test_a_file_whose_kinds_disagree_with_its_arrays_is_refused_naming_it(rng, t
     write_npz(path, arrays, meta | {"ages": False})
     with pytest.raises(CorruptFileError, match=r"gate\.npz: ValueError: .*5 ages or none \(none, by its file\)"):
         RateGate.read(path)
+
+
+def test_a_statistic_with_no_time_constants_is_not_gathered_so_a_file_from_before_a_statistic_still_reads(rng):
+    gate = random_gate(rng, every=1)
+    k = len(LENGTHS)
+    narrow = {"mean": gate.gate["mean"][:, : 3 * k], "std": gate.gate["std"][:, : 3 * k]}
+    narrow["w1"] = np.concatenate([gate.gate["w1"][:, : 3 * k], gate.gate["w1"][:, -6:]], axis=1)
+    accel_only = dataclasses.replace(gate, taus={"accel": TAUS["accel"]}, gate=gate.gate | narrow)
+    assert accel_only.n_stats == 3
+    poses = motion(rng, n=1)
+    features = accel_only.bank_features(poses)[1]
+    np.testing.assert_array_equal(features, gate.bank_features(poses)[1][..., :3])  # the accelerations' alone
