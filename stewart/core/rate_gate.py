@@ -193,26 +193,27 @@ class RateGate:
 
     @cached_property
     def step_gate(self) -> jit.Gate:
-        """The gate as the compiled step reads it: the other kind's body arrays empty."""
-        body = {name: self.gate.get(name, np.zeros((0, 0) if name.startswith("w") else 0)) for name in _BODIES}
-        g, kind = self.gate, GATE_KINDS[self.gate_kind]
+        """The gate as the compiled step reads it: the other kind's body empty."""
+        g = self.gate
+
+        def arrays(names: tuple[str, ...]) -> list[np.ndarray]:
+            return [g.get(name, np.zeros((0, 0) if name.startswith("w") else 0)) for name in names]
+
+        mlp, gru = jit.Layers(*arrays(("w1", "b1", "w2", "b2"))), jit.GRUCell(*arrays(("wi", "wh", "bi", "bh")))
+        recurrent = GATE_KINDS[self.gate_kind].recurrent
         return jit.Gate(
-            g["mean"],
-            g["std"],
-            **body,
-            w3=g["w3"],
-            b3=g["b3"],
-            every=int(self.gate_every),
-            recurrent=kind.recurrent,
-            ages=bool(self.ages),
+            g["mean"], g["std"], mlp, gru, g["w3"], g["b3"], int(self.gate_every), recurrent, bool(self.ages)
         )
 
     @cached_property
     def step_correction(self) -> jit.Correction:
         """The correction as the compiled step reads it: arrays empty and window 0 without one."""
-        empty = {name: np.zeros((0,) * (1 if name.startswith("c_b") else 2)) for name in CORRECTION}
-        arrays = {name.removeprefix("c_"): self.gate.get(name, empty[name]) for name in CORRECTION}
-        return jit.Correction(**arrays, window=self.correction_window)
+        arrays = {
+            name: self.gate.get(name, np.zeros((0,) * (1 if name.startswith("c_b") else 2))) for name in CORRECTION
+        }
+        mlp = jit.Layers(arrays["c_w1"], arrays["c_b1"], arrays["c_w2"], arrays["c_b2"])
+        c = arrays
+        return jit.Correction(c["c_mean"], c["c_std"], mlp, c["c_w3"], c["c_b3"], c["c_scale"], self.correction_window)
 
     def bank_features(self, poses: np.ndarray, every: int = 1, first: int = 0) -> tuple[np.ndarray, np.ndarray]:
         """The members' estimates (N, S', K, 2, 6) and raw memory features (N, S', 6, K, S) of pose sequences
@@ -260,7 +261,7 @@ class RateGate:
             "kind": self.kind,
             "dt": self.dt,
             "window": self.window,
-            "taus": {name: list(taus) for name, taus in self.taus.items()},
+            "taus": [[name, list(taus)] for name, taus in self.taus.items()],  # pairs: the meta's keys are sorted
             "members": list(self.members),
             "gate_every": self.gate_every,
             "growing": [list(entry) for entry in self.growing],
@@ -290,7 +291,7 @@ class RateGate:
                 dt=float(meta["dt"]),
                 lengths=arrays["lengths"].astype(np.int64),
                 taps=arrays["taps"].astype(np.float64),
-                taus={name: tuple(taus) for name, taus in kinds["taus"].items()},
+                taus={name: tuple(taus) for name, taus in dict(kinds["taus"]).items()},
                 members=tuple(meta["members"]),
                 gate=gate,
                 gate_every=int(meta["gate_every"]),
@@ -387,9 +388,6 @@ def check_correction(estimator: RateGate) -> None:
     for name, shape in expected.items():
         if estimator.gate[name].shape != shape:
             raise ValueError(f"rate estimator: {name} has shape {estimator.gate[name].shape}, expected {shape}")
-
-
-_BODIES = tuple(name for kind in GATE_KINDS.values() for name in kind.body)  # every kind's, as jit.Gate names them
 
 
 @dataclass

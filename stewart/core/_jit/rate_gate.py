@@ -74,22 +74,34 @@ class Memory(NamedTuple):
     lag: np.ndarray
 
 
-class Gate(NamedTuple):
-    """The gate, run every `every`-th pose: `mean`, `std` (6, K·S) standardise each DOF's features; its body is
-    the two SiLU layers w1, b1, w2, b2 or, if `recurrent`, the GRU cell wi, wh, bi, bh (torch.nn.GRU's layout; the
-    other kind's arrays empty); w3 (2K, H), b3 (2K,) its rate then acceleration logits. With `ages` it reads the
-    memory's ages after the DOF's one-hot."""
+class Layers(NamedTuple):
+    """Two SiLU layers of H units: w1 (H, I), b1 (H,), w2 (H, H), b2 (H,) (empty where there are none)."""
 
-    mean: np.ndarray
-    std: np.ndarray
     w1: np.ndarray
     b1: np.ndarray
     w2: np.ndarray
     b2: np.ndarray
+
+
+class GRUCell(NamedTuple):
+    """A GRU cell of H units in torch.nn.GRU's layout (rows reset, update, new): wi (3H, I), wh (3H, H), bi, bh
+    (3H,) (empty where there is none)."""
+
     wi: np.ndarray
     wh: np.ndarray
     bi: np.ndarray
     bh: np.ndarray
+
+
+class Gate(NamedTuple):
+    """The gate, run every `every`-th pose: `mean`, `std` (6, K·S) standardise each DOF's features; its body is
+    the `mlp` or, if `recurrent`, the `gru` (the other kind's empty); w3 (2K, H), b3 (2K,) its rate then
+    acceleration logits. With `ages` it reads the memory's ages after the DOF's one-hot."""
+
+    mean: np.ndarray
+    std: np.ndarray
+    mlp: Layers
+    gru: GRUCell
     w3: np.ndarray
     b3: np.ndarray
     every: int
@@ -98,15 +110,12 @@ class Gate(NamedTuple):
 
 
 class Correction(NamedTuple):
-    """The correction over the last `window` poses (0: none, its arrays empty): mean, std (6, C + 1), two SiLU
-    layers w1 (G, C + 7), b1, w2, b2, then w3 (2, G), b3 (2,) in units of scale (2, 6)."""
+    """The correction over the last `window` poses (0: none, its arrays empty): mean, std (6, C + 1), its `mlp`
+    over I = C + 7 inputs, then w3 (2, G), b3 (2,) in units of scale (2, 6)."""
 
     mean: np.ndarray
     std: np.ndarray
-    w1: np.ndarray
-    b1: np.ndarray
-    w2: np.ndarray
-    b2: np.ndarray
+    mlp: Layers
     w3: np.ndarray
     b3: np.ndarray
     scale: np.ndarray
@@ -252,31 +261,31 @@ def _sigmoid(x):
 
 
 @fast_inline
-def _mlp(x, w1, b1, w2, b2, h1, h2):
-    """Two SiLU layers of x into h2 (h1 scratch): the memory gate's body and the correction's."""
-    for u in range(b1.shape[0]):
-        total = b1[u]
+def _mlp(x, layers, h1, h2):
+    """Two SiLU `layers` of x into h2 (h1 scratch): the memory gate's body and the correction's."""
+    for u in range(layers.b1.shape[0]):
+        total = layers.b1[u]
         for i in range(x.shape[0]):
-            total += w1[u, i] * x[i]
+            total += layers.w1[u, i] * x[i]
         h1[u] = _silu(total)
-    for u in range(b2.shape[0]):
-        total = b2[u]
+    for u in range(layers.b2.shape[0]):
+        total = layers.b2[u]
         for i in range(h1.shape[0]):
-            total += w2[u, i] * h1[i]
+            total += layers.w2[u, i] * h1[i]
         h2[u] = _silu(total)
 
 
 @fast_inline
-def _gru(x, gate, h, products):
+def _gru(x, cell, h, products):
     """The recurrent gate's body: one GRU step of x on h (H,) in place, as torch.nn.GRU's cell (rows of wi
     (3H, ·), wh (3H, H), bi, bh: reset, update, new). products (2, 3H): scratch for the input and hidden ones."""
     n = h.shape[0]
     for u in range(3 * n):
-        total_i, total_h = gate.bi[u], gate.bh[u]
+        total_i, total_h = cell.bi[u], cell.bh[u]
         for i in range(x.shape[0]):
-            total_i += gate.wi[u, i] * x[i]
+            total_i += cell.wi[u, i] * x[i]
         for i in range(n):
-            total_h += gate.wh[u, i] * h[i]
+            total_h += cell.wh[u, i] * h[i]
         products[0, u], products[1, u] = total_i, total_h
     for u in range(n):
         reset = _sigmoid(products[0, u] + products[1, u])
@@ -327,11 +336,11 @@ def _gate(features, ready, count, memory, gate, state, x, h1, h2, products, logi
     for d in range(6):
         _gate_input(features, ready, count, memory, gate, d, x)
         if gate.recurrent:
-            _gru(x, gate, state.hidden[d], products)
+            _gru(x, gate.gru, state.hidden[d], products)
             for u in range(h2.shape[0]):
                 h2[u] = state.hidden[d, u]
         else:
-            _mlp(x, gate.w1, gate.b1, gate.w2, gate.b2, h1, h2)
+            _mlp(x, gate.mlp, h1, h2)
         for o in range(2):
             for k in range(n_members):
                 row = o * n_members + k
@@ -355,7 +364,7 @@ def _correct(buffer, newest, correction, x, h1, h2, out):
             x[window - 1 + o] = (out[o, d] - c.mean[d, window - 1 + o]) / c.std[d, window - 1 + o]
         for i in range(6):
             x[window + 1 + i] = 1.0 if i == d else 0.0
-        _mlp(x, c.w1, c.b1, c.w2, c.b2, h1, h2)
+        _mlp(x, c.mlp, h1, h2)
         for o in range(2):
             total = c.b3[o]
             for i in range(h2.shape[0]):
@@ -405,13 +414,14 @@ def run(poses, bank, memory, gate, correction, state, rates_out):
     estimates = np.zeros((n_members, 2, 6))
     features = np.zeros((6, n_members, n_stats))
     scratch = np.zeros((3, max(n_stats, N_SIGNALS)))
-    width = state.hidden.shape[1] if gate.recurrent else gate.b2.shape[0]
-    x = np.zeros(gate.wi.shape[1] if gate.recurrent else gate.w1.shape[1])
-    h1, h2, products = np.zeros(gate.b1.shape[0]), np.zeros(width), np.zeros((2, gate.bi.shape[0]))
+    width = state.hidden.shape[1] if gate.recurrent else gate.mlp.b2.shape[0]
+    x = np.zeros(gate.gru.wi.shape[1] if gate.recurrent else gate.mlp.w1.shape[1])
+    h1, h2, products = np.zeros(gate.mlp.b1.shape[0]), np.zeros(width), np.zeros((2, gate.gru.bi.shape[0]))
     logits = np.zeros(n_members)
     shortest = np.min(bank.ready)
     span = state.buffer.shape[1] // 2
-    cx, ch1, ch2 = np.zeros(correction.window + 7), np.zeros(correction.b1.shape[0]), np.zeros(correction.b1.shape[0])
+    units = correction.mlp.b1.shape[0]
+    cx, ch1, ch2 = np.zeros(correction.window + 7), np.zeros(units), np.zeros(units)
     for t in range(poses.shape[0]):
         count = _advance(poses[t], bank, memory, state, estimates, scratch)
         newest = (state.counters[1] - 1) % span + span
