@@ -30,6 +30,9 @@ RANK = {
     "commands": 9,
 }
 MAX_LINES = 450  # the house's limit on one module: one near it is split where its ideas part, never trimmed to fit
+MAX_FUNCTION_LINES = 60  # and on one function
+MAX_PARAMETERS = 12  # a function's parameters, self and cls aside: more, and they become a named structure
+MAX_FMT_SKIPS = 10  # `# fmt: skip` markers in the package, each for a table that reads better aligned
 # Top-level modules that exist only so that old pickles find their class (each says which).
 LEGACY_ALIASES = ("stewart.registry",)
 
@@ -128,16 +131,28 @@ class House:
 
         return max(height(v) for v in self.modules)
 
-    def longest_function(self) -> tuple[str, int]:
-        """The longest function or method, ``module:name``, and its lines."""
-        best = ("", 0)
+    @cached_property
+    def functions(self) -> dict[str, tuple[int, int]]:
+        """Every function and method, ``module:name``, with its lines and its parameters (self and cls aside)."""
+        found = {}
         for name, path in self.modules.items():
             for node in ast.walk(ast.parse(path.read_text())):
                 if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
-                    size = node.end_lineno - node.lineno + 1
-                    if size > best[1]:
-                        best = (f"{name}:{node.name}", size)
-        return best
+                    arguments = node.args
+                    named = [*arguments.posonlyargs, *arguments.args, *arguments.kwonlyargs]
+                    count = len(named) + (arguments.vararg is not None) + (arguments.kwarg is not None)
+                    count -= bool(named) and named[0].arg in ("self", "cls")
+                    found[f"{name}:{node.name}:{node.lineno}"] = (node.end_lineno - node.lineno + 1, count)
+        return found
+
+    def longest_function(self) -> tuple[str, int]:
+        """The longest function or method, ``module:name``, and its lines."""
+        name, (size, _) = max(self.functions.items(), key=lambda item: item[1][0])
+        return name.rsplit(":", 1)[0], size
+
+    def fmt_skips(self) -> int:
+        """The ``# fmt: skip`` markers in the package."""
+        return sum(path.read_text().count("# fmt: skip") for path in self.modules.values())
 
 
 def house_rows(root: Path = PROJECT_ROOT) -> list[Row]:
@@ -145,6 +160,7 @@ def house_rows(root: Path = PROJECT_ROOT) -> list[Row]:
     house = House(root)
     sizes = np.array(list(house.lines.values()))
     longest, length = house.longest_function()
+    widest = max(count for _, count in house.functions.values())
     biggest = max(house.lines, key=house.lines.__getitem__)
     return [
         Row("modules", "files", len(sizes), "stewart/**/*.py", "one job each"),
@@ -153,5 +169,12 @@ def house_rows(root: Path = PROJECT_ROOT) -> list[Row]:
         Row("import layers", "modules", house.floors(), "the longest chain of imports", ""),
         Row("import circles", "circles", len(house.circles()), "", "0"),
         Row("imports into a higher or peer subpackage", "imports", len(house.upward()), "", "0"),
-        Row("longest function", "lines", length, longest, ""),
+        Row("longest function", "lines", length, longest, f"≤ {MAX_FUNCTION_LINES}"),
+        Row(
+            "most parameters of a function",
+            "parameters",
+            widest,
+            "self and cls aside",
+            f"≤ {MAX_PARAMETERS}",
+        ),
     ]

@@ -4,7 +4,15 @@ that runs without torch."""
 import subprocess
 import sys
 
-from stewart.bench.house import LEGACY_ALIASES, MAX_LINES, RANK, House
+from stewart.bench.house import (
+    LEGACY_ALIASES,
+    MAX_FMT_SKIPS,
+    MAX_FUNCTION_LINES,
+    MAX_LINES,
+    MAX_PARAMETERS,
+    RANK,
+    House,
+)
 from tests.conftest import copy_of
 
 
@@ -25,6 +33,16 @@ def test_no_import_circle_between_modules():
 
 def test_no_module_is_over_the_limit():
     assert {m: n for m, n in House().lines.items() if n > MAX_LINES} == {}
+
+
+def test_no_function_is_over_its_limits_of_lines_or_parameters():
+    functions = House().functions
+    assert {f: lines for f, (lines, _) in functions.items() if lines > MAX_FUNCTION_LINES} == {}
+    assert {f: count for f, (_, count) in functions.items() if count > MAX_PARAMETERS} == {}
+
+
+def test_the_formatter_is_skipped_only_for_a_few_aligned_tables():
+    assert House().fmt_skips() <= MAX_FMT_SKIPS
 
 
 def test_the_errors_module_is_a_leaf():
