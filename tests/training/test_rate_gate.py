@@ -117,7 +117,7 @@ def _poses(rng, n: int = 3, steps: int = 200) -> np.ndarray:
 )  # fmt: skip
 def test_the_gate_trained_in_torch_is_the_gate_the_stream_runs(rng, recurrent, statistics, ages):
     net, estimator = _trained_twin(RecurrentGate if recurrent else MemoryGate, rng, recurrent, statistics, ages)
-    assert estimator.n_stats == (5 if statistics == "fixed" else 2)
+    assert estimator.n_stats == (sum(len(s.taus) for s in STATISTICS) if statistics == "fixed" else len(STATISTICS))
     assert estimator.n_ages == (estimator.n_stats if ages else 0)
     poses = _poses(rng)
     truth = np.zeros((*poses.shape[:2], 18))
