@@ -96,3 +96,7 @@ def main(argv: Sequence[str] | None = None) -> None:
             for run_id in [given] if isinstance(given, str) else given or []:
                 find_run(run_id)
     print(f"wrote {report.build(args.out, logger, options)}")
+
+
+if __name__ == "__main__":
+    main()

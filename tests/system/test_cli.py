@@ -12,6 +12,7 @@ from hydra.core.global_hydra import GlobalHydra
 
 from stewart.config.compose import compose
 from stewart.config.schemas import RunSpec
+from stewart.core.paths import PROJECT_ROOT
 from stewart.training.train import build
 from tests.conftest import copy_of
 
@@ -161,3 +162,18 @@ def test_the_whole_trace_is_still_there_on_request(tmp_path, blank_store):
     result = start("-m", "stewart.commands.evaluate", "run=nope", store, env={"HYDRA_FULL_ERROR": "1"})
     assert result.returncode != 0
     assert "Traceback" in result.stderr
+
+
+COMMANDS = sorted(
+    path.stem for path in (PROJECT_ROOT / "stewart" / "commands").glob("*.py") if path.stem not in ("__init__", "entry")
+)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", COMMANDS)
+def test_every_command_runs_as_a_module_as_make_reports_starts_it(name):
+    """``python -m stewart.commands.<name> --help`` prints its usage: a module without its ``__main__`` guard
+    would exit 0 having done nothing, and a pipeline step with it would pass having written nothing."""
+    done = start("-m", f"stewart.commands.{name}", "--help")
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip(), f"stewart.commands.{name} printed nothing"
