@@ -30,6 +30,7 @@ from stewart.core.spec import check_number
 from stewart.core.streams import Stream, generator
 from stewart.core.trajectories.base import GENERATOR_VERSION, SampledSpec, TrajectorySpec, draw, motion
 from stewart.core.trajectories.moves import PointToPointSpec
+from stewart.core.trajectories.sealed import CruiseSpec, DriftSpec, HopsSpec, PlateauSpec
 from stewart.core.trajectories.sines import ChirpSpec, ContinuumSpec, SinesFamily, SineSpec, SmoothRandomSpec
 
 __all__ = [
@@ -37,7 +38,11 @@ __all__ = [
     "GENERATOR_VERSION",
     "ChirpSpec",
     "ContinuumSpec",
+    "CruiseSpec",
+    "DriftSpec",
+    "HopsSpec",
     "MixtureSpec",
+    "PlateauSpec",
     "PointToPointSpec",
     "SampledSpec",
     "SineSpec",

@@ -80,11 +80,14 @@ class PointToPointSpec(SampledSpec):
         moving = segment % 2 == 1
         k = segment // 2  # the waypoint the segment starts from
         tau = np.where(moving, np.clip((t[None, :] - start) / length, 0.0, 1.0), 0.0)[..., None]
-        # minimum jerk: s(τ) = 10τ³ − 15τ⁴ + 6τ⁵, so s', s'' vanish at τ = 0 and 1
-        s = tau**3 * (10 - 15 * tau + 6 * tau**2)
-        ds = 30 * tau**2 * (1 - tau) ** 2
-        dds = 60 * tau * (1 - tau) * (1 - 2 * tau)
+        s, ds, dds = self.profile(tau, params, k)
         origin = offset[rows, k]
         step = np.where(moving[..., None], offset[rows, np.minimum(k + 1, moves)] - origin, 0.0)
         scale = np.where(moving, length, 1.0)[..., None]
         return home + origin + step * s, step * ds / scale, step * dds / scale**2
+
+    def profile(self, tau: np.ndarray, params: Parameters, move: np.ndarray) -> tuple[np.ndarray, ...]:
+        """The fraction of its move done at τ (n, T, 1) in [0, 1] of move `move` (n, T), and its first and second
+        derivatives in τ: minimum jerk, s(τ) = 10τ³ − 15τ⁴ + 6τ⁵, so s', s'' vanish at τ = 0 and 1."""
+        s = tau**3 * (10 - 15 * tau + 6 * tau**2)
+        return s, 30 * tau**2 * (1 - tau) ** 2, 60 * tau * (1 - tau) * (1 - 2 * tau)
