@@ -18,7 +18,8 @@ window: 15          # a network's leg rates: savgol's samples over the lengths
 order: 2            # … and its polynomial degree
 pose_rates: estimator  # NR's pose rates from a log without rates: the shipped rate estimator for resolution_um
                        # (stewart/deploy/estimators/), or savgol over NR's poses
-resolution_um: 10.0 # µm a count of your encoder: picks the shipped estimator (1, 10 and 100 are shipped)
+resolution_um: null # µm a count of your encoder, which picks the shipped estimator (1, 10 and 100 are shipped);
+                    # null: read from the log's lengths (a stated one the log contradicts is an error)
 pose_window: 51     # savgol's samples over NR's poses (1 s at 50 Hz), and the estimator's fallback
 pose_order: 3       # … and its degree: the suite's classical bar, NR + a causal cubic on its poses
 

@@ -1,13 +1,16 @@
 """``stewart-fk``: forward kinematics over a user's own log of leg lengths.
 
-    stewart-fk input=legs.csv out=poses.csv resolution_um=10              # NR + the shipped rate estimator
+    stewart-fk input=legs.csv out=poses.csv                               # NR + the shipped rate estimator
     stewart-fk input=legs.csv out=poses.csv run=<run id | models:/stewart-fk@champion>        # hybrid
     stewart-fk input=legs.parquet out=poses.parquet solver=learned run=<…>
     stewart-fk input=legs.csv out=poses.csv run=<filter run id | filter.npz>  # NR + your own filter
 
 Without ``run=``, NR gives the pose and the rate estimator the package ships for the encoder's resolution its
 rates; where none applies (another time step, another resolution), causal Savitzky-Golay over NR's poses does,
-and one line on stderr says why. That path loads neither torch nor Lightning.
+and one line on stderr says why. That path loads neither torch nor Lightning. The resolution is read from the
+log (:func:`stewart.deploy.leg_log.read_encoder`: its lengths move in whole steps), and printed; a log with no
+visible step reads as the step its noise would be. ``resolution_um=`` states it instead, and the command exits 2
+where the log's own step contradicts it.
 
 The log's columns: :mod:`stewart.deploy.leg_log`; the output's: :mod:`stewart.deploy.log_fk`.
 """
@@ -25,7 +28,7 @@ from omegaconf import DictConfig
 from stewart.commands.entry import hydra_command
 from stewart.config.schemas import FKSpec
 from stewart.core.atomic import write_table
-from stewart.deploy.leg_log import check_log, read_log
+from stewart.deploy.leg_log import LENGTHS, EncoderReading, check_log, read_encoder, read_log
 
 
 @hydra_command("stewart-fk", config_name="fk", spec=FKSpec, app=False)  # quick: no Hydra app around a plain run
@@ -60,9 +63,15 @@ def default_solve(spec: FKSpec, log: pd.DataFrame, dt: float, has_rates: bool) -
 
     if spec.solver in ("hybrid", "learned"):
         raise ValueError(f"solver={spec.solver} needs a trained model: run=<run id, models:/… URI or .ckpt>")
-    estimator = None
+    estimator, resolution = None, None
     if spec.pose_rates == "estimator" and not has_rates:
-        estimator, reason = shipped_estimator(spec.resolution_um, dt)
+        kept, _, _ = check_log(log, spec.nan)
+        reading = read_encoder(log[LENGTHS].to_numpy(dtype=np.float64), kept)
+        resolution = stated_resolution(spec.resolution_um, reading)
+        print(
+            f"stewart-fk: {reading.describe()}" + (f"; resolution_um={resolution:g} used" if spec.resolution_um else "")
+        )
+        estimator, reason = shipped_estimator(resolution, dt)
         if estimator is None:
             print(
                 f"stewart-fk: {reason}: pose rates from causal Savitzky-Golay over NR's poses"
@@ -70,7 +79,22 @@ def default_solve(spec: FKSpec, log: pd.DataFrame, dt: float, has_rates: bool) -
                 file=sys.stderr,
             )
     out = solve_log(spec, log, spec.platform, pose_filter=estimator)
-    return out, f"newton + rate estimator ({spec.resolution_um:g} µm)" if estimator else "newton"
+    return out, f"newton + rate estimator ({resolution:g} µm)" if estimator else "newton"
+
+
+def stated_resolution(stated: float | None, reading: EncoderReading) -> float:
+    """The encoder's step (µm): `stated`, or the log's own (or its noise's) where none is; ValueError where the log
+    moves in steps that contradict the stated one."""
+    from stewart.deploy.shipped import STEP_RTOL
+
+    if stated is None:
+        return reading.equivalent_step_um
+    if reading.step_um is not None and not np.isclose(stated, reading.step_um, rtol=STEP_RTOL, atol=0.0):
+        raise ValueError(
+            f"resolution_um={stated:g}, but {reading.describe()}: drop resolution_um= to use the log's,"
+            " or check the log"
+        )
+    return stated
 
 
 def model_solve(spec: FKSpec, log: pd.DataFrame) -> tuple[pd.DataFrame, str]:

@@ -146,12 +146,13 @@ class FKSpec(Spec):
     pose_window: int
     pose_order: int
     pose_rates: str
-    resolution_um: float
+    resolution_um: float | None
 
     def check(self) -> None:
         check_choice("solver", self.solver, SOLVERS)
         check_choice("pose_rates", self.pose_rates, POSE_RATES)
-        check_number("resolution_um", self.resolution_um, 0.0, strict=True)
+        if self.resolution_um is not None:
+            check_number("resolution_um", self.resolution_um, 0.0, strict=True)
         check_choice("nan", self.nan, ("stop", "skip"))
         check_estimator("", self.rates, self.window, self.order)
         check_estimator("pose_", self.rates, self.pose_window, self.pose_order)

@@ -43,6 +43,11 @@ class Draws:
         return len(self.parameters) / float(self.candidates.sum())
 
 
+# How far two sample intervals may differ and still be one: a logger's clock written to a few digits, or a log's
+# steps against its median, or a log's against an estimator's (relative).
+DT_RTOL = 1e-3
+
+
 def time_grid(n_steps: int, dt: float) -> np.ndarray:
     """Sample times 0, dt, …, (n_steps - 1) dt in s, (n_steps,)."""
     return np.arange(n_steps) * dt

@@ -7,6 +7,8 @@ The log (CSV or Parquet) has a time column ``t`` (s, increasing, evenly spaced) 
 
 from __future__ import annotations
 
+import math
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -14,6 +16,7 @@ import pandas as pd
 
 from stewart.core import channels
 from stewart.core.errors import CorruptFileError
+from stewart.core.sampling import DT_RTOL
 
 LENGTHS = list(channels.INPUT_NAMES[channels.POSE])
 
@@ -22,9 +25,6 @@ RATES = list(channels.INPUT_NAMES[channels.RATE])
 
 
 ACCELS = list(channels.INPUT_NAMES[channels.ACCELERATION])
-
-
-REGULAR_RTOL = 1e-3  # how far a time step may stray from the median step before the log counts as irregular
 
 
 def read_log(path: Path) -> pd.DataFrame:
@@ -63,7 +63,7 @@ def check_log(log: pd.DataFrame, nan: str) -> tuple[np.ndarray, float, bool]:
         row = int(np.flatnonzero(steps <= 0)[0]) + 1
         raise ValueError(f"t is not increasing: row {row} (t = {t[row]}) follows t = {t[row - 1]}")
     dt = float(np.median(steps))
-    irregular = np.abs(steps - dt) > REGULAR_RTOL * dt
+    irregular = np.abs(steps - dt) > DT_RTOL * dt
     if irregular.any():
         row = int(np.flatnonzero(irregular)[0]) + 1
         raise ValueError(f"t is not evenly spaced: row {row} is {steps[row - 1]:.6g} s after the last, not {dt:.6g} s")
@@ -75,3 +75,57 @@ def check_log(log: pd.DataFrame, nan: str) -> tuple[np.ndarray, float, bool]:
             " fix them, or pass nan=skip to leave them out"
         )
     return ~bad, dt, bool(given)
+
+
+MIN_INCREMENTS = 20  # non-zero length increments a log needs before its encoder step is read from them
+STEP_TOLERANCE = 0.05  # of a step: how far an increment may stray from a whole number of steps (a log's digits)
+MAX_DIVISOR = 8  # the step is the smallest move (or change of one) or a fraction 1/2 … 1/MAX_DIVISOR of it
+
+
+@dataclass(frozen=True)
+class EncoderReading:
+    """What a log's lengths say of the encoder: its step (µm), if every increment is a whole number of one, and
+    the noise on the lengths (µm rms, from their fourth differences) either way."""
+
+    step_um: float | None
+    noise_um: float
+
+    @property
+    def equivalent_step_um(self) -> float:
+        """The step the log reads as: its own, or for a log with none the step whose rounding noise is its
+        noise (a uniform rounding of step q has rms q / √12)."""
+        return self.step_um if self.step_um is not None else self.noise_um * math.sqrt(12.0)
+
+    def describe(self) -> str:
+        """One phrase for the command's output."""
+        if self.step_um is not None:
+            return f"the log's encoder step is {self.step_um:.4g} µm"
+        return (
+            f"the log shows no encoder step; its noise, {self.noise_um:.3g} µm rms, reads as a"
+            f" {self.equivalent_step_um:.3g} µm step"
+        )
+
+
+def read_encoder(lengths: np.ndarray, kept: np.ndarray) -> EncoderReading:
+    """The encoder step and noise of a log's lengths (n, 6) m at its `kept` rows (a mask (n,)), read from the
+    increments between consecutive kept rows: an encoder counts whole steps, so the step is the largest q that
+    every increment is a whole number of (the smallest increment or change of one, or a fraction of it), to
+    STEP_TOLERANCE."""
+    runs = np.split(lengths[kept], np.flatnonzero(np.diff(np.flatnonzero(kept)) != 1) + 1)
+    increments = np.concatenate([np.diff(run, axis=0).ravel() for run in runs if len(run) > 1] or [np.zeros(0)])
+    # where the motion moves many counts a row, the increments' own differences still move by one or two
+    changes = np.concatenate([np.diff(run, n=2, axis=0).ravel() for run in runs if len(run) > 2] or [np.zeros(0)])
+    fourth = np.concatenate([np.diff(run, n=4, axis=0) for run in runs if len(run) > 4] or [np.zeros((0, 6))])
+    # white noise of rms σ gives fourth differences of rms √70 σ; smooth motion at the log's rate adds far less
+    spread = np.median(np.abs(fourth - np.median(fourth, axis=0)), axis=0) if len(fourth) else np.zeros(6)
+    noise_um = float(np.median(1.4826 * spread / math.sqrt(70.0))) / 1e-6
+    moved = np.abs(increments[np.abs(increments) > 1e-12])  # m: below this, a float's rounding of a length
+    if len(moved) < MIN_INCREMENTS:
+        return EncoderReading(None, noise_um)
+    bends = np.abs(changes[np.abs(changes) > 1e-12])
+    smallest = min(moved.min(), bends.min()) if len(bends) else moved.min()
+    for divisor in range(1, MAX_DIVISOR + 1):
+        counts = moved / (smallest / divisor)
+        if np.abs(counts - np.round(counts)).max() <= STEP_TOLERANCE:
+            return EncoderReading(smallest / divisor / 1e-6, noise_um)
+    return EncoderReading(None, noise_um)

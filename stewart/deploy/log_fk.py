@@ -31,6 +31,7 @@ from tqdm import tqdm
 from stewart.config.schemas import FKSpec
 from stewart.core import channels
 from stewart.core.kinematics import PlatformSpec, inverse_kinematics, pose_rates
+from stewart.core.sampling import DT_RTOL
 from stewart.core.sensors import EncoderSpec, SensorSpec, estimate_rates
 from stewart.deploy.leg_log import ACCELS, LENGTHS, RATES, check_log
 from stewart.solvers.newton import NewtonFK
@@ -90,7 +91,7 @@ def solve_log(
     the pose and the filter its rates from NR's poses, whatever `spec.solver` says (its `dt` must be the log's);
     without it or a `learned` model, NR's rates come from savgol over its poses, or from the log's leg rates."""
     kept, dt, has_rates = check_log(log, spec.nan)
-    if pose_filter is not None and not np.isclose(dt, pose_filter.dt, rtol=1e-9, atol=0.0):
+    if pose_filter is not None and not np.isclose(dt, pose_filter.dt, rtol=DT_RTOL, atol=0.0):
         fitted = f"the filter was fitted at {pose_filter.dt:g} s"
         raise ValueError(f"the log's time step (t)={dt:g} s, but {fitted}: refit it at this rate")
     lengths = log.loc[kept, LENGTHS].to_numpy(dtype=np.float64)

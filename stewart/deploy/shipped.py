@@ -11,9 +11,10 @@ from pathlib import Path
 import numpy as np
 
 from stewart.core.rate_gate import RateGate
+from stewart.core.sampling import DT_RTOL
 
 ESTIMATORS = Path(__file__).parent / "estimators"
-RTOL = 1e-6  # how close a stated resolution (µm) or a log's step (s) must be to an estimator's own
+STEP_RTOL = 1e-3  # how close an encoder's step (µm), stated or read from the log, must be to an estimator's own
 
 
 def shipped_path(resolution_um: float, folder: Path | None = None) -> Path:
@@ -32,11 +33,11 @@ def shipped_estimator(resolution_um: float, dt: float, folder: Path | None = Non
     `resolution_um` µm; or None and a sentence saying why none applies. A damaged file is a CorruptFileError
     naming it."""
     covered = shipped_resolutions(folder)
-    match = [r for r in covered if np.isclose(r, resolution_um, rtol=RTOL, atol=0.0)]
+    match = [r for r in covered if np.isclose(r, resolution_um, rtol=STEP_RTOL, atol=0.0)]
     if not match:
         listed = ", ".join(f"{r:g}" for r in covered) or "none"
         return None, f"no shipped rate estimator for a {resolution_um:g} µm encoder (shipped: {listed} µm)"
     estimator = RateGate.read(shipped_path(match[0], folder))
-    if not np.isclose(dt, estimator.dt, rtol=1e-3, atol=0.0):
+    if not np.isclose(dt, estimator.dt, rtol=DT_RTOL, atol=0.0):
         return None, f"the log's time step is {dt:g} s, but the shipped rate estimator's is {estimator.dt:g} s"
     return estimator, ""

@@ -17,6 +17,7 @@ import numpy as np
 
 from stewart.core.channels import Motion
 from stewart.core.kinematics import NR_MAX_ITER, NR_TOL, PlatformSpec, forward_kinematics
+from stewart.core.sampling import DT_RTOL
 from stewart.core.window_filter import WindowStepper
 from stewart.model.pose_filters import LSTMStepper, PoseFilter, read_pose_filter
 from stewart.model.specs import NETWORKS
@@ -44,7 +45,7 @@ class LearnedFilterFK:
 
     def check_dt(self, dt: float, key: str = "data.dt") -> None:
         """ValueError naming `key` unless `dt` is the filter's sample interval."""
-        if not np.isclose(dt, self.dt, rtol=1e-9, atol=0.0):
+        if not np.isclose(dt, self.dt, rtol=DT_RTOL, atol=0.0):
             raise ValueError(f"{key}={dt:g} s, but the filter was fitted at {self.dt:g} s: refit it at this rate")
 
     def track(self, lengths: np.ndarray, initial_pose: np.ndarray) -> Motion:

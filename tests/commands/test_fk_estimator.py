@@ -79,7 +79,7 @@ def test_with_no_model_a_10um_logs_rates_beat_savgol_tuned_on_that_very_log(tmp_
 @pytest.mark.parametrize(
     ("overrides", "log", "reason"),
     [
-        (["resolution_um=5"], {}, "no shipped rate estimator for a 5 µm encoder (shipped: 1, 10, 100 µm)"),
+        ([], {"resolution_um": 5.0}, "no shipped rate estimator for a 5 µm encoder (shipped: 1, 10, 100 µm)"),
         ([], {"dt": 0.01}, "the log's time step is 0.01 s, but the shipped rate estimator's is 0.02 s"),
     ],
 )
@@ -136,3 +136,37 @@ def test_the_shipped_estimators_reproduce_the_check_scores_their_metadata_record
         assert check_scores(platform, estimator, resolution) == pytest.approx(recorded, rel=1e-6)
         assert estimator.meta["git_commit"]
         assert estimator.meta["run_id"]
+
+
+@pytest.mark.parametrize("resolution", [1.0, 100.0])
+def test_with_no_resolution_given_the_log_says_its_own_and_its_estimator_serves_it(
+    tmp_path, monkeypatch, capsys, resolution
+):
+    log_path, _ = encoder_log(tmp_path, resolution_um=resolution, steps=300)
+    solve(monkeypatch, log_path)
+    said = capsys.readouterr().out
+    assert f"stewart-fk: the log's encoder step is {resolution:g} µm\n" in said
+    assert f"solver=newton + rate estimator ({resolution:g} µm)" in said
+
+
+def test_a_stated_resolution_the_logs_steps_contradict_exits_2_naming_both(tmp_path, monkeypatch, capsys):
+    log_path, _ = encoder_log(tmp_path, resolution_um=1.0, steps=300)
+    with pytest.raises(SystemExit) as stop:
+        solve(monkeypatch, log_path, "resolution_um=10")
+    assert stop.value.code == 2
+    assert capsys.readouterr().err.strip() == (
+        "stewart-fk: resolution_um=10, but the log's encoder step is 1 µm: drop resolution_um= to use the log's,"
+        " or check the log"
+    )
+    assert not (log_path.parent / "poses.csv").exists()
+
+
+def test_a_log_whose_clock_strays_from_the_estimators_step_by_less_than_the_one_tolerance_is_served(
+    tmp_path, monkeypatch, capsys
+):
+    log_path, _ = encoder_log(tmp_path, steps=300)
+    log = pd.read_csv(log_path)
+    log["t"] = np.arange(len(log)) * 0.0200004  # a logger's clock, 20 ppm off
+    log.to_csv(log_path, index=False)
+    solve(monkeypatch, log_path)
+    assert "solver=newton + rate estimator (10 µm)" in capsys.readouterr().out
