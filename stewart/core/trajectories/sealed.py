@@ -42,23 +42,37 @@ def smoothstep(tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 @dataclass
-class HopsSpec(SampledSpec):
+class SwingFamily(SampledSpec):
+    """A family of one swing a DOF, its amplitude uniform to `position_amplitude` (m) and
+    `attitude_amplitude_deg` (deg)."""
+
+    position_amplitude: float
+    attitude_amplitude_deg: float
+
+    def check(self) -> None:
+        super().check()
+        check_number("trajectory.position_amplitude", self.position_amplitude, 0.0)
+        check_number("trajectory.attitude_amplitude_deg", self.attitude_amplitude_deg, 0.0)
+
+    def amplitudes(self, unit: np.ndarray) -> np.ndarray:
+        """Uniform draws (…, 6) onto the DOFs' amplitudes (m, rad)."""
+        return _amplitudes(unit, self.position_amplitude, self.attitude_amplitude_deg)
+
+
+@dataclass
+class HopsSpec(SwingFamily):
     """One sinusoid a DOF whose frequency, uniform in `frequency_hz`, hops to a new draw every `hold_s` s
     (uniform), through a quintic ramp of `ramp_s` s; amplitudes uniform to `position_amplitude` (m) and
     `attitude_amplitude_deg` (deg), phases uniform."""
 
     kind: ClassVar[str] = "hops"
 
-    position_amplitude: float
-    attitude_amplitude_deg: float
     frequency_hz: tuple[float, float]
     hold_s: tuple[float, float]
     ramp_s: float
 
     def check(self) -> None:
         super().check()
-        check_number("trajectory.position_amplitude", self.position_amplitude, 0.0)
-        check_number("trajectory.attitude_amplitude_deg", self.attitude_amplitude_deg, 0.0)
         check_ranges(self, ("frequency_hz", "hold_s"), 0.0)
         check_number("trajectory.ramp_s", self.ramp_s, 0.0, strict=True)
         if self.hold_s[0] < self.ramp_s:
@@ -76,7 +90,7 @@ class HopsSpec(SampledSpec):
         frequency = unit[..., 12 : 12 + 6 * (hops + 1)].reshape(*unit.shape[:-1], hops + 1, 6)
         return Parameters(
             {
-                "amplitude": _amplitudes(unit[..., :6], self.position_amplitude, self.attitude_amplitude_deg),
+                "amplitude": self.amplitudes(unit[..., :6]),
                 "phase": 2 * math.pi * unit[..., 6:12],
                 "frequency": _uniform(frequency, self.frequency_hz),
                 "hop": np.cumsum(_uniform(unit[..., 12 + 6 * (hops + 1) :], self.hold_s), axis=-1),
@@ -103,22 +117,18 @@ class HopsSpec(SampledSpec):
 
 
 @dataclass
-class PlateauSpec(SampledSpec):
+class PlateauSpec(SwingFamily):
     """A saturated sinusoid a DOF, A tanh(β sin(2π f t + φ)) / tanh β: frequency uniform in `frequency_hz`,
     sharpness β uniform in `sharpness`, amplitudes uniform to `position_amplitude` (m) and
     `attitude_amplitude_deg` (deg), phases uniform."""
 
     kind: ClassVar[str] = "plateau"
 
-    position_amplitude: float
-    attitude_amplitude_deg: float
     frequency_hz: tuple[float, float]
     sharpness: tuple[float, float]
 
     def check(self) -> None:
         super().check()
-        check_number("trajectory.position_amplitude", self.position_amplitude, 0.0)
-        check_number("trajectory.attitude_amplitude_deg", self.attitude_amplitude_deg, 0.0)
         check_ranges(self, ("frequency_hz",), 0.0)
         check_ranges(self, ("sharpness",))
         if self.sharpness[0] <= 0:
@@ -130,7 +140,7 @@ class PlateauSpec(SampledSpec):
     def scale(self, unit: np.ndarray, duration: float) -> Parameters:
         return Parameters(
             {
-                "amplitude": _amplitudes(unit[..., 0, :], self.position_amplitude, self.attitude_amplitude_deg),
+                "amplitude": self.amplitudes(unit[..., 0, :]),
                 "omega": 2 * math.pi * _uniform(unit[..., 1, :], self.frequency_hz),
                 "phase": 2 * math.pi * unit[..., 2, :],
                 "sharpness": _uniform(unit[..., 3, :], self.sharpness),
