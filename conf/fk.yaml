@@ -22,6 +22,7 @@ resolution_um: null # µm a count of your encoder, which picks the shipped estim
                     # null: read from the log's lengths (a stated one the log contradicts is an error)
 pose_window: 51     # savgol's samples over NR's poses (1 s at 50 Hz), and the estimator's fallback
 pose_order: 3       # … and its degree: the suite's classical bar, NR + a causal cubic on its poses
+plot: null          # a .png to draw the rates into, beside causal SG's, the warm-up shaded; null: no plot
 
 hydra:
   run:

@@ -39,10 +39,15 @@ def main(cfg: DictConfig) -> None:
     log = read_log(Path(spec.input))
     _, dt, has_rates = check_log(log, spec.nan)
     if spec.run is None:
-        out, solver = default_solve(spec, log, dt, has_rates)
+        out, solver, said = default_solve(spec, log, dt, has_rates)
     else:
-        out, solver = model_solve(spec, log)
+        (out, solver), said = model_solve(spec, log), "a model's rates"
     write_table(out, Path(spec.out))
+    if spec.plot:
+        from stewart.deploy.fk_plot import plot_log, plot_title  # matplotlib loads only for a plot
+
+        title = plot_title(Path(spec.input), said, solver)
+        print(f"stewart-fk: plot {plot_log(out, Path(spec.plot), title, dt, spec.pose_window, spec.pose_order)}")
     seconds = time.perf_counter() - started
     skipped = int(out["skipped"].sum())
     listed = f" (rows {', '.join(map(str, np.flatnonzero(out['skipped'])[:10]))}{'…' if skipped > 10 else ''})"
@@ -54,23 +59,22 @@ def main(cfg: DictConfig) -> None:
     )
 
 
-def default_solve(spec: FKSpec, log: pd.DataFrame, dt: float, has_rates: bool) -> tuple[pd.DataFrame, str]:
+def default_solve(spec: FKSpec, log: pd.DataFrame, dt: float, has_rates: bool) -> tuple[pd.DataFrame, str, str]:
     """NR on `spec.platform` and, for a log (time step `dt` s) without leg rates, the shipped rate estimator for
-    `spec.resolution_um` (``pose_rates=estimator``), or savgol where it does not apply, saying why on stderr; and
-    the solver's name for the summary."""
+    the encoder's step (``pose_rates=estimator``), or savgol where it does not apply, saying why on stderr; the
+    solver's name for the summary, and what the log said of its encoder."""
     from stewart.deploy.log_fk import solve_log
     from stewart.deploy.shipped import shipped_estimator
 
     if spec.solver in ("hybrid", "learned"):
         raise ValueError(f"solver={spec.solver} needs a trained model: run=<run id, models:/… URI or .ckpt>")
-    estimator, resolution = None, None
+    estimator, resolution, said = None, None, "its leg rates given"
     if spec.pose_rates == "estimator" and not has_rates:
         kept, _, _ = check_log(log, spec.nan)
         reading = read_encoder(log[LENGTHS].to_numpy(dtype=np.float64), kept)
         resolution = stated_resolution(spec.resolution_um, reading)
-        print(
-            f"stewart-fk: {reading.describe()}" + (f"; resolution_um={resolution:g} used" if spec.resolution_um else "")
-        )
+        said = reading.describe() + (f"; resolution_um={resolution:g} used" if spec.resolution_um else "")
+        print(f"stewart-fk: {said}")
         estimator, reason = shipped_estimator(resolution, dt)
         if estimator is None:
             print(
@@ -79,7 +83,7 @@ def default_solve(spec: FKSpec, log: pd.DataFrame, dt: float, has_rates: bool) -
                 file=sys.stderr,
             )
     out = solve_log(spec, log, spec.platform, pose_filter=estimator)
-    return out, f"newton + rate estimator ({resolution:g} µm)" if estimator else "newton"
+    return out, f"newton + rate estimator ({resolution:g} µm)" if estimator else "newton", said
 
 
 def stated_resolution(stated: float | None, reading: EncoderReading) -> float:

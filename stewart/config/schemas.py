@@ -147,6 +147,7 @@ class FKSpec(Spec):
     pose_order: int
     pose_rates: str
     resolution_um: float | None
+    plot: str | None
 
     def check(self) -> None:
         check_choice("solver", self.solver, SOLVERS)

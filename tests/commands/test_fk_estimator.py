@@ -2,6 +2,7 @@
 better than Savitzky-Golay tuned on the very log; tuned-SG rates instead, with one line on stderr, where no shipped
 estimator applies; a skipped row restarts the estimator; a damaged shipped file is named."""
 
+import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 import pytest
@@ -170,3 +171,12 @@ def test_a_log_whose_clock_strays_from_the_estimators_step_by_less_than_the_one_
     log.to_csv(log_path, index=False)
     solve(monkeypatch, log_path)
     assert "solver=newton + rate estimator (10 µm)" in capsys.readouterr().out
+
+
+def test_a_plot_draws_the_logs_rates_beside_savgols_titled_with_the_step_it_read(tmp_path, monkeypatch, capsys):
+    log_path, _ = encoder_log(tmp_path, steps=700)
+    solve(monkeypatch, log_path, f"plot={tmp_path / 'rates.png'}")
+    assert f"stewart-fk: plot {tmp_path / 'rates.png'}" in capsys.readouterr().out
+    image = plt.imread(tmp_path / "rates.png")
+    assert image.shape[:2] > (400, 800)
+    assert not (image[..., :3] == image[0, 0, :3]).all()  # something is drawn

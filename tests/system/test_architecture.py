@@ -109,7 +109,7 @@ print(sorted(m for m in sys.modules if m.split('.')[0] in ('torch', 'lightning')
     assert done.stdout.splitlines() == [f"{name} 2" for name in MISTAKES] + ["[]"], done.stderr
 
 
-def test_stewart_fks_default_path_nr_and_the_shipped_estimator_loads_neither_torch_nor_lightning(tmp_path):
+def test_stewart_fks_default_path_nr_and_the_shipped_estimator_loads_no_torch_lightning_or_matplotlib(tmp_path):
     code = f"""
 import sys
 import numpy as np, pandas as pd
@@ -124,7 +124,7 @@ log.to_csv("{tmp_path / "legs.csv"}", index=False)
 sys.argv = ["stewart-fk", "input={tmp_path / "legs.csv"}", "out={tmp_path / "poses.csv"}"]
 from stewart.commands import fk
 fk.main()
-print(sorted(m for m in sys.modules if m.split('.')[0] in ('torch', 'lightning')))
+print(sorted(m for m in sys.modules if m.split('.')[0] in ('torch', 'lightning', 'matplotlib')))
 """
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=120)
     assert "with solver=newton + rate estimator (10 µm)" in done.stdout, done.stderr
