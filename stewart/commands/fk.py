@@ -37,9 +37,9 @@ def main(cfg: DictConfig) -> None:
     spec = FKSpec.from_config(cfg)
     started = time.perf_counter()
     log = read_log(Path(spec.input))
-    _, dt, has_rates = check_log(log, spec.nan)
+    kept, dt, has_rates = check_log(log, spec.nan)
     if spec.run is None:
-        out, solver, said = default_solve(spec, log, dt, has_rates)
+        out, solver, said = default_solve(spec, log, kept, dt, has_rates)
     else:
         (out, solver), said = model_solve(spec, log), "a model's rates"
     write_table(out, Path(spec.out))
@@ -59,10 +59,12 @@ def main(cfg: DictConfig) -> None:
     )
 
 
-def default_solve(spec: FKSpec, log: pd.DataFrame, dt: float, has_rates: bool) -> tuple[pd.DataFrame, str, str]:
-    """NR on `spec.platform` and, for a log (time step `dt` s) without leg rates, the shipped rate estimator for
-    the encoder's step (``pose_rates=estimator``), or savgol where it does not apply, saying why on stderr; the
-    solver's name for the summary, and what the log said of its encoder."""
+def default_solve(
+    spec: FKSpec, log: pd.DataFrame, kept: np.ndarray, dt: float, has_rates: bool
+) -> tuple[pd.DataFrame, str, str]:
+    """NR on `spec.platform` and, for a checked log (its `kept` rows, time step `dt` s) without leg rates, the
+    shipped rate estimator for the encoder's step (``pose_rates=estimator``), or savgol where it does not apply,
+    saying why on stderr; the solver's name for the summary, and what the log said of its encoder."""
     from stewart.deploy.log_fk import solve_log
     from stewart.deploy.shipped import shipped_estimator
 
@@ -70,7 +72,6 @@ def default_solve(spec: FKSpec, log: pd.DataFrame, dt: float, has_rates: bool) -
         raise ValueError(f"solver={spec.solver} needs a trained model: run=<run id, models:/… URI or .ckpt>")
     estimator, resolution, said = None, None, "its leg rates given"
     if spec.pose_rates == "estimator" and not has_rates:
-        kept, _, _ = check_log(log, spec.nan)
         reading = read_encoder(log[LENGTHS].to_numpy(dtype=np.float64), kept)
         resolution = stated_resolution(spec.resolution_um, reading)
         said = reading.describe() + (f"; resolution_um={resolution:g} used" if spec.resolution_um else "")

@@ -23,12 +23,12 @@ members from that memory.
 State is O(1): a ring of the longest member's window and the memories (:class:`stewart.core._jit.rate_gate.
 State`). :meth:`RateGate.apply` runs the same compiled step as :meth:`RateGate.stepper` over every sample.
 Torch-free: the gate is trained elsewhere (:mod:`stewart.training.rate_gate`) and stored here as arrays; its
-file (:mod:`stewart.core.rate_gate_file`) says what it is.
+file says what it is (:meth:`RateGate.save`, its formats in :mod:`stewart.core.rate_gate_parts`).
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
@@ -194,12 +194,8 @@ class RateGate:
     @cached_property
     def step_gate(self) -> jit.Gate:
         """The gate as the compiled step reads it: the other kind's body empty."""
-        g = self.gate
-
-        def arrays(names: tuple[str, ...]) -> list[np.ndarray]:
-            return [g.get(name, np.zeros((0, 0) if name.startswith("w") else 0)) for name in names]
-
-        mlp, gru = jit.Layers(*arrays(("w1", "b1", "w2", "b2"))), jit.GRUCell(*arrays(("wi", "wh", "bi", "bh")))
+        g = self._arrays(("mean", "std", "w1", "b1", "w2", "b2", "wi", "wh", "bi", "bh", "w3", "b3"))
+        mlp, gru = jit.Layers(g["w1"], g["b1"], g["w2"], g["b2"]), jit.GRUCell(g["wi"], g["wh"], g["bi"], g["bh"])
         recurrent = GATE_KINDS[self.gate_kind].recurrent
         return jit.Gate(
             g["mean"], g["std"], mlp, gru, g["w3"], g["b3"], int(self.gate_every), recurrent, bool(self.ages)
@@ -208,12 +204,31 @@ class RateGate:
     @cached_property
     def step_correction(self) -> jit.Correction:
         """The correction as the compiled step reads it: arrays empty and window 0 without one."""
-        arrays = {
-            name: self.gate.get(name, np.zeros((0,) * (1 if name.startswith("c_b") else 2))) for name in CORRECTION
-        }
-        mlp = jit.Layers(arrays["c_w1"], arrays["c_b1"], arrays["c_w2"], arrays["c_b2"])
-        c = arrays
+        c = self._arrays(CORRECTION)
+        mlp = jit.Layers(c["c_w1"], c["c_b1"], c["c_w2"], c["c_b2"])
         return jit.Correction(c["c_mean"], c["c_std"], mlp, c["c_w3"], c["c_b3"], c["c_scale"], self.correction_window)
+
+    def _arrays(self, names: tuple[str, ...]) -> dict[str, np.ndarray]:
+        """The gate's arrays `names`, an empty one of the right rank for each it lacks (another kind's, or a
+        correction it has none of): biases 1-D, the rest 2-D."""
+        return {n: self.gate.get(n, np.zeros((0,) * (1 if n.removeprefix("c_")[0] == "b" else 2))) for n in names}
+
+    @cached_property
+    def compiled_run(self) -> Callable[..., None]:
+        """The compiled step's overload for this estimator's arrays (:func:`stewart.core._jit.numba.compiled`),
+        found once for all its steppers."""
+        state = jit.fresh_state(self.window, len(self.lengths), self.n_stats, self.hidden_units)
+        return compiled(jit.run, np.empty((1, 6)), *self.step_constants, state, np.empty((1, 2, 6)))
+
+    @property
+    def step_constants(self) -> tuple[jit.Bank, jit.Memory, jit.Gate, jit.Correction]:
+        """What the compiled step reads and never writes."""
+        return self.step_bank, self.step_memory, self.step_gate, self.step_correction
+
+    @property
+    def hidden_units(self) -> int:
+        """The state a DOF that the gate carries from step to step: a recurrent gate's units, else 0."""
+        return self.units if GATE_KINDS[self.gate_kind].recurrent else 0
 
     def bank_features(self, poses: np.ndarray, every: int = 1, first: int = 0) -> tuple[np.ndarray, np.ndarray]:
         """The members' estimates (N, S', K, 2, 6) and raw memory features (N, S', 6, K, S) of pose sequences
@@ -400,11 +415,9 @@ class RateGateStepper:
 
     def __post_init__(self) -> None:
         e = self.estimator
-        hidden = e.units if GATE_KINDS[e.gate_kind].recurrent else 0
-        self.state = jit.fresh_state(e.window, len(e.lengths), e.n_stats, hidden)
+        self.state = jit.fresh_state(e.window, len(e.lengths), e.n_stats, e.hidden_units)
         self._out = np.empty((1, 2, 6))
-        self._constants = (e.step_bank, e.step_memory, e.step_gate, e.step_correction)
-        self._run = compiled(jit.run, np.empty((1, 6)), *self._constants, self.state, self._out)
+        self._constants, self._run = e.step_constants, e.compiled_run
 
     @property
     def count(self) -> int:
@@ -424,5 +437,5 @@ class RateGateStepper:
 
     def push(self, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The newest pose (6,) -> rate, acceleration (6,) at it."""
-        self.run(np.ascontiguousarray(pose, dtype=np.float64).reshape(1, 6), self._out)
+        self._run(np.ascontiguousarray(pose, dtype=np.float64).reshape(1, 6), *self._constants, self.state, self._out)
         return self._out[0, 0].copy(), self._out[0, 1].copy()

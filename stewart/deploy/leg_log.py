@@ -7,6 +7,7 @@ The log (CSV or Parquet) has a time column ``t`` (s, increasing, evenly spaced) 
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -77,6 +78,13 @@ def check_log(log: pd.DataFrame, nan: str) -> tuple[np.ndarray, float, bool]:
     return ~bad, dt, bool(given)
 
 
+def segments(kept: np.ndarray) -> list[slice]:
+    """The runs of consecutive kept rows (a mask (n,)), as slices into the kept rows alone."""
+    bounds = np.flatnonzero(np.diff(np.flatnonzero(kept)) != 1) + 1
+    edges = [0, *bounds.tolist(), int(kept.sum())]
+    return [slice(a, b) for a, b in itertools.pairwise(edges) if b > a]
+
+
 MIN_INCREMENTS = 20  # non-zero length increments a log needs before its encoder step is read from them
 STEP_TOLERANCE = 0.05  # of a step: how far an increment may stray from a whole number of steps (a log's digits)
 MAX_DIVISOR = 8  # the step is the smallest move (or change of one) or a fraction 1/2 … 1/MAX_DIVISOR of it
@@ -111,7 +119,7 @@ def read_encoder(lengths: np.ndarray, kept: np.ndarray) -> EncoderReading:
     increments between consecutive kept rows: an encoder counts whole steps, so the step is the largest q that
     every increment is a whole number of (the smallest increment or change of one, or a fraction of it), to
     STEP_TOLERANCE."""
-    runs = np.split(lengths[kept], np.flatnonzero(np.diff(np.flatnonzero(kept)) != 1) + 1)
+    runs = [lengths[kept][part] for part in segments(kept)]
     increments = np.concatenate([np.diff(run, axis=0).ravel() for run in runs if len(run) > 1] or [np.zeros(0)])
     # where the motion moves many counts a row, the increments' own differences still move by one or two
     changes = np.concatenate([np.diff(run, n=2, axis=0).ravel() for run in runs if len(run) > 2] or [np.zeros(0)])

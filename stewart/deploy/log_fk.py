@@ -20,7 +20,6 @@ for every row, ``t``, the 18 pose channels ``x``…``yaw_acc`` (SI units), and:
 from __future__ import annotations
 
 import functools
-import itertools
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Protocol
 
@@ -33,7 +32,7 @@ from stewart.core import channels
 from stewart.core.kinematics import PlatformSpec, inverse_kinematics, pose_rates
 from stewart.core.sampling import DT_RTOL
 from stewart.core.sensors import EncoderSpec, SensorSpec, estimate_rates
-from stewart.deploy.leg_log import ACCELS, LENGTHS, RATES, check_log
+from stewart.deploy.leg_log import ACCELS, LENGTHS, RATES, check_log, segments
 from stewart.solvers.newton import NewtonFK
 
 if TYPE_CHECKING:
@@ -56,13 +55,6 @@ def measured_leg_rates(
     if isinstance(sensor, EncoderSpec):
         return sensor.rates_of(lengths, dt)
     return estimate_rates(lengths, dt, spec.rates, spec.window, spec.order)
-
-
-def segments(kept: np.ndarray) -> list[slice]:
-    """The runs of consecutive kept rows (a mask (n,)), as slices into the kept rows alone."""
-    bounds = np.flatnonzero(np.diff(np.flatnonzero(kept)) != 1) + 1
-    edges = [0, *bounds.tolist(), int(kept.sum())]
-    return [slice(a, b) for a, b in itertools.pairwise(edges) if b > a]
 
 
 def filtered_rates(
