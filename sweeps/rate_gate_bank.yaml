@@ -6,7 +6,7 @@
 # are its slices that the report reads.
 study: rate_gate_bank
 sampler: grid
-metric: suite/generalization/sine/steady/acceleration/savgol_over_estimator
+metric: suite/generalization/sine/steady/acceleration/bar_over_estimator
 direction: maximize
 space:
   model.bank_windows: ["[51,101,251,501]", "[11,25,51,101,251,501]", "[11,25,51,101,251]"]

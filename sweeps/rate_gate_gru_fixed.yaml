@@ -3,7 +3,7 @@
 # The rest as sweeps/rate_gate_gru.yaml: the same data, bank, epochs, optimiser steps and schedule, at 10 µm.
 study: rate_gate_gru_fixed
 sampler: grid
-metric: suite/generalization/sine/steady/acceleration/savgol_over_estimator
+metric: suite/generalization/sine/steady/acceleration/bar_over_estimator
 direction: maximize
 space:
   sensor.resolution_um: [10.0]

@@ -4,7 +4,7 @@
 # scored far apart on sine acceleration.
 study: rate_gate_seeds
 sampler: grid
-metric: suite/generalization/sine/steady/acceleration/savgol_over_estimator
+metric: suite/generalization/sine/steady/acceleration/bar_over_estimator
 direction: maximize
 space:
   sensor.resolution_um: [10.0, 1.0]

@@ -1,4 +1,4 @@
-# The sealed suite: motion of four kinds that no training family and no design suite (conf/suite/unseen.yaml)
+# The sealed suite: motion of four kinds that no training family and no design suite (conf/suite/design.yaml)
 # has, for scoring the rate estimator on motion neither it nor its design ever saw (stewart/core/trajectories/
 # sealed.py). Only the report's scoring may name it: no preset, sweep or design choice reads it
 # (tests/core/test_trajectories_sealed.py holds that no config but this one names it or its kinds). Its kinds

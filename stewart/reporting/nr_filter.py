@@ -1,7 +1,7 @@
 """``nr_filter.md``: the causal filter after NR (docs/evaluation.md, "Where learning pays"), from the nr_filter
 studies: RMSE against the window per learner and training process, each configuration's cost beside NR's step,
 goal G3 (the pose LSTM against the best windowed filter) and goal G2 (the mixture-trained filter at each encoder
-resolution against NR + SG tuned per family, on the generalization suite)."""
+resolution against the strongest bar tuned per family, on the generalization suite)."""
 
 from __future__ import annotations
 
@@ -54,7 +54,7 @@ STUDY_RESOLUTION = HEADLINE_RESOLUTION_UM  # µm: the resolution the window stud
 
 G3_FACTOR = 1.2  # G3: the pose LSTM within this factor of the best windowed filter's acceleration RMSE
 
-# G2 (raised): NR + tuned SG / the mixture-trained filter at least (sine, every other family) on each quantity,
+# G2 (raised): NR + the strongest bar / the mixture-trained filter at least (sine, every other family) on each quantity,
 # position and attitude alike; the pose is NR's.
 G2_GOALS = {
     "velocity": (2.0, 1.0),
@@ -69,7 +69,7 @@ UNITS = {"velocity": "m/s", "acceleration": "m/s²", "attitude_rate": "rad/s", "
 
 def filter_points(runs: pd.DataFrame, study: str) -> pd.DataFrame:
     """One row a run of a filter study: process, learner, window (NaN for the LSTM), resolution, seed, minutes,
-    parameters, and each rate group's test RMSE after the warm-up, the filter's and NR + tuned SG's."""
+    parameters, and each rate group's test RMSE after the warm-up, the filter's and NR + the bar's."""
     metric = "metrics.test/rmse_after_warmup/"
     needed = ["params.model.name", "params.sensor.resolution_um", "params.seed", "metrics.model/parameters"]
     require(runs, [*needed, *(f"{metric}{g}" for g in RATE_GROUPS)], "the nr_filter report")
@@ -88,7 +88,7 @@ def filter_points(runs: pd.DataFrame, study: str) -> pd.DataFrame:
                 "parameters": int(run["metrics.model/parameters"]),
                 "run_id": str(run.run_id),
                 **{g: float(run[f"{metric}{g}"]) for g in RATE_GROUPS},
-                **{f"savgol {g}": float(run[f"metrics.test/savgol/rmse_after_warmup/{g}"]) for g in RATE_GROUPS},
+                **{f"bar {g}": float(run[f"metrics.test/bar/rmse_after_warmup/{g}"]) for g in RATE_GROUPS},
             }
         )
     return pd.DataFrame(rows)
@@ -98,15 +98,15 @@ CONFIG = ["process", "learner", "window", "resolution_um"]
 
 
 def config_table(points: pd.DataFrame) -> pd.DataFrame:
-    """Per configuration: seeds, mean ± sd of the velocity and acceleration RMSE, NR + tuned SG's acceleration
+    """Per configuration: seeds, mean ± sd of the velocity and acceleration RMSE, NR + the bar's acceleration
     RMSE and its ratio to the filter's (above 1: the filter wins), parameters and minutes a run."""
     once = points.drop_duplicates([*CONFIG, "seed"])  # a configuration and seed in two studies: one run's numbers
     cells = once.groupby(CONFIG, dropna=False, sort=True)
     table = cells.agg(seeds=("seed", "count"), parameters=("parameters", "first"), minutes=("minutes", "mean"))
     for group in ("velocity", "acceleration"):
         table[f"{group} ({UNITS[group]})"] = cells[group].agg(mean_sd)
-    table["NR + SG acceleration"] = cells["savgol acceleration"].mean().map(lambda v: f"{v:.3g}")
-    table["SG / filter, acceleration"] = (cells["savgol acceleration"].mean() / cells["acceleration"].mean()).map(
+    table["NR + bar acceleration"] = cells["bar acceleration"].mean().map(lambda v: f"{v:.3g}")
+    table["bar / filter, acceleration"] = (cells["bar acceleration"].mean() / cells["acceleration"].mean()).map(
         lambda v: f"{v:.2f}"
     )
     table["minutes"] = table["minutes"].map(lambda m: f"{m:.1f}")
@@ -117,19 +117,19 @@ def config_table(points: pd.DataFrame) -> pd.DataFrame:
 
 def conclusion(points: pd.DataFrame) -> str:
     """Plain words from the numbers: per training process at the study's resolution, the configuration with the
-    lowest mean acceleration RMSE and how it compares with NR + tuned SG on its own test split."""
+    lowest mean acceleration RMSE and how it compares with NR + the bar on its own test split."""
     at = points[points["resolution_um"] == STUDY_RESOLUTION]
     lines = []
     for process, part in at.groupby("process", sort=False):
         means = part.groupby(["learner", "window"], dropna=False)[["acceleration", "velocity"]].mean()
-        bars = part.groupby(["learner", "window"], dropna=False)[["savgol acceleration", "savgol velocity"]].mean()
+        bars = part.groupby(["learner", "window"], dropna=False)[["bar acceleration", "bar velocity"]].mean()
         best = means["acceleration"].idxmin()
-        accel = bars.loc[best, "savgol acceleration"] / means.loc[best, "acceleration"]
-        velocity = bars.loc[best, "savgol velocity"] / means.loc[best, "velocity"]
+        accel = bars.loc[best, "bar acceleration"] / means.loc[best, "acceleration"]
+        velocity = bars.loc[best, "bar velocity"] / means.loc[best, "velocity"]
         name = best[0] if pd.isna(best[1]) else f"{best[0]}, W = {int(best[1])}"
-        verdict = "the learned filter pays" if accel > 1 and velocity > 1 else "it does not beat NR + SG on both"
+        verdict = "the learned filter pays" if accel > 1 and velocity > 1 else "it does not beat NR + the bar on both"
         lines.append(
-            f"- trained and tested on {process}: the best is {name}, {accel:.2f}x better than NR + tuned SG on"
+            f"- trained and tested on {process}: the best is {name}, {accel:.2f}x better than NR + the strongest bar on"
             f" acceleration and {velocity:.2f}x on velocity (above 1: better); {verdict} here."
         )
     return "**Conclusion, in distribution.**\n\n" + "\n".join(lines) + "\n\n" + preset_check(points)
@@ -156,7 +156,7 @@ def preset_check(points: pd.DataFrame) -> str:
 
 def plot_against_window(points: pd.DataFrame, path: Path) -> None:
     """Acceleration RMSE against W for each windowed learner, a panel a training process, at the study's
-    resolution; NR + tuned SG and the pose LSTM as lines."""
+    resolution; NR + the bar and the pose LSTM as lines."""
     points = points[points["resolution_um"] == STUDY_RESOLUTION]
     processes = list(dict.fromkeys(points["process"]))
     fig, axes = plt.subplots(1, len(processes), figsize=(6 * len(processes), 4.2), squeeze=False)
@@ -166,7 +166,7 @@ def plot_against_window(points: pd.DataFrame, path: Path) -> None:
             part = mine[mine["learner"] == learner].groupby("window")["acceleration"].agg(["mean", "std"])
             if not part.empty:
                 ax.errorbar(part.index, part["mean"], yerr=part["std"].fillna(0), marker="o", capsize=3, label=learner)
-        ax.axhline(mine["savgol acceleration"].mean(), color="grey", linestyle="--", label="NR + tuned SG")
+        ax.axhline(mine["bar acceleration"].mean(), color="grey", linestyle="--", label="NR + the strongest bar")
         lstm = mine[mine["learner"] == "pose_lstm"]["acceleration"]
         if not lstm.empty:
             ax.axhline(lstm.mean(), color="tab:red", linestyle=":", label="pose LSTM (no window)")
@@ -254,7 +254,7 @@ def g3_text(points: pd.DataFrame) -> str:
 
 
 def ratio(run: pd.Series, estimator: str, family: str, group: str, sensor: str) -> float:
-    """NR + tuned SG's pooled RMSE after the warm-up over `estimator`'s, on one family and sensor of the suite."""
+    """NR + the bar's pooled RMSE after the warm-up over `estimator`'s, on one family and sensor of the suite."""
 
     def pooled(name: str) -> float:
         scores = [suite_score(run, name, family, c, sensor, "rmse_after_warmup") for c in RATE_GROUPS[group]]
@@ -264,7 +264,7 @@ def ratio(run: pd.Series, estimator: str, family: str, group: str, sensor: str) 
 
 
 def g2_table(runs: pd.DataFrame, families: Sequence[str], sensors: Sequence[tuple[str, float]]) -> pd.DataFrame:
-    """G2 per resolution and quantity: on each of the suite's `families`, NR + tuned SG / the filter (the run
+    """G2 per resolution and quantity: on each of the suite's `families`, NR + the bar / the filter (the run
     trained at that resolution, scored through the suite's encoder of it; `sensors` are (key, µm)), the goal met
     or not, and the oracle (an FIR fitted per family) beside it."""
     by_resolution = {float(run["params.sensor.resolution_um"]): run for _, run in runs.iterrows()}
@@ -306,11 +306,11 @@ def g2_section(runs: pd.DataFrame) -> str:
     table = g2_table(scored, list(suites[0].families), sensors)
     verdict = "met" if (table["G2"] == "met").all() else "NOT met"
     return (
-        "G2, raised: at each encoder resolution, experiment=nr_filter trained at it, against NR + SG tuned per"
-        " (family, sensor) on the generalization suite (RMSE after the 0.5 s warm-up, pooled over x, y, z or roll,"
-        f" pitch, yaw; above 1 the filter wins). Goals: acceleration ≥ 3 on {G2_HOME}, ≥ 1.5 elsewhere; velocity"
+        "G2, raised: at each encoder resolution, experiment=nr_filter trained at it, against NR + the strongest bar"
+        " tuned per (family, sensor) on the generalization suite (RMSE after the 0.5 s warm-up, pooled over x, y, z or"
+        f" roll, pitch, yaw; above 1 the filter wins). Goals: acceleration ≥ 3 on {G2_HOME}, ≥ 1.5 elsewhere; velocity"
         f" ≥ 2 on {G2_HOME}, ≥ 1 elsewhere; the attitude's alike. The oracle is an FIR of the run's window fitted"
-        " on 100 trajectories of each family itself: it knows the family, as tuned SG does. The pose is NR's.\n\n"
+        " on 100 trajectories of each family itself: it knows the family, as the tuned bar does. The pose is NR's.\n\n"
         + markdown(table)
         + f"\nG2 is {verdict}.\n"
     )
@@ -381,8 +381,9 @@ def nr_filter_sections(logger: LoggerSpec, staging: Path) -> tuple[list[str], pd
         "## The study\n\n"
         + "".join(f"- `stewart-sweep sweeps/{s}.yaml`: {STUDIES[s]}.\n" for s in found)
         + f"\n{progress}\n\nTest split of each run's own process, through its sensor; RMSE after the 0.5 s"
-        " warm-up, pooled over x, y and z, mean ± sd over seeds; NR + SG with its order and window tuned on the"
-        " validation split, the bar and the fallback before a windowed filter's warm-up ladder.\n\n"
+        " warm-up, pooled over x, y and z, mean ± sd over seeds; NR + the strongest classical bar (SG, a Kalman"
+        " filter or adaptive windowing, per rate group, `stewart/solvers/bar.py`) tuned on the validation split;"
+        " its SG for acceleration is the fallback before a windowed filter's warm-up ladder.\n\n"
         + markdown(table)
         + "\n"
         + conclusion(points),

@@ -1,5 +1,5 @@
 """``rate_gate.md``: the rate estimator after NR whose gate remembers (docs/evaluation.md, "Where learning
-pays"), from the rate_gate study: goal G2 at steady state and from 0.5 s at every resolution against NR + SG
+pays"), from the rate_gate study: goal G2 at steady state and from 0.5 s at every resolution against the
 tuned per family (the per-family oracle beside it), motion beyond the families, the estimator's step beside
 NR's, ``stewart-fk``'s wall time on a 1,000-row log, training time, and what the study has not yet run."""
 
@@ -28,15 +28,23 @@ from stewart.reporting.rate_gate_cost import FK_ROWS, FK_SECONDS, fk_wall_second
 from stewart.reporting.rate_gate_curve import CURVE_STUDY
 from stewart.reporting.rate_gate_curve import FILE as CURVE_FILE
 from stewart.reporting.rate_gate_g3 import G3_SEEDS_STUDY, RECURRENT_STUDIES, g3_section, g3_seeds_section
-from stewart.reporting.rate_gate_goals import STUDY, g2_table, generalization, goals, study_scores
+from stewart.reporting.rate_gate_goals import (
+    DESIGN_ACCELERATION,
+    NEVER_WORSE,
+    STUDY,
+    g2_table,
+    generalization,
+    goals,
+    never_worse_goal,
+    study_scores,
+)
+from stewart.reporting.rate_gate_sealed import sealed_section
 from stewart.reporting.rate_gate_seeds import SEEDS_STUDY, seeds_section
 from stewart.solvers.learned_filter import FILTER_ARTIFACT
-from stewart.solvers.rate_scores import ORACLE_WINDOW, bank_scores, encoder_key, suite_spec
+from stewart.solvers.rate_scores import ORACLE_WINDOW, STEADY_FROM_S, bank_scores, encoder_key, suite_spec
 from stewart.tracking.queries import study_runs
 
 STRETCH = 1.5  # the stretch goal: within this factor of the per-family oracle
-BEYOND = (2.0, 5.0)  # motion unlike the families: acceleration at least this, and on slow sine-like motion this
-SLOW_SINE_LIKE = ("sine_between", "sine_slow")
 TRAINING_MINUTES = 30.0
 CURVE_SECTION = (  # the curve is its own report: its study is the longest, rebuilt apart from the rest
     f"## Learning curve\n\nIn [`{CURVE_FILE}`]({CURVE_FILE}) (`stewart-report rate-gate-curve`, from"
@@ -57,38 +65,45 @@ def stretch_text(scores: pd.DataFrame) -> str:
     )
 
 
-def beyond_table(scores: pd.DataFrame) -> tuple[pd.DataFrame, str]:
-    """Motion unlike the families (the unseen suite) at steady state: the acceleration ratio per family and
-    resolution, the oracle's beside it (a FIR fitted on that very family: the linear ceiling), and the goal's
-    verdict."""
-    part = scores[(scores["suite"] == "unseen") & (scores["scoring"] == "steady") & (scores["group"] == "acceleration")]
-    table = part.pivot(index="family", columns="resolution_um", values="savgol / estimator")
-    oracle = part.pivot(index="family", columns="resolution_um", values="savgol / oracle")
-    bars = pd.Series([BEYOND[1] if f in SLOW_SINE_LIKE else BEYOND[0] for f in table.index], index=table.index)
+def beyond_table(scores: pd.DataFrame, suite: str = "design") -> tuple[pd.DataFrame, str]:
+    """Motion beyond the families (the design or the sealed suite) at steady state: the velocity and acceleration
+    ratios per family and resolution, the oracle's beside each (a FIR fitted on that very family: the linear
+    ceiling), their goals, and the verdict."""
+    groups = ("velocity", "acceleration")
+    part = scores[(scores["suite"] == suite) & (scores["scoring"] == "steady") & scores["group"].isin(groups)]
+    table = part.pivot(index=["family", "group"], columns="resolution_um", values="bar / estimator")
+    oracle = part.pivot(index=["family", "group"], columns="resolution_um", values="bar / oracle")
+    bars = pd.Series([never_worse_goal(f, g, "steady") for f, g in table.index], index=table.index)
     met = table.ge(bars, axis=0).all().all()
     shown = table.map(lambda v: f"{v:.2f}") + oracle.map(lambda v: f" (oracle {v:.2f})")
     shown.insert(0, "goal", bars.map(lambda b: f"≥ {b:g}"))
     shown.columns = [str(c) if c == "goal" else f"{c:g} µm" for c in shown.columns]
+    sine_like = ", ".join(f"{f} {b:g}x" for f, b in DESIGN_ACCELERATION.items())
     verdict = (
-        f"Beyond the families (acceleration ≥ {BEYOND[0]:g}x SG tuned for it, ≥ {BEYOND[1]:g}x on the slow sine-like"
-        f" {' and '.join(SLOW_SINE_LIKE)}): {'met' if met else 'NOT met'}.\n"
+        f"Never worse on the {suite} suite (velocity and acceleration ≥ {NEVER_WORSE['steady']:g}x the strongest"
+        f" bar tuned for each family{'; acceleration ' + sine_like if suite == 'design' else ''}):"
+        f" {'met' if met else 'NOT met'}.\n"
     )
     return shown.reset_index(), verdict
 
 
 def plot_ratios(scores: pd.DataFrame, path: Path) -> None:
-    """Acceleration, steady state: SG / estimator and SG / oracle per family, a panel a resolution."""
+    """Acceleration, steady state: bar / estimator and bar / oracle per family, a panel a resolution."""
     part = scores[(scores["scoring"] == "steady") & (scores["group"] == "acceleration")]
     resolutions = sorted(part["resolution_um"].unique())
     fig, axes = plt.subplots(1, len(resolutions), figsize=(6 * len(resolutions), 4.5), squeeze=False)
     for ax, resolution in zip(axes[0], resolutions, strict=True):
         mine = part[part["resolution_um"] == resolution]
         x = np.arange(len(mine))
-        ax.bar(x - 0.2, mine["savgol / estimator"], 0.4, label="rate estimator")
-        ax.bar(x + 0.2, mine["savgol / oracle"], 0.4, label="per-family FIR oracle", alpha=0.6)
+        ax.bar(x - 0.2, mine["bar / estimator"], 0.4, label="rate estimator")
+        ax.bar(x + 0.2, mine["bar / oracle"], 0.4, label="per-family FIR oracle", alpha=0.6)
         ax.axhline(1.0, color="grey", linestyle="--", linewidth=1)
         ax.set_xticks(x, mine["family"], rotation=60, ha="right", fontsize=8)
-        ax.set(yscale="log", ylabel="NR + tuned SG RMSE / RMSE", title=f"acceleration, steady state, {resolution:g} µm")
+        ax.set(
+            yscale="log",
+            ylabel="NR + the strongest bar, RMSE / RMSE",
+            title=f"acceleration, steady state, {resolution:g} µm",
+        )
         ax.legend(fontsize=8)
         ax.grid(True, axis="y", which="both", alpha=0.3)
     fig.tight_layout()
@@ -129,10 +144,13 @@ def estimator_section(estimator: RateGate, correction_steps: int) -> str:
         + correction_sentence(estimator, correction_steps)
         + " One estimator a resolution, trained by `stewart-sweep sweeps/rate_gate.yaml` and shipped by"
         " `stewart-ship` into `stewart/deploy/estimators/`, which `stewart-fk` uses by default.\n\n"
-        "Scored on the generalization suite's families (and the unseen suite's) through the encoder of the run's"
-        " resolution, NR from the true first pose; SG's order and window tuned per family on its validation"
-        f" trajectories; the oracle a least-squares FIR of {ORACLE_WINDOW} samples fitted per family. Ratios are"
-        " SG's RMSE over the estimator's (pooled over x, y, z, or roll, pitch, yaw): above 1 the estimator wins.\n"
+        "Scored on the generalization suite's families (and the design suite's) through the encoder of the run's"
+        " resolution, NR from the true first pose, against the strongest classical bar: the best of causal SG"
+        " (orders 2–6, windows 5–501), a Kalman filter of order 3–5 and adaptive windowing, each tuned per family,"
+        " rate group and scoring on its validation trajectories (`stewart/solvers/bar.py`); the oracle a"
+        f" least-squares FIR of {ORACLE_WINDOW} samples fitted per family. Steady state is from"
+        f" {STEADY_FROM_S:g} s on. Ratios are the bar's RMSE over the estimator's (pooled over x, y, z, or roll,"
+        " pitch, yaw): above 1 the estimator wins. The csv keeps each part's RMSE and the filter it chose.\n"
     )
 
 
@@ -141,7 +159,7 @@ def goal_sections(scores: pd.DataFrame) -> list[str]:
     g2 = {scoring: g2_table(scores, scoring) for scoring in ("steady", "from_0.5s")}
     beyond, beyond_verdict = beyond_table(scores)
     return [
-        "## Goal G2 at steady state (from the longest window on), the headline\n\n"
+        f"## Goal G2 at steady state (from {STEADY_FROM_S:g} s on), the headline\n\n"
         + markdown(g2["steady"])
         + f"\nG2 at steady state is {'met' if (g2['steady']['G2'] == 'met').all() else 'NOT met'}. "
         + stretch_text(scores),
@@ -149,10 +167,7 @@ def goal_sections(scores: pd.DataFrame) -> list[str]:
         + markdown(g2["from_0.5s"])
         + f"\nG2 from 0.5 s is {'met' if (g2['from_0.5s']['G2'] == 'met').all() else 'NOT met'}.\n",
         "## Acceleration against the oracle\n\n![ratios](rate_gate_ratios.png)\n",
-        "## Beyond the families (conf/suite/unseen.yaml), steady state, acceleration\n\n"
-        + markdown(beyond)
-        + "\n"
-        + beyond_verdict,
+        "## The design suite (conf/suite/design.yaml), steady state\n\n" + markdown(beyond) + "\n" + beyond_verdict,
     ]
 
 
@@ -226,6 +241,7 @@ def rate_gate_sections(staging: Path) -> tuple[list[str], pd.DataFrame]:
         + "\n"
         + g3_seeds_section(pd.concat([runs, seeded]), pd.concat([*recurrent.values(), recurrent_seeded])),
         seeds_section(runs, seeded),
+        sealed_section(pd.concat([runs, seeded], ignore_index=True)),
     ]
     return sections, pd.concat([runs, *recurrent.values(), recurrent_seeded, seeded], ignore_index=True)
 
@@ -237,7 +253,7 @@ def scored_trajectories(run: pd.Series) -> int | None:
 
 
 def best_members(runs: pd.DataFrame, scores: pd.DataFrame) -> pd.DataFrame:
-    """Per run and generalization family and rate group, SG / estimator beside SG / the bank's best on the same
+    """Per run and generalization family and rate group, bar / estimator beside bar / the bank's best on the same
     trajectories (:func:`stewart.solvers.rate_scores.bank_scores`): at steady state its best member alone, and
     which member that is; from 0.5 s its best member at each warm-up stage."""
     frames = []
@@ -255,7 +271,7 @@ def best_members(runs: pd.DataFrame, scores: pd.DataFrame) -> pd.DataFrame:
             bank = bank_scores(platform, estimator, suite, family, sensor, warm)
             best = bank.loc[bank.groupby(["scoring", "group"])["member rmse"].idxmin()]
             rows = best.merge(mine[mine["family"] == family], on=["scoring", "group"])
-            rows["savgol / member"] = rows["savgol rmse"] / rows["member rmse"]
+            rows["bar / member"] = rows["bar rmse"] / rows["member rmse"]
             frames.append(rows)
     return pd.concat(frames, ignore_index=True)
 
@@ -265,21 +281,21 @@ def members_section(best: pd.DataFrame) -> str:
     resolution and rate group."""
     best = best[best["scoring"] == "steady"].copy()
     best["cell"] = [
-        f"{row['savgol / estimator']:.2f} ({row['savgol / member']:.2f}, {row['member']})" for _, row in best.iterrows()
+        f"{row['bar / estimator']:.2f} ({row['bar / member']:.2f}, {row['member']})" for _, row in best.iterrows()
     ]
     table = best.pivot(index=["resolution_um", "group"], columns="family", values="cell").reset_index()
-    beaten = best[best["savgol / member"] > best["savgol / estimator"]]
-    worst = beaten.loc[(beaten["savgol / member"] / beaten["savgol / estimator"]).idxmax()] if len(beaten) else None
+    beaten = best[best["bar / member"] > best["bar / estimator"]]
+    worst = beaten.loc[(beaten["bar / member"] / beaten["bar / estimator"]).idxmax()] if len(beaten) else None
     summary = (
         "The gate beats its best member alone on every family, group and resolution.\n"
         if worst is None
         else f"The best member alone beats the gate in {len(beaten)} of {len(best)} cells; furthest on"
-        f" {worst['family']}, {worst['group']}, {worst['resolution_um']:g} µm: {worst['savgol / member']:.2f}"
-        f" ({worst['member']}) against the gate's {worst['savgol / estimator']:.2f}.\n"
+        f" {worst['family']}, {worst['group']}, {worst['resolution_um']:g} µm: {worst['bar / member']:.2f}"
+        f" ({worst['member']}) against the gate's {worst['bar / estimator']:.2f}.\n"
     )
     return (
-        "## The gate against its own members\n\nSteady-state SG / estimator on each generalization family, and in"
-        " brackets SG / the bank's best member alone on the same trajectories, with its name: the member chosen"
+        "## The gate against its own members\n\nSteady-state bar / estimator on each generalization family, and in"
+        " brackets bar / the bank's best member alone on the same trajectories, with its name: the member chosen"
         " knowing the family and the very trajectories scored, so a bar the gate, which knows neither, need not"
         " reach; where it is far above the gate, the gate is not choosing what its bank holds.\n\n"
         + markdown(table)
@@ -293,11 +309,11 @@ def warm_up_section(best: pd.DataFrame) -> str:
     member at each warm-up stage, a row a resolution and rate group, and the cells where even that misses G2."""
     best = best[best["scoring"] == "from_0.5s"].copy()
     best["goal"] = goals(best)
-    best["cell"] = [f"{row['savgol / estimator']:.2f} ({row['savgol / member']:.2f})" for _, row in best.iterrows()]
+    best["cell"] = [f"{row['bar / estimator']:.2f} ({row['bar / member']:.2f})" for _, row in best.iterrows()]
     table = best.pivot(index=["resolution_um", "group"], columns="family", values="cell").reset_index()
-    missed = best[best["savgol / estimator"] < best["goal"]]
-    bank_bound = missed[missed["savgol / member"] < missed["goal"]]
-    gate_short = missed[missed["savgol / member"] >= missed["goal"]]
+    missed = best[best["bar / estimator"] < best["goal"]]
+    bank_bound = missed[missed["bar / member"] < missed["goal"]]
+    gate_short = missed[missed["bar / member"] >= missed["goal"]]
     lines = [
         f"Of the {len(missed)} cells where the estimator misses G2 from 0.5 s: in {len(bank_bound)} the bank's best"
         " by stage misses it too, so no gate over this bank meets it there (what is missing is in the bank: a"
@@ -305,14 +321,14 @@ def warm_up_section(best: pd.DataFrame) -> str:
         " the gate does not choose it."
     ]
     if len(gate_short):
-        worst = gate_short.loc[(gate_short["savgol / member"] / gate_short["savgol / estimator"]).idxmax()]
+        worst = gate_short.loc[(gate_short["bar / member"] / gate_short["bar / estimator"]).idxmax()]
         lines.append(
             f" The furthest: {worst['family']}, {worst['group']}, {worst['resolution_um']:g} µm, the gate's"
-            f" {worst['savgol / estimator']:.2f} against its bank's {worst['savgol / member']:.2f}."
+            f" {worst['bar / estimator']:.2f} against its bank's {worst['bar / member']:.2f}."
         )
     return (
-        "## Where the warm-up loses G2\n\nFrom 0.5 s, SG / estimator on each generalization family, and in brackets"
-        " SG / the bank's best at each stage of the warm-up: between one member's window filling and the next's, the"
+        "## Where the warm-up loses G2\n\nFrom 0.5 s, bar / estimator on each generalization family, and in brackets"
+        " bar / the bank's best at each stage of the warm-up: between one member's window filling and the next's, the"
         " ready member with the least error there, chosen knowing the family and the very trajectories scored"
         " (`bank_scores` in `stewart/solvers/rate_scores.py`).\n\n" + markdown(table) + "\n" + "".join(lines) + "\n"
     )

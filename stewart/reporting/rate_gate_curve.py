@@ -1,6 +1,6 @@
 """``rate_gate_curve.md``: the rate estimator after NR against its training data (docs/evaluation.md, "Where
 learning pays"), from the rate_gate_curve study and, where the store holds it, the rate_gate study's 10 µm run:
-steady-state SG / estimator per family against the training trajectories a family, and what each point cost.
+steady-state bar / estimator per family against the training trajectories a family, and what each point cost.
 
 Its own report, apart from ``rate_gate.md``, because its study is the longest of the estimator's (its largest point
 alone simulates 8,333 trajectories): rebuilding the curve should not need every other study rerun, nor the other
@@ -47,19 +47,19 @@ def curve_scores(scores: pd.DataFrame, runs: pd.DataFrame) -> pd.DataFrame:
 
 
 def acceleration_table(part: pd.DataFrame) -> pd.DataFrame:
-    """SG / estimator, acceleration, a row a point of the curve (:func:`curve_scores`) and a column a family."""
+    """bar / estimator, acceleration, a row a point of the curve (:func:`curve_scores`) and a column a family."""
     acceleration = part[part["group"] == "acceleration"]
-    return acceleration.pivot_table(index="per_family", columns="family", values="savgol / estimator")
+    return acceleration.pivot_table(index="per_family", columns="family", values="bar / estimator")
 
 
 def group_table(part: pd.DataFrame) -> pd.DataFrame:
-    """The geometric mean over the families of SG / estimator, a row a point of the curve and a column a rate
+    """The geometric mean over the families of bar / estimator, a row a point of the curve and a column a rate
     group: whether more data pays in every group, not only in the acceleration above."""
-    return part.pivot_table(index="per_family", columns="group", values="savgol / estimator", aggfunc=gmean)
+    return part.pivot_table(index="per_family", columns="group", values="bar / estimator", aggfunc=gmean)
 
 
 def beats_from(table: pd.DataFrame) -> float | None:
-    """The fewest trajectories a family from which on SG / estimator in `table` (:func:`acceleration_table`)
+    """The fewest trajectories a family from which on bar / estimator in `table` (:func:`acceleration_table`)
     is above 1 on every family at every larger point too; None where the largest point loses somewhere."""
     winning = (table > 1.0).all(axis=1)[::-1].cummin()[::-1]
     return float(winning.idxmax()) if winning.any() else None
@@ -69,11 +69,13 @@ def beats_sentence(table: pd.DataFrame) -> str:
     """:func:`beats_from` of `table` in words, with the points below it that lose and on which families."""
     start = beats_from(table)
     if start is None:
-        return "At its largest point the estimator still loses to SG on some family's acceleration."
+        return "At its largest point the estimator still loses to the bar on some family's acceleration."
     loses = table[table.index < start] <= 1.0
     losing = [f"{', '.join(loses.columns[row])} at {point:.0f}" for point, row in loses.iterrows() if row.any()]
     lost = f"; below that, it loses on {'; '.join(losing)}" if losing else ""
-    return f"From {start:.0f} trajectories a family on, the estimator beats SG on every family's acceleration{lost}."
+    return (
+        f"From {start:.0f} trajectories a family on, the estimator beats the bar on every family's acceleration{lost}."
+    )
 
 
 def plot_curve(table: pd.DataFrame, path: Path) -> None:
@@ -83,7 +85,7 @@ def plot_curve(table: pd.DataFrame, path: Path) -> None:
         ax.plot(table.index, table[family], marker="o", label=family)
     ax.axhline(1.0, color="grey", linestyle="--", linewidth=1)
     ax.set(xscale="log", yscale="log", xlabel="training trajectories a family (about)")
-    ax.set(ylabel="NR + tuned SG / estimator, acceleration", title=f"steady state, {CURVE_RESOLUTION:g} µm")
+    ax.set(ylabel="NR + the strongest bar / estimator, acceleration", title=f"steady state, {CURVE_RESOLUTION:g} µm")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
@@ -136,13 +138,14 @@ def curve_sections(staging: Path) -> tuple[list[str], pd.DataFrame]:
     home = f" and the `{STUDY}` study's {CURVE_RESOLUTION:g} µm run" if (runs["tags.study"] == STUDY).any() else ""
     sections = [
         "## Learning curve\n\n"
-        f"Steady-state acceleration, SG tuned per family over the estimator, at {CURVE_RESOLUTION:g} µm, against the"
+        "Steady-state acceleration, the strongest bar tuned per family over the estimator, at"
+        f" {CURVE_RESOLUTION:g} µm, against the"
         f" training trajectories a family (`sweeps/{CURVE_STUDY}.yaml`{home}), scored on the generalization suite"
         f" as `rate_gate.md` scores it (the sweep's file says how its points' data and steps were chosen).\n\n"
         + markdown(shown(acceleration))
         + f"\n{beats_sentence(acceleration)}\n"
         + f"\n![learning curve]({FIGURE})\n",
-        "## Every rate group\n\nThe geometric mean over the generalization families of SG / estimator at steady"
+        "## Every rate group\n\nThe geometric mean over the generalization families of bar / estimator at steady"
         " state, a column a rate group.\n\n" + markdown(shown(group_table(part))),
         "## The points\n\n" + markdown(point_table(runs)),
     ]

@@ -8,30 +8,39 @@ import numpy as np
 import pandas as pd
 
 STUDY = "rate_gate"  # the estimator's study, one run a resolution (sweeps/rate_gate.yaml)
-HOME = ("sine", "multisine")  # G2's families with the higher bar
-# G2, raised from its first bar once the estimator passed it: SG tuned per family over the estimator, at least
-# (sine and multisine, every other family), per rate group; the attitude's alike; point_to_point's acceleration
-# 1.5 beyond the linear ceiling.
-G2_GOALS = {
-    "velocity": (2.0, 1.0),
-    "acceleration": (5.0, 2.0),
-    "attitude_rate": (2.0, 1.0),
-    "attitude_acceleration": (5.0, 2.0),
-}
-P2P_ACCELERATION = 1.5
+# G2 against the strongest bar, at steady state on the generalization suite: the estimator's RMSE at least this
+# many times better per family. The accelerations (linear and angular) alike, and the rates alike.
+G2_ACCELERATION = {"sine": 6.0, "multisine": 3.0, "chirp": 2.0, "smooth_random": 2.0, "point_to_point": 1.25}
+G2_RATE = {"sine": 3.0, "multisine": 1.5}  # 1 on every other family
+COARSE_UM = 100.0  # the resolution where sine's goals are lower, COARSE_SINE's
+COARSE_SINE = {"acceleration": 4.0, "rate": 2.0}
+ACCELERATIONS = ("acceleration", "attitude_acceleration")
+# Never worse than the bar on motion the estimator never saw (design and sealed suites): at steady state, and
+# from 0.5 s, its warm-up included; on the design suite's sine-like families the margin must stay.
+NEVER_WORSE = {"steady": 1.0, "from_0.5s": 0.8}
+DESIGN_ACCELERATION = {"sine_slow": 3.0, "sine_between": 3.0, "multisine_fast": 2.0}
 
 
-def goal(family: str, group: str) -> float:
-    """G2's bar for one family and rate group."""
-    if family == "point_to_point" and group in ("acceleration", "attitude_acceleration"):
-        return P2P_ACCELERATION
-    home, other = G2_GOALS[group]
-    return home if family in HOME else other
+def goal(family: str, group: str, resolution_um: float) -> float:
+    """G2's goal for one generalization family and rate group at `resolution_um`."""
+    kind = "acceleration" if group in ACCELERATIONS else "rate"
+    if family == "sine" and np.isclose(resolution_um, COARSE_UM):
+        return COARSE_SINE[kind]
+    return (G2_ACCELERATION if kind == "acceleration" else G2_RATE).get(family, 1.0)
 
 
 def goals(rows: pd.DataFrame) -> np.ndarray:
-    """G2's bar for each of `rows` (its family and group)."""
-    return np.array([goal(family, group) for family, group in zip(rows["family"], rows["group"], strict=True)])
+    """G2's goal for each of `rows` (its family, group and resolution)."""
+    cells = zip(rows["family"], rows["group"], rows["resolution_um"], strict=True)
+    return np.array([goal(family, group, resolution) for family, group, resolution in cells])
+
+
+def never_worse_goal(family: str, group: str, scoring: str) -> float:
+    """The goal on a family of the design or sealed suite: NEVER_WORSE at `scoring`, more on the design suite's
+    sine-like families' steady-state accelerations."""
+    if scoring == "steady" and group in ACCELERATIONS:
+        return DESIGN_ACCELERATION.get(family, NEVER_WORSE[scoring])
+    return NEVER_WORSE[scoring]
 
 
 def study_scores(runs: pd.DataFrame) -> pd.DataFrame:
@@ -49,7 +58,7 @@ def generalization(scores: pd.DataFrame, scoring: str) -> pd.DataFrame:
 
 
 def g2_table(scores: pd.DataFrame, scoring: str) -> pd.DataFrame:
-    """Per resolution and rate group on the generalization suite: SG / estimator per family, with its goal and
+    """Per resolution and rate group on the generalization suite: bar / estimator per family, with its goal and
     the oracle's ratio, and whether every family meets it."""
     part = generalization(scores, scoring)
     rows = []
@@ -57,10 +66,10 @@ def g2_table(scores: pd.DataFrame, scoring: str) -> pd.DataFrame:
         row: dict[str, object] = {"resolution_um": resolution, "quantity": group}
         met = True
         for _, entry in cell.iterrows():
-            bar = goal(entry["family"], group)
-            met &= entry["savgol / estimator"] >= bar
-            oracle = "" if np.isnan(entry["savgol / oracle"]) else f"; oracle {entry['savgol / oracle']:.2f}"
-            row[entry["family"]] = f"{entry['savgol / estimator']:.2f} (≥ {bar:g}{oracle})"
+            bar = goal(entry["family"], group, resolution)
+            met &= entry["bar / estimator"] >= bar
+            oracle = "" if np.isnan(entry["bar / oracle"]) else f"; oracle {entry['bar / oracle']:.2f}"
+            row[entry["family"]] = f"{entry['bar / estimator']:.2f} (≥ {bar:g}{oracle})"
         row["G2"] = "met" if met else "NOT met"
         rows.append(row)
     return pd.DataFrame(rows)

@@ -13,7 +13,7 @@ SEEDS_STUDY = "rate_gate_seeds"  # more seeds beside the study's (sweeps/rate_ga
 
 
 def seed_spread(runs: pd.DataFrame, scoring: str = "steady", scores: pd.DataFrame | None = None) -> pd.DataFrame:
-    """Per resolution, rate group and family on the generalization suite at `scoring` (steady, from_0.5s): SG /
+    """Per resolution, rate group and family on the generalization suite at `scoring` (steady, from_0.5s): bar /
     estimator of each seed's run, and the largest over the smallest (1: the seed does not matter); `scores` the
     runs' suite tables where already read."""
     scores = study_scores(runs) if scores is None else scores
@@ -21,7 +21,7 @@ def seed_spread(runs: pd.DataFrame, scoring: str = "steady", scores: pd.DataFram
     part = generalization(scores, scoring)
     part = part.assign(seed=part["run_id"].map(seeds))
     table = part.pivot_table(
-        index=["resolution_um", "group", "family"], columns="seed", values="savgol / estimator", sort=True
+        index=["resolution_um", "group", "family"], columns="seed", values="bar / estimator", sort=True
     )
     table.columns = [f"seed {seed}" for seed in table.columns]
     table["max / min"] = table.max(axis=1) / table.min(axis=1)
@@ -63,7 +63,7 @@ def seed_goals(table: pd.DataFrame) -> str:
 
 def seeds_section(runs: pd.DataFrame, seeded: pd.DataFrame) -> str:
     """How far one run can be trusted: the seeds study's runs `seeded` beside the rate_gate study's `runs` at
-    their resolutions, SG / estimator seed by seed at steady state, then from 0.5 s (what to run without the
+    their resolutions, bar / estimator seed by seed at steady state, then from 0.5 s (what to run without the
     former)."""
     if seeded.empty:
         return f"## Seeds\n\nNo finished runs of `stewart-sweep sweeps/{SEEDS_STUDY}.yaml` in this store.\n"
@@ -73,7 +73,7 @@ def seeds_section(runs: pd.DataFrame, seeded: pd.DataFrame) -> str:
     scores = study_scores(both)
     steady = seed_spread(both, "steady", scores)
     text = (
-        "## Seeds\n\nSteady-state SG / estimator on the generalization families, the rate_gate study's run beside"
+        "## Seeds\n\nSteady-state bar / estimator on the generalization families, the rate_gate study's run beside"
         f" `sweeps/{SEEDS_STUDY}.yaml`'s at the same resolution, each seed drawing the data, the noise and the"
         " gate's first weights anew; `max / min` is the widest over the narrowest (1: the seed does not"
         " matter).\n\n" + spread_text(steady) + seed_goals(steady)

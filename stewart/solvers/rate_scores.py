@@ -1,16 +1,17 @@
-"""Scoring a rate estimator after NR on a suite's families through one encoder, against NR + SG tuned per
-family, with the per-family oracle beside it (docs/evaluation.md, "Where learning pays").
+"""Scoring a rate estimator after NR on a suite's families through one encoder, against the strongest classical
+bar (:mod:`stewart.solvers.bar`), with the per-family oracle beside it (docs/evaluation.md, "Where learning
+pays").
 
 Two scorings of each rate group (velocity, acceleration, attitude rate, attitude acceleration: RMSE pooled over
 their three channels):
 
-- ``steady``: from the step where the estimator's longest window is full, the headline;
+- ``steady``: from STEADY_FROM_S on, whatever the estimator's bank: the headline;
 - ``from_0.5s``: from the rates' warm-up on (conf/eval/), the estimator's warm-up included.
 
-NR runs from each trajectory's true first pose on the encoder's lengths. SG's order and window are tuned on the
-family's validation trajectories (BAR_WINDOWS × FILTER_ORDERS, lowest acceleration error from 0.5 s); the
-oracle is a least-squares FIR of ORACLE_WINDOW samples fitted on the family's oracle trajectories: both know the
-family, as the estimator does not. A ratio is SG's RMSE over the estimator's: above 1 the estimator wins.
+NR runs from each trajectory's true first pose on the encoder's lengths. The bar is tuned on the family's
+validation trajectories for each scoring and group on its own; the oracle is a least-squares FIR of
+ORACLE_WINDOW samples fitted on the family's oracle trajectories: both know the family, as the estimator does
+not. A ratio is the bar's RMSE (or one of its parts') over the estimator's: above 1 the estimator wins.
 """
 
 from __future__ import annotations
@@ -28,18 +29,13 @@ from stewart.core.rate_gate import RateGate
 from stewart.core.sensors import HEADLINE_RESOLUTION_UM, EncoderSpec
 from stewart.core.window_filter import fit_fir
 from stewart.data.suite import SuiteSpec, family_set, measured, sized
-from stewart.solvers.newton import FILTER_ORDERS, FILTER_WINDOWS, FilteredNewtonFK, NewtonFK
+from stewart.solvers.bar import GROUPS, PARTS, group_rmse, tune_bar
+from stewart.solvers.newton import NewtonFK
 
-BAR_WINDOWS = (*FILTER_WINDOWS, 151, 201)  # samples: the bar's windows, up to 4 s, a stronger SG than the suite's
-ORACLE_WINDOW = 251  # samples
+STEADY_FROM_S = 10.0  # s: where the steady scoring starts, half of a suite's 20 s trajectory
+ORACLE_WINDOW = 501  # samples: the bank's longest member's, so the oracle is a ceiling over it
 ORACLE_FIT_STRIDE = 2  # every 2nd window of the oracle trajectories enters its fit
-GROUPS = {  # rate group -> its 3 channels among the 12 (pose rates, then accelerations)
-    "velocity": slice(0, 3),
-    "acceleration": slice(6, 9),
-    "attitude_rate": slice(3, 6),
-    "attitude_acceleration": slice(9, 12),
-}
-SUITES = ("generalization", "unseen")  # conf/suite/: the project's families, and motion unlike any of them
+SUITES = ("generalization", "design")  # conf/suite/: the project's families, and the motion designs were tried on
 BEST_BY_STAGE = "best by stage"  # bank_scores' member name for the bank's best member at each warm-up stage
 CHECK_TRAJECTORIES = 2  # of each generalization family: what a shipped estimator's check metrics are scored on
 
@@ -65,21 +61,28 @@ def nr_part(
 ) -> tuple[np.ndarray, np.ndarray]:
     """NR's poses (N, T, 6) of one part of a family through `sensor`, and the exact rates and accelerations
     (N, T, 12)."""
+    poses, truth = nr_truth(platform, suite, family, sensor, part)
+    return poses, truth[..., channels.RATE.start : channels.ACCELERATION.stop]
+
+
+def nr_truth(
+    platform: PlatformSpec, suite: SuiteSpec, family: str, sensor: str, part: str
+) -> tuple[np.ndarray, np.ndarray]:
+    """NR's poses (N, T, 6) of one part of a family through `sensor`, and the exact targets (N, T, 18)."""
     inputs, truth = family_set(platform, suite, family, part)
     lengths = measured(suite, family, sensor, inputs, part)[..., channels.POSE]
-    poses = NewtonFK(platform, initial_pose=truth[:, 0, channels.POSE]).poses(lengths)
-    return poses, truth[..., channels.RATE.start : channels.ACCELERATION.stop]
+    return NewtonFK(platform, initial_pose=truth[:, 0, channels.POSE]).poses(lengths), truth
 
 
 def pooled(estimate: np.ndarray, exact: np.ndarray, first: int) -> dict[str, float]:
     """Each group's RMSE pooled over its channels from step `first` on, of estimates (N, T, 12)."""
-    error = (estimate - exact)[:, first:]
-    return {group: float(np.sqrt(np.mean(error[..., rows] ** 2))) for group, rows in GROUPS.items()}
+    return {group: rmse for (_, group), rmse in group_rmse(estimate, exact, {"": first}).items()}
 
 
-def steady_start(estimator: RateGate) -> int:
-    """The first step of the steady scoring: the estimator's longest window and the oracle's both full."""
-    return max(estimator.window, ORACLE_WINDOW) - 1
+def steady_start(dt: float) -> int:
+    """The first step of the steady scoring at `dt` s a step: STEADY_FROM_S, whatever the bank (step 500 at
+    50 Hz, where the oracle's window is full)."""
+    return round(STEADY_FROM_S / dt)
 
 
 TABLE_COLUMNS = (
@@ -88,20 +91,20 @@ TABLE_COLUMNS = (
     "scoring",
     "group",
     "estimator rmse",
-    "savgol rmse",
+    "bar rmse",
+    "bar filter",
     "oracle rmse",
-    "savgol window",
-    "savgol order",
+    *(f"{part} {what}" for part in PARTS for what in ("rmse", "filter")),
 )
 
 
 def family_scores(spec: RunSpec, estimator: RateGate, suite: SuiteSpec, family: str, sensor: str) -> list[dict]:
-    """One row a (scoring, group) on one family: the estimator's, tuned SG's and the oracle's RMSE."""
+    """One row a (scoring, group) on one family: the estimator's, the bar's, its parts' and the oracle's RMSE,
+    and the filter each part chose."""
     dt = spec.data.dt
-    warm = spec.eval.first_step(channels.RATE.start, dt)
-    val_poses, val_exact = nr_part(spec.platform, suite, family, sensor, "validation")
-    val_truth = np.concatenate([np.zeros_like(val_exact[..., :6]), val_exact], axis=-1)
-    bar = FilteredNewtonFK.tuned_on_poses(spec.platform, dt, val_poses, val_truth, BAR_WINDOWS, FILTER_ORDERS, warm)
+    starts = {"steady": steady_start(dt), "from_0.5s": spec.eval.first_step(channels.RATE.start, dt)}
+    val_poses, val_truth = nr_truth(spec.platform, suite, family, sensor, "validation")
+    bar = tune_bar(dt, val_poses, val_truth[..., channels.POSE], val_truth[..., channels.RATE.start :], starts)
     oracle_poses, oracle_exact = nr_part(spec.platform, suite, family, sensor, "oracle")
     oracle = fit_fir(
         oracle_poses,
@@ -113,28 +116,30 @@ def family_scores(spec: RunSpec, estimator: RateGate, suite: SuiteSpec, family: 
         stride=ORACLE_FIT_STRIDE,
     )
     poses, exact = nr_part(spec.platform, suite, family, sensor, "scored")
-    estimates = {
-        "estimator": np.concatenate(estimator.apply(poses), axis=-1),
-        "savgol": np.concatenate(bar.rates_of(poses), axis=-1),
-        "oracle": np.concatenate(oracle.apply(poses), axis=-1),
+    classical = bar.scores(poses, exact, starts)
+    mine = {
+        name: np.concatenate(value, axis=-1)
+        for name, value in (("estimator", estimator.apply(poses)), ("oracle", oracle.apply(poses)))
     }
     rows = []
-    for scoring, first in (("steady", steady_start(estimator)), ("from_0.5s", warm)):
-        scores = {name: pooled(value, exact, first) for name, value in estimates.items()}
+    for scoring, first in starts.items():
+        scores = {name: pooled(value, exact, first) for name, value in mine.items()}
         if scoring == "from_0.5s":  # the oracle has no warm-up of its own: from 0.5 s it is not comparable
             scores["oracle"] = dict.fromkeys(GROUPS, np.nan)
         for group in GROUPS:
-            rows.append(
-                {
-                    "suite": suite.name,
-                    "family": family,
-                    "scoring": scoring,
-                    "group": group,
-                    **{f"{name} rmse": scores[name][group] for name in estimates},
-                    "savgol window": bar.window,
-                    "savgol order": bar.order,
+            choices = bar.choices[scoring, group]
+            row = {"suite": suite.name, "family": family, "scoring": scoring, "group": group}
+            row |= {f"{name} rmse": scores[name][group] for name in mine}
+            row |= {
+                "bar rmse": classical["bar"][scoring, group],
+                "bar filter": choices[bar.best(scoring, group)].candidate.label,
+            }
+            for part in PARTS:
+                row |= {
+                    f"{part} rmse": classical[part][scoring, group],
+                    f"{part} filter": choices[part].candidate.label,
                 }
-            )
+            rows.append(row)
     return rows
 
 
@@ -159,7 +164,7 @@ def bank_scores(
     estimates = estimator.bank_estimates(poses, 1, warm)  # (N, T - warm, K, 2, 6): rates, then accelerations
     estimates = estimates.reshape(*estimates.shape[:3], 12)
     error = (estimates - exact[:, warm:, None]) ** 2  # (N, T - warm, K, 12)
-    steady = steady_start(estimator) - warm
+    steady = steady_start(estimator.dt) - warm
     rows = []
     for k, name in enumerate(estimator.members):
         alone = pooled(estimates[:, :, k], exact[:, warm:], steady)
@@ -178,9 +183,9 @@ def bank_scores(
 
 def score_suite(spec: RunSpec, estimator: RateGate, suites: tuple[str, ...] | None = None) -> tuple[dict, pd.DataFrame]:
     """Every family of each of `suites` (default SUITES) through its encoder of the run's resolution, as many
-    trajectories of each as ``eval.suite_trajectories`` says: MLflow
-    metrics (``suite/<suite>/<family>/<scoring>/<group>/savgol_over_estimator`` and ``…/savgol_over_oracle``) and
-    the table of RMSEs and ratios."""
+    trajectories of each as ``eval.suite_trajectories`` says: MLflow metrics
+    (``suite/<suite>/<family>/<scoring>/<group>/<bar or part>_over_estimator`` and ``…/bar_over_oracle``) and the
+    table of RMSEs and ratios."""
     resolution = float(spec.sensor.resolution_um) if isinstance(spec.sensor, EncoderSpec) else HEADLINE_RESOLUTION_UM
     rows = []
     for name in SUITES if suites is None else suites:
@@ -189,14 +194,15 @@ def score_suite(spec: RunSpec, estimator: RateGate, suites: tuple[str, ...] | No
         for family in suite.families:
             rows += family_scores(spec, estimator, suite, family, sensor)
     table = pd.DataFrame(rows, columns=TABLE_COLUMNS)
-    table["savgol / estimator"] = table["savgol rmse"] / table["estimator rmse"]
-    table["savgol / oracle"] = table["savgol rmse"] / table["oracle rmse"]
+    for name in ("bar", *PARTS):
+        table[f"{name} / estimator"] = table[f"{name} rmse"] / table["estimator rmse"]
+    table["bar / oracle"] = table["bar rmse"] / table["oracle rmse"]
     metrics = {}
     for _, row in table.iterrows():
         key = f"suite/{row['suite']}/{row['family']}/{row['scoring']}/{row['group']}"
-        metrics[f"{key}/savgol_over_estimator"] = float(row["savgol / estimator"])
-        if np.isfinite(row["savgol / oracle"]):
-            metrics[f"{key}/savgol_over_oracle"] = float(row["savgol / oracle"])
+        metrics |= {f"{key}/{name}_over_estimator": float(row[f"{name} / estimator"]) for name in ("bar", *PARTS)}
+        if np.isfinite(row["bar / oracle"]):
+            metrics[f"{key}/bar_over_oracle"] = float(row["bar / oracle"])
     return metrics, table
 
 

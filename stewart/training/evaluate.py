@@ -23,10 +23,11 @@ from stewart.core.window_filter import FIRFilter, fit_fir
 from stewart.data.dataset import Dataset
 from stewart.data.suite import SuiteSpec, family_set, measured
 from stewart.model.module import ForwardKinematicsModel
+from stewart.solvers.bar import BarFilter, tuned_bar_filter
 from stewart.solvers.hybrid import HybridFK
 from stewart.solvers.learned import LearnedFK
 from stewart.solvers.learned_filter import LearnedFilterFK
-from stewart.solvers.newton import FILTER_ORDERS, FILTER_WINDOWS, FilteredNewtonFK, NewtonFK
+from stewart.solvers.newton import NewtonFK
 from stewart.tracking.store import is_checkpoint
 
 
@@ -73,7 +74,7 @@ SUITE_COLUMNS = ("estimator", "family", "sensor", "channel", "rmse", "rmse_after
 
 
 def predictions(
-    model: ForwardKinematicsModel, inputs: np.ndarray, truth: np.ndarray, filtered: FilteredNewtonFK, exact: bool
+    model: ForwardKinematicsModel, inputs: np.ndarray, truth: np.ndarray, filtered: BarFilter, exact: bool
 ) -> dict[str, np.ndarray]:
     """Each estimator's (N, T, 18) prediction from leg inputs (N, T, 18) as a sensor measured them: the network;
     NR tracking the measured lengths from the true first pose with exact pose rates from the measured leg rates
@@ -94,11 +95,12 @@ def predictions(
 
 
 def filter_predictions(
-    fk: LearnedFilterFK, inputs: np.ndarray, truth: np.ndarray, filtered: FilteredNewtonFK, oracle: FIRFilter
+    fk: LearnedFilterFK, inputs: np.ndarray, truth: np.ndarray, filtered: BarFilter, oracle: FIRFilter
 ) -> dict[str, np.ndarray]:
     """The estimators of a filter run, each (N, T, 18), from leg inputs (N, T, 18) as a sensor measured them, NR
     tracking the measured lengths from the true first pose: NR with the sensor's own leg rates; NR + `filtered`
-    (SG tuned on the family); NR + the run's learned filter; NR + `oracle`, an FIR fitted on the family."""
+    (the strongest bar, tuned on the family); NR + the run's learned filter; NR + `oracle`, an FIR fitted on the
+    family."""
     legs = channels.split(inputs)
     start = truth[:, 0, channels.POSE]
     newton = NewtonFK(fk.platform, initial_pose=start).track(*legs)
@@ -126,28 +128,26 @@ def family_poses(
 
 def tuned_filter(
     platform: PlatformSpec, dt: float, poses: np.ndarray, truth: np.ndarray, protocol: EvalSpec
-) -> FilteredNewtonFK:
-    """NR + causal Savitzky-Golay with the order and window (FILTER_ORDERS × FILTER_WINDOWS) that are best on
-    validation poses (N, T, 6) and targets (N, T, 18), after the rates' warm-up of `protocol`."""
-    skip = protocol.first_step(channels.RATE.start, dt)
-    return FilteredNewtonFK.tuned_on_poses(platform, dt, poses, truth, FILTER_WINDOWS, FILTER_ORDERS, skip)
+) -> BarFilter:
+    """NR + the strongest classical bar (:mod:`stewart.solvers.bar`), tuned per rate group on validation poses
+    (N, T, 6) and targets (N, T, 18) after the rates' warm-up of `protocol`."""
+    return tuned_bar_filter(platform, dt, poses, truth, protocol.first_step(channels.RATE.start, dt))
 
 
-def oracle_fir(poses: np.ndarray, truth: np.ndarray, window: int, dt: float, fallback: FilteredNewtonFK) -> FIRFilter:
+def oracle_fir(poses: np.ndarray, truth: np.ndarray, window: int, dt: float, fallback: BarFilter) -> FIRFilter:
     """The least-squares FIR of `window` samples fitted on one family's oracle poses (N, T, 6) and targets
-    (N, T, 18), `fallback`'s filter standing in before the window is full."""
+    (N, T, 18), the SG `fallback` chose for acceleration standing in before the window is full."""
     rates, accels = truth[..., channels.RATE], truth[..., channels.ACCELERATION]
-    fallback_choice = (fallback.window, fallback.order)
-    return fit_fir(poses, rates, accels, min(window, poses.shape[1]), dt, fallback_choice)
+    return fit_fir(poses, rates, accels, min(window, poses.shape[1]), dt, fallback.savgol)
 
 
 def score_suite(
     estimator: ForwardKinematicsModel | LearnedFilterFK, suite: SuiteSpec, protocol: EvalSpec
 ) -> pd.DataFrame:
     """One row a (estimator, family, sensor, channel) of Tables 7-9's channels: RMSE (all steps), RMSE and
-    Max Error after the warm-up, in table units (m, deg, …). A network is scored beside NR, NR + SG and the
-    hybrid (:func:`predictions`), a filter run beside NR, NR + SG and the per-family FIR
-    (:func:`filter_predictions`); the SG filter is tuned on each (family, sensor)'s validation set."""
+    Max Error after the warm-up, in table units (m, deg, …). A network is scored beside NR, NR + the strongest
+    bar and the hybrid (:func:`predictions`), a filter run beside NR, NR + the bar and the per-family FIR
+    (:func:`filter_predictions`); the bar is tuned on each (family, sensor)'s validation set."""
     platform = estimator.platform
     if isinstance(estimator, LearnedFilterFK):
         estimator.check_dt(suite.dt, "suite.dt")
@@ -176,7 +176,7 @@ def _filter_family(
     sensor: str,
     inputs: np.ndarray,
     truth: np.ndarray,
-    filtered: FilteredNewtonFK,
+    filtered: BarFilter,
 ) -> dict[str, np.ndarray]:
     """:func:`filter_predictions` of one (family, sensor), beside the family's oracle FIR of the filter's window."""
     window = fk.filter.window or WINDOWLESS_ORACLE
@@ -191,7 +191,7 @@ def _network_family(
     sensor: str,
     inputs: np.ndarray,
     truth: np.ndarray,
-    filtered: FilteredNewtonFK,
+    filtered: BarFilter,
 ) -> dict[str, np.ndarray]:
     """:func:`predictions` of one (family, sensor)."""
     return predictions(model, inputs, truth, filtered, suite.sensors[sensor].exact)

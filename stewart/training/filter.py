@@ -6,8 +6,9 @@ started from each trajectory's true first pose; the targets are the exact pose r
 (:mod:`stewart.training.filter_data`). The FIR is fitted in closed form over FIR_DRAWS noise draws
 (:func:`stewart.core.window_filter.fit_fir`); the gated FIR bank starts from least-squares FIRs and, like the
 pose LSTM, trains with Lightning, the noise fresh every epoch. Each is scored on the test split (fixed noise)
-beside NR + a causal Savitzky-Golay filter whose order and window are tuned on the validation split: the
-classical bar it must clear, and the fallback a windowed filter uses until its window is full.
+beside NR + the strongest classical bar (:mod:`stewart.solvers.bar`), tuned per rate group on the validation
+split: the bar it must clear. The bar's SG for acceleration is the fallback a windowed filter uses until its
+window is full.
 """
 
 from __future__ import annotations
@@ -43,8 +44,8 @@ from stewart.model.pose_filters import (
     increments,
 )
 from stewart.model.specs import learner_of
+from stewart.solvers.bar import BarFilter, tuned_bar_filter
 from stewart.solvers.learned_filter import FILTER_ARTIFACT, LearnedFilterFK
-from stewart.solvers.newton import FILTER_ORDERS, FILTER_WINDOWS, FilteredNewtonFK
 from stewart.tracking.runs import tracked_run
 from stewart.tracking.store import run_tags, ui_link
 from stewart.training.figures import loss_curve, prediction_panels
@@ -53,7 +54,7 @@ from stewart.training.fitting import StopOnInterrupt, Trained, fit
 from stewart.training.interrupts import deferred_interrupts
 from stewart.training.record import median_epoch_time_s, run_params
 
-# Rate groups whose RMSE after the warm-up the run reports against NR + SG (pooled over their three channels).
+# Rate groups whose RMSE after the warm-up the run reports against NR + the bar (pooled over their three channels).
 RATE_GROUPS = {
     "velocity": ("vx", "vy", "vz"),
     "acceleration": ("ax", "ay", "az"),
@@ -184,10 +185,10 @@ def train_filter(
     name: str | None = None,
     on_start: Callable[[str], None] | None = None,
 ) -> Trained:
-    """Fit the run's filter (continuing run `run_id` from its last checkpoint if given), score it and NR + tuned
-    SG on the test split, log both to one MLflow run; return it with the test metrics (``test/…`` the filter's,
-    ``test/savgol/…`` the SG bar's, ``…/rmse_after_warmup/<group>`` pooled over a rate group's channels,
-    ``test/savgol_over_filter/<group>``)."""
+    """Fit the run's filter (continuing run `run_id` from its last checkpoint if given), score it and NR + the
+    strongest bar on the test split, log both to one MLflow run; return it with the test metrics (``test/…`` the
+    filter's, ``test/bar/…`` the bar's, ``…/rmse_after_warmup/<group>`` pooled over a rate group's channels,
+    ``test/bar_over_filter/<group>``)."""
     spec = RunSpec.from_config(cfg)
     window = spec.model.window if spec.model.windowed else None  # None: the whole stream (pose_lstm)
     if window is not None and window > spec.data.n_steps:
@@ -207,10 +208,8 @@ def train_filter(
             mlflow.log_text(OmegaConf.to_yaml(cfg, resolve=True), "config.yaml")
         val_poses, val_truth = nr_poses(spec, dataset, "val", epoch=None)
         skip = spec.eval.first_step(channels.RATE.start, spec.data.dt)
-        savgol = FilteredNewtonFK.tuned_on_poses(
-            spec.platform, spec.data.dt, val_poses, val_truth, FILTER_WINDOWS, FILTER_ORDERS, skip
-        )
-        fallback = (savgol.window, savgol.order)  # the tuned SG stands in before the warm-up ladder's first FIR
+        bar = tuned_bar_filter(spec.platform, spec.data.dt, val_poses, val_truth, skip)
+        fallback = bar.savgol  # the bar's SG stands in before the warm-up ladder's first FIR
         closed = None if window is None else closed_form_fir(spec, dataset, window, fallback)
         if not trained:  # fitted in closed form
             pose_filter: PoseFilter = closed
@@ -223,24 +222,24 @@ def train_filter(
             ctrl_c.check()
             ladder = () if closed is None else closed.ladder  # the learned filter warms up on least squares'
             pose_filter = trained_filter(learned, fitted.best_checkpoint, spec, fallback, ladder)
-        metrics = score_and_log(spec, dataset, LearnedFilterFK(spec.platform, pose_filter), savgol, run.info.run_id)
+        metrics = score_and_log(spec, dataset, LearnedFilterFK(spec.platform, pose_filter), bar, run.info.run_id)
         ctrl_c.check()
         print(
             f"\nMLflow run {run.info.run_id} ({spec.logger.uri}); browse the runs at {ui_link(run.info.experiment_id)}"
         )
         for group in RATE_GROUPS:
-            print(f"{group}: NR + tuned SG / NR + filter = {metrics[f'test/savgol_over_filter/{group}']:.3g}")
+            print(f"{group}: NR + the strongest bar / NR + filter = {metrics[f'test/bar_over_filter/{group}']:.3g}")
         return Trained(run.info.run_id, metrics)
 
 
 def score_and_log(
-    spec: RunSpec, dataset: Dataset, estimator: LearnedFilterFK, savgol: FilteredNewtonFK, run_id: str
+    spec: RunSpec, dataset: Dataset, estimator: LearnedFilterFK, bar: BarFilter, run_id: str
 ) -> dict[str, float]:
-    """Score the filter and the SG bar on the test split; log the metrics, the filter, its figures."""
+    """Score the filter and the bar on the test split; log the metrics, the filter, its figures."""
     test_poses, test_truth = nr_poses(spec, dataset, "test", epoch=None)
     predictions = {
         "test": channels.join(test_poses, *estimator.filter.apply(test_poses)),
-        "test/savgol": channels.join(test_poses, *savgol.rates_of(test_poses)),
+        "test/bar": channels.join(test_poses, *bar.rates_of(test_poses)),
     }
     metrics: dict[str, float] = {}
     pooled = {}
@@ -249,8 +248,7 @@ def score_and_log(
         metrics |= flat_metrics(table, group_mse(test_truth, prediction), prefix)
         pooled[prefix] = pooled_after_warmup(table["rmse_after_warmup"])
         metrics |= {f"{prefix}/rmse_after_warmup/{group}": value for group, value in pooled[prefix].items()}
-    metrics |= {f"test/savgol_over_filter/{g}": pooled["test/savgol"][g] / pooled["test"][g] for g in RATE_GROUPS}
-    metrics |= {"test/savgol/window": float(savgol.window), "test/savgol/order": float(savgol.order)}
+    metrics |= {f"test/bar_over_filter/{g}": pooled["test/bar"][g] / pooled["test"][g] for g in RATE_GROUPS}
     metrics["model/parameters"] = float(estimator.filter.n_parameters)
     if math.isfinite(epoch_s := median_epoch_time_s(run_id)):  # a filter fitted in closed form has no epochs
         metrics["test/median_epoch_time_s"] = epoch_s

@@ -1,6 +1,6 @@
 """`stewart-fk` with no model: NR's pose and the rate estimator the package ships for the encoder's resolution,
-better than Savitzky-Golay tuned on the very log; tuned-SG rates instead, with one line on stderr, where no shipped
-estimator applies; a skipped row restarts the estimator; a damaged shipped file is named."""
+better than the strongest classical bar tuned on the very log; tuned-SG rates instead, with one line on stderr,
+where no shipped estimator applies; a skipped row restarts the estimator; a damaged shipped file is named."""
 
 import matplotlib.pyplot as plt
 import numpy as np
@@ -14,7 +14,8 @@ from stewart.core import channels
 from stewart.core.sensors import causal_savgol
 from stewart.deploy import shipped
 from stewart.deploy.shipped import shipped_estimator, shipped_resolutions
-from stewart.solvers.newton import FILTER_ORDERS, FILTER_WINDOWS
+from stewart.solvers.bar import tune_bar
+from stewart.solvers.rate_scores import steady_start
 from tests.commands.test_fk_filter import encoder_sines
 from tests.conftest import run_command
 
@@ -58,21 +59,18 @@ def test_each_shipped_estimator_reads_as_what_it_is_a_memory_gate_over_the_fixed
         assert estimator.taus == {"accel": (1.0, 5.0, 20.0), "residual": (2.0, 8.0)}
 
 
-def test_with_no_model_a_10um_logs_rates_beat_savgol_tuned_on_that_very_log(tmp_path, monkeypatch, capsys):
+def test_with_no_model_a_10um_logs_rates_beat_the_strongest_bar_tuned_on_that_very_log(tmp_path, monkeypatch, capsys):
     log_path, truth = encoder_log(tmp_path)
     out = solve(monkeypatch, log_path)
     assert "solver=newton + rate estimator (10 µm)" in capsys.readouterr().out
+    steady = steady_start(0.02)
+    ours = rmse(out[ACCELS].to_numpy()[steady:], truth[steady:, channels.ACCELERATION])
+    nr_pose = out[POSES].to_numpy()[None]
+    # every filter of the bar's grid, tuned on the log itself against its exact accelerations: no bar is stronger
+    bar = tune_bar(0.02, nr_pose, truth[None, :, channels.POSE], truth[None, :, 6:], {"steady": steady})
+    strongest = min(choice.validation_rmse for choice in bar.choices["steady", "acceleration"].values())
+    assert ours < strongest
     steady = shipped_estimator(10.0, 0.02)[0].window - 1
-    exact = truth[steady:, channels.ACCELERATION]
-    ours = rmse(out[ACCELS].to_numpy()[steady:], exact)
-    nr_pose = out[POSES].to_numpy()
-    best_savgol = min(
-        rmse(causal_savgol(nr_pose, 0.02, w, o)[1][steady:], exact)
-        for w in FILTER_WINDOWS
-        for o in FILTER_ORDERS
-        if w > o
-    )  # tuned on the log itself, against its exact accelerations: the strongest SG there is
-    assert ours < best_savgol
     assert out["warming_up"].to_numpy()[: steady - 1].all()
     assert not out["warming_up"].to_numpy()[steady:].any()
 

@@ -18,38 +18,40 @@ FAMILIES = ("sine", "multisine", "chirp", "point_to_point", "smooth_random")
 
 
 def scores(ratio: dict[str, float], suite="generalization", scoring="steady") -> pd.DataFrame:
-    """A suite table whose acceleration ratio per family is `ratio` (SG RMSE 1, the oracle twice as good)."""
+    """A suite table whose acceleration ratio per family is `ratio` (the bar's RMSE 1, the oracle twice as good)."""
     rows = [
         {"suite": suite, "family": family, "scoring": scoring, "group": "acceleration", "resolution_um": 10.0,
-         "savgol rmse": 1.0, "estimator rmse": 1 / value, "oracle rmse": 0.5, "savgol / estimator": value,
-         "savgol / oracle": 2.0}
+         "bar rmse": 1.0, "estimator rmse": 1 / value, "oracle rmse": 0.5, "bar / estimator": value,
+         "bar / oracle": 2.0}
         for family, value in ratio.items()
     ]  # fmt: skip
     return pd.DataFrame(rows)
 
 
-def test_g2s_bar_is_5_on_sine_and_multisine_2_elsewhere_and_1_5_on_point_to_points_accelerations():
-    assert [goal(f, "acceleration") for f in FAMILIES] == [5.0, 5.0, 2.0, 1.5, 2.0]
-    assert [goal(f, "velocity") for f in FAMILIES] == [2.0, 2.0, 1.0, 1.0, 1.0]
-    assert goal("point_to_point", "attitude_acceleration") == 1.5
+def test_g2s_goals_are_6_3_2_2_1_25_in_acceleration_and_3_1_5_then_1_in_velocity_lower_on_sine_at_100_um():
+    assert [goal(f, "acceleration", 10.0) for f in FAMILIES] == [6.0, 3.0, 2.0, 1.25, 2.0]
+    assert [goal(f, "velocity", 1.0) for f in FAMILIES] == [3.0, 1.5, 1.0, 1.0, 1.0]
+    assert [goal("sine", g, 100.0) for g in ("acceleration", "velocity")] == [4.0, 2.0]
+    assert goal("point_to_point", "attitude_acceleration", 1.0) == 1.25
+    assert goal("multisine", "attitude_rate", 100.0) == 1.5
 
 
 def test_g2_is_met_only_where_every_family_meets_its_bar():
-    met = g2_table(scores(dict(zip(FAMILIES, (5.0, 6.0, 2.5, 1.5, 3.0), strict=True))), "steady")
+    met = g2_table(scores(dict(zip(FAMILIES, (6.0, 3.0, 2.5, 1.25, 3.0), strict=True))), "steady")
     assert list(met["G2"]) == ["met"]
-    assert met["sine"].iloc[0] == "5.00 (≥ 5; oracle 2.00)"
-    missed = g2_table(scores(dict(zip(FAMILIES, (5.0, 6.0, 2.5, 1.49, 3.0), strict=True))), "steady")
+    assert met["sine"].iloc[0] == "6.00 (≥ 6; oracle 2.00)"
+    missed = g2_table(scores(dict(zip(FAMILIES, (6.0, 3.0, 2.5, 1.24, 3.0), strict=True))), "steady")
     assert list(missed["G2"]) == ["NOT met"]
 
 
-def test_motion_beyond_the_families_has_a_bar_of_5_where_it_is_slow_and_sine_like_and_2_elsewhere_the_oracle_beside():
-    table, verdict = beyond_table(scores({"sine_slow": 5.1, "sine_between": 6.0, "chirp_slow": 2.0}, "unseen"))
-    assert dict(zip(table["family"], table["goal"], strict=True)) == {
-        "chirp_slow": "≥ 2", "sine_between": "≥ 5", "sine_slow": "≥ 5"
-    }  # fmt: skip
+def test_the_design_suite_must_stay_3x_on_its_slow_sine_like_families_2x_on_multisine_fast_and_never_below_1x():
+    ratios = {"sine_slow": 3.1, "sine_between": 6.0, "multisine_fast": 2.0, "chirp_slow": 1.0}
+    table, verdict = beyond_table(scores(ratios, "design"))
+    goals = dict(zip(table["family"], table["goal"], strict=True))
+    assert goals == {"chirp_slow": "≥ 1", "multisine_fast": "≥ 2", "sine_between": "≥ 3", "sine_slow": "≥ 3"}
     assert verdict.endswith(": met.\n")
-    assert table.set_index("family").loc["sine_slow", "10 µm"] == "5.10 (oracle 2.00)"  # the linear ceiling beside
-    _, missed = beyond_table(scores({"sine_slow": 4.9, "chirp_slow": 2.0}, "unseen"))
+    assert table.set_index("family").loc["sine_slow", "10 µm"] == "3.10 (oracle 2.00)"  # the linear ceiling beside
+    _, missed = beyond_table(scores({"sine_slow": 3.1, "chirp_slow": 0.99}, "design"))
     assert missed.endswith(": NOT met.\n")
 
 
@@ -96,7 +98,7 @@ def _seeded(ids: list[str], seeds: list[int], memory: list[str] | None = None) -
 
 
 def test_g3_seed_by_seed_sets_each_recurrent_gate_against_the_fixed_memory_gate_of_its_own_seed(monkeypatch):
-    sine = {"f0": 4.0, "f1": 4.0, "f2": 4.0, "r0": 8.0, "r1": 2.0, "r2": 5.0, "q1": 4.0}  # SG / each, steady
+    sine = {"f0": 4.0, "f1": 4.0, "f2": 4.0, "r0": 8.0, "r1": 2.0, "r2": 5.0, "q1": 4.0}  # bar / each, steady
     by_run = lambda found: pd.concat([scores({"sine": sine[r], "chirp": 2.0}, scoring=s).assign(run_id=r)  # noqa: E731
                                       for r in found["run_id"] for s in ("steady", "from_0.5s")])  # fmt: skip
     monkeypatch.setattr(rate_gate_g3, "study_scores", by_run)
@@ -168,19 +170,19 @@ def test_g2_seed_by_seed_gives_each_seeds_verdict_and_where_it_misses_its_cell_f
             "resolution_um": [10.0, 10.0, 1.0],
             "group": ["velocity", "acceleration", "velocity"],
             "family": ["sine", "point_to_point", "sine"],
-            "seed 0": [3.0, 1.6, 2.5],
-            "seed 2": [1.8, 1.4, np.nan],  # below 2 and 1.5: sine's velocity is the further below its bar
+            "seed 0": [3.0, 1.3, 3.5],
+            "seed 2": [2.4, 1.1, np.nan],  # below 3 and 1.25: sine's velocity is the further below its goal
         }
     )
     text = seed_goals(table)
     assert "- 1 µm: seed 0 met.\n" in text  # seed 2 has no run at 1 µm
-    assert "- 10 µm: seed 0 met; seed 2 NOT met (sine velocity 1.80, goal 2).\n" in text
+    assert "- 10 µm: seed 0 met; seed 2 NOT met (sine velocity 2.40, goal 3).\n" in text
 
 
 def _best(estimator: float, member: float, family: str = "sine", scoring: str = "steady", group: str = "acceleration",
           name: str | None = None) -> dict:  # fmt: skip
     return {"resolution_um": 10.0, "group": group, "family": family, "scoring": scoring,
-            "member": name or f"{family}/501", "savgol / estimator": estimator, "savgol / member": member}  # fmt: skip
+            "member": name or f"{family}/501", "bar / estimator": estimator, "bar / member": member}  # fmt: skip
 
 
 def test_the_members_section_names_the_cell_where_the_best_member_alone_beats_the_gate_furthest():

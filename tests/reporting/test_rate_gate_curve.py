@@ -28,10 +28,10 @@ def runs(n_trajectories: dict[str, int]) -> pd.DataFrame:
 
 
 def scores(ratios: dict[tuple[str, str, str], float], resolution_um=10.0, scoring="steady") -> pd.DataFrame:
-    """A suite table: SG / estimator for each (run, family, group)."""
+    """A suite table: bar / estimator for each (run, family, group)."""
     return pd.DataFrame(
         [{"suite": "generalization", "scoring": scoring, "resolution_um": resolution_um, "run_id": run,
-          "family": family, "group": group, "savgol / estimator": ratio}
+          "family": family, "group": group, "bar / estimator": ratio}
          for (run, family, group), ratio in ratios.items()]
     )  # fmt: skip
 
@@ -50,7 +50,7 @@ def test_the_curve_reads_the_steady_state_at_its_resolution_a_row_a_point():
     ratios = {("small", "sine", "acceleration"): 2.0, ("big", "sine", "acceleration"): 8.0}
     table = scores(ratios)
     elsewhere = pd.concat([scores(ratios, resolution_um=1.0), scores(ratios, scoring="from_0.5s")]).assign(
-        **{"savgol / estimator": 99.0}
+        **{"bar / estimator": 99.0}
     )
     part = curve_scores(pd.concat([table, elsewhere]), runs({"small": 83, "big": 8333}))
     curve = acceleration_table(part)
@@ -78,7 +78,7 @@ def test_the_estimator_beats_sg_from_the_fewest_trajectories_that_win_on_every_f
 
 def test_the_curves_verdict_names_the_points_below_it_that_lose_and_their_families():
     sentence = beats_sentence(curve({"sine": [0.5, 3.0, 4.0], "point_to_point": [0.06, 0.8, 1.6]}))
-    assert sentence.startswith("From 100 trajectories a family on, the estimator beats SG on every family's")
+    assert sentence.startswith("From 100 trajectories a family on, the estimator beats the bar on every family's")
     assert sentence.endswith("it loses on sine, point_to_point at 10; point_to_point at 30.")
     assert "loses" not in beats_sentence(curve({"sine": [2.0, 3.0, 4.0]}))
     assert "still loses" in beats_sentence(curve({"sine": [2.0, 3.0, 0.5]}))

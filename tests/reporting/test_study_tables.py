@@ -8,12 +8,12 @@ from stewart.reporting import rate_gate_seeds, study_tables
 
 
 def scores(run_id: str, ratio: float, resolution: float = 10.0) -> list[dict]:
-    """A run's suite rows: sine acceleration at steady state and from 0.5 s, and one unseen family's."""
+    """A run's suite rows: sine acceleration at steady state and from 0.5 s, and one design family's."""
     base = {"resolution_um": resolution, "run_id": run_id, "group": "acceleration"}
     return [
-        base | {"suite": "generalization", "scoring": "steady", "family": "sine", "savgol / estimator": ratio},
-        base | {"suite": "generalization", "scoring": "from_0.5s", "family": "sine", "savgol / estimator": 1.0},
-        base | {"suite": "unseen", "scoring": "steady", "family": "sine_slow", "savgol / estimator": 1.0},
+        base | {"suite": "generalization", "scoring": "steady", "family": "sine", "bar / estimator": ratio},
+        base | {"suite": "generalization", "scoring": "from_0.5s", "family": "sine", "bar / estimator": 1.0},
+        base | {"suite": "design", "scoring": "steady", "family": "sine_slow", "bar / estimator": 1.0},
     ]
 
 

@@ -1,15 +1,18 @@
-"""Scoring a rate estimator on a suite family: RMSE pooled over a group's channels, at steady state (from the
-longest window on) and from 0.5 s, beside SG tuned on the family's validation part and the per-family oracle."""
+"""Scoring a rate estimator on a suite family: RMSE pooled over a group's channels, at steady state (from 10 s on)
+and from 0.5 s, beside the strongest bar tuned on the family's validation part and the per-family oracle."""
 
 import numpy as np
 import pytest
+import yaml
 
 from stewart.config.compose import compose
 from stewart.config.schemas import RunSpec
+from stewart.core.paths import PROJECT_ROOT
 from stewart.core.rate_gate import RateGate
 from stewart.core.rate_gate_parts import savgol_taps
 from stewart.core.sensors import causal_savgol
 from stewart.solvers import rate_scores
+from stewart.solvers.bar import PARTS
 from stewart.solvers.rate_scores import (
     BEST_BY_STAGE,
     GROUPS,
@@ -17,6 +20,7 @@ from stewart.solvers.rate_scores import (
     encoder_key,
     family_scores,
     nr_part,
+    steady_start,
     suite_spec,
     warm_up_stages,
 )
@@ -34,18 +38,23 @@ def savgol_estimator(window=51, order=3) -> RateGate:
                     growing=((0, order, 6),))  # fmt: skip
 
 
-def test_an_estimators_scores_are_its_rmse_pooled_over_each_groups_channels_from_its_steady_state_on():
+def test_an_estimators_scores_are_its_rmse_pooled_over_each_groups_channels_from_10_s_and_from_0_5_s_on():
     spec = RunSpec.from_config(compose(["sensor=encoder"]))
-    suite = suite_spec("unseen")
+    suite = suite_spec("design", 3)
     estimator = savgol_estimator()
     rows = {(r["scoring"], r["group"]): r for r in family_scores(spec, estimator, suite, "sine_slow", "encoder_10um")}
     poses, exact = nr_part(spec.platform, suite, "sine_slow", "encoder_10um", "scored")
     rate, accel = causal_savgol(poses, DT, 51, 3)
     estimate = np.concatenate([rate, accel], axis=-1)
-    for scoring, first in (("steady", 250), ("from_0.5s", 25)):  # the oracle's 251 samples outlast the member's
+    assert steady_start(DT) == 500  # 10 s, whatever the bank: the member's 51 samples are long full
+    for scoring, first in (("steady", 500), ("from_0.5s", 25)):
         for group, channels in GROUPS.items():
             direct = np.sqrt(np.mean((estimate - exact)[:, first:, channels] ** 2))
-            assert rows[scoring, group]["estimator rmse"] == pytest.approx(direct, rel=1e-9)
+            row = rows[scoring, group]
+            assert row["estimator rmse"] == pytest.approx(direct, rel=1e-9)
+            parts = {part: row[f"{part} rmse"] for part in PARTS}
+            assert row["bar rmse"] in parts.values()  # one part's, the one validation chose, not the least here
+            assert row["bar filter"] in {row[f"{part} filter"] for part in PARTS}
     assert np.isnan(rows["from_0.5s", "acceleration"]["oracle rmse"])
     assert rows["steady", "acceleration"]["oracle rmse"] > 0
 
@@ -66,7 +75,7 @@ def test_the_warm_up_stages_are_cut_where_each_members_window_fills():
 
 def test_each_member_alone_is_scored_as_the_estimator_is_at_steady_state_and_the_best_by_stage_from_the_warm_up():
     spec = RunSpec.from_config(compose(["sensor=encoder"]))
-    suite = suite_spec("unseen", 3)
+    suite = suite_spec("design", 3)
     # at 100 µm, on slow motion, a member not yet ready (estimating 0) would beat the 25's noisy estimates: the
     # bound must not count it
     table = bank_scores(spec.platform, two_savgol_members(), suite, "sine_slow", "encoder_100um", 25)
@@ -77,7 +86,7 @@ def test_each_member_alone_is_scored_as_the_estimator_is_at_steady_state_and_the
         squares[member] = (estimate - exact) ** 2
         steady = table[(table["scoring"] == "steady") & (table["member"] == member)].set_index("group")
         for group, channels in GROUPS.items():
-            direct = np.sqrt(np.mean(squares[member][:, 250:, channels]))  # from the oracle's 251st sample
+            direct = np.sqrt(np.mean(squares[member][:, 500:, channels]))  # from 10 s
             assert steady.loc[group, "member rmse"] == pytest.approx(direct, rel=1e-6)
     staged = table[table["scoring"] == "from_0.5s"].set_index("group")
     assert set(staged["member"]) == {BEST_BY_STAGE}
@@ -90,8 +99,8 @@ def test_each_member_alone_is_scored_as_the_estimator_is_at_steady_state_and_the
 
 
 def test_a_suite_without_the_encoder_named_says_which_it_has():
-    with pytest.raises(ValueError, match=r"suite unseen has no 5 µm encoder \(it has \[1.0, 10.0, 100.0\] µm\)"):
-        encoder_key(suite_spec("unseen"), 5.0)
+    with pytest.raises(ValueError, match=r"suite design has no 5 µm encoder \(it has \[1.0, 10.0, 100.0\] µm\)"):
+        encoder_key(suite_spec("design"), 5.0)
 
 
 def test_a_run_with_suite_trajectories_scores_tunes_and_fits_on_that_many_of_each_family(monkeypatch):
@@ -104,11 +113,23 @@ def test_a_run_with_suite_trajectories_scores_tunes_and_fits_on_that_many_of_eac
         return found
 
     monkeypatch.setattr(rate_scores, "family_set", counted)
-    table = rate_scores.score_suite(spec, savgol_estimator(), suites=("unseen",))[1]
-    families = suite_spec("unseen").families
+    table = rate_scores.score_suite(spec, savgol_estimator(), suites=("design",))[1]
+    families = suite_spec("design").families
     assert drawn == [2] * 3 * len(families)  # validation, oracle and scored parts of each
     assert set(table["family"]) == set(families)
-    small = suite_spec("unseen", 2)
+    small = suite_spec("design", 2)
     assert (small.validation_trajectories, small.oracle_trajectories) == (2, 2)
     assert {f.trajectories for f in small.families.values()} == {2}
-    assert {f.trajectories for f in suite_spec("unseen").families.values()} != {2}
+    assert {f.trajectories for f in suite_spec("design").families.values()} != {2}
+
+
+def test_every_sweep_over_the_rate_estimator_optimises_a_score_that_score_suite_logs():
+    sweeps = sorted((PROJECT_ROOT / "sweeps").glob("rate_gate*.yaml"))
+    assert sweeps
+    for path in sweeps:
+        metric = yaml.safe_load(path.read_text())["metric"]
+        prefix, suite, family, scoring, group, name = metric.split("/")
+        assert (prefix, scoring) in {("suite", "steady"), ("suite", "from_0.5s")}, path.name
+        assert family in suite_spec(suite).families, path.name
+        assert group in GROUPS, path.name
+        assert name in {f"{part}_over_estimator" for part in ("bar", *PARTS)} | {"bar_over_oracle"}, path.name

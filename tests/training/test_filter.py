@@ -26,8 +26,8 @@ def test_a_filter_run_logs_its_filter_and_the_savgol_bar_beside_it(store):
     assert run["params.model.name"] == "fir"
     for key in (
         "test/rmse_after_warmup/ax",
-        "test/savgol/rmse_after_warmup/ax",
-        "test/savgol_over_filter/acceleration",
+        "test/bar/rmse_after_warmup/ax",
+        "test/bar_over_filter/acceleration",
     ):
         assert key in metrics
         assert run[f"metrics.{key}"] == pytest.approx(metrics[key])

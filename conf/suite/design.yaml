@@ -1,5 +1,7 @@
-# Motion unlike any family the rate estimator after NR trains on (docs/evaluation.md, "Where learning pays"):
-# other bands and shapes, through the generalization suite's encoders. Seeds differ from every other suite's.
+# The design suite: motion beside the families the rate estimator after NR trains on (docs/evaluation.md,
+# "Where learning pays"), other bands and shapes, through the generalization suite's encoders. The estimator's
+# design was chosen looking at it, so it does not say how the estimator does on motion it never saw (docs/data.md
+# names the suite that does). Seeds differ from every other suite's.
 defaults:
   - /trajectory/sine@families.sine_between.process
   - /trajectory/sine@families.sine_slow.process
@@ -11,7 +13,7 @@ defaults:
   - /sensor/encoder@sensors.encoder_10um
   - /sensor/encoder@sensors.encoder_100um
   - _self_
-name: unseen
+name: design
 families:
   sine_between:          # a band between the paper's sines and the faster families
     trajectories: 30

@@ -1,0 +1,141 @@
+"""The classical causal differentiators besides Savitzky-Golay (:func:`stewart.core.sensors.causal_savgol`) that
+the strongest bar is made of (docs/evaluation.md, "The bar"): a Kalman filter over an integrator chain, and
+adaptive windowing. Each maps sampled signals (…, T, C) to their rate and acceleration (…, T, C) at each newest
+sample, causally, every channel alone.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from stewart.core.sensors import causal_savgol
+
+# The Kalman filter's prior on the first sample's derivatives, in the balanced units of :func:`chain_model`
+# (the measurement's variance is 1): wide enough for any motion of the platform, so the first samples set them.
+KALMAN_PRIOR = 1e8
+
+AW_CHUNK = 2_000_000  # values: the adaptive fits' temporaries are built this many at a time
+
+
+def chain_model(order: int, memory: float) -> tuple[np.ndarray, np.ndarray]:
+    """An integrator chain of `order` states (value, rate, …; 3: constant acceleration, 4: jerk, 5: snap) over
+    one sample, in time units of `memory` samples: its transition (order, order) and its process noise
+    (order, order), the next derivative a piecewise-constant white noise of unit intensity. The measurement's
+    variance is 1, so `memory` alone sets the filter: its bandwidth is about 1/`memory` of the sampling rate.
+    Units of `memory` samples keep every matrix near 1 for memories of thousands of samples."""
+    h = 1.0 / memory
+    powers = [h**k / math.factorial(k) for k in range(order + 1)]
+    transition = np.array([[powers[j - i] if j >= i else 0.0 for j in range(order)] for i in range(order)])
+    shaping = np.array([powers[order - i] for i in range(order)])
+    return transition, np.outer(shaping, shaping)
+
+
+@functools.cache
+def kalman_gains(order: int, memory: float, steps: int) -> np.ndarray:
+    """The Kalman gains (steps, order) of :func:`chain_model` from a prior that knows only the first sample (the
+    derivatives' variance KALMAN_PRIOR): the Riccati recursion, which reaches the steady-state gain (the
+    discrete algebraic Riccati equation's) within tens of memories. Data-independent, so cached."""
+    transition, noise = chain_model(order, memory)
+    covariance = np.diag([1.0] + [KALMAN_PRIOR] * (order - 1))
+    gains = np.empty((steps, order))
+    for k in range(steps):
+        if k:
+            covariance = transition @ covariance @ transition.T + noise
+        innovation = covariance[0, 0] + 1.0
+        gains[k] = covariance[:, 0] / innovation
+        covariance = covariance - np.outer(gains[k], gains[k]) * innovation
+        covariance = (covariance + covariance.T) / 2  # rounding would let it drift from symmetric
+    gains.flags.writeable = False
+    return gains
+
+
+def kalman_rates(signals: np.ndarray, dt: float, order: int, memory: float) -> tuple[np.ndarray, np.ndarray]:
+    """Rate and acceleration (…, T, C) of `signals` (…, T, C) sampled every `dt` s by the Kalman filter of
+    :func:`chain_model`, each channel alone, its state starting at the first sample at rest. Order ≥ 3."""
+    if order < 3:
+        raise ValueError(f"a Kalman filter that estimates acceleration needs order ≥ 3, got {order}")
+    steps = signals.shape[-2]
+    flat = np.moveaxis(signals, -2, 0).reshape(steps, -1)  # (T, M)
+    origin = flat[0]  # the state is kept relative to it: positions of 0.3 m would cost digits
+    transition, _ = chain_model(order, memory)
+    gains = kalman_gains(order, float(memory), steps)
+    state = np.zeros((flat.shape[1], order))
+    out = np.empty((steps, flat.shape[1], 2))
+    for k in range(steps):
+        if k:
+            state = state @ transition.T
+        state += (flat[k] - origin - state[:, 0])[:, None] * gains[k]
+        out[k] = state[:, 1:3]
+    scale = memory * dt  # a balanced state's k-th derivative is scale**k times the physical one
+    out[..., 0] /= scale
+    out[..., 1] /= scale**2
+    shaped = np.moveaxis(out.reshape(steps, *signals.shape[:-2], signals.shape[-1], 2), 0, -3)
+    return shaped[..., 0], shaped[..., 1]
+
+
+def _fit_operators(window: int, order: int) -> tuple[np.ndarray, np.ndarray]:
+    """The least-squares fit of a degree-`order` polynomial to `window` samples at offsets 1 - window … 0 from
+    the newest: the map (order + 1, window) from samples to coefficients, and the Vandermonde matrix (window,
+    order + 1) back."""
+    offsets = np.arange(1 - window, 1, dtype=np.float64)
+    vandermonde = offsets[:, None] ** np.arange(order + 1)
+    return np.linalg.pinv(vandermonde), vandermonde
+
+
+@dataclass(frozen=True, eq=False)
+class WindowFits:
+    """Every causal window of `windows` fitted at every sample of signals (…, T, C): the worst residual of each
+    fit over its window, and its rate and acceleration at the newest sample, each (L, M, T) for L windows and
+    the M = … · C channels; inf residual where the window is not yet full."""
+
+    windows: tuple[int, ...]
+    order: int
+    worst: np.ndarray
+    rate: np.ndarray
+    accel: np.ndarray
+    start: tuple[np.ndarray, np.ndarray]  # (M, T) each: the shortest window's start-up (causal SG), before it fills
+    shape: tuple[int, ...]  # the signals'
+
+
+def window_fits(signals: np.ndarray, dt: float, order: int, windows: tuple[int, ...]) -> WindowFits:
+    """The degree-`order` least-squares fit of every window of `windows` (increasing, samples) at every sample of
+    `signals` (…, T, C) sampled every `dt` s: what :func:`adaptive_rates` chooses among."""
+    steps = signals.shape[-2]
+    flat = np.moveaxis(signals, -1, -2).reshape(-1, steps)  # (M, T)
+    worst = np.full((len(windows), *flat.shape), np.inf)
+    rate, accel = np.zeros_like(worst), np.zeros_like(worst)
+    for i, window in enumerate(w for w in windows if w <= steps):
+        fit, vandermonde = _fit_operators(window, order)
+        rows = max(1, AW_CHUNK // (window * steps))
+        for first in range(0, len(flat), rows):
+            view = np.lib.stride_tricks.sliding_window_view(flat[first : first + rows], window, axis=-1)
+            offsets = view - view[..., -1:]
+            coefficients = offsets @ fit.T  # (m, T - W + 1, order + 1)
+            residual = np.abs(offsets - coefficients @ vandermonde.T).max(axis=-1)
+            done = slice(first, first + rows)
+            worst[i, done, window - 1 :] = residual
+            rate[i, done, window - 1 :] = coefficients[..., 1] / dt if order >= 1 else 0.0
+            accel[i, done, window - 1 :] = 2 * coefficients[..., 2] / dt**2 if order >= 2 else 0.0
+    start = causal_savgol(flat[..., None], dt, windows[0], min(order, windows[0] - 1))
+    return WindowFits(tuple(windows), order, worst, rate, accel, (start[0][..., 0], start[1][..., 0]), signals.shape)
+
+
+def adaptive_rates(fits: WindowFits, tolerance: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Adaptive windowing (Janabi-Sharifi, Hayward & Chen, IEEE TCST 2000, with least-squares fits): at each
+    sample, each channel's rate and acceleration from the longest window whose fit, and every shorter one's,
+    stays within ±`tolerance` (C,) of its samples; the shortest window's where none does. Returns (…, T, C)
+    each, in the signals' shape."""
+    channels = fits.shape[-1]
+    bound = np.tile(np.asarray(tolerance, dtype=np.float64), fits.worst.shape[1] // channels)[:, None]
+    within = np.cumprod(fits.worst <= bound, axis=0, dtype=bool)  # (L, M, T): it and every shorter one
+    chosen = np.maximum(within.sum(axis=0) - 1, 0)[None]  # (1, M, T)
+    filled = np.isfinite(fits.worst[0])
+    out = []
+    for estimate, start in zip((fits.rate, fits.accel), fits.start, strict=True):
+        picked = np.where(filled, np.take_along_axis(estimate, chosen, axis=0)[0], start)
+        out.append(np.moveaxis(picked.reshape(*fits.shape[:-2], channels, -1), -1, -2))
+    return out[0], out[1]

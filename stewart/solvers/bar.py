@@ -1,0 +1,198 @@
+"""The strongest classical bar a learned rate estimator is measured against (docs/evaluation.md, "The bar"):
+NR's poses through the best of three causal classical differentiators, each tuned over a fixed grid on
+validation trajectories, for each rate group and each scoring on its own.
+
+- causal Savitzky-Golay over SG_ORDERS × SG_WINDOWS;
+- a Kalman filter over an integrator chain of KALMAN_ORDERS states (constant acceleration, jerk, snap), its
+  bandwidth set by KALMAN_MEMORIES;
+- adaptive windowing of AW_ORDERS over AW_WINDOWS, its tolerance AW_TOLERANCES times NR's pose noise.
+
+The grids are fixed, not tied to any estimator's bank, so a change to the bank cannot weaken the bar. The bar
+of a (scoring, group) is the part whose best member has the least validation error there; each part's best
+is kept beside it, so a report can say which filter the margin is against.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass
+
+import numpy as np
+
+from stewart.core.channels import Motion
+from stewart.core.classical import adaptive_rates, kalman_rates, window_fits
+from stewart.core.kinematics import PlatformSpec
+from stewart.core.sensors import causal_savgol
+from stewart.solvers.newton import NewtonFK
+
+SG_ORDERS = (2, 3, 4, 5, 6)
+SG_WINDOWS = (5, 7, 9, 11, 15, 21, 25, 31, 41, 51, 61, 81, 101, 121, 151, 201, 251, 301, 401, 501)  # samples
+KALMAN_ORDERS = (3, 4, 5)
+KALMAN_MEMORIES = tuple(round(2 ** (k / 2), 3) for k in range(-2, 17))  # samples: 0.5 … 256, a factor √2 apart
+AW_ORDERS = (1, 2, 3)
+AW_WINDOWS = (5, 7, 10, 14, 20, 28, 40, 56, 80, 112, 160, 224, 320, 448, 501)  # samples
+AW_TOLERANCES = (1.0, 1.5, 2.0, 3.0, 4.0, 6.0, 8.0, 12.0)  # × NR's RMS pose error on the validation poses
+PARTS = ("savgol", "kalman", "adaptive")
+AFTER_WARMUP = "after_warmup"  # the scoring of a bar that stands beside a filter scored after the rates' warm-up
+
+GROUPS = {  # rate group -> its 3 channels among the 12 (pose rates, then accelerations)
+    "velocity": slice(0, 3),
+    "acceleration": slice(6, 9),
+    "attitude_rate": slice(3, 6),
+    "attitude_acceleration": slice(9, 12),
+}
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """One member of a part's grid: its order and its setting (SG: window, samples; Kalman: memory, samples;
+    adaptive windowing: tolerance, × the pose noise)."""
+
+    part: str
+    order: int
+    setting: float
+
+    @property
+    def label(self) -> str:
+        """What a report prints: the part, its order and its setting."""
+        if self.part == "savgol":
+            return f"SG {self.order}/{int(self.setting)}"
+        if self.part == "kalman":
+            return f"Kalman {self.order}, memory {self.setting:g}"
+        return f"adaptive {self.order}, ±{self.setting:g}σ"
+
+
+@dataclass(frozen=True)
+class Choice:
+    """A part's best candidate for one (scoring, group), and its RMSE on the validation trajectories."""
+
+    candidate: Candidate
+    validation_rmse: float
+
+
+Scored = dict[tuple[str, str], float]  # (scoring, group) -> RMSE
+
+
+def group_rmse(estimate: np.ndarray, exact: np.ndarray, starts: Mapping[str, int]) -> Scored:
+    """Each group's RMSE pooled over its channels of estimates (N, T, 12) from each scoring's first step."""
+    out = {}
+    for scoring, first in starts.items():
+        error = (estimate - exact)[:, first:]
+        out |= {(scoring, g): float(np.sqrt(np.mean(error[..., rows] ** 2))) for g, rows in GROUPS.items()}
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class Bar:
+    """The bar tuned for one family and sensor: each part's best candidate per (scoring, group), and the pose
+    noise (6,) (m, rad) adaptive windowing's tolerances are multiples of."""
+
+    dt: float
+    noise: np.ndarray
+    choices: dict[tuple[str, str], dict[str, Choice]]
+
+    def best(self, scoring: str, group: str) -> str:
+        """The part whose best candidate has the least validation error for (`scoring`, `group`): the bar's."""
+        parts = self.choices[scoring, group]
+        return min(parts, key=lambda part: parts[part].validation_rmse)
+
+    def rates(self, candidate: Candidate, poses: np.ndarray) -> np.ndarray:
+        """`candidate`'s rates and accelerations (N, T, 12) of pose sequences (N, T, 6)."""
+        return np.concatenate(part_rates(candidate, poses, self.dt, self.noise), axis=-1)
+
+    def scores(self, poses: np.ndarray, exact: np.ndarray, starts: Mapping[str, int]) -> dict[str, Scored]:
+        """Each part's RMSE (its own best candidate per cell) on pose sequences (N, T, 6) against exact rates and
+        accelerations (N, T, 12), and the bar's (key ``bar``): part -> (scoring, group) -> RMSE. Each distinct
+        candidate runs once."""
+        cells = list(self.choices)
+        needed = {c.candidate for parts in self.choices.values() for c in parts.values()}
+        rmse = {candidate: group_rmse(self.rates(candidate, poses), exact, starts) for candidate in needed}
+        out = {part: {cell: rmse[self.choices[cell][part].candidate][cell] for cell in cells} for part in PARTS}
+        out["bar"] = {cell: out[self.best(*cell)][cell] for cell in cells}
+        return out
+
+
+@dataclass(frozen=True, eq=False)
+class BarFilter:
+    """One scoring's bar as a causal filter over NR's poses: each rate group's channels from the part validation
+    chose for it, what a baseline that knows the family, the sensor and the quantity would run."""
+
+    platform: PlatformSpec
+    bar: Bar
+    scoring: str
+
+    def rates_of(self, poses: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Rate and acceleration (N, T, 6) of pose sequences (N, T, 6), each group by its bar; each distinct
+        candidate runs once."""
+        out = np.empty((*poses.shape[:-1], 12))
+        found: dict[Candidate, np.ndarray] = {}
+        for group, rows in GROUPS.items():
+            candidate = self.bar.choices[self.scoring, group][self.bar.best(self.scoring, group)].candidate
+            if candidate not in found:
+                found[candidate] = self.bar.rates(candidate, poses)
+            out[..., rows] = found[candidate][..., rows]
+        return out[..., :6], out[..., 6:]
+
+    def track(self, lengths: np.ndarray, initial_pose: np.ndarray) -> Motion:
+        """Length sequences (N, T, 6), NR's first step from `initial_pose` (N, 6) -> pose, rate, acceleration
+        (N, T, 6) each, causally."""
+        pose = NewtonFK(self.platform, initial_pose=initial_pose).poses(lengths)
+        return (pose, *self.rates_of(pose))
+
+    @property
+    def savgol(self) -> tuple[int, int]:
+        """(window, order) of the SG the bar's acceleration chose: a warm-up fallback for filters that need one."""
+        candidate = self.bar.choices[self.scoring, "acceleration"]["savgol"].candidate
+        return int(candidate.setting), candidate.order
+
+
+def part_rates(candidate: Candidate, poses: np.ndarray, dt: float, noise: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Rate and acceleration (N, T, 6) each of pose sequences (N, T, 6) by one candidate."""
+    if candidate.part == "savgol":
+        return causal_savgol(poses, dt, int(candidate.setting), candidate.order)
+    if candidate.part == "kalman":
+        return kalman_rates(poses, dt, candidate.order, candidate.setting)
+    fits = window_fits(poses, dt, candidate.order, AW_WINDOWS)
+    return adaptive_rates(fits, candidate.setting * noise)
+
+
+def grid() -> Iterator[Candidate]:
+    """Every candidate of every part, SG's with a window longer than its order."""
+    yield from (Candidate("savgol", o, w) for o in SG_ORDERS for w in SG_WINDOWS if w > o + 1)
+    yield from (Candidate("kalman", o, m) for o in KALMAN_ORDERS for m in KALMAN_MEMORIES)
+    yield from (Candidate("adaptive", o, d) for o in AW_ORDERS for d in AW_TOLERANCES)
+
+
+def _grid_scores(poses: np.ndarray, exact: np.ndarray, dt: float, noise: np.ndarray, starts: Mapping[str, int]):
+    """(candidate, its validation RMSE per (scoring, group)) of every candidate of :func:`grid`; adaptive
+    windowing fits its windows once an order, whatever the tolerance."""
+    fits = {}
+    for candidate in grid():
+        if candidate.part == "adaptive":
+            if candidate.order not in fits:
+                fits[candidate.order] = window_fits(poses, dt, candidate.order, AW_WINDOWS)
+            estimate = np.concatenate(adaptive_rates(fits[candidate.order], candidate.setting * noise), axis=-1)
+        else:
+            estimate = np.concatenate(part_rates(candidate, poses, dt, noise), axis=-1)
+        yield candidate, group_rmse(estimate, exact, starts)
+
+
+def tune_bar(dt: float, poses: np.ndarray, true_poses: np.ndarray, exact: np.ndarray, starts: Mapping[str, int]) -> Bar:
+    """The bar tuned on validation: NR's poses (N, T, 6) of trajectories whose true poses (N, T, 6) and exact
+    rates and accelerations (N, T, 12) are known, sampled every `dt` s; each part's candidate with the least
+    RMSE per group from each scoring's first step (`starts`: scoring -> step)."""
+    noise = np.sqrt(np.mean((poses - true_poses) ** 2, axis=(0, 1))) + 1e-15  # (6,): m, rad
+    best: dict[tuple[str, str], dict[str, Choice]] = {}
+    for candidate, scored in _grid_scores(poses, exact, dt, noise, starts):
+        for cell, rmse in scored.items():
+            parts = best.setdefault(cell, {})
+            if candidate.part not in parts or rmse < parts[candidate.part].validation_rmse:
+                parts[candidate.part] = Choice(candidate, rmse)
+    return Bar(dt, noise, best)
+
+
+def tuned_bar_filter(platform: PlatformSpec, dt: float, poses: np.ndarray, truth: np.ndarray, first: int) -> BarFilter:
+    """The bar tuned from step `first` on validation NR poses (N, T, 6) with their exact targets (N, T, 18), as
+    a filter (the scoring ``after_warmup``)."""
+    bar = tune_bar(dt, poses, truth[..., :6], truth[..., 6:], {AFTER_WARMUP: first})
+    return BarFilter(platform, bar, AFTER_WARMUP)
