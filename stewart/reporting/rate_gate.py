@@ -41,7 +41,7 @@ from stewart.reporting.rate_gate_goals import (
 from stewart.reporting.rate_gate_sealed import sealed_section
 from stewart.reporting.rate_gate_seeds import SEEDS_STUDY, seeds_section
 from stewart.solvers.learned_filter import FILTER_ARTIFACT
-from stewart.solvers.rate_scores import ORACLE_WINDOW, STEADY_FROM_S, bank_scores, encoder_key, suite_spec
+from stewart.solvers.rate_scores import ORACLE_WINDOW, STEADY_FROM_S, bank_scores, encoder_suite, suite_spec
 from stewart.tracking.queries import study_runs
 
 STRETCH = 1.5  # the stretch goal: within this factor of the per-family oracle
@@ -262,8 +262,8 @@ def best_members(runs: pd.DataFrame, scores: pd.DataFrame) -> pd.DataFrame:
             Path(mlflow.artifacts.download_artifacts(run_id=run.run_id, artifact_path=FILTER_ARTIFACT))
         )
         platform = PlatformSpec.from_config(estimator.meta["platform"])
-        suite = suite_spec("generalization", scored_trajectories(run))
-        sensor = encoder_key(suite, float(run["params.sensor.resolution_um"]))
+        step = float(run["params.sensor.resolution_um"])
+        suite, sensor = encoder_suite(suite_spec("generalization", scored_trajectories(run)), step)
         protocol = compose([f"eval.warmup_rates_s={run['params.eval.warmup_rates_s']}"]).eval
         warm = EvalSpec.from_config(protocol).first_step(RATE.start, estimator.dt)
         mine = scores[(scores["suite"] == "generalization") & (scores["run_id"] == run.run_id)]

@@ -16,6 +16,7 @@ not. A ratio is the bar's RMSE (or one of its parts') over the estimator's: abov
 
 from __future__ import annotations
 
+from dataclasses import replace
 from itertools import pairwise
 
 import numpy as np
@@ -47,13 +48,19 @@ def suite_spec(name: str, trajectories: int | None = None) -> SuiteSpec:
     return suite if trajectories is None else sized(suite, trajectories)
 
 
-def encoder_key(suite: SuiteSpec, resolution_um: float) -> str:
-    """The suite's encoder of `resolution_um`; ValueError naming the resolutions it has if none."""
-    found = {k: s.resolution_um for k, s in suite.sensors.items() if isinstance(s, EncoderSpec)}
-    for key, resolution in found.items():
-        if np.isclose(resolution, resolution_um):
-            return key
-    raise ValueError(f"suite {suite.name} has no {resolution_um:g} µm encoder (it has {sorted(found.values())} µm)")
+def encoder_suite(suite: SuiteSpec, resolution_um: float) -> tuple[SuiteSpec, str]:
+    """The suite and its encoder of `resolution_um`: one it has, or for any other step its first encoder at that
+    step, added as ``encoder_<step>um`` (its noise a stream of its own, as every sensor's); ValueError if the
+    suite has no encoder."""
+    found = {k: s for k, s in suite.sensors.items() if isinstance(s, EncoderSpec)}
+    for key, sensor in found.items():
+        if np.isclose(sensor.resolution_um, resolution_um):
+            return suite, key
+    if not found:
+        raise ValueError(f"suite {suite.name} has no encoder to read a {resolution_um:g} µm step with")
+    key = f"encoder_{resolution_um:g}um"
+    added = replace(next(iter(found.values())), resolution_um=float(resolution_um))
+    return replace(suite, sensors={**suite.sensors, key: added}), key
 
 
 def nr_part(
@@ -189,8 +196,7 @@ def score_suite(spec: RunSpec, estimator: RateGate, suites: tuple[str, ...] | No
     resolution = float(spec.sensor.resolution_um) if isinstance(spec.sensor, EncoderSpec) else HEADLINE_RESOLUTION_UM
     rows = []
     for name in SUITES if suites is None else suites:
-        suite = suite_spec(name, spec.eval.suite_trajectories)
-        sensor = encoder_key(suite, resolution)
+        suite, sensor = encoder_suite(suite_spec(name, spec.eval.suite_trajectories), resolution)
         for family in suite.families:
             rows += family_scores(spec, estimator, suite, family, sensor)
     table = pd.DataFrame(rows, columns=TABLE_COLUMNS)
@@ -210,8 +216,7 @@ def check_scores(platform: PlatformSpec, estimator: RateGate, resolution_um: flo
     """The estimator's steady-state acceleration RMSE (m/s², pooled over x, y, z) on the first
     CHECK_TRAJECTORIES of each generalization family through its encoder of `resolution_um`: cheap to recompute,
     so a shipped file's metadata can be checked against the file itself."""
-    suite = suite_spec("generalization")
-    sensor = encoder_key(suite, resolution_um)
+    suite, sensor = encoder_suite(suite_spec("generalization"), resolution_um)
     scores = {}
     for family in suite.families:
         poses, exact = nr_part(platform, suite, family, sensor, "scored")

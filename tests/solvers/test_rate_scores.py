@@ -1,6 +1,8 @@
 """Scoring a rate estimator on a suite family: RMSE pooled over a group's channels, at steady state (from 10 s on)
 and from 0.5 s, beside the strongest bar tuned on the family's validation part and the per-family oracle."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 import yaml
@@ -17,7 +19,7 @@ from stewart.solvers.rate_scores import (
     BEST_BY_STAGE,
     GROUPS,
     bank_scores,
-    encoder_key,
+    encoder_suite,
     family_scores,
     nr_part,
     steady_start,
@@ -98,9 +100,20 @@ def test_each_member_alone_is_scored_as_the_estimator_is_at_steady_state_and_the
         assert staged.loc[group, "member rmse"] == pytest.approx(direct, rel=1e-6)
 
 
-def test_a_suite_without_the_encoder_named_says_which_it_has():
-    with pytest.raises(ValueError, match=r"suite design has no 5 µm encoder \(it has \[1.0, 10.0, 100.0\] µm\)"):
-        encoder_key(suite_spec("design"), 5.0)
+def test_a_step_the_suite_has_no_encoder_for_is_read_by_its_encoder_at_that_step_with_noise_of_its_own():
+    suite = suite_spec("design", 2)
+    assert encoder_suite(suite, 10.0) == (suite, "encoder_10um")
+    wider, key = encoder_suite(suite, 3.0)
+    assert key == "encoder_3um"
+    assert wider.sensors[key].resolution_um == 3.0
+    assert set(wider.sensors) == {*suite.sensors, key}
+    inputs, _ = rate_scores.family_set(RunSpec.from_config(compose([])).platform, wider, "sine_slow", "scored")
+    three = rate_scores.measured(wider, "sine_slow", key, inputs)[..., :6]
+    counts = three / 3e-6
+    np.testing.assert_allclose(counts, np.round(counts), atol=1e-6)  # whole counts of 3 µm
+    exact = suite_spec("generalization", 2)
+    with pytest.raises(ValueError, match="suite generalization has no encoder to read a 3 µm step with"):
+        encoder_suite(replace(exact, sensors={"ideal": exact.sensors["ideal"]}), 3.0)
 
 
 def test_a_run_with_suite_trajectories_scores_tunes_and_fits_on_that_many_of_each_family(monkeypatch):
