@@ -19,6 +19,7 @@ class Stream(IntEnum):
     MIXTURE = 2  # (MIXTURE, i): which member family trajectory i of a mixture comes from
     SUITE_SENSOR = 3  # (SUITE_SENSOR, sensor): a suite's sensor noise
     SENSOR_NOISE = 4  # (SENSOR_NOISE, i, draw): a run's sensor noise, draw 0 fixed, 1 + epoch in training
+    SWITCHING = 5  # (SWITCHING, i, attempt): a switching trajectory's segments; (SWITCHING,): its members' seed
 
 
 def seed_sequence(seed: int, stream: Stream, *key: int) -> np.random.SeedSequence:

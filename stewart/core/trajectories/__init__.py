@@ -12,6 +12,7 @@ whatever the total count, batch or chunk it is generated in.
 - ``point_to_point``: minimum-jerk moves between random poses, with dwells in between;
 - ``smooth_random``: band-limited random motion, many random-phase sinusoids spread over a band;
 - ``continuum``: sines log-uniform over a wide band, the fast ones' amplitudes capped, between and beyond the rest;
+- ``switching``: segments of member families within one trajectory, each fading into the next;
 - ``mixture``: each trajectory drawn from one member family, picked by weight.
 """
 
@@ -26,12 +27,12 @@ import numpy as np
 from stewart.core.channels import Motion
 from stewart.core.kinematics import PlatformSpec
 from stewart.core.sampling import Draws, Parameters
-from stewart.core.spec import check_number
 from stewart.core.streams import Stream, generator
-from stewart.core.trajectories.base import GENERATOR_VERSION, SampledSpec, TrajectorySpec, draw, motion
+from stewart.core.trajectories.base import GENERATOR_VERSION, SampledSpec, TrajectorySpec, check_members, draw, motion
 from stewart.core.trajectories.moves import PointToPointSpec
 from stewart.core.trajectories.sealed import CruiseSpec, DriftSpec, HopsSpec, PlateauSpec
 from stewart.core.trajectories.sines import ChirpSpec, ContinuumSpec, SinesFamily, SineSpec, SmoothRandomSpec
+from stewart.core.trajectories.switching import SwitchingSpec
 
 __all__ = [
     "FAMILIES",
@@ -48,6 +49,7 @@ __all__ = [
     "SineSpec",
     "SinesFamily",
     "SmoothRandomSpec",
+    "SwitchingSpec",
     "TrajectorySpec",
     "draw",
     "motion",
@@ -66,20 +68,10 @@ class MixtureSpec(TrajectorySpec):
 
     def check(self) -> None:
         super().check()
-        if not self.members:
-            raise ValueError("trajectory.members must name at least one family")
+        check_members(self.members, self.weights)
         for key, member in self.members.items():
-            if not isinstance(member, SampledSpec):
+            if isinstance(member, MixtureSpec):
                 raise ValueError(f"trajectory.members.{key}: a mixture's members are families, not mixtures")
-        if set(self.weights) != set(self.members):
-            raise ValueError(
-                f"trajectory.weights must give one weight a member: members {sorted(self.members)}, "
-                f"weights {sorted(self.weights)}"
-            )
-        for key, weight in self.weights.items():
-            check_number(f"trajectory.weights.{key}", weight, 0.0)
-        if not sum(self.weights.values()) > 0:
-            raise ValueError(f"trajectory.weights must sum to a positive number, got {dict(self.weights)}")
 
     def check_duration(self, duration: float) -> None:
         for member in self.members.values():

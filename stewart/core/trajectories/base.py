@@ -14,7 +14,7 @@ import numpy as np
 from stewart.core.channels import Motion
 from stewart.core.kinematics import PlatformSpec, inverse_kinematics
 from stewart.core.sampling import Draws, Parameters, time_grid, trajectory_stream
-from stewart.core.spec import Polymorphic, Spec, check_integer, is_number
+from stewart.core.spec import Polymorphic, Spec, check_integer, check_number, is_number
 
 # Bump when a family's sampling scheme changes: it is part of every dataset cache key.
 GENERATOR_VERSION = 1
@@ -150,3 +150,18 @@ def pose_bounds(position: tuple[float, float], attitude_deg: tuple[float, float]
     low = np.array([position[0]] * 3 + [math.radians(attitude_deg[0])] * 3)
     high = np.array([position[1]] * 3 + [math.radians(attitude_deg[1])] * 3)
     return low, high
+
+
+def check_members(members: dict[str, TrajectorySpec], weights: dict[str, float]) -> None:
+    """ValueError naming the key unless a composite family has members, one weight each, none negative, and a
+    positive sum."""
+    if not members:
+        raise ValueError("trajectory.members must name at least one family")
+    if set(weights) != set(members):
+        raise ValueError(
+            f"trajectory.weights must give one weight a member: members {sorted(members)}, weights {sorted(weights)}"
+        )
+    for key, weight in weights.items():
+        check_number(f"trajectory.weights.{key}", weight, 0.0)
+    if not sum(weights.values()) > 0:
+        raise ValueError(f"trajectory.weights must sum to a positive number, got {dict(weights)}")
