@@ -12,13 +12,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from stewart.core._jit import classical as jit
+from stewart.core.parallel import run_rows
 from stewart.core.sensors import causal_savgol
 
 # The Kalman filter's prior on the first sample's derivatives, in the balanced units of :func:`chain_model`
 # (the measurement's variance is 1): wide enough for any motion of the platform, so the first samples set them.
 KALMAN_PRIOR = 1e8
-
-AW_CHUNK = 2_000_000  # values: the adaptive fits' temporaries are built this many at a time
 
 
 def chain_model(order: int, memory: float) -> tuple[np.ndarray, np.ndarray]:
@@ -59,22 +59,22 @@ def kalman_rates(signals: np.ndarray, dt: float, order: int, memory: float) -> t
     if order < 3:
         raise ValueError(f"a Kalman filter that estimates acceleration needs order ≥ 3, got {order}")
     steps = signals.shape[-2]
-    flat = np.moveaxis(signals, -2, 0).reshape(steps, -1)  # (T, M)
-    origin = flat[0]  # the state is kept relative to it: positions of 0.3 m would cost digits
+    flat = _channels_first(signals)
     transition, _ = chain_model(order, memory)
+    rates, accels = np.empty_like(flat), np.empty_like(flat)
     gains = kalman_gains(order, float(memory), steps)
-    state = np.zeros((flat.shape[1], order))
-    out = np.empty((steps, flat.shape[1], 2))
-    for k in range(steps):
-        if k:
-            state = state @ transition.T
-        state += (flat[k] - origin - state[:, 0])[:, None] * gains[k]
-        out[k] = state[:, 1:3]
-    scale = memory * dt  # a balanced state's k-th derivative is scale**k times the physical one
-    out[..., 0] /= scale
-    out[..., 1] /= scale**2
-    shaped = np.moveaxis(out.reshape(steps, *signals.shape[:-2], signals.shape[-1], 2), 0, -3)
-    return shaped[..., 0], shaped[..., 1]
+    run_rows(jit.kalman_kernel, (flat, rates, accels), transition, gains, memory * dt, min_rows=16)
+    return _channels_last(rates, signals.shape), _channels_last(accels, signals.shape)
+
+
+def _channels_first(signals: np.ndarray) -> np.ndarray:
+    """Signals (…, T, C) as (M, T), a row a channel of a sequence, float64 and contiguous."""
+    return np.ascontiguousarray(np.moveaxis(signals, -1, -2).reshape(-1, signals.shape[-2]), dtype=np.float64)
+
+
+def _channels_last(rows: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
+    """Rows (M, T) of :func:`_channels_first` back in the signals' shape (…, T, C)."""
+    return np.moveaxis(rows.reshape(*shape[:-2], shape[-1], shape[-2]), -1, -2)
 
 
 def _fit_operators(window: int, order: int) -> tuple[np.ndarray, np.ndarray]:
@@ -104,24 +104,18 @@ class WindowFits:
 def window_fits(signals: np.ndarray, dt: float, order: int, windows: tuple[int, ...]) -> WindowFits:
     """The degree-`order` least-squares fit of every window of `windows` (increasing, samples) at every sample of
     `signals` (…, T, C) sampled every `dt` s: what :func:`adaptive_rates` chooses among."""
-    steps = signals.shape[-2]
-    flat = np.moveaxis(signals, -1, -2).reshape(-1, steps)  # (M, T)
+    flat = _channels_first(signals)
     worst = np.full((len(windows), *flat.shape), np.inf)
-    rate, accel = np.zeros_like(worst), np.zeros_like(worst)
-    for i, window in enumerate(w for w in windows if w <= steps):
+    rates, accels = np.zeros_like(worst), np.zeros_like(worst)
+    widest = max(windows)
+    fits, vandermondes = np.zeros((len(windows), order + 1, widest)), np.zeros((len(windows), widest, order + 1))
+    for i, window in enumerate(windows):
         fit, vandermonde = _fit_operators(window, order)
-        rows = max(1, AW_CHUNK // (window * steps))
-        for first in range(0, len(flat), rows):
-            view = np.lib.stride_tricks.sliding_window_view(flat[first : first + rows], window, axis=-1)
-            offsets = view - view[..., -1:]
-            coefficients = offsets @ fit.T  # (m, T - W + 1, order + 1)
-            residual = np.abs(offsets - coefficients @ vandermonde.T).max(axis=-1)
-            done = slice(first, first + rows)
-            worst[i, done, window - 1 :] = residual
-            rate[i, done, window - 1 :] = coefficients[..., 1] / dt if order >= 1 else 0.0
-            accel[i, done, window - 1 :] = 2 * coefficients[..., 2] / dt**2 if order >= 2 else 0.0
+        fits[i, :, :window], vandermondes[i, :window] = fit, vandermonde
+    lengths = np.asarray(windows, dtype=np.int64)
+    jit.window_fits_kernel(flat, lengths, fits, vandermondes, dt, worst, rates, accels)
     start = causal_savgol(flat[..., None], dt, windows[0], min(order, windows[0] - 1))
-    return WindowFits(tuple(windows), order, worst, rate, accel, (start[0][..., 0], start[1][..., 0]), signals.shape)
+    return WindowFits(tuple(windows), order, worst, rates, accels, (start[0][..., 0], start[1][..., 0]), signals.shape)
 
 
 def adaptive_rates(fits: WindowFits, tolerance: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -162,10 +162,11 @@ def causal_savgol(lengths: np.ndarray, dt: float, window: int, order: int) -> tu
     `window` samples (fewer at the start, down to order + 1), evaluated at the newest: causal, (…, T, 6)."""
     steps = lengths.shape[-2]
     rate, accel = np.zeros_like(lengths), np.zeros_like(lengths)
-    for k in range(order, min(window - 1, steps)):  # start-up: every sample so far
-        span = lengths[..., : k + 1, :]
-        rate[..., k, :] = _fit(span, k + 1, order, 1, dt)
-        accel[..., k, :] = _fit(span, k + 1, order, 2, dt)
+    head = min(window - 1, steps)  # the start-up: every sample so far
+    if head > order:
+        span = lengths[..., :head, :]
+        rate[..., order:head, :] = np.einsum("kt,...tj->...kj", _startup(head, order, 1, dt), span)
+        accel[..., order:head, :] = np.einsum("kt,...tj->...kj", _startup(head, order, 2, dt), span)
     if steps >= window:
         windows = np.lib.stride_tricks.sliding_window_view(lengths, window, axis=-2)  # (…, T - W + 1, 6, W)
         rate[..., window - 1 :, :] = windows @ savgol_weights(window, order, 1, dt)
@@ -173,9 +174,15 @@ def causal_savgol(lengths: np.ndarray, dt: float, window: int, order: int) -> tu
     return rate, accel
 
 
-def _fit(span: np.ndarray, width: int, order: int, deriv: int, dt: float) -> np.ndarray:
-    """Derivative `deriv` at the newest sample of a degree-`order` fit to `span` (…, width, 6)."""
-    return np.einsum("...tj,t->...j", span, savgol_weights(width, min(order, width - 1), deriv, dt))
+@functools.cache
+def _startup(head: int, order: int, deriv: int, dt: float) -> np.ndarray:
+    """The start-up's weights (head - order, head): row k - order the degree-`order` fit's derivative `deriv` at
+    sample k over samples 0 … k (zeros after)."""
+    table = np.zeros((head - order, head))
+    for k in range(order, head):
+        table[k - order, : k + 1] = savgol_weights(k + 1, order, deriv, dt)
+    table.flags.writeable = False
+    return table
 
 
 @functools.cache

@@ -46,7 +46,7 @@ from stewart.config.schemas import RunSpec
 from stewart.core import channels
 from stewart.core.rate_gate import RateGate
 from stewart.core.rate_gate_parts import GATE_KINDS, decays, memory_taus, savgol_taps
-from stewart.core.trajectories import MixtureSpec
+from stewart.core.trajectories import MixtureSpec, SwitchingSpec
 from stewart.core.window_filter import fit_fir
 from stewart.data.dataset import Dataset, build_dataset
 from stewart.model.filter_module import GateLearner
@@ -83,10 +83,14 @@ def families(spec: RunSpec, dataset: Dataset, split: str) -> tuple[list[str], np
 
 def fit_bank(spec: RunSpec, poses: np.ndarray, truth: np.ndarray, member: np.ndarray, names: Sequence[str]):
     """The bank's fields of :class:`RateGate` (lengths, taps, members, growing): ``model.bank_windows`` on each
-    family, from NR's poses (N, T, 6) and the exact targets (N, T, 18), then GROWING_SG."""
+    family but the switching ones (whose trajectories the gate still trains on), from NR's poses (N, T, 6) and
+    the exact targets (N, T, 18), then GROWING_SG."""
     rates, accels, dt = truth[..., channels.RATE], truth[..., channels.ACCELERATION], spec.data.dt
     lengths, taps, labels = [], [], []
+    composite = {k for k, m in enumerate(spec.trajectory.members.values()) if isinstance(m, SwitchingSpec)}
     for k, name in enumerate(names):
+        if k in composite:  # its motion is the other members': its own FIRs would add what theirs hold
+            continue
         rows = np.flatnonzero(member == k)[:FIT_TRAJECTORIES]
         for n in spec.model.bank_windows:
             fir = fit_fir(poses[rows], rates[rows], accels[rows], n, dt, ladder=False, stride=FIT_STRIDE)
