@@ -12,6 +12,7 @@ from stewart.reporting import rate_gate, rate_gate_g3, rate_gate_seeds
 from stewart.reporting.rate_gate import beyond_table, stretch_text
 from stewart.reporting.rate_gate_g3 import g3_section, g3_seeds, g3_seeds_section, g3_table
 from stewart.reporting.rate_gate_goals import g2_table, goal
+from stewart.reporting.rate_gate_sealed import sealed_section, worst_seeds
 from stewart.reporting.rate_gate_seeds import seed_goals, seeds_section
 
 FAMILIES = ("sine", "multisine", "chirp", "point_to_point", "smooth_random")
@@ -221,3 +222,26 @@ def test_a_runs_scored_trajectories_are_its_logged_suite_size_or_all():
     assert rate_gate.scored_trajectories(pd.Series({"params.eval.suite_trajectories": "2"})) == 2
     assert rate_gate.scored_trajectories(pd.Series({"params.eval.suite_trajectories": "None"})) is None
     assert rate_gate.scored_trajectories(pd.Series({"params.sensor.resolution_um": "10.0"})) is None
+
+
+def test_the_sealed_table_keeps_the_worst_seed_of_each_cell_and_holds_it_to_never_worse():
+    rows = [
+        {"scoring": "steady", "resolution_um": 10.0, "group": "acceleration", "family": "hops", "seed": seed,
+         "bar / estimator": ratio, "bar filter": "SG 5/201"}
+        for seed, ratio in ((0, 1.4), (1, 0.9), (2, 1.2))
+    ] + [
+        {"scoring": "from_0.5s", "resolution_um": 10.0, "group": "velocity", "family": "hops", "seed": 0,
+         "bar / estimator": 0.85, "bar filter": "Kalman 4, memory 2"},
+        {"scoring": "steady", "resolution_um": 10.0, "group": "attitude_rate", "family": "hops", "seed": 0,
+         "bar / estimator": 0.1, "bar filter": "SG 3/11"},  # not a group the sealed goal reads
+    ]  # fmt: skip
+    table = worst_seeds(pd.DataFrame(rows)).set_index(["scoring", "group"])
+    assert table.loc[("steady", "acceleration"), "worst"] == 0.9
+    assert table.loc[("steady", "acceleration"), "seeds"] == 3
+    assert not table.loc[("steady", "acceleration"), "met"]  # one seed below 1x fails the cell
+    assert table.loc[("from_0.5s", "velocity"), "met"]  # from 0.5 s the goal is 0.8x
+    assert ("steady", "attitude_rate") not in table.index
+
+
+def test_a_store_without_runs_says_the_sealed_suite_has_nothing_to_score():
+    assert "No finished runs to score on it" in sealed_section(pd.DataFrame())

@@ -59,7 +59,8 @@ def test_a_rate_gate_run_logs_an_estimator_with_a_member_a_family_and_window_and
     assert isinstance(estimator, RateGate)
     assert (estimator.gate_kind, estimator.memory_kind, estimator.ages) == ("memory", "fixed", ages)
     assert estimator.n_ages == (sum(len(s.taus) for s in STATISTICS) if ages else 0)
-    families = list(cfg.trajectory.members)
+    families = [f for f in cfg.trajectory.members if f != "switching"]  # its motion is the others': no FIRs of its own
+    assert "switching" in cfg.trajectory.members
     assert estimator.members == (*(f"{f}/{n}" for f in families for n in (9, 21)), "savgol2/21")
     assert estimator.meta["resolution_um"] == 10.0
     assert np.abs(estimator.gate["w3"]).max() > 0  # moved from the even blend it starts at
