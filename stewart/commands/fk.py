@@ -20,7 +20,6 @@ from __future__ import annotations
 import sys
 import time
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
 import pandas as pd
@@ -30,9 +29,6 @@ from stewart.commands.entry import hydra_command
 from stewart.config.schemas import FKSpec
 from stewart.core.atomic import write_table
 from stewart.deploy.leg_log import LENGTHS, EncoderReading, check_log, read_encoder, read_log
-
-if TYPE_CHECKING:
-    from stewart.core.rate_gate import RateGate
 
 
 @hydra_command("stewart-fk", config_name="fk", spec=FKSpec, app=False)  # quick: no Hydra app around a plain run
@@ -88,17 +84,7 @@ def default_solve(
                 file=sys.stderr,
             )
     out = solve_log(spec, log, spec.platform, pose_filter=estimator)
-    return out, "newton" + (estimator_words(estimator, resolution) if estimator else ""), said
-
-
-def estimator_words(estimator: RateGate, resolution_um: float) -> str:
-    """What the summary says of the shipped estimator that served a log of `resolution_um` µm: its own step, and
-    the log's where that differs."""
-    from stewart.deploy.shipped import STEP_RTOL
-
-    own = float(estimator.meta["resolution_um"])
-    served = "" if np.isclose(own, resolution_um, rtol=STEP_RTOL, atol=0.0) else f", the log's {resolution_um:g} µm"
-    return f" + rate estimator ({own:g} µm{served})"
+    return out, f"newton + rate estimator ({resolution:g} µm)" if estimator else "newton", said
 
 
 def stated_resolution(stated: float | None, reading: EncoderReading) -> float:

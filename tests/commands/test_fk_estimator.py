@@ -13,7 +13,7 @@ from stewart.config.schemas import RunSpec
 from stewart.core import channels
 from stewart.core.sensors import causal_savgol
 from stewart.deploy import shipped
-from stewart.deploy.shipped import serving_resolution, shipped_estimator, shipped_resolutions
+from stewart.deploy.shipped import shipped_estimator, shipped_resolutions
 from stewart.solvers.bar import tune_bar
 from stewart.solvers.rate_scores import steady_start
 from tests.commands.test_fk_filter import encoder_sines
@@ -78,11 +78,7 @@ def test_with_no_model_a_10um_logs_rates_beat_the_strongest_bar_tuned_on_that_ve
 @pytest.mark.parametrize(
     ("overrides", "log", "reason"),
     [
-        (
-            [],
-            {"resolution_um": 300.0},
-            "no shipped rate estimator serves a 300 µm encoder (they serve 0.5–200 µm; shipped: 1, 10, 100 µm)",
-        ),
+        ([], {"resolution_um": 5.0}, "no shipped rate estimator for a 5 µm encoder (shipped: 1, 10, 100 µm)"),
         ([], {"dt": 0.01}, "the log's time step is 0.01 s, but the shipped rate estimator's is 0.02 s"),
     ],
 )
@@ -96,24 +92,6 @@ def test_where_no_shipped_estimator_applies_savgol_gives_the_rates_and_one_line_
                    " pose_order=3)"]  # fmt: skip
     expected = causal_savgol(out[POSES].to_numpy(), log.get("dt", 0.02), 51, 3)[1]
     np.testing.assert_allclose(out[ACCELS].to_numpy(), expected, rtol=1e-9, atol=1e-12)
-
-
-def test_every_step_from_half_a_micrometre_to_200_is_served_by_the_shipped_estimator_nearest_in_log_step():
-    shipped = [1.0, 10.0, 100.0]
-    steps = [0.5, 0.9, 3.0, 3.2, 10.0, 30.0, 31.7, 200.0]
-    assert [serving_resolution(step, shipped) for step in steps] == [1.0, 1.0, 1.0, 10.0, 10.0, 10.0, 100.0, 100.0]
-    assert [serving_resolution(step, shipped) for step in (0.49, 201.0)] == [None, None]
-    assert serving_resolution(10.0, []) is None
-
-
-def test_a_3um_log_is_served_by_the_1um_estimator_and_the_summary_says_both_steps(tmp_path, monkeypatch, capsys):
-    log_path, _ = encoder_log(tmp_path, resolution_um=3.0, steps=300)
-    out = solve(monkeypatch, log_path)
-    printed = capsys.readouterr().out
-    assert "the log's encoder step is 3 µm" in printed
-    assert "solver=newton + rate estimator (1 µm, the log's 3 µm)" in printed
-    alone = shipped_estimator(1.0, 0.02)[0].apply(out[POSES].to_numpy()[None])[1][0]
-    np.testing.assert_allclose(out[ACCELS].to_numpy(), alone, rtol=1e-9, atol=1e-12)
 
 
 def test_a_skipped_row_starts_the_estimators_window_and_memory_again(tmp_path, monkeypatch):
