@@ -36,7 +36,10 @@ def shipped_estimator(resolution_um: float, dt: float, folder: Path | None = Non
     match = [r for r in covered if np.isclose(r, resolution_um, rtol=STEP_RTOL, atol=0.0)]
     if not match:
         listed = ", ".join(f"{r:g}" for r in covered) or "none"
-        return None, f"no shipped rate estimator for a {resolution_um:g} µm encoder (shipped: {listed} µm)"
+        return None, (
+            f"no shipped rate estimator for a {resolution_um:g} µm encoder (shipped: {listed} µm; train one with"
+            f" stewart-train experiment=rate_gate sensor.resolution_um={resolution_um:g}, then run=<its run>)"
+        )
     estimator = RateGate.read(shipped_path(match[0], folder))
     if not np.isclose(dt, estimator.dt, rtol=DT_RTOL, atol=0.0):
         return None, f"the log's time step is {dt:g} s, but the shipped rate estimator's is {estimator.dt:g} s"

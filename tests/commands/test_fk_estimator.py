@@ -78,7 +78,12 @@ def test_with_no_model_a_10um_logs_rates_beat_the_strongest_bar_tuned_on_that_ve
 @pytest.mark.parametrize(
     ("overrides", "log", "reason"),
     [
-        ([], {"resolution_um": 5.0}, "no shipped rate estimator for a 5 µm encoder (shipped: 1, 10, 100 µm)"),
+        (
+            [],
+            {"resolution_um": 5.0},
+            "no shipped rate estimator for a 5 µm encoder (shipped: 1, 10, 100 µm; train one with stewart-train"
+            " experiment=rate_gate sensor.resolution_um=5, then run=<its run>)",
+        ),
         ([], {"dt": 0.01}, "the log's time step is 0.01 s, but the shipped rate estimator's is 0.02 s"),
     ],
 )
