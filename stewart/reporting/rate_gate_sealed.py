@@ -62,7 +62,8 @@ def sealed_section(runs: pd.DataFrame) -> str:
         return "## The sealed suite\n\nNo finished runs to score on it in this store.\n"
     table = worst_seeds(sealed_scores(runs))
     lines = []
-    for scoring, rows in table.groupby("scoring", sort=False):
+    for scoring in NEVER_WORSE:  # steady state first, the headline
+        rows = table[table["scoring"] == scoring]
         shown = rows.pivot(index=["resolution_um", "group"], columns="family", values="worst")
         verdict = "met" if rows["met"].all() else f"NOT met in {int((~rows['met']).sum())} of {len(rows)} cells"
         lines.append(
