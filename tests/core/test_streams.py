@@ -13,6 +13,7 @@ def test_the_namespaces_are_the_ones_every_dataset_was_generated_with():
         "MIXTURE": 2,
         "SUITE_SENSOR": 3,
         "SENSOR_NOISE": 4,
+        "SWITCHING": 5,  # added after the rest: no dataset drawn before it drew from it
     }
 
 
