@@ -1,8 +1,7 @@
 # @package _global_
 # The rate estimator after NR, trained at its own scale (docs/evaluation.md, "Where learning pays"): simulation
-# is free, so not the paper's 100 trajectories but 5,000 of the five suite families, the continuum's two and the
-# switching motion (about 525 each in training), through a 10 µm encoder (sensor.resolution_um= for another), the
-# noise fresh every epoch.
+# is free, so not the paper's 100 trajectories but 5,000 of the five suite families and the continuum's two
+# (about 600 each in training), through a 10 µm encoder (sensor.resolution_um= for another), the noise fresh every epoch.
 defaults:
   - override /trajectory: estimator_mixture
   - override /sensor: encoder

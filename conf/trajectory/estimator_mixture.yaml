@@ -2,13 +2,10 @@
 # between and beyond them, alike (docs/evaluation.md, "Where learning pays"). The continuum comes twice: over its
 # whole band, and over its slow end alone, below the paper's sines, so the bank holds members fitted there: a
 # member fitted over the whole band must serve fast sines too, and on the slowest motion it is no better than SG.
-# Switching trajectories change character within one log (a quick move after slow motion, a hop of band), so the
-# gate learns to leave what it has remembered when the motion does.
 defaults:
   - mixture
   - continuum@members.continuum
   - continuum@members.continuum_slow
-  - switching@members.switching
   - _self_
 members:
   continuum_slow:
@@ -16,4 +13,3 @@ members:
 weights:
   continuum: 1.0
   continuum_slow: 1.0
-  switching: 1.0

@@ -59,8 +59,7 @@ def test_a_rate_gate_run_logs_an_estimator_with_a_member_a_family_and_window_and
     assert isinstance(estimator, RateGate)
     assert (estimator.gate_kind, estimator.memory_kind, estimator.ages) == ("memory", "fixed", ages)
     assert estimator.n_ages == (sum(len(s.taus) for s in STATISTICS) if ages else 0)
-    families = [f for f in cfg.trajectory.members if f != "switching"]  # its motion is the others': no FIRs of its own
-    assert "switching" in cfg.trajectory.members
+    families = list(cfg.trajectory.members)
     assert estimator.members == (*(f"{f}/{n}" for f in families for n in (9, 21)), "savgol2/21")
     assert estimator.meta["resolution_um"] == 10.0
     assert np.abs(estimator.gate["w3"]).max() > 0  # moved from the even blend it starts at
@@ -72,6 +71,17 @@ def test_a_rate_gate_run_logs_an_estimator_with_a_member_a_family_and_window_and
     assert [m.step for m in client.get_metric_history(str(run.run_id), "correction/loss")] == [20]  # its last step
     ranked = client.get_metric_history(str(run.run_id), "train/rank_loss")
     assert len(ranked) == 1  # the first epoch's 3 steps, half the 6, learn the ranks too; the second's do not
+
+
+def test_switching_motion_added_to_the_mixture_trains_the_gate_and_adds_no_fir_of_its_own(store, tiny_bank):
+    switching = ["+trajectory@trajectory.members.switching=switching", "++trajectory.weights.switching=1.0"]
+    cfg = compose([*TINY, *switching, *store])
+    train(cfg)
+    run = mlflow.search_runs(experiment_names=["stewart"]).iloc[0]
+    estimator = LearnedFilterFK.load(str(run.run_id), LoggerSpec.from_config(cfg.logger)).filter
+    families = [f for f in cfg.trajectory.members if f != "switching"]  # its motion is the others'
+    assert "switching" in cfg.trajectory.members
+    assert estimator.members == (*(f"{f}/{n}" for f in families for n in (9, 21)), "savgol2/21")
 
 
 def test_a_correction_that_would_train_for_no_step_is_refused_before_the_run_starts(store, tiny_bank):
