@@ -9,12 +9,14 @@ from stewart.config.schemas import RunSpec
 from stewart.core import channels
 from stewart.solvers import bar as bar_module
 from stewart.solvers.bar import (
+    AFTER_WARMUP,
     AW_WINDOWS,
     GROUPS,
     KALMAN_ORDERS,
     PARTS,
     SG_ORDERS,
     SG_WINDOWS,
+    BarFilter,
     Candidate,
     part_rates,
     tune_bar,
@@ -78,3 +80,15 @@ def test_the_bars_score_is_the_part_validation_chose_not_the_least_on_the_scored
         for part in PARTS:
             # on the very validation trajectories, each part scores what its choice scored in tuning
             assert scored[part][cell] == pytest.approx(tuned.choices[cell][part].validation_rmse, rel=1e-9)
+
+
+def test_the_bar_as_a_filter_gives_each_groups_channels_from_the_part_validation_chose_for_it(monkeypatch, validation):
+    poses, true_poses, exact = validation
+    monkeypatch.setattr(bar_module, "grid", lambda: iter(SMALL))
+    tuned = tune_bar(DT, poses, true_poses, exact, {AFTER_WARMUP: 25})
+    rate, accel = BarFilter(None, tuned, AFTER_WARMUP).rates_of(poses)
+    found = np.concatenate([rate, accel], axis=-1)
+    chose = {g: tuned.choices[AFTER_WARMUP, g][tuned.best(AFTER_WARMUP, g)].candidate for g in GROUPS}
+    assert len(set(chose.values())) > 1  # not one filter for every group: the test would not tell them apart
+    for group, rows in GROUPS.items():
+        np.testing.assert_array_equal(found[..., rows], tuned.rates(chose[group], poses)[..., rows])
