@@ -76,6 +76,8 @@ def default_solve(
         resolution = stated_resolution(spec.resolution_um, reading)
         said = reading.describe() + (f"; resolution_um={resolution:g} used" if spec.resolution_um else "")
         print(f"stewart-fk: {said}")
+        if warning := reading.warning():
+            print(f"stewart-fk: {warning}", file=sys.stderr)
         estimator, reason = shipped_estimator(resolution, dt)
         if estimator is None:
             print(

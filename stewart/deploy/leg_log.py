@@ -88,6 +88,8 @@ def segments(kept: np.ndarray) -> list[slice]:
 MIN_INCREMENTS = 20  # non-zero length increments a log needs before its encoder step is read from them
 STEP_TOLERANCE = 0.05  # of a step: how far an increment may stray from a whole number of steps (a log's digits)
 MAX_DIVISOR = 8  # the step is the smallest move (or change of one) or a fraction 1/2 … 1/MAX_DIVISOR of it
+LEAD_ROWS = 200  # kept rows at a log's start whose step the rest is held to, where the whole log has none
+NAMED_ROWS = 5  # rows a warning names before it counts the rest
 
 
 @dataclass(frozen=True)
@@ -97,6 +99,8 @@ class EncoderReading:
 
     step_um: float | None
     noise_um: float
+    lead_step_um: float | None = None  # the step of the log's first LEAD_ROWS, where the whole log has none
+    off_rows: tuple[int, ...] = ()  # the log's rows whose increment is no whole number of lead_step_um
 
     @property
     def equivalent_step_um(self) -> float:
@@ -113,27 +117,57 @@ class EncoderReading:
             f" {self.equivalent_step_um:.3g} µm step"
         )
 
+    def warning(self) -> str | None:
+        """One line for stderr where the log starts in whole steps and then leaves them, naming the rows."""
+        if self.lead_step_um is None or not self.off_rows:
+            return None
+        named = ", ".join(str(r) for r in self.off_rows[:NAMED_ROWS])
+        more = f" and {len(self.off_rows) - NAMED_ROWS} more" if len(self.off_rows) > NAMED_ROWS else ""
+        return (
+            f"the log's lengths move in whole steps of {self.lead_step_um:.4g} µm, but not at rows {named}{more}"
+            " (a step that changes, as two encoders or a re-zeroed axis give, or moves by a fraction of a count):"
+            " its noise level is used instead"
+        )
+
 
 def read_encoder(lengths: np.ndarray, kept: np.ndarray) -> EncoderReading:
     """The encoder step and noise of a log's lengths (n, 6) m at its `kept` rows (a mask (n,)), read from the
     increments between consecutive kept rows: an encoder counts whole steps, so the step is the largest q that
     every increment is a whole number of (the smallest increment or change of one, or a fraction of it), to
-    STEP_TOLERANCE."""
-    runs = [lengths[kept][part] for part in segments(kept)]
-    increments = np.concatenate([np.diff(run, axis=0).ravel() for run in runs if len(run) > 1] or [np.zeros(0)])
-    # where the motion moves many counts a row, the increments' own differences still move by one or two
-    changes = np.concatenate([np.diff(run, n=2, axis=0).ravel() for run in runs if len(run) > 2] or [np.zeros(0)])
-    fourth = np.concatenate([np.diff(run, n=4, axis=0) for run in runs if len(run) > 4] or [np.zeros((0, 6))])
+    STEP_TOLERANCE. Where the whole log has none but its first LEAD_ROWS kept rows do, the rows that leave it are
+    named (:meth:`EncoderReading.warning`)."""
+    rows = np.flatnonzero(kept)
+    runs = [rows[part] for part in segments(kept)]
+    fourth = np.concatenate([np.diff(lengths[run], n=4, axis=0) for run in runs if len(run) > 4] or [np.zeros((0, 6))])
     # white noise of rms σ gives fourth differences of rms √70 σ; smooth motion at the log's rate adds far less
     spread = np.median(np.abs(fourth - np.median(fourth, axis=0)), axis=0) if len(fourth) else np.zeros(6)
     noise_um = float(np.median(1.4826 * spread / math.sqrt(70.0))) / 1e-6
+    step = _common_step(lengths, runs)
+    if step is not None:
+        return EncoderReading(step / 1e-6, noise_um)
+    lead = _common_step(lengths, [runs[0][:LEAD_ROWS]] if runs else [])
+    if lead is None:
+        return EncoderReading(None, noise_um)
+    off = []
+    for run in runs:
+        counts = np.diff(lengths[run], axis=0) / lead
+        off += list(run[1:][(np.abs(counts - np.round(counts)) > STEP_TOLERANCE).any(axis=1)])
+    return EncoderReading(None, noise_um, lead / 1e-6, tuple(int(r) for r in off))
+
+
+def _common_step(lengths: np.ndarray, runs: list[np.ndarray]) -> float | None:
+    """The largest step (m) that every increment of `lengths` (n, 6) along each run of row indices is a whole
+    number of, or None (too few moves, or none fits)."""
+    increments = np.concatenate([np.diff(lengths[run], axis=0).ravel() for run in runs if len(run) > 1] or [[]])
+    # where the motion moves many counts a row, the increments' own differences still move by one or two
+    changes = np.concatenate([np.diff(lengths[run], n=2, axis=0).ravel() for run in runs if len(run) > 2] or [[]])
     moved = np.abs(increments[np.abs(increments) > 1e-12])  # m: below this, a float's rounding of a length
     if len(moved) < MIN_INCREMENTS:
-        return EncoderReading(None, noise_um)
+        return None
     bends = np.abs(changes[np.abs(changes) > 1e-12])
     smallest = min(moved.min(), bends.min()) if len(bends) else moved.min()
     for divisor in range(1, MAX_DIVISOR + 1):
         counts = moved / (smallest / divisor)
         if np.abs(counts - np.round(counts)).max() <= STEP_TOLERANCE:
-            return EncoderReading(smallest / divisor / 1e-6, noise_um)
-    return EncoderReading(None, noise_um)
+            return smallest / divisor
+    return None

@@ -99,6 +99,21 @@ def test_where_no_shipped_estimator_applies_savgol_gives_the_rates_and_one_line_
     np.testing.assert_allclose(out[ACCELS].to_numpy(), expected, rtol=1e-9, atol=1e-12)
 
 
+def test_a_log_re_zeroed_mid_way_is_named_on_stderr_and_read_by_its_noise_never_a_traceback(
+    tmp_path, monkeypatch, capsys
+):
+    log_path, _ = encoder_log(tmp_path, steps=400)
+    log = pd.read_csv(log_path)
+    log.loc[250:, "L4"] += 3.7e-6  # axis 4 re-zeroed at row 250
+    log.to_csv(log_path, index=False)
+    out = solve(monkeypatch, log_path)
+    captured = capsys.readouterr()
+    assert "the log shows no encoder step; its noise" in captured.out
+    warned = [line for line in captured.err.splitlines() if "whole steps of 10 µm, but not at rows 250 " in line]
+    assert len(warned) == 1
+    assert len(out) == 400
+
+
 def test_a_skipped_row_starts_the_estimators_window_and_memory_again(tmp_path, monkeypatch):
     log_path, _ = encoder_log(tmp_path, steps=700)
     log = pd.read_csv(log_path)

@@ -87,3 +87,28 @@ def test_a_log_that_moves_many_counts_every_row_reads_its_step_from_how_its_move
     moves = np.abs(np.diff(lengths, axis=0))
     assert moves.min() > 15 * 10e-6
     assert leg_log.read_encoder(lengths, np.ones(len(lengths), dtype=bool)).step_um == pytest.approx(10.0, rel=1e-6)
+
+
+def test_a_log_re_zeroed_mid_way_names_the_row_it_left_its_step_at_and_takes_the_noise_path(rng):
+    lengths = np.round(_lengths(rng) / 10e-6) * 10e-6
+    lengths[600:, 2] += 3.7e-6  # axis 3 re-zeroed: from row 600 on its counts sit on another grid
+    reading = leg_log.read_encoder(lengths, np.ones(len(lengths), dtype=bool))
+    assert (reading.step_um, reading.lead_step_um, reading.off_rows) == (None, pytest.approx(10.0), (600,))
+    assert reading.warning() == (
+        "the log's lengths move in whole steps of 10 µm, but not at rows 600 (a step that changes, as two encoders"
+        " or a re-zeroed axis give, or moves by a fraction of a count): its noise level is used instead"
+    )
+
+
+def test_lengths_that_go_back_by_a_fraction_of_a_count_are_named_row_by_row_the_rest_counted(rng):
+    lengths = np.round(_lengths(rng) / 10e-6) * 10e-6
+    lengths[300:308, 0] -= 3.7e-6  # eight rows a fraction of a count back, then on the grid again
+    reading = leg_log.read_encoder(lengths, np.ones(len(lengths), dtype=bool))
+    assert reading.step_um is None
+    assert reading.off_rows == (300, 308)
+    clean = np.round(_lengths(rng) / 10e-6) * 10e-6
+    assert leg_log.read_encoder(clean, np.ones(len(clean), dtype=bool)).warning() is None
+    jittery = clean.copy()
+    jittery[300:320:2, 1] += 3.7e-6  # ten rows off the grid and back: twenty increments off it
+    named = leg_log.read_encoder(jittery, np.ones(len(jittery), dtype=bool)).warning()
+    assert "not at rows 300, 301, 302, 303, 304 and 15 more" in named
