@@ -28,6 +28,7 @@ from stewart.solvers.hybrid import HybridFK
 from stewart.solvers.learned import LearnedFK
 from stewart.solvers.learned_filter import LearnedFilterFK
 from stewart.solvers.newton import NewtonFK
+from stewart.solvers.rate_scores import nr_truth
 from stewart.tracking.store import is_checkpoint
 
 
@@ -116,16 +117,6 @@ def filter_predictions(
 WINDOWLESS_ORACLE = 251  # samples of the per-family FIR beside a filter with no window of its own (the pose LSTM)
 
 
-def family_poses(
-    platform: PlatformSpec, suite: SuiteSpec, family: str, sensor: str, part: str
-) -> tuple[np.ndarray, np.ndarray]:
-    """NR's poses (N, T, 6) of a family's validation or oracle trajectories as `sensor` reads them, from the true
-    first poses, and their exact targets (N, T, 18)."""
-    inputs, truth = family_set(platform, suite, family, part)
-    lengths = channels.split(measured(suite, family, sensor, inputs, part))[0]
-    return NewtonFK(platform, initial_pose=truth[:, 0, channels.POSE]).poses(lengths), truth
-
-
 def tuned_filter(
     platform: PlatformSpec, dt: float, poses: np.ndarray, truth: np.ndarray, protocol: EvalSpec
 ) -> BarFilter:
@@ -158,7 +149,7 @@ def score_suite(
     for family in suite.families:
         inputs, truth = family_set(platform, suite, family)
         for sensor in suite.sensors:
-            val_poses, val_truth = family_poses(platform, suite, family, sensor, "validation")
+            val_poses, val_truth = nr_truth(platform, suite, family, sensor, "validation")
             filtered = tuned_filter(platform, suite.dt, val_poses, val_truth, protocol)
             measurement = measured(suite, family, sensor, inputs)
             found = family_predictions(suite, family, sensor, measurement, truth, filtered)
@@ -180,7 +171,7 @@ def _filter_family(
 ) -> dict[str, np.ndarray]:
     """:func:`filter_predictions` of one (family, sensor), beside the family's oracle FIR of the filter's window."""
     window = fk.filter.window or WINDOWLESS_ORACLE
-    oracle = oracle_fir(*family_poses(fk.platform, suite, family, sensor, "oracle"), window, suite.dt, filtered)
+    oracle = oracle_fir(*nr_truth(fk.platform, suite, family, sensor, "oracle"), window, suite.dt, filtered)
     return filter_predictions(fk, inputs, truth, filtered, oracle)
 
 
