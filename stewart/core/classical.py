@@ -88,12 +88,10 @@ def _fit_operators(window: int, order: int) -> tuple[np.ndarray, np.ndarray]:
 
 @dataclass(frozen=True, eq=False)
 class WindowFits:
-    """Every causal window of `windows` fitted at every sample of signals (…, T, C): the worst residual of each
-    fit over its window, and its rate and acceleration at the newest sample, each (L, M, T) for L windows and
-    the M = … · C channels; inf residual where the window is not yet full."""
+    """L causal windows fitted at every sample of signals (…, T, C): the worst residual of each fit over its
+    window, and its rate and acceleration at the newest sample, each (L, M, T) for the M = … · C channels; inf
+    residual where the window is not yet full."""
 
-    windows: tuple[int, ...]
-    order: int
     worst: np.ndarray
     rate: np.ndarray
     accel: np.ndarray
@@ -115,7 +113,7 @@ def window_fits(signals: np.ndarray, dt: float, order: int, windows: tuple[int, 
     lengths = np.asarray(windows, dtype=np.int64)
     jit.window_fits_kernel(flat, lengths, fits, vandermondes, dt, worst, rates, accels)
     start = causal_savgol(flat[..., None], dt, windows[0], min(order, windows[0] - 1))
-    return WindowFits(tuple(windows), order, worst, rates, accels, (start[0][..., 0], start[1][..., 0]), signals.shape)
+    return WindowFits(worst, rates, accels, (start[0][..., 0], start[1][..., 0]), signals.shape)
 
 
 def adaptive_rates(fits: WindowFits, tolerance: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
