@@ -157,9 +157,13 @@ def backward_differences(lengths: np.ndarray, dt: float) -> tuple[np.ndarray, np
     return rate, accel
 
 
-def causal_savgol(lengths: np.ndarray, dt: float, window: int, order: int) -> tuple[np.ndarray, np.ndarray]:
+def causal_savgol(
+    lengths: np.ndarray, dt: float, window: int, order: int, taper: float = 0.0
+) -> tuple[np.ndarray, np.ndarray]:
     """Rate and acceleration at each step from a degree-`order` least-squares polynomial through the last
-    `window` samples (fewer at the start, down to order + 1), evaluated at the newest: causal, (…, T, 6)."""
+    `window` samples (fewer at the start, down to order + 1), evaluated at the newest: causal, (…, T, 6). With
+    `taper` the full window's fit weighs its samples as :func:`savgol_weights` says; the start-up's, over fewer
+    samples, does not."""
     steps = lengths.shape[-2]
     rate, accel = np.zeros_like(lengths), np.zeros_like(lengths)
     head = min(window - 1, steps)  # the start-up: every sample so far
@@ -169,8 +173,8 @@ def causal_savgol(lengths: np.ndarray, dt: float, window: int, order: int) -> tu
         accel[..., order:head, :] = np.einsum("kt,...tj->...kj", _startup(head, order, 2, dt), span)
     if steps >= window:
         windows = np.lib.stride_tricks.sliding_window_view(lengths, window, axis=-2)  # (…, T - W + 1, 6, W)
-        rate[..., window - 1 :, :] = windows @ savgol_weights(window, order, 1, dt)
-        accel[..., window - 1 :, :] = windows @ savgol_weights(window, order, 2, dt)
+        rate[..., window - 1 :, :] = windows @ savgol_weights(window, order, 1, dt, taper)
+        accel[..., window - 1 :, :] = windows @ savgol_weights(window, order, 2, dt, taper)
     return rate, accel
 
 
@@ -186,20 +190,27 @@ def _startup(head: int, order: int, deriv: int, dt: float) -> np.ndarray:
 
 
 @functools.cache
-def savgol_weights(width: int, order: int, deriv: int, dt: float) -> np.ndarray:
+def savgol_weights(width: int, order: int, deriv: int, dt: float, taper: float = 0.0) -> np.ndarray:
     """Savitzky-Golay weights (width,) of derivative `deriv` at the newest of `width` samples, oldest first, units
     1/s^deriv: the least-squares polynomial of degree `order` through the samples, differentiated at the newest
     (cached: filters are tuned over many windows, each with its start-up fits).
 
-    scipy.signal.savgol_coeffs(width, order, deriv, dt, pos=width - 1, use="dot") gives the same weights
-    (tests/core/test_sensors.py holds one to the other), but importing scipy.signal costs a command over a
-    second, and ``stewart-fk``'s default path fits these."""
+    With `taper` β > 0 the fit is weighted: sample i of the window (0 the oldest) by ((i + ½) / width)^β, the
+    Jacobi weight (1 + x)^β of x ∈ [-1, 1] at each sample's midpoint (up to a constant). That is the discrete,
+    delay-free algebraic differentiator of Mboup, Join & Fliess (Numer. Algorithms 50, 2009) with α = 0: the
+    window's old end counts less, the newest samples fully.
+
+    scipy.signal.savgol_coeffs(width, order, deriv, dt, pos=width - 1, use="dot") gives the untapered weights
+    (tests/core/test_sensors.py holds one to the other, and the tapered to numpy's weighted polyfit), but
+    importing scipy.signal costs a command over a second, and ``stewart-fk``'s default path fits these."""
     if deriv > order:
         coeffs = np.zeros(width)
     else:
-        samples = np.arange(1 - width, 1, dtype=np.float64)  # before the newest, oldest first
-        fit = np.linalg.pinv(samples[:, None] ** np.arange(order + 1))  # (order + 1, width): samples -> coefficients
-        coeffs = fit[deriv] * math.factorial(deriv) / dt**deriv
+        # time in windows before the newest, oldest first: in [-1, 0], so a high order's powers stay well conditioned
+        samples = np.arange(1 - width, 1, dtype=np.float64) / width
+        root = np.sqrt(((np.arange(width) + 0.5) / width) ** taper)  # least squares weighs each residual by its root
+        fit = np.linalg.pinv(root[:, None] * samples[:, None] ** np.arange(order + 1)) * root  # samples -> coefficients
+        coeffs = fit[deriv] * math.factorial(deriv) / (dt * width) ** deriv
     coeffs.flags.writeable = False
     return coeffs
 

@@ -34,6 +34,7 @@ from stewart.reporting.scores import (
     suite_score,
 )
 from stewart.reporting.sensor_goals import sensor_goal_section
+from stewart.solvers.bar import bar_words
 from stewart.tracking.queries import find_run, preset_runs
 from stewart.tracking.spec import LoggerSpec
 from stewart.training.evaluate import metric_name
@@ -185,8 +186,8 @@ def sensor_sections(runs: dict[str, pd.Series], suite: SuiteSpec, staging: Path)
         " 0.5 s rates), so the start-up of a causal filter is left out as the LSTM's is. The networks see the"
         " sensor's channels (an encoder's rates from its own causal filter); NR tracks the measured lengths,"
         " with exact pose rates from the measured leg rates; NR + filter puts the strongest classical bar"
-        " (causal SG, a Kalman filter or adaptive windowing, per rate group), tuned on validation trajectories, on"
-        " NR's poses. The encoder models were trained through a 10 µm"
+        f" ({bar_words()}, the best per rate group), tuned on validation trajectories, on NR's poses. The encoder"
+        " models were trained through a 10 µm"
         " encoder (conf/sensor/encoder.yaml), the others on exact legs. A hybrid refines its network's pose by"
         " NR; on exact legs its pose rates are the exact ones, through an encoder it keeps the network's rates"
         " (NR's pose rates from the encoder's leg rates are the Newton-Raphson column).\n\n"

@@ -29,6 +29,7 @@ from stewart.data.suite import SuiteSpec
 from stewart.model.specs import WINDOWED
 from stewart.reporting.common import grid_progress, mean_sd, minutes, require, write_markdown
 from stewart.reporting.scores import encoder_sensors, suite_score
+from stewart.solvers.bar import bar_words
 from stewart.solvers.latency import call_latency_us, stepper_latency_us
 from stewart.solvers.learned_filter import LearnedFilterFK
 from stewart.solvers.newton import NewtonFK
@@ -381,8 +382,8 @@ def nr_filter_sections(logger: LoggerSpec, staging: Path) -> tuple[list[str], pd
         "## The study\n\n"
         + "".join(f"- `stewart-sweep sweeps/{s}.yaml`: {STUDIES[s]}.\n" for s in found)
         + f"\n{progress}\n\nTest split of each run's own process, through its sensor; RMSE after the 0.5 s"
-        " warm-up, pooled over x, y and z, mean ± sd over seeds; NR + the strongest classical bar (SG, a Kalman"
-        " filter or adaptive windowing, per rate group, `stewart/solvers/bar.py`) tuned on the validation split;"
+        f" warm-up, pooled over x, y and z, mean ± sd over seeds; NR + the strongest classical bar ({bar_words()},"
+        " the best per rate group, `stewart/solvers/bar.py`) tuned on the validation split;"
         " its SG for acceleration is the fallback before a windowed filter's warm-up ladder.\n\n"
         + markdown(table)
         + "\n"

@@ -40,6 +40,7 @@ from stewart.reporting.rate_gate_goals import (
 )
 from stewart.reporting.rate_gate_sealed import sealed_section
 from stewart.reporting.rate_gate_seeds import SEEDS_STUDY, seeds_section
+from stewart.solvers.bar import bar_words
 from stewart.solvers.learned_filter import FILTER_ARTIFACT
 from stewart.solvers.rate_scores import ORACLE_WINDOW, STEADY_FROM_S, bank_scores, encoder_suite, suite_spec
 from stewart.tracking.queries import study_runs
@@ -145,9 +146,9 @@ def estimator_section(estimator: RateGate, correction_steps: int) -> str:
         + " One estimator a resolution, trained by `stewart-sweep sweeps/rate_gate.yaml` and shipped by"
         " `stewart-ship` into `stewart/deploy/estimators/`, which `stewart-fk` uses by default.\n\n"
         "Scored on the generalization suite's families (and the design suite's) through the encoder of the run's"
-        " resolution, NR from the true first pose, against the strongest classical bar: the best of causal SG"
-        " (orders 2–6, windows 5–501), a Kalman filter of order 3–5 and adaptive windowing, each tuned per family,"
-        " rate group and scoring on its validation trajectories (`stewart/solvers/bar.py`); the oracle a"
+        f" resolution, NR from the true first pose, against the strongest classical bar: the best of {bar_words()},"
+        " each tuned per family, rate group and scoring on its validation trajectories (`stewart/solvers/bar.py`);"
+        " the oracle a"
         f" least-squares FIR of {ORACLE_WINDOW} samples fitted per family. Steady state is from"
         f" {STEADY_FROM_S:g} s on. Ratios are the bar's RMSE over the estimator's (pooled over x, y, z, or roll,"
         " pitch, yaw): above 1 the estimator wins. The csv keeps each part's RMSE and the filter it chose.\n"

@@ -1,8 +1,10 @@
 """The strongest classical bar a learned rate estimator is measured against (docs/evaluation.md, "The bar"):
-NR's poses through the best of three causal classical differentiators, each tuned over a fixed grid on
+NR's poses through the best of four causal classical differentiators, each tuned over a fixed grid on
 validation trajectories, for each rate group and each scoring on its own.
 
 - causal Savitzky-Golay over SG_ORDERS × SG_WINDOWS;
+- the delay-free algebraic differentiator: SG's fit weighted by a Jacobi taper over ALGEBRAIC_TAPERS, its old
+  end counting less (:func:`stewart.core.sensors.savgol_weights`);
 - a Kalman filter over an integrator chain of KALMAN_ORDERS states (constant acceleration, jerk, snap), its
   bandwidth set by KALMAN_MEMORIES;
 - adaptive windowing of AW_ORDERS over AW_WINDOWS, its tolerance AW_TOLERANCES times NR's pose noise.
@@ -32,7 +34,11 @@ KALMAN_MEMORIES = tuple(round(2 ** (k / 2), 3) for k in range(-2, 17))  # sample
 AW_ORDERS = (1, 2, 3)
 AW_WINDOWS = (5, 7, 10, 14, 20, 28, 40, 56, 80, 112, 160, 224, 320, 448, 501)  # samples
 AW_TOLERANCES = (1.0, 1.5, 2.0, 3.0, 4.0, 6.0, 8.0, 12.0)  # × NR's RMS pose error on the validation poses
-PARTS = ("savgol", "kalman", "adaptive")
+# The Jacobi weight's exponent β at the window's old end, over SG's orders and windows. Its new end's α is 0:
+# over α, β in 0–8 on every suite family at 1 µm, validation chose α = 0 throughout (β 1–3 on smooth motion, 6–8
+# on quick moves).
+ALGEBRAIC_TAPERS = (1.0, 2.0, 3.0, 4.0, 6.0, 8.0)
+PARTS = ("savgol", "kalman", "adaptive", "algebraic")
 AFTER_WARMUP = "after_warmup"  # the scoring of a bar that stands beside a filter scored after the rates' warm-up
 
 GROUPS = {  # rate group -> its 3 channels among the 12 (pose rates, then accelerations)
@@ -45,12 +51,14 @@ GROUPS = {  # rate group -> its 3 channels among the 12 (pose rates, then accele
 
 @dataclass(frozen=True)
 class Candidate:
-    """One member of a part's grid: its order and its setting (SG: window, samples; Kalman: memory, samples;
-    adaptive windowing: tolerance, × the pose noise)."""
+    """One member of a part's grid: its order and its setting (SG and the algebraic differentiator: window,
+    samples; Kalman: memory, samples; adaptive windowing: tolerance, × the pose noise), and the algebraic
+    differentiator's taper β (0 for the others)."""
 
     part: str
     order: int
     setting: float
+    taper: float = 0.0
 
     @property
     def label(self) -> str:
@@ -59,6 +67,8 @@ class Candidate:
             return f"SG {self.order}/{int(self.setting)}"
         if self.part == "kalman":
             return f"Kalman {self.order}, memory {self.setting:g}"
+        if self.part == "algebraic":
+            return f"algebraic {self.order}/{int(self.setting)}, β {self.taper:g}"
         return f"adaptive {self.order}, ±{self.setting:g}σ"
 
 
@@ -146,10 +156,21 @@ class BarFilter:
         return int(candidate.setting), candidate.order
 
 
+def bar_words() -> str:
+    """The bar's parts and grids in words, for a report, from the grids themselves."""
+    return (
+        f"causal SG (orders {SG_ORDERS[0]}–{SG_ORDERS[-1]}, windows {SG_WINDOWS[0]}–{SG_WINDOWS[-1]} samples), the"
+        f" delay-free algebraic differentiator (SG's fit under a Jacobi taper, β {ALGEBRAIC_TAPERS[0]:g}–"
+        f"{ALGEBRAIC_TAPERS[-1]:g}), a Kalman filter of order {KALMAN_ORDERS[0]}–{KALMAN_ORDERS[-1]} (memories"
+        f" {KALMAN_MEMORIES[0]:g}–{KALMAN_MEMORIES[-1]:g} samples) and adaptive windowing (orders"
+        f" {AW_ORDERS[0]}–{AW_ORDERS[-1]}, windows to {AW_WINDOWS[-1]})"
+    )
+
+
 def part_rates(candidate: Candidate, poses: np.ndarray, dt: float, noise: np.ndarray) -> tuple[np.ndarray, ...]:
     """Rate and acceleration (N, T, 6) each of pose sequences (N, T, 6) by one candidate."""
-    if candidate.part == "savgol":
-        return causal_savgol(poses, dt, int(candidate.setting), candidate.order)
+    if candidate.part in ("savgol", "algebraic"):
+        return causal_savgol(poses, dt, int(candidate.setting), candidate.order, candidate.taper)
     if candidate.part == "kalman":
         return kalman_rates(poses, dt, candidate.order, candidate.setting)
     fits = window_fits(poses, dt, candidate.order, AW_WINDOWS)
@@ -157,8 +178,10 @@ def part_rates(candidate: Candidate, poses: np.ndarray, dt: float, noise: np.nda
 
 
 def grid() -> Iterator[Candidate]:
-    """Every candidate of every part, SG's with a window longer than its order."""
-    yield from (Candidate("savgol", o, w) for o in SG_ORDERS for w in SG_WINDOWS if w > o + 1)
+    """Every candidate of every part, SG's and the algebraic differentiator's with a window longer than its order."""
+    windows = [(o, w) for o in SG_ORDERS for w in SG_WINDOWS if w > o + 1]
+    yield from (Candidate("savgol", o, w) for o, w in windows)
+    yield from (Candidate("algebraic", o, w, b) for o, w in windows for b in ALGEBRAIC_TAPERS)
     yield from (Candidate("kalman", o, m) for o in KALMAN_ORDERS for m in KALMAN_MEMORIES)
     yield from (Candidate("adaptive", o, d) for o in AW_ORDERS for d in AW_TOLERANCES)
 

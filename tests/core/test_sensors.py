@@ -114,3 +114,22 @@ def test_the_savitzky_golay_weights_are_scipys(width, order, deriv):
 
     expected = savgol_coeffs(width, order, deriv, DT, pos=width - 1, use="dot")
     np.testing.assert_allclose(savgol_weights(width, order, deriv, DT), expected, rtol=1e-8, atol=1e-8 / DT**deriv)
+
+
+@pytest.mark.parametrize(("width", "order", "deriv", "taper"), [(11, 2, 1, 1.0), (51, 5, 2, 2.0), (251, 6, 1, 8.0)])
+def test_tapered_weights_are_numpys_weighted_polyfit_at_the_newest(width, order, deriv, taper):
+    samples = np.random.default_rng(width).normal(size=width)
+    t = np.arange(1 - width, 1) * DT  # s, the newest at 0
+    weight = ((np.arange(width) + 0.5) / width) ** taper  # the oldest least
+    fit = np.polynomial.Polynomial.fit(t, samples, order, w=np.sqrt(weight), domain=[t[0], 0.0])
+    expected = fit.deriv(deriv)(0.0)
+    got = savgol_weights(width, order, deriv, DT, taper) @ samples
+    np.testing.assert_allclose(got, expected, rtol=1e-7)
+
+
+def test_a_tapered_fit_is_exact_on_polynomials_of_its_order_and_weighs_the_old_end_less():
+    t = np.arange(-100, 1) * DT
+    cubic = 0.3 - 0.2 * t + 0.5 * t**2 - 0.7 * t**3
+    tapered, plain = savgol_weights(101, 3, 2, DT, 3.0), savgol_weights(101, 3, 2, DT)
+    assert tapered @ cubic == pytest.approx(2 * 0.5, rel=1e-9)  # d²/dt² at t = 0
+    assert np.abs(tapered[:10]).sum() < 0.2 * np.abs(plain[:10]).sum()

@@ -29,6 +29,11 @@ STARTS = {"steady": 150, "from_0.5s": 25}
 
 def test_the_grid_spans_sg_orders_2_to_6_over_5_to_501_samples_kalman_orders_3_to_5_and_windows_to_501():
     assert SG_ORDERS == (2, 3, 4, 5, 6)
+    algebraic = [c for c in bar_module.grid() if c.part == "algebraic"]
+    assert {(c.order, c.setting) for c in algebraic} == {
+        (c.order, c.setting) for c in bar_module.grid() if c.part == "savgol"
+    }
+    assert min(c.taper for c in algebraic) > 0  # an untapered one would be SG's own
     assert (SG_WINDOWS[0], SG_WINDOWS[-1]) == (5, 501)
     assert KALMAN_ORDERS == (3, 4, 5)
     assert (AW_WINDOWS[0], AW_WINDOWS[-1]) == (5, 501)
@@ -48,7 +53,8 @@ def validation():
 
 SMALL = [Candidate("savgol", 2, 11), Candidate("savgol", 3, 21), Candidate("savgol", 5, 41),
          Candidate("kalman", 3, 2.0), Candidate("kalman", 4, 8.0), Candidate("adaptive", 2, 2.0),
-         Candidate("adaptive", 3, 4.0)]  # fmt: skip
+         Candidate("adaptive", 3, 4.0), Candidate("algebraic", 3, 21, 2.0),
+         Candidate("algebraic", 5, 41, 6.0)]  # fmt: skip
 
 
 def test_each_parts_choice_is_what_an_exhaustive_search_over_its_grid_picks(monkeypatch, validation):
