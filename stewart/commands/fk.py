@@ -6,11 +6,12 @@
     stewart-fk input=legs.csv out=poses.csv run=<filter run id | filter.npz>  # NR + your own filter
 
 Without ``run=``, NR gives the pose and the rate estimator the package ships for the encoder's resolution its
-rates; where none applies (another time step, another resolution), causal Savitzky-Golay over NR's poses does,
-and one line on stderr says why. That path loads neither torch nor Lightning. The resolution is read from the
-log (:func:`stewart.deploy.leg_log.read_encoder`: its lengths move in whole steps), and printed; a log with no
-visible step reads as the step its noise would be. ``resolution_um=`` states it instead, and the command exits 2
-where the log's own step contradicts it.
+rates; where none applies (another resolution), the classical filters tuned for the nearest step of the
+package's table do (:mod:`stewart.deploy.classical`, 0.5–200 µm at 0.02 s), and where neither does (another
+time step), causal Savitzky-Golay over NR's poses; one line on stderr says which and why. That path loads
+neither torch nor Lightning. The resolution is read from the log (:func:`stewart.deploy.leg_log.read_encoder`:
+its lengths move in whole steps), and printed; a log with no visible step reads as the step its noise would be.
+``resolution_um=`` states it instead, and the command exits 2 where the log's own step contradicts it.
 
 The log's columns: :mod:`stewart.deploy.leg_log`; the output's: :mod:`stewart.deploy.log_fk`.
 """
@@ -63,30 +64,39 @@ def default_solve(
     spec: FKSpec, log: pd.DataFrame, kept: np.ndarray, dt: float, has_rates: bool
 ) -> tuple[pd.DataFrame, str, str]:
     """NR on `spec.platform` and, for a checked log (its `kept` rows, time step `dt` s) without leg rates, the
-    shipped rate estimator for the encoder's step (``pose_rates=estimator``), or savgol where it does not apply,
-    saying why on stderr; the solver's name for the summary, and what the log said of its encoder."""
+    shipped rate estimator for the encoder's step (``pose_rates=estimator``), or the classical fallback's filters,
+    or savgol where neither applies, saying why on stderr; the solver's name for the summary, and what the log
+    said of its encoder."""
+    from stewart.deploy.classical import classical_filter
     from stewart.deploy.log_fk import solve_log
     from stewart.deploy.shipped import shipped_estimator
 
     if spec.solver in ("hybrid", "learned"):
         raise ValueError(f"solver={spec.solver} needs a trained model: run=<run id, models:/… URI or .ckpt>")
-    estimator, resolution, said = None, None, "its leg rates given"
+    estimator, said = None, "its leg rates given"
     if spec.pose_rates == "estimator" and not has_rates:
         reading = read_encoder(log[LENGTHS].to_numpy(dtype=np.float64), kept)
         resolution = stated_resolution(spec.resolution_um, reading)
+        solver = f"newton + rate estimator ({resolution:g} µm)"
         said = reading.describe() + (f"; resolution_um={resolution:g} used" if spec.resolution_um else "")
         print(f"stewart-fk: {said}")
         if warning := reading.warning():
             print(f"stewart-fk: {warning}", file=sys.stderr)
         estimator, reason = shipped_estimator(resolution, dt)
         if estimator is None:
-            print(
-                f"stewart-fk: {reason}: pose rates from causal Savitzky-Golay over NR's poses"
-                f" (pose_window={spec.pose_window}, pose_order={spec.pose_order})",
-                file=sys.stderr,
+            estimator, named = classical_filter(resolution, dt, spec.platform)
+            savgol = (
+                f"causal Savitzky-Golay over NR's poses (pose_window={spec.pose_window}, pose_order={spec.pose_order})"
             )
+            said_why = (
+                f"{reason}: pose rates from {named}"
+                if estimator
+                else f"{reason}, and {named}: pose rates from {savgol}"
+            )
+            print(f"stewart-fk: {said_why}", file=sys.stderr)
+            solver = "newton + classical filters"
     out = solve_log(spec, log, spec.platform, pose_filter=estimator)
-    return out, f"newton + rate estimator ({resolution:g} µm)" if estimator else "newton", said
+    return out, solver if estimator else "newton", said
 
 
 def stated_resolution(stated: float | None, reading: EncoderReading) -> float:

@@ -1,7 +1,9 @@
 """``stewart-ship``: each finished run of a rate_gate study, its estimator copied into the package with its
-provenance, the file ``stewart-fk`` then uses by default for that encoder resolution (a step of ``make reports``).
+provenance, the file ``stewart-fk`` then uses by default for that encoder resolution (a step of ``make reports``);
+with ``--classical``, the classical fallback's table for every other step instead (:mod:`stewart.deploy.classical`).
 
     stewart-ship [--study rate_gate] [--out stewart/deploy/estimators] [--tracking-uri sqlite:///…]
+    stewart-ship --classical [--out stewart/deploy/estimators] [--trajectories N] [--steps 0.5 1 …]
 """
 
 from __future__ import annotations
@@ -19,7 +21,13 @@ def main(argv: Sequence[str] | None = None) -> None:
     parser.add_argument("--study", default="rate_gate", help="the rate_gate study whose runs to ship")
     parser.add_argument("--out", type=Path, help="the folder (default: the package's stewart/deploy/estimators)")
     parser.add_argument("--tracking-uri", help="MLflow store (default: the composed logger config's)")
+    parser.add_argument("--classical", action="store_true", help="the classical fallback's table, no study's runs")
+    parser.add_argument("--trajectories", type=int, help="--classical: validation trajectories a family (default all)")
+    parser.add_argument("--steps", type=float, nargs="+", help="--classical: the encoder steps, µm (default the grid)")
     args = parser.parse_args(argv)
+    if args.classical:
+        ship_classical(args.out, args.trajectories, args.steps)
+        return
     # the store and the estimators load here, once the arguments are read
     import mlflow
 
@@ -31,6 +39,25 @@ def main(argv: Sequence[str] | None = None) -> None:
     mlflow.set_tracking_uri(args.tracking_uri or LoggerSpec.from_config(compose().logger).uri)
     for path in ship(args.study, args.out or ESTIMATORS):
         print(f"shipped {path} ({path.stat().st_size / 1024:.0f} KiB)")
+
+
+def ship_classical(folder: Path | None, trajectories: int | None, steps: list[float] | None) -> None:
+    """The classical fallback's table into `folder` (default the package's estimators), tuned on `trajectories`
+    of each family at each of `steps` (default :data:`stewart.deploy.classical.STEPS_UM`)."""
+    from stewart.config.compose import compose
+    from stewart.config.schemas import RunSpec
+    from stewart.deploy.classical import CLASSICAL, STEPS_UM, write_classical
+    from stewart.deploy.ship import build_classical
+
+    if trajectories is not None and trajectories < 1:
+        raise ValueError(f"--trajectories must be at least 1, got {trajectories}")
+    if steps is not None and min(steps) <= 0:
+        raise ValueError(f"--steps must be positive (µm), got {min(steps):g}")
+    spec = RunSpec.from_config(compose(["sensor=encoder"]))
+    table = build_classical(spec, tuple(steps or STEPS_UM), trajectories)
+    path = write_classical(table, folder / CLASSICAL.name if folder else CLASSICAL)
+    steps_um = [entry["step_um"] for entry in table["steps"]]
+    print(f"shipped {path}: {len(steps_um)} steps, {min(steps_um):g}–{max(steps_um):g} µm")
 
 
 if __name__ == "__main__":

@@ -53,6 +53,15 @@ def kalman_gains(order: int, memory: float, steps: int) -> np.ndarray:
     return gains
 
 
+@functools.cache
+def kalman_settling(order: int, memory: float) -> int:
+    """The samples the Kalman filter of :func:`kalman_gains` takes until every gain stays within 1 % of its steady
+    value (the recursion's after 40 memories): its warm-up, as a window's length is a window filter's."""
+    gains = kalman_gains(order, float(memory), int(40 * memory) + 2)
+    far = np.any(np.abs(gains - gains[-1]) > 0.01 * np.abs(gains[-1]), axis=1)
+    return int(np.flatnonzero(far)[-1]) + 2 if far.any() else 1
+
+
 def kalman_rates(signals: np.ndarray, dt: float, order: int, memory: float) -> tuple[np.ndarray, np.ndarray]:
     """Rate and acceleration (…, T, C) of `signals` (…, T, C) sampled every `dt` s by the Kalman filter of
     :func:`chain_model`, each channel alone, its state starting at the first sample at rest. Order ≥ 3."""

@@ -1,20 +1,27 @@
 """Shipping trained rate estimators into the package (``stewart-ship``, a step of ``make reports``): each finished
 run of a rate_gate study, its estimator copied into ``stewart/deploy/estimators/`` under its resolution, with
 its provenance in its metadata: the run, the commit it was trained at, its data, its suite scores, and check
-scores that the file itself reproduces (:func:`stewart.solvers.rate_scores.check_scores`)."""
+scores that the file itself reproduces (:func:`stewart.solvers.rate_scores.check_scores`); and the classical
+fallback's table (:mod:`stewart.deploy.classical`, :func:`build_classical`)."""
 
 from __future__ import annotations
 
 import datetime as dt
+from dataclasses import asdict
 from pathlib import Path
 
 import mlflow
 
+from stewart.config.schemas import RunSpec
+from stewart.core import channels
 from stewart.core.kinematics import PlatformSpec
+from stewart.core.provenance import git_state
 from stewart.core.rate_gate import RateGate
+from stewart.deploy.classical import FORMAT, STEPS_UM, SUITE
 from stewart.deploy.shipped import shipped_path
+from stewart.solvers.bar import AFTER_WARMUP, BarFilter, tune_general_bar
 from stewart.solvers.learned_filter import FILTER_ARTIFACT
-from stewart.solvers.rate_scores import check_scores
+from stewart.solvers.rate_scores import check_scores, encoder_suite, nr_truth, suite_spec
 from stewart.tracking.queries import study_runs
 
 DATA_PARAMS = (
@@ -55,3 +62,34 @@ def ship(study: str, folder: Path) -> list[Path]:
         folder.mkdir(parents=True, exist_ok=True)
         written.append(estimator.save(shipped_path(resolution, folder), **provenance))
     return written
+
+
+def build_classical(spec: RunSpec, steps_um: tuple[float, ...] = STEPS_UM, trajectories: int | None = None) -> dict:
+    """The table (a JSON-ready dict) for `spec`'s platform: at each step (µm), the noise (6,) NR's poses carry
+    and each rate group's filter, tuned on the suite's validation trajectories (with `trajectories`, that many
+    of each family)."""
+    suite = suite_spec(SUITE, trajectories)
+    first = spec.eval.first_step(channels.RATE.start, suite.dt)
+    entries = []
+    for step in steps_um:
+        at_step, sensor = encoder_suite(suite, step)
+        sets = []
+        for family in at_step.families:
+            poses, truth = nr_truth(spec.platform, at_step, family, sensor, "validation")
+            sets.append((poses, truth[..., channels.POSE], truth[..., channels.RATE.start :]))
+        bar = tune_general_bar(suite.dt, sets, first)
+        chosen = BarFilter(spec.platform, bar, AFTER_WARMUP).chosen
+        rmse = {g: bar.choices[AFTER_WARMUP, g][c.part].validation_rmse for g, c in chosen.items()}  # geometric mean
+        picks = {g: {**asdict(c), "rmse": rmse[g]} for g, c in chosen.items()}
+        entries.append({"step_um": step, "noise": bar.noise.tolist(), "choices": picks})
+    return {
+        "format": FORMAT,
+        "dt": suite.dt,
+        "suite": SUITE,
+        "families": list(suite.families),
+        "validation_trajectories": suite.validation_trajectories,
+        "from_step": first,
+        "git_commit": str(git_state()),
+        "built_at": dt.datetime.now(dt.UTC).isoformat(timespec="seconds"),
+        "steps": entries,
+    }

@@ -16,13 +16,14 @@ is kept beside it, so a report can say which filter the margin is against.
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterator, Mapping, Sequence
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from stewart.core.channels import Motion
-from stewart.core.classical import adaptive_rates, kalman_rates, window_fits
+from stewart.core.classical import adaptive_rates, kalman_rates, kalman_settling, window_fits
 from stewart.core.kinematics import PlatformSpec
 from stewart.core.sensors import causal_savgol
 from stewart.solvers.newton import NewtonFK
@@ -59,6 +60,14 @@ class Candidate:
     order: int
     setting: float
     taper: float = 0.0
+
+    @property
+    def span(self) -> int:
+        """The samples before its estimate takes its steady form: SG's and the algebraic differentiator's window,
+        adaptive windowing's longest, a Kalman filter's gains' settling (:func:`kalman_settling`)."""
+        if self.part == "kalman":
+            return kalman_settling(self.order, self.setting)
+        return AW_WINDOWS[-1] if self.part == "adaptive" else int(self.setting)
 
     @property
     def label(self) -> str:
@@ -131,23 +140,39 @@ class BarFilter:
     bar: Bar
     scoring: str
 
-    def rates_of(self, poses: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    @property
+    def dt(self) -> float:
+        """The sample interval (s) the bar was tuned at."""
+        return self.bar.dt
+
+    @property
+    def chosen(self) -> dict[str, Candidate]:
+        """Each rate group's candidate: the one of the part validation chose for it."""
+        cells = {group: self.bar.choices[self.scoring, group] for group in GROUPS}
+        return {group: parts[self.bar.best(self.scoring, group)].candidate for group, parts in cells.items()}
+
+    @property
+    def window(self) -> int:
+        """The samples before every group's estimate takes its steady form (:attr:`Candidate.span`): the rows
+        before are flagged warming up."""
+        return max(candidate.span for candidate in self.chosen.values())
+
+    def apply(self, poses: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Rate and acceleration (N, T, 6) of pose sequences (N, T, 6), each group by its bar; each distinct
         candidate runs once."""
         out = np.empty((*poses.shape[:-1], 12))
         found: dict[Candidate, np.ndarray] = {}
-        for group, rows in GROUPS.items():
-            candidate = self.bar.choices[self.scoring, group][self.bar.best(self.scoring, group)].candidate
+        for group, candidate in self.chosen.items():
             if candidate not in found:
                 found[candidate] = self.bar.rates(candidate, poses)
-            out[..., rows] = found[candidate][..., rows]
+            out[..., GROUPS[group]] = found[candidate][..., GROUPS[group]]
         return out[..., :6], out[..., 6:]
 
     def track(self, lengths: np.ndarray, initial_pose: np.ndarray) -> Motion:
         """Length sequences (N, T, 6), NR's first step from `initial_pose` (N, 6) -> pose, rate, acceleration
         (N, T, 6) each, causally."""
         pose = NewtonFK(self.platform, initial_pose=initial_pose).poses(lengths)
-        return (pose, *self.rates_of(pose))
+        return (pose, *self.apply(pose))
 
     @property
     def savgol(self) -> tuple[int, int]:
@@ -212,6 +237,26 @@ def tune_bar(dt: float, poses: np.ndarray, true_poses: np.ndarray, exact: np.nda
             if candidate.part not in parts or rmse < parts[candidate.part].validation_rmse:
                 parts[candidate.part] = Choice(candidate, rmse)
     return Bar(dt, noise, best)
+
+
+def tune_general_bar(dt: float, sets: Sequence[tuple[np.ndarray, np.ndarray, np.ndarray]], first: int) -> Bar:
+    """The bar that must serve every motion with one filter a rate group (``stewart-fk``'s where no estimator
+    applies): over validation sets of several families, each NR's poses (N, T, 6), true poses (N, T, 6) and exact
+    rates and accelerations (N, T, 12) sampled every `dt` s, per group the candidate of least geometric-mean
+    RMSE over the sets (every family weighs alike, whatever its scale) from step `first` (the scoring
+    AFTER_WARMUP); that RMSE is its Choice's. Adaptive windowing's noise is pooled over the sets."""
+    noise = np.sqrt(np.mean([np.mean((p - t) ** 2, axis=(0, 1)) for p, t, _ in sets], axis=0)) + 1e-15
+    mean_log: dict[Candidate, dict[tuple[str, str], float]] = {}
+    for poses, _, exact in sets:
+        for candidate, scored in _grid_scores(poses, exact, dt, noise, {AFTER_WARMUP: first}):
+            sums = mean_log.setdefault(candidate, dict.fromkeys(scored, 0.0))
+            for cell, rmse in scored.items():
+                sums[cell] += math.log(rmse) / len(sets)
+    choices = {}
+    for cell in next(iter(mean_log.values())):
+        candidate = min(mean_log, key=lambda c: mean_log[c][cell])
+        choices[cell] = {candidate.part: Choice(candidate, math.exp(mean_log[candidate][cell]))}
+    return Bar(dt, noise, choices)
 
 
 def tuned_bar_filter(platform: PlatformSpec, dt: float, poses: np.ndarray, truth: np.ndarray, first: int) -> BarFilter:

@@ -108,7 +108,7 @@ def filter_predictions(
     pose = newton[0]  # one NR tracking of the lengths serves every estimator
     return {
         "newton_raphson": channels.join(*newton),
-        "newton_raphson_filter": channels.join(pose, *filtered.rates_of(pose)),
+        "newton_raphson_filter": channels.join(pose, *filtered.apply(pose)),
         "newton_raphson_learned_filter": channels.join(pose, *fk.filter.apply(pose)),
         "newton_raphson_fir_oracle": channels.join(pose, *oracle.apply(pose)),
     }

@@ -239,7 +239,7 @@ def score_and_log(
     test_poses, test_truth = nr_poses(spec, dataset, "test", epoch=None)
     predictions = {
         "test": channels.join(test_poses, *estimator.filter.apply(test_poses)),
-        "test/bar": channels.join(test_poses, *bar.rates_of(test_poses)),
+        "test/bar": channels.join(test_poses, *bar.apply(test_poses)),
     }
     metrics: dict[str, float] = {}
     pooled = {}

@@ -92,7 +92,7 @@ def test_the_bar_as_a_filter_gives_each_groups_channels_from_the_part_validation
     poses, true_poses, exact = validation
     monkeypatch.setattr(bar_module, "grid", lambda: iter(SMALL))
     tuned = tune_bar(DT, poses, true_poses, exact, {AFTER_WARMUP: 25})
-    rate, accel = BarFilter(None, tuned, AFTER_WARMUP).rates_of(poses)
+    rate, accel = BarFilter(None, tuned, AFTER_WARMUP).apply(poses)
     found = np.concatenate([rate, accel], axis=-1)
     chose = {g: tuned.choices[AFTER_WARMUP, g][tuned.best(AFTER_WARMUP, g)].candidate for g in GROUPS}
     assert len(set(chose.values())) > 1  # not one filter for every group: the test would not tell them apart
