@@ -25,7 +25,7 @@ from stewart.solvers.bar import AFTER_WARMUP, GROUPS, Bar, BarFilter, Candidate,
 
 CLASSICAL = ESTIMATORS / "classical.json"
 FORMAT = "stewart-classical-fallback/1"
-STEPS_UM = (0.5, 0.7, 1.0, 1.5, 2.0, 3.0, 5.0, 7.0, 10.0, 15.0, 20.0, 30.0, 50.0, 70.0, 100.0, 150.0, 200.0)  # µm
+STEPS_UM = (0.5, 0.7, 1.0, 1.5, 2.0, 3.0, 4.0, 5.0, 7.0, 10.0, 15.0, 20.0, 30.0, 40.0, 50.0, 70.0, 100.0, 150.0, 200.0)
 SUITE = "generalization"
 
 
