@@ -50,6 +50,7 @@ SMOKE_RATE_GATE = (
     f"eval.suite_trajectories={SMOKE_SUITE_TRAJECTORIES}",
 )
 SMOKE_DATA = dict.fromkeys(("rate_gate", "rate_gate_curve", "rate_gate_gru", "rate_gate_gru_fixed"), SMOKE_RATE_GATE)
+SMOKE_CLASSICAL_STEPS = ("3", "30")  # µm: the classical fallback's steps at smoke scale
 SMOKE_BENCHMARKS = {
     "kinematics": ("--steps", "50", "--batch", "1000", "--repeats", "1"),
     "data": ("data=smoke",),
@@ -204,11 +205,21 @@ def report(name: str, *extra: str) -> Step:
     return Step(f"report {name}", "report", commands)
 
 
+def estimators_folder(ctx: Context) -> Path:
+    """Where shipping writes: into the package when the reports go to reports/, else beside the reports."""
+    return ESTIMATORS if ctx.out.resolve() == (PROJECT_ROOT / "reports").resolve() else ctx.out / "estimators"
+
+
 def ship_estimators(ctx: Context) -> list[list[str]]:
-    """``stewart-ship``: the rate_gate study's estimators into the package when the reports go to reports/, else
-    beside the reports."""
-    into = ESTIMATORS if ctx.out.resolve() == (PROJECT_ROOT / "reports").resolve() else ctx.out / "estimators"
-    return [[*_module("ship"), "--out", str(into), "--tracking-uri", ctx.store.tracking_uri]]
+    """``stewart-ship``: the rate_gate study's estimators into :func:`estimators_folder`."""
+    return [[*_module("ship"), "--out", str(estimators_folder(ctx)), "--tracking-uri", ctx.store.tracking_uri]]
+
+
+def ship_classical(ctx: Context) -> list[list[str]]:
+    """``stewart-ship --classical``: the classical fallback's table into :func:`estimators_folder`; at smoke scale
+    SMOKE_CLASSICAL_STEPS alone, on a few trajectories of each family."""
+    smoke = ["--trajectories", str(SMOKE_SUITE_TRAJECTORIES), "--steps", *SMOKE_CLASSICAL_STEPS] if ctx.smoke else []
+    return [[*_module("ship"), "--classical", "--out", str(estimators_folder(ctx)), *smoke]]
 
 
 def benchmark(suite: str) -> Step:
@@ -255,6 +266,7 @@ STEPS: tuple[Step, ...] = (
     benchmark("kinematics"),
     benchmark("data"),
     benchmark("filters"),
+    Step("ship classical fallback", "ship", ship_classical),
     sweep("rate_gate"),
     sweep("rate_gate_curve"),  # at smoke scale its smallest point alone (the grid's first)
     report("rate-gate-curve"),  # its own report: rebuilt from its study and rate_gate's alone

@@ -3,8 +3,8 @@ NR's poses through the best of four causal classical differentiators, each tuned
 validation trajectories, for each rate group and each scoring on its own.
 
 - causal Savitzky-Golay over SG_ORDERS × SG_WINDOWS;
-- the delay-free algebraic differentiator: SG's fit weighted by a Jacobi taper over ALGEBRAIC_TAPERS, its old
-  end counting less (:func:`stewart.core.sensors.savgol_weights`);
+- the delay-free algebraic differentiator: SG's fit over ALGEBRAIC_ORDERS × SG_WINDOWS, weighted by a Jacobi
+  taper over ALGEBRAIC_TAPERS, its old end counting less (:func:`stewart.core.sensors.savgol_weights`);
 - a Kalman filter over an integrator chain of KALMAN_ORDERS states (constant acceleration, jerk, snap), its
   bandwidth set by KALMAN_MEMORIES;
 - adaptive windowing of AW_ORDERS over AW_WINDOWS, its tolerance AW_TOLERANCES times NR's pose noise.
@@ -35,9 +35,11 @@ KALMAN_MEMORIES = tuple(round(2 ** (k / 2), 3) for k in range(-2, 17))  # sample
 AW_ORDERS = (1, 2, 3)
 AW_WINDOWS = (5, 7, 10, 14, 20, 28, 40, 56, 80, 112, 160, 224, 320, 448, 501)  # samples
 AW_TOLERANCES = (1.0, 1.5, 2.0, 3.0, 4.0, 6.0, 8.0, 12.0)  # × NR's RMS pose error on the validation poses
-# The Jacobi weight's exponent β at the window's old end, over SG's orders and windows. Its new end's α is 0:
+# The Jacobi weight's exponent β at the window's old end, over SG's windows, orders to 7. Its new end's α is 0:
 # over α, β in 0–8 on every suite family at 1 µm, validation chose α = 0 throughout (β 1–3 on smooth motion, 6–8
-# on quick moves).
+# on quick moves), and at 100 µm on sine and multisine too, where order 7 gained up to 12 % over order 6 and order
+# 8 nothing more.
+ALGEBRAIC_ORDERS = (2, 3, 4, 5, 6, 7)
 ALGEBRAIC_TAPERS = (1.0, 2.0, 3.0, 4.0, 6.0, 8.0)
 PARTS = ("savgol", "kalman", "adaptive", "algebraic")
 AFTER_WARMUP = "after_warmup"  # the scoring of a bar that stands beside a filter scored after the rates' warm-up
@@ -185,8 +187,9 @@ def bar_words() -> str:
     """The bar's parts and grids in words, for a report, from the grids themselves."""
     return (
         f"causal SG (orders {SG_ORDERS[0]}–{SG_ORDERS[-1]}, windows {SG_WINDOWS[0]}–{SG_WINDOWS[-1]} samples), the"
-        f" delay-free algebraic differentiator (SG's fit under a Jacobi taper, β {ALGEBRAIC_TAPERS[0]:g}–"
-        f"{ALGEBRAIC_TAPERS[-1]:g}), a Kalman filter of order {KALMAN_ORDERS[0]}–{KALMAN_ORDERS[-1]} (memories"
+        f" delay-free algebraic differentiator (SG's windows, orders {ALGEBRAIC_ORDERS[0]}–{ALGEBRAIC_ORDERS[-1]},"
+        f" its fit under a Jacobi taper, β {ALGEBRAIC_TAPERS[0]:g}–{ALGEBRAIC_TAPERS[-1]:g}), a Kalman filter of"
+        f" order {KALMAN_ORDERS[0]}–{KALMAN_ORDERS[-1]} (memories"
         f" {KALMAN_MEMORIES[0]:g}–{KALMAN_MEMORIES[-1]:g} samples) and adaptive windowing (orders"
         f" {AW_ORDERS[0]}–{AW_ORDERS[-1]}, windows to {AW_WINDOWS[-1]})"
     )
@@ -204,8 +207,8 @@ def part_rates(candidate: Candidate, poses: np.ndarray, dt: float, noise: np.nda
 
 def grid() -> Iterator[Candidate]:
     """Every candidate of every part, SG's and the algebraic differentiator's with a window longer than its order."""
-    windows = [(o, w) for o in SG_ORDERS for w in SG_WINDOWS if w > o + 1]
-    yield from (Candidate("savgol", o, w) for o, w in windows)
+    yield from (Candidate("savgol", o, w) for o in SG_ORDERS for w in SG_WINDOWS if w > o + 1)
+    windows = [(o, w) for o in ALGEBRAIC_ORDERS for w in SG_WINDOWS if w > o + 1]
     yield from (Candidate("algebraic", o, w, b) for o, w in windows for b in ALGEBRAIC_TAPERS)
     yield from (Candidate("kalman", o, m) for o in KALMAN_ORDERS for m in KALMAN_MEMORIES)
     yield from (Candidate("adaptive", o, d) for o in AW_ORDERS for d in AW_TOLERANCES)

@@ -1,6 +1,7 @@
 """`stewart-fk` with no model: NR's pose and the rate estimator the package ships for the encoder's resolution,
-better than the strongest classical bar tuned on the very log; tuned-SG rates instead, with one line on stderr,
-where no shipped estimator applies; a skipped row restarts the estimator; a damaged shipped file is named."""
+better than the strongest classical bar tuned on the very log; the classical filters for the nearest step of the
+package's table where no shipped estimator serves the step, SG where neither applies, with one line on stderr; a
+skipped row restarts the estimator; a damaged shipped file is named."""
 
 import matplotlib.pyplot as plt
 import numpy as np
@@ -13,6 +14,7 @@ from stewart.config.schemas import RunSpec
 from stewart.core import channels
 from stewart.core.sensors import causal_savgol
 from stewart.deploy import shipped
+from stewart.deploy.classical import classical_filter
 from stewart.deploy.shipped import shipped_estimator, shipped_resolutions
 from stewart.solvers.bar import tune_bar
 from stewart.solvers.rate_scores import steady_start
@@ -75,27 +77,36 @@ def test_with_no_model_a_10um_logs_rates_beat_the_strongest_bar_tuned_on_that_ve
     assert not out["warming_up"].to_numpy()[steady:].any()
 
 
-@pytest.mark.parametrize(
-    ("overrides", "log", "reason"),
-    [
-        (
-            [],
-            {"resolution_um": 5.0},
-            "no shipped rate estimator for a 5 µm encoder (shipped: 1, 10, 100 µm; train one with stewart-train"
-            " experiment=rate_gate sensor.resolution_um=5, then run=<its run>)",
-        ),
-        ([], {"dt": 0.01}, "the log's time step is 0.01 s, but the shipped rate estimator's is 0.02 s"),
-    ],
-)
-def test_where_no_shipped_estimator_applies_savgol_gives_the_rates_and_one_line_says_why(
-    tmp_path, monkeypatch, capsys, overrides, log, reason
+def test_where_no_shipped_estimator_serves_the_step_the_classical_filters_for_it_do_and_beat_sg(
+    tmp_path, monkeypatch, capsys
 ):
-    log_path, _ = encoder_log(tmp_path, steps=300, **log)
-    out = solve(monkeypatch, log_path, *overrides)
+    log_path, truth = encoder_log(tmp_path, resolution_um=5.0)
+    out = solve(monkeypatch, log_path)
     err = capsys.readouterr().err.strip().splitlines()
-    assert err == [f"stewart-fk: {reason}: pose rates from causal Savitzky-Golay over NR's poses (pose_window=51,"
-                   " pose_order=3)"]  # fmt: skip
-    expected = causal_savgol(out[POSES].to_numpy(), log.get("dt", 0.02), 51, 3)[1]
+    assert len(err) == 1
+    assert err[0].startswith(
+        "stewart-fk: no shipped rate estimator for a 5 µm encoder (shipped: 1, 10, 100 µm; train one with stewart-train"
+        " experiment=rate_gate sensor.resolution_um=5, then run=<its run>): pose rates from the classical filters"
+        " tuned for a 5 µm step on the generalization suite's families (velocity "
+    )
+    fallback = classical_filter(5.0, 0.02, RunSpec.from_config(compose([])).platform)[0]
+    expected = fallback.apply(out[POSES].to_numpy()[None])[1][0]
+    np.testing.assert_allclose(out[ACCELS].to_numpy(), expected, rtol=1e-9, atol=1e-12)
+    assert out["warming_up"].sum() == fallback.window - 1
+    steady = steady_start(0.02)
+    exact = truth[steady:, channels.ACCELERATION]
+    sg = causal_savgol(out[POSES].to_numpy(), 0.02, 51, 3)[1]  # what served such a log before the table
+    assert rmse(out[ACCELS].to_numpy()[steady:], exact) < 0.5 * rmse(sg[steady:], exact)
+
+
+def test_where_neither_applies_savgol_gives_the_rates_and_one_line_says_why(tmp_path, monkeypatch, capsys):
+    log_path, _ = encoder_log(tmp_path, steps=300, dt=0.01)
+    out = solve(monkeypatch, log_path)
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["stewart-fk: the log's time step is 0.01 s, but the shipped rate estimator's is 0.02 s, and the"
+                   " classical fallback is tuned at 0.02 s, not 0.01 s: pose rates from causal Savitzky-Golay over"
+                   " NR's poses (pose_window=51, pose_order=3)"]  # fmt: skip
+    expected = causal_savgol(out[POSES].to_numpy(), 0.01, 51, 3)[1]
     np.testing.assert_allclose(out[ACCELS].to_numpy(), expected, rtol=1e-9, atol=1e-12)
 
 

@@ -30,9 +30,8 @@ STARTS = {"steady": 150, "from_0.5s": 25}
 def test_the_grid_spans_sg_orders_2_to_6_over_5_to_501_samples_kalman_orders_3_to_5_and_windows_to_501():
     assert SG_ORDERS == (2, 3, 4, 5, 6)
     algebraic = [c for c in bar_module.grid() if c.part == "algebraic"]
-    assert {(c.order, c.setting) for c in algebraic} == {
-        (c.order, c.setting) for c in bar_module.grid() if c.part == "savgol"
-    }
+    assert {c.order for c in algebraic} == {*SG_ORDERS, 7}
+    assert {c.setting for c in algebraic} == set(SG_WINDOWS)
     assert min(c.taper for c in algebraic) > 0  # an untapered one would be SG's own
     assert (SG_WINDOWS[0], SG_WINDOWS[-1]) == (5, 501)
     assert KALMAN_ORDERS == (3, 4, 5)
