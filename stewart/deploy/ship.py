@@ -68,6 +68,7 @@ def build_classical(spec: RunSpec, steps_um: tuple[float, ...] = STEPS_UM, traje
     """The table (a JSON-ready dict) for `spec`'s platform: at each step (µm), the noise (6,) NR's poses carry
     and each rate group's filter, tuned on the suite's validation trajectories (with `trajectories`, that many
     of each family)."""
+    commit = str(git_state())  # the code that runs, before the minutes it takes
     suite = suite_spec(SUITE, trajectories)
     first = spec.eval.first_step(channels.RATE.start, suite.dt)
     entries = []
@@ -89,7 +90,7 @@ def build_classical(spec: RunSpec, steps_um: tuple[float, ...] = STEPS_UM, traje
         "families": list(suite.families),
         "validation_trajectories": suite.validation_trajectories,
         "from_step": first,
-        "git_commit": str(git_state()),
+        "git_commit": commit,
         "built_at": dt.datetime.now(dt.UTC).isoformat(timespec="seconds"),
         "steps": entries,
     }
