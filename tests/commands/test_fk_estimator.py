@@ -78,7 +78,7 @@ def test_with_no_model_a_10um_logs_rates_beat_the_strongest_bar_tuned_on_that_ve
 
 
 def test_where_no_shipped_estimator_serves_the_step_the_classical_filters_for_it_do(tmp_path, monkeypatch, capsys):
-    log_path, _ = encoder_log(tmp_path, resolution_um=5.0, steps=400)
+    log_path, _ = encoder_log(tmp_path, resolution_um=5.0, steps=700)
     out = solve(monkeypatch, log_path)
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1
