@@ -1,4 +1,5 @@
-"""``stewart-benchmark``: the benchmarks: ``kinematics``, ``data``, ``filters``, ``training``, ``realtime``, ``house``.
+"""``stewart-benchmark``: the benchmarks: ``kinematics``, ``data``, ``filters``, ``training``, ``guard``, ``realtime``,
+``house``.
 
 Kinematics figures are medians over repeats on this machine, and ratios compare
 methods measured in the same run; the data figures come from one full run.
@@ -34,13 +35,16 @@ def benchmark_parser() -> argparse.ArgumentParser:
     filters.add_argument("--resolutions", type=float, nargs="+", default=[1.0, 10.0, 100.0], help="encoder µm")
     training = sub.add_parser("training", help="median epoch time of an experiment on the CPU and on a GPU")
     training.add_argument("--epochs", type=int, default=3, help="epochs timed (default 3)")
+    guard = sub.add_parser("guard", help="the shipped rate estimator's guard on the design and generalization suites")
+    guard.add_argument("--resolution", type=float, default=10.0, help="the shipped estimator's encoder step, µm")
+    guard.add_argument("--trajectories", type=int, default=3, help="trajectories of each family scored")
     house = sub.add_parser("house", help="the code's shape: modules, lines, import layers and circles")
     rt = sub.add_parser("realtime", help="Table 10: FK methods' step latency, throughput, accuracy, cold start")
     rt.add_argument("--lstm", help="run id or models:/ URI of the LSTM (default: the latest experiment=paper run)")
     rt.add_argument("--mlp", help="run id or models:/ URI of the MLP (default: the latest model=mlp run)")
     rt.add_argument("--filter", help="a filter run, models:/ URI or filter.npz: NR + that learned filter, rows more")
     rt.add_argument("--best-lstm", help="run id or models:/ URI of the best LSTM (experiment=best_lstm): one row more")
-    for suite in (kin, data, filters, training, house, rt):
+    for suite in (kin, data, filters, training, guard, house, rt):
         suite.add_argument("--out", type=Path, help="also write the table, with provenance, to this Markdown file")
         suite.add_argument("overrides", nargs="*", help="Hydra overrides, e.g. platform=paper data=paper_100k")
     return parser
@@ -80,6 +84,12 @@ def suite_table(args: argparse.Namespace) -> tuple[str, str, tuple[str, ...], di
 
         table = markdown_table(training_rows(args.overrides or ["experiment=best"], args.epochs))
         return table, "Training benchmark", ("torch", "lightning"), {}
+    if args.suite == "guard":
+        from stewart.bench.guard import guard_rows
+
+        run = RunSpec.from_config(compose(args.overrides))
+        table = markdown_table(guard_rows(run, args.resolution, args.trajectories))
+        return table, f"The rate estimator's guard at {args.resolution:g} µm", ("numpy", "numba"), {}
     if args.suite == "house":
         from stewart.bench.house import house_rows
 

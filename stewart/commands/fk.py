@@ -55,6 +55,7 @@ def main(cfg: DictConfig) -> None:
     print(
         f"{len(out)} rows in {seconds:.2f} s ({len(out) / seconds:.3g} rows/s) with solver={solver} → {spec.out};"
         f" {int(out['fallback'].sum())} fallback, {int(out['warming_up'].sum())} warming up,"
+        f" {int(out['guarded'].sum())} guarded,"
         f" {int(out['out_of_stroke'].sum())} out of stroke,"
         f" {skipped} skipped{listed if skipped else ''}; max residual {out['residual'].max():.3g} m"
     )

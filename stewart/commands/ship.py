@@ -1,9 +1,12 @@
 """``stewart-ship``: each finished run of a rate_gate study, its estimator copied into the package with its
 provenance, the file ``stewart-fk`` then uses by default for that encoder resolution (a step of ``make reports``);
-with ``--classical``, the classical fallback's table for every other step instead (:mod:`stewart.deploy.classical`).
+with ``--classical``, the classical fallback's table for every other step instead (:mod:`stewart.deploy.classical`);
+with ``--guard``, the guard of each estimator already shipped calibrated afresh, in place
+(:mod:`stewart.core.rate_guard`).
 
     stewart-ship [--study rate_gate] [--out stewart/deploy/estimators] [--tracking-uri sqlite:///…]
     stewart-ship --classical [--out stewart/deploy/estimators] [--trajectories N] [--steps 0.5 1 …]
+    stewart-ship --guard [--out stewart/deploy/estimators]
 """
 
 from __future__ import annotations
@@ -24,9 +27,15 @@ def main(argv: Sequence[str] | None = None) -> None:
     parser.add_argument("--classical", action="store_true", help="the classical fallback's table, no study's runs")
     parser.add_argument("--trajectories", type=int, help="--classical: validation trajectories a family (default all)")
     parser.add_argument("--steps", type=float, nargs="+", help="--classical: the encoder steps, µm (default the grid)")
+    parser.add_argument("--guard", action="store_true", help="the shipped estimators' guards, calibrated in place")
     args = parser.parse_args(argv)
+    if args.classical and args.guard:
+        raise ValueError("--classical and --guard are two jobs: run them one after the other")
     if args.classical:
         ship_classical(args.out, args.trajectories, args.steps)
+        return
+    if args.guard:
+        ship_guards(args.out)
         return
     # the store and the estimators load here, once the arguments are read
     import mlflow
@@ -58,6 +67,19 @@ def ship_classical(folder: Path | None, trajectories: int | None, steps: list[fl
     path = write_classical(table, folder / CLASSICAL.name if folder else CLASSICAL)
     steps_um = [entry["step_um"] for entry in table["steps"]]
     print(f"shipped {path}: {len(steps_um)} steps, {min(steps_um):g}–{max(steps_um):g} µm")
+
+
+def ship_guards(folder: Path | None) -> None:
+    """Each estimator shipped in `folder` (default the package's estimators) with its guard calibrated afresh."""
+    from stewart.config.compose import compose
+    from stewart.config.schemas import RunSpec
+    from stewart.core import channels
+    from stewart.deploy.ship import guard_shipped
+    from stewart.deploy.shipped import ESTIMATORS
+
+    spec = RunSpec.from_config(compose(["sensor=encoder"]))
+    for path in guard_shipped(folder or ESTIMATORS, spec.eval.first_step(channels.RATE.start, spec.data.dt)):
+        print(f"guarded {path}: its guard calibrated, its check scores recomputed")
 
 
 if __name__ == "__main__":

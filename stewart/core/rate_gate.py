@@ -56,6 +56,7 @@ from stewart.core.rate_gate_parts import (
     savgol_growth,
     startup_weights,
 )
+from stewart.core.rate_guard import Guard, GuardRing
 
 
 @dataclass(frozen=True, eq=False)
@@ -72,7 +73,8 @@ class RateGate:
     c_b1 (G,), c_w2 (G, G), c_b2 (G,) two SiLU layers over them and the DOF's one-hot; c_w3 (2, G), c_b3 (2,)
     the rate and acceleration it adds, in units of c_scale (2, 6).
     Each of `growing` (member, degree, ready) names a Savitzky-Golay member that estimates before it is full
-    too, from `ready` poses on, by the fit of that degree over every pose so far (:attr:`growth`)."""
+    too, from `ready` poses on, by the fit of that degree over every pose so far (:attr:`growth`). With a
+    `guard` (:mod:`stewart.core.rate_guard`), every estimate is held within its caps of a short adaptive window."""
 
     dt: float
     lengths: np.ndarray
@@ -85,6 +87,7 @@ class RateGate:
     gate_kind: str = "memory"
     memory_kind: str = "fixed"
     ages: bool = False
+    guard: Guard | None = None
     meta: dict[str, object] = field(default_factory=dict, repr=False)
 
     kind: ClassVar[str] = "rate_gate"
@@ -253,17 +256,23 @@ class RateGate:
 
     def apply(self, poses: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Rate and acceleration (…, T, 6) of pose sequences (…, T, 6), causally, each from a fresh state."""
-        flat = np.ascontiguousarray(poses, dtype=np.float64).reshape(-1, *poses.shape[-2:])
-        out = np.empty((*flat.shape[:2], 2, 6))
-        run_rows(self._run_fresh, (flat, out), min_rows=1)  # a sequence is thousands of steps: a thread's worth
-        out = out.reshape(*poses.shape[:-1], 2, 6)
-        return out[..., 0, :], out[..., 1, :]
+        rate, accel, _ = self.flagged(poses)
+        return rate, accel
 
-    def _run_fresh(self, sequences: np.ndarray, out: np.ndarray) -> None:
-        """Each of pose sequences (N, T, 6) through a stepper of its own into `out` (N, T, 2, 6); the compiled step
-        releases the GIL, so :func:`run_rows` can give threads a share of the rows each."""
-        for sequence, into in zip(sequences, out, strict=True):
-            self.stepper().run(sequence, into)
+    def flagged(self, poses: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """As :meth:`apply`, and the rows (…, T) where the guard held the estimate (none without a guard)."""
+        flat = np.ascontiguousarray(poses, dtype=np.float64).reshape(-1, *poses.shape[-2:])
+        out, held = np.empty((*flat.shape[:2], 2, 6)), np.zeros(flat.shape[:2], dtype=bool)
+        run_rows(self._run_fresh, (flat, out, held), min_rows=1)  # a sequence is thousands of steps: a thread's worth
+        out = out.reshape(*poses.shape[:-1], 2, 6)
+        return out[..., 0, :], out[..., 1, :], held.reshape(poses.shape[:-1])
+
+    def _run_fresh(self, sequences: np.ndarray, out: np.ndarray, held: np.ndarray) -> None:
+        """Each of pose sequences (N, T, 6) through a stepper of its own into `out` (N, T, 2, 6), the guard's
+        rows into `held` (N, T); the compiled step releases the GIL, so :func:`run_rows` can give threads a share
+        of the rows each."""
+        for sequence, into, rows in zip(sequences, out, held, strict=True):
+            rows[:] = self.stepper().run(sequence, into)
 
     def stepper(self) -> RateGateStepper:
         """A stepper from a fresh state: one pose at a time."""
@@ -283,6 +292,7 @@ class RateGate:
             "gate_kind": self.gate_kind,
             "memory_kind": self.memory_kind,
             "ages": self.ages,
+            "guard": None if self.guard is None else self.guard.to_meta(),
         }
         # float32 on disk: a tap's rounding moves an estimate by about 1e-7 of its value, and the file is a quarter
         arrays = {"lengths": self.lengths, "taps": self.taps.astype(np.float32)}
@@ -314,6 +324,7 @@ class RateGate:
                 gate_kind=kinds["gate_kind"],
                 memory_kind=kinds["memory_kind"],
                 ages=bool(kinds["ages"]),
+                guard=None if meta.get("guard") is None else Guard.from_meta(float(meta["dt"]), meta["guard"]),
                 meta={k: v for k, v in meta.items() if k not in OWN_META},
             )
         except (KeyError, ValueError) as error:
@@ -418,6 +429,8 @@ class RateGateStepper:
         self.state = jit.fresh_state(e.window, len(e.lengths), e.n_stats, e.hidden_units)
         self._out = np.empty((1, 2, 6))
         self._constants, self._run = e.step_constants, e.compiled_run
+        self._guard = None if e.guard is None else GuardRing(e.guard)
+        self.held = False
 
     @property
     def count(self) -> int:
@@ -429,13 +442,18 @@ class RateGateStepper:
         """Whether the last estimate came before the longest member was full (fewer than W poses so far)."""
         return self.count < self.estimator.window
 
-    def run(self, poses: np.ndarray, out: np.ndarray) -> None:
-        """Push consecutive poses (T, 6); rate and acceleration (T, 2, 6) into `out` (C-contiguous float64)."""
+    def run(self, poses: np.ndarray, out: np.ndarray) -> np.ndarray:
+        """Push consecutive poses (T, 6); rate and acceleration (T, 2, 6) into `out` (C-contiguous float64).
+        Returns the rows (T,) the guard held (none without one); :attr:`held` says it of the last."""
         if not (out.flags.c_contiguous and out.dtype == np.float64):
             raise ValueError("RateGateStepper.run: out must be a C-contiguous float64 array (T, 2, 6)")
-        self._run(np.ascontiguousarray(poses, dtype=np.float64), *self._constants, self.state, out)
+        poses = np.ascontiguousarray(poses, dtype=np.float64)
+        self._run(poses, *self._constants, self.state, out)
+        held = np.zeros(len(poses), dtype=bool) if self._guard is None else self._guard.hold(poses, out)
+        self.held = bool(held[-1]) if len(held) else self.held
+        return held
 
     def push(self, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The newest pose (6,) -> rate, acceleration (6,) at it."""
-        self._run(np.ascontiguousarray(pose, dtype=np.float64).reshape(1, 6), *self._constants, self.state, self._out)
+        self.run(np.asarray(pose, dtype=np.float64).reshape(1, 6), self._out)
         return self._out[0, 0].copy(), self._out[0, 1].copy()

@@ -108,6 +108,7 @@ OWN_META = (
     "gate_kind",
     "memory_kind",
     "ages",
+    "guard",
     "tau_accel",
     "tau_residual",
 )

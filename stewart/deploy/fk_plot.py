@@ -23,7 +23,7 @@ START_S = 1.0  # s: the scale is that of what follows the first second, whose st
 def plot_log(out: pd.DataFrame, path: Path, title: str, dt: float, window: int, order: int) -> Path:
     """Draw `out` (``stewart-fk``'s table) into `path` (a PNG), titled `title`: its position rates and
     accelerations beside causal SG (`window` samples of degree `order`, at the log's step `dt` s) over the same
-    poses, the warming-up rows shaded; returns `path`."""
+    poses, the warming-up rows and those the guard held shaded; returns `path`."""
     import matplotlib.pyplot as plt
 
     kept = ~out["skipped"].to_numpy()
@@ -38,10 +38,11 @@ def plot_log(out: pd.DataFrame, path: Path, title: str, dt: float, window: int, 
         for axis, (name, colour) in enumerate(zip(names, ("C0", "C1", "C2"), strict=True)):
             panel.plot(t, out.loc[kept, name].to_numpy(), color=colour, lw=1.0, label=f"{name}, stewart-fk")
             panel.plot(t, bar[ours][:, axis], color=colour, lw=0.8, ls="--", alpha=0.7, label=f"{name}, SG")
-        warming = out["warming_up"].to_numpy()[kept]
-        if warming.any():
-            shade = {"transform": panel.get_xaxis_transform(), "color": "0.85", "label": "warming up"}
-            panel.fill_between(t, 0, 1, where=warming, **shade)
+        for flag, colour, label in (("warming_up", "0.85", "warming up"), ("guarded", "#f4c7c3", "guard held")):
+            rows = out[flag].to_numpy()[kept]
+            if rows.any():
+                shade = {"transform": panel.get_xaxis_transform(), "color": colour, "label": label}
+                panel.fill_between(t, 0, 1, where=rows, **shade)
         steady = t >= t[0] + START_S if (t >= t[0] + START_S).any() else np.ones(len(t), dtype=bool)
         seen = np.concatenate([out.loc[kept, names].to_numpy()[steady].ravel(), bar[ours][steady, :3].ravel()])
         low, high = np.percentile(seen, [0.5, 99.5])

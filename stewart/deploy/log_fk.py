@@ -13,6 +13,8 @@ for every row, ``t``, the 18 pose channels ``x``…``yaw_acc`` (SI units), and:
 - ``fallback``: the hybrid kept the learned estimate, NR having failed;
 - ``warming_up``: NR's rates at this row came before their filter's window was full (the rate estimator's longest,
   or savgol's), counted from the log's start or its last skipped row, where the window and memory start again;
+- ``guarded``: the rate estimator's guard held its rate or acceleration at this row within its caps of a short
+  adaptive window (:mod:`stewart.core.rate_guard`): motion beyond what it was calibrated on;
 - ``out_of_stroke``: a measured length lies outside nominal_leg ± stroke (flagged, never clipped);
 - ``skipped``: a row with a missing value, left out (``nan=skip``; ``nan=stop`` refuses the log).
 """
@@ -58,18 +60,19 @@ def measured_leg_rates(
 
 
 def filtered_rates(
-    pose: np.ndarray, kept: np.ndarray, rates_of: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]], window: int
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    pose: np.ndarray, kept: np.ndarray, rates_of: Callable[[np.ndarray], tuple[np.ndarray, ...]], window: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Rate and acceleration (n, 6) of NR's poses (n, 6) of the `kept` rows (a mask over the log's rows),
-    `rates_of` (sequences (1, T, 6) -> two (1, T, 6)) run afresh on each run of consecutive rows, so that a
-    skipped row restarts the window and the memory; and which rows came before their run's window of `window`
-    samples was full (n,)."""
+    `rates_of` (sequences (1, T, 6) -> rate and acceleration (1, T, 6), and the rows a guard held (1, T) where it
+    has one) run afresh on each run of consecutive rows, so that a skipped row restarts the window and the memory;
+    which rows came before their run's window of `window` samples was full (n,), and which a guard held (n,)."""
     rate, accel = np.empty_like(pose), np.empty_like(pose)
-    warming = np.zeros(len(pose), dtype=bool)
+    warming, held = np.zeros(len(pose), dtype=bool), np.zeros(len(pose), dtype=bool)
     for part in segments(kept):
-        rate[part], accel[part] = (x[0] for x in rates_of(pose[None, part]))
+        rate[part], accel[part], *guard = (x[0] for x in rates_of(pose[None, part]))
         warming[part] = np.arange(part.stop - part.start) < window - 1
-    return rate, accel, warming
+        held[part] = guard[0] if guard else False
+    return rate, accel, warming, held
 
 
 def solve_log(
@@ -94,21 +97,22 @@ def solve_log(
     n = len(lengths)
     converged: np.ndarray | None = None  # where NR ran: newton and hybrid
     fallback = np.zeros(n, dtype=bool)
-    warming = np.zeros(n, dtype=bool)
+    warming, held = np.zeros(n, dtype=bool), np.zeros(n, dtype=bool)
     with tqdm(total=n, desc=f"stewart-fk {spec.solver}", unit="row", disable=n < 10_000) as bar:
         if learned is None:
             pose, ok = NewtonFK(platform).solve(lengths[None], progress=bar.update)
             converged, pose = ok[0], pose[0]
             if pose_filter is not None:
                 window = pose_filter.window or 1  # a filter with no window (the pose LSTM) warms up from its first pose
-                *derived, warming = filtered_rates(pose, kept, pose_filter.apply, window)
+                rates_of = getattr(pose_filter, "flagged", pose_filter.apply)  # the rate estimator's, with its guard
+                *derived, warming, held = filtered_rates(pose, kept, rates_of, window)
             elif has_rates:
                 derived = pose_rates(platform, pose, rates, accels)
             else:
                 savgol = functools.partial(
                     estimate_rates, dt=dt, rates=spec.rates, window=spec.pose_window, order=spec.pose_order
                 )
-                *derived, warming = filtered_rates(pose, kept, savgol, spec.pose_window)
+                *derived, warming, _ = filtered_rates(pose, kept, savgol, spec.pose_window)
             triple = (pose, *derived)
         else:
             from stewart.solvers.hybrid import HybridFK  # here: the default path, NR alone, loads no torch
@@ -121,7 +125,8 @@ def solve_log(
                 result = learned.predict(*(a[None] for a in given))
             triple = tuple(a[0] for a in result)
             bar.update(n)
-    return output_table(log, kept, platform, triple, converged, {"fallback": fallback, "warming_up": warming})
+    flags = {"fallback": fallback, "warming_up": warming, "guarded": held}
+    return output_table(log, kept, platform, triple, converged, flags)
 
 
 def output_table(
@@ -134,7 +139,7 @@ def output_table(
 ) -> pd.DataFrame:
     """The output table of the module docstring: at each `kept` row of `log`, the pose, rate and acceleration
     `motion` (3 × (n, 6)), the IK residual, where NR `converged` (None: NR did not run) and each of `flags`
-    (fallback, warming_up: (n,) bool); the other rows NaN and flagged skipped."""
+    (fallback, warming_up, guarded: (n,) bool); the other rows NaN and flagged skipped."""
     lengths = log.loc[kept, LENGTHS].to_numpy(dtype=np.float64)
     out = pd.DataFrame(np.nan, index=log.index, columns=["t", *channels.TARGET_NAMES])
     out["t"] = log["t"]

@@ -7,9 +7,12 @@ writes into DIR:
   :meth:`stewart.model.rate_gate_step.RateGateStep.state_shapes` names (zeros before the first tick; ``hidden``
   only for a recurrent gate) → ``rate``, ``accel`` (N, 6) and the state for the next tick (each name with
   ``_next``);
-- ``rate_gate.json``: the state's names and shapes, the sample interval, the channel names and units, the source.
+- ``rate_gate.json``: the state's names and shapes, the sample interval, the channel names and units, the source,
+  and the estimator's guard where it has one (:mod:`stewart.core.rate_guard`: its noise, caps, windows, degree
+  and tolerances), which the graph does not hold: a consumer holds each tick's output within the caps of the
+  short adaptive window itself, or goes without.
 
-The graph is :class:`stewart.model.rate_gate_step.RateGateStep`, in float64.
+The graph is :class:`stewart.model.rate_gate_step.RateGateStep`, in float64: the estimator without its guard.
 """
 
 from __future__ import annotations
@@ -22,6 +25,7 @@ import torch
 
 from stewart.core.atomic import replaced_folder
 from stewart.core.rate_gate import RateGate
+from stewart.core.rate_guard import GUARD_ORDER, GUARD_TOLERANCES, GUARD_WINDOWS, Guard
 from stewart.deploy.onnx import OPSET, pose_channels, tick_session, write_graph
 from stewart.model.rate_gate_step import RateGateStep
 
@@ -46,6 +50,7 @@ def export_rate_gate_onnx(estimator: RateGate, out: Path, source: str) -> Path:
         "initial_state": "zeros",
         **pose_channels(),
         "opset": OPSET,
+        "guard": None if estimator.guard is None else guard_manifest(estimator.guard),
     }
     with replaced_folder(out) as staging:
         args = (
@@ -57,6 +62,12 @@ def export_rate_gate_onnx(estimator: RateGate, out: Path, source: str) -> Path:
         write_graph(step, args, staging / names["file"], names["inputs"], names["outputs"], batch)
         (staging / "rate_gate.json").write_text(json.dumps(manifest, indent=2))
     return out / "rate_gate.json"
+
+
+def guard_manifest(guard: Guard) -> dict[str, object]:
+    """What a consumer of the graph needs to apply the guard after it: its arrays and the reference's settings."""
+    settings = {"windows": list(GUARD_WINDOWS), "order": GUARD_ORDER, "tolerances": list(GUARD_TOLERANCES)}
+    return {**guard.to_meta(), **settings, "in_graph": False}
 
 
 class OnnxRateGateStepper:

@@ -2,7 +2,8 @@
 run of a rate_gate study, its estimator copied into ``stewart/deploy/estimators/`` under its resolution, with
 its provenance in its metadata: the run, the commit it was trained at, its data, its suite scores, and check
 scores that the file itself reproduces (:func:`stewart.solvers.rate_scores.check_scores`); and the classical
-fallback's table (:mod:`stewart.deploy.classical`, :func:`build_classical`)."""
+fallback's table (:mod:`stewart.deploy.classical`, :func:`build_classical`); the shipped estimators' guards
+calibrated afresh (:func:`guard_shipped`)."""
 
 from __future__ import annotations
 
@@ -18,10 +19,10 @@ from stewart.core.kinematics import PlatformSpec
 from stewart.core.provenance import git_state
 from stewart.core.rate_gate import RateGate
 from stewart.deploy.classical import FORMAT, STEPS_UM, SUITE
-from stewart.deploy.shipped import shipped_path
+from stewart.deploy.shipped import shipped_path, shipped_resolutions
 from stewart.solvers.bar import AFTER_WARMUP, BarFilter, tune_general_bar
 from stewart.solvers.learned_filter import FILTER_ARTIFACT
-from stewart.solvers.rate_scores import check_scores, encoder_suite, nr_truth, suite_spec
+from stewart.solvers.rate_scores import calibrated, check_scores, encoder_suite, nr_truth, suite_spec
 from stewart.tracking.queries import study_runs
 
 DATA_PARAMS = (
@@ -61,6 +62,25 @@ def ship(study: str, folder: Path) -> list[Path]:
         }
         folder.mkdir(parents=True, exist_ok=True)
         written.append(estimator.save(shipped_path(resolution, folder), **provenance))
+    return written
+
+
+def guard_shipped(folder: Path, first: int) -> list[Path]:
+    """Each estimator shipped in `folder` with its guard calibrated afresh from step `first`
+    (:func:`stewart.solvers.rate_scores.calibrated`), its check scores recomputed with it and the commit that
+    calibrated it recorded; the paths rewritten. LookupError if `folder` ships none."""
+    resolutions = shipped_resolutions(folder)
+    if not resolutions:
+        raise LookupError(f"no shipped rate estimators in {folder}: ship a study's runs first")
+    commit = str(git_state())
+    written = []
+    for resolution in resolutions:
+        path = shipped_path(resolution, folder)
+        estimator = RateGate.read(path)
+        platform = PlatformSpec.from_config(estimator.meta["platform"])
+        estimator = calibrated(platform, estimator, resolution, first)
+        provenance = {"check": check_scores(platform, estimator, resolution), "guard_commit": commit}
+        written.append(estimator.save(path, **provenance))
     return written
 
 

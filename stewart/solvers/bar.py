@@ -232,7 +232,7 @@ def tune_bar(dt: float, poses: np.ndarray, true_poses: np.ndarray, exact: np.nda
     """The bar tuned on validation: NR's poses (N, T, 6) of trajectories whose true poses (N, T, 6) and exact
     rates and accelerations (N, T, 12) are known, sampled every `dt` s; each part's candidate with the least
     RMSE per group from each scoring's first step (`starts`: scoring -> step)."""
-    noise = np.sqrt(np.mean((poses - true_poses) ** 2, axis=(0, 1))) + 1e-15  # (6,): m, rad
+    noise = pose_noise([(poses, true_poses)])
     best: dict[tuple[str, str], dict[str, Choice]] = {}
     for candidate, scored in _grid_scores(poses, exact, dt, noise, starts):
         for cell, rmse in scored.items():
@@ -242,13 +242,19 @@ def tune_bar(dt: float, poses: np.ndarray, true_poses: np.ndarray, exact: np.nda
     return Bar(dt, noise, best)
 
 
+def pose_noise(sets: Sequence[tuple[np.ndarray, np.ndarray]]) -> np.ndarray:
+    """NR's RMS pose error (6,) (m, rad) over sets of NR's poses and the true ones (N, T, 6) each, every set
+    weighing alike: what adaptive windowing's tolerances are multiples of."""
+    return np.sqrt(np.mean([np.mean((p - t) ** 2, axis=(0, 1)) for p, t in sets], axis=0)) + 1e-15
+
+
 def tune_general_bar(dt: float, sets: Sequence[tuple[np.ndarray, np.ndarray, np.ndarray]], first: int) -> Bar:
     """The bar that must serve every motion with one filter a rate group (``stewart-fk``'s where no estimator
     applies): over validation sets of several families, each NR's poses (N, T, 6), true poses (N, T, 6) and exact
     rates and accelerations (N, T, 12) sampled every `dt` s, per group the candidate of least geometric-mean
     RMSE over the sets (every family weighs alike, whatever its scale) from step `first` (the scoring
     AFTER_WARMUP); that RMSE is its Choice's. Adaptive windowing's noise is pooled over the sets."""
-    noise = np.sqrt(np.mean([np.mean((p - t) ** 2, axis=(0, 1)) for p, t, _ in sets], axis=0)) + 1e-15
+    noise = pose_noise([(p, t) for p, t, _ in sets])
     mean_log: dict[Candidate, dict[tuple[str, str], float]] = {}
     for poses, _, exact in sets:
         for candidate, scored in _grid_scores(poses, exact, dt, noise, {AFTER_WARMUP: first}):

@@ -27,10 +27,11 @@ from stewart.config.schemas import RunSpec
 from stewart.core import channels
 from stewart.core.kinematics import PlatformSpec
 from stewart.core.rate_gate import RateGate
+from stewart.core.rate_guard import Guard, guard_caps
 from stewart.core.sensors import HEADLINE_RESOLUTION_UM, EncoderSpec
 from stewart.core.window_filter import fit_fir
 from stewart.data.suite import SuiteSpec, family_set, measured, sized
-from stewart.solvers.bar import GROUPS, PARTS, group_rmse, tune_bar
+from stewart.solvers.bar import GROUPS, PARTS, group_rmse, pose_noise, tune_bar
 from stewart.solvers.newton import NewtonFK
 
 STEADY_FROM_S = 10.0  # s: where the steady scoring starts, half of a suite's 20 s trajectory
@@ -188,12 +189,18 @@ def bank_scores(
     return pd.DataFrame(rows)
 
 
+def run_resolution(spec: RunSpec) -> float:
+    """The encoder step (µm) a run's estimator is scored and calibrated at: its sensor's, or the headline's
+    for a run with no encoder."""
+    return float(spec.sensor.resolution_um) if isinstance(spec.sensor, EncoderSpec) else HEADLINE_RESOLUTION_UM
+
+
 def score_suite(spec: RunSpec, estimator: RateGate, suites: tuple[str, ...] | None = None) -> tuple[dict, pd.DataFrame]:
     """Every family of each of `suites` (default SUITES) through its encoder of the run's resolution, as many
     trajectories of each as ``eval.suite_trajectories`` says: MLflow metrics
     (``suite/<suite>/<family>/<scoring>/<group>/<bar or part>_over_estimator`` and ``…/bar_over_oracle``) and the
     table of RMSEs and ratios."""
-    resolution = float(spec.sensor.resolution_um) if isinstance(spec.sensor, EncoderSpec) else HEADLINE_RESOLUTION_UM
+    resolution = run_resolution(spec)
     rows = []
     for name in SUITES if suites is None else suites:
         suite, sensor = encoder_suite(suite_spec(name, spec.eval.suite_trajectories), resolution)
@@ -210,6 +217,24 @@ def score_suite(spec: RunSpec, estimator: RateGate, suites: tuple[str, ...] | No
         if np.isfinite(row["bar / oracle"]):
             metrics[f"{key}/bar_over_oracle"] = float(row["bar / oracle"])
     return metrics, table
+
+
+def calibrated(
+    platform: PlatformSpec, estimator: RateGate, resolution_um: float, first: int, trajectories: int | None = None
+) -> RateGate:
+    """`estimator` with its guard (:mod:`stewart.core.rate_guard`) calibrated from step `first` on the
+    generalization suite's validation trajectories (with `trajectories`, that many of each family) through its
+    encoder of `resolution_um`: motion its gate was trained on, scored by no table."""
+    suite, sensor = encoder_suite(suite_spec("generalization", trajectories), resolution_um)
+    bare, gaps, pairs = replace(estimator, guard=None), [], []
+    for family in suite.families:
+        poses, truth = nr_truth(platform, suite, family, sensor, "validation")
+        pairs.append((poses, truth[..., channels.POSE]))
+    noise = pose_noise(pairs)
+    unbounded = Guard(estimator.dt, noise, np.full((2, 6), np.inf))
+    for poses, _ in pairs:
+        gaps.append((np.stack(bare.apply(poses), axis=-2) - unbounded.reference(poses))[:, first:])
+    return replace(estimator, guard=Guard(estimator.dt, noise, guard_caps(np.concatenate(gaps, axis=1))))
 
 
 def check_scores(platform: PlatformSpec, estimator: RateGate, resolution_um: float) -> dict[str, float]:

@@ -53,7 +53,7 @@ from stewart.model.filter_module import GateLearner
 from stewart.model.rate_gate import TORCH_GATES, GateModule
 from stewart.solvers.learned_filter import FILTER_ARTIFACT, LearnedFilterFK
 from stewart.solvers.newton import FILTER_ORDERS, FILTER_WINDOWS, FilteredNewtonFK
-from stewart.solvers.rate_scores import score_suite
+from stewart.solvers.rate_scores import calibrated, run_resolution, score_suite
 from stewart.tracking.runs import tracked_run
 from stewart.tracking.store import run_tags, ui_link
 from stewart.training.correction import LogLoss, blank_correction, train_correction
@@ -419,6 +419,8 @@ def train_rate_gate(
             mlflow.log_text(OmegaConf.to_yaml(cfg, resolve=True), "config.yaml")
         fitting = FitContext(run.info.run_id, [*callbacks, StopOnInterrupt(ctrl_c)], bool(run_id), ctrl_c)
         estimator, size = train_estimator(spec, dataset, fitting, no_correction)
+        first = spec.eval.first_step(channels.RATE.start, spec.data.dt)
+        estimator = calibrated(spec.platform, estimator, run_resolution(spec), first, spec.eval.suite_trajectories)
         metrics, table = score_suite(spec, estimator)
         ctrl_c.check()
         metrics["model/parameters"] = float(size)

@@ -11,6 +11,7 @@ from stewart.core.errors import CorruptFileError
 from stewart.core.npz import read_npz, write_npz
 from stewart.core.rate_gate import RateGate
 from stewart.core.rate_gate_parts import GATE_KINDS, HEAD, decays, savgol_taps
+from stewart.core.rate_guard import Guard
 from stewart.core.sensors import causal_savgol
 from stewart.core.window_filter import FIRFilter
 
@@ -28,9 +29,10 @@ def random_correction(rng, window: int, hidden: int = 6) -> dict[str, np.ndarray
 
 
 def random_gate(rng, lengths=LENGTHS, hidden=8, every=3, logits=1.0, recurrent=False, correction=0,
-                ages=False) -> RateGate:  # fmt: skip
+                ages=False, guard=False) -> RateGate:  # fmt: skip
     """A bank of random FIRs and a random gate, an MLP or a GRU (its last layer scaled by `logits`), reading the
-    memory's ages too if `ages`, with a random correction over the last `correction` poses (0: none)."""
+    memory's ages too if `ages`, with a random correction over the last `correction` poses (0: none), and with
+    `guard` a guard whose caps hold most of its estimates."""
     k = len(lengths)
     taps = rng.normal(size=(2, 6, sum(lengths)))
     stats = 5
@@ -46,7 +48,8 @@ def random_gate(rng, lengths=LENGTHS, hidden=8, every=3, logits=1.0, recurrent=F
     gate |= random_correction(rng, correction) if correction else {}
     names = tuple(f"m/{n}" for n in lengths)
     kind = "recurrent" if recurrent else "memory"
-    return RateGate(DT, np.array(lengths), taps, TAUS, names, gate, every, gate_kind=kind, ages=ages)
+    held = Guard(DT, np.full(6, 1e-5), np.full((2, 6), 0.05)) if guard else None
+    return RateGate(DT, np.array(lengths), taps, TAUS, names, gate, every, gate_kind=kind, ages=ages, guard=held)
 
 
 KINDS = pytest.mark.parametrize(
@@ -58,10 +61,19 @@ KINDS = pytest.mark.parametrize(
         {"recurrent": True, "every": 5, "correction": 12},
         {"ages": True},
         {"recurrent": True, "every": 5, "ages": True},
+        {"correction": 12, "guard": True},
     ],
-    ids=["memory", "recurrent", "memory+correction", "recurrent+correction", "memory+ages", "recurrent+ages"],
-)  # the gate's two kinds, each bare, corrected and reading its memory's ages; a recurrent gate's first step is a
-# regular one
+    ids=[
+        "memory",
+        "recurrent",
+        "memory+correction",
+        "recurrent+correction",
+        "memory+ages",
+        "recurrent+ages",
+        "memory+correction+guard",
+    ],
+)  # the gate's two kinds, each bare, corrected and reading its memory's ages, and one guarded; a recurrent gate's
+# first step is a regular one
 
 
 def motion(rng, n=2, steps=120) -> np.ndarray:
@@ -187,6 +199,10 @@ def test_a_saved_estimator_reads_back_and_estimates_alike(kind, rng, tmp_path):
     assert (back.gate_kind, back.memory_kind, back.ages) == (gate.gate_kind, gate.memory_kind, gate.ages)
     assert back.taus == gate.taus
     assert back.correction_window == gate.correction_window
+    assert (back.guard is None) == (gate.guard is None)
+    if gate.guard is not None:
+        np.testing.assert_array_equal(back.guard.caps, gate.guard.caps)
+        np.testing.assert_array_equal(back.guard.noise, gate.guard.noise)
     poses = motion(rng)
     for a, b in zip(gate.apply(poses), back.apply(poses), strict=True):
         np.testing.assert_allclose(a, b, rtol=1e-5, atol=1e-6)  # float32 on disk

@@ -9,10 +9,13 @@ import yaml
 
 from stewart.config.compose import compose
 from stewart.config.schemas import RunSpec
+from stewart.core.kinematics import PlatformSpec
 from stewart.core.paths import PROJECT_ROOT
 from stewart.core.rate_gate import RateGate
 from stewart.core.rate_gate_parts import savgol_taps
+from stewart.core.rate_guard import GUARD_QUANTILE
 from stewart.core.sensors import causal_savgol
+from stewart.deploy.shipped import shipped_path
 from stewart.solvers import rate_scores
 from stewart.solvers.bar import PARTS
 from stewart.solvers.rate_scores import (
@@ -146,3 +149,23 @@ def test_every_sweep_over_the_rate_estimator_optimises_a_score_that_score_suite_
         assert family in suite_spec(suite).families, path.name
         assert group in GROUPS, path.name
         assert name in {f"{part}_over_estimator" for part in ("bar", *PARTS)} | {"bar_over_oracle"}, path.name
+
+
+@pytest.mark.slow
+def test_a_guard_calibrated_on_the_families_holds_almost_none_of_them_and_pulls_a_quick_move_toward_the_truth():
+    estimator = RateGate.read(shipped_path(10.0))
+    platform = PlatformSpec.from_config(estimator.meta["platform"])
+    guarded = rate_scores.calibrated(platform, replace(estimator, guard=None), 10.0, 25, trajectories=2)
+    assert guarded.guard.quantile == GUARD_QUANTILE
+    suite, sensor = encoder_suite(suite_spec("generalization", 2), 10.0)
+    held = [guarded.flagged(nr_part(platform, suite, f, sensor, "validation")[0])[2][:, 25:] for f in suite.families]
+    assert np.concatenate(held, axis=1).mean() <= 12 * (1 - GUARD_QUANTILE)  # a row is held if any channel is
+    design, sensor = encoder_suite(suite_spec("design", 1), 10.0)
+    poses, exact = nr_part(platform, design, "point_to_point_quick", sensor, "scored")
+    bare, ours = (np.concatenate(e.apply(poses), axis=-1) for e in (replace(guarded, guard=None), guarded))
+    for group in (slice(0, 3), slice(6, 9)):  # velocity, acceleration
+        assert rmse(ours[:, 25:, group], exact[:, 25:, group]) < rmse(bare[:, 25:, group], exact[:, 25:, group])
+
+
+def rmse(estimate: np.ndarray, exact: np.ndarray) -> float:
+    return float(np.sqrt(np.mean((estimate - exact) ** 2)))

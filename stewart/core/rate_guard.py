@@ -1,0 +1,92 @@
+"""The guard of the rate estimator after NR (docs/evaluation.md, "The guard"): where the estimator's rate or
+acceleration departs from what a short adaptive window reads in the poses by more than the motion it was
+calibrated on ever showed, the estimate is pulled back to that distance, and the row is flagged.
+
+The reference is adaptive windowing (:func:`stewart.core.classical.adaptive_rates`) over short windows only
+(GUARD_WINDOWS): it follows a quick move within a few samples, where every member of the bank, a window of 11
+samples or more fitted to smooth families, lags. Its cap per DOF and quantity is a high quantile of
+|estimator − reference| on the calibration motion, so on motion like that the guard almost never acts. Holding
+the estimate at the cap, rather than replacing it by the reference, keeps what the estimator knows beyond the
+reference's noise (``stewart-benchmark guard`` measures both).
+
+A sample's reference reads its last GUARD_SPAN poses at most, so a stream carries no more than that
+(:class:`GuardRing`) and agrees with a batch.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from stewart.core.classical import adaptive_rates, window_fits
+
+GUARD_ORDER = 3  # the reference's polynomial degree: the classical fallback's adaptive windowing at every step
+GUARD_WINDOWS = (5, 7, 10, 14, 20, 28, 40, 56)  # samples: short only, since the guard acts in quick motion
+GUARD_SPAN = GUARD_WINDOWS[-1]
+GUARD_TOLERANCES = (3.0, 4.0)  # × NR's pose noise, for rates then accelerations: the fallback's choice too
+GUARD_QUANTILE = 0.9999  # of |estimator - reference| on the calibration motion: the cap
+
+
+@dataclass(frozen=True, eq=False)
+class Guard:
+    """The guard of an estimator sampled every `dt` s: NR's pose noise `noise` (6,) (m, rad) the reference's
+    tolerances are multiples of, and `caps` (2, 6) the largest distance from the reference its rate and
+    acceleration may keep (m/s, rad/s; m/s², rad/s²): the `quantile` of that distance on its calibration."""
+
+    dt: float
+    noise: np.ndarray
+    caps: np.ndarray
+    quantile: float = GUARD_QUANTILE
+
+    def __post_init__(self) -> None:
+        if self.noise.shape != (6,) or not np.all(self.noise > 0):
+            raise ValueError(f"guard: noise must be (6,) and positive, got shape {self.noise.shape}")
+        if self.caps.shape != (2, 6) or not np.all(self.caps >= 0):
+            raise ValueError(f"guard: caps must be (2, 6) and non-negative, got shape {self.caps.shape}")
+
+    def reference(self, poses: np.ndarray) -> np.ndarray:
+        """The short adaptive window's rate and acceleration (…, T, 2, 6) of pose sequences (…, T, 6), each
+        from its first pose."""
+        fits = window_fits(poses, self.dt, GUARD_ORDER, GUARD_WINDOWS)
+        rate, _ = adaptive_rates(fits, GUARD_TOLERANCES[0] * self.noise)
+        _, accel = adaptive_rates(fits, GUARD_TOLERANCES[1] * self.noise)
+        return np.stack([rate, accel], axis=-2)
+
+    def hold(self, estimate: np.ndarray, reference: np.ndarray) -> np.ndarray:
+        """The rows (…, T) where `estimate` (…, T, 2, 6) lies beyond `caps` of `reference` in any DOF or quantity;
+        `estimate` is held there at the cap, in place."""
+        gap = estimate - reference
+        moved = (np.abs(gap) > self.caps).any(axis=(-2, -1))
+        estimate[...] = reference + np.clip(gap, -self.caps, self.caps)
+        return moved
+
+    def to_meta(self) -> dict[str, object]:
+        """What an estimator's file keeps of its guard (JSON-ready)."""
+        return {"noise": self.noise.tolist(), "caps": self.caps.tolist(), "quantile": self.quantile}
+
+    @classmethod
+    def from_meta(cls, dt: float, meta: dict) -> Guard:
+        """What :meth:`to_meta` wrote, at `dt` s a sample; ValueError naming what is misshapen."""
+        noise, caps = np.asarray(meta["noise"], dtype=np.float64), np.asarray(meta["caps"], dtype=np.float64)
+        return cls(float(dt), noise, caps, float(meta["quantile"]))
+
+
+def guard_caps(gap: np.ndarray, quantile: float = GUARD_QUANTILE) -> np.ndarray:
+    """The caps (2, 6): per quantity and DOF, the `quantile` of |estimator − reference| over gaps (…, 2, 6)."""
+    return np.quantile(np.abs(gap).reshape(-1, 2, 6), quantile, axis=0)
+
+
+@dataclass
+class GuardRing:
+    """A stream's guard: its last poses, up to GUARD_SPAN, so that each new pose's reference is the batch's."""
+
+    guard: Guard
+    ring: np.ndarray = field(default_factory=lambda: np.zeros((0, 6)))
+
+    def hold(self, poses: np.ndarray, estimate: np.ndarray) -> np.ndarray:
+        """Consecutive poses (T, 6) pushed; `estimate` (T, 2, 6) of them held in place; which rows moved (T,)."""
+        seen = np.concatenate([self.ring, poses])
+        reference = self.guard.reference(seen)[len(self.ring) :]
+        self.ring = seen[-(GUARD_SPAN - 1) :]
+        return self.guard.hold(estimate, reference)
