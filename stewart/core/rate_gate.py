@@ -50,6 +50,8 @@ from stewart.core.rate_gate_parts import (
     HEAD,
     MEMORY_KINDS,
     OWN_META,
+    check_correction,
+    check_growing,
     decays,
     first_format_kinds,
     is_step_memory,
@@ -95,8 +97,8 @@ class RateGate:
     def __post_init__(self) -> None:
         check_kinds(self)
         check_gate(self)
-        check_correction(self)
-        check_growing(self)
+        check_correction(self.gate, self.window)
+        check_growing(self.growing, self.lengths)
 
     @property
     def window(self) -> int:
@@ -383,37 +385,6 @@ def check_gate(estimator: RateGate) -> None:
             f"rate estimator: a recurrent gate steps every {estimator.gate_every} poses, so its first member must be"
             f" ready at a multiple of that, not at {estimator.ready.min()}"
         )
-
-
-def check_growing(estimator: RateGate) -> None:
-    """ValueError naming a growing member that is not one, or that starts too early or too late."""
-    k = len(estimator.lengths)
-    for member, order, ready in estimator.growing:
-        if not (0 <= member < k and order + 1 < ready < estimator.lengths[member]):
-            raise ValueError(
-                f"rate estimator: growing member {member} (degree {order}, from {ready} poses) must be one of the"
-                f" {k} members, start after degree + 1 poses and before its window is full"
-            )
-
-
-def check_correction(estimator: RateGate) -> None:
-    """ValueError naming the correction's array that is missing or misshapen, or a window the ring cannot hold."""
-    present = [name for name in CORRECTION if name in estimator.gate]
-    if not present:
-        return
-    if len(present) < len(CORRECTION):
-        raise ValueError(f"rate estimator: the correction has no {', '.join(sorted(set(CORRECTION) - set(present)))}")
-    window, hidden = estimator.correction_window, estimator.gate["c_b1"].shape[0]
-    if not 2 <= window <= estimator.window:
-        raise ValueError(
-            f"rate estimator: the correction reads {window} poses; it needs 2 to the longest member's"
-            f" {estimator.window}"
-        )
-    expected = {"c_mean": (6, window + 1), "c_std": (6, window + 1), "c_w1": (hidden, window + 7), "c_b1": (hidden,)}
-    expected |= {"c_w2": (hidden, hidden), "c_b2": (hidden,), "c_w3": (2, hidden), "c_b3": (2,), "c_scale": (2, 6)}
-    for name, shape in expected.items():
-        if estimator.gate[name].shape != shape:
-            raise ValueError(f"rate estimator: {name} has shape {estimator.gate[name].shape}, expected {shape}")
 
 
 @dataclass

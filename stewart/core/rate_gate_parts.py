@@ -124,3 +124,35 @@ def first_format_kinds(meta: Mapping[str, object], gate: Mapping[str, np.ndarray
     ages = gate[GATE_KINDS[gate_kind].body[0]].shape[1] > members * stats + 6
     memory_kind = "step" if is_step_memory(taus, float(meta["dt"]), int(meta["gate_every"])) else "fixed"
     return {"taus": taus, "gate_kind": gate_kind, "memory_kind": memory_kind, "ages": ages}
+
+
+def check_growing(growing: tuple[tuple[int, int, int], ...], lengths: np.ndarray) -> None:
+    """ValueError naming a growing member (member, degree, ready) that is not one of the bank's members (windows
+    `lengths` (K,)), or that starts too early or too late."""
+    k = len(lengths)
+    for member, order, ready in growing:
+        if not (0 <= member < k and order + 1 < ready < lengths[member]):
+            raise ValueError(
+                f"rate estimator: growing member {member} (degree {order}, from {ready} poses) must be one of the"
+                f" {k} members, start after degree + 1 poses and before its window is full"
+            )
+
+
+def check_correction(gate: dict[str, np.ndarray], longest: int) -> None:
+    """ValueError naming the correction's array of `gate` that is missing or misshapen, or a window that a ring of
+    the `longest` member's poses cannot hold."""
+    present = [name for name in CORRECTION if name in gate]
+    if not present:
+        return
+    if len(present) < len(CORRECTION):
+        raise ValueError(f"rate estimator: the correction has no {', '.join(sorted(set(CORRECTION) - set(present)))}")
+    window, hidden = gate["c_mean"].shape[1] - 1, gate["c_b1"].shape[0]
+    if not 2 <= window <= longest:
+        raise ValueError(
+            f"rate estimator: the correction reads {window} poses; it needs 2 to the longest member's {longest}"
+        )
+    expected = {"c_mean": (6, window + 1), "c_std": (6, window + 1), "c_w1": (hidden, window + 7), "c_b1": (hidden,)}
+    expected |= {"c_w2": (hidden, hidden), "c_b2": (hidden,), "c_w3": (2, hidden), "c_b3": (2,), "c_scale": (2, 6)}
+    for name, shape in expected.items():
+        if gate[name].shape != shape:
+            raise ValueError(f"rate estimator: {name} has shape {gate[name].shape}, expected {shape}")

@@ -16,10 +16,12 @@ A sample's reference reads its last GUARD_SPAN poses at most, so a stream carrie
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
-from stewart.core.classical import adaptive_rates, window_fits
+from stewart.core._jit import classical as jit
+from stewart.core.classical import adaptive_rates, newest_adaptive, window_fits
 
 GUARD_ORDER = 3  # the reference's polynomial degree: the classical fallback's adaptive windowing at every step
 GUARD_WINDOWS = (5, 7, 10, 14, 20, 28, 40, 56)  # samples: short only, since the guard acts in quick motion
@@ -49,16 +51,26 @@ class Guard:
         """The short adaptive window's rate and acceleration (…, T, 2, 6) of pose sequences (…, T, 6), each
         from its first pose."""
         fits = window_fits(poses, self.dt, GUARD_ORDER, GUARD_WINDOWS)
-        rate, _ = adaptive_rates(fits, GUARD_TOLERANCES[0] * self.noise)
-        _, accel = adaptive_rates(fits, GUARD_TOLERANCES[1] * self.noise)
+        rate, _ = adaptive_rates(fits, self.tolerances[0])
+        _, accel = adaptive_rates(fits, self.tolerances[1])
         return np.stack([rate, accel], axis=-2)
+
+    def newest_reference(self, poses: np.ndarray) -> np.ndarray:
+        """:meth:`reference` at the newest of poses (T, 6) alone (2, 6), T at least the shortest window."""
+        return newest_adaptive(poses, self.dt, GUARD_ORDER, GUARD_WINDOWS, self.tolerances)
+
+    @cached_property
+    def tolerances(self) -> np.ndarray:
+        """The reference's tolerances (2, 6) (m, rad): for the rate, then the acceleration."""
+        return np.outer(GUARD_TOLERANCES, self.noise)
 
     def hold(self, estimate: np.ndarray, reference: np.ndarray) -> np.ndarray:
         """The rows (…, T) where `estimate` (…, T, 2, 6) lies beyond `caps` of `reference` in any DOF or quantity;
-        `estimate` is held there at the cap, in place."""
-        gap = estimate - reference
-        moved = (np.abs(gap) > self.caps).any(axis=(-2, -1))
-        estimate[...] = reference + np.clip(gap, -self.caps, self.caps)
+        `estimate` (C-contiguous float64) is held there at the cap, in place."""
+        if not (estimate.flags.c_contiguous and estimate.dtype == np.float64):
+            raise ValueError("Guard.hold: estimate must be a C-contiguous float64 array (…, T, 2, 6)")
+        moved = np.empty(estimate.shape[:-2], dtype=bool)
+        jit.hold_kernel(estimate.reshape(-1, 2, 6), reference.reshape(-1, 2, 6), self.caps, moved.reshape(-1))
         return moved
 
     def to_meta(self) -> dict[str, object]:
@@ -85,8 +97,12 @@ class GuardRing:
     ring: np.ndarray = field(default_factory=lambda: np.zeros((0, 6)))
 
     def hold(self, poses: np.ndarray, estimate: np.ndarray) -> np.ndarray:
-        """Consecutive poses (T, 6) pushed; `estimate` (T, 2, 6) of them held in place; which rows moved (T,)."""
+        """Consecutive poses (T, 6) pushed; `estimate` (T, 2, 6) of them held in place; which rows moved (T,).
+        One pose past the shortest window's start-up is the newest sample's fit alone, a step's worth."""
         seen = np.concatenate([self.ring, poses])
-        reference = self.guard.reference(seen)[len(self.ring) :]
+        if len(poses) == 1 and len(seen) >= GUARD_WINDOWS[0]:
+            reference = self.guard.newest_reference(seen)[None]
+        else:
+            reference = self.guard.reference(seen)[len(self.ring) :]
         self.ring = seen[-(GUARD_SPAN - 1) :]
         return self.guard.hold(estimate, reference)

@@ -3,6 +3,8 @@ better than the strongest classical bar tuned on the very log; the classical fil
 package's table where no shipped estimator serves the step, SG where neither applies, with one line on stderr; a
 skipped row restarts the estimator; a damaged shipped file is named."""
 
+from dataclasses import replace
+
 import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
@@ -13,11 +15,12 @@ from stewart.config.compose import compose
 from stewart.config.schemas import RunSpec
 from stewart.core import channels
 from stewart.core.sensors import causal_savgol
+from stewart.data.suite import family_set, measured
 from stewart.deploy import shipped
 from stewart.deploy.classical import classical_filter
 from stewart.deploy.shipped import shipped_estimator, shipped_resolutions
 from stewart.solvers.bar import tune_bar
-from stewart.solvers.rate_scores import steady_start
+from stewart.solvers.rate_scores import encoder_suite, steady_start, suite_spec
 from tests.commands.test_fk_filter import encoder_sines
 from tests.conftest import run_command
 
@@ -75,6 +78,37 @@ def test_with_no_model_a_10um_logs_rates_beat_the_strongest_bar_tuned_on_that_ve
     steady = shipped_estimator(10.0, 0.02)[0].window - 1
     assert out["warming_up"].to_numpy()[: steady - 1].all()
     assert not out["warming_up"].to_numpy()[steady:].any()
+
+
+def quick_move_log(tmp_path, resolution_um=10.0):
+    """A log of the design suite's first quick point-to-point trajectory through an encoder of `resolution_um`,
+    and its exact targets (T, 18): motion no shipped estimator trained on."""
+    platform = RunSpec.from_config(compose(["sensor=encoder"])).platform
+    suite, sensor = encoder_suite(suite_spec("design", 1), resolution_um)
+    inputs, truth = family_set(platform, suite, "point_to_point_quick")
+    lengths = measured(suite, "point_to_point_quick", sensor, inputs)[0, :, channels.POSE]
+    log = pd.DataFrame(lengths, columns=list(channels.INPUT_NAMES[channels.POSE]))
+    log.insert(0, "t", np.arange(len(log)) * suite.dt)
+    log.to_csv(tmp_path / "legs.csv", index=False)
+    return tmp_path / "legs.csv", truth[0]
+
+
+def test_on_quick_moves_it_never_trained_on_the_guard_holds_the_estimate_nearer_the_truth_and_flags_those_rows(
+    tmp_path, monkeypatch, capsys
+):
+    log_path, truth = quick_move_log(tmp_path)
+    out = solve(monkeypatch, log_path)
+    held = out["guarded"].to_numpy()
+    assert f"{held.sum()} guarded" in capsys.readouterr().out
+    assert 0 < held.mean() < 0.5
+    estimator = shipped_estimator(10.0, 0.02)[0]
+    assert estimator.guard is not None
+    rate, accel = replace(estimator, guard=None).apply(out[POSES].to_numpy())
+    first = 25  # 0.5 s: the rates' warm-up
+    for bare, name in ((rate, channels.RATE), (accel, channels.ACCELERATION)):
+        exact = truth[first:, name][:, :3]
+        ours = out[list(channels.TARGET_NAMES[name])].to_numpy()[first:, :3]
+        assert rmse(ours, exact) < rmse(bare[first:, :3], exact)
 
 
 def test_where_no_shipped_estimator_serves_the_step_the_classical_filters_for_it_do(tmp_path, monkeypatch, capsys):

@@ -320,6 +320,14 @@ def test_a_file_whose_kinds_disagree_with_its_arrays_is_refused_naming_it(rng, t
         RateGate.read(path)
 
 
+def test_a_file_whose_guard_is_misshapen_is_refused_naming_it(rng, tmp_path):
+    path = random_gate(rng, guard=True).save(tmp_path / "gate.npz")
+    arrays, meta = read_npz(path)
+    write_npz(path, arrays, meta | {"guard": meta["guard"] | {"caps": [[0.1] * 6]}})
+    with pytest.raises(CorruptFileError, match=r"gate\.npz: ValueError: guard: caps must be \(2, 6\)"):
+        RateGate.read(path)
+
+
 def test_a_statistic_with_no_time_constants_is_not_gathered_so_a_file_from_before_a_statistic_still_reads(rng):
     gate = random_gate(rng, every=1)
     k = len(LENGTHS)

@@ -28,6 +28,7 @@ from hydra.core.global_hydra import GlobalHydra
 
 from stewart.bench import data as bench_data
 from stewart.bench import filters as bench_filters
+from stewart.bench import guard as bench_guard
 from stewart.bench import house as bench_house
 from stewart.bench import kinematics as bench_kinematics
 from stewart.bench import realtime as bench_realtime
@@ -104,6 +105,7 @@ ARGPARSE = {
         [
             (bench_kinematics, "kinematics_rows"),
             (bench_filters, "filter_rows"),
+            (bench_guard, "guard_rows"),
             (bench_data, "data_rows"),
             (bench_training, "training_rows"),
             (bench_realtime, "realtime_table"),

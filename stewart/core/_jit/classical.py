@@ -65,3 +65,56 @@ def window_fits_kernel(signals, windows, fits, vandermonde, dt, worst, rates, ac
                 worst[i, m, t] = top
                 rates[i, m, t] = coefficients[1] / dt if n_coefficients > 1 else 0.0
                 accels[i, m, t] = 2.0 * coefficients[2] / (dt * dt) if n_coefficients > 2 else 0.0
+
+
+@fast_kernel
+def newest_adaptive_kernel(signals, windows, fits, vandermonde, dt, tolerances, out):
+    """Adaptive windowing at the newest sample of each channel of `signals` (T, C), T at least the shortest
+    window: per channel, of the windows of `windows` (L,) that T samples fill, the longest whose fit, and every
+    shorter one's, stays within ±tolerances[o, c] of its samples (the shortest where none does), for the rate
+    (o = 0) and the acceleration (o = 1) each, into out (2, C). `fits` and `vandermonde` as
+    :func:`window_fits_kernel`'s."""
+    n_coefficients = fits.shape[1]
+    coefficients = np.zeros(n_coefficients)
+    t = signals.shape[0] - 1
+    for c in range(signals.shape[1]):
+        newest = signals[t, c]
+        within = np.ones(2, dtype=np.bool_)
+        for i in range(windows.shape[0]):
+            n = windows[i]
+            if n > t + 1:
+                break
+            first = t - n + 1
+            for q in range(n_coefficients):
+                total = 0.0
+                for j in range(n):
+                    total += fits[i, q, j] * (signals[first + j, c] - newest)
+                coefficients[q] = total
+            top = 0.0
+            for j in range(n):
+                fitted = 0.0
+                for q in range(n_coefficients):
+                    fitted += vandermonde[i, j, q] * coefficients[q]
+                top = max(top, abs(signals[first + j, c] - newest - fitted))
+            for o in range(2):
+                within[o] = within[o] and top <= tolerances[o, c]
+                if within[o] or i == 0:
+                    value = coefficients[1] / dt if o == 0 else 2.0 * coefficients[2] / (dt * dt)
+                    out[o, c] = value
+
+
+@fast_kernel
+def hold_kernel(estimate, reference, caps, moved):
+    """Each of estimate (T, Q, C) held in place within ±caps (Q, C) of reference (T, Q, C); moved (T,) whether
+    any of a row's values was."""
+    for t in range(estimate.shape[0]):
+        moved[t] = False
+        for q in range(estimate.shape[1]):
+            for c in range(estimate.shape[2]):
+                gap = estimate[t, q, c] - reference[t, q, c]
+                if gap > caps[q, c]:
+                    estimate[t, q, c] = reference[t, q, c] + caps[q, c]
+                    moved[t] = True
+                elif gap < -caps[q, c]:
+                    estimate[t, q, c] = reference[t, q, c] - caps[q, c]
+                    moved[t] = True
