@@ -5,6 +5,7 @@ from 0.5 s, beside replacing the estimate by the guard's reference wherever it w
 from __future__ import annotations
 
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 
@@ -19,12 +20,12 @@ GROUPS = {"velocity": (0, channels.POSITION), "acceleration": (1, channels.POSIT
 GROUPS |= {"attitude rate": (0, channels.ATTITUDE), "attitude acceleration": (1, channels.ATTITUDE)}
 
 
-def guard_rows(run: RunSpec, resolution_um: float, trajectories: int) -> list[Row]:
+def guard_rows(run: RunSpec, resolution_um: float, trajectories: int, folder: Path | None = None) -> list[Row]:
     """Per family of SUITES and rate group: the bare estimator's RMSE over the guarded one's at steady state and
     from the rates' warm-up (above 1 the guard helps), the same for replacing by the reference, and the share
-    of rows held; `trajectories` of each family scored. The shipped estimator for `resolution_um` at the run's
-    dt, its guard calibrated afresh if its file holds none."""
-    estimator, reason = shipped_estimator(resolution_um, run.data.dt)
+    of rows held; `trajectories` of each family scored. The estimator shipped in `folder` (default the package's)
+    for `resolution_um` at the run's dt, its guard calibrated afresh if its file holds none."""
+    estimator, reason = shipped_estimator(resolution_um, run.data.dt, folder)
     if estimator is None:
         raise ValueError(f"guard benchmark: {reason}")
     platform = PlatformSpec.from_config(estimator.meta["platform"])

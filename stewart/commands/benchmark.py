@@ -38,6 +38,7 @@ def benchmark_parser() -> argparse.ArgumentParser:
     guard = sub.add_parser("guard", help="the shipped rate estimator's guard on the design and generalization suites")
     guard.add_argument("--resolution", type=float, default=10.0, help="the shipped estimator's encoder step, µm")
     guard.add_argument("--trajectories", type=int, default=3, help="trajectories of each family scored")
+    guard.add_argument("--estimators", type=Path, help="the shipped estimators' folder (default the package's)")
     house = sub.add_parser("house", help="the code's shape: modules, lines, import layers and circles")
     rt = sub.add_parser("realtime", help="Table 10: FK methods' step latency, throughput, accuracy, cold start")
     rt.add_argument("--lstm", help="run id or models:/ URI of the LSTM (default: the latest experiment=paper run)")
@@ -88,7 +89,9 @@ def suite_table(args: argparse.Namespace) -> tuple[str, str, tuple[str, ...], di
         from stewart.bench.guard import guard_rows
 
         run = RunSpec.from_config(compose(args.overrides))
-        table = markdown_table(guard_rows(run, args.resolution, args.trajectories))
+        if args.trajectories < 1:
+            raise ValueError(f"--trajectories must be at least 1, got {args.trajectories}")
+        table = markdown_table(guard_rows(run, args.resolution, args.trajectories, args.estimators))
         return table, f"The rate estimator's guard at {args.resolution:g} µm", ("numpy", "numba"), {}
     if args.suite == "house":
         from stewart.bench.house import house_rows

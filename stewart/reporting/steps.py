@@ -55,6 +55,7 @@ SMOKE_BENCHMARKS = {
     "kinematics": ("--steps", "50", "--batch", "1000", "--repeats", "1"),
     "data": ("data=smoke",),
     "filters": ("--resolutions", "10"),
+    "guard": ("--trajectories", "1"),
 }
 
 
@@ -233,6 +234,8 @@ def benchmark(suite: str) -> Step:
             chosen = runs[runs["params.sensor.resolution_um"].astype(float) == STUDY_RESOLUTION] if len(runs) else runs
             options += ["--filter", str(chosen.run_id.iloc[0])] if not chosen.empty else []
             options += [f"logger.tracking_uri={ctx.store.tracking_uri}"]
+        if suite == "guard":  # the estimators the pipeline shipped, its smoke ones at smoke scale
+            options += ["--estimators", str(estimators_folder(ctx))]
         return [[*_module("benchmark"), suite, "--out", str(ctx.out / f"{suite}.md"), *options]]
 
     return Step(f"benchmark {suite}", "benchmark", commands)
@@ -275,6 +278,7 @@ STEPS: tuple[Step, ...] = (
     sweep("rate_gate_seeds", smoke=False),
     sweep("rate_gate_gru_seeds", smoke=False),
     Step("ship rate estimators", "ship", ship_estimators),
+    benchmark("guard"),
     report("rate-gate"),
     benchmark("realtime"),
 )
