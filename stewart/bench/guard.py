@@ -1,6 +1,6 @@
 """The guard benchmark (``stewart-benchmark guard``): what the guard of a shipped rate estimator
 (:mod:`stewart.core.rate_guard`) changes on the design and generalization suites' families, at steady state and
-from 0.5 s, beside replacing the estimate by the guard's reference wherever it would act."""
+from 0.5 s, beside replacing each value beyond its cap by the guard's reference at once."""
 
 from __future__ import annotations
 
@@ -22,7 +22,8 @@ GROUPS |= {"attitude rate": (0, channels.ATTITUDE), "attitude acceleration": (1,
 
 def guard_rows(run: RunSpec, resolution_um: float, trajectories: int, folder: Path | None = None) -> list[Row]:
     """Per family of SUITES and rate group: the bare estimator's RMSE over the guarded one's at steady state and
-    from the rates' warm-up (above 1 the guard helps), the same for replacing by the reference, and the share
+    from the rates' warm-up (above 1 the guard helps), the same for replacing each value beyond its cap by the
+    reference at once, and the share
     of rows held; `trajectories` of each family scored. The estimator shipped in `folder` (default the package's)
     for `resolution_um` at the run's dt, its guard calibrated afresh if its file holds none."""
     estimator, reason = shipped_estimator(resolution_um, run.data.dt, folder)

@@ -1,16 +1,18 @@
 """The guard of the rate estimator after NR (docs/evaluation.md, "The guard"): where the estimator's rate or
 acceleration departs from what a short adaptive window reads in the poses by more than the motion it was
-calibrated on ever showed, the estimate is pulled back to that distance, and the row is flagged.
+calibrated on ever showed, for GUARD_PERSIST samples in a row, the estimate is pulled back to that distance, and
+the row is flagged.
 
 The reference is adaptive windowing (:func:`stewart.core.classical.adaptive_rates`) over short windows only
 (GUARD_WINDOWS): it follows a quick move within a few samples, where every member of the bank, a window of 11
 samples or more fitted to smooth families, lags. Its cap per DOF and quantity is a high quantile of
 |estimator − reference| on the calibration motion, so on motion like that the guard almost never acts. Holding
 the estimate at the cap, rather than replacing it by the reference, keeps what the estimator knows beyond the
-reference's noise (``stewart-benchmark guard`` measures both).
+reference's noise (``stewart-benchmark guard`` measures both). Waiting GUARD_PERSIST samples keeps a coarse
+encoder's single-sample outliers of the reference from being taken for a quick move.
 
-A sample's reference reads its last GUARD_SPAN poses at most, so a stream carries no more than that
-(:class:`GuardRing`) and agrees with a batch.
+A sample's reference reads its last GUARD_SPAN poses at most, so a stream carries no more than that and each
+value's run beyond its cap (:class:`GuardRing`), and agrees with a batch.
 """
 
 from __future__ import annotations
@@ -28,24 +30,31 @@ GUARD_WINDOWS = (5, 7, 10, 14, 20, 28, 40, 56)  # samples: short only, since the
 GUARD_SPAN = GUARD_WINDOWS[-1]
 GUARD_TOLERANCES = (3.0, 4.0)  # × NR's pose noise, for rates then accelerations: the fallback's choice too
 GUARD_QUANTILE = 0.9999  # of |estimator - reference| on the calibration motion: the cap
+# samples in a row beyond its cap before a value is held: at a coarse step the reference's own outliers are
+# single samples where a quick move's lag lasts; measured by stewart-benchmark guard at 1, 10 and 100 µm
+GUARD_PERSIST = 3
 
 
 @dataclass(frozen=True, eq=False)
 class Guard:
     """The guard of an estimator sampled every `dt` s: NR's pose noise `noise` (6,) (m, rad) the reference's
     tolerances are multiples of, and `caps` (2, 6) the largest distance from the reference its rate and
-    acceleration may keep (m/s, rad/s; m/s², rad/s²): the `quantile` of that distance on its calibration."""
+    acceleration may keep (m/s, rad/s; m/s², rad/s²): the `quantile` of that distance on its calibration; a value
+    is held once it has lain beyond its cap for `persist` samples in a row."""
 
     dt: float
     noise: np.ndarray
     caps: np.ndarray
     quantile: float = GUARD_QUANTILE
+    persist: int = GUARD_PERSIST
 
     def __post_init__(self) -> None:
         if self.noise.shape != (6,) or not np.all(self.noise > 0):
             raise ValueError(f"guard: noise must be (6,) and positive, got shape {self.noise.shape}")
         if self.caps.shape != (2, 6) or not np.all(self.caps >= 0):
             raise ValueError(f"guard: caps must be (2, 6) and non-negative, got shape {self.caps.shape}")
+        if self.persist < 1:
+            raise ValueError(f"guard: persist must be at least 1 sample, got {self.persist}")
 
     def reference(self, poses: np.ndarray) -> np.ndarray:
         """The short adaptive window's rate and acceleration (…, T, 2, 6) of pose sequences (…, T, 6), each
@@ -64,24 +73,34 @@ class Guard:
         """The reference's tolerances (2, 6) (m, rad): for the rate, then the acceleration."""
         return np.outer(GUARD_TOLERANCES, self.noise)
 
-    def hold(self, estimate: np.ndarray, reference: np.ndarray) -> np.ndarray:
-        """The rows (…, T) where `estimate` (…, T, 2, 6) lies beyond `caps` of `reference` in any DOF or quantity;
-        `estimate` (C-contiguous float64) is held there at the cap, in place."""
+    def hold(self, estimate: np.ndarray, reference: np.ndarray, runs: np.ndarray | None = None) -> np.ndarray:
+        """The rows (…, T) where the guard held `estimate` (…, T, 2, 6), in place (C-contiguous float64): each
+        value that has lain beyond its cap of `reference` for `persist` samples in a row, held at the cap.
+        `runs` (…, 2, 6) each value's samples in a row beyond its cap before these, updated (a stream's); none:
+        each sequence from its start."""
         if not (estimate.flags.c_contiguous and estimate.dtype == np.float64):
             raise ValueError("Guard.hold: estimate must be a C-contiguous float64 array (…, T, 2, 6)")
+        *lead, steps = estimate.shape[:-2]
+        runs = np.zeros((*lead, 2, 6), dtype=np.int64) if runs is None else runs
         moved = np.empty(estimate.shape[:-2], dtype=bool)
-        jit.hold_kernel(estimate.reshape(-1, 2, 6), reference.reshape(-1, 2, 6), self.caps, moved.reshape(-1))
+        shaped = (a.reshape(-1, steps, 2, 6) for a in (estimate, np.ascontiguousarray(reference)))
+        jit.hold_kernel(*shaped, self.caps, self.persist, runs.reshape(-1, 2, 6), moved.reshape(-1, steps))
         return moved
 
     def to_meta(self) -> dict[str, object]:
         """What an estimator's file keeps of its guard (JSON-ready)."""
-        return {"noise": self.noise.tolist(), "caps": self.caps.tolist(), "quantile": self.quantile}
+        return {
+            "noise": self.noise.tolist(),
+            "caps": self.caps.tolist(),
+            "quantile": self.quantile,
+            "persist": self.persist,
+        }
 
     @classmethod
     def from_meta(cls, dt: float, meta: dict) -> Guard:
         """What :meth:`to_meta` wrote, at `dt` s a sample; ValueError naming what is misshapen."""
         noise, caps = np.asarray(meta["noise"], dtype=np.float64), np.asarray(meta["caps"], dtype=np.float64)
-        return cls(float(dt), noise, caps, float(meta["quantile"]))
+        return cls(float(dt), noise, caps, float(meta["quantile"]), int(meta["persist"]))
 
 
 def guard_caps(gap: np.ndarray, quantile: float = GUARD_QUANTILE) -> np.ndarray:
@@ -91,10 +110,12 @@ def guard_caps(gap: np.ndarray, quantile: float = GUARD_QUANTILE) -> np.ndarray:
 
 @dataclass
 class GuardRing:
-    """A stream's guard: its last poses, up to GUARD_SPAN, so that each new pose's reference is the batch's."""
+    """A stream's guard: its last poses, up to GUARD_SPAN, so that each new pose's reference is the batch's, and
+    each value's samples in a row beyond its cap (`runs` (2, 6)), so that its holds are the batch's."""
 
     guard: Guard
     ring: np.ndarray = field(default_factory=lambda: np.zeros((0, 6)))
+    runs: np.ndarray = field(default_factory=lambda: np.zeros((2, 6), dtype=np.int64))
 
     def hold(self, poses: np.ndarray, estimate: np.ndarray) -> np.ndarray:
         """Consecutive poses (T, 6) pushed; `estimate` (T, 2, 6) of them held in place; which rows moved (T,).
@@ -105,4 +126,4 @@ class GuardRing:
         else:
             reference = self.guard.reference(seen)[len(self.ring) :]
         self.ring = seen[-(GUARD_SPAN - 1) :]
-        return self.guard.hold(estimate, reference)
+        return self.guard.hold(estimate, reference, self.runs)

@@ -203,6 +203,7 @@ def test_a_saved_estimator_reads_back_and_estimates_alike(kind, rng, tmp_path):
     if gate.guard is not None:
         np.testing.assert_array_equal(back.guard.caps, gate.guard.caps)
         np.testing.assert_array_equal(back.guard.noise, gate.guard.noise)
+        assert back.guard.persist == gate.guard.persist
     poses = motion(rng)
     for a, b in zip(gate.apply(poses), back.apply(poses), strict=True):
         np.testing.assert_allclose(a, b, rtol=1e-5, atol=1e-6)  # float32 on disk

@@ -1,12 +1,13 @@
 """The rate estimator's guard: its reference is exact on motion its fit can hold, it holds an estimate at its caps
-and flags exactly the rows it moved, a stream carries what a batch sees, and a guard that does not fit is refused."""
+only once a value has lain beyond them for GUARD_PERSIST samples in a row, and flags exactly the rows it moved, a
+stream carries what a batch sees, and a guard that does not fit is refused."""
 
 from itertools import pairwise
 
 import numpy as np
 import pytest
 
-from stewart.core.rate_guard import GUARD_SPAN, GUARD_WINDOWS, Guard, GuardRing, guard_caps
+from stewart.core.rate_guard import GUARD_PERSIST, GUARD_SPAN, GUARD_WINDOWS, Guard, GuardRing, guard_caps
 
 DT = 0.02
 
@@ -27,16 +28,21 @@ def test_the_reference_is_the_exact_rate_and_acceleration_of_a_cubic_once_its_sh
     np.testing.assert_allclose(reference[0, full:, 1], accel[0, full:], rtol=0, atol=1e-7)
 
 
-def test_an_estimate_beyond_its_cap_is_held_at_the_cap_and_only_its_row_is_flagged(rng):
-    reference = rng.normal(size=(1, 10, 2, 6))
+def test_an_estimate_beyond_its_cap_for_persist_samples_in_a_row_is_held_at_the_cap_and_only_those_rows_flagged(
+    rng,
+):
+    reference = rng.normal(size=(2, 12, 2, 6))
     caps = np.full((2, 6), 0.5)
     estimate = reference + 0.1
-    estimate[0, 3, 1, 4] = reference[0, 3, 1, 4] + 2.0
-    estimate[0, 7, 0, 0] = reference[0, 7, 0, 0] - 0.9
+    beyond = slice(3, 3 + GUARD_PERSIST + 2)  # a run of GUARD_PERSIST + 2 samples beyond the cap, in one value
+    estimate[1, beyond, 1, 4] = reference[1, beyond, 1, 4] + 2.0
+    estimate[0, 8, 0, 0] = reference[0, 8, 0, 0] - 0.9  # one sample alone: a run too short to hold
     expected = estimate.copy()
-    expected[0, 3, 1, 4], expected[0, 7, 0, 0] = reference[0, 3, 1, 4] + 0.5, reference[0, 7, 0, 0] - 0.5
+    held_rows = np.arange(3 + GUARD_PERSIST - 1, 3 + GUARD_PERSIST + 2)
+    expected[1, held_rows, 1, 4] = reference[1, held_rows, 1, 4] + 0.5
     held = Guard(DT, np.full(6, 1e-6), caps).hold(estimate, reference)
-    np.testing.assert_array_equal(np.flatnonzero(held[0]), [3, 7])
+    assert not held[0].any()
+    np.testing.assert_array_equal(np.flatnonzero(held[1]), held_rows)
     np.testing.assert_allclose(estimate, expected, rtol=0, atol=1e-12)
 
 
@@ -44,7 +50,7 @@ def test_a_stream_pushed_in_pieces_holds_what_the_whole_sequence_does(rng):
     poses = 0.05 * np.sin(np.arange(300)[:, None] * DT * rng.uniform(1, 9, 6)) + rng.normal(0, 1e-5, (300, 6))
     guard = Guard(DT, np.full(6, 1e-5), np.full((2, 6), 0.01))
     reference = guard.reference(poses)
-    whole = reference + rng.normal(0, 0.005, reference.shape)  # a fifth of the channels beyond the caps
+    whole = reference + rng.normal(0, 0.008, reference.shape)  # a fifth of the values beyond the caps
     pieces = whole.copy()
     held = guard.hold(whole, reference)
     ring = GuardRing(guard)
@@ -75,3 +81,5 @@ def test_the_caps_are_each_quantitys_and_dofs_quantile_of_the_gaps_magnitude(rng
 def test_a_guard_that_does_not_fit_is_refused_naming_what(noise, caps, named):
     with pytest.raises(ValueError, match=named.replace("(", r"\(").replace(")", r"\)")):
         Guard(DT, noise, caps)
+    with pytest.raises(ValueError, match="persist must be at least 1 sample, got 0"):
+        Guard(DT, np.full(6, 1e-6), np.ones((2, 6)), persist=0)

@@ -104,17 +104,20 @@ def newest_adaptive_kernel(signals, windows, fits, vandermonde, dt, tolerances, 
 
 
 @fast_kernel
-def hold_kernel(estimate, reference, caps, moved):
-    """Each of estimate (T, Q, C) held in place within ±caps (Q, C) of reference (T, Q, C); moved (T,) whether
-    any of a row's values was."""
-    for t in range(estimate.shape[0]):
-        moved[t] = False
-        for q in range(estimate.shape[1]):
-            for c in range(estimate.shape[2]):
-                gap = estimate[t, q, c] - reference[t, q, c]
-                if gap > caps[q, c]:
-                    estimate[t, q, c] = reference[t, q, c] + caps[q, c]
-                    moved[t] = True
-                elif gap < -caps[q, c]:
-                    estimate[t, q, c] = reference[t, q, c] - caps[q, c]
-                    moved[t] = True
+def hold_kernel(estimate, reference, caps, persist, runs, moved):
+    """Each sequence of estimate (N, T, Q, C) held in place within ±caps (Q, C) of reference (N, T, Q, C) where a
+    value has lain beyond its cap for `persist` samples in a row or more; runs (N, Q, C) each value's samples in a
+    row beyond it so far, carried in and out; moved (N, T) whether any of a row's values was held."""
+    for n in range(estimate.shape[0]):
+        for t in range(estimate.shape[1]):
+            moved[n, t] = False
+            for q in range(estimate.shape[2]):
+                for c in range(estimate.shape[3]):
+                    gap = estimate[n, t, q, c] - reference[n, t, q, c]
+                    if abs(gap) <= caps[q, c]:
+                        runs[n, q, c] = 0
+                        continue
+                    runs[n, q, c] += 1
+                    if runs[n, q, c] >= persist:
+                        estimate[n, t, q, c] = reference[n, t, q, c] + (caps[q, c] if gap > 0 else -caps[q, c])
+                        moved[n, t] = True
