@@ -98,9 +98,11 @@ class Guard:
 
     @classmethod
     def from_meta(cls, dt: float, meta: dict) -> Guard:
-        """What :meth:`to_meta` wrote, at `dt` s a sample; ValueError naming what is misshapen."""
+        """What :meth:`to_meta` wrote, at `dt` s a sample (one that names no `persist`, as the first did, holds at
+        once); ValueError naming what is misshapen."""
         noise, caps = np.asarray(meta["noise"], dtype=np.float64), np.asarray(meta["caps"], dtype=np.float64)
-        return cls(float(dt), noise, caps, float(meta["quantile"]), int(meta["persist"]))
+        persist = int(meta.get("persist", 1))  # a guard written before it waited held at once
+        return cls(float(dt), noise, caps, float(meta["quantile"]), persist)
 
 
 def guard_caps(gap: np.ndarray, quantile: float = GUARD_QUANTILE) -> np.ndarray:

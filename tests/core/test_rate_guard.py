@@ -83,3 +83,11 @@ def test_a_guard_that_does_not_fit_is_refused_naming_what(noise, caps, named):
         Guard(DT, noise, caps)
     with pytest.raises(ValueError, match="persist must be at least 1 sample, got 0"):
         Guard(DT, np.full(6, 1e-6), np.ones((2, 6)), persist=0)
+
+
+def test_a_guard_read_from_a_file_of_before_it_waited_holds_at_once():
+    guard = Guard(DT, np.full(6, 1e-6), np.ones((2, 6)))
+    meta = guard.to_meta()
+    assert Guard.from_meta(DT, meta).persist == guard.persist
+    del meta["persist"]
+    assert Guard.from_meta(DT, meta).persist == 1
