@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from stewart.core._jit.numba import fast_kernel
+from stewart.core._jit.numba import fast_inline, fast_kernel
 
 
 @fast_kernel
@@ -35,6 +35,26 @@ def kalman_kernel(signals, rates_out, accels_out, transition, gains, scale):
             accels_out[m, k] = state[2] / (scale * scale)
 
 
+@fast_inline
+def _fit_window(column, first, n, fits, vandermonde, coefficients):
+    """A polynomial of P coefficients fitted to column[first : first + n] (1-D), offsets from its newest sample, into
+    `coefficients` (P,) through `fits` (P, W) (one window's); returns the fit's largest residual over the window,
+    mapped back through `vandermonde` (W, P)."""
+    newest = column[first + n - 1]
+    for q in range(coefficients.shape[0]):
+        total = 0.0
+        for j in range(n):
+            total += fits[q, j] * (column[first + j] - newest)
+        coefficients[q] = total
+    top = 0.0
+    for j in range(n):
+        fitted = 0.0
+        for q in range(coefficients.shape[0]):
+            fitted += vandermonde[j, q] * coefficients[q]
+        top = max(top, abs(column[first + j] - newest - fitted))
+    return top
+
+
 @fast_kernel
 def window_fits_kernel(signals, windows, fits, vandermonde, dt, worst, rates, accels):
     """Every window of `windows` (L,) increasing, fitted at every sample of `signals` (M, T): `fits` (L, P, W)
@@ -45,24 +65,11 @@ def window_fits_kernel(signals, windows, fits, vandermonde, dt, worst, rates, ac
     coefficients = np.zeros(n_coefficients)
     for m in range(signals.shape[0]):
         for t in range(signals.shape[1]):
-            newest = signals[m, t]
             for i in range(windows.shape[0]):
                 n = windows[i]
                 if n > t + 1:
                     break
-                first = t - n + 1
-                for q in range(n_coefficients):
-                    total = 0.0
-                    for j in range(n):
-                        total += fits[i, q, j] * (signals[m, first + j] - newest)
-                    coefficients[q] = total
-                top = 0.0
-                for j in range(n):
-                    fitted = 0.0
-                    for q in range(n_coefficients):
-                        fitted += vandermonde[i, j, q] * coefficients[q]
-                    top = max(top, abs(signals[m, first + j] - newest - fitted))
-                worst[i, m, t] = top
+                worst[i, m, t] = _fit_window(signals[m], t - n + 1, n, fits[i], vandermonde[i], coefficients)
                 rates[i, m, t] = coefficients[1] / dt if n_coefficients > 1 else 0.0
                 accels[i, m, t] = 2.0 * coefficients[2] / (dt * dt) if n_coefficients > 2 else 0.0
 
@@ -78,24 +85,12 @@ def newest_adaptive_kernel(signals, windows, fits, vandermonde, dt, tolerances, 
     coefficients = np.zeros(n_coefficients)
     t = signals.shape[0] - 1
     for c in range(signals.shape[1]):
-        newest = signals[t, c]
         within = np.ones(2, dtype=np.bool_)
         for i in range(windows.shape[0]):
             n = windows[i]
             if n > t + 1:
                 break
-            first = t - n + 1
-            for q in range(n_coefficients):
-                total = 0.0
-                for j in range(n):
-                    total += fits[i, q, j] * (signals[first + j, c] - newest)
-                coefficients[q] = total
-            top = 0.0
-            for j in range(n):
-                fitted = 0.0
-                for q in range(n_coefficients):
-                    fitted += vandermonde[i, j, q] * coefficients[q]
-                top = max(top, abs(signals[first + j, c] - newest - fitted))
+            top = _fit_window(signals[:, c], t - n + 1, n, fits[i], vandermonde[i], coefficients)
             for o in range(2):
                 within[o] = within[o] and top <= tolerances[o, c]
                 if within[o] or i == 0:
