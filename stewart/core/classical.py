@@ -96,7 +96,7 @@ def _fit_operators(window: int, order: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 @functools.cache
-def _window_operators(order: int, windows: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def window_operators(order: int, windows: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The windows (L,) and their fits (L, order + 1, W) and Vandermonde matrices (L, W, order + 1), zero-padded
     to the widest W, as the compiled kernels read them."""
     widest = max(windows)
@@ -105,19 +105,6 @@ def _window_operators(order: int, windows: tuple[int, ...]) -> tuple[np.ndarray,
         fit, vandermonde = _fit_operators(window, order)
         fits[i, :, :window], vandermondes[i, :window] = fit, vandermonde
     return np.asarray(windows, dtype=np.int64), fits, vandermondes
-
-
-def newest_adaptive(
-    signals: np.ndarray, dt: float, order: int, windows: tuple[int, ...], tolerances: np.ndarray
-) -> np.ndarray:
-    """:func:`adaptive_rates` at the newest of signals (T, C) alone, T at least the shortest window: the rate and
-    acceleration (2, C), each chosen within its own ±tolerances (2, C); what a stream needs, a sample at a time."""
-    if len(signals) < windows[0]:
-        raise ValueError(f"newest_adaptive: {len(signals)} samples do not fill the shortest window, {windows[0]}")
-    out = np.empty((2, signals.shape[1]))
-    operators = _window_operators(order, tuple(windows))
-    jit.newest_adaptive_kernel(np.ascontiguousarray(signals, dtype=np.float64), *operators, dt, tolerances, out)
-    return out
 
 
 @dataclass(frozen=True, eq=False)
@@ -139,7 +126,7 @@ def window_fits(signals: np.ndarray, dt: float, order: int, windows: tuple[int, 
     flat = _channels_first(signals)
     worst = np.full((len(windows), *flat.shape), np.inf)
     rates, accels = np.zeros_like(worst), np.zeros_like(worst)
-    jit.window_fits_kernel(flat, *_window_operators(order, tuple(windows)), dt, worst, rates, accels)
+    jit.window_fits_kernel(flat, *window_operators(order, tuple(windows)), dt, worst, rates, accels)
     start = causal_savgol(flat[..., None], dt, windows[0], min(order, windows[0] - 1))
     return WindowFits(worst, rates, accels, (start[0][..., 0], start[1][..., 0]), signals.shape)
 

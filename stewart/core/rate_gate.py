@@ -39,6 +39,7 @@ import numpy as np
 from stewart.core._jit import rate_gate as jit
 from stewart.core._jit.numba import compiled
 from stewart.core._jit.rate_gate import STATISTICS
+from stewart.core._jit.rate_guard import GuardState, GuardStep
 from stewart.core.errors import CorruptFileError
 from stewart.core.npz import read_npz, write_npz
 from stewart.core.parallel import run_rows
@@ -58,7 +59,7 @@ from stewart.core.rate_gate_parts import (
     savgol_growth,
     startup_weights,
 )
-from stewart.core.rate_guard import Guard, GuardRing
+from stewart.core.rate_guard import Guard, fresh_guard_state, guard_constants
 
 
 @dataclass(frozen=True, eq=False)
@@ -223,12 +224,14 @@ class RateGate:
         """The compiled step's overload for this estimator's arrays (:func:`stewart.core._jit.numba.compiled`),
         found once for all its steppers."""
         state = jit.fresh_state(self.window, len(self.lengths), self.n_stats, self.hidden_units)
-        return compiled(jit.run, np.empty((1, 6)), *self.step_constants, state, np.empty((1, 2, 6)))
+        states = state, fresh_guard_state(self.guard)
+        out = np.empty((1, 2, 6)), np.empty(1, dtype=np.bool_)
+        return compiled(jit.run, np.empty((1, 6)), *self.step_constants, *states, *out)
 
     @property
-    def step_constants(self) -> tuple[jit.Bank, jit.Memory, jit.Gate, jit.Correction]:
+    def step_constants(self) -> tuple[jit.Bank, jit.Memory, jit.Gate, jit.Correction, GuardStep]:
         """What the compiled step reads and never writes."""
-        return self.step_bank, self.step_memory, self.step_gate, self.step_correction
+        return self.step_bank, self.step_memory, self.step_gate, self.step_correction, guard_constants(self.guard)
 
     @property
     def hidden_units(self) -> int:
@@ -390,17 +393,19 @@ def check_gate(estimator: RateGate) -> None:
 @dataclass
 class RateGateStepper:
     """The estimator's state (:class:`stewart.core._jit.rate_gate.State`): the ring of the last poses, each
-    member's memories and last estimates, a recurrent gate's hidden state per DOF, and the gate's last weights."""
+    member's memories and last estimates, a recurrent gate's hidden state per DOF, and the gate's last weights;
+    and its guard's (:class:`stewart.core._jit.rate_guard.GuardState`)."""
 
     estimator: RateGate
     state: jit.State = field(init=False)
+    guard_state: GuardState = field(init=False)
 
     def __post_init__(self) -> None:
         e = self.estimator
         self.state = jit.fresh_state(e.window, len(e.lengths), e.n_stats, e.hidden_units)
-        self._out = np.empty((1, 2, 6))
+        self.guard_state = fresh_guard_state(e.guard)
+        self._out, self._held = np.empty((1, 2, 6)), np.empty(1, dtype=np.bool_)
         self._constants, self._run = e.step_constants, e.compiled_run
-        self._guard = None if e.guard is None else GuardRing(e.guard)
         self.held = False
 
     @property
@@ -419,12 +424,14 @@ class RateGateStepper:
         if not (out.flags.c_contiguous and out.dtype == np.float64):
             raise ValueError("RateGateStepper.run: out must be a C-contiguous float64 array (T, 2, 6)")
         poses = np.ascontiguousarray(poses, dtype=np.float64)
-        self._run(poses, *self._constants, self.state, out)
-        held = np.zeros(len(poses), dtype=bool) if self._guard is None else self._guard.hold(poses, out)
+        held = np.empty(len(poses), dtype=np.bool_)
+        self._run(poses, *self._constants, self.state, self.guard_state, out, held)
         self.held = bool(held[-1]) if len(held) else self.held
         return held
 
     def push(self, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The newest pose (6,) -> rate, acceleration (6,) at it."""
-        self.run(np.asarray(pose, dtype=np.float64).reshape(1, 6), self._out)
+        pose = np.ascontiguousarray(pose, dtype=np.float64).reshape(1, 6)
+        self._run(pose, *self._constants, self.state, self.guard_state, self._out, self._held)
+        self.held = bool(self._held[0])
         return self._out[0, 0].copy(), self._out[0, 1].copy()

@@ -11,19 +11,21 @@ the estimate at the cap, rather than replacing it by the reference, keeps what t
 reference's noise (``stewart-benchmark guard`` measures both). Waiting GUARD_PERSIST samples keeps a coarse
 encoder's single-sample outliers of the reference from being taken for a quick move.
 
+The guard runs inside the estimator's compiled step (:mod:`stewart.core._jit.rate_guard`), after each estimate.
 A sample's reference reads its last GUARD_SPAN poses at most, so a stream carries no more than that and each
-value's run beyond its cap (:class:`GuardRing`), and agrees with a batch.
+value's run beyond its cap, and a stream agrees with a batch.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
 
-from stewart.core._jit import classical as jit
-from stewart.core.classical import adaptive_rates, newest_adaptive, window_fits
+from stewart.core._jit import rate_guard as jit
+from stewart.core.classical import adaptive_rates, window_fits, window_operators
+from stewart.core.sensors import savgol_weights
 
 GUARD_ORDER = 3  # the reference's polynomial degree: the classical fallback's adaptive windowing at every step
 GUARD_WINDOWS = (5, 7, 10, 14, 20, 28, 40, 56)  # samples: short only, since the guard acts in quick motion
@@ -64,28 +66,22 @@ class Guard:
         _, accel = adaptive_rates(fits, self.tolerances[1])
         return np.stack([rate, accel], axis=-2)
 
-    def newest_reference(self, poses: np.ndarray) -> np.ndarray:
-        """:meth:`reference` at the newest of poses (T, 6) alone (2, 6), T at least the shortest window."""
-        return newest_adaptive(poses, self.dt, GUARD_ORDER, GUARD_WINDOWS, self.tolerances)
-
     @cached_property
     def tolerances(self) -> np.ndarray:
         """The reference's tolerances (2, 6) (m, rad): for the rate, then the acceleration."""
         return np.outer(GUARD_TOLERANCES, self.noise)
 
-    def hold(self, estimate: np.ndarray, reference: np.ndarray, runs: np.ndarray | None = None) -> np.ndarray:
-        """The rows (…, T) where the guard held `estimate` (…, T, 2, 6), in place (C-contiguous float64): each
-        value that has lain beyond its cap of `reference` for `persist` samples in a row, held at the cap.
-        `runs` (…, 2, 6) each value's samples in a row beyond its cap before these, updated (a stream's); none:
-        each sequence from its start."""
-        if not (estimate.flags.c_contiguous and estimate.dtype == np.float64):
-            raise ValueError("Guard.hold: estimate must be a C-contiguous float64 array (…, T, 2, 6)")
-        *lead, steps = estimate.shape[:-2]
-        runs = np.zeros((*lead, 2, 6), dtype=np.int64) if runs is None else runs
-        moved = np.empty(estimate.shape[:-2], dtype=bool)
-        shaped = (a.reshape(-1, steps, 2, 6) for a in (estimate, np.ascontiguousarray(reference)))
-        jit.hold_kernel(*shaped, self.caps, self.persist, runs.reshape(-1, 2, 6), moved.reshape(-1, steps))
-        return moved
+    @cached_property
+    def step(self) -> jit.GuardStep:
+        """What the estimator's compiled step reads of the guard (:func:`stewart.core._jit.rate_guard.guard_step`):
+        the reference's window operators, its start-up (causal SG's, as :meth:`reference` begins) and the caps."""
+        windows, fits, vandermonde = window_operators(GUARD_ORDER, GUARD_WINDOWS)
+        head = GUARD_WINDOWS[0] - 1
+        startup = np.zeros((2, head, head))
+        for samples in range(GUARD_ORDER + 1, head + 1):  # fewer samples than the degree's own: no fit, 0
+            for deriv in (1, 2):
+                startup[deriv - 1, samples - 1, :samples] = savgol_weights(samples, GUARD_ORDER, deriv, self.dt)
+        return jit.GuardStep(self.dt, windows, fits, vandermonde, startup, self.tolerances, self.caps, self.persist)
 
     def to_meta(self) -> dict[str, object]:
         """What an estimator's file keeps of its guard (JSON-ready)."""
@@ -110,22 +106,15 @@ def guard_caps(gap: np.ndarray, quantile: float = GUARD_QUANTILE) -> np.ndarray:
     return np.quantile(np.abs(gap).reshape(-1, 2, 6), quantile, axis=0)
 
 
-@dataclass
-class GuardRing:
-    """A stream's guard: its last poses, up to GUARD_SPAN, so that each new pose's reference is the batch's, and
-    each value's samples in a row beyond its cap (`runs` (2, 6)), so that its holds are the batch's."""
+def guard_constants(guard: Guard | None) -> jit.GuardStep:
+    """What the estimator's compiled step reads of `guard`; with none, a guard of no windows, which never acts."""
+    if guard is not None:
+        return guard.step
+    coefficients = GUARD_ORDER + 1
+    empty = np.zeros((0, coefficients, 1)), np.zeros((0, 1, coefficients)), np.zeros((2, 0, 0))
+    return jit.GuardStep(0.0, np.zeros(0, np.int64), *empty, np.zeros((2, 6)), np.zeros((2, 6)), 1)
 
-    guard: Guard
-    ring: np.ndarray = field(default_factory=lambda: np.zeros((0, 6)))
-    runs: np.ndarray = field(default_factory=lambda: np.zeros((2, 6), dtype=np.int64))
 
-    def hold(self, poses: np.ndarray, estimate: np.ndarray) -> np.ndarray:
-        """Consecutive poses (T, 6) pushed; `estimate` (T, 2, 6) of them held in place; which rows moved (T,).
-        One pose past the shortest window's start-up is the newest sample's fit alone, a step's worth."""
-        seen = np.concatenate([self.ring, poses])
-        if len(poses) == 1 and len(seen) >= GUARD_WINDOWS[0]:
-            reference = self.guard.newest_reference(seen)[None]
-        else:
-            reference = self.guard.reference(seen)[len(self.ring) :]
-        self.ring = seen[-(GUARD_SPAN - 1) :]
-        return self.guard.hold(estimate, reference, self.runs)
+def fresh_guard_state(guard: Guard | None) -> jit.GuardState:
+    """The compiled guard's state before the first pose: a ring of GUARD_SPAN poses (none without a guard)."""
+    return jit.fresh_guard_state(0 if guard is None else GUARD_SPAN)

@@ -15,7 +15,6 @@ from stewart.core.classical import (
     chain_model,
     kalman_gains,
     kalman_rates,
-    newest_adaptive,
     window_fits,
 )
 
@@ -106,20 +105,6 @@ def test_adaptive_windowing_is_the_direct_search_over_its_windows(order):
         filled = slice(windows[0] - 1, None)
         np.testing.assert_allclose(rate[n, filled, c], direct_rate[filled], rtol=1e-6, atol=1e-9)
         np.testing.assert_allclose(accel[n, filled, c], direct_accel[filled], rtol=1e-6, atol=1e-6)
-
-
-@pytest.mark.parametrize("order", [2, 3])
-def test_adaptive_windowing_at_the_newest_sample_alone_is_the_direct_search_there_rate_and_acceleration_apart(order):
-    signal = noisy_sines(steps=160)[0]
-    windows, tolerances = (5, 9, 17, 33, 65), np.array([[2e-5, 3e-5], [4e-5, 6e-5]])
-    for k in (4, 20, 64, 159):  # the shortest window just full, some full, every one full
-        newest = newest_adaptive(signal[: k + 1], DT, order, windows, tolerances)
-        for o in range(2):
-            for c in range(2):
-                direct = direct_adaptive(signal[: k + 1, c], order, tolerances[o, c], windows)[o][k]
-                assert newest[o, c] == pytest.approx(direct, rel=1e-6, abs=1e-6 if o else 1e-9)
-    with pytest.raises(ValueError, match="4 samples do not fill the shortest window, 5"):
-        newest_adaptive(signal[:4], DT, order, windows, tolerances)
 
 
 def test_on_a_signal_of_its_fits_degree_adaptive_windowing_is_exact_from_its_shortest_window_on():

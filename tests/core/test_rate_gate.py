@@ -1,8 +1,9 @@
 """The rate estimator after NR whose gate remembers: a stream is the batch, nothing reads the future, the memory is
-the exponentially weighted mean it claims, the gate's weights are a softmax over the full members, and the bank
-is the FIRs it holds."""
+the exponentially weighted mean it claims, the gate's weights are a softmax over the full members, the bank
+is the FIRs it holds, and its guard holds exactly what the guard's spec holds, in a stream as in a batch."""
 
 import dataclasses
+import itertools
 
 import numpy as np
 import pytest
@@ -11,7 +12,7 @@ from stewart.core.errors import CorruptFileError
 from stewart.core.npz import read_npz, write_npz
 from stewart.core.rate_gate import RateGate
 from stewart.core.rate_gate_parts import GATE_KINDS, HEAD, decays, savgol_taps
-from stewart.core.rate_guard import Guard
+from stewart.core.rate_guard import GUARD_PERSIST, GUARD_SPAN, Guard
 from stewart.core.sensors import causal_savgol
 from stewart.core.window_filter import FIRFilter
 
@@ -100,6 +101,52 @@ def test_no_estimate_reads_a_later_pose(kind, rng):
     for before, after in zip(gate.apply(poses), gate.apply(changed), strict=True):
         np.testing.assert_array_equal(before[0, :70], after[0, :70])
         assert not np.allclose(before[0, 70:], after[0, 70:])
+
+
+def held_at_caps(bare, reference, caps, persist) -> tuple[np.ndarray, np.ndarray]:
+    """The guard's hold, value by value (the spec): an estimate (T, 2, 6) whose value has lain beyond ±caps (2, 6)
+    of `reference` (T, 2, 6) for `persist` samples in a row or more is held at its cap; and the rows (T,) held."""
+    out, held, runs = bare.copy(), np.zeros(len(bare), dtype=bool), np.zeros((2, 6), dtype=int)
+    for t in range(len(bare)):
+        for q in range(2):
+            for d in range(6):
+                gap = bare[t, q, d] - reference[t, q, d]
+                runs[q, d] = 0 if abs(gap) <= caps[q, d] else runs[q, d] + 1
+                if runs[q, d] >= persist:
+                    out[t, q, d] = reference[t, q, d] + np.sign(gap) * caps[q, d]
+                    held[t] = True
+    return out, held
+
+
+@pytest.mark.parametrize("persist", [1, GUARD_PERSIST])
+def test_a_guarded_estimate_is_the_bare_one_held_at_its_caps_of_the_reference_after_persist_samples_beyond(
+    persist, rng
+):
+    bare = random_gate(rng, correction=12)
+    poses = motion(rng, steps=300)
+    plain = np.stack(bare.apply(poses), axis=-2)
+    unbounded = Guard(DT, np.full(6, 1e-5), np.full((2, 6), np.inf))
+    reference = unbounded.reference(poses)
+    caps = np.quantile(np.abs(plain - reference).reshape(-1, 2, 6), 0.8, axis=0)  # a fifth of the values beyond
+    guarded = dataclasses.replace(bare, guard=dataclasses.replace(unbounded, caps=caps, persist=persist))
+    rate, accel, held = guarded.flagged(poses)
+    for n in range(len(poses)):
+        expected, expected_held = held_at_caps(plain[n], reference[n], caps, persist)
+        np.testing.assert_allclose(np.stack([rate[n], accel[n]], axis=-2), expected, rtol=0, atol=1e-9)
+        np.testing.assert_array_equal(held[n], expected_held)
+    assert 0 < held.sum() < held.size
+
+
+def test_a_guarded_stream_pushed_in_pieces_is_the_batch(rng):
+    gate = random_gate(rng, correction=12, guard=True)
+    poses = motion(rng, n=1, steps=300)[0]
+    rate, accel, held = gate.flagged(poses[None])
+    stepper, out = gate.stepper(), np.empty((len(poses), 2, 6))
+    cuts = [0, 1, 2, 3, 40, GUARD_SPAN + 3, 180, 181, 300]  # the start-up a pose at a time, then across the ring
+    streamed = np.concatenate([stepper.run(poses[a:b], out[a:b]) for a, b in itertools.pairwise(cuts)])
+    np.testing.assert_array_equal(streamed, held[0])
+    np.testing.assert_allclose(out, np.stack([rate[0], accel[0]], axis=-2), rtol=0, atol=1e-9)
+    assert held.any()
 
 
 def test_the_memory_is_the_bias_corrected_exponentially_weighted_mean_of_each_members_squares(rng):

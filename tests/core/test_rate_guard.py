@@ -1,13 +1,11 @@
-"""The rate estimator's guard: its reference is exact on motion its fit can hold, it holds an estimate at its caps
-only once a value has lain beyond them for GUARD_PERSIST samples in a row, and flags exactly the rows it moved, a
-stream carries what a batch sees, and a guard that does not fit is refused."""
-
-from itertools import pairwise
+"""The rate estimator's guard: its reference is exact on motion its fit can hold, its caps are the gaps' quantile,
+and a guard that does not fit is refused. What it holds, in a stream and in a batch, is the estimator's to test
+(tests/core/test_rate_gate.py), since it runs inside the estimator's step."""
 
 import numpy as np
 import pytest
 
-from stewart.core.rate_guard import GUARD_PERSIST, GUARD_SPAN, GUARD_WINDOWS, Guard, GuardRing, guard_caps
+from stewart.core.rate_guard import GUARD_WINDOWS, Guard, guard_caps
 
 DT = 0.02
 
@@ -26,39 +24,6 @@ def test_the_reference_is_the_exact_rate_and_acceleration_of_a_cubic_once_its_sh
     full = GUARD_WINDOWS[0] - 1
     np.testing.assert_allclose(reference[0, full:, 0], rate[0, full:], rtol=0, atol=1e-9)
     np.testing.assert_allclose(reference[0, full:, 1], accel[0, full:], rtol=0, atol=1e-7)
-
-
-def test_an_estimate_beyond_its_cap_for_persist_samples_in_a_row_is_held_at_the_cap_and_only_those_rows_flagged(
-    rng,
-):
-    reference = rng.normal(size=(2, 12, 2, 6))
-    caps = np.full((2, 6), 0.5)
-    estimate = reference + 0.1
-    beyond = slice(3, 3 + GUARD_PERSIST + 2)  # a run of GUARD_PERSIST + 2 samples beyond the cap, in one value
-    estimate[1, beyond, 1, 4] = reference[1, beyond, 1, 4] + 2.0
-    estimate[0, 8, 0, 0] = reference[0, 8, 0, 0] - 0.9  # one sample alone: a run too short to hold
-    expected = estimate.copy()
-    held_rows = np.arange(3 + GUARD_PERSIST - 1, 3 + GUARD_PERSIST + 2)
-    expected[1, held_rows, 1, 4] = reference[1, held_rows, 1, 4] + 0.5
-    held = Guard(DT, np.full(6, 1e-6), caps).hold(estimate, reference)
-    assert not held[0].any()
-    np.testing.assert_array_equal(np.flatnonzero(held[1]), held_rows)
-    np.testing.assert_allclose(estimate, expected, rtol=0, atol=1e-12)
-
-
-def test_a_stream_pushed_in_pieces_holds_what_the_whole_sequence_does(rng):
-    poses = 0.05 * np.sin(np.arange(300)[:, None] * DT * rng.uniform(1, 9, 6)) + rng.normal(0, 1e-5, (300, 6))
-    guard = Guard(DT, np.full(6, 1e-5), np.full((2, 6), 0.01))
-    reference = guard.reference(poses)
-    whole = reference + rng.normal(0, 0.008, reference.shape)  # a fifth of the values beyond the caps
-    pieces = whole.copy()
-    held = guard.hold(whole, reference)
-    ring = GuardRing(guard)
-    cuts = [0, 1, 2, 40, GUARD_SPAN + 3, 180, 181, 300]
-    streamed = np.concatenate([ring.hold(poses[a:b], pieces[a:b]) for a, b in pairwise(cuts)])
-    np.testing.assert_array_equal(streamed, held)
-    np.testing.assert_allclose(pieces, whole, rtol=0, atol=1e-12)
-    assert 0 < held.sum() < len(held)
 
 
 def test_the_caps_are_each_quantitys_and_dofs_quantile_of_the_gaps_magnitude(rng):

@@ -36,7 +36,7 @@ def kalman_kernel(signals, rates_out, accels_out, transition, gains, scale):
 
 
 @fast_inline
-def _fit_window(column, first, n, fits, vandermonde, coefficients):
+def fit_window(column, first, n, fits, vandermonde, coefficients):
     """A polynomial of P coefficients fitted to column[first : first + n] (1-D), offsets from its newest sample, into
     `coefficients` (P,) through `fits` (P, W) (one window's); returns the fit's largest residual over the window,
     mapped back through `vandermonde` (W, P)."""
@@ -69,50 +69,6 @@ def window_fits_kernel(signals, windows, fits, vandermonde, dt, worst, rates, ac
                 n = windows[i]
                 if n > t + 1:
                     break
-                worst[i, m, t] = _fit_window(signals[m], t - n + 1, n, fits[i], vandermonde[i], coefficients)
+                worst[i, m, t] = fit_window(signals[m], t - n + 1, n, fits[i], vandermonde[i], coefficients)
                 rates[i, m, t] = coefficients[1] / dt if n_coefficients > 1 else 0.0
                 accels[i, m, t] = 2.0 * coefficients[2] / (dt * dt) if n_coefficients > 2 else 0.0
-
-
-@fast_kernel
-def newest_adaptive_kernel(signals, windows, fits, vandermonde, dt, tolerances, out):
-    """Adaptive windowing at the newest sample of each channel of `signals` (T, C), T at least the shortest
-    window: per channel, of the windows of `windows` (L,) that T samples fill, the longest whose fit, and every
-    shorter one's, stays within ±tolerances[o, c] of its samples (the shortest where none does), for the rate
-    (o = 0) and the acceleration (o = 1) each, into out (2, C). `fits` and `vandermonde` as
-    :func:`window_fits_kernel`'s."""
-    n_coefficients = fits.shape[1]
-    coefficients = np.zeros(n_coefficients)
-    t = signals.shape[0] - 1
-    for c in range(signals.shape[1]):
-        within = np.ones(2, dtype=np.bool_)
-        for i in range(windows.shape[0]):
-            n = windows[i]
-            if n > t + 1:
-                break
-            top = _fit_window(signals[:, c], t - n + 1, n, fits[i], vandermonde[i], coefficients)
-            for o in range(2):
-                within[o] = within[o] and top <= tolerances[o, c]
-                if within[o] or i == 0:
-                    value = coefficients[1] / dt if o == 0 else 2.0 * coefficients[2] / (dt * dt)
-                    out[o, c] = value
-
-
-@fast_kernel
-def hold_kernel(estimate, reference, caps, persist, runs, moved):
-    """Each sequence of estimate (N, T, Q, C) held in place within ±caps (Q, C) of reference (N, T, Q, C) where a
-    value has lain beyond its cap for `persist` samples in a row or more; runs (N, Q, C) each value's samples in a
-    row beyond it so far, carried in and out; moved (N, T) whether any of a row's values was held."""
-    for n in range(estimate.shape[0]):
-        for t in range(estimate.shape[1]):
-            moved[n, t] = False
-            for q in range(estimate.shape[2]):
-                for c in range(estimate.shape[3]):
-                    gap = estimate[n, t, q, c] - reference[n, t, q, c]
-                    if abs(gap) <= caps[q, c]:
-                        runs[n, q, c] = 0
-                        continue
-                    runs[n, q, c] += 1
-                    if runs[n, q, c] >= persist:
-                        estimate[n, t, q, c] = reference[n, t, q, c] + (caps[q, c] if gap > 0 else -caps[q, c])
-                        moved[n, t] = True

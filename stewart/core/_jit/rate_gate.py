@@ -1,12 +1,15 @@
 """The rate estimator's compiled step (:mod:`stewart.core.rate_gate`): the FIR bank, its exponentially weighted
-memory, the gate over that memory and the correction, one pose at a time.
+memory, the gate over that memory, the correction and the guard (:mod:`stewart.core._jit.rate_guard`), one pose at
+a time.
 
 A step is one call for every member, DOF and statistic: called op by op from numpy, the bank's few hundred small
 dot products would cost far more in calls than in arithmetic. The batch path runs the same step over every
 sample, so a stream and a batch agree to rounding.
 
 What the step reads and carries is named: :class:`Bank`, :class:`Memory`, :class:`Gate` and :class:`Correction`
-its constants, :class:`State` what it updates in place (numba takes these namedtuples of arrays as they are).
+and the guard's :class:`~stewart.core._jit.rate_guard.GuardStep` its constants, :class:`State` and the guard's
+:class:`~stewart.core._jit.rate_guard.GuardState` what it updates in place (numba takes these namedtuples of arrays
+as they are).
 
 **The memory's statistics** (:data:`STATISTICS`) are the one place to add one: its row there (name, log floor,
 lag, default time constants) and its value in :func:`_signals`; the torch step
@@ -22,6 +25,8 @@ from typing import NamedTuple
 import numpy as np
 
 from stewart.core._jit.numba import fast_inline, fast_kernel
+from stewart.core._jit.rate_guard import guard_step
+from stewart.core._jit.ring import push
 
 
 class Statistic(NamedTuple):
@@ -160,19 +165,6 @@ def _signals(pose, dt, last, estimates, k, d, out):
 
 
 @fast_inline
-def _push(pose, state):
-    """Write `pose` (6,) at the ring's head; returns the poses so far and the newest's column."""
-    span = state.buffer.shape[1] // 2
-    head = state.counters[1]
-    for d in range(6):
-        state.buffer[d, head] = pose[d]
-        state.buffer[d, head + span] = pose[d]
-    state.counters[0] += 1
-    state.counters[1] = (head + 1) % span
-    return state.counters[0], head + span
-
-
-@fast_inline
 def _estimate(bank, buffer, count, newest, estimates):
     """Each member's rate and acceleration (K, 2, 6) into `estimates`: 0 for one not yet ready, a growing member's
     over every pose so far before it is full. (One loop over the members inside: an inlined call passes its
@@ -231,7 +223,7 @@ def _remember(pose, bank, memory, state, estimates, count, scratch):
 def _advance(pose, bank, memory, state, estimates, scratch):
     """Push `pose` (6,); each member's rate and acceleration (K, 2, 6) into `estimates`; the ready members'
     memories updated. Returns the poses so far."""
-    count, newest = _push(pose, state)
+    count, newest = push(pose, state.buffer, state.counters)
     _estimate(bank, state.buffer, count, newest, estimates)
     _remember(pose, bank, memory, state, estimates, count, scratch)
     return count
@@ -405,11 +397,12 @@ def bank_features(poses, estimates_out, features_out, bank, memory, every, first
 
 
 @fast_kernel
-def run(poses, bank, memory, gate, correction, state, rates_out):
-    """The estimator over consecutive poses (T, 6) from `state` (updated in place): rate and acceleration
-    (T, 2, 6) into rates_out. The gate runs at every gate.every-th pose and when the first member is ready, its
-    weights held in between (a recurrent gate's hidden state steps then too); until then bank.startup gives the
-    estimate. A correction adds to the gated estimates from its window's C-th pose on."""
+def run(poses, bank, memory, gate, correction, guard, state, guard_state, rates_out, held_out):
+    """The estimator over consecutive poses (T, 6) from `state` and `guard_state` (updated in place): rate and
+    acceleration (T, 2, 6) into rates_out, and whether the guard held each row (T,) into held_out. The gate runs
+    at every gate.every-th pose and when the first member is ready, its weights held in between (a recurrent
+    gate's hidden state steps then too); until then bank.startup gives the estimate. A correction adds to the
+    gated estimates from its window's C-th pose on; the guard then holds what has lain beyond its caps."""
     n_members, n_stats = bank.lengths.shape[0], memory.decay.shape[0]
     estimates = np.zeros((n_members, 2, 6))
     features = np.zeros((6, n_members, n_stats))
@@ -422,20 +415,22 @@ def run(poses, bank, memory, gate, correction, state, rates_out):
     span = state.buffer.shape[1] // 2
     units = correction.mlp.b1.shape[0]
     cx, ch1, ch2 = np.zeros(correction.window + 7), np.zeros(units), np.zeros(units)
+    coefficients, reference = np.zeros(guard.fits.shape[1]), np.zeros((2, 6))
     for t in range(poses.shape[0]):
         count = _advance(poses[t], bank, memory, state, estimates, scratch)
         newest = (state.counters[1] - 1) % span + span
         if count < shortest:
             _startup(bank, state.buffer, count, newest, rates_out[t])
-            continue
-        if count % gate.every == 0 or count == shortest:
-            _features(count, bank.ready, memory, state, features)
-            _gate(features, bank.ready, count, memory, gate, state, x, h1, h2, products, logits)
-        for o in range(2):
-            for d in range(6):
-                total = 0.0
-                for k in range(n_members):
-                    total += state.weights[o, d, k] * estimates[k, o, d]
-                rates_out[t, o, d] = total
-        if correction.window and count >= correction.window:
-            _correct(state.buffer, newest, correction, cx, ch1, ch2, rates_out[t])
+        else:
+            if count % gate.every == 0 or count == shortest:
+                _features(count, bank.ready, memory, state, features)
+                _gate(features, bank.ready, count, memory, gate, state, x, h1, h2, products, logits)
+            for o in range(2):
+                for d in range(6):
+                    total = 0.0
+                    for k in range(n_members):
+                        total += state.weights[o, d, k] * estimates[k, o, d]
+                    rates_out[t, o, d] = total
+            if correction.window and count >= correction.window:
+                _correct(state.buffer, newest, correction, cx, ch1, ch2, rates_out[t])
+        held_out[t] = guard_step(poses[t], guard, guard_state, rates_out[t], coefficients, reference)
