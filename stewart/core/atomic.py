@@ -13,8 +13,10 @@ import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import pandas as pd
+if TYPE_CHECKING:  # a type alone: the compiled kernels' cache check writes through this module without pandas
+    import pandas as pd
 
 
 @contextmanager
