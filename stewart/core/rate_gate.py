@@ -21,7 +21,9 @@ members from that memory.
   point-to-point's move starts and stops, which no window of fixed length fits.
 
 State is O(1): a ring of the longest member's window and the memories (:class:`stewart.core._jit.rate_gate.
-State`). :meth:`RateGate.apply` runs the same compiled step as :meth:`RateGate.stepper` over every sample.
+State`), and the guard's ring and runs (:class:`stewart.core._jit.rate_guard.GuardState`), which the same
+compiled step updates after each estimate. :meth:`RateGate.apply` runs that step as :meth:`RateGate.stepper`
+does, over every sample.
 Torch-free: the gate is trained elsewhere (:mod:`stewart.training.rate_gate`) and stored here as arrays; its
 file says what it is (:meth:`RateGate.save`, its formats in :mod:`stewart.core.rate_gate_parts`).
 """
