@@ -16,7 +16,7 @@ from stewart.core import channels
 from stewart.core.kinematics import PlatformSpec, inverse_kinematics
 from stewart.core.rate_gate import RateGate
 from stewart.data.suite import family_set, measured
-from stewart.solvers.latency import call_latency_us
+from stewart.solvers.latency import paired_latency_us
 from stewart.solvers.newton import NewtonFK
 from stewart.solvers.rate_scores import nr_part, suite_spec
 
@@ -24,20 +24,18 @@ FK_ROWS, FK_SECONDS = 1000, 2.0  # stewart-fk's goal: this many rows in at most 
 
 
 def step_cost(estimator: RateGate, platform: PlatformSpec) -> pd.DataFrame:
-    """The estimator's compiled step and NR's step, median and p99 µs, measured one after the other now over
-    NR's poses of the first sine trajectory of the generalization suite."""
+    """The estimator's compiled step and NR's step, median and p99 µs, measured now taking turns step by step
+    (:func:`~stewart.solvers.latency.paired_latency_us`) over NR's poses of the first sine trajectory of the
+    generalization suite."""
     suite = suite_spec("generalization")
     poses, _ = nr_part(platform, suite, "sine", "encoder_10um", "scored")
     lengths = inverse_kinematics(platform, poses[0])
     nr = NewtonFK(platform, initial_pose=poses[0, 0]).stream()
     zeros = np.zeros(6)
-    rows = []
-    for name, call, steps in (
-        ("Newton-Raphson (previous pose)", lambda legs: nr.step(legs, zeros, zeros), list(lengths)),
-        (f"rate estimator ({step_parts(estimator)})", estimator.stepper().push, list(poses[0])),
-    ):
-        median, p99 = call_latency_us(call, steps)
-        rows.append({"step": name, "median (µs)": median, "p99 (µs)": p99})
+    names = ["Newton-Raphson (previous pose)", f"rate estimator ({step_parts(estimator)})"]
+    calls = [lambda legs: nr.step(legs, zeros, zeros), estimator.stepper().push]
+    measured = paired_latency_us(calls, [list(lengths), list(poses[0])])
+    rows = [{"step": n, "median (µs)": m, "p99 (µs)": p} for n, (m, p) in zip(names, measured, strict=True)]
     table = pd.DataFrame(rows)
     table["/ NR"] = table["median (µs)"] / table["median (µs)"].iloc[0]
     return table

@@ -31,6 +31,24 @@ def call_latency_us(call: Callable[[Any], object], steps: Sequence[Any], repeats
     return float(np.median(times)) / 1e3, float(np.percentile(times, 99)) / 1e3
 
 
+def paired_latency_us(
+    calls: Sequence[Callable[[Any], object]], steps: Sequence[Sequence[Any]], repeats: int = 5
+) -> list[tuple[float, float]]:
+    """Median and p99 µs of each of `calls` on its own `steps` (one sequence a call, all as long), the calls taking
+    turns step by step, `repeats` times over, each one's state carried along: a machine whose load changes
+    while they run slows each alike, so their ratio holds where one measured after the other would not."""
+    for call, sequence in zip(calls, steps, strict=True):
+        call(sequence[0])  # compile before timing
+    times: list[list[int]] = [[] for _ in calls]
+    for _ in range(repeats):
+        for at in range(len(steps[0])):
+            for call, sequence, spent in zip(calls, steps, times, strict=True):
+                t0 = time.perf_counter_ns()
+                call(sequence[at])
+                spent.append(time.perf_counter_ns() - t0)
+    return [(float(np.median(t)) / 1e3, float(np.percentile(t, 99)) / 1e3) for t in times]
+
+
 def stepper_latency_us(
     stepper: Stepper, inputs: np.ndarray, repeats: int = 5, rates: bool = True
 ) -> tuple[float, float]:
