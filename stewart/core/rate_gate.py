@@ -233,7 +233,12 @@ class RateGate:
     @property
     def step_constants(self) -> tuple[jit.Bank, jit.Memory, jit.Gate, jit.Correction, GuardStep]:
         """What the compiled step reads and never writes."""
-        return self.step_bank, self.step_memory, self.step_gate, self.step_correction, guard_constants(self.guard)
+        return self.step_bank, self.step_memory, self.step_gate, self.step_correction, self.step_guard
+
+    @cached_property
+    def step_guard(self) -> GuardStep:
+        """The guard as the compiled step reads it (one that never acts, without a guard)."""
+        return guard_constants(self.guard)
 
     @property
     def hidden_units(self) -> int:

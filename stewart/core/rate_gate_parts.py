@@ -69,13 +69,13 @@ def savgol_growth(width: int, order: int, dt: float, ready: int) -> np.ndarray:
     return growth
 
 
-def startup_weights(width: int, dt: float) -> np.ndarray:
+def startup_weights(width: int, dt: float, order: int = STARTUP_ORDER) -> np.ndarray:
     """(width, 2, width): row c, the rate and acceleration weights at the newest of the first c + 1 poses (a
-    degree-STARTUP_ORDER Savitzky-Golay fit, zero until it has STARTUP_ORDER + 1 poses), oldest first."""
+    degree-`order` Savitzky-Golay fit, zero until it has `order` + 1 poses), oldest first."""
     table = np.zeros((width, 2, width))
-    for c in range(STARTUP_ORDER, width):
+    for c in range(order, width):
         for o, deriv in enumerate((1, 2)):
-            table[c, o, : c + 1] = savgol_weights(c + 1, STARTUP_ORDER, deriv, dt)
+            table[c, o, : c + 1] = savgol_weights(c + 1, order, deriv, dt)
     return table
 
 

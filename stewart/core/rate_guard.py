@@ -25,7 +25,7 @@ import numpy as np
 
 from stewart.core._jit import rate_guard as jit
 from stewart.core.classical import adaptive_rates, window_fits, window_operators
-from stewart.core.sensors import savgol_weights
+from stewart.core.rate_gate_parts import startup_weights
 
 GUARD_ORDER = 3  # the reference's polynomial degree: the classical fallback's adaptive windowing at every step
 GUARD_WINDOWS = (5, 7, 10, 14, 20, 28, 40, 56)  # samples: short only, since the guard acts in quick motion
@@ -76,11 +76,7 @@ class Guard:
         """What the estimator's compiled step reads of the guard (:func:`stewart.core._jit.rate_guard.guard_step`):
         the reference's window operators, its start-up (causal SG's, as :meth:`reference` begins) and the caps."""
         windows, fits, vandermonde = window_operators(GUARD_ORDER, GUARD_WINDOWS)
-        head = GUARD_WINDOWS[0] - 1
-        startup = np.zeros((2, head, head))
-        for samples in range(GUARD_ORDER + 1, head + 1):  # fewer samples than the degree's own: no fit, 0
-            for deriv in (1, 2):
-                startup[deriv - 1, samples - 1, :samples] = savgol_weights(samples, GUARD_ORDER, deriv, self.dt)
+        startup = startup_weights(GUARD_WINDOWS[0] - 1, self.dt, GUARD_ORDER)
         return jit.GuardStep(self.dt, windows, fits, vandermonde, startup, self.tolerances, self.caps, self.persist)
 
     def to_meta(self) -> dict[str, object]:
@@ -111,7 +107,7 @@ def guard_constants(guard: Guard | None) -> jit.GuardStep:
     if guard is not None:
         return guard.step
     coefficients = GUARD_ORDER + 1
-    empty = np.zeros((0, coefficients, 1)), np.zeros((0, 1, coefficients)), np.zeros((2, 0, 0))
+    empty = np.zeros((0, coefficients, 1)), np.zeros((0, 1, coefficients)), np.zeros((0, 2, 0))
     return jit.GuardStep(0.0, np.zeros(0, np.int64), *empty, np.zeros((2, 6)), np.zeros((2, 6)), 1)
 
 

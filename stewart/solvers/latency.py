@@ -19,18 +19,6 @@ class Stepper(Protocol):
     def step(self, lengths: np.ndarray, length_rates: np.ndarray, length_accels: np.ndarray) -> tuple: ...
 
 
-def call_latency_us(call: Callable[[Any], object], steps: Sequence[Any], repeats: int = 5) -> tuple[float, float]:
-    """Median and p99 µs of `call` on each of `steps` in turn, `repeats` times over, its state carried along."""
-    call(steps[0])  # compile before timing
-    times = []
-    for _ in range(repeats):
-        for step in steps:
-            t0 = time.perf_counter_ns()
-            call(step)
-            times.append(time.perf_counter_ns() - t0)
-    return float(np.median(times)) / 1e3, float(np.percentile(times, 99)) / 1e3
-
-
 def paired_latency_us(
     calls: Sequence[Callable[[Any], object]], steps: Sequence[Sequence[Any]], repeats: int = 5
 ) -> list[tuple[float, float]]:
@@ -47,6 +35,11 @@ def paired_latency_us(
                 call(sequence[at])
                 spent.append(time.perf_counter_ns() - t0)
     return [(float(np.median(t)) / 1e3, float(np.percentile(t, 99)) / 1e3) for t in times]
+
+
+def call_latency_us(call: Callable[[Any], object], steps: Sequence[Any], repeats: int = 5) -> tuple[float, float]:
+    """Median and p99 µs of `call` on each of `steps` in turn, `repeats` times over, its state carried along."""
+    return paired_latency_us([call], [steps], repeats)[0]
 
 
 def stepper_latency_us(

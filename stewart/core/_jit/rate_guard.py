@@ -17,8 +17,9 @@ from stewart.core._jit.ring import push
 class GuardStep(NamedTuple):
     """The guard at sample interval `dt` s (no guard: no `windows`): the reference's windows (L,) increasing, their
     fits (L, P, W) and Vandermonde matrices (L, W, P) (:func:`stewart.core.classical.window_operators`), its
-    start-up `startup` (2, W0 - 1, W0 - 1) (row c - 1 the rate's, then the acceleration's, weights over the first
-    c poses, before the shortest window W0 fills), its `tolerances` (2, 6) and `caps` (2, 6), and `persist`."""
+    start-up `startup` (W0 - 1, 2, W0 - 1) (row c - 1 the rate and acceleration weights over the first c poses,
+    before the shortest window W0 fills: :func:`stewart.core.rate_gate_parts.startup_weights`), its `tolerances`
+    (2, 6) and `caps` (2, 6), and `persist`."""
 
     dt: float
     windows: np.ndarray
@@ -103,6 +104,6 @@ def guard_step(pose, guard, state, row, coefficients, reference):
         for o in range(2):
             total = 0.0
             for j in range(available):
-                total += guard.startup[o, available - 1, j] * column[newest - available + 1 + j]
+                total += guard.startup[available - 1, o, j] * column[newest - available + 1 + j]
             reference[o, c] = total
     return _hold(row, reference, guard.caps, guard.persist, state.runs)
